@@ -1,0 +1,1 @@
+"""bezier: the paper's fast trajectory generation with Bezier curves (initial plans)."""

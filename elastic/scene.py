@@ -1,0 +1,228 @@
+"""Obstacles and the scene snapshot the planners and the strip perceive.
+
+A :class:`Scene` is immutable plain numpy: circles and convex polygons with constant velocities.
+Everything is validated on construction, so code downstream can trust it.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+from typing import Any, NamedTuple
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from elastic._validate import as_float_array, positive
+from elastic.arm import PlanarArm
+from elastic.errors import InputError
+from elastic.geometry import polygon_area, polygon_is_convex, segment_circle, segment_polygon
+
+
+def _frozen(arr: NDArray) -> NDArray:
+    arr = np.array(arr, dtype=float)
+    arr.setflags(write=False)
+    return arr
+
+
+@dataclass(frozen=True, eq=False)
+class Circle:
+    """A disc obstacle.
+
+    Attributes:
+        center: ``(2,)`` position (length units).
+        radius: > 0 (length units).
+        velocity: ``(2,)`` constant velocity (length units / s) used for prediction.
+    """
+
+    center: NDArray
+    radius: float
+    velocity: NDArray = field(default_factory=lambda: np.zeros(2))
+
+    def __init__(self, center: ArrayLike, radius: float, velocity: ArrayLike = (0.0, 0.0)) -> None:
+        object.__setattr__(self, "center", _frozen(as_float_array(center, "center", (2,))))
+        object.__setattr__(self, "radius", positive(radius, "radius"))
+        object.__setattr__(self, "velocity", _frozen(as_float_array(velocity, "velocity", (2,))))
+
+    def moved(self, dt: float) -> Circle:
+        """This circle after ``dt`` seconds at constant velocity."""
+        return Circle(self.center + dt * self.velocity, self.radius, self.velocity)
+
+    def __repr__(self) -> str:
+        c, v = self.center.tolist(), self.velocity.tolist()
+        return f"Circle(center={c}, radius={self.radius}, velocity={v})"
+
+
+@dataclass(frozen=True, eq=False)
+class Polygon:
+    """A convex polygon obstacle; vertices are stored counter-clockwise.
+
+    Attributes:
+        vertices: ``(V, 2)``, V >= 3 distinct points forming a strictly convex polygon.
+        velocity: ``(2,)`` constant velocity (length units / s).
+    """
+
+    vertices: NDArray
+    velocity: NDArray = field(default_factory=lambda: np.zeros(2))
+
+    def __init__(self, vertices: ArrayLike, velocity: ArrayLike = (0.0, 0.0)) -> None:
+        v = as_float_array(vertices, "vertices", (None, 2))
+        if v.shape[0] < 3 or np.unique(v, axis=0).shape[0] != v.shape[0]:
+            raise InputError(f"a polygon needs >= 3 distinct vertices, got {v.tolist()}")
+        if not polygon_is_convex(v):
+            raise InputError(f"polygon vertices must form a strictly convex polygon: {v.tolist()}")
+        if polygon_area(v) < 0:
+            v = v[::-1]
+        object.__setattr__(self, "vertices", _frozen(v))
+        object.__setattr__(self, "velocity", _frozen(as_float_array(velocity, "velocity", (2,))))
+
+    @property
+    def center(self) -> NDArray:
+        """``(2,)`` the vertices' centroid (the point control points are placed relative to)."""
+        return self.vertices.mean(axis=0)
+
+    @property
+    def radius(self) -> float:
+        """Radius of the smallest centroid-centred disc containing the polygon."""
+        return float(np.max(np.linalg.norm(self.vertices - self.center, axis=1)))
+
+    def moved(self, dt: float) -> Polygon:
+        """This polygon after ``dt`` seconds at constant velocity."""
+        return Polygon(self.vertices + dt * self.velocity, self.velocity)
+
+    def __repr__(self) -> str:
+        return f"Polygon(vertices={self.vertices.tolist()}, velocity={self.velocity.tolist()})"
+
+
+Obstacle = Circle | Polygon
+
+
+class LinkDistances(NamedTuple):
+    """Signed distances between every link and every obstacle, with witnesses.
+
+    Shapes for configurations ``(..., n)`` and M obstacles: ``(..., n, M)`` and ``(..., n, M, 2)``.
+    Distances are between link capsules and obstacles (the link radius is subtracted); the
+    witness point on the link is on its centreline.
+    """
+
+    distance: NDArray
+    s: NDArray
+    point_link: NDArray
+    point_obstacle: NDArray
+    normal: NDArray
+
+
+class Scene:
+    """An immutable snapshot of the obstacles.
+
+    Args:
+        obstacles: circles and convex polygons, in the order their distances are reported.
+    """
+
+    def __init__(self, obstacles: Iterable[Obstacle] = ()) -> None:
+        obs = tuple(obstacles)
+        for i, o in enumerate(obs):
+            if not isinstance(o, (Circle, Polygon)):
+                raise InputError(
+                    f"obstacle {i} must be a Circle or Polygon, got {type(o).__name__}"
+                )
+        self._obstacles = obs
+        circles = [i for i, o in enumerate(obs) if isinstance(o, Circle)]
+        polys = [i for i, o in enumerate(obs) if isinstance(o, Polygon)]
+        self._circle_idx = np.array(circles, dtype=int)
+        self._poly_idx = np.array(polys, dtype=int)
+        self._centers = _frozen(np.array([obs[i].center for i in circles]).reshape(-1, 2))
+        self._radii = _frozen(np.array([obs[i].radius for i in circles], dtype=float))
+        self._circle_vel = _frozen(np.array([obs[i].velocity for i in circles]).reshape(-1, 2))
+        vmax = max((o.vertices.shape[0] for o in obs if isinstance(o, Polygon)), default=3)
+        verts = np.zeros((len(polys), vmax, 2))
+        for j, i in enumerate(polys):
+            v = obs[i].vertices
+            verts[j, : len(v)] = v
+            verts[j, len(v) :] = v[0]  # pad with zero-length edges
+        self._vertices = _frozen(verts)
+        self._poly_vel = _frozen(np.array([obs[i].velocity for i in polys]).reshape(-1, 2))
+        speeds = [float(np.linalg.norm(o.velocity)) for o in obs]
+        self._speeds = _frozen(np.array(speeds, dtype=float))
+
+    @property
+    def obstacles(self) -> tuple[Obstacle, ...]:
+        """The obstacles, in order."""
+        return self._obstacles
+
+    def __len__(self) -> int:
+        return len(self._obstacles)
+
+    def __repr__(self) -> str:
+        return f"Scene({list(self._obstacles)!r})"
+
+    @property
+    def speeds(self) -> NDArray:
+        """``(M,)`` obstacle speeds (length units / s)."""
+        return self._speeds
+
+    @property
+    def max_speed(self) -> float:
+        """The fastest obstacle's speed (0 for an empty or static scene)."""
+        return float(self._speeds.max()) if len(self._speeds) else 0.0
+
+    def predict(self, dt: float) -> Scene:
+        """The scene ``dt`` seconds later, every obstacle moved at its constant velocity."""
+        return Scene(o.moved(dt) for o in self._obstacles)
+
+    def distances(self, arm: PlanarArm, q: ArrayLike, dt: ArrayLike | None = None) -> LinkDistances:
+        """Signed distances from each link capsule of ``arm`` at ``q (..., n)`` to each obstacle.
+
+        Args:
+            arm: the arm.
+            q: configurations ``(..., n)``.
+            dt: optional time offsets (s) broadcastable to ``q.shape[:-1]``: each configuration is
+                checked against the obstacles predicted ``dt`` later (c + v dt).
+
+        Returns:
+            :class:`LinkDistances` with shapes ``(..., n, M)`` (and ``(..., n, M, 2)``).
+        """
+        a, b = arm.segments(q)  # (..., n, 2)
+        batch = a.shape[:-1]  # (..., n)
+        m = len(self._obstacles)
+        dist = np.empty((*batch, m))
+        s = np.empty((*batch, m))
+        p_link = np.empty((*batch, m, 2))
+        p_obs = np.empty((*batch, m, 2))
+        normal = np.empty((*batch, m, 2))
+        dt_arr = None if dt is None else np.asarray(dt, dtype=float)[..., None, None, None]
+        a_, b_ = a[..., None, :], b[..., None, :]
+        if self._circle_idx.size:
+            c = self._centers
+            if dt_arr is not None:
+                c = c + dt_arr * self._circle_vel  # (..., 1, Mc, 2)
+            r = segment_circle(a_, b_, c, self._radii)
+            self._scatter((dist, s, p_link, p_obs, normal), r, self._circle_idx)
+        if self._poly_idx.size:
+            v = self._vertices  # (Mp, V, 2)
+            if dt_arr is not None:
+                v = v + dt_arr[..., None] * self._poly_vel[:, None, :]  # (..., 1, Mp, V, 2)
+            r = segment_polygon(a_, b_, v)
+            self._scatter((dist, s, p_link, p_obs, normal), r, self._poly_idx)
+        dist -= arm.link_radius
+        return LinkDistances(dist, s, p_link, p_obs, normal)
+
+    @staticmethod
+    def _scatter(out: tuple[NDArray, ...], result: Any, idx: NDArray) -> None:
+        """Write one obstacle family's results into the columns ``idx`` of ``out``."""
+        scalar_ndim = out[0].ndim
+        for dst, src in zip(out, result, strict=True):
+            if dst.ndim == scalar_ndim:
+                dst[..., idx] = np.broadcast_to(src, (*dst.shape[:-1], len(idx)))
+            else:
+                dst[..., idx, :] = np.broadcast_to(src, (*dst.shape[:-2], len(idx), 2))
+
+    def clearance(self, arm: PlanarArm, q: ArrayLike, dt: ArrayLike | None = None) -> NDArray:
+        """Signed minimum distance ``(...)`` between the arm's link capsules and the obstacles.
+
+        Negative means overlap; ``+inf`` for an empty scene. ``dt`` as in :meth:`distances`.
+        """
+        q_arr = np.asarray(q, dtype=float)
+        if not self._obstacles:
+            return np.full(q_arr.shape[:-1], np.inf)
+        return self.distances(arm, q_arr, dt).distance.min(axis=(-2, -1))

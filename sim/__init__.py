@@ -1,0 +1,1 @@
+"""sim: the pymunk world, the Rerun recorder and the programs a user runs."""
