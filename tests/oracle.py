@@ -1,0 +1,298 @@
+"""An independent, dense collision oracle for planar arms among circles and convex polygons.
+
+Nothing here uses ``elastic.geometry``, ``Scene.distances`` or ``Scene.clearance``; it only reads
+the obstacles' public attributes (``center``, ``radius``, ``vertices``, ``velocity``) and the arm's
+``lengths`` and ``link_radius``. The check is brute force:
+
+1. the piecewise-linear joint-space path is interpolated so no joint moves more than
+   ``joint_step`` (rad) between samples; time stamps, when given, are interpolated linearly;
+2. joint positions come from this module's own forward kinematics,
+   ``theta_i = q_0 + ... + q_i``, ``o_{i+1} = o_i + l_i (cos theta_i, sin theta_i)``;
+3. points are sampled along each link centreline at most ``point_step`` (length units) apart;
+4. each point's signed distance to each obstacle is computed directly: ``|p - c| - r`` for discs;
+   for convex polygons ``max_e n_e . (p - v_e)`` inside (half-plane tests, outward normals ``n_e``)
+   and the distance to the nearest edge segment outside; the link radius is subtracted.
+
+A sample collides when some point is strictly closer than ``link_radius`` to an obstacle
+(``|p - c| < r + link_radius``; inside a polygon inflated by ``link_radius``).
+
+Accuracy: sampled distances over-estimate the true capsule clearance by at most
+``point_step / 2`` (the gap between link samples) plus ``joint_step * sum(lengths) / 2`` (arm
+points move at most ``R_0 |dq|_inf``-ish between path samples; the bubble bound
+``sum_k R_k |dq_k|`` is a strict upper limit) plus ``v_max * dt / 2`` for moving obstacles. For
+overlapping shapes the oracle's negative value is the deepest sampled point's depth, not the
+separating-axis penetration depth that ``elastic`` reports for polygons.
+"""
+
+from __future__ import annotations
+
+from typing import Any, NamedTuple
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+DEFAULT_JOINT_STEP = float(np.radians(0.2))
+DEFAULT_POINT_STEP = 0.05
+_CHUNK_ELEMENTS = 2_000_000  # rough cap on the (samples x points x obstacles x edges) work array
+
+
+class Collision(NamedTuple):
+    """Where a dense check first found the arm touching an obstacle.
+
+    Attributes:
+        segment: index j of the path segment ``q_j -> q_{j+1}`` (the row index for a 1-row path).
+        fraction: position along that segment in [0, 1].
+        config: ``(n,)`` the colliding configuration.
+        time: its interpolated time (None when the path is untimed).
+        link: index of the colliding link.
+        obstacle: index of the obstacle in ``scene.obstacles``.
+        point: ``(2,)`` the sampled link point inside the (inflated) obstacle.
+        distance: that point's signed distance minus the link radius (< 0).
+    """
+
+    segment: int
+    fraction: float
+    config: NDArray
+    time: float | None
+    link: int
+    obstacle: int
+    point: NDArray
+    distance: float
+
+
+def forward_kinematics(lengths: ArrayLike, q: ArrayLike) -> NDArray:
+    """Joint positions ``(..., n+1, 2)`` of a planar arm with relative joint angles ``(..., n)``."""
+    lengths = np.asarray(lengths, dtype=float)
+    q = np.asarray(q, dtype=float)
+    theta = np.cumsum(q, axis=-1)
+    steps = np.stack((lengths * np.cos(theta), lengths * np.sin(theta)), axis=-1)
+    base = np.zeros((*q.shape[:-1], 1, 2))
+    return np.concatenate((base, np.cumsum(steps, axis=-2)), axis=-2)
+
+
+def densify(
+    configs: ArrayLike, times: ArrayLike | None = None, joint_step: float = DEFAULT_JOINT_STEP
+) -> tuple[NDArray, NDArray | None, NDArray, NDArray]:
+    """Interpolate a path so no joint moves more than ``joint_step`` between samples.
+
+    Returns ``(q (S, n), t (S,) or None, segment (S,), fraction (S,))``; every original row is a
+    sample and the last row has segment ``N - 2`` and fraction 1 (segment 0, fraction 0 if N = 1).
+    """
+    q = np.atleast_2d(np.asarray(configs, dtype=float))
+    t = None if times is None else np.asarray(times, dtype=float).reshape(len(q))
+    if len(q) == 1:
+        return q.copy(), None if t is None else t.copy(), np.zeros(1, int), np.zeros(1)
+    dq = np.diff(q, axis=0)
+    parts = np.maximum(1, np.ceil(np.max(np.abs(dq), axis=1) / joint_step)).astype(int)
+    seg = np.repeat(np.arange(len(dq)), parts)
+    starts = np.repeat(np.cumsum(parts) - parts, parts)
+    frac = (np.arange(seg.size) - starts) / np.repeat(parts, parts)
+    q_dense = np.vstack((q[seg] + frac[:, None] * dq[seg], q[-1:]))
+    t_dense = None
+    if t is not None:
+        t_dense = np.append(t[seg] + frac * np.diff(t)[seg], t[-1])
+    seg = np.append(seg, len(dq) - 1)
+    frac = np.append(frac, 1.0)
+    return q_dense, t_dense, seg, frac
+
+
+def _link_samples(lengths: NDArray, point_step: float) -> tuple[NDArray, NDArray]:
+    """``(link (K,), s (K,))``: link index and fraction of every sampled centreline point."""
+    counts = np.ceil(lengths / point_step).astype(int) + 1
+    link = np.repeat(np.arange(lengths.size), counts)
+    s = np.concatenate([np.linspace(0.0, 1.0, c) for c in counts])
+    return link, s
+
+
+def _points(lengths: NDArray, q: NDArray, link: NDArray, s: NDArray) -> NDArray:
+    """``(S, K, 2)`` world positions of the sampled link points for configurations ``q (S, n)``."""
+    joints = forward_kinematics(lengths, q)
+    a, b = joints[:, link, :], joints[:, link + 1, :]
+    return a + s[None, :, None] * (b - a)
+
+
+def _point_disc(points: NDArray, centers: NDArray, radii: NDArray) -> NDArray:
+    """``(S, K, M)`` signed distances; points ``(S, K, 2)``, centres ``(S or 1, M, 2)``."""
+    diff = points[:, :, None, :] - centers[:, None, :, :]
+    return np.sqrt(np.sum(diff * diff, axis=-1)) - radii
+
+
+def _point_polygon(points: NDArray, verts: NDArray, valid: NDArray) -> NDArray:
+    """``(S, K, M)`` signed distances from points to convex CCW polygons ``(S or 1, M, V, 2)``.
+
+    ``valid (M, V)`` marks real edges (polygons are padded by repeating their first vertex).
+    """
+    v0 = verts[:, None, :, :, :]  # (S, 1, M, V, 2)
+    v1 = np.roll(verts, -1, axis=-2)[:, None]
+    e = v1 - v0
+    p = points[:, :, None, None, :]  # (S, K, 1, 1, 2)
+    w = p - v0
+    elen2 = np.sum(e * e, axis=-1)
+    t = np.clip(np.sum(w * e, axis=-1) / np.maximum(elen2, 1e-300), 0.0, 1.0)
+    foot = w - t[..., None] * e
+    edge_dist = np.sqrt(np.sum(foot * foot, axis=-1))  # (S, K, M, V)
+    edge_dist = np.where(valid, edge_dist, np.inf)
+    # Outward normal of a CCW edge (ex, ey) is (ey, -ex); the plane value is its offset.
+    plane = (w[..., 0] * e[..., 1] - w[..., 1] * e[..., 0]) / np.sqrt(np.maximum(elen2, 1e-300))
+    plane = np.where(valid, plane, -np.inf)
+    depth = np.max(plane, axis=-1)
+    return np.where(depth < 0, depth, np.min(edge_dist, axis=-1))
+
+
+class _Obstacles:
+    """The scene's obstacles as arrays, split into discs and polygons (with original indices)."""
+
+    def __init__(self, scene: Any) -> None:
+        obs = tuple(scene.obstacles)
+        self.m = len(obs)
+        self.disc_idx = np.array(
+            [i for i, o in enumerate(obs) if hasattr(o, "radius") and not hasattr(o, "vertices")],
+            dtype=int,
+        )
+        self.poly_idx = np.array([i for i, o in enumerate(obs) if hasattr(o, "vertices")], int)
+        self.centers = np.array([obs[i].center for i in self.disc_idx], float).reshape(-1, 2)
+        self.radii = np.array([obs[i].radius for i in self.disc_idx], float)
+        self.disc_vel = np.array([obs[i].velocity for i in self.disc_idx], float).reshape(-1, 2)
+        vmax = max((len(obs[i].vertices) for i in self.poly_idx), default=3)
+        self.verts = np.zeros((len(self.poly_idx), vmax, 2))
+        self.valid = np.zeros((len(self.poly_idx), vmax), bool)
+        for j, i in enumerate(self.poly_idx):
+            v = np.asarray(obs[i].vertices, dtype=float)
+            if _shoelace(v) < 0:
+                v = v[::-1]
+            self.verts[j, : len(v)] = v
+            self.verts[j, len(v) :] = v[0]
+            self.valid[j, : len(v)] = True
+        self.poly_vel = np.array([obs[i].velocity for i in self.poly_idx], float).reshape(-1, 2)
+
+    def distances(self, points: NDArray, t: NDArray | None) -> NDArray:
+        """``(S, K, M)`` signed point-obstacle distances (obstacles at ``c + v t``)."""
+        out = np.empty((*points.shape[:2], self.m))
+        if self.disc_idx.size:
+            c = self.centers[None]
+            if t is not None:
+                c = c + t[:, None, None] * self.disc_vel[None]
+            out[..., self.disc_idx] = _point_disc(points, c, self.radii)
+        if self.poly_idx.size:
+            v = self.verts[None]
+            if t is not None:
+                v = v + t[:, None, None, None] * self.poly_vel[None, :, None, :]
+            out[..., self.poly_idx] = _point_polygon(points, v, self.valid)
+        return out
+
+
+def _shoelace(v: NDArray) -> float:
+    return 0.5 * float(np.sum(v[:, 0] * np.roll(v[:, 1], -1) - np.roll(v[:, 0], -1) * v[:, 1]))
+
+
+def _sample_clearances(
+    arm: Any,
+    obstacles: _Obstacles,
+    q: NDArray,
+    t: NDArray | None,
+    point_step: float,
+    stop_at_collision: bool,
+) -> tuple[NDArray, NDArray, NDArray]:
+    """Per-sample ``(clearance (S,), argmin point (S,), argmin obstacle (S,))``.
+
+    With ``stop_at_collision`` the remaining chunks after the first colliding one are left as
+    ``+inf``.
+    """
+    lengths = np.asarray(arm.lengths, dtype=float)
+    link, s = _link_samples(lengths, point_step)
+    n_s = len(q)
+    clear = np.full(n_s, np.inf)
+    arg_p = np.zeros(n_s, int)
+    arg_o = np.zeros(n_s, int)
+    if obstacles.m == 0 or n_s == 0:
+        return clear, arg_p, arg_o
+    per_sample = link.size * obstacles.m * max(obstacles.verts.shape[1], 1) * 4
+    chunk = max(1, _CHUNK_ELEMENTS // per_sample)
+    for lo in range(0, n_s, chunk):
+        hi = min(n_s, lo + chunk)
+        pts = _points(lengths, q[lo:hi], link, s)
+        d = obstacles.distances(pts, None if t is None else t[lo:hi]) - arm.link_radius
+        flat = d.reshape(hi - lo, -1)
+        k = np.argmin(flat, axis=1)
+        clear[lo:hi] = flat[np.arange(hi - lo), k]
+        arg_p[lo:hi], arg_o[lo:hi] = np.divmod(k, obstacles.m)
+        if stop_at_collision and np.any(clear[lo:hi] < 0):
+            break
+    return clear, arg_p, arg_o
+
+
+def first_collision(
+    arm: Any,
+    scene: Any,
+    configs: ArrayLike,
+    times: ArrayLike | None = None,
+    joint_step: float = DEFAULT_JOINT_STEP,
+    point_step: float = DEFAULT_POINT_STEP,
+) -> Collision | None:
+    """The first colliding sample along the densely interpolated path, or ``None``."""
+    obstacles = _Obstacles(scene)
+    q, t, seg, frac = densify(configs, times, joint_step)
+    clear, arg_p, arg_o = _sample_clearances(arm, obstacles, q, t, point_step, True)
+    hits = np.flatnonzero(clear < 0)
+    if hits.size == 0:
+        return None
+    i = int(hits[0])
+    lengths = np.asarray(arm.lengths, dtype=float)
+    link, s = _link_samples(lengths, point_step)
+    point = _points(lengths, q[i : i + 1], link, s)[0, arg_p[i]]
+    return Collision(
+        segment=int(seg[i]),
+        fraction=float(frac[i]),
+        config=q[i].copy(),
+        time=None if t is None else float(t[i]),
+        link=int(link[arg_p[i]]),
+        obstacle=int(arg_o[i]),
+        point=point,
+        distance=float(clear[i]),
+    )
+
+
+def path_collides(
+    arm: Any,
+    scene: Any,
+    configs: ArrayLike,
+    times: ArrayLike | None = None,
+    joint_step: float = DEFAULT_JOINT_STEP,
+    point_step: float = DEFAULT_POINT_STEP,
+) -> bool:
+    """True when some densely sampled arm point along the path is inside an (inflated) obstacle."""
+    return first_collision(arm, scene, configs, times, joint_step, point_step) is not None
+
+
+def clearance_dense(
+    arm: Any,
+    scene: Any,
+    q: ArrayLike,
+    dt: ArrayLike | None = None,
+    point_step: float = DEFAULT_POINT_STEP,
+) -> NDArray:
+    """``(...)`` sampled clearance of each configuration ``q (..., n)`` (no path interpolation).
+
+    ``dt`` (broadcastable to ``q.shape[:-1]``) moves the obstacles to ``c + v dt``; ``+inf`` for
+    an empty scene.
+    """
+    q_arr = np.asarray(q, dtype=float)
+    batch = q_arr.shape[:-1]
+    flat = q_arr.reshape(-1, q_arr.shape[-1])
+    t = None if dt is None else np.broadcast_to(np.asarray(dt, dtype=float), batch).reshape(-1)
+    clear, _, _ = _sample_clearances(arm, _Obstacles(scene), flat, t, point_step, False)
+    return clear.reshape(batch)
+
+
+def min_clearance_dense(
+    arm: Any,
+    scene: Any,
+    configs: ArrayLike,
+    times: ArrayLike | None = None,
+    joint_step: float = DEFAULT_JOINT_STEP,
+    point_step: float = DEFAULT_POINT_STEP,
+) -> float:
+    """Smallest sampled clearance along the densely interpolated path (+inf for an empty scene)."""
+    q, t, _, _ = densify(configs, times, joint_step)
+    clear, _, _ = _sample_clearances(arm, _Obstacles(scene), q, t, point_step, False)
+    return float(np.min(clear))
