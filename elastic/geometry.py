@@ -126,10 +126,10 @@ def segment_polygon(a: NDArray, b: NDArray, vertices: NDArray) -> SegmentDistanc
 
     # Overlap by the separating axis theorem.
     edge_n, edge_len = _unit(-_perp(v1 - v0))  # outward normals for CCW polygons, (..., V, 2)
-    seg_n, _ = _unit(_perp(b - a))
+    seg_n, seg_len = _unit(_perp(b - a))
     axes = np.concatenate(np.broadcast_arrays(edge_n, seg_n[..., None, :]), axis=-2)  # (..., V+1)
     valid = np.concatenate(
-        np.broadcast_arrays(edge_len > 1e-12, np.ones((*seg_n.shape[:-1], 1), bool)), axis=-1
+        np.broadcast_arrays(edge_len > 1e-12, seg_len[..., None] > 1e-12), axis=-1
     )
     proj_poly = np.einsum("...vk,...ak->...av", v0, axes)  # (..., V+1, V)
     pmin, pmax = proj_poly.min(axis=-1), proj_poly.max(axis=-1)
@@ -139,7 +139,9 @@ def segment_polygon(a: NDArray, b: NDArray, vertices: NDArray) -> SegmentDistanc
     push_pos = pmax - smin  # move the segment along +axis by this to separate
     push_neg = smax - pmin  # ... or along -axis by this
     overlap = np.where(valid, np.minimum(push_pos, push_neg), np.inf)
-    inside = np.all(overlap > 0, axis=-1) & (dist < 1e-9)
+    # Overlap on every candidate axis means the shapes intersect, even when no vertex or end
+    # point is near the other shape (a segment crossing the polygon with both ends outside).
+    inside = np.all(overlap > 0, axis=-1)
     if np.any(inside):
         j = np.argmin(overlap, axis=-1)
         depth = np.take_along_axis(overlap, j[..., None], axis=-1)[..., 0]
