@@ -113,28 +113,26 @@ def _points(lengths: NDArray, q: NDArray, link: NDArray, s: NDArray) -> NDArray:
 
 def _point_disc(points: NDArray, centers: NDArray, radii: NDArray) -> NDArray:
     """``(S, K, M)`` signed distances; points ``(S, K, 2)``, centres ``(S or 1, M, 2)``."""
-    diff = points[:, :, None, :] - centers[:, None, :, :]
-    return np.sqrt(np.sum(diff * diff, axis=-1)) - radii
+    dx = points[:, :, None, 0] - centers[:, None, :, 0]
+    dy = points[:, :, None, 1] - centers[:, None, :, 1]
+    return np.sqrt(dx * dx + dy * dy) - radii
 
 
-def _point_polygon(points: NDArray, verts: NDArray, valid: NDArray) -> NDArray:
-    """``(S, K, M)`` signed distances from points to convex CCW polygons ``(S or 1, M, V, 2)``.
+def _point_polygon(p: NDArray, v0: NDArray, edges: tuple[NDArray, ...]) -> NDArray:
+    """``(C,)`` signed distances from points ``p (C, 2)`` to convex CCW polygons.
 
-    ``valid (M, V)`` marks real edges (polygons are padded by repeating their first vertex).
+    ``v0 (C, V, 2)`` are the vertices; ``edges = (ex, ey, nx, ny, inv_len2, valid)``, each
+    ``(C, V)``, the edge vectors ``v_{e+1} - v_e``, their outward unit normals, ``1 / |e|^2`` and
+    the mask of real edges (polygons are padded by repeating their first vertex). Inside (every
+    half-plane value negative) the distance is ``max_e n_e . (p - v_e)``, minus the distance to
+    the nearest edge line; outside it is the distance to the nearest edge segment.
     """
-    v0 = verts[:, None, :, :, :]  # (S, 1, M, V, 2)
-    v1 = np.roll(verts, -1, axis=-2)[:, None]
-    e = v1 - v0
-    p = points[:, :, None, None, :]  # (S, K, 1, 1, 2)
-    w = p - v0
-    elen2 = np.sum(e * e, axis=-1)
-    t = np.clip(np.sum(w * e, axis=-1) / np.maximum(elen2, 1e-300), 0.0, 1.0)
-    foot = w - t[..., None] * e
-    edge_dist = np.sqrt(np.sum(foot * foot, axis=-1))  # (S, K, M, V)
-    edge_dist = np.where(valid, edge_dist, np.inf)
-    # Outward normal of a CCW edge (ex, ey) is (ey, -ex); the plane value is its offset.
-    plane = (w[..., 0] * e[..., 1] - w[..., 1] * e[..., 0]) / np.sqrt(np.maximum(elen2, 1e-300))
-    plane = np.where(valid, plane, -np.inf)
+    ex, ey, nx, ny, inv_len2, valid = edges
+    wx, wy = p[:, 0, None] - v0[..., 0], p[:, 1, None] - v0[..., 1]  # (C, V)
+    t = np.clip((wx * ex + wy * ey) * inv_len2, 0.0, 1.0)
+    fx, fy = wx - t * ex, wy - t * ey
+    edge_dist = np.where(valid, np.sqrt(fx * fx + fy * fy), np.inf)
+    plane = np.where(valid, wx * nx + wy * ny, -np.inf)
     depth = np.max(plane, axis=-1)
     return np.where(depth < 0, depth, np.min(edge_dist, axis=-1))
 
@@ -164,9 +162,18 @@ class _Obstacles:
             self.verts[j, len(v) :] = v[0]
             self.valid[j, : len(v)] = True
         self.poly_vel = np.array([obs[i].velocity for i in self.poly_idx], float).reshape(-1, 2)
+        ex = np.roll(self.verts[..., 0], -1, axis=-1) - self.verts[..., 0]
+        ey = np.roll(self.verts[..., 1], -1, axis=-1) - self.verts[..., 1]
+        elen = np.maximum(np.hypot(ex, ey), 1e-150)
+        # Outward unit normal of a CCW edge (ex, ey) is (ey, -ex) / |e|.
+        self.edges = (ex, ey, ey / elen, -ex / elen, 1.0 / elen**2, self.valid)
 
-    def distances(self, points: NDArray, t: NDArray | None) -> NDArray:
-        """``(S, K, M)`` signed point-obstacle distances (obstacles at ``c + v t``)."""
+    def distances(self, points: NDArray, t: NDArray | None, below: float | None = None) -> NDArray:
+        """``(S, K, M)`` signed point-obstacle distances (obstacles at ``c + v t``).
+
+        Polygon distances are exact wherever they can attain the minimum over the K points, or,
+        with ``below``, wherever they can be less than ``below``; elsewhere they are ``+inf``.
+        """
         out = np.empty((*points.shape[:2], self.m))
         if self.disc_idx.size:
             c = self.centers[None]
@@ -177,7 +184,30 @@ class _Obstacles:
             v = self.verts[None]
             if t is not None:
                 v = v + t[:, None, None, None] * self.poly_vel[None, :, None, :]
-            out[..., self.poly_idx] = _point_polygon(points, v, self.valid)
+            out[..., self.poly_idx] = self._polygon_min_candidates(points, v, below)
+        return out
+
+    def _polygon_min_candidates(
+        self, points: NDArray, verts: NDArray, below: float | None
+    ) -> NDArray:
+        """``(S, K, Mp)`` point-polygon distances, exact wherever they can be the minimum over K.
+
+        With ``c`` a vertex mean (inside the polygon) and ``R`` the largest vertex distance from
+        it, ``|p - c| - R <= d(p) <= |p - c|``; points whose lower bound exceeds the smallest upper
+        bound over K cannot attain the minimum and are left as ``+inf``.
+        """
+        c = np.sum(verts * self.valid[..., None], axis=-2) / self.valid.sum(axis=-1)[:, None]
+        rad = np.max(np.linalg.norm(verts - c[..., None, :], axis=-1) * self.valid, axis=-1)
+        dx = points[:, :, None, 0] - c[:, None, :, 0]
+        dy = points[:, :, None, 1] - c[:, None, :, 1]
+        dc = np.sqrt(dx * dx + dy * dy)  # (S, K, Mp)
+        bound = np.min(dc, axis=1, keepdims=True) if below is None else below
+        cand = dc - rad[..., None, :] <= bound
+        out = np.full(dc.shape, np.inf)
+        si, ki, mi = np.nonzero(cand)
+        v = np.broadcast_to(verts, (points.shape[0], *verts.shape[1:]))[si, mi]  # (C, V, 2)
+        edges = tuple(x[mi] for x in self.edges)
+        out[si, ki, mi] = _point_polygon(points[si, ki], v, edges)
         return out
 
 
@@ -195,8 +225,8 @@ def _sample_clearances(
 ) -> tuple[NDArray, NDArray, NDArray]:
     """Per-sample ``(clearance (S,), argmin point (S,), argmin obstacle (S,))``.
 
-    With ``stop_at_collision`` the remaining chunks after the first colliding one are left as
-    ``+inf``.
+    With ``stop_at_collision`` only collisions are looked for: non-negative clearances may be
+    reported as ``+inf``, and the chunks after the first colliding one are skipped.
     """
     lengths = np.asarray(arm.lengths, dtype=float)
     link, s = _link_samples(lengths, point_step)
@@ -211,7 +241,8 @@ def _sample_clearances(
     for lo in range(0, n_s, chunk):
         hi = min(n_s, lo + chunk)
         pts = _points(lengths, q[lo:hi], link, s)
-        d = obstacles.distances(pts, None if t is None else t[lo:hi]) - arm.link_radius
+        below = arm.link_radius if stop_at_collision else None
+        d = obstacles.distances(pts, None if t is None else t[lo:hi], below) - arm.link_radius
         flat = d.reshape(hi - lo, -1)
         k = np.argmin(flat, axis=1)
         clear[lo:hi] = flat[np.arange(hi - lo), k]
