@@ -1,0 +1,253 @@
+"""A baseline planner: OMPL's sampling-based planners (RRT-Connect by default) on the arm's C-space.
+
+The configuration space of an n-joint revolute arm is the torus (S^1)^n, modelled in OMPL as a
+``CompoundStateSpace`` of n ``SO2StateSpace`` with unit weights. A state is valid when the arm's
+signed clearance (``Scene.clearance``) is positive. Motions are checked by OMPL's discrete motion
+validator every ``resolution`` rad in each joint (``motion_check="discrete"``, OMPL's standard
+set-up with a Python validity callback), or by one batched ``certify_path`` call per motion
+(``motion_check="certified"``: the bubble bound ``sum_k R_k |dq_k| < rho_a + rho_b`` of
+``elastic.certify``, so every accepted motion is collision-free between its samples too).
+
+OMPL's solution path (SO2 angles in [-pi, pi), interpolated along the shorter arc) is unwrapped so
+consecutive rows differ by the actual joint motion, resampled to the resolution and certified with
+:func:`elastic.certify.certify_path`; a path that fails is a :class:`PlanningError`.
+
+OMPL (``pip install .[bench]``) is imported lazily, when a planner is constructed.
+"""
+
+from __future__ import annotations
+
+import math
+from types import ModuleType
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from elastic._validate import as_config, positive
+from elastic.arm import PlanarArm
+from elastic.certify import certify_path
+from elastic.errors import (
+    ElasticError,
+    InCollisionError,
+    InputError,
+    PlanningError,
+    UnknownOptionError,
+)
+from elastic.scene import Scene
+from elastic.trajectory import Trajectory
+
+PLANNERS: tuple[str, ...] = ("RRTConnect", "RRT", "RRTstar", "PRM")
+"""OMPL geometric planners this adapter can build (each needs only the space information)."""
+
+MOTION_CHECKS: tuple[str, ...] = ("discrete", "certified")
+"""How motions are validated: OMPL's discrete validator, or one batched certificate per motion."""
+
+_TWO_PI = 2.0 * math.pi
+
+
+class OmplUnavailableError(ElasticError, ImportError):
+    """The optional dependency ``ompl`` is not installed (``pip install .[bench]``)."""
+
+
+def import_ompl() -> tuple[ModuleType, ModuleType, ModuleType]:
+    """``(ompl.base, ompl.geometric, ompl.util)`` with OMPL's console output silenced.
+
+    Raises:
+        OmplUnavailableError: ompl is not importable.
+    """
+    try:
+        from ompl import base as ob
+        from ompl import geometric as og
+        from ompl import util as ou
+    except ImportError as exc:
+        raise OmplUnavailableError(
+            "the OMPL baseline needs the optional 'ompl' package: pip install .[bench]"
+        ) from exc
+    ou.setLogLevel(ou.LogLevel.LOG_NONE)
+    ou.noOutputHandler()
+    return ob, og, ou
+
+
+def ompl_version() -> str | None:
+    """The installed ompl distribution's version, or ``None`` when it is missing."""
+    from importlib import metadata
+
+    try:
+        return metadata.version("ompl")
+    except metadata.PackageNotFoundError:
+        return None
+
+
+def wrap_angle(x: ArrayLike) -> NDArray:
+    """Angles mapped to [-pi, pi) (rad), OMPL's SO2 range."""
+    return (np.asarray(x, dtype=float) + math.pi) % _TWO_PI - math.pi
+
+
+def unwrap_so2_path(start: NDArray, waypoints: NDArray) -> NDArray:
+    """Unwrapped ``(K, n)`` rows following OMPL's SO2 interpolation from ``start``.
+
+    ``waypoints (K, n)`` are SO2 angles in [-pi, pi]; OMPL moves between consecutive ones along the
+    shorter arc (the direct one when the gap is exactly pi), so each step is the wrapped difference
+    ``d - 2 pi sign(d)`` when ``|d| > pi``. Row 0 is ``start`` itself (any real angles).
+    """
+    d = np.diff(waypoints, axis=0)
+    d = np.where(np.abs(d) > math.pi, d - np.sign(d) * _TWO_PI, d)
+    return np.vstack((start, start + np.cumsum(d, axis=0)))
+
+
+class OmplPlanner:
+    """OMPL planning on the arm's joint torus, with the framework's planner contract.
+
+    Args:
+        arm: the robot.
+        resolution_deg: largest joint change between rows of the result (deg, (0, 180]); also
+            the spacing of OMPL's discrete motion checks in every joint.
+        planner: one of :data:`PLANNERS`.
+        time_limit: OMPL's solve budget (s, > 0).
+        simplify: run OMPL's path simplifier (shortcutting, smoothing) on the solution.
+        seed: integer >= 0 for deterministic sampling (OMPL's global seed is set to ``seed + 1``
+            before each plan, since OMPL rejects 0); ``None`` leaves OMPL's random seed.
+        motion_check: one of :data:`MOTION_CHECKS`.
+
+    Raises:
+        OmplUnavailableError: ompl is not installed.
+        InputError, UnknownOptionError: bad arguments.
+    """
+
+    def __init__(
+        self,
+        arm: PlanarArm,
+        resolution_deg: float = 1.0,
+        planner: str = "RRTConnect",
+        time_limit: float = 1.0,
+        simplify: bool = True,
+        seed: int | None = None,
+        motion_check: str = "discrete",
+    ) -> None:
+        if not isinstance(arm, PlanarArm):
+            raise InputError(f"arm must be a PlanarArm, got {type(arm).__name__}")
+        res = positive(resolution_deg, "resolution_deg")
+        if res > 180.0:
+            raise InputError(f"resolution_deg must be in (0, 180], got {resolution_deg!r}")
+        if planner not in PLANNERS:
+            raise UnknownOptionError("planner", planner, PLANNERS)
+        if motion_check not in MOTION_CHECKS:
+            raise UnknownOptionError("motion_check", motion_check, MOTION_CHECKS)
+        if seed is not None and (
+            isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0
+        ):
+            raise InputError(f"seed must be an integer >= 0 or None, got {seed!r}")
+        self._ob, self._og, self._ou = import_ompl()
+        self.arm = arm
+        self.resolution_deg = res
+        self.resolution = math.radians(res)
+        self.planner = planner
+        self.time_limit = positive(time_limit, "time_limit")
+        self.simplify = bool(simplify)
+        self.seed = None if seed is None else int(seed)
+        self.motion_check = motion_check
+
+    def __repr__(self) -> str:
+        return (
+            f"OmplPlanner(resolution_deg={self.resolution_deg}, planner={self.planner!r}, "
+            f"time_limit={self.time_limit}, simplify={self.simplify}, seed={self.seed}, "
+            f"motion_check={self.motion_check!r})"
+        )
+
+    def plan(self, start: ArrayLike, goal: ArrayLike, scene: Scene) -> Trajectory:
+        """A certified collision-free trajectory from ``start`` to ``goal`` (rad, ``(n,)`` each).
+
+        Set-up, solve and simplification all happen here, so timing this call times all three.
+
+        Returns:
+            Untimed :class:`Trajectory`: row 0 is ``start``, the last row equals ``goal`` modulo
+            2 pi, no joint moves more than ``resolution`` between rows.
+
+        Raises:
+            InCollisionError: start or goal is in collision.
+            PlanningError: no exact solution within ``time_limit``, or the path failed to certify.
+        """
+        n = self.arm.n
+        q0 = as_config(start, n, "start")
+        q1 = as_config(goal, n, "goal")
+        if not isinstance(scene, Scene):
+            raise InputError(f"scene must be a Scene, got {type(scene).__name__}")
+        rho = scene.clearance(self.arm, np.vstack((q0, q1)))
+        for name, q, r in (("start", q0, rho[0]), ("goal", q1, rho[1])):
+            if r <= 0:
+                raise InCollisionError(f"{name} {q.tolist()} is in collision (clearance {r:.4g})")
+
+        waypoints = self._solve(q0, q1, scene)
+        rows = unwrap_so2_path(q0, waypoints)
+        rows[-1] = q1 + _TWO_PI * np.round((rows[-1] - q1) / _TWO_PI)
+        path = Trajectory(rows).resample(self.resolution)
+        cert = certify_path(self.arm, scene, path.configs)
+        if not cert.ok:
+            raise PlanningError(
+                f"OMPL {self.planner} path is not collision-free between its checked states "
+                f"(segment {cert.bad_segment}, min clearance {cert.min_clearance:.3g}); try a "
+                f"finer resolution_deg or motion_check='certified'"
+            )
+        return path
+
+    def _solve(self, q0: NDArray, q1: NDArray, scene: Scene) -> NDArray:
+        """OMPL's solution as ``(K, n)`` SO2 angles, start and goal included."""
+        ob, og, ou = self._ob, self._og, self._ou
+        arm, n = self.arm, self.arm.n
+        if self.seed is not None:
+            ou.RNG.setSeed(self.seed + 1)
+        space = ob.CompoundStateSpace()
+        for _ in range(n):
+            space.addSubspace(ob.SO2StateSpace(), 1.0)
+        setup = og.SimpleSetup(space)
+
+        def angles(state: Any) -> NDArray:
+            return np.array([state[i].value for i in range(n)])
+
+        def is_valid(state: Any) -> bool:
+            return bool(scene.clearance(arm, angles(state)) > 0.0)
+
+        setup.setStateValidityChecker(is_valid)
+        si = setup.getSpaceInformation()
+        # Each SO2 component's longest valid segment is fraction * pi (its maximum extent), so
+        # this fraction makes OMPL check every `resolution` rad in every joint.
+        si.setStateValidityCheckingResolution(min(1.0, self.resolution / math.pi))
+        if self.motion_check == "certified":
+            validator = _certified_validator(ob, si, arm, scene, angles)
+            si.setMotionValidator(validator)
+        states = []
+        for q in (q0, q1):
+            s = space.allocState()
+            for i, v in enumerate(wrap_angle(q)):
+                s[i].value = float(v)
+            states.append(s)
+        setup.setStartAndGoalStates(states[0], states[1])
+        setup.setPlanner(getattr(og, self.planner)(si))
+        status = setup.solve(self.time_limit)
+        if not (status and setup.haveExactSolutionPath()):
+            raise PlanningError(
+                f"OMPL {self.planner} found no exact solution within {self.time_limit} s "
+                f"(status: {status})"
+            )
+        if self.simplify:
+            setup.simplifySolution()
+        path = setup.getSolutionPath()
+        return np.array([angles(path.getState(k)) for k in range(path.getStateCount())])
+
+
+def _certified_validator(ob: ModuleType, si: Any, arm: PlanarArm, scene: Scene, angles: Any) -> Any:
+    """An OMPL ``MotionValidator`` certifying each motion with one batched ``certify_path`` call."""
+
+    class CertifiedMotionValidator(ob.MotionValidator):  # type: ignore[misc, name-defined]
+        def checkMotion(self, s1: Any, s2: Any, *last_valid: Any) -> bool:
+            if last_valid:
+                # The (s1, s2, lastValid) form is not used by RRT-Connect or the simplifier;
+                # refusing the motion is the conservative answer.
+                return False
+            a = angles(s1)
+            b = unwrap_so2_path(a, np.vstack((a, angles(s2))))[1]
+            return bool(certify_path(arm, scene, np.vstack((a, b))).ok)
+
+    validator = CertifiedMotionValidator(si)
+    return validator

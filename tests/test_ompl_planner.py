@@ -1,0 +1,112 @@
+"""Tests of elastic.ompl_planner: the planner contract, checked against the dense oracle."""
+
+from __future__ import annotations
+
+import math
+import sys
+
+import numpy as np
+import pytest
+
+pytest.importorskip("ompl")
+
+from elastic.arm import PlanarArm
+from elastic.certify import certify_path
+from elastic.errors import InCollisionError, InputError, PlanningError, UnknownOptionError
+from elastic.ompl_planner import (
+    OmplPlanner,
+    OmplUnavailableError,
+    unwrap_so2_path,
+    wrap_angle,
+)
+from elastic.scene import Circle, Scene
+from tests.oracle import path_collides
+
+ARM = PlanarArm((10.0, 7.0))
+PARK = np.array([math.pi / 2, math.pi / 4])
+GOAL = np.array([3 * math.pi / 4, math.pi / 2])
+# Blocks the straight joint-space path from PARK to GOAL (its midpoint's links pass near here).
+BLOCKING = Scene([Circle((-9.0, 9.5), 1.0), Circle((-13.0, 13.0), 1.0)])
+
+
+def _check_contract(traj, start, goal, scene, res_deg):
+    q = traj.configs
+    np.testing.assert_allclose(q[0], start, atol=1e-12)
+    turns = (q[-1] - goal) / (2 * math.pi)
+    np.testing.assert_allclose(turns, np.round(turns), atol=1e-9)
+    assert np.max(np.abs(np.diff(q, axis=0))) <= math.radians(res_deg) * (1 + 1e-9)
+    assert certify_path(ARM, scene, q).ok
+    assert not path_collides(ARM, scene, q)
+
+
+@pytest.mark.parametrize("motion_check", ["discrete", "certified"])
+def test_plan_satisfies_contract_around_obstacles(motion_check):
+    # The straight path collides, so the planner must really go around.
+    straight = np.linspace(PARK, GOAL, 200)
+    assert path_collides(ARM, BLOCKING, straight)
+    planner = OmplPlanner(ARM, 2.0, time_limit=2.0, seed=7, motion_check=motion_check)
+    traj = planner.plan(PARK, GOAL, BLOCKING)
+    _check_contract(traj, PARK, GOAL, BLOCKING, 2.0)
+
+
+def test_unwrapped_start_and_goal_kept_as_given():
+    start = PARK + np.array([2 * math.pi, -4 * math.pi])
+    goal = GOAL + np.array([-2 * math.pi, 0.0])
+    traj = OmplPlanner(ARM, 5.0, seed=1).plan(start, goal, Scene([Circle((-13.0, 13.0), 1.0)]))
+    _check_contract(traj, start, goal, Scene([Circle((-13.0, 13.0), 1.0)]), 5.0)
+
+
+def test_seed_makes_plans_deterministic():
+    a = OmplPlanner(ARM, 5.0, seed=3).plan(PARK, GOAL, BLOCKING)
+    b = OmplPlanner(ARM, 5.0, seed=3).plan(PARK, GOAL, BLOCKING)
+    np.testing.assert_array_equal(a.configs, b.configs)
+
+
+def test_enclosed_goal_raises_planning_error():
+    # Discs flanking both links of the straight-out arm (q = 0) confine it to a small free cell:
+    # rotating joint 1 hits the discs at (8, +-1), rotating joint 2 those at (14, +-1).
+    cage = Scene([Circle((x, y), 0.5) for x in (8.0, 14.0) for y in (-1.0, 1.0)])
+    goal = np.zeros(2)
+    assert cage.clearance(ARM, goal) > 0 and cage.clearance(ARM, PARK) > 0
+    for dq in ([0.1, 0.0], [-0.1, 0.0], [0.0, 0.3], [0.0, -0.3], [0.1, -0.1], [-0.1, 0.1]):
+        assert path_collides(ARM, cage, np.array([goal, goal + np.array(dq)]))
+    planner = OmplPlanner(ARM, 5.0, time_limit=0.1, seed=2)
+    with pytest.raises(PlanningError, match="no exact solution"):
+        planner.plan(PARK, goal, cage)
+
+
+def test_start_in_collision_raises():
+    scene = Scene([Circle((0.0, 5.0), 1.0)])
+    with pytest.raises(InCollisionError):
+        OmplPlanner(ARM, 5.0).plan(PARK, GOAL, scene)
+
+
+def test_bad_arguments_raise_typed_errors():
+    with pytest.raises(UnknownOptionError, match="RRTConnect"):
+        OmplPlanner(ARM, planner="Nope")
+    with pytest.raises(UnknownOptionError, match="certified"):
+        OmplPlanner(ARM, motion_check="exact")
+    for kwargs in ({"resolution_deg": 0.0}, {"resolution_deg": 200.0}, {"time_limit": -1.0}):
+        with pytest.raises(InputError):
+            OmplPlanner(ARM, **kwargs)
+    with pytest.raises(InputError, match="seed"):
+        OmplPlanner(ARM, seed=-1)
+    with pytest.raises(InputError, match="shape"):
+        OmplPlanner(ARM).plan([0.0], GOAL, Scene())
+
+
+def test_missing_ompl_raises_import_error_naming_the_extra(monkeypatch):
+    for name in ("ompl", "ompl.base", "ompl.geometric", "ompl.util"):
+        monkeypatch.setitem(sys.modules, name, None)
+    with pytest.raises(ImportError, match=r"pip install \.\[bench\]") as info:
+        OmplPlanner(ARM)
+    assert isinstance(info.value, OmplUnavailableError)
+
+
+def test_unwrap_follows_the_shorter_arc():
+    rng = np.random.default_rng(0)
+    true = np.cumsum(rng.uniform(-3.0, 3.0, size=(50, 3)), axis=0)  # steps below pi
+    rows = unwrap_so2_path(true[0], wrap_angle(true))
+    np.testing.assert_allclose(rows, true, atol=1e-9)
+    w = wrap_angle(true)
+    assert np.all(w >= -math.pi) and np.all(w < math.pi)
