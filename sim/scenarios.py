@@ -1,0 +1,166 @@
+"""Seeded initial obstacle layouts for the pymunk world, one generator per obstacle mode.
+
+A layout is a list of :class:`ObstacleSpec` (plain numpy: centre, velocity, shape); the world turns
+it into pymunk bodies. Placement is rejection sampling with a seeded ``numpy.random.Generator``:
+every obstacle's bounding disc is inside the box, clear of the other obstacles, of the pedestal and
+of the arm at its start configuration by at least ``gap``, so the same seed gives the same layout.
+
+Modes:
+    - ``"static"``: obstacles placed at rest.
+    - ``"moving"``: every obstacle moves at ``speed`` in a random direction (bouncing in the world).
+    - ``"crossing"``: each obstacle is aimed at a point swept by the arm along the straight joint
+      path ``q0 -> goal`` and reaches it after 1-3 s, so it crosses the arm's nominal path.
+    - ``"mixed"``: the first ``n // 2`` obstacles static, the rest moving.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from elastic.arm import PlanarArm
+from elastic.errors import InputError, UnknownOptionError
+from elastic.geometry import point_segment
+
+MODES: tuple[str, ...] = ("static", "moving", "crossing", "mixed")
+
+# The paper's start and goal configurations (mirrors bezier.paper.PARK / GOAL).
+PARK: tuple[float, float] = (np.pi / 2, np.pi / 4)
+GOAL: tuple[float, float] = (3 * np.pi / 4, np.pi / 2)
+
+CROSSING_TIME: tuple[float, float] = (1.0, 3.0)  # s until a crossing obstacle reaches the path
+MAX_TRIES = 2000  # rejection-sampling attempts per obstacle
+
+
+@dataclass(frozen=True, eq=False)
+class ObstacleSpec:
+    """One obstacle's initial state.
+
+    Attributes:
+        center: ``(2,)`` position of the body (the disc centre or the polygon's circumcentre).
+        velocity: ``(2,)`` initial velocity (length units / s); its norm is the obstacle's speed.
+        radius: bounding radius about ``center`` (the disc radius for a circle).
+        local_vertices: ``(V, 2)`` CCW polygon vertices relative to ``center``; ``None`` for a
+            circle.
+    """
+
+    center: NDArray
+    velocity: NDArray
+    radius: float
+    local_vertices: NDArray | None = None
+
+    @property
+    def is_circle(self) -> bool:
+        """True for a disc, False for a convex polygon."""
+        return self.local_vertices is None
+
+
+def random_polygon(rng: np.random.Generator, radius: float) -> NDArray:
+    """A random convex polygon ``(V, 2)`` (3-6 vertices, CCW) inscribed in a circle of ``radius``.
+
+    Vertices lie on the circle at angles ``2 pi j / V`` jittered by at most 30 % of ``pi / V``, so
+    consecutive gaps stay below pi: the polygon is strictly convex and contains its circumcentre.
+    """
+    v = int(rng.integers(3, 7))
+    jitter = rng.uniform(-0.3, 0.3, v) * np.pi / v
+    ang = rng.uniform(0, 2 * np.pi) + 2 * np.pi * np.arange(v) / v + jitter
+    return radius * np.stack((np.cos(ang), np.sin(ang)), axis=-1)
+
+
+def _arm_distance(arm: PlanarArm, q: NDArray, c: NDArray) -> float:
+    """Distance from point ``c`` to the arm's link capsules at ``q``."""
+    a, b = arm.segments(q)
+    return float(point_segment(c, a, b)[0].min()) - arm.link_radius
+
+
+def generate(
+    arm: PlanarArm,
+    mode: str,
+    n_obstacles: int,
+    speed: float,
+    rng: np.random.Generator,
+    *,
+    box_half: float,
+    pedestal_radius: float,
+    polygon_fraction: float,
+    q0: ArrayLike = PARK,
+    goal: ArrayLike = GOAL,
+    radius_range: Sequence[float] = (0.6, 1.6),
+    gap: float = 1.0,
+) -> list[ObstacleSpec]:
+    """Place ``n_obstacles`` obstacles for ``mode`` (see the module docstring).
+
+    Args:
+        arm: the arm (its configuration ``q0`` must stay clear of every obstacle by ``gap``).
+        mode: one of :data:`MODES`.
+        n_obstacles: how many obstacles (>= 0).
+        speed: obstacle speed (length units / s) for the moving kinds; must be > 0 for
+            ``"crossing"``.
+        rng: the seeded generator (consumed in a fixed order: same seed, same layout).
+        box_half: the box is ``[-box_half, box_half]^2``.
+        pedestal_radius: radius of the static disc around the base.
+        polygon_fraction: probability that an obstacle is a convex polygon rather than a disc.
+        q0: the arm's start configuration; ``goal``: the end of the crossing path.
+        radius_range: (min, max) bounding radius of an obstacle.
+        gap: minimum free distance between obstacles, pedestal, walls and the arm at ``q0``.
+
+    Raises:
+        UnknownOptionError: unknown ``mode``.
+        InputError: ``"crossing"`` with zero speed, or no valid placement after
+            :data:`MAX_TRIES` attempts (too many or too large obstacles for the box).
+    """
+    if mode not in MODES:
+        raise UnknownOptionError("obstacle mode", mode, MODES)
+    if mode == "crossing" and speed <= 0:
+        raise InputError(f"mode 'crossing' needs speed > 0, got {speed}")
+    q0_arr = np.asarray(q0, dtype=float)
+    goal_arr = np.asarray(goal, dtype=float)
+    r_lo, r_hi = float(radius_range[0]), float(radius_range[1])
+    specs: list[ObstacleSpec] = []
+    for i in range(n_obstacles):
+        if mode == "mixed":
+            kind = "static" if i < n_obstacles // 2 else "moving"
+        else:
+            kind = mode
+        for _ in range(MAX_TRIES):
+            radius = float(rng.uniform(r_lo, r_hi))
+            verts = random_polygon(rng, radius) if rng.random() < polygon_fraction else None
+            if kind == "crossing":
+                s, u = rng.random(2)
+                q = q0_arr + s * (goal_arr - q0_arr)
+                joints = arm.fk(q)
+                link = min(int(u * arm.n), arm.n - 1)
+                frac = u * arm.n - link
+                target = joints[link] + frac * (joints[link + 1] - joints[link])
+                ang = rng.uniform(0, 2 * np.pi)
+                direction = np.array([np.cos(ang), np.sin(ang)])
+                travel = speed * rng.uniform(*CROSSING_TIME)
+                center = target - travel * direction
+                velocity = speed * direction
+                # The straight run to the target must not be deflected by the pedestal.
+                if float(point_segment(np.zeros(2), center, target)[0]) < pedestal_radius + radius:
+                    continue
+            else:
+                center = rng.uniform(-box_half + radius + gap, box_half - radius - gap, 2)
+                ang = rng.uniform(0, 2 * np.pi)
+                v = speed if kind == "moving" else 0.0
+                velocity = v * np.array([np.cos(ang), np.sin(ang)])
+            if np.any(np.abs(center) > box_half - radius - gap):
+                continue
+            if np.linalg.norm(center) < pedestal_radius + radius + gap:
+                continue
+            if _arm_distance(arm, q0_arr, center) < radius + gap:
+                continue
+            if any(np.linalg.norm(center - o.center) < radius + o.radius + gap for o in specs):
+                continue
+            specs.append(ObstacleSpec(center, velocity, radius, verts))
+            break
+        else:
+            raise InputError(
+                f"could not place obstacle {i} of {n_obstacles} (mode {mode!r}) after "
+                f"{MAX_TRIES} tries: use fewer or smaller obstacles or a larger box"
+            )
+    return specs
