@@ -239,7 +239,7 @@ class OmplPlanner:
 def _certified_validator(ob: ModuleType, si: Any, arm: PlanarArm, scene: Scene, angles: Any) -> Any:
     """An OMPL ``MotionValidator`` certifying each motion with one batched ``certify_path`` call."""
 
-    class CertifiedMotionValidator(ob.MotionValidator):  # type: ignore[misc, name-defined]
+    class CertifiedMotionValidator(ob.MotionValidator):  # type: ignore[name-defined]
         def checkMotion(self, s1: Any, s2: Any, *last_valid: Any) -> bool:
             if last_valid:
                 # The (s1, s2, lastValid) form is not used by RRT-Connect or the simplifier;
