@@ -1,0 +1,426 @@
+"""The global configuration-space planner of a planar arm: the C-space grid and straight lines.
+
+The configuration space of a 2-link arm is the torus [0, 2 pi)^2. :func:`cspace_grid` samples it at
+``N = round(360 / resolution_deg)`` points per joint, exploiting its structure: link 1's collision
+depends on q1 only, link 2's on the elbow ``e(q1)`` and its absolute angle ``theta = q1 + q2``. For
+a disc ``(c, R)`` (``R`` = obstacle radius + link radius + margin) and a segment of length ``l``
+from ``e`` with direction ``theta``, the ray's first contact with the disc is at distance
+``d cos phi - sqrt(R^2 - d^2 sin^2 phi)`` (``d = |c - e|``, ``phi`` the angle from the direction of
+``c - e``), increasing in ``|phi|``, so the directions that hit form one interval
+``|phi| <= phi_max``:
+
+    d <= R: every direction;   d - R > l: none;
+    sqrt(d^2 - R^2) <= l: phi_max = asin(R / d)      (the tangent is reached);
+    otherwise: phi_max = acos((d^2 + l^2 - R^2) / (2 d l))   (the tip is on the circle).
+
+These intervals are rasterised into the grid with a cumulative sum. Polygons use the vectorised
+``segment_polygon`` over the grid. The planner (:class:`GlobalPlanner`) offers the paper's
+simplistic straight-line planner (Fixter's "four ways around the torus", checked directly or
+against the grid as the paper did) and a grid search complete at the resolution
+(:mod:`elastic.grid_search`).
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from elastic._validate import as_config, as_float_array, positive
+from elastic.arm import ELBOWS, PlanarArm
+from elastic.certify import certify_path
+from elastic.errors import InCollisionError, InputError, PlanningError, UnknownOptionError
+from elastic.geometry import segment_polygon
+from elastic.grid_search import grid_search, shortcut
+from elastic.scene import Circle, Polygon, Scene
+from elastic.trajectory import Trajectory
+
+METHODS: tuple[str, ...] = ("auto", "straight", "paper", "grid")
+TWO_PI = 2.0 * np.pi
+MAX_CELLS_PER_JOINT = 3600  # 0.1 degree; finer grids would need gigabytes
+_POLY_CHUNK = 400_000  # segment-polygon pairs per vectorised batch
+
+
+class CSpace(NamedTuple):
+    """A sampled configuration space of a 2-link arm over the torus ``[0, 2 pi)^2``.
+
+    Attributes:
+        occupied: ``(N, N)`` bool; ``occupied[i, k]`` is True when the configuration at the grid
+            point ``(angles[i], angles[k])`` collides (clearance <= margin); a cell is labelled by
+            its grid point only, not by the region around it.
+        angles: ``(N,)`` grid angles ``i * step`` (rad), the same for both joints.
+        step: grid spacing ``2 pi / N`` (rad).
+        clearance: ``(N, N)`` signed clearance (length units, margin not subtracted) at the grid
+            points, or ``None`` when not requested.
+    """
+
+    occupied: NDArray
+    angles: NDArray
+    step: float
+    clearance: NDArray | None
+
+
+def wrap(angle: ArrayLike) -> NDArray:
+    """Angles mapped to ``[-pi, pi)``."""
+    return np.mod(np.asarray(angle, dtype=float) + np.pi, TWO_PI) - np.pi
+
+
+def _check_resolution(resolution_deg: float) -> float:
+    res = positive(resolution_deg, "resolution_deg")
+    if res > 90.0:
+        raise InputError(f"resolution_deg must be in (0, 90] degrees, got {resolution_deg!r}")
+    return res
+
+
+def grid_size(resolution_deg: float) -> int:
+    """Cells per joint, ``N = round(360 / resolution_deg)`` (>= 4 for resolutions in (0, 90])."""
+    return round(360.0 / _check_resolution(resolution_deg))
+
+
+def _split_scene(scene: Scene) -> tuple[NDArray, NDArray, NDArray]:
+    """``(centres (Mc, 2), radii (Mc,), polygon vertices (Mp, V, 2))``, polygons padded."""
+    circles = [o for o in scene.obstacles if isinstance(o, Circle)]
+    polys = [o.vertices for o in scene.obstacles if isinstance(o, Polygon)]
+    centers = np.array([c.center for c in circles], dtype=float).reshape(-1, 2)
+    radii = np.array([c.radius for c in circles], dtype=float)
+    vmax = max((len(v) for v in polys), default=3)
+    verts = np.zeros((len(polys), vmax, 2))
+    for j, v in enumerate(polys):
+        verts[j, : len(v)] = v
+        verts[j, len(v) :] = v[0]  # zero-length edges are ignored by segment_polygon
+    return centers, radii, verts
+
+
+def hit_intervals(
+    start: NDArray, centers: NDArray, radii: NDArray, length: float
+) -> tuple[NDArray, NDArray]:
+    """Directions in which a segment of ``length`` from ``start`` touches each disc (closed form).
+
+    Args:
+        start: ``(..., 2)`` segment origins; centers ``(M, 2)``; radii ``(M,)`` (inflated).
+
+    Returns:
+        ``(alpha, half)`` each ``(..., M)``: the segment at absolute angle ``theta`` touches disc j
+        iff ``|wrap(theta - alpha)| <= half``; ``half < 0`` means never, ``half > pi`` always.
+    """
+    v = centers - start[..., None, :]
+    d2 = np.sum(v * v, axis=-1)
+    d = np.sqrt(d2)
+    alpha = np.arctan2(v[..., 1], v[..., 0])
+    r = radii
+    with np.errstate(divide="ignore", invalid="ignore"):
+        half_tangent = np.arcsin(np.clip(r / d, -1.0, 1.0))
+        cos_tip = (d2 + length * length - r * r) / (2.0 * d * length)
+        half_tip = np.arccos(np.clip(cos_tip, -1.0, 1.0))
+    tangent_len = np.sqrt(np.maximum(d2 - r * r, 0.0))
+    half = np.where(tangent_len <= length, half_tangent, half_tip)
+    half = np.where(d - r > length, -1.0, half)
+    half = np.where(d <= r, 4.0, half)
+    return alpha, half
+
+
+def _rasterise(alpha: NDArray, half: NDArray, step: float, n: int) -> NDArray:
+    """``(N1, N)`` bool: ``[i, k]`` hit when ``|wrap((i + k) step - alpha[i, j])| <= half[i, j]``.
+
+    Each interval of absolute-angle indices ``t in [lo, hi]`` becomes the q2 indices ``t - i``
+    (mod N); intervals are written as +1/-1 into a difference array and summed along each row.
+    """
+    n1 = alpha.shape[0]
+    i = np.arange(n1)[:, None]
+    lo = np.ceil((alpha - half) / step).astype(np.int64) - i
+    hi = np.floor((alpha + half) / step).astype(np.int64) - i
+    count = np.where(half < 0, 0, hi - lo + 1)
+    full = (count >= n) | (half > np.pi)
+    count = np.where(full, n, np.clip(count, 0, n))
+    lo = np.where(full, 0, np.mod(lo, n))
+    end = lo + count  # exclusive, may pass n: the interval wraps
+    wraps = end > n
+    width = n + 1
+    row = i * width
+    live = (count > 0).astype(float)
+    idx = np.concatenate([(row + lo).ravel(), (row + np.minimum(end, n)).ravel()])
+    w = np.concatenate([live.ravel(), -live.ravel()])
+    wr = wraps.astype(float)
+    idx = np.concatenate([idx, np.broadcast_to(row, lo.shape).ravel(), (row + end - n).ravel()])
+    w = np.concatenate([w, wr.ravel(), -wr.ravel()])
+    idx = np.where(w != 0, idx, 0)  # entries of weight 0 may point out of the array
+    diff = np.bincount(idx, weights=w, minlength=n1 * width).reshape(n1, width)
+    return np.cumsum(diff[:, :n], axis=1) > 0.5
+
+
+def _circle_clearance(
+    start: NDArray, direction: NDArray, length: float, centers: NDArray, radii: NDArray
+) -> NDArray:
+    """``(..., M)``: distance from segments ``start + t direction``, t in [0, length], to discs.
+
+    ``start (..., 2)``, unit ``direction (..., 2)``; the closest point is at
+    ``t* = clip((c - start) . u, 0, l)`` and ``|c - start - t* u|^2 = |c - start|^2 - 2 t* (c -
+    start) . u + t*^2``.
+    """
+    v = centers - start[..., None, :]
+    dot = v[..., 0] * direction[..., None, 0] + v[..., 1] * direction[..., None, 1]
+    t = np.clip(dot, 0.0, length)
+    d2 = np.sum(v * v, axis=-1) - 2.0 * t * dot + t * t
+    return np.sqrt(np.maximum(d2, 0.0)) - radii
+
+
+def _polygon_clearance(start: NDArray, end: NDArray, verts: NDArray) -> NDArray:
+    """``(..., Mp)`` segment-to-polygon signed distances, evaluated in chunks along axis 0."""
+    a = np.broadcast_to(start, np.broadcast_shapes(start.shape, end.shape))
+    b = np.broadcast_to(end, a.shape)
+    rows = max(1, _POLY_CHUNK // max(1, int(np.prod(a.shape[1:-1])) * len(verts)))
+    out = [
+        segment_polygon(
+            a[s : s + rows, ..., None, :], b[s : s + rows, ..., None, :], verts
+        ).distance
+        for s in range(0, a.shape[0], rows)
+    ]
+    return np.concatenate(out, axis=0)
+
+
+def cspace_grid(
+    arm: PlanarArm,
+    scene: Scene,
+    resolution_deg: float,
+    *,
+    margin: float = 0.0,
+    with_clearance: bool = False,
+) -> CSpace:
+    """The sampled C-space of a 2-link arm: occupancy (and optionally clearance) at grid points.
+
+    Occupancy of discs comes from the closed-form hit intervals (module docstring) rasterised per
+    q1 row; polygons from ``segment_polygon`` over every grid configuration. Cost: O(N M) interval
+    evaluations plus an O(N^2) cumulative sum for discs.
+
+    Args:
+        arm: a 2-link :class:`PlanarArm`.
+        scene: the obstacles (their positions now; velocities are ignored).
+        resolution_deg: target grid spacing (degrees, in (0, 90]); the grid has
+            ``N = round(360 / resolution_deg)`` points per joint, spacing ``2 pi / N``.
+        margin: required clearance (length units, >= 0); a configuration with clearance <= margin
+            counts as occupied.
+        with_clearance: also compute the ``(N, N)`` signed clearance grid (vectorised, closed form
+            for discs).
+
+    Raises:
+        InputError: an arm that is not 2-link, a resolution outside (0, 90] or finer than 0.1 deg.
+    """
+    if not isinstance(arm, PlanarArm) or arm.n != 2:
+        raise InputError(f"the C-space grid is for 2-link PlanarArms, got {arm!r}")
+    if not isinstance(scene, Scene):
+        raise InputError(f"scene must be a Scene, got {type(scene).__name__}")
+    n = grid_size(resolution_deg)
+    if n > MAX_CELLS_PER_JOINT:
+        raise InputError(f"resolution_deg must be >= {360 / MAX_CELLS_PER_JOINT} for a grid")
+    margin = positive(margin, "margin", allow_zero=True)
+    step = TWO_PI / n
+    angles = np.arange(n) * step
+    l1, l2 = (float(x) for x in arm.lengths)
+    u = np.stack((np.cos(angles), np.sin(angles)), axis=-1)  # (N, 2) unit vectors at grid angles
+    elbow = l1 * u
+    centers, radii, verts = _split_scene(scene)
+    grow = arm.link_radius + margin
+
+    occupied = np.zeros((n, n), dtype=bool)
+    if len(radii):
+        a1, h1 = hit_intervals(np.zeros(2), centers, radii + grow, l1)
+        row_hit = np.any(np.abs(wrap(angles[:, None] - a1)) <= h1, axis=1)
+        a2, h2 = hit_intervals(elbow, centers, radii + grow, l2)
+        occupied = _rasterise(a2, h2, step, n)
+        occupied[row_hit] = True
+
+    clearance = None
+    if with_clearance or len(verts):
+        theta_idx = np.add.outer(np.arange(n), np.arange(n)) % n  # absolute angle index of link 2
+    if with_clearance:
+        clearance = np.full((n, n), np.inf)
+        if len(radii):
+            c1 = _circle_clearance(np.zeros(2), u, l1, centers, radii).min(axis=-1)
+            c2 = _circle_clearance(elbow[:, None, :], u[theta_idx], l2, centers, radii).min(-1)
+            clearance = np.minimum(c2, c1[:, None])
+    if len(verts):
+        p1 = _polygon_clearance(np.zeros((n, 2)), elbow, verts).min(axis=-1)
+        p2 = _polygon_clearance(elbow[:, None, :], elbow[:, None, :] + l2 * u[theta_idx], verts)
+        poly = np.minimum(p2.min(axis=-1), p1[:, None])
+        occupied |= poly - arm.link_radius <= margin
+        if clearance is not None:
+            clearance = np.minimum(clearance, poly)
+    if clearance is not None:
+        clearance = clearance - arm.link_radius
+    return CSpace(occupied, angles, step, clearance)
+
+
+def _straight_candidates(start: NDArray, goals: list[NDArray]) -> NDArray:
+    """``(C, n)`` joint displacements: every goal, every joint the short or the long way round.
+
+    The short way is ``dq_k = wrap(goal_k - start_k)``, the long way ``dq_k - sign(dq_k) 2 pi``
+    (Fixter 2003, Fig. 3: the four straight paths on the torus for 2 joints). A joint that need not
+    move (dq_k = 0) has only the short way. Sorted by joint-space length ``|dq|``.
+    """
+    out = []
+    for goal in goals:
+        dq = wrap(goal - start)
+        ways = [np.unique([d, d - np.sign(d) * TWO_PI]) for d in dq]
+        grid = np.meshgrid(*ways, indexing="ij")
+        out.append(np.stack([g.ravel() for g in grid], axis=-1))
+    cand = np.concatenate(out)
+    return cand[np.argsort(np.linalg.norm(cand, axis=1), kind="stable")]
+
+
+class GlobalPlanner:
+    """Global planner on the configuration-space torus of a planar arm.
+
+    Methods:
+        - ``"straight"``: the paper's simplistic planner (Fixter 2003): straight joint-space lines
+          from start to goal the four ways around the torus (eight with both elbow solutions in
+          :meth:`plan_to_point`), sampled every ``resolution_deg``; the shortest whose samples are
+          free and which ``certify_path`` certifies between samples wins. Any number of joints.
+        - ``"paper"``: the same candidates checked against the grid cells of :func:`cspace_grid`
+          (computed first, as the paper did), then certified. 2-link arms.
+        - ``"grid"``: Dijkstra on the 8-connected toroidal grid with certified edges
+          (:mod:`elastic.grid_search`), complete at the resolution, then greedy shortcutting.
+        - ``"auto"``: straight first, then grid (grid only for 2-link arms).
+
+    straight and paper are incomplete: they fail when all candidate lines collide.
+
+    Args:
+        arm: the robot.
+        resolution_deg: grid spacing and the largest joint step between output rows (degrees,
+            in (0, 90]).
+        method: one of :data:`METHODS`.
+        margin: required clearance along the path (length units, >= 0).
+
+    The scene is treated as static (obstacle velocities are ignored).
+    """
+
+    def __init__(
+        self,
+        arm: PlanarArm,
+        resolution_deg: float = 5.0,
+        method: str = "auto",
+        margin: float = 0.0,
+    ) -> None:
+        if not isinstance(arm, PlanarArm):
+            raise InputError(f"arm must be a PlanarArm, got {type(arm).__name__}")
+        if method not in METHODS:
+            raise UnknownOptionError("method", method, METHODS)
+        if method in ("paper", "grid") and arm.n != 2:
+            raise InputError(f"method {method!r} needs a 2-link arm; this arm has {arm.n} links")
+        self.arm = arm
+        self.resolution_deg = _check_resolution(resolution_deg)
+        self.step = float(np.radians(self.resolution_deg))
+        self.method = method
+        self.margin = positive(margin, "margin", allow_zero=True)
+
+    def __repr__(self) -> str:
+        return (
+            f"GlobalPlanner({self.arm!r}, resolution_deg={self.resolution_deg}, "
+            f"method={self.method!r}, margin={self.margin})"
+        )
+
+    def plan(self, start: ArrayLike, goal: ArrayLike, scene: Scene) -> Trajectory:
+        """A certified collision-free trajectory from ``start`` to the configuration ``goal``.
+
+        Returns:
+            :class:`Trajectory` with ``configs (K, n)``: row 0 is ``start``, the last row is
+            ``goal + 2 pi m`` (unwrapped), no joint changes by more than ``resolution_deg``.
+
+        Raises:
+            InputError: bad shapes or non-finite values; InCollisionError: start or goal collides;
+            PlanningError: no path found by the method.
+        """
+        q0, qg = self._check(start, scene)
+        qg = as_config(goal, self.arm.n, "goal")
+        self._require_free(qg, scene, "goal")
+        return self._plan(q0, [qg], scene)
+
+    def plan_to_point(self, start: ArrayLike, xy: ArrayLike, scene: Scene) -> Trajectory:
+        """A trajectory from ``start`` to either elbow solution reaching the end-effector ``xy``.
+
+        Raises:
+            UnreachableError: ``xy`` outside the arm's annulus; InCollisionError: start collides
+            or both goal solutions do; PlanningError: no path to either solution.
+        """
+        q0, _ = self._check(start, scene)
+        p = as_float_array(xy, "xy", (2,))
+        goals: list[NDArray] = []
+        for elbow in ELBOWS:
+            q = self.arm.ik(p, elbow)  # type: ignore[arg-type]
+            if not any(np.allclose(wrap(q - g), 0.0, atol=1e-12) for g in goals):
+                goals.append(q)
+        rho = scene.clearance(self.arm, np.array(goals))
+        free = [g for g, r in zip(goals, rho, strict=True) if r > self.margin]
+        if not free:
+            raise InCollisionError(
+                f"every goal configuration for point {p.tolist()} is in collision: "
+                f"clearances {np.round(rho, 6).tolist()} <= margin {self.margin}"
+            )
+        return self._plan(q0, free, scene)
+
+    def _check(self, start: ArrayLike, scene: Scene) -> tuple[NDArray, None]:
+        if not isinstance(scene, Scene):
+            raise InputError(f"scene must be a Scene, got {type(scene).__name__}")
+        q0 = as_config(start, self.arm.n, "start")
+        self._require_free(q0, scene, "start")
+        return q0, None
+
+    def _require_free(self, q: NDArray, scene: Scene, name: str) -> None:
+        rho = float(scene.clearance(self.arm, q))
+        if rho <= self.margin:
+            raise InCollisionError(
+                f"{name} configuration {q.tolist()} is in collision: clearance {rho:.6g} "
+                f"<= margin {self.margin}"
+            )
+
+    def _plan(self, start: NDArray, goals: list[NDArray], scene: Scene) -> Trajectory:
+        if self.method in ("straight", "paper", "auto"):
+            rows = self._straight(start, goals, scene, use_grid=self.method == "paper")
+            if rows is not None:
+                return Trajectory(rows)
+            if self.method != "auto" or self.arm.n != 2:
+                hint = "try method='grid'" if self.arm.n == 2 else "the grid search needs 2 links"
+                raise PlanningError(
+                    f"no certified straight joint-space line from {start.tolist()} to the goal "
+                    f"at resolution {self.resolution_deg:g} deg (method {self.method!r} is "
+                    f"incomplete; {hint})"
+                )
+        return Trajectory(self._grid(start, goals, scene)).resample(self.step)
+
+    def _straight(
+        self, start: NDArray, goals: list[NDArray], scene: Scene, *, use_grid: bool
+    ) -> NDArray | None:
+        """Rows of the shortest certified straight candidate, or None when all collide."""
+        cand = _straight_candidates(start, goals)
+        steps = np.maximum(1, np.ceil(np.max(np.abs(cand), axis=1) / self.step - 1e-12))
+        steps = steps.astype(int)
+        owner = np.repeat(np.arange(len(cand)), steps + 1)
+        first = np.repeat(np.cumsum(steps + 1) - (steps + 1), steps + 1)
+        frac = (np.arange(owner.size) - first) / steps[owner]
+        samples = start + frac[:, None] * cand[owner]
+        if use_grid:
+            cs = cspace_grid(self.arm, scene, self.resolution_deg, margin=self.margin)
+            n = len(cs.angles)
+            cell = np.mod(np.round(samples / cs.step).astype(int), n)
+            hit = cs.occupied[cell[:, 0], cell[:, 1]]
+        else:
+            hit = scene.clearance(self.arm, samples) <= self.margin
+        blocked = np.bincount(owner, weights=hit, minlength=len(cand)) > 0
+        for c in np.flatnonzero(~blocked):
+            rows = samples[owner == c]
+            goal = min(goals, key=lambda g: float(np.max(np.abs(wrap(rows[-1] - g)))))
+            rows[-1] = goal + TWO_PI * np.round((rows[-1] - goal) / TWO_PI)
+            if certify_path(self.arm, scene, rows, margin=self.margin).ok:
+                return rows
+        return None
+
+    def _grid(self, start: NDArray, goals: list[NDArray], scene: Scene) -> NDArray:
+        cs = cspace_grid(
+            self.arm, scene, self.resolution_deg, margin=self.margin, with_clearance=True
+        )
+        rows, _ = grid_search(self.arm, scene, cs, start, goals, self.margin, self.resolution_deg)
+        rows = shortcut(self.arm, scene, rows, self.margin)
+        cert = certify_path(self.arm, scene, rows, margin=self.margin)
+        if not cert.ok:  # the edges were certified; this would be a bug, never return it
+            raise PlanningError(f"internal: grid path failed certification at {cert.bad_segment}")
+        return rows
