@@ -1,0 +1,83 @@
+"""The forces that deform an elastic strip, batched over its configurations (nodes).
+
+External (repulsive) force. Every (link, obstacle) pair within the influence distance ``d0``
+contributes one control point: the witness point ``p`` on the link's centreline that is nearest to
+the obstacle (``Scene.distances``). On it acts the linear repulsion of Brock & Khatib (2002):
+
+    F = k_r (d0 - d) n   for d < d0,  else 0,
+
+with ``d`` the signed capsule distance and ``n`` the unit normal from the obstacle toward the link.
+F is minus the gradient (in the workspace) of the potential ``U = k_r / 2 (d0 - d)^2``, so the
+joint-space force ``Gamma = sum_p J_p(q)^T F_p`` is ``-grad_q`` of ``U_total = sum_p U_p``
+(``grad_q d = J_p^T n`` at the witness point). The linear law is used rather than Khatib's
+``k_r (1/d - 1/d0) / d^2``: it is bounded at contact and stays defined for negative (penetration)
+distances, which prediction and new obstacles produce; the step clamp bounds it anyway.
+
+Internal (contraction) force, in joint space (Quinlan & Khatib 1993, linear spring form):
+
+    f_c,j = k_c (q_{j-1} + q_{j+1} - 2 q_j).
+
+Posture force: ``-k_p (q_j - q_j^ref)``. The tangential component along ``q_{j+1} - q_{j-1}`` is
+removed from the total (eband_local_planner's ``suppressTangentialForces``) so nodes do not slide
+along the strip.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from elastic.arm import PlanarArm
+from elastic.scene import LinkDistances
+
+_EPS = 1e-12
+
+
+def repulsion_magnitude(distance: NDArray, d0: float, k_r: float) -> NDArray:
+    """``(...)``: ``k_r max(d0 - d, 0)``, the size of the repulsive force at signed distance d."""
+    return k_r * np.maximum(d0 - distance, 0.0)
+
+
+def repulsion_potential(dist: LinkDistances, d0: float, k_r: float) -> NDArray:
+    """``(N,)``: ``U = sum over links and obstacles of k_r / 2 max(d0 - d, 0)^2`` per node.
+
+    ``dist`` is ``Scene.distances`` for configurations ``(N, n)`` (fields ``(N, n, M)``).
+    """
+    gap = np.maximum(d0 - dist.distance, 0.0)
+    return 0.5 * k_r * np.sum(gap * gap, axis=(-2, -1))
+
+
+def repulsion_workspace(dist: LinkDistances, d0: float, k_r: float) -> NDArray:
+    """``(N, n, M, 2)``: the workspace force ``k_r (d0 - d) n`` on each link's witness point."""
+    return repulsion_magnitude(dist.distance, d0, k_r)[..., None] * dist.normal
+
+
+def external_torques(
+    arm: PlanarArm, q: NDArray, dist: LinkDistances, d0: float, k_r: float
+) -> NDArray:
+    """``(N, n)``: ``Gamma_ext = sum_{link, obstacle} J_p(q)^T F_p`` (Brock & Khatib 2002).
+
+    Args:
+        arm: the arm.
+        q: ``(N, n)`` configurations.
+        dist: ``scene.distances(arm, q, ...)``, fields ``(N, n, M[, 2])``.
+        d0: influence distance (length units); k_r: repulsion gain (rad / length^2 per sweep).
+    """
+    f_world = repulsion_workspace(dist, d0, k_r)  # (N, n, M, 2)
+    joints = arm.fk(q)  # (N, n+1, 2)
+    links = np.arange(arm.n)[:, None]  # (n, 1): the link each witness point is attached to
+    j_p = arm.jacobian_at(q[:, None, None, :], links, dist.point_link, joints[:, None, None])
+    return np.einsum("nimxk,nimx->nk", j_p, f_world)  # J (N, n, M, 2, n), F (N, n, M, 2)
+
+
+def contraction(q: NDArray, k_c: float) -> NDArray:
+    """``(N-2, n)``: ``k_c (q_{j-1} + q_{j+1} - 2 q_j)`` for the interior nodes j = 1..N-2."""
+    return k_c * (q[:-2] + q[2:] - 2.0 * q[1:-1])
+
+
+def suppress_tangential(force: NDArray, q: NDArray) -> NDArray:
+    """``(N-2, n)``: the interior forces minus their components along ``q_{j+1} - q_{j-1}``."""
+    tangent = q[2:] - q[:-2]
+    tt = np.einsum("jk,jk->j", tangent, tangent)
+    ft = np.einsum("jk,jk->j", force, tangent)
+    return force - (ft / np.maximum(tt, _EPS))[:, None] * tangent
