@@ -1,0 +1,267 @@
+"""Tests of elastic.scene: validation, immutability, and distances checked by the dense oracle."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from elastic.arm import PlanarArm
+from elastic.errors import InputError
+from elastic.scene import Circle, Polygon, Scene
+from tests.oracle import DEFAULT_POINT_STEP, clearance_dense
+
+TRI = [[0.0, 0.0], [2.0, 0.0], [1.0, 1.5]]
+
+
+def shoelace(v: np.ndarray) -> float:
+    return 0.5 * float(np.sum(v[:, 0] * np.roll(v[:, 1], -1) - np.roll(v[:, 0], -1) * v[:, 1]))
+
+
+def mixed_scene(velocities: bool = False) -> Scene:
+    rng = np.random.default_rng(11)
+
+    def vel() -> np.ndarray:
+        return rng.uniform(-2, 2, 2) if velocities else np.zeros(2)
+
+    return Scene(
+        [
+            Circle((5.0, 12.0), 1.5, vel()),
+            Polygon([(-8, -3), (-5, -3), (-6, 0)], vel()),
+            Circle((-10.0, 4.0), 2.0, vel()),
+            Polygon([(9, -9), (12, -9), (12, -6), (9, -6)], vel()),
+            Polygon([(2, 2), (3, 2.5), (2.5, 3.5), (1.5, 3.0)], vel()),
+        ]
+    )
+
+
+# ----------------------------------------------------------------------------- validation
+@pytest.mark.parametrize(
+    "make",
+    [
+        lambda: Circle((np.nan, 0.0), 1.0),
+        lambda: Circle((0.0, np.inf), 1.0),
+        lambda: Circle((0.0, 0.0), -1.0),
+        lambda: Circle((0.0, 0.0), 0.0),
+        lambda: Circle((0.0, 0.0), np.nan),
+        lambda: Circle((0.0, 0.0, 0.0), 1.0),
+        lambda: Circle([[0.0, 0.0]], 1.0),
+        lambda: Circle((0.0, 0.0), 1.0, velocity=(1.0,)),
+        lambda: Circle((0.0, 0.0), 1.0, velocity=(np.nan, 0.0)),
+        lambda: Circle("ab", 1.0),
+        lambda: Polygon([[0, 0], [4, 0], [4, 4], [2, 1], [0, 4]]),  # non-convex
+        lambda: Polygon([[0, 0], [2, 2], [2, 0], [0, 2]]),  # bow-tie
+        lambda: Polygon([[0, 0], [1, 0]]),  # < 3 vertices
+        lambda: Polygon([[0, 0], [1, 0], [0, 0]]),  # < 3 distinct
+        lambda: Polygon([[0, 0], [1, 0], [2, 0]]),  # collinear
+        lambda: Polygon([[0, 0, 0], [1, 0, 0], [0, 1, 0]]),  # wrong shape
+        lambda: Polygon([0, 1, 2]),
+        lambda: Polygon([[0, 0], [1, np.nan], [0, 1]]),
+        lambda: Polygon(TRI, velocity=(0.0, 0.0, 1.0)),
+        lambda: Scene([Circle((0, 0), 1.0), "not an obstacle"]),
+        lambda: Scene([(0.0, 0.0, 1.0)]),
+    ],
+)
+def test_invalid_obstacles_raise_input_error(make) -> None:  # type: ignore[no-untyped-def]
+    with pytest.raises(InputError):
+        make()
+
+
+def test_input_error_is_value_error() -> None:
+    with pytest.raises(ValueError):
+        Circle((0.0, 0.0), -1.0)
+
+
+def test_clockwise_polygon_is_stored_counter_clockwise() -> None:
+    cw = np.array(TRI)[::-1]
+    assert shoelace(cw) < 0
+    p = Polygon(cw)
+    assert shoelace(p.vertices) > 0
+    assert {tuple(x) for x in p.vertices.tolist()} == {tuple(x) for x in cw.tolist()}
+    assert shoelace(Polygon(TRI).vertices) > 0
+
+
+def test_polygon_center_and_radius() -> None:
+    p = Polygon(TRI)
+    np.testing.assert_allclose(p.center, [1.0, 0.5])
+    assert p.radius == pytest.approx(np.sqrt(1.25))  # (0, 0) and (2, 0) are farthest
+    assert np.all(np.linalg.norm(p.vertices - p.center, axis=1) <= p.radius + 1e-12)
+
+
+# ----------------------------------------------------------------------------- immutability
+def test_obstacles_are_immutable() -> None:
+    c = Circle((1.0, 2.0), 1.0, (0.5, 0.0))
+    p = Polygon(TRI, (0.0, 1.0))
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        c.radius = 2.0  # type: ignore[misc]
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        p.vertices = np.zeros((3, 2))  # type: ignore[misc]
+    for arr in (c.center, c.velocity, p.vertices, p.velocity):
+        with pytest.raises(ValueError):
+            arr[0] = 9.0
+
+
+def test_obstacles_copy_their_inputs() -> None:
+    center, verts = np.array([1.0, 2.0]), np.array(TRI)
+    c, p = Circle(center, 1.0), Polygon(verts)
+    center[0], verts[0, 0] = 100.0, 100.0
+    np.testing.assert_array_equal(c.center, [1.0, 2.0])
+    assert p.vertices.max() < 100
+
+
+def test_scene_is_immutable() -> None:
+    scene = mixed_scene(velocities=True)
+    with pytest.raises(AttributeError):
+        scene.obstacles = ()  # type: ignore[misc]
+    assert isinstance(scene.obstacles, tuple)
+    with pytest.raises(ValueError):
+        scene.speeds[0] = 0.0
+
+
+def test_scene_accepts_any_iterable_and_keeps_order() -> None:
+    obs = list(mixed_scene().obstacles)
+    scene = Scene(o for o in obs)
+    assert len(scene) == len(obs)
+    assert all(a is b for a, b in zip(scene.obstacles, obs, strict=True))
+
+
+# ----------------------------------------------------------------------------- motion
+def test_speeds_and_predict() -> None:
+    scene = mixed_scene(velocities=True)
+    speeds = [np.linalg.norm(o.velocity) for o in scene.obstacles]
+    np.testing.assert_allclose(scene.speeds, speeds)
+    assert scene.max_speed == pytest.approx(max(speeds))
+    assert Scene().max_speed == 0.0 and mixed_scene().max_speed == 0.0
+    later = scene.predict(0.7)
+    for o, m in zip(scene.obstacles, later.obstacles, strict=True):
+        assert type(o) is type(m)
+        np.testing.assert_array_equal(o.velocity, m.velocity)
+        if isinstance(o, Circle):
+            np.testing.assert_allclose(m.center, o.center + 0.7 * o.velocity)
+            assert m.radius == o.radius
+        else:
+            np.testing.assert_allclose(m.vertices, o.vertices + 0.7 * o.velocity)
+
+
+# ----------------------------------------------------------------------------- distances
+def test_distances_and_clearance_shapes() -> None:
+    arm = PlanarArm((10.0, 7.0, 2.0))
+    scene = mixed_scene()
+    q = np.random.default_rng(0).uniform(-3, 3, (4, 6, 3))
+    d = scene.distances(arm, q)
+    assert d.distance.shape == d.s.shape == (4, 6, 3, 5)
+    assert d.point_link.shape == d.point_obstacle.shape == d.normal.shape == (4, 6, 3, 5, 2)
+    assert scene.clearance(arm, q).shape == (4, 6)
+    assert scene.clearance(arm, q[0, 0]).shape == ()
+    np.testing.assert_allclose(scene.clearance(arm, q), d.distance.min(axis=(-2, -1)))
+
+
+@pytest.mark.parametrize("link_radius", [0.0, 0.4])
+def test_clearance_matches_dense_oracle(link_radius: float) -> None:
+    arm = PlanarArm((10.0, 7.0), link_radius)
+    scene = mixed_scene()
+    q = np.random.default_rng(1).uniform(-np.pi, np.pi, (300, 2))
+    ours = scene.clearance(arm, q)
+    oracle = clearance_dense(arm, scene, q)
+    h = DEFAULT_POINT_STEP
+    # The oracle samples points, so it never under-estimates a gap; for overlapping polygons the
+    # reported depth (minimum translation) is at least any sampled point's depth.
+    assert np.all(ours <= oracle + 1e-9)
+    apart = ours > 0
+    assert np.all(oracle[apart] <= ours[apart] + h / 2 + 1e-9)
+    clear_cut = np.abs(oracle) > h
+    np.testing.assert_array_equal((ours < 0)[clear_cut], (oracle < 0)[clear_cut])
+    assert apart.sum() > 50 and (~apart).sum() > 20  # both regimes exercised
+
+
+def test_three_link_clearance_matches_dense_oracle() -> None:
+    arm = PlanarArm((6.0, 5.0, 4.0), 0.2)
+    scene = mixed_scene()
+    q = np.random.default_rng(2).uniform(-np.pi, np.pi, (200, 3))
+    ours = scene.clearance(arm, q)
+    oracle = clearance_dense(arm, scene, q)
+    assert np.all(ours <= oracle + 1e-9)
+    apart = ours > 0
+    assert np.all(oracle[apart] <= ours[apart] + DEFAULT_POINT_STEP / 2 + 1e-9)
+
+
+def test_distances_with_dt_equal_distances_on_predicted_scene() -> None:
+    arm = PlanarArm((10.0, 7.0), 0.1)
+    scene = mixed_scene(velocities=True)
+    rng = np.random.default_rng(3)
+    q = rng.uniform(-np.pi, np.pi, (8, 2))
+    dt = rng.uniform(0.0, 2.0, 8)
+    batched = scene.distances(arm, q, dt)
+    for i in range(8):
+        ref = scene.predict(dt[i]).distances(arm, q[i])
+        for got, want in zip(batched, ref, strict=True):
+            np.testing.assert_allclose(got[i], want, atol=1e-12)
+    # A scalar dt applies to every configuration.
+    scalar = scene.distances(arm, q, 0.5)
+    np.testing.assert_allclose(scalar.distance, scene.predict(0.5).distances(arm, q).distance)
+    np.testing.assert_allclose(
+        scene.clearance(arm, q, dt),
+        [scene.predict(t).clearance(arm, qi) for qi, t in zip(q, dt, strict=True)],
+    )
+
+
+def test_clearance_with_dt_matches_oracle() -> None:
+    arm = PlanarArm((10.0, 7.0))
+    scene = mixed_scene(velocities=True)
+    rng = np.random.default_rng(4)
+    q = rng.uniform(-np.pi, np.pi, (100, 2))
+    dt = rng.uniform(0.0, 3.0, 100)
+    ours = scene.clearance(arm, q, dt)
+    oracle = clearance_dense(arm, scene, q, dt)
+    assert np.all(ours <= oracle + 1e-9)
+    apart = ours > 0
+    assert np.all(oracle[apart] <= ours[apart] + DEFAULT_POINT_STEP / 2 + 1e-9)
+
+
+def test_mixed_scene_keeps_obstacle_order() -> None:
+    arm = PlanarArm((10.0, 7.0))
+    scene = mixed_scene()
+    q = np.random.default_rng(5).uniform(-np.pi, np.pi, (20, 2))
+    full = scene.distances(arm, q)
+    for j, o in enumerate(scene.obstacles):
+        alone = Scene([o]).distances(arm, q)
+        for got, want in zip(full, alone, strict=True):
+            column = got[:, :, j : j + 1]  # (20, n, 1) or (20, n, 1, 2)
+            np.testing.assert_allclose(column, want, atol=1e-12)
+
+
+def test_link_radius_is_subtracted() -> None:
+    scene = mixed_scene()
+    q = np.random.default_rng(6).uniform(-np.pi, np.pi, (30, 2))
+    thin = scene.distances(PlanarArm((10.0, 7.0)), q)
+    thick = scene.distances(PlanarArm((10.0, 7.0), 0.35), q)
+    np.testing.assert_allclose(thick.distance, thin.distance - 0.35, atol=1e-12)
+    np.testing.assert_allclose(thick.point_link, thin.point_link)
+    np.testing.assert_allclose(thick.normal, thin.normal)
+
+
+def test_witness_points_and_normals_when_apart() -> None:
+    arm = PlanarArm((10.0, 7.0))
+    scene = mixed_scene()
+    q = np.random.default_rng(7).uniform(-np.pi, np.pi, (50, 2))
+    d = scene.distances(arm, q)
+    a, b = arm.segments(q)
+    np.testing.assert_allclose(
+        d.point_link, a[..., None, :] + d.s[..., None] * (b - a)[..., None, :], atol=1e-9
+    )
+    apart = d.distance > 0
+    gap = np.linalg.norm(d.point_link - d.point_obstacle, axis=-1)
+    np.testing.assert_allclose(gap[apart], d.distance[apart], atol=1e-9)
+    direction = (d.point_link - d.point_obstacle)[apart] / gap[apart][:, None]
+    np.testing.assert_allclose(d.normal[apart], direction, atol=1e-9)
+
+
+def test_empty_scene() -> None:
+    arm = PlanarArm((10.0, 7.0))
+    q = np.zeros((3, 4, 2))
+    c = Scene().clearance(arm, q)
+    assert c.shape == (3, 4) and np.all(np.isinf(c)) and np.all(c > 0)
+    assert Scene().distances(arm, q).distance.shape == (3, 4, 2, 0)
+    assert np.isinf(Scene().clearance(arm, [0.0, 0.0]))
+    assert len(Scene()) == 0 and Scene().speeds.shape == (0,)
