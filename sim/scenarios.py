@@ -119,6 +119,12 @@ def generate(
     q0_arr = np.asarray(q0, dtype=float)
     goal_arr = np.asarray(goal, dtype=float)
     r_lo, r_hi = float(radius_range[0]), float(radius_range[1])
+    free = (2 * box_half) ** 2 - np.pi * pedestal_radius**2
+    if n_obstacles * np.pi * (r_lo + gap / 2) ** 2 > 0.9 * free:  # 0.9: densest disc packing
+        raise InputError(
+            f"cannot place {n_obstacles} obstacles of radius >= {r_lo} with gap {gap} in a box of "
+            f"half-size {box_half}: their discs need more than the box's area"
+        )
     specs: list[ObstacleSpec] = []
     for i in range(n_obstacles):
         if mode == "mixed":

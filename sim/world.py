@@ -16,10 +16,10 @@ Layout (length units of the paper, time in s, no gravity):
 
 Obstacle speeds are kept constant: elastic collisions between two bodies exchange speed, and a
 moving link adds momentum, so after every :meth:`World.step` each obstacle's velocity is rescaled
-to its own nominal speed (direction kept; a static obstacle's velocity is reset to zero). This keeps
-``Scene.max_speed`` a true bound for the planner. An obstacle squeezed through a wall by a link is
-put back inside the box with its velocity pointing inward (a guard; pymunk cannot resolve a
-kinematic body pushing a dynamic one into a static one).
+to its own nominal speed (direction kept; a static obstacle's velocity is reset to zero). This
+keeps ``Scene.max_speed`` a true bound for the planner. An obstacle squeezed more than
+``GUARD_TOL`` through a wall by a link is put back inside the box with its velocity pointing
+inward (a guard; pymunk cannot resolve a kinematic body pushing a dynamic one into a static one).
 
 Every touch between a link and an obstacle is logged as a :class:`Contact` by a pymunk ``begin``
 callback. Links do not collide with each other, with the walls or with the pedestal (shape
@@ -46,6 +46,7 @@ WALL_RADIUS = 0.5  # thickness of the wall segments (length units), outside the 
 COLLISION_SLOP = 1e-3  # pymunk's allowed overlap (default 0.1 is large for this scene)
 LINK, OBSTACLE = 1, 2  # pymunk collision types
 _CAT_ARM, _CAT_OBSTACLE, _CAT_STATIC = 0b001, 0b010, 0b100
+GUARD_TOL = 0.05  # an obstacle this far through a wall is put back inside (tunnelling guard)
 _ARM_GROUP = 1  # shapes of one group never collide: the links touch at the joints
 
 
@@ -210,7 +211,13 @@ class World:
                     raise InputError(f"obstacle {i} at {s.center.tolist()} is not inside the box")
         self._specs = tuple(specs)
         self._speeds = np.array([float(np.linalg.norm(s.velocity)) for s in specs])
-        self._radii = np.array([s.radius for s in specs])
+        # Axis-aligned extents about the body position, (lo, hi) per obstacle (bodies never rotate).
+        self._extent = [
+            ((-s.radius, -s.radius), (s.radius, s.radius))
+            if s.local_vertices is None
+            else (tuple(s.local_vertices.min(axis=0)), tuple(s.local_vertices.max(axis=0)))
+            for s in specs
+        ]
 
         self.space = pymunk.Space()
         self.space.gravity = (0.0, 0.0)
@@ -366,13 +373,16 @@ class World:
                 self._dirs[i] = (vx / s, vy / s)
             else:
                 vx, vy = s * self._dirs[i][0], s * self._dirs[i][1]
-            lim = self._box - self._radii[i]
             x, y = body.position
-            if abs(x) > lim or abs(y) > lim:
-                if abs(x) > lim:
-                    x, vx = math.copysign(lim, x), -math.copysign(abs(vx), x)
-                if abs(y) > lim:
-                    y, vy = math.copysign(lim, y), -math.copysign(abs(vy), y)
+            (xlo, ylo), (xhi, yhi) = self._extent[i]
+            b = self._box + GUARD_TOL
+            if x + xlo < -b or x + xhi > b or y + ylo < -b or y + yhi > b:
+                if x + xlo < -b or x + xhi > b:
+                    x = min(max(x, -self._box - xlo), self._box - xhi)
+                    vx = math.copysign(abs(vx), -x)
+                if y + ylo < -b or y + yhi > b:
+                    y = min(max(y, -self._box - ylo), self._box - yhi)
+                    vy = math.copysign(abs(vy), -y)
                 body.position = (x, y)
                 self.space.reindex_shapes_for_body(body)
             body.velocity = (vx, vy)
