@@ -1,0 +1,577 @@
+"""The real-time replanning loop: follow an elastic strip, fall back to a global planner, stay safe.
+
+One :meth:`Replanner.step` is one control tick. It keeps the strip attached to the measured
+configuration, replans with the fallback when the strip breaks, and returns a :class:`Command`: the
+configuration to be at ``dt`` seconds later. Every commanded motion is certified collision-free
+over the tick against *any* obstacle motion whose speed stays below the scene's fastest obstacle
+(not only the constant-velocity prediction) by :func:`certify_motion`; when no motion can be
+certified the arm holds still.
+
+Per tick, in order:
+
+1. Goal: when ``max_k |wrap(q_now,k - goal_k)| < goal_tolerance`` the candidate motion is the
+   (clamped) last step onto the goal; ``goal_reached`` is emitted once per arrival and ``done``
+   becomes True. The strip is not updated while the arm rests at the goal.
+2. Strip: otherwise ``strip.update(scene, q_now, dt)``. When it breaks, the fallback plans from
+   ``q_now`` on the current scene and a new strip is built (``strip_broken``, then
+   ``fallback_planned`` or ``fallback_failed``). After a failure the arm is in safe mode (no strip)
+   and the fallback is retried every ``retry_interval`` seconds.
+3. Follow: the candidate is the point where the strip's piecewise-linear path leaves the max-norm
+   ball ``|q - q_now|_inf <= s`` around ``q_now`` (its goal if it never does), with
+   ``s = max_joint_speed dt clip(c / slow_distance, min_speed_fraction, 1)`` and ``c`` the smallest
+   strip clearance among the nodes reached.
+4. Evasion rule: with ``rho_0`` the clearance at ``q_now`` and ``v_max`` the fastest obstacle's
+   speed, the arm may be in danger when ``rho_0 - v_max H < evade_distance`` (``H`` =
+   ``evade_horizon``); only then are candidates scored, each by the smallest predicted clearance
+   ``min_t clearance(q_now + v t, t)`` over ``t = dt, 2 dt, ... <= H`` if it kept its joint velocity
+   ``v``. Candidates: the strip's step, the repulsive direction ``g = sum_p w_p J_p^T n_p`` over the
+   close link/obstacle pairs (witness point ``p``, unit normal ``n_p`` from the obstacle toward the
+   link, ``w_p = 1/d_p - 1/d_infl``, the Khatib 1986 potential's magnitude), the joint axes
+   ``+-e_k`` at full speed, and holding still. The strip's step is kept while its score is at least
+   ``evade_distance``; otherwise the best-scoring candidate is taken (``evade`` when that is not
+   the strip or holding).
+5. Certification: the chosen motion ``q_now -> q`` must pass :func:`certify_motion`; if not it is
+   halved (``max_halvings`` times), then the other candidates are tried, then the arm holds
+   (``hold``). The common case costs no geometry call: with ``D = sum_k R_k |q_k - q_now,k|`` the
+   motion is certified outright when ``D + v_max dt + margin < rho_0``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from elastic._validate import as_config, positive
+from elastic.arm import PlanarArm
+from elastic.errors import InputError, PlanningError, UnknownOptionError
+from elastic.events import Event
+from elastic.scene import Scene
+from elastic.strip import ElasticStrip, StripParams, StripStatus
+from elastic.trajectory import Trajectory
+
+TWO_PI = 2.0 * math.pi
+
+# Replanner options and their defaults (lengths in the scene's units, times in seconds).
+OPTIONS: dict[str, Any] = {
+    "goal_tolerance": 1e-3,  # rad, max-norm of the wrapped joint error
+    "slow_distance": 1.0,  # clearance below which the arm slows down along the strip
+    "min_speed_fraction": 0.25,  # slowest speed along the strip, as a fraction of the limit
+    "evade_distance": 0.75,  # predicted clearance below which evasion is considered
+    "evade_horizon": 0.3,  # s, how far ahead candidate motions are scored
+    "retry_interval": 0.5,  # s between fallback attempts in safe mode
+    "margin": 0.0,  # extra clearance every commanded motion must keep
+    "max_halvings": 4,  # times a rejected step is halved before trying something else
+    "strip_params": None,  # a StripParams; individual StripParams fields override it
+}
+MAX_SCORE_SAMPLES = 8  # time samples per candidate when scoring evasion
+RESUME_FACTOR = 1.5  # while evading, the preferred motion must score RESUME_FACTOR * evade_distance
+
+
+def wrap(angle: ArrayLike) -> NDArray:
+    """Angles mapped to ``(-pi, pi]``."""
+    a = np.asarray(angle, dtype=float)
+    return -(np.mod(-a + math.pi, TWO_PI) - math.pi)
+
+
+def certify_motion(
+    arm: PlanarArm,
+    scene: Scene,
+    q_a: NDArray,
+    q_b: NDArray,
+    duration: float,
+    *,
+    margin: float = 0.0,
+    rho_a: float | None = None,
+    max_depth: int = 8,
+) -> bool:
+    """True when the straight motion ``q_a -> q_b`` over ``duration`` seconds is collision-free.
+
+    The arm moves linearly in time, ``q(tau) = q_a + (tau / duration)(q_b - q_a)``. Obstacles may
+    move in any way at speed at most ``v_max = scene.max_speed``, so at time tau each is within
+    ``v_max tau`` of where the snapshot shows it. For a piece ``[f_a, f_b]`` of the motion (times
+    ``t_a <= t_b``) with static clearances ``rho_a, rho_b`` at its ends and bubble bound
+    ``D = sum_k R_k |dq_k|`` (Quinlan & Khatib 1993), every configuration on it has static
+    clearance at least ``(rho_a + rho_b - D) / 2``, hence the piece is free with ``margin`` when
+
+        D + 2 v_max t_b + 2 margin < rho_a + rho_b.
+
+    Failing pieces are bisected up to ``max_depth`` times. ``rho_a`` is the static clearance at
+    ``q_a`` when the caller knows it; with it, a motion with ``D + v_max duration + margin < rho_a``
+    is certified without any geometry call (``rho_b >= rho_a - D``).
+    """
+    v_max = scene.max_speed
+    reach = arm.reach
+    dq = q_b - q_a
+    d_full = float(np.abs(dq) @ reach)
+    if rho_a is not None and d_full + v_max * duration + margin < rho_a:
+        return True
+    if rho_a is None:
+        rho = scene.clearance(arm, np.stack((q_a, q_b)))
+        ra0, rb0 = float(rho[0]), float(rho[1])
+    else:
+        ra0, rb0 = rho_a, float(scene.clearance(arm, q_b))
+    if ra0 <= margin or rb0 <= margin + v_max * duration:
+        return False
+    fa, fb = np.zeros(1), np.ones(1)
+    ra, rb = np.array([ra0]), np.array([rb0])
+    for _ in range(max_depth + 1):
+        need = d_full * (fb - fa) + 2 * v_max * duration * fb + 2 * margin >= ra + rb
+        if not np.any(need):
+            return True
+        fa, fb, ra, rb = fa[need], fb[need], ra[need], rb[need]
+        fm = 0.5 * (fa + fb)
+        rm = scene.clearance(arm, q_a + fm[:, None] * dq)
+        if np.any(rm <= margin + v_max * duration * fm):
+            return False
+        fa, fb = np.concatenate((fa, fm)), np.concatenate((fm, fb))
+        ra, rb = np.concatenate((ra, rm)), np.concatenate((rm, rb))
+    return False
+
+
+@dataclass(frozen=True, eq=False)
+class Command:
+    """What the replanner asks for this tick.
+
+    Attributes:
+        q: ``(n,)`` configuration to be at after ``dt`` (rad); ``|q - q_now|_inf <= v dt``.
+        qdot: ``(n,)`` joint velocity ``(q - q_now) / dt`` (rad/s).
+        status: the strip's status this tick, or None before any strip exists.
+        events: the :class:`~elastic.events.Event` records of this tick, in order.
+        mode: "follow" (along the strip), "goal" (at the goal), "evade" or "hold".
+        certified: the motion ``q_now -> q`` passed :func:`certify_motion` (False only for a
+            forced hold).
+        clearance: clearance at ``q_now`` (length units) when it was known this tick, else nan.
+    """
+
+    q: NDArray
+    qdot: NDArray
+    status: StripStatus | None
+    events: tuple[Event, ...]
+    mode: str
+    certified: bool
+    clearance: float
+
+
+def _strip_fields() -> tuple[str, ...]:
+    return tuple(f.name for f in dataclasses.fields(StripParams) if f.name != "max_joint_speed")
+
+
+class Replanner:
+    """Follows an elastic strip toward ``goal``, with a global fallback and a safe mode.
+
+    Args:
+        arm: the robot.
+        goal: ``(n,)`` goal configuration (rad).
+        planner: plans the first trajectory: ``.plan(start, goal, scene) -> Trajectory``, raising
+            :class:`~elastic.errors.PlanningError`.
+        fallback: the same contract; plans whenever the strip breaks (None: no fallback).
+        max_joint_speed: speed limit of every joint (rad/s), shared with the strip.
+        **params: the keys of :data:`OPTIONS` and the fields of ``StripParams``.
+
+    Raises:
+        UnknownOptionError: an unknown keyword (the message lists the valid ones).
+        InputError: a bad value.
+    """
+
+    def __init__(
+        self,
+        arm: PlanarArm,
+        goal: ArrayLike,
+        planner: Any,
+        fallback: Any,
+        max_joint_speed: float = 1.0,
+        **params: Any,
+    ) -> None:
+        if not isinstance(arm, PlanarArm):
+            raise InputError(f"arm must be a PlanarArm, got {type(arm).__name__}")
+        self.arm = arm
+        self.goal = as_config(goal, arm.n, "goal").copy()
+        self.goal.setflags(write=False)
+        for name, p in (("planner", planner), ("fallback", fallback)):
+            if p is None and name == "fallback":
+                continue
+            if not callable(getattr(p, "plan", None)):
+                raise InputError(f"{name} must have a .plan(start, goal, scene) method, got {p!r}")
+        self.planner = planner
+        self.fallback = fallback
+        self.max_joint_speed = positive(max_joint_speed, "max_joint_speed")
+
+        strip_fields = _strip_fields()
+        valid = (*OPTIONS, "max_joint_speed", *strip_fields)
+        opts = dict(OPTIONS)
+        overrides: dict[str, Any] = {}
+        for key, value in params.items():
+            if key in OPTIONS:
+                opts[key] = value
+            elif key in strip_fields:
+                overrides[key] = value
+            else:
+                raise UnknownOptionError("Replanner option", key, valid)
+        self.goal_tolerance = positive(opts["goal_tolerance"], "goal_tolerance")
+        self.slow_distance = positive(opts["slow_distance"], "slow_distance")
+        frac = positive(opts["min_speed_fraction"], "min_speed_fraction")
+        if frac > 1:
+            raise InputError(f"min_speed_fraction must be in (0, 1], got {frac!r}")
+        self.min_speed_fraction = frac
+        self.evade_distance = positive(opts["evade_distance"], "evade_distance", allow_zero=True)
+        self.evade_horizon = positive(opts["evade_horizon"], "evade_horizon", allow_zero=True)
+        self.retry_interval = positive(opts["retry_interval"], "retry_interval", allow_zero=True)
+        self.margin = positive(opts["margin"], "margin", allow_zero=True)
+        halvings = opts["max_halvings"]
+        if isinstance(halvings, bool) or not isinstance(halvings, (int, np.integer)):
+            raise InputError(f"max_halvings must be an int >= 0, got {halvings!r}")
+        if halvings < 0:
+            raise InputError(f"max_halvings must be >= 0, got {halvings!r}")
+        self.max_halvings = int(halvings)
+        base = opts["strip_params"]
+        if base is None:
+            base = StripParams()
+        elif not isinstance(base, StripParams):
+            raise InputError(f"strip_params must be a StripParams, got {type(base).__name__}")
+        try:
+            self.strip_params = dataclasses.replace(
+                base, **overrides, max_joint_speed=self.max_joint_speed
+            )
+        except (TypeError, ValueError) as exc:
+            if isinstance(exc, InputError):
+                raise
+            raise InputError(f"bad strip parameter: {exc}") from exc
+
+        self._strip: ElasticStrip | None = None
+        self._trajectory: Trajectory | None = None
+        self._status: StripStatus | None = None
+        self._time = 0.0
+        self._pending = 0.0  # s since the strip was last updated
+        self._started = False
+        self._retry_at = 0.0
+        self._done = False
+        self._mode = "hold"
+        self._clearance = math.nan
+        self.plans = 0
+        self.breaks = 0
+        self.fallbacks = 0
+        self.fallback_failures = 0
+        self.evasions = 0
+        self.holds = 0
+
+    # ------------------------------------------------------------------ recorder-facing state
+    @property
+    def strip(self) -> ElasticStrip | None:
+        """The current strip, or None (before the first plan, or in safe mode)."""
+        return self._strip
+
+    @property
+    def trajectory(self) -> Trajectory | None:
+        """The trajectory the current strip was built on (the last successful plan)."""
+        return self._trajectory
+
+    @property
+    def status(self) -> StripStatus | None:
+        """The strip's last status (None before any strip)."""
+        return self._status
+
+    @property
+    def done(self) -> bool:
+        """True while the arm is at the goal (within ``goal_tolerance``)."""
+        return self._done
+
+    @property
+    def time(self) -> float:
+        """The replanner's clock (s): the sum of the ``dt`` given to :meth:`step`."""
+        return self._time
+
+    @property
+    def mode(self) -> str:
+        """The last command's mode: "follow", "goal", "evade" or "hold"."""
+        return self._mode
+
+    @property
+    def clearance(self) -> float:
+        """Clearance at the last ``q_now`` when it was known (length units), else nan."""
+        return self._clearance
+
+    # ------------------------------------------------------------------ the tick
+    def step(self, q_now: ArrayLike, scene: Scene, dt: float) -> Command:
+        """One control tick: the configuration to be at ``dt`` seconds after ``q_now``.
+
+        Args:
+            q_now: ``(n,)`` measured configuration (rad).
+            scene: the obstacles as perceived now, with their velocities.
+            dt: tick length (s, > 0).
+        """
+        q0 = as_config(q_now, self.arm.n, "q_now")
+        if not isinstance(scene, Scene):
+            raise InputError(f"scene must be a Scene, got {type(scene).__name__}")
+        dt = positive(dt, "dt")
+        self._time += dt
+        events: list[Event] = []
+        limit = self.max_joint_speed * dt
+
+        if not self._started:
+            self._started = True
+            self._initial_plan(q0, scene, events)
+        else:
+            self._pending += dt
+
+        err = wrap(self.goal - q0)
+        candidate = q0.copy()
+        preferred = "hold"
+        rho0: float | None = None
+        if np.max(np.abs(err)) < self.goal_tolerance:
+            if not self._done:
+                self._done = True
+                events.append(Event("goal_reached", self._time, "arrived at the goal"))
+            candidate = q0 + np.clip(err, -limit, limit)
+            preferred = "goal"
+        else:
+            self._done = False
+            self._advance_strip(q0, scene, events)
+            if self._strip is not None:
+                candidate, rho0 = self._follow(q0, limit)
+                preferred = "follow"
+
+        if rho0 is None:
+            rho0 = float(scene.clearance(self.arm, q0))
+        self._clearance = rho0
+        q, mode, certified = self._choose(q0, scene, dt, candidate, preferred, rho0)
+        if mode == "evade" and self._mode != "evade":
+            self.evasions += 1
+            msg = f"evading: clearance {rho0:.3g} at q_now, obstacles approaching"
+            events.append(Event("evade", self._time, msg, clearance=rho0))
+        elif mode == "hold" and (self._mode != "hold" or not certified):
+            self.holds += 1
+            if not certified:
+                why = "no certified motion"
+            elif preferred == "hold":
+                why = "no strip (safe mode)"
+            else:
+                why = "holding still is predicted safest"
+            events.append(Event("hold", self._time, f"holding: {why}", reason=why, clearance=rho0))
+        self._mode = mode
+        return Command(q, (q - q0) / dt, self._status, tuple(events), mode, certified, rho0)
+
+    # ------------------------------------------------------------------ planning
+    def _build(self, traj: Trajectory, q0: NDArray, scene: Scene) -> str | None:
+        """Build a strip on ``traj`` and attach it; returns the break reason, or None if ok."""
+        try:
+            strip = ElasticStrip(self.arm, traj, self.strip_params)
+        except InputError as exc:  # e.g. more rows than max_nodes: the plan is unusable
+            return f"the strip cannot take the new plan: {exc}"
+        status = strip.update(scene, q0, 0.0)
+        self._pending = 0.0
+        if not status.ok:
+            return f"the strip built on the new plan is broken: {status.reason}"
+        self._strip, self._trajectory, self._status = strip, traj, status
+        self.plans += 1
+        return None
+
+    def _plan_with(self, planner: Any, q0: NDArray, scene: Scene) -> tuple[Any, float, str | None]:
+        """``(trajectory or None, seconds, failure reason or None)``."""
+        t0 = time.perf_counter()
+        try:
+            traj = planner.plan(q0, self.goal, scene)
+        except PlanningError as exc:
+            return None, time.perf_counter() - t0, exc.reason
+        seconds = time.perf_counter() - t0
+        if not isinstance(traj, Trajectory):
+            raise InputError(f"{type(planner).__name__}.plan returned {type(traj).__name__}")
+        return traj, seconds, None
+
+    def _initial_plan(self, q0: NDArray, scene: Scene, events: list[Event]) -> None:
+        name = type(self.planner).__name__
+        traj, seconds, reason = self._plan_with(self.planner, q0, scene)
+        if traj is not None:
+            reason = self._build(traj, q0, scene)
+            if reason is None:
+                msg = f"{name} planned {len(traj)} rows in {seconds * 1e3:.1f} ms"
+                events.append(Event("plan", self._time, msg, planner=name, seconds=seconds))
+                return
+        self._run_fallback(q0, scene, events, f"{name} failed: {reason}")
+
+    def _run_fallback(self, q0: NDArray, scene: Scene, events: list[Event], why: str) -> None:
+        """Plan with the fallback; on failure enter safe mode and schedule a retry."""
+        self._strip = None
+        if self.fallback is None:
+            reason: str | None = "no fallback planner"
+            name, seconds = None, None
+        else:
+            name = type(self.fallback).__name__
+            traj, seconds, reason = self._plan_with(self.fallback, q0, scene)
+            if traj is not None:
+                reason = self._build(traj, q0, scene)
+                if reason is None:
+                    self.fallbacks += 1
+                    msg = f"{name} planned {len(traj)} rows in {seconds * 1e3:.1f} ms ({why})"
+                    events.append(
+                        Event(
+                            "fallback_planned",
+                            self._time,
+                            msg,
+                            reason=why,
+                            planner=name,
+                            seconds=seconds,
+                        )
+                    )
+                    return
+        self.fallback_failures += 1
+        self._retry_at = self._time + self.retry_interval
+        msg = f"fallback failed ({reason}); safe mode, retry at t={self._retry_at:.3f} s"
+        events.append(
+            Event("fallback_failed", self._time, msg, reason=reason, planner=name, seconds=seconds)
+        )
+
+    def _advance_strip(self, q0: NDArray, scene: Scene, events: list[Event]) -> None:
+        """Update the strip (or retry the fallback in safe mode); replan when it breaks."""
+        if self._strip is not None:
+            if self._pending > 0.0:
+                self._status = self._strip.update(scene, q0, self._pending)
+                self._pending = 0.0
+            status = self._status
+            assert status is not None
+            if status.ok:
+                return
+            self.breaks += 1
+            events.append(
+                Event(
+                    "strip_broken",
+                    self._time,
+                    f"strip broken: {status.reason}",
+                    reason=status.reason,
+                    node=status.node,
+                    clearance=status.min_clearance,
+                )
+            )
+            self._run_fallback(q0, scene, events, f"strip broken: {status.reason}")
+        elif self._started and self._time >= self._retry_at:
+            self._run_fallback(q0, scene, events, "retry after a failed fallback")
+
+    # ------------------------------------------------------------------ motion
+    def _follow(self, q0: NDArray, limit: float) -> tuple[NDArray, float]:
+        """The point ``s`` (max-norm) from ``q0`` along the strip; the clearance at ``q0``."""
+        strip = self._strip
+        assert strip is not None
+        path = np.asarray(strip.configs)
+        clear = np.asarray(strip.clearance)
+        rho0 = float(clear[0])
+        dist = np.max(np.abs(path - q0), axis=1)
+        reached = np.flatnonzero(dist > limit)
+        last = len(path) if reached.size == 0 else int(reached[0]) + 1
+        c = float(np.min(clear[:last]))
+        s = limit * min(1.0, max(self.min_speed_fraction, c / self.slow_distance))
+        out = np.flatnonzero(dist > s)
+        if out.size == 0:
+            return path[-1].copy(), rho0
+        j = int(out[0])
+        a = path[j - 1] - q0  # inside the ball (dist[0] = 0 since configs[0] == q_now)
+        b = path[j] - path[j - 1]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            hi = np.where(b > 0, (s - a) / b, np.where(b < 0, (s + a) / -b, np.inf))
+        lam = float(np.clip(np.min(hi), 0.0, 1.0))
+        target = q0 + np.clip(a + lam * b, -s, s)
+        return target, rho0
+
+    def _choose(
+        self,
+        q0: NDArray,
+        scene: Scene,
+        dt: float,
+        candidate: NDArray,
+        preferred: str,
+        rho0: float,
+    ) -> tuple[NDArray, str, bool]:
+        """Pick a certified motion: ``(q, mode, certified)``.
+
+        ``candidate`` is the motion of the ``preferred`` mode ("follow", "goal", or "hold", where
+        ``candidate`` is ``q0``).
+        """
+        v_max = scene.max_speed
+        threshold = self.evade_distance * (RESUME_FACTOR if self._mode == "evade" else 1.0)
+        danger = rho0 - v_max * self.evade_horizon < threshold
+        if not danger:
+            q = self._certified_step(q0, candidate, scene, dt, rho0)
+            if q is not None:
+                return q, preferred, True
+        # Score every candidate by its predicted clearance if it kept its velocity; the preferred
+        # one (row 0) keeps priority while it scores above the threshold.
+        cands, kinds = self._candidates(q0, scene, dt, candidate, preferred)
+        scores = self._scores(q0, cands, scene, dt)
+        order = [int(i) for i in np.argsort(-scores, kind="stable")]
+        if scores[0] >= threshold:
+            order.remove(0)
+            order.insert(0, 0)
+        for i in order:
+            q = self._certified_step(q0, cands[i], scene, dt, rho0)
+            if q is not None:
+                return q, kinds[i], True
+        return q0.copy(), "hold", False
+
+    def _candidates(
+        self, q0: NDArray, scene: Scene, dt: float, candidate: NDArray, preferred: str
+    ) -> tuple[NDArray, list[str]]:
+        """``(C, n)`` candidate targets after ``dt`` and their modes, the preferred one first."""
+        n = self.arm.n
+        limit = self.max_joint_speed * dt
+        rows = [candidate]
+        kinds = [preferred]
+        g = self._repulsion(q0, scene, dt)
+        gmax = float(np.max(np.abs(g)))
+        if gmax > 1e-12:
+            rows.append(q0 + limit * g / gmax)
+            kinds.append("evade")
+        eye = np.eye(n) * limit
+        rows.extend(q0 + eye)
+        rows.extend(q0 - eye)
+        kinds.extend(["evade"] * (2 * n))
+        if preferred != "hold":
+            rows.append(q0.copy())
+            kinds.append("hold")
+        return np.array(rows), kinds
+
+    def _repulsion(self, q0: NDArray, scene: Scene, dt: float) -> NDArray:
+        """``(n,)`` joint-space repulsive direction ``sum_p w_p J_p^T n_p`` (obstacles at +dt)."""
+        if len(scene) == 0:
+            return np.zeros(self.arm.n)
+        dist = scene.distances(self.arm, q0, dt)
+        d_infl = self.evade_distance + scene.max_speed * self.evade_horizon + 1e-9
+        d = dist.distance  # (n, M)
+        close = d < d_infl
+        if not np.any(close):
+            return np.zeros(self.arm.n)
+        w = np.where(close, 1.0 / np.maximum(d, 1e-3) - 1.0 / d_infl, 0.0)
+        link = np.broadcast_to(np.arange(self.arm.n)[:, None], d.shape)
+        jac = self.arm.jacobian_at(q0, link, dist.point_link)  # (n, M, 2, n)
+        torque = np.einsum("lmxk,lmx->lmk", jac, dist.normal)
+        return np.einsum("lm,lmk->k", w, torque)
+
+    def _scores(self, q0: NDArray, targets: NDArray, scene: Scene, dt: float) -> NDArray:
+        """``(C,)`` min predicted clearance of each candidate continued over the horizon."""
+        if len(scene) == 0:
+            return np.full(len(targets), np.inf)
+        k = max(1, math.ceil(self.evade_horizon / dt - 1e-9))
+        k = min(k, MAX_SCORE_SAMPLES)
+        t = np.linspace(dt, max(dt, self.evade_horizon), k)
+        vel = (targets - q0) / dt  # (C, n)
+        q = q0 + vel[:, None, :] * t[:, None]  # (C, K, n)
+        return scene.clearance(self.arm, q, t).min(axis=1)
+
+    def _certified(self, qa: NDArray, qb: NDArray, scene: Scene, dt: float, rho0: float) -> bool:
+        return certify_motion(self.arm, scene, qa, qb, dt, margin=self.margin, rho_a=rho0)
+
+    def _certified_step(
+        self, q0: NDArray, target: NDArray, scene: Scene, dt: float, rho0: float
+    ) -> NDArray | None:
+        """``target`` or a halved step toward it that is certified, else None."""
+        limit = self.max_joint_speed * dt
+        dq = np.clip(target - q0, -limit, limit)
+        for _ in range(self.max_halvings + 1):
+            q = q0 + dq
+            if self._certified(q0, q, scene, dt, rho0):
+                return q
+            dq = 0.5 * dq
+        return None
