@@ -5,7 +5,8 @@ the obstacles' public attributes (``center``, ``radius``, ``vertices``, ``veloci
 ``lengths`` and ``link_radius``. The check is brute force:
 
 1. the piecewise-linear joint-space path is interpolated so no joint moves more than
-   ``joint_step`` (rad) between samples; time stamps, when given, are interpolated linearly;
+   ``joint_step`` (rad) between samples; time stamps, when given, are interpolated linearly, and
+   then samples are also close enough in time that no obstacle moves more than ``point_step``;
 2. joint positions come from this module's own forward kinematics,
    ``theta_i = q_0 + ... + q_i``, ``o_{i+1} = o_i + l_i (cos theta_i, sin theta_i)``;
 3. points are sampled along each link centreline at most ``point_step`` (length units) apart;
@@ -16,12 +17,12 @@ the obstacles' public attributes (``center``, ``radius``, ``vertices``, ``veloci
 A sample collides when some point is strictly closer than ``link_radius`` to an obstacle
 (``|p - c| < r + link_radius``; inside a polygon inflated by ``link_radius``).
 
-Accuracy: sampled distances over-estimate the true capsule clearance by at most
-``point_step / 2`` (the gap between link samples) plus ``joint_step * sum(lengths) / 2`` (arm
-points move at most ``R_0 |dq|_inf``-ish between path samples; the bubble bound
-``sum_k R_k |dq_k|`` is a strict upper limit) plus ``v_max * dt / 2`` for moving obstacles. For
-overlapping shapes the oracle's negative value is the deepest sampled point's depth, not the
-separating-axis penetration depth that ``elastic`` reports for polygons.
+Accuracy: a sampled clearance is never below the true one. It exceeds it by at most
+``point_step / 2`` (the gap between link samples) plus, along a path, half the most any arm point
+or obstacle moves between samples: ``joint_step * sum_k R_k / 2`` (the bubble bound, R_k the
+reach beyond joint k) plus ``point_step / 2`` for moving obstacles. For overlapping shapes the
+oracle's negative value is the deepest sampled point's depth, not the separating-axis penetration
+depth that ``elastic`` reports for polygons.
 """
 
 from __future__ import annotations
@@ -71,9 +72,14 @@ def forward_kinematics(lengths: ArrayLike, q: ArrayLike) -> NDArray:
 
 
 def densify(
-    configs: ArrayLike, times: ArrayLike | None = None, joint_step: float = DEFAULT_JOINT_STEP
+    configs: ArrayLike,
+    times: ArrayLike | None = None,
+    joint_step: float = DEFAULT_JOINT_STEP,
+    time_step: float | None = None,
 ) -> tuple[NDArray, NDArray | None, NDArray, NDArray]:
     """Interpolate a path so no joint moves more than ``joint_step`` between samples.
+
+    With ``times`` and ``time_step`` samples are also at most ``time_step`` apart in time.
 
     Returns ``(q (S, n), t (S,) or None, segment (S,), fraction (S,))``; every original row is a
     sample and the last row has segment ``N - 2`` and fraction 1 (segment 0, fraction 0 if N = 1).
@@ -84,6 +90,8 @@ def densify(
         return q.copy(), None if t is None else t.copy(), np.zeros(1, int), np.zeros(1)
     dq = np.diff(q, axis=0)
     parts = np.maximum(1, np.ceil(np.max(np.abs(dq), axis=1) / joint_step)).astype(int)
+    if t is not None and time_step is not None:
+        parts = np.maximum(parts, np.ceil(np.abs(np.diff(t)) / time_step).astype(int))
     seg = np.repeat(np.arange(len(dq)), parts)
     starts = np.repeat(np.cumsum(parts) - parts, parts)
     frac = (np.arange(seg.size) - starts) / np.repeat(parts, parts)
@@ -252,6 +260,12 @@ def _sample_clearances(
     return clear, arg_p, arg_o
 
 
+def _time_step(scene: Any, point_step: float) -> float | None:
+    """The time in which the fastest obstacle moves ``point_step`` (None for a static scene)."""
+    vmax = max((float(np.hypot(*o.velocity)) for o in scene.obstacles), default=0.0)
+    return point_step / vmax if vmax > 0 else None
+
+
 def first_collision(
     arm: Any,
     scene: Any,
@@ -262,7 +276,7 @@ def first_collision(
 ) -> Collision | None:
     """The first colliding sample along the densely interpolated path, or ``None``."""
     obstacles = _Obstacles(scene)
-    q, t, seg, frac = densify(configs, times, joint_step)
+    q, t, seg, frac = densify(configs, times, joint_step, _time_step(scene, point_step))
     clear, arg_p, arg_o = _sample_clearances(arm, obstacles, q, t, point_step, True)
     hits = np.flatnonzero(clear < 0)
     if hits.size == 0:
@@ -324,6 +338,6 @@ def min_clearance_dense(
     point_step: float = DEFAULT_POINT_STEP,
 ) -> float:
     """Smallest sampled clearance along the densely interpolated path (+inf for an empty scene)."""
-    q, t, _, _ = densify(configs, times, joint_step)
+    q, t, _, _ = densify(configs, times, joint_step, _time_step(scene, point_step))
     clear, _, _ = _sample_clearances(arm, _Obstacles(scene), q, t, point_step, False)
     return float(np.min(clear))
