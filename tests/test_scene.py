@@ -265,3 +265,30 @@ def test_empty_scene() -> None:
     assert Scene().distances(arm, q).distance.shape == (3, 4, 2, 0)
     assert np.isinf(Scene().clearance(arm, [0.0, 0.0]))
     assert len(Scene()) == 0 and Scene().speeds.shape == (0,)
+
+
+# ----------------------------------------------------------------------------- the oracle itself
+def test_oracle_known_answers() -> None:
+    """Self-check of tests/oracle.py, on which the distance tests above rely."""
+    from tests.oracle import first_collision, forward_kinematics, min_clearance_dense
+
+    np.testing.assert_allclose(
+        forward_kinematics((10.0, 7.0), (np.pi / 2, np.pi / 4))[-1],
+        [-7 / np.sqrt(2), 10 + 7 / np.sqrt(2)],
+        atol=1e-12,
+    )
+    arm = PlanarArm((10.0, 7.0), 0.5)
+    q = np.array([0.0, 0.0])  # along +x from 0 to 17
+    disc = Scene([Circle((5.0, 4.0), 1.0)])
+    square = Scene([Polygon([(20.0, -1.0), (22.0, -1.0), (22.0, 1.0), (20.0, 1.0)])])
+    np.testing.assert_allclose(clearance_dense(arm, disc, q), 4.0 - 1.0 - 0.5, atol=1e-12)
+    np.testing.assert_allclose(clearance_dense(arm, square, q), 3.0 - 0.5, atol=1e-12)
+    inside = Scene([Polygon([(4.0, -1.0), (6.0, -1.0), (6.0, 3.0), (4.0, 3.0)])])
+    np.testing.assert_allclose(clearance_dense(arm, inside, q), -1.0 - 0.5, atol=1e-12)
+    # Rotating the arm by pi/2 sweeps through the disc; the first hit is on segment 0.
+    path = np.array([[0.0, 0.0], [np.pi / 2, 0.0]])
+    hit = first_collision(arm, disc, path)
+    assert hit is not None and hit.segment == 0 and hit.obstacle == 0 and hit.distance < 0
+    assert np.linalg.norm(hit.point - [5.0, 4.0]) < 1.0 + 0.5
+    assert min_clearance_dense(arm, disc, path) < 0
+    assert first_collision(arm, square, path) is None
