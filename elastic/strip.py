@@ -312,16 +312,17 @@ class ElasticStrip:
         return d, d.distance.min(axis=(-2, -1))
 
     def _attach(self, q_now: NDArray) -> None:
-        """Drop the leading nodes the robot has passed and make ``q_now`` node 0.
+        """Drop the nodes the robot has passed and make ``q_now`` node 0.
 
-        Node j is passed when ``|q_now - q_{j+1}| < |q_j - q_{j+1}|`` (checked from node 0 on);
-        the old node 0 (the previous measurement) is always replaced.
+        With c the node nearest to ``q_now`` (joint-space Euclidean), nodes before c are passed,
+        and c too when ``|q_now - q_{c+1}| < |q_c - q_{c+1}|`` (q_now is beyond c toward c+1).
+        The old node 0 (the previous measurement) is always replaced; the goal is never dropped.
         """
         q = self._q
-        ahead = q[1:]
-        behind = np.linalg.norm(q_now - ahead, axis=1) < np.linalg.norm(q[:-1] - ahead, axis=1)
-        passed = len(behind) if behind.all() else int(np.argmin(behind))
-        keep = slice(max(passed, 1), None)
+        c = int(np.argmin(np.linalg.norm(q - q_now, axis=1)))
+        if c < len(q) - 1 and np.linalg.norm(q_now - q[c + 1]) < np.linalg.norm(q[c] - q[c + 1]):
+            c += 1
+        keep = slice(min(max(c, 1), len(q) - 1), None)
         self._q = np.vstack((q_now, q[keep]))
         self._alpha = np.concatenate(([1.0], self._alpha[keep]))
         self._prev = np.vstack((np.zeros_like(q_now), self._prev[keep]))
