@@ -124,29 +124,24 @@ def _rasterise(alpha: NDArray, half: NDArray, step: float, n: int) -> NDArray:
     """``(N1, N)`` bool: ``[i, k]`` hit when ``|wrap((i + k) step - alpha[i, j])| <= half[i, j]``.
 
     Each interval of absolute-angle indices ``t in [lo, hi]`` becomes the q2 indices ``t - i``
-    (mod N); intervals are written as +1/-1 into a difference array and summed along each row.
+    (mod N); the hit cells of all intervals are enumerated at once (O(number of hit cells)).
     """
     n1 = alpha.shape[0]
     i = np.arange(n1)[:, None]
     lo = np.ceil((alpha - half) / step).astype(np.int64) - i
     hi = np.floor((alpha + half) / step).astype(np.int64) - i
-    count = np.where(half < 0, 0, hi - lo + 1)
-    full = (count >= n) | (half > np.pi)
-    count = np.where(full, n, np.clip(count, 0, n))
-    lo = np.where(full, 0, np.mod(lo, n))
-    end = lo + count  # exclusive, may pass n: the interval wraps
-    wraps = end > n
-    width = n + 1
-    row = i * width
-    live = (count > 0).astype(float)
-    idx = np.concatenate([(row + lo).ravel(), (row + np.minimum(end, n)).ravel()])
-    w = np.concatenate([live.ravel(), -live.ravel()])
-    wr = wraps.astype(float)
-    idx = np.concatenate([idx, np.broadcast_to(row, lo.shape).ravel(), (row + end - n).ravel()])
-    w = np.concatenate([w, wr.ravel(), -wr.ravel()])
-    idx = np.where(w != 0, idx, 0)  # entries of weight 0 may point out of the array
-    diff = np.bincount(idx, weights=w, minlength=n1 * width).reshape(n1, width)
-    return np.cumsum(diff[:, :n], axis=1) > 0.5
+    count = np.where(half < 0, 0, np.clip(hi - lo + 1, 0, n))
+    full_row = np.any((count >= n) | (half > np.pi), axis=1)
+    out = np.zeros((n1, n), dtype=bool)
+    out[full_row] = True
+    c = np.where(full_row[:, None], 0, count).ravel()
+    total = int(c.sum())
+    if total:
+        first = np.repeat(np.cumsum(c) - c, c)
+        col = np.repeat(lo.ravel(), c) + (np.arange(total) - first)
+        row = np.repeat(np.broadcast_to(i, lo.shape).ravel(), c)
+        out.ravel()[row * n + np.mod(col, n)] = True
+    return out
 
 
 def _circle_clearance(

@@ -16,12 +16,13 @@ whenever one exists in this graph ("complete at the resolution").
 
 from __future__ import annotations
 
+from functools import lru_cache
 from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
 from scipy.sparse import csr_matrix
-from scipy.sparse.csgraph import dijkstra
+from scipy.sparse.csgraph import breadth_first_order, dijkstra
 
 from elastic.arm import PlanarArm
 from elastic.certify import bubble_bound
@@ -85,31 +86,64 @@ def segments_free(
     return ok & ~unresolved
 
 
-def _grid_edges(
-    arm: PlanarArm, scene: Scene, rho: NDArray, step: float, margin: float
-) -> tuple[NDArray, NDArray, NDArray]:
-    """Certified grid edges ``(src, dst, weight)`` between vertex ids ``i N + k``."""
+def _grid_edges(arm: PlanarArm, scene: Scene, rho: NDArray, step: float, margin: float) -> NDArray:
+    """``(N, N, 4)`` bool: the edge from vertex ``(i, k)`` along ``_NEIGHBOURS[o]`` is certified."""
     n = rho.shape[0]
-    i, k = np.divmod(np.arange(n * n), n)
-    flat = rho.ravel()
-    srcs, dsts, ws = [], [], []
-    for di, dk in _NEIGHBOURS:
-        dst = ((i + di) % n) * n + (k + dk) % n
-        both = (flat > 0) & (flat[dst] > 0)
+    ok = np.zeros((n, n, len(_NEIGHBOURS)), dtype=bool)
+    free = rho > 0
+    for o, (di, dk) in enumerate(_NEIGHBOURS):
+        rho_b = np.roll(rho, (-di, -dk), axis=(0, 1))  # rho at ((i + di) % N, (k + dk) % N)
         dq = np.array([di, dk], dtype=float) * step
-        by_bound = both & (float(bubble_bound(arm, dq)) < flat + flat[dst])
+        both = free & (rho_b > 0)
+        by_bound = both & (float(bubble_bound(arm, dq)) < rho + rho_b)
         unsure = np.flatnonzero(both & ~by_bound)
         if unsure.size:
-            qa = np.stack((i[unsure], k[unsure]), axis=-1) * step
+            qa = np.stack(np.divmod(unsure, n), axis=-1) * step
             proven = segments_free(
-                arm, scene, qa, qa + dq, flat[unsure], flat[dst[unsure]], margin, EDGE_DEPTH
+                arm,
+                scene,
+                qa,
+                qa + dq,
+                rho.ravel()[unsure],
+                rho_b.ravel()[unsure],
+                margin,
+                EDGE_DEPTH,
             )
-            by_bound[unsure[proven]] = True
-        keep = np.flatnonzero(by_bound)
-        srcs.append(keep)
-        dsts.append(dst[keep])
-        ws.append(np.full(keep.size, float(np.hypot(*dq))))
-    return np.concatenate(srcs), np.concatenate(dsts), np.concatenate(ws)
+            by_bound.ravel()[unsure[proven]] = True
+        ok[..., o] = by_bound
+    return ok
+
+
+def _grid_graph(ok: NDArray, step: float, start_ids: NDArray, start_w: NDArray) -> csr_matrix:
+    """Symmetric CSR graph of the grid (vertex ``i N + k``) plus a last row for the start node.
+
+    Rows are built directly in vertex order (8 neighbour slots each, invalid ones dropped), so no
+    sorting or symmetrisation is needed; the start node only has outgoing edges.
+    """
+    n = ok.shape[0]
+    back = np.stack(
+        [np.roll(ok[..., o], tuple(_NEIGHBOURS[o]), axis=(0, 1)) for o in range(len(_NEIGHBOURS))],
+        axis=-1,
+    )  # back[i, k, o]: the edge from (i - di, k - dk) along o is certified
+    mask = np.concatenate((ok, back), axis=-1).reshape(n * n, 2 * len(_NEIGHBOURS))
+    nbr, weight = _slots(n)
+    counts = np.append(np.count_nonzero(mask, axis=1), start_ids.size)
+    indptr = np.concatenate(([0], np.cumsum(counts)))
+    indices = np.concatenate((nbr[mask], start_ids))
+    data = np.concatenate((weight[mask] * step, start_w))
+    return csr_matrix((data, indices, indptr), shape=(n * n + 1, n * n + 1))
+
+
+@lru_cache(maxsize=4)
+def _slots(n: int) -> tuple[NDArray, NDArray]:
+    """``(neighbour ids, lengths in grid steps)``, each ``(N^2, 8)``: forward then backward."""
+    ids = np.arange(n * n, dtype=np.int32).reshape(n, n)
+    offsets = np.concatenate((_NEIGHBOURS, -_NEIGHBOURS))
+    nbr = np.stack([np.roll(ids, (-di, -dk), axis=(0, 1)) for di, dk in offsets], axis=-1)
+    weight = np.tile(np.hypot(offsets[:, 0], offsets[:, 1]), (n * n, 1))
+    for arr in (nbr, weight):
+        arr.setflags(write=False)
+    return nbr.reshape(n * n, len(offsets)), weight
 
 
 def _connections(
@@ -169,20 +203,16 @@ def grid_search(
     assert cspace.clearance is not None
     rho = cspace.clearance - margin
     n, step = rho.shape[0], cspace.step
-    src, dst, w = _grid_edges(arm, scene, rho, step, margin)
     s_node = n * n
     rho_s = float(scene.clearance(arm, start)) - margin
-    extra_src, extra_dst, extra_w = [], [], []
-    ids, lens = _connections(arm, scene, start, rho_s, rho, step, margin)
-    extra_src.append(np.full(ids.size, s_node))
-    extra_dst.append(ids)
-    extra_w.append(lens)
-    for g, goal in enumerate(goals):
+    start_ids, start_w = _connections(arm, scene, start, rho_s, rho, step, margin)
+    graph = _grid_graph(_grid_edges(arm, scene, rho, step, margin), step, start_ids, start_w)
+
+    # Each goal: (vertex ids it connects to, their lengths, length of the direct line or inf).
+    links = []
+    for goal in goals:
         rho_g = float(scene.clearance(arm, goal)) - margin
         ids, lens = _connections(arm, scene, goal, rho_g, rho, step, margin)
-        extra_src.append(np.full(ids.size, s_node + 1 + g))
-        extra_dst.append(ids)
-        extra_w.append(lens)
         dq = _wrap(goal - start)
         direct = segments_free(
             arm,
@@ -193,34 +223,66 @@ def grid_search(
             np.array([rho_g]),
             margin,
             EDGE_DEPTH,
-        )
-        if direct[0]:
-            extra_src.append(np.array([s_node]))
-            extra_dst.append(np.array([s_node + 1 + g]))
-            extra_w.append(np.array([max(float(np.linalg.norm(dq)), 1e-12)]))
-    src = np.concatenate([src, *extra_src])
-    dst = np.concatenate([dst, *extra_dst])
-    w = np.concatenate([w, *extra_w])
-    size = s_node + 1 + len(goals)
-    graph = csr_matrix((w, (src, dst)), shape=(size, size))
-    dist, pred = dijkstra(graph, directed=False, indices=s_node, return_predecessors=True)
-    goal_nodes = s_node + 1 + np.arange(len(goals))
-    g = int(np.argmin(dist[goal_nodes]))
-    if not np.isfinite(dist[goal_nodes[g]]):
+        )[0]
+        links.append((ids, lens, float(np.linalg.norm(dq)) if direct else np.inf))
+
+    # Reachability by breadth-first search (cheap); its path length bounds Dijkstra's search.
+    order, bfs_pred = breadth_first_order(graph, s_node, directed=True, return_predecessors=True)
+    reached = np.zeros(n * n + 1, dtype=bool)
+    reached[order] = True
+    first = dict(zip(start_ids.tolist(), start_w.tolist(), strict=True))
+    bound = np.inf
+    for ids, lens, direct in links:
+        bound = min(bound, direct)
+        hit = np.flatnonzero(reached[ids])
+        if hit.size:  # any one reached connector gives a finite upper bound
+            v = int(ids[hit[0]])
+            bound = min(bound, _chain_length(bfs_pred, v, s_node, n, step, first) + lens[hit[0]])
+    if not np.isfinite(bound):
         raise PlanningError(
             f"no path at resolution {resolution_deg:g} deg ({n}x{n} grid, margin {margin:g}): "
             "the goal is not connected to the start through certified free grid edges"
         )
-    chain = [int(goal_nodes[g])]
-    while chain[-1] != s_node:
-        chain.append(int(pred[chain[-1]]))
-    chain.reverse()
-    nodes = np.array(chain[1:-1], dtype=int)
+    dist, pred = dijkstra(
+        graph, directed=True, indices=s_node, return_predecessors=True, limit=bound * (1 + 1e-9)
+    )
+    best = (np.inf, -1, -1)  # (length, goal index, last grid vertex or -1 for the direct line)
+    for g, (ids, lens, direct) in enumerate(links):
+        if direct < best[0]:
+            best = (direct, g, -1)
+        if ids.size:
+            total = dist[ids] + lens
+            j = int(np.argmin(total))
+            if total[j] < best[0]:
+                best = (float(total[j]), g, int(ids[j]))
+    _, g, last = best
+    assert g >= 0
+    chain = []
+    while last >= 0 and last != s_node:
+        chain.append(last)
+        last = int(pred[last])
+    nodes = np.array(chain[::-1], dtype=int)
     verts = np.stack(np.divmod(nodes, n), axis=-1) * step
     pts = np.vstack((start, verts.reshape(-1, 2), goals[g]))
     rows = start + np.vstack((np.zeros(2), np.cumsum(_wrap(np.diff(pts, axis=0)), axis=0)))
     rows[-1] = goals[g] + TWO_PI * np.round((rows[-1] - goals[g]) / TWO_PI)
     return rows, g
+
+
+def _chain_length(
+    pred: NDArray, v: int, source: int, n: int, step: float, first: dict[int, float]
+) -> float:
+    """Joint-space length of the predecessor chain from grid vertex ``v`` back to ``source``.
+
+    ``first`` maps the source's neighbours to the lengths of their connection edges.
+    """
+    chain = [v]
+    while int(pred[chain[-1]]) != source:
+        chain.append(int(pred[chain[-1]]))
+    ij = np.stack(np.divmod(np.array(chain), n), axis=-1)
+    d = np.abs(np.diff(ij, axis=0))
+    d = np.minimum(d, n - d)
+    return float(np.sum(np.hypot(d[:, 0], d[:, 1]))) * step + first[chain[-1]]
 
 
 def shortcut(arm: PlanarArm, scene: Scene, rows: NDArray, margin: float) -> NDArray:
