@@ -41,7 +41,7 @@ from bezier import paper
 from bezier.planner import BezierPlanner
 from elastic.certify import certify_path
 from elastic.cspace import GlobalPlanner
-from elastic.errors import ElasticError, InputError, PlanningError
+from elastic.errors import ElasticError, InputError, PlanningError, UnknownOptionError
 from elastic.scene import Scene
 from elastic.trajectory import Trajectory
 
@@ -63,6 +63,7 @@ LABELS: dict[str, str] = {
     "ompl_cert": "OMPL RRTConnect, certified motions",
 }
 QUICK_RESOLUTIONS: tuple[int, ...] = (5, 20)
+CLOCKS: tuple[str, ...] = ("wall", "cpu")
 FINE_RESOLUTIONS_DEG = 5  # the paper's "fine resolutions (<5 degrees)"
 
 PlannerFactory = Callable[[float, int], Any]
@@ -104,17 +105,27 @@ class Cell:
 
     @property
     def median_s(self) -> float:
+        """Median wall time (s)."""
         return float(np.median(self.times_s)) if self.times_s else math.nan
+
+    @property
+    def cpu_median_s(self) -> float:
+        """Median process CPU time (s)."""
+        return float(np.median(self.cpu_s)) if self.cpu_s else math.nan
 
     @property
     def successes(self) -> int:
         return int(sum(self.ok))
 
-    def to_json(self) -> dict[str, Any]:
+    def to_json(self, clock: str = "wall") -> dict[str, Any]:
+        """``median_s`` is the median on ``clock`` ("wall" or "cpu"); both are kept."""
+        chosen = self.median_s if clock == "wall" else self.cpu_median_s
         return {
-            "median_s": _finite_or_none(self.median_s),
+            "median_s": _finite_or_none(chosen),
+            "wall_median_s": _finite_or_none(self.median_s),
+            "cpu_median_s": _finite_or_none(self.cpu_median_s),
             "times_s": self.times_s,
-            "cpu_median_s": float(np.median(self.cpu_s)) if self.cpu_s else None,
+            "cpu_s": self.cpu_s,
             "successes": self.successes,
             "runs": len(self.ok),
             "rows": self.rows,
@@ -454,11 +465,19 @@ def report_text(results: dict[str, Any], markdown: bool) -> str:
             "",
             f"Paper: {results['paper']['platform']}.",
             "",
-            f"Ours: median of {results['config']['repeats']} runs per cell, methods interleaved;"
-            " ms. `FAIL` = every run raised PlanningError or broke the planner contract;"
+            f"Ours: median {results['config']['clock']} time of {results['config']['repeats']}"
+            " runs per cell, methods interleaved; ms. `FAIL` = every run raised PlanningError"
+            " or broke the planner contract;"
             " `(k/r)` = k of r runs succeeded. Methods: "
             + "; ".join(f"`{k}` {LABELS[k]}" for k in methods)
             + ".",
+            "",
+        ]
+    if not markdown:
+        cfg = results["config"]
+        out += [
+            f"Paper: mean of 5 runs, s. Ours: median {cfg['clock']} time of {cfg['repeats']} runs,"
+            " ms; FAIL = every run failed, (k/r) = k of r succeeded.",
             "",
         ]
     for name, per_res in results["scenes"].items():
@@ -518,6 +537,12 @@ def _parse(argv: Sequence[str] | None) -> argparse.Namespace:
     ap.add_argument("--quick", action="store_true", help="1 repeat at 5 and 20 degrees")
     ap.add_argument("--no-ompl", action="store_true", help="skip the OMPL baselines")
     ap.add_argument("--ompl-time-limit", type=float, default=10.0, help="OMPL solve budget (s)")
+    ap.add_argument(
+        "--clock",
+        choices=CLOCKS,
+        default="wall",
+        help="medians of wall time (perf_counter, default) or process CPU time (process_time)",
+    )
     ap.add_argument("--no-plots", action="store_true", help="skip the matplotlib figures")
     ap.add_argument("--json", default=None, help="JSON path (default <out-dir>/bench-paper.json)")
     ap.add_argument("--out-dir", default="logs", help="report directory (default logs)")
@@ -541,8 +566,15 @@ def run(
     use_ompl: bool,
     ompl_time_limit: float = 10.0,
     progress: Callable[[str], None] | None = None,
+    clock: str = "wall",
 ) -> tuple[dict[str, Any], dict[str, dict[int, dict[str, Cell]]]]:
-    """Run the benchmark; returns ``(results as JSON-ready dict, raw cells)``."""
+    """Run the benchmark; returns ``(results as JSON-ready dict, raw cells)``.
+
+    ``clock`` ("wall" or "cpu") chooses the medians behind the tables, ratios, claims and
+    targets; both are recorded.
+    """
+    if clock not in CLOCKS:
+        raise UnknownOptionError("clock", clock, CLOCKS)
     unknown_scene = [s for s in scenes if s not in paper.SCENARIOS]
     if unknown_scene:
         raise InputError(f"unknown scenes {unknown_scene}; valid: {', '.join(paper.SCENARIOS)}")
@@ -582,7 +614,7 @@ def run(
             pb, pg = paper.PAPER_TABLES[name][res]
             entry = {
                 "paper": {"bezier_s": pb, "global_s": pg, "global_over_bezier": pg / pb},
-                "ours": {m: c.to_json() for m, c in cells.items()},
+                "ours": {m: c.to_json(clock) for m, c in cells.items()},
             }
             entry["ratios"] = ratios(entry)
             out_scenes[name][str(res)] = entry
@@ -603,6 +635,7 @@ def run(
         "wall_over_cpu": _finite_or_none(load),
         "config": {
             "repeats": repeats,
+            "clock": clock,
             "resolutions_deg": list(resolutions),
             "scenes": list(scenes),
             "methods": list(factories),
@@ -640,7 +673,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(line, file=sys.stderr, flush=True)
 
     results, raw = run(
-        scenes, resolutions, repeats, not args.no_ompl, args.ompl_time_limit, progress
+        scenes, resolutions, repeats, not args.no_ompl, args.ompl_time_limit, progress, args.clock
     )
     results["config"]["command"] = "python -m bezier.bench " + " ".join(
         sys.argv[1:] if argv is None else list(argv)

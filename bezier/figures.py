@@ -74,7 +74,11 @@ def plot_times(results: dict[str, Any], path: Path | str) -> Path:
     for ax in list(axes.flat)[len(names) :]:
         ax.axis("off")
     axes.flat[0].legend(fontsize=7, loc="best")
-    fig.suptitle(f"Planning time vs resolution, median of {results['config']['repeats']} runs")
+    cfg = results["config"]
+    fig.suptitle(
+        f"Planning time vs resolution: ours median {cfg.get('clock', 'wall')} time of "
+        f"{cfg['repeats']} runs (this machine), paper mean of 5 (Pentium IV, Matlab)"
+    )
     fig.tight_layout()
     out = Path(path)
     fig.savefig(out, dpi=120)

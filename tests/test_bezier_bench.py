@@ -142,3 +142,13 @@ def test_bad_arguments_raise_input_error(tmp_path):
         bench.main(["--resolutions", "7", "--no-ompl", "--no-plots", "--out-dir", str(tmp_path)])
     with pytest.raises(InputError, match="unknown scenes"):
         bench.main(["--scenes", "3c", "--quick", "--no-ompl", "--out-dir", str(tmp_path)])
+
+
+def test_cell_reports_the_chosen_clock():
+    cell = bench.Cell(times_s=[3.0, 1.0, 2.0], cpu_s=[0.5, 0.25, 4.0], ok=[True, True, False])
+    wall, cpu = cell.to_json("wall"), cell.to_json("cpu")
+    assert wall["median_s"] == 2.0 and cpu["median_s"] == 0.5
+    assert wall["cpu_median_s"] == cpu["cpu_median_s"] == 0.5
+    assert wall["successes"] == 2 and wall["runs"] == 3
+    with pytest.raises(InputError, match="clock"):
+        bench.run(["1a"], [20], 1, False, clock="gpu")
