@@ -77,6 +77,7 @@ def test_grid_one_degree_paper_scene() -> None:
 
 def test_grid_empty_scene_and_bad_arm() -> None:
     cs = cspace_grid(ARM, Scene(), 10.0, with_clearance=True)
+    assert cs.clearance is not None
     assert not cs.occupied.any() and np.all(np.isinf(cs.clearance))
     with pytest.raises(InputError):
         cspace_grid(PlanarArm((3.0, 2.0, 1.0)), Scene(), 10.0)
@@ -212,7 +213,7 @@ def test_bad_inputs() -> None:
         with pytest.raises(InputError):
             planner.plan(PARK, bad, scene)
     with pytest.raises(InputError):
-        planner.plan(PARK, GOAL, [Circle((0, 0), 1)])
+        planner.plan(PARK, GOAL, [Circle((0, 0), 1)])  # type: ignore[arg-type]
     with pytest.raises(UnknownOptionError, match="straight"):
         GlobalPlanner(ARM, method="astar")
     for res in (0.0, -5.0, 90.5, np.inf):
@@ -230,3 +231,12 @@ def test_bad_inputs() -> None:
         planner.plan(GOAL, PARK, blocker)
     with pytest.raises(InCollisionError):
         planner.plan_to_point(PARK, ARM.end_effector(GOAL), blocker)
+
+
+@pytest.mark.parametrize("method", METHODS)
+@pytest.mark.parametrize("res", [3.0, 90.0])
+def test_polygon_scene_every_method(method: str, res: float) -> None:
+    arm = PlanarArm((10.0, 7.0), link_radius=0.2)
+    scene = Scene([Polygon([[-12, 9], [-9, 9], [-9, 12], [-12, 12]]), Circle((12, 12), 2)])
+    planner = GlobalPlanner(arm, res, method)
+    _check_contract(planner, scene, planner.plan(PARK, GOAL, scene), PARK, GOAL)
