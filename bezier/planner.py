@@ -152,43 +152,126 @@ def frame(a: ArrayLike, b: ArrayLike) -> tuple[NDArray, NDArray]:
 
 
 class _Obstacles:
-    """Per-obstacle clearance of the arm, fast for circles (point-segment distance only)."""
+    """Per-obstacle clearance of the arm, written lean for the candidates' pre-check.
 
-    def __init__(self, arm: PlanarArm, scene: Scene) -> None:
+    The same quantities as :meth:`Scene.distances` (signed, link radius subtracted; separating-
+    axis depth for overlapping polygons) without the witnesses, per coordinate (numpy reductions
+    over a length-2 axis are slow). The certificate of a plan always comes from
+    :func:`certify_path`, never from this class.
+
+    Args:
+        arm, scene: the robot and the obstacles.
+        exact_below: polygons are measured only at configurations where the clearance to some
+            polygon's bounding disc (a lower bound of the clearance to the polygon) is <= this
+            (length units); elsewhere the bound is reported, so any decision "clearance <= x"
+            with x <= exact_below is exact.
+    """
+
+    def __init__(self, arm: PlanarArm, scene: Scene, exact_below: float = np.inf) -> None:
         obs = scene.obstacles
         self.arm, self.scene = arm, scene
         self.m = len(obs)
         self.ci = np.array([i for i, o in enumerate(obs) if isinstance(o, Circle)], dtype=int)
         self.pi = np.array([i for i, o in enumerate(obs) if isinstance(o, Polygon)], dtype=int)
+        self.exact_below = exact_below
         self.centers = np.array([obs[i].center for i in self.ci]).reshape(-1, 2)
         self.radii = np.array([obs[i].radius for i in self.ci], dtype=float)
-        self.poly_scene = Scene(obs[i] for i in self.pi) if self.pi.size else None
+        self.bound_centers = np.array([obs[i].center for i in self.pi]).reshape(-1, 2)
+        self.bound_radii = np.array([obs[i].radius for i in self.pi], dtype=float)
         self.lengths = np.asarray(arm.lengths, dtype=float)
         self.inv_len2 = (1.0 / self.lengths**2)[:, None]  # (n, 1)
+        if self.pi.size:
+            self._prepare_polygons([obs[i] for i in self.pi])  # type: ignore[misc]
+
+    def _prepare_polygons(self, polys: list[Polygon]) -> None:
+        count = max(len(p.vertices) for p in polys)
+        verts = np.array(
+            [
+                np.vstack((p.vertices, np.repeat(p.vertices[:1], count - len(p.vertices), 0)))
+                for p in polys
+            ]
+        )  # (Mp, V, 2), padded with vertex 0
+        edge = np.roll(verts, -1, axis=1) - verts
+        length = np.hypot(edge[..., 0], edge[..., 1])
+        real = length > 1e-12
+        normal = np.stack((edge[..., 1], -edge[..., 0]), -1) / np.maximum(length, 1e-300)[..., None]
+        normal = np.where(real[..., None], normal, normal[:, :1])  # padded edges: repeat axis 0
+        proj = np.einsum("mak,mvk->mav", normal, verts)  # (Mp, axes, V)
+        self.vx, self.vy = verts[..., 0], verts[..., 1]
+        self.ex, self.ey = edge[..., 0], edge[..., 1]
+        self.inv_elen2 = np.where(real, 1.0 / np.maximum(length * length, 1e-300), 0.0)
+        self.nx, self.ny = normal[..., 0], normal[..., 1]
+        self.pmin, self.pmax = proj.min(axis=-1), proj.max(axis=-1)
+
+    def _links(self, q: NDArray) -> tuple[NDArray, NDArray, NDArray, NDArray]:
+        """Link start points and vectors ``(..., n)`` each: ax, ay, dx, dy."""
+        theta = np.cumsum(q, axis=-1)  # (..., n) absolute link angles
+        dx, dy = self.lengths * np.cos(theta), self.lengths * np.sin(theta)
+        return np.cumsum(dx, axis=-1) - dx, np.cumsum(dy, axis=-1) - dy, dx, dy
+
+    def _circles(
+        self, ax: NDArray, ay: NDArray, dx: NDArray, dy: NDArray, bound: bool = False
+    ) -> NDArray:
+        """``(..., Mc)``: ``min_links |c - a - s (b - a)| - r``, s = clip((c-a).(b-a)/l^2, 0, 1).
+
+        ``bound=True`` measures the polygons' bounding discs instead.
+        """
+        centers = self.bound_centers if bound else self.centers
+        acx = centers[:, 0] - ax[..., None]  # (..., n, Mc)
+        acy = centers[:, 1] - ay[..., None]
+        dx, dy = dx[..., None], dy[..., None]
+        s = np.clip((acx * dx + acy * dy) * self.inv_len2, 0.0, 1.0)
+        gx, gy = acx - s * dx, acy - s * dy
+        return np.sqrt((gx * gx + gy * gy).min(axis=-2)) - (
+            self.bound_radii if bound else self.radii
+        )
+
+    def _polygons(self, ax: NDArray, ay: NDArray, dx: NDArray, dy: NDArray) -> NDArray:
+        """``(..., Mp)``: segment to convex polygon, as :func:`elastic.geometry.segment_polygon`.
+
+        Apart: the least of end points to edges and vertices to the segment. Overlapping (the
+        projections overlap on every edge normal and on the segment's normal): minus the least
+        overlap.
+        """
+        ax, ay = ax[..., None, None], ay[..., None, None]  # (..., n, 1, 1)
+        bx, by = ax + dx[..., None, None], ay + dy[..., None, None]
+        dx, dy = dx[..., None, None], dy[..., None, None]
+        inv_l2 = self.inv_len2[:, :, None]  # (n, 1, 1)
+
+        def to_edges(px: NDArray, py: NDArray) -> NDArray:
+            wx, wy = px - self.vx, py - self.vy
+            t = np.clip((wx * self.ex + wy * self.ey) * self.inv_elen2, 0.0, 1.0)
+            gx, gy = wx - t * self.ex, wy - t * self.ey
+            return gx * gx + gy * gy
+
+        wx, wy = self.vx - ax, self.vy - ay  # (..., n, Mp, V) vertices relative to a
+        s = np.clip((wx * dx + wy * dy) * inv_l2, 0.0, 1.0)
+        gx, gy = wx - s * dx, wy - s * dy
+        d2 = np.minimum(np.minimum(to_edges(ax, ay), to_edges(bx, by)), gx * gx + gy * gy)
+        apart = np.sqrt(d2.min(axis=-1))  # (..., n, Mp)
+        pa, pb = self.nx * ax + self.ny * ay, self.nx * bx + self.ny * by
+        lo, hi = np.minimum(pa, pb), np.maximum(pa, pb)
+        over_e = np.minimum(self.pmax - lo, hi - self.pmin).min(axis=-1)
+        side = (wy * dx - wx * dy) * np.sqrt(inv_l2)  # vertices along the segment's normal
+        over_s = np.minimum(side.max(axis=-1), -side.min(axis=-1))
+        over = np.minimum(over_e, over_s)
+        return np.where(over > 0, -over, apart).min(axis=-2)
 
     def per_obstacle(self, q: NDArray) -> NDArray:
-        """``(..., M)`` clearance between the arm at ``q (..., n)`` and each obstacle.
-
-        Circles: ``min_links |c - a - s (b - a)| - r - link_radius`` with
-        ``s = clip((c - a) . (b - a) / l^2, 0, 1)``, written per coordinate (numpy reductions
-        over a length-2 axis are slow). Polygons: :meth:`Scene.distances`.
-        """
+        """``(..., M)`` clearance between the arm at ``q (..., n)`` and each obstacle."""
         out = np.empty((*q.shape[:-1], self.m))
+        links = self._links(q)
         if self.ci.size:
-            theta = np.cumsum(q, axis=-1)  # (..., n) absolute link angles
-            dx, dy = self.lengths * np.cos(theta), self.lengths * np.sin(theta)
-            ax = np.cumsum(dx, axis=-1) - dx  # (..., n) link start points
-            ay = np.cumsum(dy, axis=-1) - dy
-            acx = self.centers[:, 0] - ax[..., None]  # (..., n, Mc)
-            acy = self.centers[:, 1] - ay[..., None]
-            dx, dy = dx[..., None], dy[..., None]
-            s = np.clip((acx * dx + acy * dy) * self.inv_len2, 0.0, 1.0)
-            gx, gy = acx - s * dx, acy - s * dy
-            d = np.sqrt((gx * gx + gy * gy).min(axis=-2))  # (..., Mc)
-            out[..., self.ci] = d - self.radii - self.arm.link_radius
-        if self.poly_scene is not None:
-            out[..., self.pi] = self.poly_scene.distances(self.arm, q).distance.min(axis=-2)
-        return out
+            out[..., self.ci] = self._circles(*links)
+        if self.pi.size:
+            disc = self._circles(*links, bound=True)  # (..., Mp)
+            near = np.any(disc - self.arm.link_radius <= self.exact_below, axis=-1)
+            if np.all(near):
+                disc = self._polygons(*links)
+            elif np.any(near):
+                disc[near] = self._polygons(*(x[near] for x in links))
+            out[..., self.pi] = disc
+        return out - self.arm.link_radius
 
     def clearance(self, q: NDArray) -> NDArray:
         """``(...)`` minimum clearance (+inf without obstacles)."""
@@ -281,7 +364,7 @@ class _Context:
         self.res = planner.resolution
         self.margin = planner.margin
         self.start, self.goal, self.scene = start, goal, scene
-        self.obs = _Obstacles(self.arm, scene)
+        self.obs = _Obstacles(self.arm, scene, exact_below=self.margin + 1.0)
         self.l1, self.l2 = (float(x) for x in self.arm.lengths)
         self.r_in, self.r_out = abs(self.l1 - self.l2), self.l1 + self.l2
         self.t_dense = np.linspace(0.0, 1.0, _DENSE)
@@ -307,13 +390,13 @@ class _Context:
         q1 = np.arctan2(y, x) - np.arctan2(self.l2 * np.sin(q2), self.l1 + self.l2 * c2)
         return np.stack((wrap(q1), q2), axis=-1), ok
 
-    def workspace_dense(self, control: NDArray, elbow: str) -> tuple[NDArray, NDArray, NDArray]:
-        """Dense unwrapped configs ``(K, D, 2)``, reachability ``(K,)``, clearance ``(K, D)``."""
+    def workspace_dense(self, control: NDArray, elbow: str) -> tuple[NDArray, NDArray]:
+        """Dense unwrapped configurations ``(K, D, 2)`` and reachability ``(K,)``."""
         pts = evaluate(control, self.t_dense)  # (K, D, 2)
         q, ok = self.ik(pts, elbow)
         q = np.unwrap(q, axis=-2)
         q += TWO_PI * np.round((self.start - q[:, :1, :]) / TWO_PI)
-        return q, np.all(ok, axis=-1, keepdims=False).reshape(-1), self.obs.clearance(q)
+        return q, np.all(ok, axis=-1, keepdims=False).reshape(-1)
 
     def workspace_rows_fn(
         self, control: NDArray, elbow: str, q_dense: NDArray
@@ -387,10 +470,16 @@ class _Context:
     ) -> BezierPlan | None:
         """Check a batch of control polygons ``(K, m+2, 2)``; the first certified one wins."""
         if space == "workspace":
-            q_dense, reach, clear = self.workspace_dense(control, elbow)
+            q_dense, reach = self.workspace_dense(control, elbow)
         else:
             q_dense = evaluate(control, self.t_dense)
-            reach, clear = np.ones(len(control), bool), self.obs.clearance(q_dense)
+            reach = np.ones(len(control), bool)
+        # Coarse to fine: every 4th sample first, all samples only for the survivors.
+        clear = np.full(q_dense.shape[:2], np.inf)
+        clear[:, ::4] = self.obs.clearance(q_dense[:, ::4])
+        fine = reach & (clear.min(axis=-1) > self.margin)
+        if fine.any():
+            clear[fine] = self.obs.clearance(q_dense[fine])
         free = reach & (clear.min(axis=-1, initial=np.inf) > self.margin)
         self.last = (control, q_dense, reach, clear)
         if not reach.any():
