@@ -9,9 +9,11 @@ certified collision-free: first by the bubble bound (Quinlan & Khatib 1993; ``el
 then, for edges between free vertices that fail it, by the same test applied recursively to the
 halves (vectorised bisection, :func:`segments_free`, depth ``EDGE_DEPTH``); edges still not proven
 free at that depth are dropped. Start and goals are extra vertices joined to the 4 x 4 block of
-grid vertices around them (and to each other) by certified segments. The search is Dijkstra
-(``scipy.sparse.csgraph``) on a CSR graph weighted by joint-space length, so it finds a path
-whenever one exists in this graph ("complete at the resolution").
+grid vertices around them (and to each other) by certified segments. The CSR graph is built with
+numpy (8 neighbour slots per vertex, weights = joint-space lengths). A breadth-first search
+(``scipy.sparse.csgraph.breadth_first_order``) decides reachability, so the search finds a path
+whenever one exists in this graph ("complete at the resolution"); its path's length then limits
+the radius of ``scipy.sparse.csgraph.dijkstra``, which returns the shortest one.
 """
 
 from __future__ import annotations
