@@ -191,7 +191,7 @@ def test_ik_batched_round_trip() -> None:
         [_reachable_point(f, a, arm) for f, a in rng.uniform([0.01, -3], [0.99, 3], (30, 2))]
     ).reshape(5, 6, 2)
     for elbow in ("up", "down"):
-        q = arm.ik(xy, elbow)  # type: ignore[arg-type]
+        q = arm.ik(xy, elbow)
         assert q.shape == (5, 6, 2)
         np.testing.assert_allclose(arm.end_effector(q), xy, atol=1e-9)
 
@@ -206,7 +206,7 @@ def test_ik_unreachable_outside_annulus(r: float) -> None:
     arm = PlanarArm((10.0, 7.0))  # reachable radii [3, 17]
     for elbow in ("up", "down"):
         with pytest.raises(UnreachableError):
-            arm.ik([r * np.cos(0.7), r * np.sin(0.7)], elbow)  # type: ignore[arg-type]
+            arm.ik([r * np.cos(0.7), r * np.sin(0.7)], elbow)
 
 
 def test_ik_annulus_boundary_is_reachable() -> None:

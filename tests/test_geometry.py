@@ -108,7 +108,7 @@ def boundary_distance(p: np.ndarray, v: np.ndarray) -> float:
 def test_segment_circle_distance_matches_brute_force(seed: int) -> None:
     rng = np.random.default_rng(seed)
     a, b = random_segment(rng)
-    c, r = rng.uniform(-6, 6, 2), rng.uniform(0.1, 4.0)
+    c, r = rng.uniform(-6, 6, 2), np.asarray(rng.uniform(0.1, 4.0))
     res = segment_circle(a, b, c, r)
     seg = sample_segment(a, b)
     brute = float(np.min(np.linalg.norm(seg - c, axis=1)) - r)
@@ -127,7 +127,7 @@ def test_segment_circle_distance_matches_brute_force(seed: int) -> None:
 def test_segment_circle_witnesses_and_normal(seed: int) -> None:
     rng = np.random.default_rng(seed)
     a, b = random_segment(rng)
-    c, r = rng.uniform(-6, 6, 2), rng.uniform(0.1, 4.0)
+    c, r = rng.uniform(-6, 6, 2), np.asarray(rng.uniform(0.1, 4.0))
     res = segment_circle(a, b, c, r)
     d = float(res.distance)
     np.testing.assert_allclose(res.point_segment, a + res.s * (b - a), atol=1e-9)
@@ -147,7 +147,7 @@ def test_segment_circle_witnesses_and_normal(seed: int) -> None:
 
 def test_segment_circle_centre_on_segment_normal_is_perpendicular() -> None:
     a, b = np.array([-1.0, 0.0]), np.array([3.0, 0.0])
-    res = segment_circle(a, b, np.array([1.0, 0.0]), 0.5)
+    res = segment_circle(a, b, np.array([1.0, 0.0]), np.asarray(0.5))
     np.testing.assert_allclose(res.distance, -0.5)
     np.testing.assert_allclose(abs(res.normal @ (b - a)), 0.0, atol=1e-12)
     np.testing.assert_allclose(np.linalg.norm(res.normal), 1.0)

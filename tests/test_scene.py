@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Callable
 
 import numpy as np
 import pytest
@@ -57,13 +58,13 @@ def mixed_scene(velocities: bool = False) -> Scene:
         lambda: Polygon([[0, 0], [1, 0], [2, 0]]),  # collinear
         lambda: Polygon([[0, 0, 0], [1, 0, 0], [0, 1, 0]]),  # wrong shape
         lambda: Polygon([0, 1, 2]),
-        lambda: Polygon([[0, 0], [1, np.nan], [0, 1]]),
+        lambda: Polygon([[0, 0], [1, np.nan], [0, 1]]),  # type: ignore[arg-type]
         lambda: Polygon(TRI, velocity=(0.0, 0.0, 1.0)),
-        lambda: Scene([Circle((0, 0), 1.0), "not an obstacle"]),
-        lambda: Scene([(0.0, 0.0, 1.0)]),
+        lambda: Scene([Circle((0, 0), 1.0), "not an obstacle"]),  # type: ignore[list-item]
+        lambda: Scene([(0.0, 0.0, 1.0)]),  # type: ignore[list-item]
     ],
 )
-def test_invalid_obstacles_raise_input_error(make) -> None:  # type: ignore[no-untyped-def]
+def test_invalid_obstacles_raise_input_error(make: Callable[[], object]) -> None:
     with pytest.raises(InputError):
         make()
 
@@ -141,6 +142,7 @@ def test_speeds_and_predict() -> None:
             np.testing.assert_allclose(m.center, o.center + 0.7 * o.velocity)
             assert m.radius == o.radius
         else:
+            assert isinstance(o, Polygon) and isinstance(m, Polygon)
             np.testing.assert_allclose(m.vertices, o.vertices + 0.7 * o.velocity)
 
 

@@ -22,8 +22,10 @@ def random_path(seed: int, timed: bool) -> Trajectory:
     q = np.cumsum(rng.normal(0, 0.5, (n_rows, n_joints)), axis=0)
     if rng.random() < 0.3:
         q[2 % n_rows] = q[1]  # a zero-length segment
-    t = np.cumsum(rng.uniform(0, 1, n_rows)) if timed else None
-    if timed and rng.random() < 0.3:
+    if not timed:
+        return Trajectory(q)
+    t = np.cumsum(rng.uniform(0, 1, n_rows))
+    if rng.random() < 0.3:
         t[1] = t[0]  # a zero-duration segment
     return Trajectory(q, t)
 
@@ -65,7 +67,8 @@ def test_resample_keeps_rows_bounds_step_and_interpolates_times(
                 t_lin = traj.times[j] + f * (traj.times[j + 1] - traj.times[j])
                 np.testing.assert_allclose(res.times[i], t_lin, atol=1e-9)
     if timed:
-        assert res.times is not None and np.all(np.diff(res.times) >= 0)
+        assert res.times is not None and traj.times is not None
+        assert np.all(np.diff(res.times) >= 0)
         np.testing.assert_allclose(res.times[idx], traj.times)
     else:
         assert res.times is None
