@@ -55,7 +55,12 @@ def repulsion_workspace(dist: LinkDistances, d0: float, k_r: float) -> NDArray:
 def external_torques(
     arm: PlanarArm, q: NDArray, dist: LinkDistances, d0: float, k_r: float
 ) -> NDArray:
-    """``(N, n)``: ``Gamma_ext = sum_{link, obstacle} J_p(q)^T F_p`` (Brock & Khatib 2002).
+    """``(N, n)``: ``Gamma_ext = sum_{link i, obstacle m} J_p(q)^T F_p`` (Brock & Khatib 2002).
+
+    Column k of the point Jacobian of ``p`` on link i >= k is ``perp(p - o_k)``, so
+    ``Gamma_k = sum_{i >= k, m} (p_im - o_k) x F_im = T_k - o_k x P_k`` with the suffix sums
+    ``T_k = sum_{i >= k, m} p_im x F_im`` and ``P_k = sum_{i >= k, m} F_im`` (2-D cross
+    product ``a x b = a_x b_y - a_y b_x``): the same as ``arm.jacobian_at(...)^T F`` in O(n M).
 
     Args:
         arm: the arm.
@@ -63,6 +68,20 @@ def external_torques(
         dist: ``scene.distances(arm, q, ...)``, fields ``(N, n, M[, 2])``.
         d0: influence distance (length units); k_r: repulsion gain (rad / length^2 per sweep).
     """
+    f_world = repulsion_workspace(dist, d0, k_r)  # (N, n, M, 2)
+    p = dist.point_link
+    torque = np.sum(p[..., 0] * f_world[..., 1] - p[..., 1] * f_world[..., 0], axis=-1)  # (N, n)
+    force = np.sum(f_world, axis=-2)  # (N, n, 2)
+    t_suffix = np.cumsum(torque[:, ::-1], axis=1)[:, ::-1]
+    f_suffix = np.cumsum(force[:, ::-1], axis=1)[:, ::-1]
+    origin = arm.fk(q)[:, :-1]  # (N, n, 2): o_k, the joint positions
+    return t_suffix - (origin[..., 0] * f_suffix[..., 1] - origin[..., 1] * f_suffix[..., 0])
+
+
+def external_torques_jacobian(
+    arm: PlanarArm, q: NDArray, dist: LinkDistances, d0: float, k_r: float
+) -> NDArray:
+    """``(N, n)``: :func:`external_torques` via explicit ``arm.jacobian_at`` (a reference)."""
     f_world = repulsion_workspace(dist, d0, k_r)  # (N, n, M, 2)
     joints = arm.fk(q)  # (N, n+1, 2)
     links = np.arange(arm.n)[:, None]  # (n, 1): the link each witness point is attached to

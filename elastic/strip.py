@@ -84,7 +84,7 @@ class StripParams:
     contraction_gain: float = 0.2
     posture_gain: float = 0.0
     max_step: float = 0.05
-    sweeps: int = 3
+    sweeps: int = 2
     safety_margin: float = 0.5
     bubble_overlap: float = 0.7
     max_nodes: int = 200

@@ -11,6 +11,7 @@ from elastic.certify import certify_path
 from elastic.forces import (
     contraction,
     external_torques,
+    external_torques_jacobian,
     repulsion_potential,
     repulsion_workspace,
     suppress_tangential,
@@ -93,6 +94,16 @@ def test_jacobian_transpose_maps_force_by_virtual_work() -> None:
             e[k] = h
             dp = (point(q + e) - point(q - e)) / (2 * h)
             assert gamma[k] == pytest.approx(force @ dp, abs=1e-6)
+
+
+def test_suffix_sum_torques_equal_explicit_jacobian_transpose() -> None:
+    arm = PlanarArm((3.0, 2.0, 1.5), link_radius=0.2)
+    scene = Scene([Circle((2.0, 2.0), 0.5), Polygon([(-3.0, 1.0), (-2.0, 1.0), (-2.5, 2.0)])])
+    q = np.random.default_rng(6).uniform(-np.pi, np.pi, (50, 3))
+    d = scene.distances(arm, q)
+    fast = external_torques(arm, q, d, D0, KR)
+    assert np.abs(fast).max() > 0
+    np.testing.assert_allclose(fast, external_torques_jacobian(arm, q, d, D0, KR), atol=1e-12)
 
 
 def test_repulsion_is_zero_beyond_influence_distance() -> None:
