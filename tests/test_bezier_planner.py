@@ -1,4 +1,4 @@
-"""The Bezier planner: the planner contract, the paper's geometry, failures and the improved variant."""
+"""The Bezier planner: contract, the paper geometry, failures, the improved variant."""
 
 from __future__ import annotations
 
