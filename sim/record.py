@@ -53,7 +53,7 @@ DEFAULT_GRPC_PORT = 9876
 DEFAULT_WEB_PORT = 9090
 CONTACT_GRAZE = 0.02  # contacts shallower than this are WARN, deeper ones ERROR (length units)
 
-LEVELS: dict[str, str] = {
+LEVELS: dict[str, Any] = {  # event kind -> rr.TextLogLevel
     "plan": rr.TextLogLevel.INFO,
     "strip_broken": rr.TextLogLevel.WARN,
     "fallback_planned": rr.TextLogLevel.INFO,
@@ -130,12 +130,12 @@ class _Columns:
                 [len(r) for r in rows]
             )
         elif k == "strip":  # each row: one strip (P_i, 2), or an empty one (nothing drawn)
-            keep = [r for r in rows if len(r)]
+            keep: Any = [r for r in rows if len(r)]
             if keep and all(len(r) == len(keep[0]) for r in keep):
                 keep = np.stack(keep)  # (K, P, 2): rerun's numpy fast path, no per-strip loop
             cols = rr.LineStrips2D.columns(strips=keep).partition([int(len(r) > 0) for r in rows])
         elif k == "strips":  # each row: (N_i, P, 2), N_i strips of P points
-            flat = np.concatenate(rows) if rows else np.zeros((0, 2, 2))
+            flat: Any = np.concatenate(rows) if rows else np.zeros((0, 2, 2))
             cols = rr.LineStrips2D.columns(strips=flat).partition([len(r) for r in rows])
         elif k == "arrows":  # each row: (origins (K, 2), vectors (K, 2))
             o = np.concatenate([r[0] for r in rows]).reshape(-1, 2)

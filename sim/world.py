@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
@@ -68,7 +69,8 @@ class Contact(NamedTuple):
     depth: float
 
 
-class ObstacleState(NamedTuple):
+@dataclass(frozen=True, eq=False)
+class ObstacleState:
     """One obstacle's current state, for the recorder.
 
     Attributes:
@@ -215,7 +217,10 @@ class World:
         self._extent = [
             ((-s.radius, -s.radius), (s.radius, s.radius))
             if s.local_vertices is None
-            else (tuple(s.local_vertices.min(axis=0)), tuple(s.local_vertices.max(axis=0)))
+            else (
+                (float(s.local_vertices[:, 0].min()), float(s.local_vertices[:, 1].min())),
+                (float(s.local_vertices[:, 0].max()), float(s.local_vertices[:, 1].max())),
+            )
             for s in specs
         ]
 
@@ -283,7 +288,8 @@ class World:
         if s.local_vertices is None:
             shape: pymunk.Shape = pymunk.Circle(body, s.radius)
         else:
-            shape = pymunk.Poly(body, [tuple(map(float, v)) for v in s.local_vertices], radius=0)
+            verts = [(float(v[0]), float(v[1])) for v in s.local_vertices]
+            shape = pymunk.Poly(body, verts, radius=0)
         shape.elasticity, shape.friction = 1.0, 0.0
         shape.collision_type = OBSTACLE
         shape.filter = pymunk.ShapeFilter(categories=_CAT_OBSTACLE)
