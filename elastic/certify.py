@@ -18,7 +18,9 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from elastic._validate import as_float_array, positive
 from elastic.arm import PlanarArm
+from elastic.errors import InputError
 from elastic.scene import Scene
 
 
@@ -64,8 +66,13 @@ def certify_path(
         margin: required clearance (length units, >= 0) everywhere along the path.
         max_depth: bisection depth per segment (2^depth pieces at most).
     """
-    q = np.asarray(configs, dtype=float)
-    t = None if times is None else np.asarray(times, dtype=float)
+    q = as_float_array(configs, "configs", (None, arm.n))
+    if len(q) == 0:
+        raise InputError("configs must hold at least one configuration")
+    t = None if times is None else as_float_array(times, "times", (len(q),))
+    positive(margin, "margin", allow_zero=True)
+    if int(max_depth) != max_depth or max_depth < 0:
+        raise InputError(f"max_depth must be a non-negative integer, got {max_depth!r}")
     vmax = scene.max_speed if t is not None else 0.0
     rho = scene.clearance(arm, q, t) - margin
     min_c = float(np.min(rho)) + margin if rho.size else np.inf
@@ -77,11 +84,13 @@ def certify_path(
         return Certificate(True, -1, min_c, rho + margin)
 
     # Work list of pieces: (segment index, q_a, q_b, t_a, t_b, rho_a, rho_b).
-    seg = np.arange(len(q) - 1)
-    qa, qb = q[:-1], q[1:]
-    ta = np.zeros(len(seg)) if t is None else t[:-1]
-    tb = np.zeros(len(seg)) if t is None else t[1:]
-    ra, rb = rho[:-1], rho[1:]
+    seg: NDArray = np.arange(len(q) - 1)
+    qa: NDArray = q[:-1]
+    qb: NDArray = q[1:]
+    ta: NDArray = np.zeros(len(seg)) if t is None else t[:-1]
+    tb: NDArray = np.zeros(len(seg)) if t is None else t[1:]
+    ra: NDArray = rho[:-1]
+    rb: NDArray = rho[1:]
     for _ in range(max_depth + 1):
         need = bubble_bound(arm, qb - qa) + vmax * np.abs(tb - ta) >= ra + rb
         if not np.any(need):

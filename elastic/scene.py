@@ -134,10 +134,10 @@ class Scene:
         self._centers = _frozen(np.array([obs[i].center for i in circles]).reshape(-1, 2))
         self._radii = _frozen(np.array([obs[i].radius for i in circles], dtype=float))
         self._circle_vel = _frozen(np.array([obs[i].velocity for i in circles]).reshape(-1, 2))
-        vmax = max((o.vertices.shape[0] for o in obs if isinstance(o, Polygon)), default=3)
+        poly_vertices = [o.vertices for o in obs if isinstance(o, Polygon)]
+        vmax = max((v.shape[0] for v in poly_vertices), default=3)
         verts = np.zeros((len(polys), vmax, 2))
-        for j, i in enumerate(polys):
-            v = obs[i].vertices
+        for j, v in enumerate(poly_vertices):
             verts[j, : len(v)] = v
             verts[j, len(v) :] = v[0]  # pad with zero-length edges
         self._vertices = _frozen(verts)

@@ -193,3 +193,22 @@ def test_bubble_bound_bounds_point_motion() -> None:
         )
         travel = np.sum(np.linalg.norm(np.diff(pts, axis=0), axis=-1), axis=0)  # arc lengths
         assert np.all(travel <= bubble_bound(arm, dq) + 1e-9)
+
+
+@pytest.mark.parametrize(
+    ("configs", "kwargs"),
+    [
+        (np.zeros((3, 3)), {}),
+        (np.zeros((0, 2)), {}),
+        (np.array([[0.0, np.nan]]), {}),
+        (np.zeros((3, 2)), {"times": np.zeros(2)}),
+        (np.zeros((3, 2)), {"margin": -0.1}),
+        (np.zeros((3, 2)), {"max_depth": -1}),
+    ],
+)
+def test_bad_input_raises_input_error(configs, kwargs):
+    from elastic.errors import InputError
+
+    arm = PlanarArm((10.0, 7.0))
+    with pytest.raises(InputError):
+        certify_path(arm, Scene([Circle((30.0, 0.0), 1.0)]), configs, **kwargs)
