@@ -33,12 +33,12 @@ import argparse
 import math
 import shutil
 import subprocess
-import sys
 import time
 from collections import deque
 from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
+from urllib.parse import quote
 
 import numpy as np
 import rerun as rr
@@ -522,17 +522,30 @@ class Recorder:
         if path is not None:
             print(f"recording to {path}", flush=True)
         if server is not None:
-            out.web_url = f"http://127.0.0.1:{DEFAULT_WEB_PORT}/?url={url}"
+            out.web_url = f"http://127.0.0.1:{DEFAULT_WEB_PORT}/?url={quote(url, safe='')}"
             print(f"web viewer: {out.web_url}", flush=True)
         return out
 
 
+def _rerun_executable() -> str | None:
+    """The rerun viewer binary itself (the ``rerun`` script on PATH is a Python wrapper whose
+    child would outlive a terminate())."""
+    try:
+        import rerun_cli
+
+        binary = Path(rerun_cli.__file__).parent / "rerun"
+        if binary.exists():
+            return str(binary)
+    except ImportError:
+        pass
+    return shutil.which("rerun")
+
+
 def _serve_web(grpc_port: int, web_port: int) -> subprocess.Popen[bytes]:
     """Start ``rerun --serve-web`` bound to 127.0.0.1 (the SDK's own server binds 0.0.0.0)."""
-    local = Path(sys.executable).parent / "rerun"
-    exe = str(local) if local.exists() else shutil.which("rerun")
+    exe = _rerun_executable()
     if exe is None:
-        raise InputError("--serve needs the `rerun` executable of rerun-sdk on PATH")
+        raise InputError("--serve needs the rerun viewer (rerun-sdk's rerun_cli) installed")
     cmd = [exe, "--bind", "127.0.0.1", "--serve-web", "--port", str(grpc_port),
            "--web-viewer-port", str(web_port)]  # fmt: skip
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
