@@ -27,8 +27,10 @@ What the paper leaves open, and the choices made here:
   the projection of their centres on u, so the control points follow the direction of travel.
 * **k**, "optimally determined" in a thesis we do not have [Fix03], is found by search: the gains
   ``g`` of :data:`GAINS` times the scale ``s = max_i r_i + link_radius + margin`` (r_i the kept
-  obstacles' radii), ``k = g s`` in increasing order; the first k whose curve is reachable,
-  collision-free when densely sampled and certified after sampling wins. With no obstacle kept
+  obstacles' radii), ``k = g s``. All are evaluated together; among the curves that are
+  reachable and collision-free when densely sampled, the one with the largest minimum clearance
+  ("optimal" in the maximin sense; ties go to the smaller k) is sampled and certified, then the
+  next best, until one is certified. With no obstacle kept
   the curve is the straight segment A -> B (degree 1).
 * **Elbow branch.** IK uses the goal's elbow branch; the start must be on the same branch (IK of A
   on it reproduces the start), else the paper variant fails.
