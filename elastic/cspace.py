@@ -25,6 +25,7 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
+from numpy.lib.stride_tricks import sliding_window_view
 from numpy.typing import ArrayLike, NDArray
 
 from elastic._validate import as_config, as_float_array, positive
@@ -160,6 +161,33 @@ def _circle_clearance(
     return np.sqrt(np.maximum(d2, 0.0)) - radii
 
 
+def _link2_circle_clearance(
+    elbow: NDArray, cos_t: NDArray, sin_t: NDArray, length: float, centers: NDArray, radii: NDArray
+) -> NDArray:
+    """``(N1, N2)``: min over discs of the distance from link 2 to the disc, one disc at a time.
+
+    Same formula as :func:`_circle_clearance` with ``|v - t u|^2 = |v|^2 - t (2 v.u - t)``, for
+    elbows ``(N1, 2)`` and link directions ``(cos_t, sin_t)`` each ``(N1, N2)``, computed in place.
+    """
+    best = np.full(cos_t.shape, np.inf)
+    dot, t, tmp = np.empty_like(best), np.empty_like(best), np.empty_like(best)
+    for c, r in zip(centers, radii, strict=True):
+        v = c - elbow
+        np.multiply(v[:, 0:1], cos_t, out=dot)
+        np.multiply(v[:, 1:2], sin_t, out=tmp)
+        dot += tmp
+        np.clip(dot, 0.0, length, out=t)
+        np.multiply(dot, 2.0, out=tmp)
+        tmp -= t
+        tmp *= t
+        np.subtract(np.sum(v * v, axis=1)[:, None], tmp, out=tmp)
+        np.maximum(tmp, 0.0, out=tmp)
+        np.sqrt(tmp, out=tmp)
+        tmp -= r
+        np.minimum(best, tmp, out=best)
+    return best
+
+
 def _polygon_clearance(start: NDArray, end: NDArray, verts: NDArray) -> NDArray:
     """``(..., Mp)`` segment-to-polygon signed distances, evaluated in chunks along axis 0."""
     a = np.broadcast_to(start, np.broadcast_shapes(start.shape, end.shape))
@@ -227,16 +255,20 @@ def cspace_grid(
 
     clearance = None
     if with_clearance or len(verts):
-        theta_idx = np.add.outer(np.arange(n), np.arange(n)) % n  # absolute angle index of link 2
+        # cos/sin of link 2's absolute angle (i + k) h: sliding windows of a doubled table
+        table = np.concatenate((u, u[:-1]))
+        cos_t = np.ascontiguousarray(sliding_window_view(table[:, 0], n))
+        sin_t = np.ascontiguousarray(sliding_window_view(table[:, 1], n))
     if with_clearance:
         clearance = np.full((n, n), np.inf)
         if len(radii):
             c1 = _circle_clearance(np.zeros(2), u, l1, centers, radii).min(axis=-1)
-            c2 = _circle_clearance(elbow[:, None, :], u[theta_idx], l2, centers, radii).min(-1)
+            c2 = _link2_circle_clearance(elbow, cos_t, sin_t, l2, centers, radii)
             clearance = np.minimum(c2, c1[:, None])
     if len(verts):
         p1 = _polygon_clearance(np.zeros((n, 2)), elbow, verts).min(axis=-1)
-        p2 = _polygon_clearance(elbow[:, None, :], elbow[:, None, :] + l2 * u[theta_idx], verts)
+        tip = elbow[:, None, :] + l2 * np.stack((cos_t, sin_t), axis=-1)
+        p2 = _polygon_clearance(elbow[:, None, :], tip, verts)
         poly = np.minimum(p2.min(axis=-1), p1[:, None])
         occupied |= poly - arm.link_radius <= margin
         if clearance is not None:
