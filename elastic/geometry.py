@@ -153,9 +153,18 @@ def segment_polygon(a: NDArray, b: NDArray, vertices: NDArray) -> SegmentDistanc
             -1.0,
         )
         n_in = axis * sign[..., None]
-        # The segment end deepest against the push direction is the witness on the segment.
-        s_in = np.where(np.sum((a_b - b_b) * n_in, axis=-1) <= 0, 0.0, 1.0)
-        p_in = np.where((s_in == 0)[..., None], a_b, b_b)
+        # Witness on the segment: the middle of its part inside the polygon (Cyrus-Beck clipping
+        # against the edges' half-planes n_e . (p - v_e) <= 0), where repulsion should act.
+        ab = (b_b - a_b)[..., None, :]
+        num = np.sum(edge_n * (a_b[..., None, :] - v0), axis=-1)  # (..., V)
+        den = np.sum(edge_n * ab, axis=-1)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t_cross = -num / den
+        usable = edge_len > 1e-12
+        t_enter = np.max(np.where(usable & (den < 0), t_cross, 0.0), axis=-1, initial=0.0)
+        t_leave = np.min(np.where(usable & (den > 0), t_cross, 1.0), axis=-1, initial=1.0)
+        s_in = np.clip(0.5 * (t_enter + t_leave), 0.0, 1.0)
+        p_in = a_b + s_in[..., None] * (b_b - a_b)
         dist = np.where(inside, -depth, dist)
         s = np.where(inside, s_in, s)
         normal = np.where(inside[..., None], n_in, normal)
