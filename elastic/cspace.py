@@ -357,8 +357,9 @@ class GlobalPlanner:
             InputError: bad shapes or non-finite values; InCollisionError: start or goal collides;
             PlanningError: no path found by the method.
         """
-        q0, qg = self._check(start, scene)
+        q0 = self._check(start, scene)
         qg = as_config(goal, self.arm.n, "goal")
+        self._require_free(q0, scene, "start")
         self._require_free(qg, scene, "goal")
         return self._plan(q0, [qg], scene)
 
@@ -369,8 +370,9 @@ class GlobalPlanner:
             UnreachableError: ``xy`` outside the arm's annulus; InCollisionError: start collides
             or both goal solutions do; PlanningError: no path to either solution.
         """
-        q0, _ = self._check(start, scene)
+        q0 = self._check(start, scene)
         p = as_float_array(xy, "xy", (2,))
+        self._require_free(q0, scene, "start")
         goals: list[NDArray] = []
         for elbow in ELBOWS:
             q = self.arm.ik(p, elbow)  # type: ignore[arg-type]
@@ -385,12 +387,10 @@ class GlobalPlanner:
             )
         return self._plan(q0, free, scene)
 
-    def _check(self, start: ArrayLike, scene: Scene) -> tuple[NDArray, None]:
+    def _check(self, start: ArrayLike, scene: Scene) -> NDArray:
         if not isinstance(scene, Scene):
             raise InputError(f"scene must be a Scene, got {type(scene).__name__}")
-        q0 = as_config(start, self.arm.n, "start")
-        self._require_free(q0, scene, "start")
-        return q0, None
+        return as_config(start, self.arm.n, "start")
 
     def _require_free(self, q: NDArray, scene: Scene, name: str) -> None:
         rho = float(scene.clearance(self.arm, q))
