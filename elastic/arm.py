@@ -81,6 +81,21 @@ class PlanarArm:
         """End-effector position ``(..., 2)``."""
         return self.fk(q)[..., -1, :]
 
+    def segment_xy(self, q: ArrayLike) -> tuple[NDArray, NDArray, NDArray, NDArray]:
+        """Link centrelines by coordinate: ``(ax, ay, bx, by)``, each ``(..., n)``.
+
+        The component-wise form of :meth:`segments`, cheaper for the distance kernels.
+        """
+        q_arr = self._check_q(q)
+        theta = np.cumsum(q_arr, axis=-1)
+        bx = np.cumsum(self._lengths * np.cos(theta), axis=-1)
+        by = np.cumsum(self._lengths * np.sin(theta), axis=-1)
+        ax = np.zeros_like(bx)
+        ay = np.zeros_like(by)
+        ax[..., 1:] = bx[..., :-1]
+        ay[..., 1:] = by[..., :-1]
+        return ax, ay, bx, by
+
     def segments(self, q: ArrayLike) -> tuple[NDArray, NDArray]:
         """Link centrelines as ``(a, b)``, each ``(..., n, 2)``: link i runs from a[i] to b[i]."""
         joints = self.fk(q)

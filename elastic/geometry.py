@@ -59,6 +59,45 @@ def _unit(v: NDArray) -> tuple[NDArray, NDArray]:
     return v / np.maximum(norm, _EPS)[..., None], norm
 
 
+def segment_circle_xy(
+    ax: NDArray,
+    ay: NDArray,
+    bx: NDArray,
+    by: NDArray,
+    cx: NDArray,
+    cy: NDArray,
+    *,
+    witnesses: bool = True,
+) -> tuple[NDArray, ...]:
+    """Distance from segments to circle centres, component-wise (the kernel of the circle case).
+
+    Segments ``(..., n)`` (one coordinate array each) against centres broadcastable to
+    ``(..., n, M)`` once the segments gain a trailing axis (``(M,)`` or ``(..., 1, M)``), giving
+    ``(..., n, M)``: ``(d,)``, or with witnesses ``(d, t, px, py, nx, ny)``, where
+    ``t = clip((c - a).(b - a) / |b - a|^2, 0, 1)``, ``p = a + t (b - a)`` is the segment's point
+    closest to the centre, ``d = |p - c|`` and ``n = (p - c) / d`` (perpendicular to the segment
+    when the centre lies on it). Subtract the radius for the signed distance.
+    """
+    ax, ay, bx, by = ax[..., None], ay[..., None], bx[..., None], by[..., None]
+    abx, aby = bx - ax, by - ay
+    t = ((cx - ax) * abx + (cy - ay) * aby) / np.maximum(abx * abx + aby * aby, 1e-300)
+    np.clip(t, 0.0, 1.0, out=t)
+    px, py = ax + t * abx, ay + t * aby
+    dx, dy = px - cx, py - cy
+    d = np.sqrt(dx * dx + dy * dy)
+    if not witnesses:
+        return (d,)
+    on = d < 1e-12
+    inv = 1.0 / np.where(on, 1.0, d)
+    nx, ny = dx * inv, dy * inv
+    if np.any(on):
+        ln = np.sqrt(abx * abx + aby * aby)
+        ok = ln > 1e-300
+        nx = np.where(on, np.where(ok, -aby / np.where(ok, ln, 1.0), 1.0), nx)
+        ny = np.where(on, np.where(ok, abx / np.where(ok, ln, 1.0), 0.0), ny)
+    return d, t, px, py, nx, ny
+
+
 def segment_circle(a: NDArray, b: NDArray, center: NDArray, radius: NDArray) -> SegmentDistance:
     """Signed distance ``|p - c| - r`` from segment ``a -> b`` to the circle ``(c, r)``.
 
@@ -69,15 +108,17 @@ def segment_circle(a: NDArray, b: NDArray, center: NDArray, radius: NDArray) -> 
         a, b: segment end points ``(..., 2)``.
         center: ``(..., 2)``; radius: ``(...)``.
     """
-    dist_c, t, p = point_segment(center, a, b)
-    n, _ = _unit(p - center)
-    degenerate = dist_c < 1e-12
-    if np.any(degenerate):
-        fallback, _ = _unit(_perp(b - a) + 0.0 * n)
-        fallback = np.where(np.linalg.norm(fallback, axis=-1, keepdims=True) > 0, fallback, [1, 0])
-        n = np.where(degenerate[..., None], fallback, n)
-    q = center + np.asarray(radius)[..., None] * n
-    return SegmentDistance(dist_c - radius, t, p, q, n)
+    a, b, c = np.broadcast_arrays(*(np.asarray(x, dtype=float) for x in (a, b, center)))
+    d, t, px, py, nx, ny = (
+        x[..., 0]
+        for x in segment_circle_xy(
+            a[..., 0], a[..., 1], b[..., 0], b[..., 1], c[..., 0, None], c[..., 1, None]
+        )
+    )
+    r = np.asarray(radius, dtype=float)
+    p = np.stack((px, py), axis=-1)
+    n = np.stack((nx, ny), axis=-1)
+    return SegmentDistance(d - r, t, p, c + r[..., None] * n, n)
 
 
 def segment_polygon(a: NDArray, b: NDArray, vertices: NDArray) -> SegmentDistance:

@@ -16,7 +16,12 @@ from numpy.typing import ArrayLike, NDArray
 from elastic._validate import as_float_array, positive
 from elastic.arm import PlanarArm
 from elastic.errors import InputError
-from elastic.geometry import polygon_area, polygon_is_convex, segment_circle, segment_polygon
+from elastic.geometry import (
+    polygon_area,
+    polygon_is_convex,
+    segment_circle_xy,
+    segment_polygon,
+)
 
 
 def _frozen(arr: NDArray) -> NDArray:
@@ -182,30 +187,44 @@ class Scene:
         Returns:
             :class:`LinkDistances` with shapes ``(..., n, M)`` (and ``(..., n, M, 2)``).
         """
-        a, b = arm.segments(q)  # (..., n, 2)
-        batch = a.shape[:-1]  # (..., n)
+        ax, ay, bx, by = arm.segment_xy(q)  # (..., n)
+        batch = ax.shape  # (..., n)
         m = len(self._obstacles)
         dist = np.empty((*batch, m))
         s = np.empty((*batch, m))
         p_link = np.empty((*batch, m, 2))
         p_obs = np.empty((*batch, m, 2))
         normal = np.empty((*batch, m, 2))
-        dt_arr = None if dt is None else np.asarray(dt, dtype=float)[..., None, None, None]
-        a_, b_ = a[..., None, :], b[..., None, :]
+        dt_arr = None if dt is None else np.asarray(dt, dtype=float)[..., None, None]
         if self._circle_idx.size:
-            c = self._centers
-            if dt_arr is not None:
-                c = c + dt_arr * self._circle_vel  # (..., 1, Mc, 2)
-            r = segment_circle(a_, b_, c, self._radii)
-            self._scatter((dist, s, p_link, p_obs, normal), r, self._circle_idx)
+            cx, cy = self._circle_centers_xy(dt_arr)
+            r = segment_circle_xy(ax, ay, bx, by, cx, cy, witnesses=True)
+            idx = self._circle_idx
+            dist[..., idx] = r[0] - self._radii
+            s[..., idx] = r[1]
+            p_link[..., idx, 0], p_link[..., idx, 1] = r[2], r[3]
+            nx, ny = r[4], r[5]
+            normal[..., idx, 0], normal[..., idx, 1] = nx, ny
+            p_obs[..., idx, 0] = cx + self._radii * nx
+            p_obs[..., idx, 1] = cy + self._radii * ny
         if self._poly_idx.size:
+            a = np.stack((ax, ay), axis=-1)[..., None, :]  # (..., n, 1, 2)
+            b = np.stack((bx, by), axis=-1)[..., None, :]
             v = self._vertices  # (Mp, V, 2)
             if dt_arr is not None:
-                v = v + dt_arr[..., None] * self._poly_vel[:, None, :]  # (..., 1, Mp, V, 2)
-            r = segment_polygon(a_, b_, v)
-            self._scatter((dist, s, p_link, p_obs, normal), r, self._poly_idx)
+                v = v + dt_arr[..., None, None] * self._poly_vel[:, None, :]  # (..., 1, Mp, V, 2)
+            res = segment_polygon(a, b, v)
+            self._scatter((dist, s, p_link, p_obs, normal), res, self._poly_idx)
         dist -= arm.link_radius
         return LinkDistances(dist, s, p_link, p_obs, normal)
+
+    def _circle_centers_xy(self, dt_arr: NDArray | None) -> tuple[NDArray, NDArray]:
+        """Circle centres by coordinate, ``(Mc,)`` or predicted ``(..., 1, Mc)`` for ``dt``."""
+        cx, cy = self._centers[:, 0], self._centers[:, 1]
+        if dt_arr is not None:
+            cx = cx + dt_arr * self._circle_vel[:, 0]
+            cy = cy + dt_arr * self._circle_vel[:, 1]
+        return cx, cy
 
     @staticmethod
     def _scatter(out: tuple[NDArray, ...], result: Any, idx: NDArray) -> None:
@@ -225,4 +244,10 @@ class Scene:
         q_arr = np.asarray(q, dtype=float)
         if not self._obstacles:
             return np.full(q_arr.shape[:-1], np.inf)
-        return self.distances(arm, q_arr, dt).distance.min(axis=(-2, -1))
+        if self._poly_idx.size:
+            return self.distances(arm, q_arr, dt).distance.min(axis=(-2, -1))
+        ax, ay, bx, by = arm.segment_xy(q_arr)
+        dt_arr = None if dt is None else np.asarray(dt, dtype=float)[..., None, None]
+        cx, cy = self._circle_centers_xy(dt_arr)
+        (d,) = segment_circle_xy(ax, ay, bx, by, cx, cy, witnesses=False)
+        return (d - self._radii).min(axis=(-2, -1)) - arm.link_radius
