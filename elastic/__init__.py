@@ -1,11 +1,13 @@
 """elastic: real-time replanning of planar arm motion among moving obstacles with elastic strips.
 
 The core layer: kinematics, scene geometry, trajectories, the global planner, the elastic strip and
-the replanning loop. It depends on numpy and scipy only.
+the replanning loop. It depends on numpy and scipy only (the OMPL baseline imports ``ompl`` lazily,
+from the optional ``bench`` extra).
 """
 
 from elastic.arm import PlanarArm
 from elastic.certify import Certificate, certify_path
+from elastic.cspace import CSpace, GlobalPlanner, cspace_grid
 from elastic.errors import (
     ElasticError,
     InCollisionError,
@@ -14,21 +16,50 @@ from elastic.errors import (
     UnknownOptionError,
     UnreachableError,
 )
+from elastic.events import Event
+from elastic.ompl_planner import OmplPlanner, OmplUnavailableError
+from elastic.replanner import Command, Replanner
 from elastic.scene import Circle, Polygon, Scene
+from elastic.strip import (
+    BROKEN_ATTACH,
+    BROKEN_COLLISION,
+    BROKEN_CONVERGENCE,
+    BROKEN_GAP,
+    BROKEN_GOAL,
+    ElasticStrip,
+    StripParams,
+    StripStatus,
+)
 from elastic.trajectory import Trajectory
 
 __all__ = [
+    "BROKEN_ATTACH",
+    "BROKEN_COLLISION",
+    "BROKEN_CONVERGENCE",
+    "BROKEN_GAP",
+    "BROKEN_GOAL",
+    "CSpace",
     "Certificate",
     "Circle",
+    "Command",
     "ElasticError",
+    "ElasticStrip",
+    "Event",
+    "GlobalPlanner",
     "InCollisionError",
     "InputError",
+    "OmplPlanner",
+    "OmplUnavailableError",
     "PlanarArm",
     "PlanningError",
     "Polygon",
+    "Replanner",
     "Scene",
+    "StripParams",
+    "StripStatus",
     "Trajectory",
     "UnknownOptionError",
     "UnreachableError",
     "certify_path",
+    "cspace_grid",
 ]
