@@ -11,7 +11,13 @@ import pytest
 from bezier.paper import ARM, GOAL, PAPER_TABLES, PARK, PLATFORM, RESOLUTIONS_DEG, SCENARIOS
 from elastic.scene import Circle
 
-PAPER = Path("/work/shared/seed/fast-trajectory-generation-using-bezier-curves.txt")
+# The team's shared folder sits beside the repository (locally and in CI).
+PAPER = (
+    Path(__file__).resolve().parents[2]
+    / "shared"
+    / "seed"
+    / "fast-trajectory-generation-using-bezier-curves.txt"
+)
 
 
 def test_robot_and_configurations() -> None:
