@@ -385,7 +385,7 @@ class Recorder:
             seconds = getattr(e, "seconds", None)
             if reason and reason not in text:
                 text += f" (reason: {reason})"
-            if seconds is not None:
+            if seconds is not None and f"{1e3 * float(seconds):.1f} ms" not in text:
                 text += f" [{1e3 * float(seconds):.1f} ms]"
             rec.log("events", rr.TextLog(text, level=LEVELS.get(e.kind, rr.TextLogLevel.INFO)))
         if contacts:
