@@ -16,24 +16,34 @@ Per tick, in order:
    ``q_now`` on the current scene and a new strip is built (``strip_broken``, then
    ``fallback_planned`` or ``fallback_failed``). After a failure the arm is in safe mode (no strip)
    and the fallback is retried every ``retry_interval`` seconds.
-3. Follow: the candidate is the point where the strip's piecewise-linear path leaves the max-norm
-   ball ``|q - q_now|_inf <= s`` around ``q_now`` (its goal if it never does), with
+3. Follow: the candidate is the farthest point along the strip's piecewise-linear path inside the
+   max-norm ball ``|q - q_now|_inf <= s`` around ``q_now`` (the goal if it is inside): where the
+   path leaves the ball for the last time, so wiggles of the strip smaller than a step are cut. With
    ``s = max_joint_speed dt clip(c / slow_distance, min_speed_fraction, 1)`` and ``c`` the smallest
    strip clearance among the nodes reached.
-4. Evasion rule: with ``rho_0`` the clearance at ``q_now`` and ``v_max`` the fastest obstacle's
-   speed, the arm may be in danger when ``rho_0 - v_max H < evade_distance`` (``H`` =
-   ``evade_horizon``); only then are candidates scored, each by the smallest predicted clearance
-   ``min_t clearance(q_now + v t, t)`` over ``t = dt, 2 dt, ... <= H`` if it kept its joint velocity
-   ``v``. Candidates: the strip's step, the repulsive direction ``g = sum_p w_p J_p^T n_p`` over the
+4. Evasion rule: with ``rho_0`` the clearance at ``q_now``, ``v_max`` the fastest obstacle's
+   speed, ``H`` = ``evade_horizon`` and ``c(q, t)`` the clearance against the obstacles predicted
+   ``t`` seconds ahead, the arm is in danger when obstacles close in on it: holding still would
+   score ``c_hold = min_t c(q_now, t) < evade_distance`` and ``c_hold < rho_0``, over
+   ``t = dt, 2 dt, ... <= H`` (checked only when ``rho_0 - v_max H < evade_distance``, so static
+   obstacles never trigger it: the strip and the certificate handle them). In danger, candidates
+   are scored by ``min_t c(q_now + v t, t)``, the clearance if each kept its joint velocity ``v``.
+   Candidates: the strip's step, the repulsive direction ``g = sum_p w_p J_p^T n_p`` over the
    close link/obstacle pairs (witness point ``p``, unit normal ``n_p`` from the obstacle toward the
    link, ``w_p = 1/d_p - 1/d_infl``, the Khatib 1986 potential's magnitude), the joint axes
    ``+-e_k`` at full speed, and holding still. The strip's step is kept while its score is at least
    ``evade_distance``; otherwise the best-scoring candidate is taken (``evade`` when that is not
-   the strip or holding).
+   the strip or holding). While evading, both thresholds are ``RESUME_FACTOR`` times larger
+   (hysteresis against switching back and forth every tick).
 5. Certification: the chosen motion ``q_now -> q`` must pass :func:`certify_motion`; if not it is
-   halved (``max_halvings`` times), then the other candidates are tried, then the arm holds
-   (``hold``). The common case costs no geometry call: with ``D = sum_k R_k |q_k - q_now,k|`` the
-   motion is certified outright when ``D + v_max dt + margin < rho_0``.
+   halved (``max_halvings`` times), then the other candidates are tried. If none passes, the same
+   candidates are tried against the constant-velocity prediction only
+   (``certify_path(arm, scene, [q_now, q], [0, dt])``, certificate "predicted": the robust test
+   refuses every motion that cannot outrun a worst-case approach, even one away from a fast
+   obstacle); then the arm holds (``hold``,
+   certificate "none"). The common case costs no geometry call: with
+   ``D = sum_k R_k |q_k - q_now,k|`` the motion is certified outright when
+   ``D + v_max dt + margin < rho_0``.
 """
 
 from __future__ import annotations
@@ -49,6 +59,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from elastic._validate import as_config, positive
 from elastic.arm import PlanarArm
+from elastic.certify import certify_path
 from elastic.errors import InputError, PlanningError, UnknownOptionError
 from elastic.events import Event
 from elastic.scene import Scene
@@ -70,6 +81,7 @@ OPTIONS: dict[str, Any] = {
     "strip_params": None,  # a StripParams; individual StripParams fields override it
 }
 MAX_SCORE_SAMPLES = 8  # time samples per candidate when scoring evasion
+CERTIFICATES: tuple[str, ...] = ("robust", "predicted", "none")
 RESUME_FACTOR = 1.5  # while evading, the preferred motion must score RESUME_FACTOR * evade_distance
 
 
@@ -144,9 +156,11 @@ class Command:
         status: the strip's status this tick, or None before any strip exists.
         events: the :class:`~elastic.events.Event` records of this tick, in order.
         mode: "follow" (along the strip), "goal" (at the goal), "evade" or "hold".
-        certified: the motion ``q_now -> q`` passed :func:`certify_motion` (False only for a
-            forced hold).
-        clearance: clearance at ``q_now`` (length units) when it was known this tick, else nan.
+        certificate: how the motion ``q_now -> q`` was certified, one of :data:`CERTIFICATES`:
+            "robust" (:func:`certify_motion`: free for any obstacle motion at speed <= v_max),
+            "predicted" (``certify_path`` with times ``[0, dt]``: free if the obstacles keep their
+            velocities; used only when no robust motion exists) or "none" (a forced hold).
+        clearance: clearance at ``q_now`` (length units).
     """
 
     q: NDArray
@@ -154,8 +168,13 @@ class Command:
     status: StripStatus | None
     events: tuple[Event, ...]
     mode: str
-    certified: bool
+    certificate: str
     clearance: float
+
+    @property
+    def certified(self) -> bool:
+        """The motion passed a certificate ("robust" or "predicted")."""
+        return self.certificate != "none"
 
 
 def _strip_fields() -> tuple[str, ...]:
@@ -251,7 +270,7 @@ class Replanner:
         self._started = False
         self._retry_at = 0.0
         self._done = False
-        self._mode = "hold"
+        self._mode = "none"  # no command yet
         self._clearance = math.nan
         self.plans = 0
         self.breaks = 0
@@ -288,7 +307,7 @@ class Replanner:
 
     @property
     def mode(self) -> str:
-        """The last command's mode: "follow", "goal", "evade" or "hold"."""
+        """The last command's mode: "follow", "goal", "evade" or "hold" ("none" before any)."""
         return self._mode
 
     @property
@@ -339,7 +358,8 @@ class Replanner:
         if rho0 is None:
             rho0 = float(scene.clearance(self.arm, q0))
         self._clearance = rho0
-        q, mode, certified = self._choose(q0, scene, dt, candidate, preferred, rho0)
+        q, mode, certificate = self._choose(q0, scene, dt, candidate, preferred, rho0)
+        certified = certificate != "none"
         if mode == "evade" and self._mode != "evade":
             self.evasions += 1
             msg = f"evading: clearance {rho0:.3g} at q_now, obstacles approaching"
@@ -354,7 +374,7 @@ class Replanner:
                 why = "holding still is predicted safest"
             events.append(Event("hold", self._time, f"holding: {why}", reason=why, clearance=rho0))
         self._mode = mode
-        return Command(q, (q - q0) / dt, self._status, tuple(events), mode, certified, rho0)
+        return Command(q, (q - q0) / dt, self._status, tuple(events), mode, certificate, rho0)
 
     # ------------------------------------------------------------------ planning
     def _build(self, traj: Trajectory, q0: NDArray, scene: Scene) -> str | None:
@@ -421,7 +441,9 @@ class Replanner:
                     return
         self.fallback_failures += 1
         self._retry_at = self._time + self.retry_interval
-        msg = f"fallback failed ({reason}); safe mode, retry at t={self._retry_at:.3f} s"
+        msg = (
+            f"fallback failed ({reason}) after: {why}; safe mode, retry at t={self._retry_at:.3f} s"
+        )
         events.append(
             Event("fallback_failed", self._time, msg, reason=reason, planner=name, seconds=seconds)
         )
@@ -453,7 +475,7 @@ class Replanner:
 
     # ------------------------------------------------------------------ motion
     def _follow(self, q0: NDArray, limit: float) -> tuple[NDArray, float]:
-        """The point ``s`` (max-norm) from ``q0`` along the strip; the clearance at ``q0``."""
+        """The farthest point along the strip within ``s`` (max-norm) of ``q0``; clearance at q0."""
         strip = self._strip
         assert strip is not None
         path = np.asarray(strip.configs)
@@ -464,12 +486,12 @@ class Replanner:
         last = len(path) if reached.size == 0 else int(reached[0]) + 1
         c = float(np.min(clear[:last]))
         s = limit * min(1.0, max(self.min_speed_fraction, c / self.slow_distance))
-        out = np.flatnonzero(dist > s)
-        if out.size == 0:
+        inside = np.flatnonzero(dist <= s)  # contains node 0 (configs[0] == q_now)
+        j = int(inside[-1])
+        if j == len(path) - 1:
             return path[-1].copy(), rho0
-        j = int(out[0])
-        a = path[j - 1] - q0  # inside the ball (dist[0] = 0 since configs[0] == q_now)
-        b = path[j] - path[j - 1]
+        a = path[j] - q0  # node j is inside the ball, node j + 1 outside
+        b = path[j + 1] - path[j]
         with np.errstate(divide="ignore", invalid="ignore"):
             hi = np.where(b > 0, (s - a) / b, np.where(b < 0, (s + a) / -b, np.inf))
         lam = float(np.clip(np.min(hi), 0.0, 1.0))
@@ -484,19 +506,23 @@ class Replanner:
         candidate: NDArray,
         preferred: str,
         rho0: float,
-    ) -> tuple[NDArray, str, bool]:
-        """Pick a certified motion: ``(q, mode, certified)``.
+    ) -> tuple[NDArray, str, str]:
+        """Pick a certified motion: ``(q, mode, certificate)``.
 
         ``candidate`` is the motion of the ``preferred`` mode ("follow", "goal", or "hold", where
         ``candidate`` is ``q0``).
         """
         v_max = scene.max_speed
         threshold = self.evade_distance * (RESUME_FACTOR if self._mode == "evade" else 1.0)
-        danger = rho0 - v_max * self.evade_horizon < threshold
+        danger = False
+        if v_max > 0.0 and rho0 - v_max * self.evade_horizon < threshold:
+            # Obstacles closing in on q_now: holding still is predicted to lose clearance.
+            still = float(self._scores(q0, q0[None], scene, dt)[0])
+            danger = still < threshold and still < rho0
         if not danger:
-            q = self._certified_step(q0, candidate, scene, dt, rho0)
+            q = self._certified_step(q0, candidate, scene, dt, rho0, "robust")
             if q is not None:
-                return q, preferred, True
+                return q, preferred, "robust"
         # Score every candidate by its predicted clearance if it kept its velocity; the preferred
         # one (row 0) keeps priority while it scores above the threshold.
         cands, kinds = self._candidates(q0, scene, dt, candidate, preferred)
@@ -505,11 +531,12 @@ class Replanner:
         if scores[0] >= threshold:
             order.remove(0)
             order.insert(0, 0)
-        for i in order:
-            q = self._certified_step(q0, cands[i], scene, dt, rho0)
-            if q is not None:
-                return q, kinds[i], True
-        return q0.copy(), "hold", False
+        for certificate in CERTIFICATES[:2]:
+            for i in order:
+                q = self._certified_step(q0, cands[i], scene, dt, rho0, certificate)
+                if q is not None:
+                    return q, kinds[i], certificate
+        return q0.copy(), "hold", "none"
 
     def _candidates(
         self, q0: NDArray, scene: Scene, dt: float, candidate: NDArray, preferred: str
@@ -560,18 +587,28 @@ class Replanner:
         q = q0 + vel[:, None, :] * t[:, None]  # (C, K, n)
         return scene.clearance(self.arm, q, t).min(axis=1)
 
-    def _certified(self, qa: NDArray, qb: NDArray, scene: Scene, dt: float, rho0: float) -> bool:
-        return certify_motion(self.arm, scene, qa, qb, dt, margin=self.margin, rho_a=rho0)
-
     def _certified_step(
-        self, q0: NDArray, target: NDArray, scene: Scene, dt: float, rho0: float
+        self,
+        q0: NDArray,
+        target: NDArray,
+        scene: Scene,
+        dt: float,
+        rho0: float,
+        certificate: str,
     ) -> NDArray | None:
-        """``target`` or a halved step toward it that is certified, else None."""
+        """``target`` or a halved step toward it passing ``certificate``, else None."""
         limit = self.max_joint_speed * dt
         dq = np.clip(target - q0, -limit, limit)
         for _ in range(self.max_halvings + 1):
             q = q0 + dq
-            if self._certified(q0, q, scene, dt, rho0):
+            if certificate == "robust":
+                ok = certify_motion(self.arm, scene, q0, q, dt, margin=self.margin, rho_a=rho0)
+            else:
+                path = np.stack((q0, q))
+                ok = certify_path(self.arm, scene, path, (0.0, dt), margin=self.margin).ok
+            if ok:
                 return q
+            if not np.any(dq):
+                break
             dq = 0.5 * dq
         return None

@@ -3,14 +3,15 @@
 No physics engine. Each disc moves at constant velocity, reflecting elastically (exact time of
 impact) off the walls of the box ``[-half, half]^2`` and off a fixed pedestal disc of radius
 ``pedestal`` at the origin, so nothing ever sits on the arm's base. Discs pass through each other
-and never react to the arm. A disc may be *parked* (at rest) until ``release`` seconds and may stop
-for good at ``stop`` seconds: the tests use that to cover the goal or the strip for a while.
+and never react to the arm. A disc may be *parked* (at rest) until ``release`` seconds, may stop
+for good at ``stop`` seconds, and exists only from ``appear`` seconds on: the tests use that to
+cover the goal or the strip for a while.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -23,14 +24,15 @@ _EPS = 1e-12
 
 @dataclass
 class Disc:
-    """One moving disc: centre (2,), radius, velocity (2,) while moving, active time window."""
+    """One disc: centre (2,), radius, velocity (2,) while moving in ``[release, stop)``; it is
+    part of the world from ``appear`` seconds on."""
 
     center: NDArray
     radius: float
     velocity: NDArray
     release: float = 0.0
     stop: float = np.inf
-    moving_now: bool = field(default=False, init=False)
+    appear: float = 0.0
 
 
 class MovingWorld:
@@ -50,6 +52,7 @@ class MovingWorld:
                 np.array(d.velocity, float),
                 d.release,
                 d.stop,
+                d.appear,
             )
             for d in discs
         ]
@@ -94,10 +97,11 @@ class MovingWorld:
         return d.release <= t < d.stop
 
     def snapshot(self) -> Scene:
-        """The discs now, with the velocity they move at (zero while parked)."""
+        """The discs present now, with the velocity they move at (zero while parked)."""
         return Scene(
             Circle(d.center, d.radius, d.velocity if self._moving(d, self.time) else (0.0, 0.0))
             for d in self.discs
+            if d.appear <= self.time + _EPS
         )
 
     def step(self, dt: float) -> None:

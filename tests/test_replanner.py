@@ -1,0 +1,358 @@
+"""Tests of the replanning loop (elastic.replanner) in a tiny moving world, against the oracle.
+
+Safety is checked independently of ``elastic``'s geometry: every executed motion ``q_now -> q`` is
+split into sub-steps, and each sub-step is checked by the dense oracle (tests/oracle.py) against
+the world's discs over that sub-step (the world reflects discs exactly at impacts, so within a
+sub-step the motion is linear except across an impact).
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from elastic.arm import PlanarArm
+from elastic.certify import certify_path
+from elastic.errors import InputError, PlanningError, UnknownOptionError
+from elastic.events import EVENT_KINDS, Event
+from elastic.replanner import OPTIONS, Command, Replanner, certify_motion, wrap
+from elastic.scene import Circle, Scene
+from elastic.strip import StripParams
+from elastic.trajectory import Trajectory
+from tests.moving_world import Disc, MovingWorld
+from tests.oracle import min_clearance_dense
+
+ARM = PlanarArm((10.0, 7.0))
+PARK = np.array([np.pi / 2, np.pi / 4])
+GOAL = np.array([3 * np.pi / 4, np.pi / 2])
+SUBSTEPS = 8
+
+
+class StraightPlanner:
+    """Straight joint-space line (shortest way round each joint), certified on the static scene."""
+
+    def __init__(self, arm: PlanarArm, step: float = np.radians(5.0)) -> None:
+        self.arm, self.step = arm, step
+
+    def plan(self, start, goal, scene):
+        start = np.asarray(start, float)
+        end = start + wrap(np.asarray(goal, float) - start)
+        traj = Trajectory(np.stack((start, end))).resample(self.step)
+        if not certify_path(self.arm, scene, traj.configs).ok:
+            raise PlanningError("straight line blocked")
+        return traj
+
+
+class FailingPlanner:
+    def plan(self, start, goal, scene):
+        raise PlanningError("always fails")
+
+
+def global_planner():
+    cspace = pytest.importorskip("elastic.cspace", reason="elastic.cspace (GlobalPlanner) missing")
+    return cspace.GlobalPlanner(ARM)
+
+
+def run(rp: Replanner, world: MovingWorld, q0, ticks: int, dt: float) -> dict:
+    """Run the loop; check the speed limit every tick and every motion with the oracle.
+
+    Each motion ``q_now -> q`` is checked against the discs moving linearly from the tick's
+    snapshot; in a tick where some disc bounced, it is re-checked in ``SUBSTEPS`` pieces against
+    the world replayed piece by piece (an impact inside a piece is off by at most 2 v dt/SUBSTEPS).
+    """
+    q = np.array(q0, float)
+    limit = rp.max_joint_speed * dt
+    worst, events, commands, reached = math.inf, [], [], False
+    for _ in range(ticks):
+        scene = world.snapshot()
+        cmd = rp.step(q, scene, dt)
+        assert isinstance(cmd, Command)
+        assert np.max(np.abs(cmd.q - q)) <= limit * (1 + 1e-9)
+        np.testing.assert_allclose(cmd.qdot, (cmd.q - q) / dt, atol=1e-12)
+        before = copy.deepcopy(world)
+        world.step(dt)
+        if all(
+            np.array_equal(a.velocity, b.velocity)
+            for a, b in zip(before.discs, world.discs, strict=True)
+        ):
+            worst = min(worst, min_clearance_dense(ARM, scene, [q, cmd.q], [0.0, dt]))
+        else:
+            h = dt / SUBSTEPS
+            for k in range(SUBSTEPS):
+                qa = q + (cmd.q - q) * (k / SUBSTEPS)
+                qb = q + (cmd.q - q) * ((k + 1) / SUBSTEPS)
+                c = min_clearance_dense(ARM, before.snapshot(), [qa, qb], [0.0, h])
+                worst = min(worst, c)
+                before.step(h)
+        events.extend(cmd.events)
+        commands.append(cmd)
+        q = cmd.q
+        reached |= rp.done
+    return dict(worst=worst, events=events, commands=commands, reached=reached, q=q)
+
+
+def check_events(events: list[Event], dt: float) -> None:
+    times = [e.time for e in events]
+    assert times == sorted(times)
+    for e in events:
+        assert e.kind in EVENT_KINDS and isinstance(e.message, str) and e.message
+        assert abs(e.time / dt - round(e.time / dt)) < 1e-6  # on the replanner's tick clock
+        if e.kind in ("plan", "fallback_planned"):
+            assert e.planner and e.seconds is not None and e.seconds >= 0
+        if e.kind in ("strip_broken", "fallback_failed"):
+            assert e.reason
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        events[0].kind = "plan"  # type: ignore[misc]
+
+
+# ----------------------------------------------------------------------------- validation
+def test_bad_parameters_raise() -> None:
+    p = StraightPlanner(ARM)
+    with pytest.raises(UnknownOptionError) as info:
+        Replanner(ARM, GOAL, p, p, speed=2.0)
+    for name in ("goal_tolerance", "evade_distance", "retry_interval", "repulsion_gain"):
+        assert name in str(info.value)
+    bad = [
+        dict(max_joint_speed=0.0),
+        dict(max_joint_speed=-1.0),
+        dict(goal_tolerance=0.0),
+        dict(slow_distance=math.nan),
+        dict(min_speed_fraction=1.5),
+        dict(evade_distance=-0.1),
+        dict(retry_interval=-1.0),
+        dict(max_halvings=1.5),
+        dict(strip_params="fast"),
+        dict(sweeps=-1),
+        dict(bubble_overlap=2.0),
+    ]
+    for kw in bad:
+        with pytest.raises(InputError):
+            Replanner(ARM, GOAL, p, p, **kw)
+    with pytest.raises(InputError):
+        Replanner(ARM, [1.0, 2.0, 3.0], p, p)
+    with pytest.raises(InputError):
+        Replanner(ARM, GOAL, object(), p)
+    rp = Replanner(ARM, GOAL, p, None)
+    for args in [(PARK, Scene(), 0.0), (PARK, Scene(), -0.1), ([1.0], Scene(), 0.1)]:
+        with pytest.raises(InputError):
+            rp.step(*args)
+    with pytest.raises(InputError):
+        rp.step(PARK, [Circle((0, 0), 1)], 0.1)
+    with pytest.raises(UnknownOptionError):
+        Event("teleport", 0.0, "no such kind")
+
+
+def test_strip_params_pass_through_and_speed_is_shared() -> None:
+    p = StraightPlanner(ARM)
+    rp = Replanner(
+        ARM, GOAL, p, p, max_joint_speed=2.0, strip_params=StripParams(sweeps=1), max_step=0.02
+    )
+    assert rp.strip_params.sweeps == 1 and rp.strip_params.max_step == 0.02
+    assert rp.strip_params.max_joint_speed == 2.0 == rp.max_joint_speed
+    rp.step(PARK, Scene(), 0.02)
+    assert rp.strip is not None and rp.strip.params == rp.strip_params
+    assert "strip_params" in OPTIONS
+
+
+# ----------------------------------------------------------------------------- the motion
+def test_empty_scene_full_speed_to_goal_then_done_once() -> None:
+    dt = 0.02
+    rp = Replanner(ARM, GOAL, StraightPlanner(ARM), None, max_joint_speed=1.0)
+    out = run(rp, MovingWorld([]), PARK, 60, dt)
+    kinds = [e.kind for e in out["events"]]
+    assert kinds == ["plan", "goal_reached"]
+    assert rp.done and rp.plans == 1 and rp.breaks == 0 and rp.fallbacks == 0
+    np.testing.assert_allclose(wrap(out["q"] - GOAL), 0.0, atol=1e-12)
+    # Full speed (max-norm) on every tick until the goal is within one step.
+    steps = [np.max(np.abs(c.qdot)) * dt for c in out["commands"]]
+    remaining = np.max(np.abs(GOAL - PARK))
+    full = int(remaining // dt)
+    np.testing.assert_allclose(steps[: full - 1], dt, rtol=1e-9)
+    assert all(c.certified for c in out["commands"])
+    assert {c.mode for c in out["commands"][: full - 1]} == {"follow"}
+    assert out["commands"][-1].mode == "goal"
+    check_events(out["events"], dt)
+
+
+def test_walks_across_several_nodes_in_one_tick() -> None:
+    """A strip with nodes much closer than the step: the command still moves the full step."""
+    dt = 0.1
+    planner = StraightPlanner(ARM, step=np.radians(0.5))
+    rp = Replanner(ARM, GOAL, planner, None, max_joint_speed=1.0)
+    cmd = rp.step(PARK, Scene(), dt)
+    assert rp.strip is not None
+    np.testing.assert_allclose(np.max(np.abs(cmd.q - PARK)), 0.1, rtol=1e-9)
+    # The command lies on the straight line PARK -> GOAL (the strip's path).
+    d = (GOAL - PARK) / np.max(np.abs(GOAL - PARK))
+    np.testing.assert_allclose(cmd.q, PARK + 0.1 * d, atol=1e-9)
+
+
+def test_slows_down_near_obstacles() -> None:
+    """Clearance below slow_distance scales the step, never below min_speed_fraction."""
+    dt = 0.02
+    mid = 0.5 * (PARK + GOAL)
+    tip = ARM.end_effector(mid)
+    # A static disc beside the path's midpoint, about 1.4 units from the arm there.
+    away = tip / np.linalg.norm(tip)
+    scene = Scene([Circle(tip + 2.4 * away, 1.0)])
+    kw = dict(slow_distance=3.0, min_speed_fraction=0.2, evade_distance=0.0, evade_horizon=0.0)
+    rp = Replanner(ARM, GOAL, StraightPlanner(ARM), None, **kw)
+    q = PARK.copy()
+    for _ in range(80):
+        cmd = rp.step(q, scene, dt)
+        step = np.max(np.abs(cmd.q - q))
+        if cmd.mode == "follow":
+            c = float(np.min(rp.strip.clearance[:2]))
+            assert step <= dt * max(0.2, min(1.0, c / 3.0)) * (1 + 1e-9) + 1e-12
+            assert step >= 0.2 * dt * (1 - 1e-9) or rp.strip.configs.shape[0] <= 2
+        q = cmd.q
+    assert rp.done
+
+
+def test_certify_motion_against_the_oracle() -> None:
+    """Certified motions are free for any obstacle motion at speed <= v_max (brute force)."""
+    rng = np.random.default_rng(7)
+    certified = 0
+    for _ in range(120):
+        qa = rng.uniform(-np.pi, np.pi, 2)
+        qb = qa + rng.uniform(-0.08, 0.08, 2)
+        c = rng.uniform(-15, 15, 2)
+        v = rng.normal(size=2)
+        v *= rng.uniform(0.5, 3.0) / np.linalg.norm(v)
+        scene = Scene([Circle(c, rng.uniform(0.5, 3.0), v)])
+        dt = 0.05
+        if not certify_motion(ARM, scene, qa, qb, dt):
+            continue
+        certified += 1
+        speed = float(np.linalg.norm(v))
+        for ang in np.linspace(0, 2 * np.pi, 8, endpoint=False):  # any direction, same speed
+            w = speed * np.array([np.cos(ang), np.sin(ang)])
+            other = Scene([Circle(c, scene.obstacles[0].radius, w)])
+            assert min_clearance_dense(ARM, other, [qa, qb], [0.0, dt]) > -1e-9
+    assert certified > 30
+    # A motion ending inside an obstacle is refused; so is one from inside.
+    scene = Scene([Circle(ARM.end_effector(GOAL), 0.5)])
+    assert not certify_motion(ARM, scene, PARK, GOAL, 1.0)
+    assert not certify_motion(ARM, scene, GOAL, GOAL, 0.01)
+
+
+# ----------------------------------------------------------------------------- moving world
+def test_moving_world_episodes_are_safe_and_mostly_reach_the_goal() -> None:
+    fallback = global_planner()
+    dt, ticks, episodes = 0.04, 250, 12
+    reached = fallback_runs = 0
+    for seed in range(episodes):
+        count = 3 + seed % 2  # 3 or 4 discs
+        world = MovingWorld.random(seed, count, speed=(1.0, 2.0), arm=ARM, keep_clear=[PARK, GOAL])
+        rp = Replanner(ARM, GOAL, StraightPlanner(ARM), fallback)
+        out = run(rp, world, PARK, ticks, dt)
+        assert out["worst"] > 0.0, f"episode {seed}: contact (oracle clearance {out['worst']})"
+        assert all(c.certified for c in out["commands"]), f"episode {seed}: uncertified hold"
+        check_events(out["events"], dt)
+        assert out["events"][0].kind in ("plan", "fallback_planned")
+        assert rp.plans == rp.fallbacks + (out["events"][0].kind == "plan")
+        reached += out["reached"]
+        fallback_runs += rp.fallbacks + rp.fallback_failures
+    assert reached >= 0.75 * episodes
+    assert fallback_runs >= 1  # the random episodes exercise the fallback too
+
+
+def test_evades_an_obstacle_coming_at_the_resting_arm() -> None:
+    """At the goal, a disc heads straight for the forearm; holding would be hit."""
+    dt = 0.04
+    elbow, tip = ARM.fk(GOAL)[1:]
+    mid = 0.5 * (elbow + tip)
+    normal = np.array([-(tip - elbow)[1], (tip - elbow)[0]]) / 7.0
+    start = mid + 6.0 * normal
+    world = MovingWorld([Disc(start, 1.5, -2.0 * normal)], half=40.0)
+    # Holding still would collide: the disc crosses the forearm.
+    assert min_clearance_dense(ARM, world.snapshot(), [GOAL, GOAL], [0.0, 4.0]) < 0
+    rp = Replanner(ARM, GOAL, StraightPlanner(ARM), None)
+    out = run(rp, world, GOAL, 150, dt)
+    kinds = [e.kind for e in out["events"]]
+    assert kinds[:2] == ["plan", "goal_reached"]
+    assert "evade" in kinds
+    assert out["worst"] > 0.0
+    assert rp.evasions >= 1
+    check_events(out["events"], dt)
+
+
+def test_fallback_after_goal_covered_retries_until_free() -> None:
+    """A disc parks on the goal for 1.5 s: both planners fail, safe mode retries, then succeeds."""
+    fallback = global_planner()
+    dt, retry = 0.04, 0.4
+    tip = ARM.end_effector(GOAL)
+    out_dir = tip / np.linalg.norm(tip)
+    world = MovingWorld([Disc(tip, 1.0, 2.0 * out_dir, release=1.5, stop=4.0)], half=40.0)
+    rp = Replanner(ARM, GOAL, StraightPlanner(ARM), fallback, retry_interval=retry)
+    out = run(rp, world, PARK, 150, dt)
+    kinds = [e.kind for e in out["events"]]
+    assert kinds[0] == "fallback_failed"
+    assert "hold" in kinds
+    fails = [e.time for e in out["events"] if e.kind == "fallback_failed"]
+    assert len(fails) >= 3
+    assert np.all(np.diff(fails) >= retry - 1e-9)
+    i = kinds.index("fallback_planned")
+    assert out["events"][i].time > 1.5
+    assert "goal_reached" in kinds[i:]
+    assert out["worst"] > 0.0
+    assert rp.fallback_failures == len(fails) and rp.fallbacks >= 1
+    check_events(out["events"], dt)
+
+
+def test_strip_broken_by_an_obstacle_appearing_on_it_replans_with_the_fallback() -> None:
+    """A disc appears on the strip ahead of the arm: the strip breaks, the fallback goes around
+    it, and the arm arrives without touching it."""
+    fallback = global_planner()
+    dt = 0.04
+    mid = 0.5 * (PARK + GOAL)
+    center = ARM.fk(mid)[1:].mean(axis=0)  # the forearm's middle halfway along the straight path
+    world = MovingWorld([Disc(center, 2.0, (0.0, 0.0), appear=0.1)], half=40.0)
+    rp = Replanner(ARM, GOAL, StraightPlanner(ARM), fallback)
+    out = run(rp, world, PARK, 200, dt)
+    kinds = [e.kind for e in out["events"]]
+    assert kinds[0] == "plan"
+    assert "strip_broken" in kinds
+    i = kinds.index("strip_broken")
+    assert kinds[i + 1] == "fallback_planned"
+    assert out["events"][i + 1].planner == type(fallback).__name__
+    assert rp.breaks >= 1 and rp.fallbacks >= 1 and rp.plans == 1 + rp.fallbacks
+    assert out["reached"]
+    assert out["worst"] > 0.0
+    check_events(out["events"], dt)
+
+
+def test_no_certified_motion_means_hold() -> None:
+    """Starting in contact: nothing can be certified; the arm holds and says so."""
+    scene = Scene([Circle(ARM.end_effector(PARK), 1.0)])
+    rp = Replanner(ARM, GOAL, FailingPlanner(), FailingPlanner())
+    cmd = rp.step(PARK, scene, 0.02)
+    np.testing.assert_array_equal(cmd.q, PARK)
+    assert cmd.mode == "hold" and not cmd.certified and cmd.status is None
+    kinds = [e.kind for e in cmd.events]
+    assert kinds == ["fallback_failed", "hold"]
+    assert cmd.events[-1].reason == "no certified motion"
+    assert rp.strip is None and rp.trajectory is None and rp.plans == 0
+
+
+def test_predicted_certificate_when_no_robust_motion_exists() -> None:
+    """A fast disc (8/s) 0.05 from the upper arm's middle, moving away: no motion outruns a
+    worst-case approach at 8/s (that point moves at most 5/s), so the robust test refuses every
+    motion, but the constant-velocity prediction certifies one."""
+    dt = 0.04
+    base, elbow = ARM.fk(GOAL)[:2]
+    normal = np.array([-(elbow - base)[1], (elbow - base)[0]]) / 10.0
+    center = 0.5 * (base + elbow) + 1.05 * normal
+    world = MovingWorld([Disc(center, 1.0, 8.0 * normal)], half=40.0, pedestal=0.5)
+    rp = Replanner(ARM, GOAL, StraightPlanner(ARM), None)
+    scene = world.snapshot()
+    assert not certify_motion(ARM, scene, GOAL, GOAL, dt)
+    out = run(rp, world, GOAL, 3, dt)
+    first = out["commands"][0]
+    assert first.certificate == "predicted" and first.certified
+    assert out["commands"][-1].certificate == "robust"
+    assert out["worst"] > 0.0
