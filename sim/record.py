@@ -170,6 +170,8 @@ class Recorder:
         scalar_batch: ticks of scalars per batch.
         sends_per_tick: batches sent per :meth:`log_tick` at most (more when the queue is long).
         force_scale: drawn arrow length per unit of strip force.
+        max_strip_arms: at most this many strip configurations drawn as faint arms (evenly
+            spaced); the end-effector path uses all of them.
     """
 
     def __init__(
@@ -183,6 +185,7 @@ class Recorder:
         scalar_batch: int = 100,
         sends_per_tick: int = 1,
         force_scale: float = 1.0,
+        max_strip_arms: int = 24,
     ) -> None:
         self.rec = rec
         self.arm = arm
@@ -194,12 +197,14 @@ class Recorder:
         self._batch_frames, self._scalar_batch = int(batch_frames), int(scalar_batch)
         self._sends_per_tick = max(1, int(sends_per_tick))
         self._force_scale = float(force_scale)
+        self._max_strip_arms = max(2, int(max_strip_arms))
         self._next_geometry = -math.inf
         self._frames = 0
         self._scalar_rows = 0
         self._geometry: dict[str, _Columns] = {}
         self._scalars: dict[str, _Columns] = {}
         self._pending: deque[_Columns] = deque()
+        self._max_pending = 64  # grows to 4 batches' worth of columns
         self._fallbacks = 0
         self._contacts_seen = 0
         self._closed = False
@@ -311,7 +316,9 @@ class Recorder:
             self._geometry_frame(tick, sim_time, np.asarray(q, dtype=float), strip)
             nxt = self._next_geometry + self._period  # keep the grid unless we fell behind it
             self._next_geometry = nxt if sim_time < nxt else sim_time + self._period
-        self._drain(self._sends_per_tick)
+            self._drain(0)  # a geometry tick sends nothing (unless the queue overflows)
+        else:
+            self._drain(self._sends_per_tick)
 
     def _column(self, table: dict[str, _Columns], entity: str, kind: str) -> _Columns:
         col = table.get(entity)
@@ -323,34 +330,64 @@ class Recorder:
         cols = [c for c in table.values() if c.rows]
         if same_times and cols:  # geometry: every entity got one row per frame
             shared = cols[0].time_columns()
+            expanded = []
             for c in cols:
                 c.indexes = shared
+                if c.kind == "obstacles":  # one frame row of all obstacles -> per-obstacle
+                    expanded.extend(self._split_obstacles(c))
+                else:
+                    expanded.append(c)
+            cols = expanded
         self._pending.extend(cols)
+        self._max_pending = max(self._max_pending, 4 * len(cols))
         table.clear()
 
+    @staticmethod
+    def _split_obstacles(c: _Columns) -> list[_Columns]:
+        pos = np.stack([r[0] for r in c.rows])  # (K, M, 2)
+        vel = np.stack([r[1] for r in c.rows])
+        out = []
+        for i in range(pos.shape[1]):
+            for entity, kind, data in (
+                (f"world/obstacles/{i}", "translation", pos[:, i]),
+                (f"world/obstacles/{i}/velocity", "vector", vel[:, i]),
+            ):
+                col = _Columns(entity, kind)
+                col.rows, col.ticks, col.times, col.indexes = (
+                    list(data),
+                    c.ticks,
+                    c.times,
+                    c.indexes,
+                )
+                out.append(col)
+        return out
+
     def _drain(self, budget: int) -> None:
+        """Send ``budget`` queued batches, more if the queue is longer than a few batches."""
         assert self.rec is not None
-        # Never let the queue outgrow a few batches, whatever the budget.
-        budget = max(budget, len(self._pending) - 8 * (len(self._geometry) + 8))
+        budget = max(budget, len(self._pending) - self._max_pending)
         for _ in range(min(budget, len(self._pending))):
             self._pending.popleft().send(self.rec)
 
     def _geometry_frame(self, tick: int, t: float, q: NDArray, strip: Any) -> None:
         g = self._geometry
-        joints = self.arm.fk(q)
+        configs = None if strip is None else getattr(strip, "configs", None)
+        c = np.zeros((0, self.arm.n)) if configs is None else np.asarray(configs, dtype=float)
+        everything = self.arm.fk(np.vstack((q, c)))  # one fk call: the arm, then the strip
+        joints, strip_arms = everything[0], everything[1:]
         self._column(g, "world/arm/links", "strip").add(tick, t, joints)
         self._column(g, "world/arm/joints", "points").add(tick, t, joints)
         if self.world is not None:
-            for s in self.world.obstacle_states():
-                path = f"world/obstacles/{s.index}"
-                self._column(g, path, "translation").add(tick, t, s.position)
-                self._column(g, f"{path}/velocity", "vector").add(tick, t, s.velocity)
-        configs = None if strip is None else getattr(strip, "configs", None)
-        if configs is not None and len(configs):
-            arms = self.arm.fk(np.asarray(configs, dtype=float))  # (N, n+1, 2)
-            path_xy = arms[:, -1]
-        else:
-            arms, path_xy = np.zeros((0, self.arm.n + 1, 2)), np.zeros((0, 2))
+            if hasattr(self.world, "obstacle_arrays"):
+                pos, vel = self.world.obstacle_arrays()
+            else:
+                states = self.world.obstacle_states()
+                pos = np.array([s.position for s in states]).reshape(-1, 2)
+                vel = np.array([s.velocity for s in states]).reshape(-1, 2)
+            self._column(g, "world/obstacles", "obstacles").add(tick, t, (pos, vel))
+        path_xy, arms = strip_arms[:, -1], strip_arms  # (N, 2), (N, n+1, 2)
+        if len(arms) > self._max_strip_arms:  # evenly spaced faint arms, both ends kept
+            arms = arms[np.linspace(0, len(arms) - 1, self._max_strip_arms).round().astype(int)]
         self._column(g, "world/strip/configs", "strips").add(tick, t, arms)
         self._column(g, "world/strip/path", "strip").add(tick, t, path_xy)
         forces = None

@@ -459,6 +459,11 @@ class World:
         rows = [(*b.position, *b.velocity) for b in self._bodies]
         return np.array(rows, dtype=float).reshape(-1, 4)
 
+    def obstacle_arrays(self) -> tuple[NDArray, NDArray]:
+        """``(positions (M, 2), velocities (M, 2))`` of the obstacle bodies (cheapest read)."""
+        pv = self._read_states()
+        return pv[:, :2], pv[:, 2:]
+
     def obstacle_states(self) -> tuple[ObstacleState, ...]:
         """Every obstacle's position, velocity, bounding radius and (polygons) world vertices."""
         pv = self._read_states()
