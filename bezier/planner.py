@@ -66,8 +66,9 @@ from bezier.curve import evaluate
 from elastic._validate import as_config, as_float_array, positive
 from elastic.arm import PlanarArm
 from elastic.certify import bubble_bound, certify_path
+from elastic.clearance import ClearanceKernel
 from elastic.errors import InCollisionError, InputError, PlanningError, UnknownOptionError
-from elastic.scene import Circle, Polygon, Scene
+from elastic.scene import Scene
 from elastic.trajectory import Trajectory
 
 VARIANTS: tuple[str, ...] = ("paper", "improved")
@@ -153,135 +154,6 @@ def frame(a: ArrayLike, b: ArrayLike) -> tuple[NDArray, NDArray]:
     return u, v
 
 
-class _Obstacles:
-    """Per-obstacle clearance of the arm, written lean for the candidates' pre-check.
-
-    The same quantities as :meth:`Scene.distances` (signed, link radius subtracted; separating-
-    axis depth for overlapping polygons) without the witnesses, per coordinate (numpy reductions
-    over a length-2 axis are slow). The certificate of a plan always comes from
-    :func:`certify_path`, never from this class.
-
-    Args:
-        arm, scene: the robot and the obstacles.
-        exact_below: polygons are measured only at configurations where the clearance to some
-            polygon's bounding disc (a lower bound of the clearance to the polygon) is <= this
-            (length units); elsewhere the bound is reported, so any decision "clearance <= x"
-            with x <= exact_below is exact.
-    """
-
-    def __init__(self, arm: PlanarArm, scene: Scene, exact_below: float = np.inf) -> None:
-        obs = scene.obstacles
-        self.arm, self.scene = arm, scene
-        self.m = len(obs)
-        self.ci = np.array([i for i, o in enumerate(obs) if isinstance(o, Circle)], dtype=int)
-        self.pi = np.array([i for i, o in enumerate(obs) if isinstance(o, Polygon)], dtype=int)
-        self.exact_below = exact_below
-        self.centers = np.array([obs[i].center for i in self.ci]).reshape(-1, 2)
-        self.radii = np.array([obs[i].radius for i in self.ci], dtype=float)
-        self.bound_centers = np.array([obs[i].center for i in self.pi]).reshape(-1, 2)
-        self.bound_radii = np.array([obs[i].radius for i in self.pi], dtype=float)
-        self.lengths = np.asarray(arm.lengths, dtype=float)
-        self.inv_len2 = (1.0 / self.lengths**2)[:, None]  # (n, 1)
-        if self.pi.size:
-            self._prepare_polygons([obs[i] for i in self.pi])  # type: ignore[misc]
-
-    def _prepare_polygons(self, polys: list[Polygon]) -> None:
-        count = max(len(p.vertices) for p in polys)
-        verts = np.array(
-            [
-                np.vstack((p.vertices, np.repeat(p.vertices[:1], count - len(p.vertices), 0)))
-                for p in polys
-            ]
-        )  # (Mp, V, 2), padded with vertex 0
-        edge = np.roll(verts, -1, axis=1) - verts
-        length = np.hypot(edge[..., 0], edge[..., 1])
-        real = length > 1e-12
-        normal = np.stack((edge[..., 1], -edge[..., 0]), -1) / np.maximum(length, 1e-300)[..., None]
-        normal = np.where(real[..., None], normal, normal[:, :1])  # padded edges: repeat axis 0
-        proj = np.einsum("mak,mvk->mav", normal, verts)  # (Mp, axes, V)
-        self.vx, self.vy = verts[..., 0], verts[..., 1]
-        self.ex, self.ey = edge[..., 0], edge[..., 1]
-        self.inv_elen2 = np.where(real, 1.0 / np.maximum(length * length, 1e-300), 0.0)
-        self.nx, self.ny = normal[..., 0], normal[..., 1]
-        self.pmin, self.pmax = proj.min(axis=-1), proj.max(axis=-1)
-
-    def _links(self, q: NDArray) -> tuple[NDArray, NDArray, NDArray, NDArray]:
-        """Link start points and vectors ``(..., n)`` each: ax, ay, dx, dy."""
-        theta = np.cumsum(q, axis=-1)  # (..., n) absolute link angles
-        dx, dy = self.lengths * np.cos(theta), self.lengths * np.sin(theta)
-        return np.cumsum(dx, axis=-1) - dx, np.cumsum(dy, axis=-1) - dy, dx, dy
-
-    def _circles(
-        self, ax: NDArray, ay: NDArray, dx: NDArray, dy: NDArray, bound: bool = False
-    ) -> NDArray:
-        """``(..., Mc)``: ``min_links |c - a - s (b - a)| - r``, s = clip((c-a).(b-a)/l^2, 0, 1).
-
-        ``bound=True`` measures the polygons' bounding discs instead.
-        """
-        centers = self.bound_centers if bound else self.centers
-        acx = centers[:, 0] - ax[..., None]  # (..., n, Mc)
-        acy = centers[:, 1] - ay[..., None]
-        dx, dy = dx[..., None], dy[..., None]
-        s = np.clip((acx * dx + acy * dy) * self.inv_len2, 0.0, 1.0)
-        gx, gy = acx - s * dx, acy - s * dy
-        return np.sqrt((gx * gx + gy * gy).min(axis=-2)) - (
-            self.bound_radii if bound else self.radii
-        )
-
-    def _polygons(self, ax: NDArray, ay: NDArray, dx: NDArray, dy: NDArray) -> NDArray:
-        """``(..., Mp)``: segment to convex polygon, as :func:`elastic.geometry.segment_polygon`.
-
-        Apart: the least of end points to edges and vertices to the segment. Overlapping (the
-        projections overlap on every edge normal and on the segment's normal): minus the least
-        overlap.
-        """
-        ax, ay = ax[..., None, None], ay[..., None, None]  # (..., n, 1, 1)
-        bx, by = ax + dx[..., None, None], ay + dy[..., None, None]
-        dx, dy = dx[..., None, None], dy[..., None, None]
-        inv_l2 = self.inv_len2[:, :, None]  # (n, 1, 1)
-
-        def to_edges(px: NDArray, py: NDArray) -> NDArray:
-            wx, wy = px - self.vx, py - self.vy
-            t = np.clip((wx * self.ex + wy * self.ey) * self.inv_elen2, 0.0, 1.0)
-            gx, gy = wx - t * self.ex, wy - t * self.ey
-            return gx * gx + gy * gy
-
-        wx, wy = self.vx - ax, self.vy - ay  # (..., n, Mp, V) vertices relative to a
-        s = np.clip((wx * dx + wy * dy) * inv_l2, 0.0, 1.0)
-        gx, gy = wx - s * dx, wy - s * dy
-        d2 = np.minimum(np.minimum(to_edges(ax, ay), to_edges(bx, by)), gx * gx + gy * gy)
-        apart = np.sqrt(d2.min(axis=-1))  # (..., n, Mp)
-        pa, pb = self.nx * ax + self.ny * ay, self.nx * bx + self.ny * by
-        lo, hi = np.minimum(pa, pb), np.maximum(pa, pb)
-        over_e = np.minimum(self.pmax - lo, hi - self.pmin).min(axis=-1)
-        side = (wy * dx - wx * dy) * np.sqrt(inv_l2)  # vertices along the segment's normal
-        over_s = np.minimum(side.max(axis=-1), -side.min(axis=-1))
-        over = np.minimum(over_e, over_s)
-        return np.where(over > 0, -over, apart).min(axis=-2)
-
-    def per_obstacle(self, q: NDArray) -> NDArray:
-        """``(..., M)`` clearance between the arm at ``q (..., n)`` and each obstacle."""
-        out = np.empty((*q.shape[:-1], self.m))
-        links = self._links(q)
-        if self.ci.size:
-            out[..., self.ci] = self._circles(*links)
-        if self.pi.size:
-            disc = self._circles(*links, bound=True)  # (..., Mp)
-            near = np.any(disc - self.arm.link_radius <= self.exact_below, axis=-1)
-            if np.all(near):
-                disc = self._polygons(*links)
-            elif np.any(near):
-                disc[near] = self._polygons(*(x[near] for x in links))
-            out[..., self.pi] = disc
-        return out - self.arm.link_radius
-
-    def clearance(self, q: NDArray) -> NDArray:
-        """``(...)`` minimum clearance (+inf without obstacles)."""
-        if self.m == 0:
-            return np.full(q.shape[:-1], np.inf)
-        return self.per_obstacle(q).min(axis=-1)
-
-
 def straight_path(arm: PlanarArm, start: NDArray, goal: NDArray) -> NDArray:
     """``(S, n)`` samples of the shortest straight joint path, <= ``_REDUCE_STEP`` apart."""
     dq = wrap(goal - start)
@@ -313,11 +185,11 @@ def reduce_obstacles(
     """
     q0 = as_config(start, arm.n, "start")
     q1 = as_config(goal, arm.n, "goal")
-    depth = _straight_depth(_Obstacles(arm, scene), q0, q1, margin)
+    depth = _straight_depth(scene.kernel(arm), q0, q1, margin)
     return _reduce(scene, depth, u, limit, margin)
 
 
-def _straight_depth(obs: _Obstacles, start: NDArray, goal: NDArray, margin: float) -> NDArray:
+def _straight_depth(obs: ClearanceKernel, start: NDArray, goal: NDArray, margin: float) -> NDArray:
     """``(M,)`` each obstacle's clearance along the shortest straight joint path.
 
     Sampled so the arm moves at most ``_REDUCE_STEP`` between samples; an obstacle whose sampled
@@ -366,7 +238,8 @@ class _Context:
         self.res = planner.resolution
         self.margin = planner.margin
         self.start, self.goal, self.scene = start, goal, scene
-        self.obs = _Obstacles(self.arm, scene, exact_below=self.margin + 1.0)
+        self.obs = scene.kernel(self.arm)
+        self.exact_below = self.margin + 1.0
         self.l1, self.l2 = (float(x) for x in self.arm.lengths)
         self.r_in, self.r_out = abs(self.l1 - self.l2), self.l1 + self.l2
         self.t_dense = np.linspace(0.0, 1.0, _DENSE)
@@ -478,10 +351,10 @@ class _Context:
             reach = np.ones(len(control), bool)
         # Coarse to fine: every 4th sample first, all samples only for the survivors.
         clear = np.full(q_dense.shape[:2], np.inf)
-        clear[:, ::4] = self.obs.clearance(q_dense[:, ::4])
+        clear[:, ::4] = self.obs.clearance(q_dense[:, ::4], exact_below=self.exact_below)
         fine = reach & (clear.min(axis=-1) > self.margin)
         if fine.any():
-            clear[fine] = self.obs.clearance(q_dense[fine])
+            clear[fine] = self.obs.clearance(q_dense[fine], exact_below=self.exact_below)
         free = reach & (clear.min(axis=-1, initial=np.inf) > self.margin)
         self.last = (control, q_dense, reach, clear)
         if not reach.any():
@@ -570,7 +443,7 @@ class BezierPlanner:
         if not isinstance(scene, Scene):
             raise InputError(f"scene must be a Scene, got {type(scene).__name__}")
         ctx = _Context(self, q0, q1, scene)
-        clear = ctx.obs.clearance(np.stack((q0, q1)))
+        clear = ctx.obs.clearance(np.stack((q0, q1)), exact_below=ctx.exact_below)
         for name, q, c in (("start", q0, clear[0]), ("goal", q1, clear[1])):
             if c <= self.margin:
                 raise InCollisionError(
@@ -625,7 +498,10 @@ class BezierPlanner:
         q_chord, reach = ctx.ik(chord, elbow)
         everything = set(_reduce(ctx.scene, depth, u, None, self.margin))
         if ctx.obs.m:
-            hit = ctx.obs.per_obstacle(q_chord).min(axis=0) <= self.margin
+            hit = (
+                ctx.obs.per_obstacle(q_chord, exact_below=ctx.exact_below).min(axis=0)
+                <= self.margin
+            )
             everything |= {int(i) for i in np.flatnonzero(hit)}
         base = [-1] if not reach.all() else []
         for stage in ("all-obstacles", "added-obstacles"):
@@ -647,7 +523,7 @@ class BezierPlanner:
         if not reach.any() or ctx.obs.m == 0:
             return set()
         best = int(np.argmax(np.where(reach, clear.min(axis=-1), -np.inf)))
-        per = ctx.obs.per_obstacle(q_dense[best]).min(axis=0)
+        per = ctx.obs.per_obstacle(q_dense[best], exact_below=ctx.exact_below).min(axis=0)
         return {int(i) for i in np.flatnonzero(per <= self.margin)}
 
     def _improved_family(

@@ -15,6 +15,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from elastic._validate import as_float_array, positive
 from elastic.arm import PlanarArm
+from elastic.clearance import ClearanceKernel
 from elastic.errors import InputError
 from elastic.geometry import (
     polygon_area,
@@ -149,6 +150,7 @@ class Scene:
         self._poly_vel = _frozen(np.array([obs[i].velocity for i in polys]).reshape(-1, 2))
         speeds = [float(np.linalg.norm(o.velocity)) for o in obs]
         self._speeds = _frozen(np.array(speeds, dtype=float))
+        self._kernels: dict[tuple[bytes, float], ClearanceKernel] = {}
 
     @property
     def obstacles(self) -> tuple[Obstacle, ...]:
@@ -236,18 +238,23 @@ class Scene:
             else:
                 dst[..., idx, :] = np.broadcast_to(src, (*dst.shape[:-2], len(idx), 2))
 
+    def kernel(self, arm: PlanarArm) -> ClearanceKernel:
+        """The distance-only :class:`~elastic.clearance.ClearanceKernel` for ``arm`` (cached)."""
+        key = (arm.lengths.tobytes(), arm.link_radius)
+        kernel = self._kernels.get(key)
+        if kernel is None:
+            kernel = self._kernels[key] = ClearanceKernel(arm, self)
+        return kernel
+
     def clearance(self, arm: PlanarArm, q: ArrayLike, dt: ArrayLike | None = None) -> NDArray:
         """Signed minimum distance ``(...)`` between the arm's link capsules and the obstacles.
 
         Negative means overlap; ``+inf`` for an empty scene. ``dt`` as in :meth:`distances`.
         """
-        q_arr = np.asarray(q, dtype=float)
-        if not self._obstacles:
-            return np.full(q_arr.shape[:-1], np.inf)
-        if self._poly_idx.size:
-            return self.distances(arm, q_arr, dt).distance.min(axis=(-2, -1))
-        ax, ay, bx, by = arm.segment_xy(q_arr)
-        dt_arr = None if dt is None else np.asarray(dt, dtype=float)[..., None, None]
-        cx, cy = self._circle_centers_xy(dt_arr)
-        (d,) = segment_circle_xy(ax, ay, bx, by, cx, cy, witnesses=False)
-        return (d - self._radii).min(axis=(-2, -1)) - arm.link_radius
+        return self.kernel(arm).clearance(np.asarray(q, dtype=float), dt)
+
+    def clearance_per_obstacle(
+        self, arm: PlanarArm, q: ArrayLike, dt: ArrayLike | None = None
+    ) -> NDArray:
+        """Signed distance ``(..., M)`` from the arm (nearest link) to each obstacle."""
+        return self.kernel(arm).per_obstacle(np.asarray(q, dtype=float), dt)

@@ -181,7 +181,6 @@ def test_improved_succeeds_at_least_as_often_as_paper() -> None:
 
 
 def test_fast_clearance_matches_scene_distances() -> None:
-    from bezier.planner import _Obstacles
     from bezier.success import random_obstacle
 
     rng = np.random.default_rng(5)
@@ -190,8 +189,8 @@ def test_fast_clearance_matches_scene_distances() -> None:
             scene = Scene(random_obstacle(rng, arm) for _ in range(5))
             q = rng.uniform(-4, 4, (300, 2))
             ref = scene.distances(arm, q).distance.min(axis=-2)  # (300, M)
-            np.testing.assert_allclose(_Obstacles(arm, scene).per_obstacle(q), ref, atol=1e-9)
-            pruned = _Obstacles(arm, scene, exact_below=0.5).per_obstacle(q)
+            np.testing.assert_allclose(scene.kernel(arm).per_obstacle(q), ref, atol=1e-9)
+            pruned = scene.kernel(arm).per_obstacle(q, exact_below=0.5)
             close = ref <= 0.5
             np.testing.assert_allclose(pruned[close], ref[close], atol=1e-9)
             assert np.all(pruned[~close] > 0.5) and np.all(pruned <= ref + 1e-9)

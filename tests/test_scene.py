@@ -294,3 +294,25 @@ def test_oracle_known_answers() -> None:
     assert np.linalg.norm(hit.point - [5.0, 4.0]) < 1.0 + 0.5
     assert min_clearance_dense(arm, disc, path) < 0
     assert first_collision(arm, square, path) is None
+
+
+def test_clearance_kernel_matches_distances_with_prediction():
+    """The distance-only kernel equals the witness-carrying distances, moving obstacles included."""
+    rng = np.random.default_rng(11)
+    for link_radius in (0.0, 0.3):
+        arm = PlanarArm((10.0, 7.0), link_radius)
+        obstacles = []
+        for _ in range(3):
+            obstacles.append(
+                Circle(rng.uniform(-14, 14, 2), rng.uniform(0.5, 3), rng.normal(0, 2, 2))
+            )
+            c = rng.uniform(-14, 14, 2)
+            square = c + rng.uniform(0.5, 2) * np.array([[1, 0], [0, 1], [-1, 0], [0, -1.0]])
+            obstacles.append(Polygon(square, rng.normal(0, 2, 2)))
+        scene = Scene(obstacles)
+        q = rng.uniform(-np.pi, np.pi, (200, 2))
+        dt = rng.uniform(0, 2, 200)
+        ref = scene.distances(arm, q, dt).distance.min(axis=-2)  # (200, M)
+        np.testing.assert_allclose(scene.clearance_per_obstacle(arm, q, dt), ref, atol=1e-9)
+        np.testing.assert_allclose(scene.clearance(arm, q, dt), ref.min(axis=-1), atol=1e-9)
+        assert np.any(ref < 0) and np.any(ref > 0)

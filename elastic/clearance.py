@@ -1,0 +1,186 @@
+"""Distance-only clearance of an arm against a scene: the lean kernel behind ``Scene.clearance``.
+
+Planners and certificates ask "how far is the arm from each obstacle" millions of times and need no
+witness points, so this computes only distances, per coordinate (numpy reductions over a
+length-2 axis are slow), with the polygons' separating-axis data precomputed once per scene. The
+arithmetic is that of :func:`elastic.geometry.segment_circle` and
+:func:`elastic.geometry.segment_polygon` (signed: negative is penetration depth), which the tests
+check it against.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+from numpy.typing import NDArray
+
+from elastic.arm import PlanarArm
+
+if TYPE_CHECKING:
+    from elastic.scene import Scene
+
+
+class ClearanceKernel:
+    """Per-obstacle signed clearance of ``arm`` against the obstacles of ``scene``.
+
+    Args:
+        arm, scene: the robot and the obstacles.
+
+    Build it once per (arm, scene) pair; ``Scene.clearance`` caches one per arm.
+    """
+
+    def __init__(self, arm: PlanarArm, scene: Scene) -> None:
+        from elastic.scene import Circle, Polygon
+
+        obs = scene.obstacles
+        self.arm = arm
+        self.m = len(obs)
+        self.ci = np.array([i for i, o in enumerate(obs) if isinstance(o, Circle)], dtype=int)
+        self.pi = np.array([i for i, o in enumerate(obs) if isinstance(o, Polygon)], dtype=int)
+        self.centers = np.array([obs[i].center for i in self.ci]).reshape(-1, 2)
+        self.radii = np.array([obs[i].radius for i in self.ci], dtype=float)
+        self.circle_vel = np.array([obs[i].velocity for i in self.ci]).reshape(-1, 2)
+        self.bound_centers = np.array([obs[i].center for i in self.pi]).reshape(-1, 2)
+        self.bound_radii = np.array([obs[i].radius for i in self.pi], dtype=float)
+        self.poly_vel = np.array([obs[i].velocity for i in self.pi]).reshape(-1, 2)
+        self.lengths = np.asarray(arm.lengths, dtype=float)
+        self.inv_len2 = (1.0 / self.lengths**2)[:, None]  # (n, 1)
+        polys = [o for o in obs if isinstance(o, Polygon)]
+        if polys:
+            self._prepare_polygons(polys)
+
+    def _prepare_polygons(self, polys: list) -> None:
+        count = max(len(p.vertices) for p in polys)
+        verts = np.array(
+            [
+                np.vstack((p.vertices, np.repeat(p.vertices[:1], count - len(p.vertices), 0)))
+                for p in polys
+            ]
+        )  # (Mp, V, 2), padded with vertex 0
+        edge = np.roll(verts, -1, axis=1) - verts
+        length = np.hypot(edge[..., 0], edge[..., 1])
+        real = length > 1e-12
+        normal = np.stack((edge[..., 1], -edge[..., 0]), -1) / np.maximum(length, 1e-300)[..., None]
+        normal = np.where(real[..., None], normal, normal[:, :1])  # padded edges: repeat axis 0
+        proj = np.einsum("mak,mvk->mav", normal, verts)  # (Mp, axes, V)
+        self.vx, self.vy = verts[..., 0], verts[..., 1]
+        self.ex, self.ey = edge[..., 0], edge[..., 1]
+        self.inv_elen2 = np.where(real, 1.0 / np.maximum(length * length, 1e-300), 0.0)
+        self.nx, self.ny = normal[..., 0], normal[..., 1]
+        self.pmin, self.pmax = proj.min(axis=-1), proj.max(axis=-1)
+
+    def _links(self, q: NDArray) -> tuple[NDArray, NDArray, NDArray, NDArray]:
+        """Link start points and vectors ``(..., n)`` each: ax, ay, dx, dy."""
+        theta = np.cumsum(q, axis=-1)  # (..., n) absolute link angles
+        dx, dy = self.lengths * np.cos(theta), self.lengths * np.sin(theta)
+        return np.cumsum(dx, axis=-1) - dx, np.cumsum(dy, axis=-1) - dy, dx, dy
+
+    def _circles(
+        self,
+        ax: NDArray,
+        ay: NDArray,
+        dx: NDArray,
+        dy: NDArray,
+        dt: NDArray | None,
+        bound: bool = False,
+    ) -> NDArray:
+        """``(..., Mc)``: ``min_links |c - a - s (b - a)| - r``, s = clip((c-a).(b-a)/l^2, 0, 1).
+
+        ``bound=True`` measures the polygons' bounding discs instead; ``dt (..., 1, 1)`` moves the
+        centres by their velocities.
+        """
+        centers = self.bound_centers if bound else self.centers
+        cx, cy = centers[:, 0], centers[:, 1]
+        if dt is not None:
+            vel = self.poly_vel if bound else self.circle_vel
+            cx, cy = cx + dt * vel[:, 0], cy + dt * vel[:, 1]  # (..., 1, Mc)
+        acx = cx - ax[..., None]  # (..., n, Mc)
+        acy = cy - ay[..., None]
+        dx, dy = dx[..., None], dy[..., None]
+        s = np.clip((acx * dx + acy * dy) * self.inv_len2, 0.0, 1.0)
+        gx, gy = acx - s * dx, acy - s * dy
+        return np.sqrt((gx * gx + gy * gy).min(axis=-2)) - (
+            self.bound_radii if bound else self.radii
+        )
+
+    def _polygons(
+        self, ax: NDArray, ay: NDArray, dx: NDArray, dy: NDArray, dt: NDArray | None
+    ) -> NDArray:
+        """``(..., Mp)``: segment to convex polygon, as :func:`elastic.geometry.segment_polygon`.
+
+        Apart: the least of end points to edges and vertices to the segment. Overlapping (the
+        projections overlap on every edge normal and on the segment's normal): minus the least
+        overlap. ``dt (..., 1, 1)`` translates the polygons by their velocities.
+        """
+        ax, ay = ax[..., None, None], ay[..., None, None]  # (..., n, 1, 1)
+        bx, by = ax + dx[..., None, None], ay + dy[..., None, None]
+        dx, dy = dx[..., None, None], dy[..., None, None]
+        inv_l2 = self.inv_len2[:, :, None]  # (n, 1, 1)
+        vx, vy, pmin, pmax = self.vx, self.vy, self.pmin, self.pmax
+        if dt is not None:
+            sx = dt[..., None] * self.poly_vel[:, 0, None]  # (..., 1, Mp, 1)
+            sy = dt[..., None] * self.poly_vel[:, 1, None]
+            vx, vy = vx + sx, vy + sy
+            shift = self.nx * sx + self.ny * sy  # projections move with the translation
+            pmin, pmax = pmin + shift, pmax + shift
+
+        def to_edges(px: NDArray, py: NDArray) -> NDArray:
+            wx, wy = px - vx, py - vy
+            t = np.clip((wx * self.ex + wy * self.ey) * self.inv_elen2, 0.0, 1.0)
+            gx, gy = wx - t * self.ex, wy - t * self.ey
+            return gx * gx + gy * gy
+
+        wx, wy = vx - ax, vy - ay  # (..., n, Mp, V) vertices relative to a
+        s = np.clip((wx * dx + wy * dy) * inv_l2, 0.0, 1.0)
+        gx, gy = wx - s * dx, wy - s * dy
+        d2 = np.minimum(np.minimum(to_edges(ax, ay), to_edges(bx, by)), gx * gx + gy * gy)
+        apart = np.sqrt(d2.min(axis=-1))  # (..., n, Mp)
+        pa, pb = self.nx * ax + self.ny * ay, self.nx * bx + self.ny * by
+        lo, hi = np.minimum(pa, pb), np.maximum(pa, pb)
+        over_e = np.minimum(pmax - lo, hi - pmin).min(axis=-1)
+        side = (wy * dx - wx * dy) * np.sqrt(inv_l2)  # vertices along the segment's normal
+        over_s = np.minimum(side.max(axis=-1), -side.min(axis=-1))
+        over = np.minimum(over_e, over_s)
+        return np.where(over > 0, -over, apart).min(axis=-2)
+
+    def per_obstacle(
+        self, q: NDArray, dt: NDArray | None = None, exact_below: float = np.inf
+    ) -> NDArray:
+        """``(..., M)`` signed clearance between the arm at ``q (..., n)`` and each obstacle.
+
+        Args:
+            q: configurations ``(..., n)``.
+            dt: optional time offsets (s) broadcastable to ``q.shape[:-1]`` (prediction c + v dt).
+            exact_below: polygons are measured only at configurations where the clearance to some
+                polygon's bounding disc (a lower bound of the clearance to the polygon) is <= this
+                (length units); elsewhere the bound is reported, so any decision "clearance <= x"
+                with x <= exact_below is exact.
+        """
+        q = np.asarray(q, dtype=float)
+        out = np.empty((*q.shape[:-1], self.m))
+        links = self._links(q)
+        dt_arr = None
+        if dt is not None:
+            dt_arr = np.broadcast_to(np.asarray(dt, dtype=float), q.shape[:-1])[..., None, None]
+        if self.ci.size:
+            out[..., self.ci] = self._circles(*links, dt_arr)
+        if self.pi.size:
+            disc = self._circles(*links, dt_arr, bound=True)  # (..., Mp)
+            near = np.any(disc - self.arm.link_radius <= exact_below, axis=-1)
+            if np.all(near):
+                disc = self._polygons(*links, dt_arr)
+            elif np.any(near):
+                sub_dt = None if dt_arr is None else dt_arr[near]
+                disc[near] = self._polygons(*(x[near] for x in links), sub_dt)
+            out[..., self.pi] = disc
+        return out - self.arm.link_radius
+
+    def clearance(
+        self, q: NDArray, dt: NDArray | None = None, exact_below: float = np.inf
+    ) -> NDArray:
+        """``(...)`` minimum signed clearance (+inf without obstacles); arguments as above."""
+        q = np.asarray(q, dtype=float)
+        if self.m == 0:
+            return np.full(q.shape[:-1], np.inf)
+        return self.per_obstacle(q, dt, exact_below).min(axis=-1)
