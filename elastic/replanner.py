@@ -478,24 +478,28 @@ class Replanner:
         """The farthest point along the strip within ``s`` (max-norm) of ``q0``; clearance at q0."""
         strip = self._strip
         assert strip is not None
-        path = np.asarray(strip.configs)
-        clear = np.asarray(strip.clearance)
+        path = strip.configs
+        clear = strip.clearance
         rho0 = float(clear[0])
-        dist = np.max(np.abs(path - q0), axis=1)
-        reached = np.flatnonzero(dist > limit)
-        last = len(path) if reached.size == 0 else int(reached[0]) + 1
-        c = float(np.min(clear[:last]))
+        dist = np.abs(path - q0).max(axis=1)
+        beyond = dist > limit
+        last = int(beyond.argmax()) + 1 if beyond.any() else len(path)
+        c = float(clear[:last].min())
         s = limit * min(1.0, max(self.min_speed_fraction, c / self.slow_distance))
-        inside = np.flatnonzero(dist <= s)  # contains node 0 (configs[0] == q_now)
-        j = int(inside[-1])
+        inside = dist <= s  # True at node 0 (configs[0] == q_now)
+        j = len(path) - 1 - int(inside[::-1].argmax())
         if j == len(path) - 1:
             return path[-1].copy(), rho0
         a = path[j] - q0  # node j is inside the ball, node j + 1 outside
         b = path[j + 1] - path[j]
-        with np.errstate(divide="ignore", invalid="ignore"):
-            hi = np.where(b > 0, (s - a) / b, np.where(b < 0, (s + a) / -b, np.inf))
-        lam = float(np.clip(np.min(hi), 0.0, 1.0))
-        target = q0 + np.clip(a + lam * b, -s, s)
+        # The segment leaves the ball where the first joint reaches |a_k + lam b_k| = s.
+        lam = 1.0
+        for ak, bk in zip(a.tolist(), b.tolist(), strict=True):
+            if bk > 0.0:
+                lam = min(lam, (s - ak) / bk)
+            elif bk < 0.0:
+                lam = min(lam, (s + ak) / -bk)
+        target = q0 + np.clip(a + max(lam, 0.0) * b, -s, s)
         return target, rho0
 
     def _choose(
