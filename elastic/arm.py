@@ -87,9 +87,9 @@ class PlanarArm:
         The component-wise form of :meth:`segments`, cheaper for the distance kernels.
         """
         q_arr = self._check_q(q)
-        theta = np.cumsum(q_arr, axis=-1)
-        bx = np.cumsum(self._lengths * np.cos(theta), axis=-1)
-        by = np.cumsum(self._lengths * np.sin(theta), axis=-1)
+        theta = np.add.accumulate(q_arr, axis=-1)
+        bx = np.add.accumulate(self._lengths * np.cos(theta), axis=-1)
+        by = np.add.accumulate(self._lengths * np.sin(theta), axis=-1)
         ax = np.zeros_like(bx)
         ay = np.zeros_like(by)
         ax[..., 1:] = bx[..., :-1]

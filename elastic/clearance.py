@@ -21,6 +21,12 @@ if TYPE_CHECKING:
     from elastic.scene import Scene
 
 
+def _unit_clip(x: NDArray) -> NDArray:
+    """``clip(x, 0, 1)`` in place, by two ufuncs (``np.clip`` costs several times more)."""
+    np.maximum(x, 0.0, out=x)
+    return np.minimum(x, 1.0, out=x)
+
+
 class ClearanceKernel:
     """Per-obstacle signed clearance of ``arm`` against the obstacles of ``scene``.
 
@@ -72,9 +78,9 @@ class ClearanceKernel:
 
     def _links(self, q: NDArray) -> tuple[NDArray, NDArray, NDArray, NDArray]:
         """Link start points and vectors ``(..., n)`` each: ax, ay, dx, dy."""
-        theta = np.cumsum(q, axis=-1)  # (..., n) absolute link angles
+        theta = np.add.accumulate(q, axis=-1)  # (..., n) absolute link angles
         dx, dy = self.lengths * np.cos(theta), self.lengths * np.sin(theta)
-        return np.cumsum(dx, axis=-1) - dx, np.cumsum(dy, axis=-1) - dy, dx, dy
+        return np.add.accumulate(dx, axis=-1) - dx, np.add.accumulate(dy, axis=-1) - dy, dx, dy
 
     def _circles(
         self,
@@ -98,9 +104,9 @@ class ClearanceKernel:
         acx = cx - ax[..., None]  # (..., n, Mc)
         acy = cy - ay[..., None]
         dx, dy = dx[..., None], dy[..., None]
-        s = np.clip((acx * dx + acy * dy) * self.inv_len2, 0.0, 1.0)
+        s = _unit_clip((acx * dx + acy * dy) * self.inv_len2)
         gx, gy = acx - s * dx, acy - s * dy
-        return np.sqrt((gx * gx + gy * gy).min(axis=-2)) - (
+        return np.sqrt(np.minimum.reduce(gx * gx + gy * gy, axis=-2)) - (
             self.bound_radii if bound else self.radii
         )
 
@@ -127,12 +133,12 @@ class ClearanceKernel:
 
         def to_edges(px: NDArray, py: NDArray) -> NDArray:
             wx, wy = px - vx, py - vy
-            t = np.clip((wx * self.ex + wy * self.ey) * self.inv_elen2, 0.0, 1.0)
+            t = _unit_clip((wx * self.ex + wy * self.ey) * self.inv_elen2)
             gx, gy = wx - t * self.ex, wy - t * self.ey
             return gx * gx + gy * gy
 
         wx, wy = vx - ax, vy - ay  # (..., n, Mp, V) vertices relative to a
-        s = np.clip((wx * dx + wy * dy) * inv_l2, 0.0, 1.0)
+        s = _unit_clip((wx * dx + wy * dy) * inv_l2)
         gx, gy = wx - s * dx, wy - s * dy
         d2 = np.minimum(np.minimum(to_edges(ax, ay), to_edges(bx, by)), gx * gx + gy * gy)
         apart = np.sqrt(d2.min(axis=-1))  # (..., n, Mp)
@@ -162,7 +168,10 @@ class ClearanceKernel:
         links = self._links(q)
         dt_arr = None
         if dt is not None:
-            dt_arr = np.broadcast_to(np.asarray(dt, dtype=float), q.shape[:-1])[..., None, None]
+            dt_arr = np.asarray(dt, dtype=float)
+            if dt_arr.shape != q.shape[:-1]:
+                dt_arr = np.broadcast_to(dt_arr, q.shape[:-1])
+            dt_arr = dt_arr[..., None, None]
         if self.ci.size:
             out[..., self.ci] = self._circles(*links, dt_arr)
         if self.pi.size:
@@ -183,4 +192,4 @@ class ClearanceKernel:
         q = np.asarray(q, dtype=float)
         if self.m == 0:
             return np.full(q.shape[:-1], np.inf)
-        return self.per_obstacle(q, dt, exact_below).min(axis=-1)
+        return np.minimum.reduce(self.per_obstacle(q, dt, exact_below), axis=-1)

@@ -81,7 +81,8 @@ def segment_circle_xy(
     ax, ay, bx, by = ax[..., None], ay[..., None], bx[..., None], by[..., None]
     abx, aby = bx - ax, by - ay
     t = ((cx - ax) * abx + (cy - ay) * aby) / np.maximum(abx * abx + aby * aby, 1e-300)
-    np.clip(t, 0.0, 1.0, out=t)
+    np.maximum(t, 0.0, out=t)
+    np.minimum(t, 1.0, out=t)
     px, py = ax + t * abx, ay + t * aby
     dx, dy = px - cx, py - cy
     d = np.sqrt(dx * dx + dy * dy)
