@@ -21,7 +21,8 @@ views are y-down; the default blueprint's 2D view has its origin at ``/``, above
 Cost control (a control tick must not wait on logging): geometry is sampled at ``geometry_hz``
 of simulated time (default 30 Hz) and, like the scalars, buffered as columns and sent with
 ``send_columns`` in batches; at most ``sends_per_tick`` batches go out per :meth:`log_tick`, so
-no tick pays for a whole batch. Only rare things (events, contacts) are logged directly.
+no tick pays for a whole batch. Only rare things (events, contacts) are logged directly; contact
+messages are rate-limited per link/obstacle pair (``CONTACT_LOG_INTERVAL``), every touch counted.
 Everything is read from plain objects: the arm, ``q``, the world's ``obstacle_states()`` /
 ``contacts`` / static geometry, the strip's ``configs`` and ``workspace_forces()``, events with
 ``.kind``, ``.message`` (and optional ``.reason``, ``.seconds``). Strip and forces may be None.
@@ -52,6 +53,7 @@ from elastic.errors import InputError
 DEFAULT_GRPC_PORT = 9876
 DEFAULT_WEB_PORT = 9090
 CONTACT_GRAZE = 0.02  # contacts shallower than this are WARN, deeper ones ERROR (length units)
+CONTACT_LOG_INTERVAL = 0.25  # s of sim time between two contact messages of one link/obstacle
 
 LEVELS: dict[str, Any] = {  # event kind -> rr.TextLogLevel
     "plan": rr.TextLogLevel.INFO,
@@ -207,6 +209,11 @@ class Recorder:
         self._max_pending = 64  # grows to 4 batches' worth of columns
         self._fallbacks = 0
         self._contacts_seen = 0
+        self._contact_backlog: dict[tuple[int, int], list[Any]] = {}
+        self._contact_logged: dict[tuple[int, int], float] = {}
+        self._contact_points: list[NDArray] = []
+        self._time_set = -1  # the tick rec.set_time was last called for
+        self._last_tick = (0, 0.0)
         self._closed = False
         self.path: Path | None = None  # the .rrd file, when saving
         self.web_url: str | None = None  # the web viewer's address, when serving
@@ -296,11 +303,14 @@ class Recorder:
         if not self.enabled:
             return
         tick, sim_time = int(tick), float(sim_time)
+        self._last_tick = (tick, sim_time)
         events = tuple(events)
         self._fallbacks += sum(1 for e in events if str(e.kind).startswith("fallback"))
+        if events:
+            self._log_events(tick, sim_time, events)
         new_contacts = self._new_contacts()
-        if events or new_contacts:
-            self._log_events(tick, sim_time, events, new_contacts)
+        if new_contacts or self._contact_backlog:
+            self._log_contacts(tick, sim_time, new_contacts)
         values = dict(metrics or {})
         values.setdefault("strip_nodes", 0 if strip is None else len(strip.configs))
         values.setdefault("fallbacks", self._fallbacks)
@@ -316,6 +326,7 @@ class Recorder:
             self._geometry_frame(tick, sim_time, np.asarray(q, dtype=float), strip)
             nxt = self._next_geometry + self._period  # keep the grid unless we fell behind it
             self._next_geometry = nxt if sim_time < nxt else sim_time + self._period
+            self._log_contact_points(tick, sim_time)
             self._drain(0)  # a geometry tick sends nothing (unless the queue overflows)
         else:
             self._drain(self._sends_per_tick)
@@ -411,11 +422,16 @@ class Recorder:
         self._contacts_seen = len(contacts)
         return new
 
-    def _log_events(self, tick: int, t: float, events: tuple[Any, ...], contacts: list) -> None:
-        rec = self.rec
-        assert rec is not None
-        rec.set_time("tick", sequence=tick)
-        rec.set_time("sim_time", duration=t)
+    def _set_time(self, tick: int, t: float) -> None:
+        if self._time_set != tick:
+            assert self.rec is not None
+            self.rec.set_time("tick", sequence=tick)
+            self.rec.set_time("sim_time", duration=t)
+            self._time_set = tick
+
+    def _log_events(self, tick: int, t: float, events: tuple[Any, ...]) -> None:
+        assert self.rec is not None
+        self._set_time(tick, t)
         for e in events:
             text = f"[{e.kind}] {e.message}"
             reason = getattr(e, "reason", None)
@@ -424,25 +440,44 @@ class Recorder:
                 text += f" (reason: {reason})"
             if seconds is not None and f"{1e3 * float(seconds):.1f} ms" not in text:
                 text += f" [{1e3 * float(seconds):.1f} ms]"
-            rec.log("events", rr.TextLog(text, level=LEVELS.get(e.kind, rr.TextLogLevel.INFO)))
-        if contacts:
-            pairs: dict[tuple[int, int], list[Any]] = {}
-            for c in contacts:
-                pairs.setdefault((c.link, c.obstacle), []).append(c)
-            for (link, obstacle), cs in pairs.items():
-                depth = max(float(c.depth) for c in cs)
-                level = rr.TextLogLevel.WARN if depth <= CONTACT_GRAZE else rr.TextLogLevel.ERROR
-                p = cs[0].point
-                rec.log(
-                    "events",
-                    rr.TextLog(
-                        f"[contact] link {link} touched obstacle {obstacle} at "
-                        f"({p[0]:.2f}, {p[1]:.2f}), t = {cs[0].time:.3f} s, depth {depth:.3f}"
-                        + (f", {len(cs)} touches" if len(cs) > 1 else ""),
-                        level=level,
-                    ),
-                )
-            rec.log("world/contacts", rr.Points2D([c.point for c in contacts]))
+            level = LEVELS.get(e.kind, rr.TextLogLevel.INFO)
+            self.rec.log("events", rr.TextLog(text, level=level))
+
+    def _log_contacts(self, tick: int, t: float, contacts: list[Any]) -> None:
+        """One message per (link, obstacle) pair at most every ``CONTACT_LOG_INTERVAL`` s.
+
+        A link pushing an obstacle touches it again and again (begin, separate, begin...): the
+        touches in between are counted and reported with the next message or at :meth:`flush`.
+        """
+        assert self.rec is not None
+        self._contact_points.extend(c.point for c in contacts)
+        for c in contacts:
+            self._contact_backlog.setdefault((c.link, c.obstacle), []).append(c)
+        for pair in list(self._contact_backlog):
+            last = self._contact_logged.get(pair, -math.inf)
+            if t - last >= CONTACT_LOG_INTERVAL:
+                self._report_contacts(tick, t, pair, self._contact_backlog.pop(pair))
+                self._contact_logged[pair] = t
+
+    def _report_contacts(self, tick: int, t: float, pair: tuple[int, int], cs: list) -> None:
+        assert self.rec is not None
+        self._set_time(tick, t)
+        depth = max(float(c.depth) for c in cs)
+        level = rr.TextLogLevel.WARN if depth <= CONTACT_GRAZE else rr.TextLogLevel.ERROR
+        p = cs[0].point
+        more = f", {len(cs)} touches until t = {cs[-1].time:.3f} s" if len(cs) > 1 else ""
+        text = (
+            f"[contact] link {pair[0]} touched obstacle {pair[1]} at ({p[0]:.2f}, {p[1]:.2f}), "
+            f"t = {cs[0].time:.3f} s, depth {depth:.3f}{more}"
+        )
+        self.rec.log("events", rr.TextLog(text, level=level))
+
+    def _log_contact_points(self, tick: int, t: float) -> None:
+        if self._contact_points:
+            assert self.rec is not None
+            self._set_time(tick, t)
+            self.rec.log("world/contacts", rr.Points2D(np.array(self._contact_points)))
+            self._contact_points = []
 
     # ------------------------------------------------------------------------------ sinks
     def flush(self) -> None:
@@ -450,6 +485,10 @@ class Recorder:
         if not self.enabled:
             return
         assert self.rec is not None
+        tick, t = self._last_tick
+        for pair in list(self._contact_backlog):
+            self._report_contacts(tick, t, pair, self._contact_backlog.pop(pair))
+        self._log_contact_points(tick, t)
         self._queue(self._geometry, same_times=True)
         self._queue(self._scalars)
         self._frames = self._scalar_rows = 0

@@ -171,6 +171,16 @@ def test_recording_has_entities_timelines_and_values(tmp_path):
     assert by_kind["goal_reached"][1] == "INFO"
     assert by_kind["contact"][1] in ("WARN", "ERROR")
     assert "obstacle 0" in by_kind["contact"][0]
+    # Contact bursts (a link pushing an obstacle) are rate-limited but every touch is counted.
+    contact_msgs = [text for text, _ in logs if text.startswith("[contact]")]
+    touches = [
+        int(m.split(" touches")[0].rsplit(", ", 1)[1]) if "touches" in m else 1
+        for m in contact_msgs
+    ]
+    assert sum(touches) == len(world.contacts)
+    assert len(contact_msgs) < len(world.contacts) or len(world.contacts) == 1
+    points = [r for r in data["/world/contacts"] if not r["static"]]
+    assert sum(len(r["Points2D:positions"]) for r in points) == len(world.contacts)
     # The y-flip on the world root.
     (flip,) = [r for r in data["/world"] if r["static"]]
     np.testing.assert_allclose(np.ravel(flip["Transform3D:scale"]), [1, -1, 1])
