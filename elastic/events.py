@@ -20,7 +20,7 @@ EVENT_KINDS: tuple[str, ...] = (
     "fallback_failed",  # the fallback (or the strip built on its plan) failed; safe mode
     "goal_reached",  # the arm arrived within goal_tolerance of the goal (once per arrival)
     "evade",  # the arm started moving along the repulsive field instead of the strip
-    "hold",  # the arm started holding still (no strip, or no certified motion)
+    "hold",  # the arm started holding still (safe mode...); every tick while nothing is certified
 )
 
 

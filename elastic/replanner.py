@@ -312,7 +312,7 @@ class Replanner:
 
     @property
     def clearance(self) -> float:
-        """Clearance at the last ``q_now`` when it was known (length units), else nan."""
+        """Clearance at the last ``q_now`` (length units; nan before the first tick)."""
         return self._clearance
 
     # ------------------------------------------------------------------ the tick
