@@ -185,7 +185,7 @@ def run(args: argparse.Namespace, recorder: Recorder | None = None) -> Summary:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Entry point: parse, run, print the summary; 2 on bad input."""
+    """Entry point: parse, run, print the summary; 2 on bad input, 130 after Ctrl-C."""
     parser = build_parser()
     args = parser.parse_args(argv)
     if args.dt <= 0 or args.duration <= 0:
@@ -197,7 +197,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     for line in summary.lines():
         print(line)
-    return 0
+    return 130 if summary.interrupted else 0
 
 
 if __name__ == "__main__":

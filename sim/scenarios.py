@@ -3,13 +3,15 @@
 A layout is a list of :class:`ObstacleSpec` (plain numpy: centre, velocity, shape); the world turns
 it into pymunk bodies. Placement is rejection sampling with a seeded ``numpy.random.Generator``:
 every obstacle's bounding disc is inside the box, clear of the other obstacles, of the pedestal and
-of the arm at its start configuration by at least ``gap``, so the same seed gives the same layout.
+of the arm at its start and goal configurations by at least ``gap``; the same seed gives the same
+layout.
 
 Modes:
     - ``"static"``: obstacles placed at rest.
     - ``"moving"``: every obstacle moves at ``speed`` in a random direction (bouncing in the world).
-    - ``"crossing"``: each obstacle is aimed at a point swept by the arm along the straight joint
-      path ``q0 -> goal`` and reaches it after 1-3 s, so it crosses the arm's nominal path.
+    - ``"crossing"``: each obstacle is aimed at a point swept by the arm along the middle 80 % of
+      the straight joint path ``q0 -> goal`` and reaches it after 1-3 s, so it crosses the arm's
+      nominal path.
     - ``"mixed"``: the first ``n // 2`` obstacles static, the rest moving.
 """
 
@@ -94,7 +96,7 @@ def generate(
     """Place ``n_obstacles`` obstacles for ``mode`` (see the module docstring).
 
     Args:
-        arm: the arm (its configuration ``q0`` must stay clear of every obstacle by ``gap``).
+        arm: the arm (at ``q0`` and at ``goal`` it is clear of every obstacle by ``gap``).
         mode: one of :data:`MODES`.
         n_obstacles: how many obstacles (>= 0).
         speed: obstacle speed (length units / s) for the moving kinds; must be > 0 for
@@ -136,7 +138,7 @@ def generate(
             verts = random_polygon(rng, radius) if rng.random() < polygon_fraction else None
             if kind == "crossing":
                 s, u = rng.random(2)
-                q = q0_arr + s * (goal_arr - q0_arr)
+                q = q0_arr + (0.1 + 0.8 * s) * (goal_arr - q0_arr)  # not on the path's ends
                 joints = arm.fk(q)
                 link = min(int(u * arm.n), arm.n - 1)
                 frac = u * arm.n - link
@@ -158,7 +160,7 @@ def generate(
                 continue
             if np.linalg.norm(center) < pedestal_radius + radius + gap:
                 continue
-            if _arm_distance(arm, q0_arr, center) < radius + gap:
+            if min(_arm_distance(arm, q, center) for q in (q0_arr, goal_arr)) < radius + gap:
                 continue
             if any(np.linalg.norm(center - o.center) < radius + o.radius + gap for o in specs):
                 continue

@@ -148,7 +148,8 @@ class World:
         pedestal_radius: radius of the static disc around the base (0 for none).
         polygons: fraction of generated obstacles that are convex polygons (True = 0.5).
         q0: the arm's initial configuration (the paper's PARK by default).
-        goal: the end of the straight joint path the ``"crossing"`` obstacles are aimed at.
+        goal: the other end of the arm's task: kept clear at the start like ``q0``, and the end
+            of the straight joint path the ``"crossing"`` obstacles are aimed at.
         obstacles: explicit obstacles (a Scene or a sequence of Circle / Polygon) instead of a
             generated layout; their speeds are their nominal speeds.
         min_link_radius: the physical links are at least this thick (pymunk segments).

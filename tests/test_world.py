@@ -197,7 +197,7 @@ def test_initial_placement(mode, seed):
     assert np.all(d >= radii[:, None] + radii[None])
     assert np.all(np.abs(centers) <= world.box - radii[:, None])
     assert np.all(np.linalg.norm(centers, axis=1) >= world.pedestal[1] + radii)
-    assert oracle.clearance_dense(phys, scene, PARK_A) >= 0.9
+    assert oracle.clearance_dense(phys, scene, np.stack((PARK_A, GOAL_A))).min() >= 0.9
     speeds = scene.speeds
     if mode == "static":
         assert np.all(speeds == 0)
