@@ -13,7 +13,7 @@ from __future__ import annotations
 from typing import TYPE_CHECKING
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from elastic.arm import PlanarArm
 
@@ -151,7 +151,7 @@ class ClearanceKernel:
         return np.where(over > 0, -over, apart).min(axis=-2)
 
     def per_obstacle(
-        self, q: NDArray, dt: NDArray | None = None, exact_below: float = np.inf
+        self, q: ArrayLike, dt: ArrayLike | None = None, exact_below: float = np.inf
     ) -> NDArray:
         """``(..., M)`` signed clearance between the arm at ``q (..., n)`` and each obstacle.
 
@@ -181,12 +181,13 @@ class ClearanceKernel:
                 disc = self._polygons(*links, dt_arr)
             elif np.any(near):
                 sub_dt = None if dt_arr is None else dt_arr[near]
-                disc[near] = self._polygons(*(x[near] for x in links), sub_dt)
+                ax, ay, dx, dy = (x[near] for x in links)
+                disc[near] = self._polygons(ax, ay, dx, dy, sub_dt)
             out[..., self.pi] = disc
         return out - self.arm.link_radius
 
     def clearance(
-        self, q: NDArray, dt: NDArray | None = None, exact_below: float = np.inf
+        self, q: ArrayLike, dt: ArrayLike | None = None, exact_below: float = np.inf
     ) -> NDArray:
         """``(...)`` minimum signed clearance (+inf without obstacles); arguments as above."""
         q = np.asarray(q, dtype=float)

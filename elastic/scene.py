@@ -6,6 +6,7 @@ Everything is validated on construction, so code downstream can trust it.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 from typing import Any, NamedTuple
@@ -31,6 +32,21 @@ def _frozen(arr: NDArray) -> NDArray:
     return arr
 
 
+def _vec2(value: Any, name: str) -> NDArray:
+    """A finite 2-vector as a read-only array (a scalar fast path: snapshots build many)."""
+    try:
+        x, y = value
+        x, y = float(x), float(y)
+    except (TypeError, ValueError) as exc:
+        shape = np.shape(value) if not isinstance(value, str) else "a string"
+        raise InputError(f"{name} must be a finite 2-vector, got {shape}: {value!r}") from exc
+    if not (math.isfinite(x) and math.isfinite(y)):
+        raise InputError(f"{name} must be finite, got {value!r}")
+    arr = np.array((x, y))
+    arr.setflags(write=False)
+    return arr
+
+
 @dataclass(frozen=True, eq=False)
 class Circle:
     """A disc obstacle.
@@ -46,13 +62,26 @@ class Circle:
     velocity: NDArray = field(default_factory=lambda: np.zeros(2))
 
     def __init__(self, center: ArrayLike, radius: float, velocity: ArrayLike = (0.0, 0.0)) -> None:
-        object.__setattr__(self, "center", _frozen(as_float_array(center, "center", (2,))))
+        object.__setattr__(self, "center", _vec2(center, "center"))
         object.__setattr__(self, "radius", positive(radius, "radius"))
-        object.__setattr__(self, "velocity", _frozen(as_float_array(velocity, "velocity", (2,))))
+        object.__setattr__(self, "velocity", _vec2(velocity, "velocity"))
+
+    @classmethod
+    def trusted(cls, center: NDArray, radius: float, velocity: NDArray) -> Circle:
+        """A circle from values known to be valid (finite ``(2,)`` arrays, radius > 0), unchecked.
+
+        For per-tick snapshots built from geometry that was validated once (a world's own
+        obstacles); the arrays are copied and made read-only.
+        """
+        circle = object.__new__(cls)
+        object.__setattr__(circle, "center", _frozen(center))
+        object.__setattr__(circle, "radius", float(radius))
+        object.__setattr__(circle, "velocity", _frozen(velocity))
+        return circle
 
     def moved(self, dt: float) -> Circle:
         """This circle after ``dt`` seconds at constant velocity."""
-        return Circle(self.center + dt * self.velocity, self.radius, self.velocity)
+        return Circle.trusted(self.center + dt * self.velocity, self.radius, self.velocity)
 
     def __repr__(self) -> str:
         c, v = self.center.tolist(), self.velocity.tolist()
@@ -73,28 +102,52 @@ class Polygon:
 
     def __init__(self, vertices: ArrayLike, velocity: ArrayLike = (0.0, 0.0)) -> None:
         v = as_float_array(vertices, "vertices", (None, 2))
-        if v.shape[0] < 3 or np.unique(v, axis=0).shape[0] != v.shape[0]:
+        gaps = np.abs(v[:, None, :] - v[None, :, :]).max(axis=-1) + np.eye(len(v))
+        if v.shape[0] < 3 or np.any(gaps == 0):
             raise InputError(f"a polygon needs >= 3 distinct vertices, got {v.tolist()}")
         if not polygon_is_convex(v):
             raise InputError(f"polygon vertices must form a strictly convex polygon: {v.tolist()}")
         if polygon_area(v) < 0:
             v = v[::-1]
         object.__setattr__(self, "vertices", _frozen(v))
-        object.__setattr__(self, "velocity", _frozen(as_float_array(velocity, "velocity", (2,))))
+        object.__setattr__(self, "velocity", _vec2(velocity, "velocity"))
+
+    @classmethod
+    def trusted(cls, vertices: NDArray, velocity: NDArray) -> Polygon:
+        """A polygon from vertices known to be strictly convex and counter-clockwise, unchecked.
+
+        For per-tick snapshots of validated geometry (a rigid motion of a checked polygon keeps it
+        convex and counter-clockwise); the arrays are copied and made read-only.
+        """
+        polygon = object.__new__(cls)
+        object.__setattr__(polygon, "vertices", _frozen(vertices))
+        object.__setattr__(polygon, "velocity", _frozen(velocity))
+        return polygon
 
     @property
     def center(self) -> NDArray:
         """``(2,)`` the vertices' centroid (the point control points are placed relative to)."""
-        return self.vertices.mean(axis=0)
+        return self._bounds()[0]
 
     @property
     def radius(self) -> float:
         """Radius of the smallest centroid-centred disc containing the polygon."""
-        return float(np.max(np.linalg.norm(self.vertices - self.center, axis=1)))
+        return self._bounds()[1]
+
+    def _bounds(self) -> tuple[NDArray, float]:
+        """``(centroid, bounding radius)``, computed once."""
+        bounds = self.__dict__.get("_bounds_cache")
+        if bounds is None:
+            center = self.vertices.mean(axis=0)
+            center.setflags(write=False)
+            radius = float(np.sqrt(((self.vertices - center) ** 2).sum(axis=1).max()))
+            bounds = (center, radius)
+            object.__setattr__(self, "_bounds_cache", bounds)
+        return bounds
 
     def moved(self, dt: float) -> Polygon:
-        """This polygon after ``dt`` seconds at constant velocity."""
-        return Polygon(self.vertices + dt * self.velocity, self.velocity)
+        """This polygon after ``dt`` seconds at constant velocity (a translation stays valid)."""
+        return Polygon.trusted(self.vertices + dt * self.velocity, self.velocity)
 
     def __repr__(self) -> str:
         return f"Polygon(vertices={self.vertices.tolist()}, velocity={self.velocity.tolist()})"
@@ -148,8 +201,8 @@ class Scene:
             verts[j, len(v) :] = v[0]  # pad with zero-length edges
         self._vertices = _frozen(verts)
         self._poly_vel = _frozen(np.array([obs[i].velocity for i in polys]).reshape(-1, 2))
-        speeds = [float(np.linalg.norm(o.velocity)) for o in obs]
-        self._speeds = _frozen(np.array(speeds, dtype=float))
+        vel = np.array([o.velocity for o in obs]).reshape(-1, 2)
+        self._speeds = _frozen(np.hypot(vel[:, 0], vel[:, 1]))
         self._kernels: dict[tuple[bytes, float], ClearanceKernel] = {}
 
     @property

@@ -93,23 +93,6 @@ def _wrap(a: NDArray) -> NDArray:
     return np.pi - np.mod(np.pi - a, 2 * np.pi)
 
 
-def _frozen(a: NDArray) -> NDArray:
-    a.setflags(write=False)
-    return a
-
-
-def _trusted(cls: type[Circle] | type[Polygon], **fields: object) -> Circle | Polygon:
-    """An obstacle of ``cls`` with ``fields`` set directly, skipping the constructor's checks.
-
-    Only for values known valid (a translated copy of a validated shape); the attributes are the
-    frozen-dataclass fields of :class:`~elastic.scene.Circle` / :class:`~elastic.scene.Polygon`.
-    """
-    obj = object.__new__(cls)
-    for name, value in fields.items():
-        object.__setattr__(obj, name, value)
-    return obj
-
-
 def _polygon_fraction(polygons: bool | float) -> float:
     if isinstance(polygons, bool):
         return 0.5 if polygons else 0.0
@@ -479,20 +462,20 @@ class World:
     def snapshot(self) -> Scene:
         """The obstacles as the planner perceives them: Circles and Polygons with velocities.
 
-        The obstacles are built without re-validation (:func:`_trusted`): their shapes were
-        validated once at construction and only translate, and the pymunk state is finite.
+        The obstacles are built without re-validation (``Circle.trusted``, ``Polygon.trusted``):
+        their shapes were validated once at construction and only translate, and the pymunk state
+        is checked finite.
         """
         pv = self._read_states()
         if not np.all(np.isfinite(pv)):
             raise AssertionError(f"non-finite obstacle state in the physics: {pv.tolist()}")
         obs: list[Circle | Polygon] = []
         for i, spec in enumerate(self._specs):
-            p, v = _frozen(pv[i, :2]), _frozen(pv[i, 2:])
+            p, v = pv[i, :2], pv[i, 2:]
             if spec.local_vertices is None:
-                obs.append(_trusted(Circle, center=p, radius=spec.radius, velocity=v))
+                obs.append(Circle.trusted(p, spec.radius, v))
             else:
-                verts = _frozen(p + spec.local_vertices)
-                obs.append(_trusted(Polygon, vertices=verts, velocity=v))
+                obs.append(Polygon.trusted(p + spec.local_vertices, v))
         return Scene(obs)
 
     # ----------------------------------------------------------------- static geometry
