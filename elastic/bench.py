@@ -409,7 +409,8 @@ def targets(results: dict[str, Any]) -> list[dict[str, Any]]:
             {
                 "name": f"M={PAPER_ROW}, N={n}: Replanner.step p99 < 1 ms",
                 "holds": bool(rep["p99_us"] < P99_TARGET_US),
-                "detail": f"p99 {rep['p99_us'] / 1e3:.3f} ms (p50 {rep['p50_us'] / 1e3:.3f} ms)",
+                "detail": f"p99 {rep['p99_us'] / 1e3:.3f} ms (p50 {rep['p50_us'] / 1e3:.3f} ms; "
+                f"CPU p99 {rep['cpu_p99_us'] / 1e3:.3f} ms, p50 {rep['cpu_p50_us'] / 1e3:.3f} ms)",
             }
         )
     for what in ("strip", "replanner"):
@@ -492,8 +493,17 @@ def machine_info() -> dict[str, Any]:
             cwd=Path(__file__).resolve().parent,
             check=False,
         ).stdout.strip()
+        dirty = subprocess.run(
+            ["git", "status", "--porcelain", "--untracked-files=no", "--", "elastic"],
+            capture_output=True,
+            text=True,
+            timeout=5,
+            cwd=Path(__file__).resolve().parent,
+            check=False,
+        ).stdout.split("\n")
+        modified = sorted(line[3:] for line in dirty if line.strip())
     except (OSError, subprocess.SubprocessError):
-        commit = ""
+        commit, modified = "", []
     try:
         load = os.getloadavg()[0]
     except OSError:
@@ -508,6 +518,7 @@ def machine_info() -> dict[str, Any]:
         "ompl": ompl_v,
         "date": dt.datetime.now().astimezone().isoformat(timespec="seconds"),
         "git_commit": commit or None,
+        "git_modified": modified,  # uncommitted changes under elastic/ that this run used
     }
 
 
@@ -624,7 +635,13 @@ def report_text(results: dict[str, Any], markdown: bool) -> str:
     out += [
         f"Machine: {mach['cpu']} ({mach['cpu_count']} CPUs, 1-min load {mach['load_1min_at_start']}"
         f" at start), {mach['platform']}; Python {mach['python']}, numpy {mach['numpy']}, "
-        f"OMPL {mach['ompl']}; {mach['date']}, commit {mach['git_commit']}.",
+        f"OMPL {mach['ompl']}; {mach['date']}, commit {mach['git_commit']}"
+        + (
+            f" with uncommitted {', '.join(mach['git_modified'])}"
+            if mach.get("git_modified")
+            else ""
+        )
+        + ".",
         f"Arm PlanarArm((10, 7)), PARK {np.round(cfg['park'], 4).tolist()} -> GOAL "
         f"{np.round(cfg['goal'], 4).tolist()}; dt = {cfg['dt_s'] * 1e3:g} ms; {cfg['ticks']} "
         f"timed ticks per cell after {cfg['warmup']} untimed; circles at "
