@@ -185,11 +185,13 @@ def reduce_obstacles(
     """
     q0 = as_config(start, arm.n, "start")
     q1 = as_config(goal, arm.n, "goal")
-    depth = _straight_depth(scene.kernel(arm), q0, q1, margin)
+    depth = _straight_depth(scene.kernel(arm), scene, q0, q1, margin)
     return _reduce(scene, depth, u, limit, margin)
 
 
-def _straight_depth(obs: ClearanceKernel, start: NDArray, goal: NDArray, margin: float) -> NDArray:
+def _straight_depth(
+    obs: ClearanceKernel, scene: Scene, start: NDArray, goal: NDArray, margin: float
+) -> NDArray:
     """``(M,)`` each obstacle's clearance along the shortest straight joint path.
 
     Sampled so the arm moves at most ``_REDUCE_STEP`` between samples; an obstacle whose sampled
@@ -202,7 +204,7 @@ def _straight_depth(obs: ClearanceKernel, start: NDArray, goal: NDArray, margin:
     path = straight_path(obs.arm, start, goal)
     depth = obs.per_obstacle(path).min(axis=0)
     for i in np.flatnonzero((depth > margin) & (depth <= margin + _REDUCE_STEP / 2)):
-        one = Scene([obs.scene.obstacles[i]])
+        one = Scene([scene.obstacles[i]])
         if not certify_path(obs.arm, one, path, margin=margin).ok:
             depth[i] = margin
     return depth
@@ -482,7 +484,7 @@ class BezierPlanner:
         lr = arm.link_radius + self.margin
 
         # The paper: at most four obstacles, one shared k along u + v.
-        depth = _straight_depth(ctx.obs, q0, q1, self.margin)
+        depth = _straight_depth(ctx.obs, ctx.scene, q0, q1, self.margin)
         kept = _reduce(ctx.scene, depth, u, MAX_PAPER_OBSTACLES, self.margin)
         anchors = [_anchor(ctx.scene, i) for i in kept]
         scale = max((r for _, r in anchors), default=0.0) + lr
