@@ -22,12 +22,8 @@ claims and the project's targets are evaluated from the data. Reports go to
 from __future__ import annotations
 
 import argparse
-import datetime as dt
 import json
 import math
-import os
-import platform
-import subprocess
 import sys
 import time
 from collections.abc import Callable, Sequence
@@ -42,6 +38,7 @@ from bezier.planner import BezierPlanner
 from elastic.certify import certify_path
 from elastic.cspace import GlobalPlanner
 from elastic.errors import ElasticError, InputError, PlanningError, UnknownOptionError
+from elastic.provenance import machine_info
 from elastic.scene import Scene
 from elastic.trajectory import Trajectory
 
@@ -335,45 +332,6 @@ def targets(results: dict[str, Any]) -> list[dict[str, Any]]:
 
 # ---------------------------------------------------------------------------------------------
 # Machine information and output
-
-
-def machine_info() -> dict[str, Any]:
-    """Platform, CPU, library versions, date and the git commit, for the report's provenance."""
-    cpu = platform.processor() or "unknown"
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.lower().startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    try:
-        from elastic.ompl_planner import ompl_version
-
-        ompl_v = ompl_version()
-    except ImportError:
-        ompl_v = None
-    try:
-        commit = subprocess.run(
-            ["git", "rev-parse", "--short", "HEAD"],
-            capture_output=True,
-            text=True,
-            timeout=5,
-            cwd=Path(__file__).resolve().parent,
-            check=False,
-        ).stdout.strip()
-    except (OSError, subprocess.SubprocessError):
-        commit = ""
-    return {
-        "platform": platform.platform(),
-        "cpu": cpu,
-        "cpu_count": os.cpu_count(),
-        "python": platform.python_version(),
-        "numpy": np.__version__,
-        "ompl": ompl_v,
-        "date": dt.datetime.now().astimezone().isoformat(timespec="seconds"),
-        "git_commit": commit or None,
-    }
 
 
 def _fmt_ms(x: float | None) -> str:

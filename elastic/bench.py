@@ -42,14 +42,10 @@ from __future__ import annotations
 
 import argparse
 import cProfile
-import datetime as dt
 import gc
 import json
 import math
-import os
-import platform
 import pstats
-import subprocess
 import sys
 import time
 from collections.abc import Callable, Sequence
@@ -70,6 +66,7 @@ from elastic._benchscenes import (
 )
 from elastic.cspace import GlobalPlanner
 from elastic.errors import ElasticError, InputError
+from elastic.provenance import machine_info
 from elastic.replanner import Replanner
 from elastic.strip import ElasticStrip
 
@@ -466,60 +463,6 @@ def profile_cell(
 
 # ---------------------------------------------------------------------------------------------
 # Machine information and output
-
-
-def machine_info() -> dict[str, Any]:
-    """CPU model (``/proc/cpuinfo``), platform, Python, numpy, OMPL, date and git commit."""
-    cpu = platform.processor() or "unknown"
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.lower().startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    try:
-        from elastic.ompl_planner import ompl_version
-
-        ompl_v = ompl_version()
-    except ImportError:
-        ompl_v = None
-    try:
-        commit = subprocess.run(
-            ["git", "rev-parse", "--short", "HEAD"],
-            capture_output=True,
-            text=True,
-            timeout=5,
-            cwd=Path(__file__).resolve().parent,
-            check=False,
-        ).stdout.strip()
-        dirty = subprocess.run(
-            ["git", "status", "--porcelain", "--untracked-files=no", "--", "elastic"],
-            capture_output=True,
-            text=True,
-            timeout=5,
-            cwd=Path(__file__).resolve().parent,
-            check=False,
-        ).stdout.split("\n")
-        modified = sorted(line[3:] for line in dirty if line.strip())
-    except (OSError, subprocess.SubprocessError):
-        commit, modified = "", []
-    try:
-        load = os.getloadavg()[0]
-    except OSError:
-        load = None
-    return {
-        "platform": platform.platform(),
-        "cpu": cpu,
-        "cpu_count": os.cpu_count(),
-        "load_1min_at_start": load,
-        "python": platform.python_version(),
-        "numpy": np.__version__,
-        "ompl": ompl_v,
-        "date": dt.datetime.now().astimezone().isoformat(timespec="seconds"),
-        "git_commit": commit or None,
-        "git_modified": modified,  # uncommitted changes under elastic/ that this run used
-    }
 
 
 def _us(x: float | None) -> str:
