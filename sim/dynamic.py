@@ -1,17 +1,18 @@
 """``python -m sim.dynamic``: the paper's arm shuttles between PARK and GOAL among moving obstacles.
 
-Each control tick (``--dt`` s of simulated time):
+Each leg is planned by the Bezier planner, deformed by the elastic strip as obstacles move, and
+rescued by the global C-space planner when the strip breaks; pymunk is the ground truth for
+contacts. The loop itself is :func:`sim.episode.run_episode` (shared with the benchmark); this
+module is the command line: options, progress bar, summary table, JSON summary, exit status.
 
-1. the planner perceives ``scene = world.snapshot()`` (geometry and velocities only);
-2. ``command = replanner.step(world.q, scene, dt)`` (elastic strip seeded by the Bezier planner,
-   global C-space fallback when the strip breaks);
-3. ``world.step(command.q, command.qdot)`` moves the arm's kinematic links and the obstacles
-   (pymunk is the ground truth: every link-obstacle touch is logged as a contact);
-4. the recorder logs the arm, obstacles, strip, forces, metrics and events to Rerun.
+By default the run is saved to ``logs/dynamic.rrd`` (open it with ``rerun logs/dynamic.rrd``);
+``--spawn``, ``--connect`` and ``--serve`` stream to a viewer instead, and then the loop is paced
+to real time (``--realtime`` forces pacing without a viewer). With ``--serve`` the web viewer
+stays up after the run until Ctrl-C.
 
-When a goal is reached and the arm has rested ``--dwell`` s, a new leg starts toward the other
-end (``--legs`` legs, 0 = until ``--duration``). ``tick_ms`` is the wall time of step 2 alone.
-By default the run is saved to ``logs/dynamic.rrd``; see ``--spawn``, ``--connect``, ``--serve``.
+Exit status: 0 when the arm never touched an obstacle, 1 when pymunk reported a contact (also
+after Ctrl-C, which ends the run early with the recording flushed and the summary printed), 2 for
+bad usage (one line on stderr).
 
 Example::
 
@@ -22,182 +23,187 @@ Example::
 from __future__ import annotations
 
 import argparse
+import json
 import math
-import time
-from dataclasses import dataclass, field
-from types import SimpleNamespace
-from typing import Any
+import sys
+from pathlib import Path
+from typing import Any, NoReturn
 
-import numpy as np
-
-from bezier.planner import BezierPlanner
-from elastic.arm import PlanarArm
-from elastic.cspace import GlobalPlanner
-from elastic.errors import ElasticError
-from elastic.replanner import Replanner
+from elastic.errors import InputError
+from sim.episode import EpisodeConfig, EpisodeResult, make_arm, make_world, run_episode
+from sim.progress import ProgressBar
 from sim.record import Recorder
-from sim.scenarios import GOAL, MODES, PARK
-from sim.world import World
+from sim.scenarios import MODES
 
-PLANNERS = ("bezier", "global")
+PROG = "python -m sim.dynamic"
+_DEFAULTS = EpisodeConfig()
 
 
-@dataclass
-class Summary:
-    """What a run did (times in s, clearances in length units)."""
+class _Parser(argparse.ArgumentParser):
+    """An ArgumentParser whose errors are one line on stderr (no usage block), exit status 2."""
 
-    ticks: int = 0
-    sim_time: float = 0.0
-    wall_time: float = 0.0
-    goals_reached: int = 0
-    breaks: int = 0
-    fallbacks: int = 0
-    fallback_failures: int = 0
-    evasions: int = 0
-    holds: int = 0
-    contacts: int = 0
-    min_clearance: float = math.inf
-    tick_ms: list[float] = field(default_factory=list)
-    interrupted: bool = False
-
-    def lines(self) -> list[str]:
-        ms = np.array(self.tick_ms) if self.tick_ms else np.zeros(1)
-        return [
-            f"ticks {self.ticks} ({self.sim_time:.2f} s simulated, {self.wall_time:.2f} s wall)"
-            + (" - interrupted" if self.interrupted else ""),
-            f"goals reached {self.goals_reached}; strip breaks {self.breaks}, fallbacks "
-            f"{self.fallbacks} (failed {self.fallback_failures}), evasions {self.evasions}, "
-            f"holds {self.holds}",
-            f"contacts (pymunk, link-obstacle) {self.contacts}; min clearance "
-            f"{self.min_clearance:.3f}",
-            f"replanner tick ms: median {np.median(ms):.3f}, p99 {np.percentile(ms, 99):.3f}, "
-            f"max {ms.max():.3f}",
-        ]
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: error: {message}\n")
 
 
 def build_parser() -> argparse.ArgumentParser:
     """The command line (the recording options come from :meth:`Recorder.add_args`)."""
-    p = argparse.ArgumentParser(prog="python -m sim.dynamic", description=__doc__.split("\n\n")[0])
-    p.add_argument("--obstacles", choices=MODES, default="moving", help="obstacle mode")
-    p.add_argument("--n", type=int, default=4, help="number of obstacles")
-    p.add_argument("--speed", type=float, default=1.5, help="obstacle speed (units/s)")
-    p.add_argument("--polygons", type=float, default=0.5, help="fraction of polygon obstacles")
-    p.add_argument("--seed", type=int, default=0, help="seed of the obstacle layout")
-    p.add_argument("--duration", type=float, default=20.0, help="simulated seconds")
-    p.add_argument("--dt", type=float, default=0.01, help="control period (s)")
-    p.add_argument("--max-joint-speed", type=float, default=1.0, help="rad/s")
-    p.add_argument("--link-radius", type=float, default=0.1, help="link half-width (units)")
-    p.add_argument("--resolution", type=float, default=5.0, help="planner resolution (deg)")
-    p.add_argument("--planner", choices=PLANNERS, default="bezier", help="initial planner")
-    p.add_argument("--fallback", choices=(*PLANNERS, "none"), default="global")
-    p.add_argument("--legs", type=int, default=0, help="legs to run (0: until --duration)")
-    p.add_argument("--dwell", type=float, default=0.5, help="rest at a goal before turning (s)")
-    p.add_argument("--realtime", action="store_true", help="pace the loop to the wall clock")
+    d = _DEFAULTS
+    p = _Parser(prog=PROG, description=__doc__.split("\n\n")[0])
+    p.add_argument("--obstacles", choices=MODES, default=d.mode, help="obstacle mode")
+    p.add_argument(
+        "--n",
+        "--obstacle-count",
+        dest="n_obstacles",
+        type=int,
+        default=d.n_obstacles,
+        help=f"number of obstacles (default {d.n_obstacles})",
+    )
+    p.add_argument("--speed", type=float, default=d.speed, help="obstacle speed (units/s)")
+    p.add_argument("--polygons", type=float, default=d.polygons, help="fraction of polygons")
+    p.add_argument("--seed", type=int, default=d.seed, help="seed of the obstacle layout")
+    p.add_argument("--duration", type=float, default=d.duration, help="simulated seconds")
+    p.add_argument("--rate", type=float, default=d.rate, help="control rate (Hz)")
+    p.add_argument("--max-joint-speed", type=float, default=d.max_joint_speed, help="rad/s")
+    p.add_argument("--link-radius", type=float, default=d.link_radius, help="link half-width")
+    p.add_argument(
+        "--resolution", type=float, default=d.resolution_deg, help="planner resolution (deg)"
+    )
+    p.add_argument("--legs", type=int, default=d.legs, help="legs to run (0: until --duration)")
+    p.add_argument("--dwell", type=float, default=d.dwell, help="rest at a goal (s)")
+    p.add_argument("--summary", metavar="PATH", help="write the summary as JSON to PATH")
+    p.add_argument(
+        "--realtime", action="store_true", help="pace to the wall clock (automatic with a viewer)"
+    )
+    p.add_argument(
+        "--progress",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="progress bar on stderr (default: when stderr is a terminal)",
+    )
     Recorder.add_args(p)
     return p
 
 
-def _planner(name: str, arm: PlanarArm, resolution: float) -> Any:
-    if name == "bezier":
-        return BezierPlanner(arm, resolution_deg=resolution)
-    return GlobalPlanner(arm, resolution_deg=resolution)
-
-
-def _count(summary: Summary, rp: Replanner) -> None:
-    summary.breaks += rp.breaks
-    summary.fallbacks += rp.fallbacks
-    summary.fallback_failures += rp.fallback_failures
-    summary.evasions += rp.evasions
-    summary.holds += rp.holds
-
-
-def run(args: argparse.Namespace, recorder: Recorder | None = None) -> Summary:
-    """Run the loop described in the module docstring; returns its :class:`Summary`.
-
-    ``recorder`` defaults to one built from ``args`` (and is closed here in that case).
-    """
-    arm = PlanarArm((10.0, 7.0), link_radius=args.link_radius)
-    world = World(
-        arm,
+def config_from_args(args: argparse.Namespace) -> EpisodeConfig:
+    """The :class:`EpisodeConfig` of parsed arguments (raises InputError for bad values)."""
+    return EpisodeConfig(
         mode=args.obstacles,
-        n_obstacles=args.n,
+        n_obstacles=args.n_obstacles,
         speed=args.speed,
-        seed=args.seed,
-        dt=args.dt,
         polygons=args.polygons,
+        seed=args.seed,
+        duration=args.duration,
+        rate=args.rate,
+        max_joint_speed=args.max_joint_speed,
+        link_radius=args.link_radius,
+        resolution_deg=args.resolution,
+        legs=args.legs,
+        dwell=args.dwell,
     )
-    planner = _planner(args.planner, arm, args.resolution)
-    fallback = None if args.fallback == "none" else _planner(args.fallback, arm, args.resolution)
-    ends = (np.array(GOAL), np.array(PARK))
 
-    def replanner(leg: int) -> Replanner:
-        return Replanner(arm, ends[leg % 2], planner, fallback, args.max_joint_speed)
 
-    own = recorder is None
-    rec = Recorder.from_args(args, arm, world, name="dynamic") if recorder is None else recorder
-    summary = Summary()
-    leg, rp, rested = 0, replanner(0), 0.0
-    n_ticks = round(args.duration / args.dt)
-    start = time.perf_counter()
-    scene = world.snapshot()
-    try:
-        for k in range(n_ticks):
-            t0 = time.perf_counter()
-            cmd = rp.step(world.q, scene, args.dt)
-            summary.tick_ms.append(1e3 * (time.perf_counter() - t0))
-            world.step(cmd.q, cmd.qdot)
-            scene = world.snapshot()
-            clear = float(scene.clearance(arm, world.q))
-            summary.min_clearance = min(summary.min_clearance, clear)
-            events: list[Any] = list(cmd.events)
-            summary.goals_reached += sum(e.kind == "goal_reached" for e in cmd.events)
-            rested = rested + args.dt if rp.done else 0.0
-            if rp.done and rested >= args.dwell and (args.legs == 0 or leg + 1 < args.legs):
-                _count(summary, rp)
-                leg, rp, rested = leg + 1, replanner(leg + 1), 0.0
-                to = "GOAL" if leg % 2 == 0 else "PARK"
-                events.append(SimpleNamespace(kind="leg", message=f"leg {leg}: toward {to}"))
-            rec.log_tick(
-                k,
-                world.time,
-                world.q,
-                strip=rp.strip,
-                events=events,
-                metrics={"min_clearance": clear, "tick_ms": summary.tick_ms[-1]},
-            )
-            summary.ticks = k + 1
-            if args.legs and leg + 1 >= args.legs and rp.done and rested >= args.dwell:
-                break
-            if args.realtime:
-                lag = world.time - (time.perf_counter() - start)
-                if lag > 0:
-                    time.sleep(lag)
-    except KeyboardInterrupt:
-        summary.interrupted = True
-    finally:
-        _count(summary, rp)
-        summary.sim_time = world.time
-        summary.wall_time = time.perf_counter() - start
-        summary.contacts = len(world.contacts)
-        if own:
-            rec.close()
-    return summary
+_FLAGS = {  # EpisodeConfig field -> command-line flag, for error messages
+    "n_obstacles": "--n",
+    "resolution_deg": "--resolution",
+    "max_joint_speed": "--max-joint-speed",
+    "link_radius": "--link-radius",
+    "mode": "--obstacles",
+    "duration * rate": "--duration * --rate",
+}
+
+
+def _flag_message(message: str) -> str:
+    """An EpisodeConfig message with the field name at its start spelled as the flag."""
+    for field, flag in _FLAGS.items():
+        if message.startswith(field + " "):
+            return flag + message[len(field) :]
+    head = message.split(" ", 1)[0]
+    if head in {"speed", "polygons", "seed", "duration", "rate", "legs", "dwell"}:
+        return "--" + message
+    return message
+
+
+def _viewer(args: argparse.Namespace) -> bool:
+    return bool(args.spawn or args.connect is not None or args.serve)
+
+
+def summary_lines(result: EpisodeResult, recorder: Recorder | None = None) -> list[str]:
+    """The end-of-run table."""
+    c, r = result.config, result
+    ms = (r.tick_ms_percentile(50), r.tick_ms_percentile(99))
+    mx = float(r.tick_ms.max()) if len(r.tick_ms) else math.nan
+    rows = [
+        ("legs completed", f"{r.goals_reached} (of {r.legs} started)"),
+        ("contacts (pymunk)", f"{r.contacts}"),
+        ("min clearance", f"{r.min_clearance:.3f}"),
+        ("strip breaks", f"{r.strip_breaks}"),
+        ("fallbacks", f"{r.fallbacks} planned, {r.fallback_failures} failed"),
+        ("evasions / holds", f"{r.evasions} / {r.holds}"),
+        ("tick time", f"p50 {ms[0]:.2f} ms, p99 {ms[1]:.2f} ms, max {mx:.2f} ms"),
+        ("simulated / wall", f"{r.sim_seconds:.2f} s / {r.wall_seconds:.2f} s"),
+        ("real-time factor", f"{r.realtime_factor:.1f}x"),
+    ]
+    if recorder is None or recorder.rec is None:
+        rows.append(("recording", "none (--no-record)"))
+    elif recorder.path is not None:
+        rows.append(("recording", f"{recorder.path}  (open it: rerun {recorder.path})"))
+    else:
+        rows.append(("recording", "streamed to the viewer only (add --save PATH to keep it)"))
+    if recorder is not None and recorder.web_url is not None:
+        rows.append(("web viewer", recorder.web_url))
+    head = (
+        f"{PROG}: {c.mode}, {c.n_obstacles} obstacles at {c.speed:g} units/s, seed {c.seed}, "
+        f"{c.rate:g} Hz, {r.ticks} ticks" + ("  [interrupted by Ctrl-C]" if r.interrupted else "")
+    )
+    width = max(len(k) for k, _ in rows)
+    return [head, *(f"  {k:<{width}}  {v}" for k, v in rows)]
+
+
+def summary_json(result: EpisodeResult, recorder: Recorder | None) -> dict[str, Any]:
+    """``result.to_json()`` plus ``recording`` (the .rrd path or None) and ``web_viewer``."""
+    out = result.to_json()
+    out["recording"] = None if recorder is None or recorder.path is None else str(recorder.path)
+    out["web_viewer"] = None if recorder is None else recorder.web_url
+    return out
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Entry point: parse, run, print the summary; 2 on bad input, 130 after Ctrl-C."""
+    """Entry point: 0 without contact, 1 with one, 2 for bad usage (see the module docstring)."""
     parser = build_parser()
     args = parser.parse_args(argv)
-    if args.dt <= 0 or args.duration <= 0:
-        parser.error("--dt and --duration must be > 0")
     try:
-        summary = run(args)
-    except ElasticError as exc:
-        print(f"error: {exc}")
-        return 2
-    for line in summary.lines():
-        print(line)
-    return 130 if summary.interrupted else 0
+        config = config_from_args(args)
+        make_world(config)  # the layout can be impossible (too many obstacles): fail before I/O
+    except InputError as exc:
+        parser.error(_flag_message(str(exc)))
+    show = sys.stderr.isatty() if args.progress is None else args.progress
+    bar = ProgressBar(sys.stderr) if show else None
+    try:
+        recorder = Recorder.from_args(args, make_arm(config), None, name="dynamic")
+    except InputError as exc:  # e.g. --serve without the viewer binary
+        parser.error(str(exc))
+    try:
+        result = run_episode(
+            config, recorder=recorder, progress=bar, realtime=args.realtime or _viewer(args)
+        )
+    finally:
+        if bar is not None:
+            bar.close()
+        recorder.flush()
+    try:
+        for line in summary_lines(result, recorder):
+            print(line)
+        if args.summary:
+            path = Path(args.summary)
+            path.parent.mkdir(parents=True, exist_ok=True)
+            path.write_text(json.dumps(summary_json(result, recorder), indent=2) + "\n")
+            print(f"summary written to {path}")
+        sys.stdout.flush()
+        recorder.wait_for_viewer()
+    finally:
+        recorder.close()
+    return 1 if result.contacts else 0
 
 
 if __name__ == "__main__":

@@ -108,7 +108,7 @@ class EpisodeConfig:
                 raise InputError(f"{name} must be an integer >= 0, got {v!r}")
         _number(self.speed, "speed", ">= 0", lambda v: v >= 0)
         if self.mode == "crossing" and self.speed <= 0:
-            raise InputError(f"mode 'crossing' needs speed > 0, got {self.speed!r}")
+            raise InputError(f"speed must be > 0 for mode 'crossing', got {self.speed!r}")
         _number(self.polygons, "polygons", "in [0, 1]", lambda v: 0 <= v <= 1)
         _number(self.duration, "duration", "> 0 (simulated s)", lambda v: v > 0)
         _number(self.rate, "rate", "> 0 (Hz)", lambda v: v > 0)
@@ -397,7 +397,8 @@ def run_episode(
             rested = rested + dt if done else 0.0
             k += 1
             finished = done and rested >= config.dwell
-            if finished and (config.legs == 0 or leg + 1 < config.legs):
+            last_leg = config.legs > 0 and leg + 1 >= config.legs
+            if finished and not last_leg:
                 count(ctrl)
                 leg += 1
                 ctrl = controller_factory(arm, ends[leg % 2], config)
@@ -416,7 +417,7 @@ def run_episode(
                 )
             if k % every == 0:
                 report()
-            if config.legs and finished and leg + 1 >= config.legs:
+            if finished and last_leg:
                 break
             if realtime:
                 lag = world.time - (time.perf_counter() - start)
