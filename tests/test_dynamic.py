@@ -1,4 +1,4 @@
-"""End-to-end tests of ``python -m sim.dynamic``: exit status, JSON summary, recording, bad flags."""
+"""End-to-end tests of ``python -m sim.dynamic``: exit status, JSON, recording, bad flags."""
 
 from __future__ import annotations
 

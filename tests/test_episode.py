@@ -6,6 +6,7 @@ import dataclasses
 import json
 import math
 from types import SimpleNamespace
+from typing import ClassVar
 
 import numpy as np
 import pytest
@@ -67,7 +68,7 @@ class Blind:
 class Spy:
     """Wraps a controller and keeps every (q_now, scene) it was given."""
 
-    seen: list = []
+    seen: ClassVar[list] = []
 
     def __init__(self, inner):
         self.inner = inner
