@@ -1,0 +1,345 @@
+"""Controllers compared by the campaign benchmark (``python -m sim.bench``), one factory each.
+
+A *controller factory* ``factory(arm, goal, config) -> controller`` builds the controller of one
+leg of an episode (:func:`sim.episode.run_episode` calls it at the start of every leg). A
+controller has ``step(q_now, scene, dt) -> command`` (``command.q``, ``.qdot``, ``.events``,
+``.status``), ``done`` (True while the arm rests at the goal) and the counters ``breaks``,
+``fallbacks``, ``fallback_failures``, ``evasions``, ``holds``.
+
+Strategies (:data:`STRATEGIES`):
+
+- ``elastic``: :class:`~elastic.replanner.Replanner` with the Bezier planner for the first plan and
+  the :class:`~elastic.cspace.GlobalPlanner` as fallback, default settings (ours).
+- ``elastic-no-fallback``: the same without fallback (a broken strip leaves the arm in safe mode).
+- ``elastic-no-prediction``: the same with ``StripParams.predict = False`` (nodes checked against
+  the current snapshot only).
+- ``open-loop``: the Bezier plan of the first tick, timed at ``max_joint_speed``
+  (:meth:`Trajectory.timed`) and followed blindly, ``q(t + dt)`` every tick; it never looks at
+  the obstacles again (the paper alone). If the first plan fails it holds and retries every
+  :data:`RETRY_INTERVAL` s.
+- ``replan-global``: every ``replan_interval`` s (default :data:`REPLAN_INTERVAL`, 20 Hz) the
+  GlobalPlanner plans from scratch from ``q_now`` on the current scene; every tick the arm steps
+  at ``max_joint_speed`` along the newest plan (:func:`step_along`). A failed plan holds the arm
+  until the next replan.
+- ``replan-ompl``: the same with OMPL RRT-Connect (:class:`~elastic.ompl_planner.OmplPlanner`,
+  ``motion_check="certified"``, no simplification, ``time_limit`` :data:`OMPL_TIME_LIMIT`,
+  seeded with the episode seed) every :data:`OMPL_REPLAN_INTERVAL` s (10 Hz). Only when ``ompl``
+  imports (:func:`available`).
+
+The replanning baselines plan at a lower rate than the 100 Hz control loop because a plan from
+scratch costs 1-10 ms (GlobalPlanner) or 20-500 ms (OMPL in Python): between plans the arm keeps
+stepping along the last plan, as a real robot would while its planner thinks (the planning delay
+itself is not simulated, which favours them). Their cost per tick is what a planning tick takes:
+``plan_ms`` holds the wall time (ms) of every :meth:`step` that planned.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from bezier.planner import BezierPlanner
+from elastic._validate import as_config, positive
+from elastic.arm import PlanarArm
+from elastic.cspace import GlobalPlanner
+from elastic.errors import InputError, PlanningError, UnknownOptionError
+from elastic.events import Event
+from elastic.replanner import Replanner, wrap
+from elastic.scene import Scene
+from elastic.trajectory import Trajectory
+
+STRATEGIES: tuple[str, ...] = (
+    "elastic",
+    "elastic-no-fallback",
+    "elastic-no-prediction",
+    "open-loop",
+    "replan-global",
+    "replan-ompl",
+)
+GOAL_TOLERANCE = 1e-3  # rad, max-norm of the wrapped joint error (the Replanner's default)
+RETRY_INTERVAL = 0.5  # s between first-plan attempts of open-loop
+REPLAN_INTERVAL = 0.05  # s between GlobalPlanner plans of replan-global (20 Hz)
+OMPL_REPLAN_INTERVAL = 0.1  # s between OMPL plans of replan-ompl (10 Hz)
+OMPL_TIME_LIMIT = 0.5  # s, OMPL's solve budget per plan
+
+Factory = Callable[[PlanarArm, NDArray, Any], Any]
+
+
+@dataclass(frozen=True, eq=False)
+class StrategyCommand:
+    """What a baseline controller asks for this tick (duck-compatible with ``Command``).
+
+    Attributes:
+        q: ``(n,)`` configuration to be at after ``dt`` (rad).
+        qdot: ``(n,)`` joint velocity ``(q - q_now) / dt`` (rad/s).
+        status: always None (no strip).
+        events: this tick's :class:`~elastic.events.Event` records.
+        mode: "follow", "goal" or "hold".
+        certificate: "unchecked": the baselines do not certify their motions.
+        clearance: nan (the baselines compute no clearance).
+    """
+
+    q: NDArray
+    qdot: NDArray
+    status: None
+    events: tuple[Event, ...]
+    mode: str
+    certificate: str = "unchecked"
+    clearance: float = math.nan
+
+
+def step_along(path: NDArray, q0: NDArray, limit: float) -> NDArray:
+    """The farthest point of the piecewise-linear ``path`` inside ``|q - q0|_inf <= limit``.
+
+    As the Replanner's follow step: with ``j`` the last node inside the ball, the point where
+    segment ``j -> j + 1`` leaves it (the last node when it is inside). When no node is inside,
+    a step of ``limit`` (per joint, clipped) toward the nearest node.
+
+    Args:
+        path: ``(N, n)`` configurations (rad), unwrapped.
+        q0: ``(n,)`` the current configuration.
+        limit: the ball's radius (rad, ``max_joint_speed * dt``).
+    """
+    dist = np.abs(path - q0).max(axis=1)
+    inside = dist <= limit
+    if not inside.any():
+        nearest = path[int(dist.argmin())]
+        return q0 + np.clip(nearest - q0, -limit, limit)
+    j = len(path) - 1 - int(inside[::-1].argmax())
+    if j == len(path) - 1:
+        return path[-1].copy()
+    a = path[j] - q0
+    b = path[j + 1] - path[j]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        lam_k = np.where(b > 0, (limit - a) / b, np.where(b < 0, (limit + a) / -b, np.inf))
+    lam = float(np.clip(lam_k.min(), 0.0, 1.0))
+    return q0 + np.clip(a + lam * b, -limit, limit)
+
+
+class _Baseline:
+    """Goal handling, hold bookkeeping and counters shared by the baseline controllers."""
+
+    def __init__(self, arm: PlanarArm, goal: ArrayLike, max_joint_speed: float) -> None:
+        if not isinstance(arm, PlanarArm):
+            raise InputError(f"arm must be a PlanarArm, got {type(arm).__name__}")
+        self.arm = arm
+        self.goal = as_config(goal, arm.n, "goal").copy()
+        self.max_joint_speed = positive(max_joint_speed, "max_joint_speed")
+        self.strip = None
+        self.trajectory: Trajectory | None = None
+        self.time = 0.0
+        self.breaks = self.fallbacks = self.fallback_failures = self.evasions = 0
+        self.holds = 0
+        self.plans = 0
+        self.plan_failures = 0
+        self.plan_ms: list[float] = []
+        self._done = False
+        self._mode = "none"
+        self._tick_start = 0.0  # controller clock at the start of the current tick
+
+    @property
+    def done(self) -> bool:
+        """True while the arm is at the goal (within :data:`GOAL_TOLERANCE`)."""
+        return self._done
+
+    @property
+    def mode(self) -> str:
+        """The last command's mode ("none" before any)."""
+        return self._mode
+
+    def step(self, q_now: ArrayLike, scene: Scene, dt: float) -> StrategyCommand:
+        """One control tick: the configuration to be at ``dt`` seconds after ``q_now``."""
+        t_start = time.perf_counter()
+        q0 = as_config(q_now, self.arm.n, "q_now")
+        if not isinstance(scene, Scene):
+            raise InputError(f"scene must be a Scene, got {type(scene).__name__}")
+        dt = positive(dt, "dt")
+        self._tick_start = self.time
+        self.time += dt
+        limit = self.max_joint_speed * dt
+        events: list[Event] = []
+        err = wrap(self.goal - q0)
+        planned = False
+        if np.max(np.abs(err)) < GOAL_TOLERANCE:
+            if not self._done:
+                self._done = True
+                events.append(Event("goal_reached", self.time, "arrived at the goal"))
+            q, mode = q0 + np.clip(err, -limit, limit), "goal"
+        else:
+            self._done = False
+            planned = self._plan_if_due(q0, scene, events)
+            target = self._target(q0, dt, limit)
+            if target is None:
+                q, mode = q0.copy(), "hold"
+            else:
+                q, mode = target, "follow"
+        if mode == "hold" and self._mode != "hold":
+            self.holds += 1
+            events.append(Event("hold", self.time, "holding: no plan", reason="no plan"))
+        self._mode = mode
+        if planned:
+            self.plan_ms.append(1e3 * (time.perf_counter() - t_start))
+        return StrategyCommand(q, (q - q0) / dt, None, tuple(events), mode)
+
+    def _plan(self, planner: Any, q0: NDArray, scene: Scene) -> Trajectory | None:
+        """``planner.plan(q0, goal, scene)``, or None when it fails (counted)."""
+        self.plans += 1
+        try:
+            return planner.plan(q0, self.goal, scene)
+        except PlanningError:  # includes InCollisionError
+            self.plan_failures += 1
+            return None
+
+    def _plan_if_due(self, q0: NDArray, scene: Scene, events: list[Event]) -> bool:
+        raise NotImplementedError
+
+    def _target(self, q0: NDArray, dt: float, limit: float) -> NDArray | None:
+        raise NotImplementedError
+
+
+class OpenLoop(_Baseline):
+    """The paper alone: one Bezier plan, timed at ``max_joint_speed``, followed blindly.
+
+    Args:
+        arm, goal, max_joint_speed: as for the Replanner.
+        planner: the planner of the one plan (a :class:`~bezier.planner.BezierPlanner`).
+    """
+
+    def __init__(
+        self, arm: PlanarArm, goal: ArrayLike, planner: Any, max_joint_speed: float = 1.0
+    ) -> None:
+        super().__init__(arm, goal, max_joint_speed)
+        self.planner = planner
+        self._retry_at = 0.0
+        self._t_plan = 0.0  # replanner clock when the plan's time 0 was
+
+    def _plan_if_due(self, q0: NDArray, scene: Scene, events: list[Event]) -> bool:
+        if self.trajectory is not None or self.time < self._retry_at:
+            return False
+        traj = self._plan(self.planner, q0, scene)
+        if traj is None:
+            self._retry_at = self.time + RETRY_INTERVAL
+            return True
+        self.trajectory = traj.timed(self.max_joint_speed)
+        self._t_plan = self._tick_start  # this tick's dt is the first step along the plan
+        name = type(self.planner).__name__
+        events.append(Event("plan", self.time, f"{name} planned {len(traj)} rows", planner=name))
+        return True
+
+    def _target(self, q0: NDArray, dt: float, limit: float) -> NDArray | None:
+        traj = self.trajectory
+        if traj is None:
+            return None
+        assert traj.times is not None
+        t = self.time - self._t_plan  # the time after this tick, on the plan's clock
+        q = np.array([np.interp(t, traj.times, traj.configs[:, k]) for k in range(self.arm.n)])
+        return q0 + np.clip(q - q0, -limit, limit)
+
+
+class ReplanFromScratch(_Baseline):
+    """Plans from scratch every ``replan_interval`` s from ``q_now``; steps along the newest plan.
+
+    Args:
+        arm, goal, max_joint_speed: as for the Replanner.
+        planner: ``.plan(start, goal, scene) -> Trajectory`` (GlobalPlanner, OmplPlanner).
+        replan_interval: s between plans (the first tick always plans).
+    """
+
+    def __init__(
+        self,
+        arm: PlanarArm,
+        goal: ArrayLike,
+        planner: Any,
+        max_joint_speed: float = 1.0,
+        replan_interval: float = REPLAN_INTERVAL,
+    ) -> None:
+        super().__init__(arm, goal, max_joint_speed)
+        self.planner = planner
+        self.replan_interval = positive(replan_interval, "replan_interval")
+        self._next = 0.0
+
+    def _plan_if_due(self, q0: NDArray, scene: Scene, events: list[Event]) -> bool:
+        if self.time < self._next - 1e-9:
+            return False
+        # A fixed schedule on the controller clock: plans at 0, interval, 2 interval, ...
+        while self._next <= self.time + 1e-9:
+            self._next += self.replan_interval
+        self.trajectory = self._plan(self.planner, q0, scene)
+        return True
+
+    def _target(self, q0: NDArray, dt: float, limit: float) -> NDArray | None:
+        if self.trajectory is None:
+            return None
+        return step_along(self.trajectory.configs, q0, limit)
+
+
+def available(name: str) -> str | None:
+    """None when strategy ``name`` can run here, else why not (e.g. ompl missing).
+
+    Raises:
+        UnknownOptionError: ``name`` is not one of :data:`STRATEGIES`.
+    """
+    if name not in STRATEGIES:
+        raise UnknownOptionError("strategy", name, STRATEGIES)
+    if name == "replan-ompl":
+        try:
+            from elastic.ompl_planner import import_ompl
+
+            import_ompl()
+        except ImportError as exc:
+            return str(exc)
+    return None
+
+
+def control_interval(name: str) -> float | None:
+    """Seconds between plans of a replanning baseline, None for the per-tick strategies."""
+    return {"replan-global": REPLAN_INTERVAL, "replan-ompl": OMPL_REPLAN_INTERVAL}.get(name)
+
+
+def make_factory(name: str) -> Factory:
+    """The controller factory ``factory(arm, goal, config)`` of strategy ``name``.
+
+    ``config`` is a :class:`sim.episode.EpisodeConfig` (used: ``resolution_deg``,
+    ``max_joint_speed``, ``seed``).
+
+    Raises:
+        UnknownOptionError: an unknown strategy.
+        OmplUnavailableError: ``replan-ompl`` without ompl (check :func:`available` first).
+    """
+    if name not in STRATEGIES:
+        raise UnknownOptionError("strategy", name, STRATEGIES)
+    if name == "replan-ompl":
+        from elastic.ompl_planner import import_ompl
+
+        import_ompl()
+
+    def factory(arm: PlanarArm, goal: NDArray, config: Any) -> Any:
+        res, speed = float(config.resolution_deg), float(config.max_joint_speed)
+        if name.startswith("elastic"):
+            fallback = None if name == "elastic-no-fallback" else GlobalPlanner(arm, res)
+            extra = {"predict": False} if name == "elastic-no-prediction" else {}
+            return Replanner(arm, goal, BezierPlanner(arm, res), fallback, speed, **extra)
+        if name == "open-loop":
+            return OpenLoop(arm, goal, BezierPlanner(arm, res), speed)
+        if name == "replan-global":
+            return ReplanFromScratch(arm, goal, GlobalPlanner(arm, res), speed, REPLAN_INTERVAL)
+        from elastic.ompl_planner import OmplPlanner
+
+        ompl = OmplPlanner(
+            arm,
+            res,
+            time_limit=OMPL_TIME_LIMIT,
+            simplify=False,
+            seed=int(config.seed),
+            motion_check="certified",
+        )
+        return ReplanFromScratch(arm, goal, ompl, speed, OMPL_REPLAN_INTERVAL)
+
+    factory.__name__ = f"factory_{name.replace('-', '_')}"
+    return factory
