@@ -168,6 +168,15 @@ def summary_json(result: EpisodeResult, recorder: Recorder | None) -> dict[str, 
     return out
 
 
+def _sink_call(fn: Any) -> None:
+    """Flush or close the recorder; a sink that went away (a viewer closed, or killed by the same
+    Ctrl-C) is reported in one line instead of a traceback."""
+    try:
+        fn()
+    except RuntimeError as exc:
+        print(f"{PROG}: recording sink failed: {exc}", file=sys.stderr)
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point: 0 without contact, 1 with one, 2 for bad usage (see the module docstring)."""
     parser = build_parser()
@@ -190,7 +199,7 @@ def main(argv: list[str] | None = None) -> int:
     finally:
         if bar is not None:
             bar.close()
-        recorder.flush()
+        _sink_call(recorder.flush)
     try:
         for line in summary_lines(result, recorder):
             print(line)
@@ -202,9 +211,13 @@ def main(argv: list[str] | None = None) -> int:
         sys.stdout.flush()
         recorder.wait_for_viewer()
     finally:
-        recorder.close()
+        _sink_call(recorder.close)
     return 1 if result.contacts else 0
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    try:
+        raise SystemExit(main())
+    except KeyboardInterrupt:  # outside the loop (setup, teardown): no summary to print
+        print(f"{PROG}: interrupted", file=sys.stderr)
+        raise SystemExit(130) from None
