@@ -265,10 +265,10 @@ class ReplanFromScratch(_Baseline):
         self._next = 0.0
 
     def _plan_if_due(self, q0: NDArray, scene: Scene, events: list[Event]) -> bool:
-        if self.time < self._next - 1e-9:
+        now = self._tick_start  # plans at 0, interval, 2 interval, ... on the controller clock
+        if now < self._next - 1e-9:
             return False
-        # A fixed schedule on the controller clock: plans at 0, interval, 2 interval, ...
-        while self._next <= self.time + 1e-9:
+        while self._next <= now + 1e-9:
             self._next += self.replan_interval
         self.trajectory = self._plan(self.planner, q0, scene)
         return True
