@@ -10,7 +10,7 @@ check it against.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -25,6 +25,32 @@ def _unit_clip(x: NDArray) -> NDArray:
     """``clip(x, 0, 1)`` in place, by two ufuncs (``np.clip`` costs several times more)."""
     np.maximum(x, 0.0, out=x)
     return np.minimum(x, 1.0, out=x)
+
+
+class LinkWitnesses(NamedTuple):
+    """Link-to-obstacle distances with witnesses, by coordinate (the strip's force inputs).
+
+    Shapes for configurations ``(..., n)`` and M obstacles: ``(..., n, M)``, except the link
+    start points ``ox, oy`` ``(..., n)`` (joint k's position o_k for link k). The fields of
+    :class:`elastic.scene.LinkDistances` split by coordinate (``s`` and the obstacle point left
+    out), plus the joint positions the point Jacobians need.
+
+    Attributes:
+        distance: signed distance between link capsule and obstacle (link radius subtracted).
+        px, py: witness point ``p`` on the link's centreline.
+        nx, ny: unit normal from the obstacle toward the link (for a circle ``(p - c) / |p - c|``,
+            the link's left normal when the centre lies on the centreline, as
+            :func:`elastic.geometry.segment_circle_xy`).
+        ox, oy: the link's start point.
+    """
+
+    distance: NDArray
+    px: NDArray
+    py: NDArray
+    nx: NDArray
+    ny: NDArray
+    ox: NDArray
+    oy: NDArray
 
 
 class ClearanceKernel:
@@ -185,6 +211,32 @@ class ClearanceKernel:
                 disc[near] = self._polygons(ax, ay, dx, dy, sub_dt)
             out[..., self.pi] = disc
         return out - self.arm.link_radius
+
+    def circle_witnesses(self, q: NDArray, dt: NDArray | None = None) -> LinkWitnesses:
+        """Distances and witnesses of the arm at ``q (..., n)`` to the circles (polygons ignored).
+
+        The arithmetic of :func:`elastic.geometry.segment_circle_xy` (``Scene.distances`` for the
+        circle columns) with the link geometry computed once; ``dt`` (s) broadcastable to
+        ``q.shape[:-1]`` predicts the centres (c + v dt). ``q`` must be a float array.
+        """
+        ax, ay, dx, dy = self._links(q)
+        cx, cy = self.centers[:, 0], self.centers[:, 1]
+        if dt is not None:
+            dt_arr = np.asarray(dt, dtype=float)[..., None, None]
+            cx, cy = cx + dt_arr * self.circle_vel[:, 0], cy + dt_arr * self.circle_vel[:, 1]
+        ex, ey = dx[..., None], dy[..., None]
+        acx, acy = cx - ax[..., None], cy - ay[..., None]  # (..., n, Mc)
+        s = _unit_clip((acx * ex + acy * ey) * self.inv_len2)
+        gx, gy = s * ex - acx, s * ey - acy  # p - c
+        d = np.sqrt(gx * gx + gy * gy)
+        on = d < 1e-12
+        inv = 1.0 / np.where(on, 1.0, d)
+        nx, ny = gx * inv, gy * inv
+        if on.any():
+            ln = np.sqrt(ex * ex + ey * ey)
+            nx, ny = np.where(on, -ey / ln, nx), np.where(on, ex / ln, ny)
+        px, py = cx + gx, cy + gy
+        return LinkWitnesses(d - (self.radii + self.arm.link_radius), px, py, nx, ny, ax, ay)
 
     def clearance(
         self, q: ArrayLike, dt: ArrayLike | None = None, exact_below: float = np.inf

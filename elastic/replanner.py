@@ -12,7 +12,9 @@ Per tick, in order:
 1. Goal: when ``max_k |wrap(q_now,k - goal_k)| < goal_tolerance`` the candidate motion is the
    (clamped) last step onto the goal; ``goal_reached`` is emitted once per arrival and ``done``
    becomes True. The strip is not updated while the arm rests at the goal.
-2. Strip: otherwise ``strip.update(scene, q_now, dt)``. When it breaks, the fallback plans from
+2. Strip: otherwise ``strip.update(scene, q_now, dt)``. When it is blocked ahead (a node in
+   collision with the predicted obstacles only, :data:`elastic.strip.BLOCKED_AHEAD`) it is kept and
+   only its certified prefix is followed (or the arm holds). When it breaks, the fallback plans from
    ``q_now`` on the current scene and a new strip is built (``strip_broken``, then
    ``fallback_planned`` or ``fallback_failed``). After a failure the arm is in safe mode (no strip)
    and the fallback is retried every ``retry_interval`` seconds.
@@ -353,7 +355,8 @@ class Replanner:
             self._advance_strip(q0, scene, events)
             if self._strip is not None:
                 candidate, rho0 = self._follow(q0, limit)
-                preferred = "follow"
+                blocked = self._status is not None and not self._status.ok
+                preferred = "hold" if blocked and np.array_equal(candidate, q0) else "follow"
 
         if rho0 is None:
             rho0 = float(scene.clearance(self.arm, q0))
@@ -368,8 +371,10 @@ class Replanner:
             self.holds += 1
             if not certified:
                 why = "no certified motion"
-            elif preferred == "hold":
+            elif preferred == "hold" and self._strip is None:
                 why = "no strip (safe mode)"
+            elif preferred == "hold":
+                why = f"strip {self._status.reason if self._status else 'not ready'}"
             else:
                 why = "holding still is predicted safest"
             events.append(Event("hold", self._time, f"holding: {why}", reason=why, clearance=rho0))
@@ -385,7 +390,7 @@ class Replanner:
             return f"the strip cannot take the new plan: {exc}"
         status = strip.update(scene, q0, 0.0)
         self._pending = 0.0
-        if not status.ok:
+        if status.broken:
             return f"the strip built on the new plan is broken: {status.reason}"
         self._strip, self._trajectory, self._status = strip, traj, status
         self.plans += 1
@@ -456,7 +461,7 @@ class Replanner:
                 self._pending = 0.0
             status = self._status
             assert status is not None
-            if status.ok:
+            if not status.broken:  # ok, or blocked ahead by prediction: follow what is certified
                 return
             self.breaks += 1
             events.append(
@@ -475,11 +480,15 @@ class Replanner:
 
     # ------------------------------------------------------------------ motion
     def _follow(self, q0: NDArray, limit: float) -> tuple[NDArray, float]:
-        """The farthest point along the strip within ``s`` (max-norm) of ``q0``; clearance at q0."""
+        """The farthest point along the strip within ``s`` (max-norm) of ``q0``; clearance at q0.
+
+        When the strip is blocked ahead (by prediction), only its certified prefix is followed.
+        """
         strip = self._strip
         assert strip is not None
-        path = strip.configs
-        clear = strip.clearance
+        k = max(strip.certified_nodes, 1)  # all nodes when ok; the certified prefix when blocked
+        path = strip.configs[:k]
+        clear = strip.clearance[:k]
         rho0 = float(clear[0])
         dist = np.abs(path - q0).max(axis=1)
         beyond = dist > limit

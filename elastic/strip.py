@@ -4,18 +4,33 @@ Brock & Khatib, "Elastic Strips", IJRR 2002, on the elastic band of Quinlan & Kh
 see ``/work/shared/design/ELASTIC_STRIPS.md``. One :meth:`ElasticStrip.update` per control tick:
 
 1. attach: drop the nodes the robot has passed, make the measured ``q_now`` node 0;
-2. time stamps ``t_j`` from the joint speed limit (:func:`elastic.bubbles.node_times`); every node
-   is checked against the obstacles predicted at its own time (``c + v t_j``) when
-   ``params.predict``;
+2. time stamps ``t_j`` from the joint speed limit (:func:`elastic.bubbles.node_times`); with
+   ``params.predict`` every node is checked against the obstacles predicted at its own time
+   clamped to the prediction horizon, ``tau_j = min(t_j, H)`` (``c + v tau_j``);
 3. close gaps: insert midpoints where neighbours fail the bubble test (:mod:`elastic.bubbles`);
-4. ``sweeps`` deformation sweeps on the interior nodes (forces in :mod:`elastic.forces`); a move is
-   kept only if the node's clearance stays above ``safety_margin`` or does not decrease; redundant
-   nodes are removed (eband's overlap test);
+4. ``sweeps`` deformation sweeps on the interior nodes (forces in :mod:`elastic.forces`): the
+   force is clamped to ``max_step`` and then scaled by the node's anti-oscillation factor (halved
+   when the force reverses between sweeps), and no step exceeds ``neighbour_step`` times the
+   distance to the nearer neighbour; a move is kept only if the node's clearance stays above
+   ``safety_margin`` or does not decrease; redundant nodes are removed (eband's overlap test). A
+   sweep whose steps are all negligible (no obstacle within the influence distance and the strip
+   relaxed) is skipped, and so are the remaining ones;
 5. re-evaluate exactly, close gaps again, judge: ``ok`` only when node 0 is ``q_now``, the last
    node is the goal and every node and segment passes the test of
-   :func:`elastic.certify.certify_path` (so ``certify_path(arm, scene, configs, times).ok``).
+   :func:`elastic.certify.certify_path` with the clamped times, so
+   ``certify_path(arm, scene, configs, prediction_times).ok``: the strip is collision-free against
+   the scene predicted at the nodes' times, clamped to the horizon.
 
-Every sweep makes one batched ``Scene.distances`` call for all nodes.
+Not ok is either broken (:data:`BROKEN_REASONS`, the caller replans) or :data:`BLOCKED_AHEAD`: a
+node is in collision only with the *predicted* obstacles (it is clear of the current snapshot;
+for the goal, its time stamp is also beyond the horizon) and everything before it is certified.
+The strip keeps deforming and the robot may follow the certified prefix
+(:attr:`ElasticStrip.certified_nodes`): replanning from scratch would likely be blocked by the
+same forecast. Blocked for longer than ``blocked_timeout`` it reports no convergence.
+
+Cost: at most one witness evaluation (distances with witness points, for the forces) per sweep
+that still needs forces, and distance-only clearances for the last sweep, the final
+re-evaluation and inserted midpoints (:class:`elastic.clearance.ClearanceKernel`).
 """
 
 from __future__ import annotations
@@ -31,15 +46,15 @@ from elastic._validate import as_config, positive
 from elastic.arm import PlanarArm
 from elastic.bubbles import connected, node_times, removable
 from elastic.certify import certify_path
+from elastic.clearance import LinkWitnesses
 from elastic.errors import InputError, UnknownOptionError
 from elastic.forces import (
     contraction,
-    external_torques,
-    repulsion_magnitude,
-    repulsion_workspace,
+    external_torques_xy,
     suppress_tangential,
+    witnesses_of,
 )
-from elastic.scene import LinkDistances, Scene
+from elastic.scene import Scene
 from elastic.trajectory import Trajectory
 
 BROKEN_COLLISION = "node in collision"
@@ -48,9 +63,12 @@ BROKEN_GOAL = "goal in collision"
 BROKEN_ATTACH = "current configuration cannot be attached"
 BROKEN_CONVERGENCE = "no convergence"
 BROKEN_REASONS = (BROKEN_COLLISION, BROKEN_GAP, BROKEN_GOAL, BROKEN_ATTACH, BROKEN_CONVERGENCE)
+BLOCKED_AHEAD = "blocked ahead (predicted)"
+STATUS_REASONS = (*BROKEN_REASONS, BLOCKED_AHEAD)
 
 _STEP_GROWTH = 1.25  # a node's step factor recovers by this per sweep without force reversal
 _MIN_STEP = 1.0 / 64
+_RELAXED = 1e-9  # rad: a sweep whose largest step is below this is skipped
 
 
 @dataclass(frozen=True)
@@ -63,7 +81,11 @@ class StripParams:
         contraction_gain: k_c (>= 0, dimensionless): ``k_c (q_{j-1} + q_{j+1} - 2 q_j)``; 0.5
             would move a node onto its neighbours' midpoint in one step.
         posture_gain: k_p (>= 0): ``-k_p (q_j - q_j^ref)``, the pull toward the initial plan.
-        max_step: rad (> 0), largest joint change of one node per sweep (max-norm clamp).
+        max_step: rad (> 0), largest joint change of one node per sweep (max-norm clamp of
+            the force, before the anti-oscillation factor scales it).
+        neighbour_step: (> 0) a node's step per sweep is at most this times its max-norm
+            distance to the nearer neighbour, so nodes never jump past their neighbours (node 1
+            swinging around ``q_now`` when the nodes are dense near an obstacle).
         sweeps: deformation sweeps per update (>= 0).
         safety_margin: length units (>= 0): a move that ends closer than this to an obstacle is
             accepted only if it does not reduce the node's clearance.
@@ -73,6 +95,17 @@ class StripParams:
         max_joint_speed: rad/s (> 0), to time-stamp the nodes.
         predict: check each node against the obstacles predicted at its time stamp (and grow the
             bubble test by the obstacles' travel); ``False`` uses the current snapshot only.
+        prediction_horizon: H (s, >= 0; ``inf`` allowed): node j is checked against the obstacles
+            predicted at ``tau_j = min(t_j, H)`` (:attr:`ElasticStrip.prediction_times`), not at
+            its arrival time ``t_j``: constant-velocity extrapolation over seconds is not
+            trustworthy (obstacles bounce off walls and each other). The bubble test grows by
+            ``v_max |tau_{j+1} - tau_j|``, so an ok strip is collision-free against the scene
+            predicted at the nodes' times clamped to the horizon (and at the linearly
+            interpolated clamped times between them); beyond H the scene is frozen at its
+            prediction for H.
+        blocked_timeout: s (>= 0; 0 disables): a strip reported :data:`BLOCKED_AHEAD` for longer
+            than this (the sum of the ``dt`` given to :meth:`ElasticStrip.update`) is reported as
+            not converging, so the caller replans.
         max_insert_depth: bisection levels per gap and update (>= 1).
         stall_updates: consecutive updates (>= 0; 0 disables) in which the strip's minimum
             clearance is below ``safety_margin`` and decreasing before the strip is reported as
@@ -84,12 +117,15 @@ class StripParams:
     contraction_gain: float = 0.2
     posture_gain: float = 0.0
     max_step: float = 0.05
+    neighbour_step: float = 0.5
     sweeps: int = 2
     safety_margin: float = 0.5
     bubble_overlap: float = 0.7
     max_nodes: int = 200
     max_joint_speed: float = 1.0
     predict: bool = True
+    prediction_horizon: float = 1.0
+    blocked_timeout: float = 2.0
     max_insert_depth: int = 6
     stall_updates: int = 50
 
@@ -98,7 +134,14 @@ class StripParams:
         for name in ("repulsion_gain", "contraction_gain", "posture_gain", "safety_margin"):
             positive(getattr(self, name), name, allow_zero=True)
         positive(self.max_step, "max_step")
+        positive(self.neighbour_step, "neighbour_step")
         positive(self.max_joint_speed, "max_joint_speed")
+        positive(self.blocked_timeout, "blocked_timeout", allow_zero=True)
+        horizon = self.prediction_horizon
+        if isinstance(horizon, bool) or not isinstance(horizon, (int, float, np.floating)):
+            raise InputError(f"prediction_horizon must be a number >= 0 (s), got {horizon!r}")
+        if not horizon >= 0:  # also rejects nan
+            raise InputError(f"prediction_horizon must be >= 0 (s, inf allowed), got {horizon!r}")
         overlap = positive(self.bubble_overlap, "bubble_overlap")
         if overlap > 1:
             raise InputError(f"bubble_overlap must be in (0, 1], got {self.bubble_overlap!r}")
@@ -119,8 +162,8 @@ class StripStatus:
 
     Attributes:
         ok: the strip connects ``q_now`` to the goal through certified free space.
-        reason: ``None`` when ok, else one of :data:`BROKEN_REASONS` (``None`` before the first
-            update).
+        reason: ``None`` when ok, else one of :data:`BROKEN_REASONS` or :data:`BLOCKED_AHEAD`
+            (``None`` before the first update).
         node: index of the offending node (for a gap, the segment's first node), or ``None``.
         min_clearance: smallest node clearance (length units; ``inf`` with no obstacles).
         nodes: number of nodes.
@@ -131,6 +174,14 @@ class StripStatus:
     node: int | None
     min_clearance: float
     nodes: int
+
+    @property
+    def broken(self) -> bool:
+        """The strip cannot be used: the caller must replan (``reason in BROKEN_REASONS``).
+
+        False when ok and when :data:`BLOCKED_AHEAD` (follow the certified prefix, or hold).
+        """
+        return self.reason in BROKEN_REASONS
 
 
 class ElasticStrip:
@@ -144,9 +195,10 @@ class ElasticStrip:
         **overrides: fields of :class:`StripParams` replacing those of ``params``.
 
     Attributes (read-only views, for recorders): ``configs (N, n)``, ``times (N,)`` s from now at
-    which the robot reaches each node, ``goal (n,)``, ``status``, ``clearance (N,)`` at the nodes'
-    times, ``forces``/``external_forces (N, n)``, ``bubbles (N,)``, ``references (N, n)`` (the
-    posture targets).
+    which the robot reaches each node, ``prediction_times (N,)`` the times the nodes are checked
+    at, ``goal (n,)``, ``status``, ``clearance (N,)`` at the prediction times,
+    ``forces``/``external_forces (N, n)``, ``bubbles (N,)``, ``references (N, n)`` (the posture
+    targets), ``certified_nodes``.
     """
 
     def __init__(
@@ -178,15 +230,20 @@ class ElasticStrip:
             q = np.vstack((q, q))
         self._goal = q[-1].copy()
         self._goal.setflags(write=False)
+        self._horizon = float(self.params.prediction_horizon)
         self._q = q
         self._alpha = np.ones(len(q))  # per-node step factor (anti-oscillation)
         self._prev = np.zeros_like(q)  # per-node force of the previous sweep
         self._ref = q.copy()  # posture targets
         self._t = node_times(q, self.params.max_joint_speed)
-        self._d: LinkDistances | None = None
+        self._tau = np.minimum(self._t, self._horizon)
+        self._w: LinkWitnesses | None = None  # witnesses at the current nodes, or None (stale)
+        self._scene: Scene | None = None
         self._clear = np.full(len(q), np.nan)
         self._stall = 0
         self._last_min = np.inf
+        self._blocked = 0.0  # s the strip has been blocked ahead without a break
+        self._prefix = 0
         self._v_max_last = 0.0
         self._status = StripStatus(False, None, None, float("nan"), len(q))
 
@@ -202,6 +259,14 @@ class ElasticStrip:
         return self._t
 
     @property
+    def prediction_times(self) -> NDArray:
+        """``(N,)`` s: ``min(times, prediction_horizon)``, the times the nodes are checked at.
+
+        Zero offsets are used instead when ``params.predict`` is False (the current snapshot).
+        """
+        return self._tau if self.params.predict else np.zeros_like(self._tau)
+
+    @property
     def goal(self) -> NDArray:
         """``(n,)`` the goal configuration (the last node, never moved)."""
         return self._goal
@@ -213,21 +278,38 @@ class ElasticStrip:
 
     @property
     def clearance(self) -> NDArray:
-        """``(N,)`` each node's clearance against the obstacles predicted at its time."""
+        """``(N,)`` each node's clearance against the obstacles predicted at its prediction time."""
         return self._clear
+
+    @property
+    def certified_nodes(self) -> int:
+        """How many leading nodes ``q_0 .. q_{k-1}`` form a certified path (N when ok).
+
+        Every one of them is clear and each segment between them passes the bubble test: when
+        :data:`BLOCKED_AHEAD` the robot may follow the strip up to node ``k - 1``.
+        """
+        return self._prefix
 
     @property
     def references(self) -> NDArray:
         """``(N, n)`` each node's posture target (interpolated on insertion)."""
         return self._ref
 
+    def _witnesses(self) -> LinkWitnesses | None:
+        """Witnesses at the current nodes (measured on demand for the recorder views)."""
+        if self._w is None and self._scene is not None and len(self._scene):
+            self._w = self._measure(self._scene, self._q, self._tau, True)[1]
+        return self._w
+
     @property
     def external_forces(self) -> NDArray:
         """``(N, n)`` the repulsion ``sum_p J_p^T F_p`` on each current node (0 before update)."""
-        if self._d is None:
-            return np.zeros_like(self._q)
+        w = self._witnesses()
         p = self.params
-        return external_torques(self.arm, self._q, self._d, p.influence_distance, p.repulsion_gain)
+        gamma = (
+            None if w is None else external_torques_xy(w, p.influence_distance, p.repulsion_gain)
+        )
+        return np.zeros_like(self._q) if gamma is None else gamma
 
     @property
     def forces(self) -> NDArray:
@@ -242,13 +324,13 @@ class ElasticStrip:
 
     @property
     def bubbles(self) -> NDArray:
-        """``(N,)``: rho_j shrunk by the obstacles' travel to the neighbouring time stamps.
+        """``(N,)``: rho_j shrunk by the obstacles' travel to the neighbouring prediction times.
 
-        ``rho_j - v_max max(|t_j - t_{j-1}|, |t_{j+1} - t_j|) / 2``: two neighbours whose bubble
-        bound ``D_j`` is below the sum of their bubbles pass the connection test.
+        ``rho_j - v_max max(|tau_j - tau_{j-1}|, |tau_{j+1} - tau_j|) / 2``: two neighbours whose
+        bubble bound ``D_j`` is below the sum of their bubbles pass the connection test.
         """
         v_max = self._v_max_last
-        gaps = np.abs(np.diff(self._t))
+        gaps = np.abs(np.diff(self._tau))
         half = 0.5 * np.maximum(np.append(gaps, 0.0), np.insert(gaps, 0, 0.0))
         return self._clear - v_max * half
 
@@ -258,16 +340,19 @@ class ElasticStrip:
         One control point per (node, link, obstacle) within the influence distance: the witness
         point on the link and ``k_r (d0 - d) n``.
         """
-        if self._d is None:
+        w = self._witnesses()
+        if w is None:
             return np.zeros((0, 2)), np.zeros((0, 2))
         p = self.params
-        active = repulsion_magnitude(self._d.distance, p.influence_distance, p.repulsion_gain) > 0
-        vectors = repulsion_workspace(self._d, p.influence_distance, p.repulsion_gain)
-        return self._d.point_link[active], vectors[active]
+        mag = p.repulsion_gain * np.maximum(p.influence_distance - w.distance, 0.0)
+        active = mag > 0
+        points = np.stack((w.px[active], w.py[active]), axis=-1)
+        vectors = np.stack((mag[active] * w.nx[active], mag[active] * w.ny[active]), axis=-1)
+        return points, vectors
 
     def path_certified(self, scene: Scene) -> bool:
-        """``certify_path`` on the nodes and their times (static check when not ``predict``)."""
-        times = self._t if self.params.predict else None
+        """``certify_path`` on the nodes at their prediction times (static unless ``predict``)."""
+        times = self._tau if self.params.predict else None
         return bool(certify_path(self.arm, scene, self._q, times).ok)
 
     # ----------------------------------------------------------------------------- the update
@@ -277,8 +362,8 @@ class ElasticStrip:
         Args:
             scene: the obstacles now (velocities used for prediction).
             q_now: ``(n,)`` the measured configuration.
-            dt: s (>= 0) since the previous update (bookkeeping only: progress is read from
-                ``q_now``).
+            dt: s (>= 0) since the previous update (progress is read from ``q_now``; ``dt``
+                only counts toward ``blocked_timeout``).
 
         Returns:
             The :class:`StripStatus`, also kept in :attr:`status`.
@@ -286,30 +371,51 @@ class ElasticStrip:
         if not isinstance(scene, Scene):
             raise InputError(f"scene must be a Scene, got {type(scene).__name__}")
         q_now = as_config(q_now, self.arm.n, "q_now")
-        positive(dt, "dt", allow_zero=True)
+        dt = positive(dt, "dt", allow_zero=True)
         p = self.params
         v_max = scene.max_speed if p.predict else 0.0
         self._v_max_last = v_max
+        self._scene = scene
         self._attach(q_now)
-        self._t = node_times(self._q, p.max_joint_speed)
-        self._d, self._clear = self._evaluate(scene, self._q, self._t)
+        self._retime()
+        self._clear, self._w = self._measure(scene, self._q, self._tau, True)
         self._close_gaps(scene, v_max)
         exact = True
         for sweep in range(p.sweeps):
-            exact = self._sweep(scene, v_max, remove=sweep < p.sweeps - 1)
+            moved = self._sweep(scene, v_max, last=sweep == p.sweeps - 1)
+            if moved is None:  # relaxed: later sweeps would not move either
+                break
+            exact &= moved
         if not exact:
-            self._t = node_times(self._q, p.max_joint_speed)
-            self._d, self._clear = self._evaluate(scene, self._q, self._t)
-        gap = self._close_gaps(scene, v_max)
-        self._status = self._judge(q_now, gap, v_max)
+            self._retime()
+            self._clear, self._w = self._measure(scene, self._q, self._tau, False)
+        self._close_gaps(scene, v_max)
+        self._status = self._judge(scene, q_now, v_max, dt)
         return self._status
 
-    def _evaluate(self, scene: Scene, q: NDArray, t: NDArray) -> tuple[LinkDistances, NDArray]:
-        """Distances ``(N, n, M)`` of nodes ``q (N, n)`` at times ``t`` and clearances ``(N,)``."""
-        d = scene.distances(self.arm, q, t if self.params.predict else None)
-        if d.distance.shape[-1] == 0:
-            return d, np.full(len(q), np.inf)
-        return d, d.distance.min(axis=(-2, -1))
+    def _retime(self) -> None:
+        self._t = node_times(self._q, self.params.max_joint_speed)
+        self._tau = np.minimum(self._t, self._horizon)
+
+    def _measure(
+        self, scene: Scene, q: NDArray, tau: NDArray, witnesses: bool
+    ) -> tuple[NDArray, LinkWitnesses | None]:
+        """Clearances ``(N,)`` of nodes ``q (N, n)`` at times ``tau``; witnesses if asked.
+
+        Distance-only (the clearance kernel) without witnesses; with them, the circle kernel's
+        witnesses, or ``Scene.distances`` when the scene has polygons.
+        """
+        if len(scene) == 0:
+            return np.full(len(q), np.inf), None
+        dt = tau if self.params.predict else None
+        kernel = scene.kernel(self.arm)
+        if not witnesses:
+            return kernel.clearance(q, dt), None
+        if kernel.pi.size:
+            w = witnesses_of(self.arm, q, scene.distances(self.arm, q, dt))
+        else:
+            w = kernel.circle_witnesses(q, dt)
+        return np.minimum.reduce(np.minimum.reduce(w.distance, axis=-1), axis=-1), w
 
     def _attach(self, q_now: NDArray) -> None:
         """Drop the nodes the robot has passed and make ``q_now`` node 0.
@@ -319,77 +425,103 @@ class ElasticStrip:
         The old node 0 (the previous measurement) is always replaced; the goal is never dropped.
         """
         q = self._q
-        c = int(np.argmin(np.linalg.norm(q - q_now, axis=1)))
-        if c < len(q) - 1 and np.linalg.norm(q_now - q[c + 1]) < np.linalg.norm(q[c] - q[c + 1]):
-            c += 1
-        keep = slice(min(max(c, 1), len(q) - 1), None)
-        self._q = np.vstack((q_now, q[keep]))
-        self._alpha = np.concatenate(([1.0], self._alpha[keep]))
-        self._prev = np.vstack((np.zeros_like(q_now), self._prev[keep]))
-        self._ref = np.vstack((q_now, self._ref[keep]))
+        diff = q - q_now
+        c = int(np.argmin(np.add.reduce(diff * diff, axis=1)))
+        if c < len(q) - 1:
+            ahead, seg = q_now - q[c + 1], q[c] - q[c + 1]
+            if ahead @ ahead < seg @ seg:
+                c += 1
+        k = min(max(c, 1), len(q) - 1)
+        q = q[k - 1 :].copy()
+        q[0] = q_now
+        self._q = q
+        self._alpha = self._alpha[k - 1 :].copy()
+        self._alpha[0] = 1.0
+        self._prev = self._prev[k - 1 :].copy()
+        self._prev[0] = 0.0
+        self._ref = self._ref[k - 1 :].copy()
+        self._ref[0] = q_now
 
-    def _take(self, idx: NDArray) -> None:
-        """Keep the nodes ``idx`` (indices or a boolean mask) in every per-node array."""
-        assert self._d is not None
-        self._q, self._t, self._clear = self._q[idx], self._t[idx], self._clear[idx]
-        self._alpha, self._prev, self._ref = self._alpha[idx], self._prev[idx], self._ref[idx]
-        self._d = LinkDistances(*(f[idx] for f in self._d))
+    def _take(self, keep: NDArray) -> None:
+        """Keep the nodes ``keep`` (a boolean mask) in every per-node array."""
+        self._q, self._t, self._clear = self._q[keep], self._t[keep], self._clear[keep]
+        self._tau = self._tau[keep]
+        self._alpha, self._prev, self._ref = self._alpha[keep], self._prev[keep], self._ref[keep]
+        if self._w is not None:
+            self._w = LinkWitnesses(*(f[keep] for f in self._w))
 
-    def _interior_force(self, external: NDArray) -> NDArray:
+    def _interior_force(self, external: NDArray | None) -> NDArray:
         """``(N-2, n)``: external + contraction + posture on the interior nodes, tangent removed."""
         p = self.params
         q = self._q
-        total = external[1:-1] + contraction(q, p.contraction_gain)
+        total = contraction(q, p.contraction_gain)
+        if external is not None:
+            total += external[1:-1]
         if p.posture_gain:
             total -= p.posture_gain * (q[1:-1] - self._ref[1:-1])
         return suppress_tangential(total, q)
 
-    def _sweep(self, scene: Scene, v_max: float, remove: bool) -> bool:
-        """One deformation sweep of the interior nodes; True when the state is exactly evaluated.
+    def _sweep(self, scene: Scene, v_max: float, last: bool) -> bool | None:
+        """One deformation sweep of the interior nodes.
 
-        ``q_j += alpha_j Gamma_j`` clamped to ``max_step`` (max-norm); ``alpha_j`` halves when
-        ``Gamma_j`` reverses direction or the move is rejected, and otherwise recovers.
+        ``q_j += alpha_j clamp(Gamma_j, max_step)`` (max-norm clamp), the step also at most
+        ``neighbour_step`` times the distance to the nearer neighbour; ``alpha_j`` halves when
+        ``Gamma_j`` reverses direction or the move is rejected, and otherwise recovers. Scaling
+        the clamped step (not the raw force) makes the halving damp even when the force is far
+        above the clamp. Returns None when no node would move (nothing evaluated), else True
+        when the state is exactly evaluated (clearances at the current times).
         """
         p = self.params
-        if len(self._q) < 3:
-            return True
-        assert self._d is not None
         q = self._q
-        gamma = self._interior_force(
-            external_torques(self.arm, q, self._d, p.influence_distance, p.repulsion_gain)
-        )
+        if len(q) < 3:
+            return None
+        if self._w is None and self._scene is not None and len(self._scene):
+            self._w = self._measure(scene, q, self._tau, True)[1]
+        external = None
+        if self._w is not None:
+            external = external_torques_xy(self._w, p.influence_distance, p.repulsion_gain)
+        gamma = self._interior_force(external)
         alpha = self._alpha[1:-1]
-        reversed_ = np.einsum("jk,jk->j", gamma, self._prev[1:-1]) < 0
+        reversed_ = np.add.reduce(gamma * self._prev[1:-1], axis=1) < 0
         alpha = np.where(
             reversed_, np.maximum(0.5 * alpha, _MIN_STEP), np.minimum(1.0, alpha * _STEP_GROWTH)
         )
-        step = alpha[:, None] * gamma
-        biggest = np.max(np.abs(step), axis=1)
-        step *= np.minimum(1.0, p.max_step / np.maximum(biggest, 1e-300))[:, None]
         self._prev[1:-1] = gamma
+        biggest = np.maximum.reduce(np.abs(gamma), axis=1)
+        gaps = np.maximum.reduce(np.abs(q[1:] - q[:-1]), axis=1)  # (N-1,) max-norm spacing
+        room = p.neighbour_step * np.minimum(gaps[:-1], gaps[1:])
+        scale = np.minimum(alpha * p.max_step, room) / np.maximum(biggest, 1e-300)
+        np.minimum(scale, alpha, out=scale)
+        step = gamma * scale[:, None]
+        if not np.maximum.reduce(biggest * scale) > _RELAXED:
+            return None
         cand = q.copy()
         cand[1:-1] += step
         t_c = node_times(cand, p.max_joint_speed)
-        d_c, clear_c = self._evaluate(scene, cand, t_c)
+        tau_c = np.minimum(t_c, self._horizon)
+        clear_c, w_c = self._measure(scene, cand, tau_c, not last)
         accept = (clear_c > p.safety_margin) | (clear_c >= self._clear)
         accept[0] = accept[-1] = True  # fixed end nodes: only the goal's time changed
         exact = bool(accept.all())
         if exact:
-            self._q, self._t, self._d, self._clear = cand, t_c, d_c, clear_c
+            self._q, self._t, self._tau, self._w, self._clear = cand, t_c, tau_c, w_c, clear_c
             self._alpha[1:-1] = alpha
         else:
             self._alpha[1:-1] = np.where(accept[1:-1], alpha, np.maximum(0.5 * alpha, _MIN_STEP))
             self._q = np.where(accept[:, None], cand, q)
             self._clear = np.where(accept, clear_c, self._clear)
-            self._d = LinkDistances(
-                *(
-                    np.where(accept.reshape(-1, *([1] * (new.ndim - 1))), new, old)
-                    for new, old in zip(d_c, self._d, strict=True)
+            if w_c is not None and self._w is not None:
+                self._w = LinkWitnesses(
+                    *(
+                        np.where(accept.reshape(-1, *([1] * (new.ndim - 1))), new, old)
+                        for new, old in zip(w_c, self._w, strict=True)
+                    )
                 )
-            )
-            self._t = node_times(self._q, p.max_joint_speed)
-        if remove:
-            drop = removable(self.arm, self._q, self._t, self._clear, v_max, p.bubble_overlap)
+            else:
+                self._w = None
+            self._retime()
+        if not last:
+            drop = removable(self.arm, self._q, self._tau, self._clear, v_max, p.bubble_overlap)
             if drop.any():
                 self._take(~drop)
                 exact = False
@@ -403,7 +535,7 @@ class ElasticStrip:
         """
         p = self.params
         for depth in range(p.max_insert_depth + 1):
-            ok = connected(self.arm, self._q, self._t, self._clear, v_max)
+            ok = connected(self.arm, self._q, self._tau, self._clear, v_max)
             if ok.all():
                 return None
             hopeless = (self._clear[:-1] <= 0) | (self._clear[1:] <= 0)
@@ -415,44 +547,88 @@ class ElasticStrip:
             a, b = split, split + 1
             q_m = 0.5 * (self._q[a] + self._q[b])
             t_m = 0.5 * (self._t[a] + self._t[b])
-            d_m, clear_m = self._evaluate(scene, q_m, t_m)
-            assert self._d is not None
+            tau_m = np.minimum(t_m, self._horizon)
+            clear_m, w_m = self._measure(scene, q_m, tau_m, self._w is not None)
             self._q = np.insert(self._q, b, q_m, axis=0)
             self._t = np.insert(self._t, b, t_m)
+            self._tau = np.insert(self._tau, b, tau_m)
             self._clear = np.insert(self._clear, b, clear_m)
             self._alpha = np.insert(self._alpha, b, np.minimum(self._alpha[a], self._alpha[b]))
             self._prev = np.insert(self._prev, b, 0.0, axis=0)
             self._ref = np.insert(self._ref, b, 0.5 * (self._ref[a] + self._ref[b]), axis=0)
-            self._d = LinkDistances(
-                *(np.insert(f, b, f_m, axis=0) for f, f_m in zip(self._d, d_m, strict=True))
-            )
+            if self._w is not None and w_m is not None:
+                self._w = LinkWitnesses(
+                    *(np.insert(f, b, f_m, axis=0) for f, f_m in zip(self._w, w_m, strict=True))
+                )
+            else:
+                self._w = None
         return None  # pragma: no cover - the loop returns at depth == max_insert_depth
 
-    def _judge(self, q_now: NDArray, gap: int | None, v_max: float) -> StripStatus:
-        """The status of the final state; ``ok`` exactly when the certificate test passes."""
-        clear, n_nodes = self._clear, len(self._q)
+    def _gap_predicted(self, scene: Scene, j: int) -> bool:
+        """Segment ``j`` fails the bubble test only by prediction: it passes on the snapshot.
+
+        The static test ``D_j < rho_j(0) + rho_{j+1}(0)`` with both clearances measured on the
+        current obstacles.
+        """
+        if not self.params.predict:
+            return False
+        q = self._q[j : j + 2]
+        rho = scene.clearance(self.arm, q)
+        return bool(connected(self.arm, q, np.zeros(2), rho, 0.0)[0] and rho.min() > 0)
+
+    def _judge(self, scene: Scene, q_now: NDArray, v_max: float, dt: float) -> StripStatus:
+        """The status of the final state; ``ok`` exactly when the certificate test passes.
+
+        Broken (in this order): the goal in collision within the horizon or now; node 0 in
+        collision; an interior node in collision now (not only predicted); a gap before the first
+        node in collision that fails on the current snapshot too. Otherwise the first failing node
+        or gap, blocked only by prediction, is :data:`BLOCKED_AHEAD` (until
+        ``blocked_timeout``), and a strip squeezed for ``stall_updates`` updates does not
+        converge.
+        """
+        p = self.params
+        q, clear, n_nodes = self._q, self._clear, len(self._q)
         min_c = float(clear.min())
+        seg_ok = connected(self.arm, q, self._tau, clear, v_max)
+        bad = clear <= 0
+        fail = bad.copy()
+        fail[1:] |= ~seg_ok
+        self._prefix = int(fail.argmax()) if fail.any() else n_nodes
 
         def broken(reason: str, node: int) -> StripStatus:
+            self._blocked = 0.0
             return StripStatus(False, reason, node, min_c, n_nodes)
 
-        if clear[-1] <= 0:
-            return broken(BROKEN_GOAL, n_nodes - 1)
-        if clear[0] <= 0:
+        def now_colliding(idx: NDArray) -> NDArray:
+            """The nodes ``idx`` in collision with the current snapshot (not only predicted)."""
+            if not p.predict:
+                return idx
+            return idx[scene.clearance(self.arm, q[idx]) <= 0]
+
+        goal = n_nodes - 1
+        if bad[goal] and (self._t[goal] <= self._horizon or now_colliding(np.array([goal])).size):
+            return broken(BROKEN_GOAL, goal)
+        if bad[0]:
             return broken(BROKEN_ATTACH, 0)
-        colliding = np.flatnonzero(clear <= 0)
+        interior = np.flatnonzero(bad[1:-1]) + 1
+        colliding = now_colliding(interior) if interior.size else interior
         if colliding.size:
             return broken(BROKEN_COLLISION, int(colliding[0]))
-        if gap is not None:
-            return broken(BROKEN_ATTACH if gap == 0 else BROKEN_GAP, gap)
-        p = self.params
+        k = self._prefix
+        if k < n_nodes and not bad[k] and not self._gap_predicted(scene, k - 1):
+            return broken(BROKEN_ATTACH if k == 1 else BROKEN_GAP, k - 1)
+        if k < n_nodes:  # node k, or the segment to it, is blocked by the predicted obstacles
+            self._blocked += dt
+            if p.blocked_timeout and self._blocked > p.blocked_timeout:  # stays broken
+                return StripStatus(False, BROKEN_CONVERGENCE, k, min_c, n_nodes)
+            return StripStatus(False, BLOCKED_AHEAD, k, min_c, n_nodes)
+        self._blocked = 0.0
         worse = min_c < p.safety_margin and min_c < self._last_min
         self._stall = self._stall + 1 if worse else 0
         self._last_min = min_c
         if p.stall_updates and self._stall >= p.stall_updates:
             return broken(BROKEN_CONVERGENCE, int(np.argmin(clear)))
-        certified = bool(np.all(connected(self.arm, self._q, self._t, clear, v_max)))
-        ends = bool(np.array_equal(self._q[0], q_now) and np.array_equal(self._q[-1], self._goal))
-        if not (certified and ends):  # the construction above guarantees both
+        ends = bool(np.array_equal(q[0], q_now) and np.array_equal(q[-1], self._goal))
+        if not ends:  # the construction above guarantees it
             return broken(BROKEN_GAP, 0)
         return StripStatus(True, None, None, min_c, n_nodes)

@@ -356,3 +356,35 @@ def test_predicted_certificate_when_no_robust_motion_exists() -> None:
     assert first.certificate == "predicted" and first.certified
     assert out["commands"][-1].certificate == "robust"
     assert out["worst"] > 0.0
+
+
+class CountingPlanner(StraightPlanner):
+    """StraightPlanner that counts its calls."""
+
+    def __init__(self, arm: PlanarArm) -> None:
+        super().__init__(arm)
+        self.calls = 0
+
+    def plan(self, start, goal, scene):
+        self.calls += 1
+        return super().plan(start, goal, scene)
+
+
+def test_goal_predicted_blocked_beyond_the_horizon_does_not_replan() -> None:
+    """A disc forecast to cross the goal 1 s ahead (the horizon) while the slow arm needs ~3 s:
+    the strip is blocked ahead, not broken, so the arm follows its certified prefix without
+    calling the fallback; the motion stays certified and clear of the disc (oracle)."""
+    dt = 0.04
+    goal_ee = ARM.end_effector(GOAL)
+    world = MovingWorld([Disc(goal_ee + np.array([4.0, 0.0]), 1.0, (-4.0, 0.0))], half=60.0)
+    fallback = CountingPlanner(ARM)
+    rp = Replanner(ARM, GOAL, StraightPlanner(ARM), fallback, max_joint_speed=0.25)
+    out = run(rp, world, PARK, 5, dt)
+    assert out["commands"][0].status.reason == "blocked ahead (predicted)"
+    assert not out["commands"][0].status.broken
+    kinds = [e.kind for e in out["events"]]
+    assert "strip_broken" not in kinds and fallback.calls == 0 and rp.breaks == 0
+    assert out["commands"][0].mode == "follow"
+    assert np.max(np.abs(out["q"] - PARK)) > 0.04  # it moved along the prefix
+    assert out["worst"] > 0.0
+    check_events(out["events"], dt)

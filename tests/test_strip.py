@@ -10,11 +10,13 @@ from elastic.certify import certify_path
 from elastic.errors import InputError, UnknownOptionError
 from elastic.scene import Circle, Polygon, Scene
 from elastic.strip import (
+    BLOCKED_AHEAD,
     BROKEN_ATTACH,
     BROKEN_CONVERGENCE,
     BROKEN_GAP,
     BROKEN_GOAL,
     BROKEN_REASONS,
+    STATUS_REASONS,
     ElasticStrip,
     StripParams,
     StripStatus,
@@ -43,11 +45,27 @@ def _follow(strip: ElasticStrip, q: np.ndarray, dt: float, speed: float) -> np.n
 
 
 def _assert_invariant(strip: ElasticStrip, scene: Scene, q_now: np.ndarray) -> None:
+    """ok means: free against the scene predicted at the nodes' times clamped to the horizon."""
     np.testing.assert_array_equal(strip.configs[0], q_now)
     np.testing.assert_array_equal(strip.configs[-1], strip.goal)
-    assert certify_path(ARM, scene, strip.configs, strip.times).ok
+    tau = np.minimum(strip.times, strip.params.prediction_horizon)  # recomputed, not trusted
+    np.testing.assert_array_equal(strip.prediction_times, tau)
+    assert certify_path(ARM, scene, strip.configs, tau).ok
     assert strip.path_certified(scene)
-    assert not path_collides(ARM, scene, strip.configs, strip.times)
+    assert not path_collides(ARM, scene, strip.configs, tau)
+
+
+def _assert_prefix_certified(strip: ElasticStrip, scene: Scene, q_now: np.ndarray) -> None:
+    """Blocked ahead: the nodes before the blocked one are certified (oracle, clamped times)."""
+    k = strip.certified_nodes
+    assert 1 <= k == strip.status.node < len(strip.configs)
+    assert not strip.status.broken
+    np.testing.assert_array_equal(strip.configs[0], q_now)
+    tau = np.minimum(strip.times, strip.params.prediction_horizon)
+    assert certify_path(ARM, scene, strip.configs[:k], tau[:k]).ok
+    assert not path_collides(ARM, scene, strip.configs[:k], tau[:k])
+    assert scene.clearance(ARM, strip.configs[k], tau[k]) <= 0  # blocked by prediction
+    assert scene.clearance(ARM, strip.configs[k]) > 0  # but clear now
 
 
 # ---------------------------------------------------------------------------------------- params
@@ -93,7 +111,7 @@ def test_trajectory_longer_than_max_nodes_is_rejected() -> None:
 # ---------------------------------------------------------------------------------------- basics
 def test_times_follow_joint_speed_limit_and_clearance_is_at_node_times() -> None:
     scene = Scene([Circle((-14.0, 4.0), 1.0, velocity=(0.5, 0.5))])
-    strip = ElasticStrip(ARM, _line(12), max_joint_speed=0.5)
+    strip = ElasticStrip(ARM, _line(12), max_joint_speed=0.5, prediction_horizon=np.inf)
     status = strip.update(scene, PARK, 0.01)
     assert status.ok and status.reason is None and status.nodes == len(strip.configs)
     steps = np.max(np.abs(np.diff(strip.configs, axis=0)), axis=1)
@@ -166,12 +184,14 @@ def _run_invariant(circles: tuple[np.ndarray, np.ndarray, np.ndarray], ticks: in
             Circle(c + v * k * dt, r, v) for c, v, r in zip(start, vel, radii, strict=True)
         )
         status = strip.update(scene, q, dt)
-        assert status.reason in (None, *BROKEN_REASONS)
+        assert status.reason in (None, *STATUS_REASONS)
         assert status.ok == (status.reason is None)
         if status.ok:
             ok_ticks += 1
             _assert_invariant(strip, scene, q)
             q = _follow(strip, q, dt, speed)
+        elif status.reason == BLOCKED_AHEAD:
+            _assert_prefix_certified(strip, scene, q)
     return ok_ticks
 
 
@@ -300,3 +320,63 @@ def test_removal_keeps_the_strip_short() -> None:
         sizes.append(len(strip.configs))
         _assert_invariant(strip, scene, PARK)
     assert sizes[-1] < 20 and sizes == sorted(sizes, reverse=True)
+
+
+# ----------------------------------------------------------------------- the prediction horizon
+def _goal_crossed_at(t_cross: float) -> Scene:
+    """A disc clear of the arm now that covers the goal's tip at ``t_cross`` s (4 units/s)."""
+    goal_ee = ARM.end_effector(GOAL)
+    return Scene([Circle(goal_ee + np.array([4.0 * t_cross, 0.0]), 1.0, velocity=(-4.0, 0.0))])
+
+
+@pytest.mark.parametrize("bad", [-0.5, float("nan"), "1", True])
+def test_prediction_horizon_validation(bad) -> None:
+    with pytest.raises(InputError, match="prediction_horizon"):
+        StripParams(prediction_horizon=bad)
+    assert StripParams(prediction_horizon=np.inf).prediction_horizon == np.inf
+    assert StripParams().prediction_horizon == pytest.approx(1.0)
+    assert set(STATUS_REASONS) == {*BROKEN_REASONS, BLOCKED_AHEAD}
+
+
+def test_nodes_are_checked_at_their_times_clamped_to_the_horizon() -> None:
+    scene = Scene([Circle((-14.0, 4.0), 1.0, velocity=(0.5, 0.5))])
+    strip = ElasticStrip(ARM, _line(12), max_joint_speed=0.5, prediction_horizon=0.6)
+    assert strip.update(scene, PARK, 0.01).ok
+    assert strip.times[-1] > 1.0  # most nodes are beyond the horizon
+    tau = np.minimum(strip.times, 0.6)
+    np.testing.assert_array_equal(strip.prediction_times, tau)
+    np.testing.assert_allclose(strip.clearance, scene.clearance(ARM, strip.configs, tau))
+    _assert_invariant(strip, scene, PARK)
+
+
+def test_goal_predicted_blocked_beyond_the_horizon_is_not_a_break() -> None:
+    # Slow arm: the goal is reached after ~3.1 s; the disc crosses the goal at the horizon (1 s).
+    strip = ElasticStrip(ARM, _line(10), max_joint_speed=0.25)
+    scene = _goal_crossed_at(1.0)
+    assert scene.clearance(ARM, _line(10).configs).min() > 0  # the whole strip is clear now
+    status = strip.update(scene, PARK, 0.01)
+    assert strip.times[-1] > 1.0
+    assert status.reason == BLOCKED_AHEAD and not status.ok and not status.broken
+    assert status.node == len(strip.configs) - 1  # the goal is the blocked node
+    _assert_prefix_certified(strip, scene, PARK)
+    # Unclamped, the old semantics: the goal's own time is when the disc has long passed it.
+    far = ElasticStrip(ARM, _line(10), max_joint_speed=0.25, prediction_horizon=np.inf)
+    assert far.update(scene, PARK, 0.01).ok
+
+
+def test_goal_blocked_within_the_horizon_or_now_breaks() -> None:
+    # Within the horizon: a fast arm reaches the goal in 0.785 s, when the disc covers it.
+    fast = ElasticStrip(ARM, _line(10), max_joint_speed=1.0, prediction_horizon=1.0)
+    assert fast.update(_goal_crossed_at(np.pi / 4), PARK, 0.01).reason == BROKEN_GOAL
+    # Beyond the horizon but covered now (a static disc on the goal): broken, not blocked.
+    slow = ElasticStrip(ARM, _line(10), max_joint_speed=0.25)
+    status = slow.update(Scene([Circle(ARM.end_effector(GOAL), 1.0)]), PARK, 0.01)
+    assert status.reason == BROKEN_GOAL and status.broken
+
+
+def test_blocked_ahead_for_too_long_reports_no_convergence() -> None:
+    strip = ElasticStrip(ARM, _line(10), max_joint_speed=0.25, blocked_timeout=0.1, sweeps=0)
+    scene = _goal_crossed_at(1.0)  # the same forecast every tick: the block never clears
+    reasons = [strip.update(scene, PARK, 0.04).reason for _ in range(4)]
+    assert reasons == [BLOCKED_AHEAD, BLOCKED_AHEAD, BROKEN_CONVERGENCE, BROKEN_CONVERGENCE]
+    assert strip.status.broken
