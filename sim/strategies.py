@@ -66,7 +66,7 @@ GOAL_TOLERANCE = 1e-3  # rad, max-norm of the wrapped joint error (the Replanner
 RETRY_INTERVAL = 0.5  # s between first-plan attempts of open-loop
 REPLAN_INTERVAL = 0.05  # s between GlobalPlanner plans of replan-global (20 Hz)
 OMPL_REPLAN_INTERVAL = 0.1  # s between OMPL plans of replan-ompl (10 Hz)
-OMPL_TIME_LIMIT = 0.5  # s, OMPL's solve budget per plan
+OMPL_TIME_LIMIT = 0.1  # s, OMPL's solve budget per plan: the replanning period
 
 Factory = Callable[[PlanarArm, NDArray, Any], Any]
 
