@@ -4,7 +4,17 @@
 (kept out of this ``__init__`` so that using the world does not import Rerun).
 """
 
+from sim.episode import EpisodeConfig, EpisodeResult, Progress, run_episode
 from sim.scenarios import MODES
 from sim.world import Contact, ObstacleState, World
 
-__all__ = ["MODES", "Contact", "ObstacleState", "World"]
+__all__ = [
+    "MODES",
+    "Contact",
+    "EpisodeConfig",
+    "EpisodeResult",
+    "ObstacleState",
+    "Progress",
+    "World",
+    "run_episode",
+]
