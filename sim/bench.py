@@ -52,7 +52,7 @@ from typing import Any, TextIO
 import numpy as np
 
 from elastic.errors import InputError
-from sim.episode import EpisodeConfig, run_episode
+from sim.episode import EpisodeConfig, make_world, run_episode
 from sim.scenarios import MODES
 from sim.strategies import STRATEGIES, available, control_interval, make_factory
 
@@ -99,6 +99,23 @@ def episode_configs(
         for v in speeds
         for i in range(episodes)
     ]
+
+
+def feasible(configs: Sequence[EpisodeConfig]) -> tuple[list[EpisodeConfig], dict[str, str]]:
+    """The configs whose world can be built, and why the others cannot (by cell label).
+
+    Layouts are rejection-sampled (:mod:`sim.scenarios`): e.g. 8 ``crossing`` obstacles may not
+    fit. Building a world takes milliseconds, so this runs before any episode is submitted.
+    """
+    ok, bad = [], {}
+    for c in configs:
+        try:
+            make_world(c)
+        except InputError as exc:
+            bad[f"{c.mode} n={c.n_obstacles} v={c.speed:g} seed={c.seed}"] = str(exc)
+            continue
+        ok.append(c)
+    return ok, bad
 
 
 class _Probe:
@@ -254,11 +271,16 @@ def run_campaign(
     )
     futures = [executor.submit(run_job, job) for job in order]
     records: dict[int, dict[str, Any]] = {}
-    for fut in as_completed(futures):
-        rec = fut.result()
-        records[rec["index"]] = rec
-        if progress is not None:
-            progress(rec)
+    try:
+        for fut in as_completed(futures):
+            rec = fut.result()
+            records[rec["index"]] = rec
+            if progress is not None:
+                progress(rec)
+    except BaseException:
+        for fut in futures:  # do not run the rest of the campaign before reporting the error
+            fut.cancel()
+        raise
     return [records[j.index] for j in jobs]
 
 
@@ -613,6 +635,13 @@ def markdown(report: dict[str, Any]) -> str:
         )
         + ".",
     ]
+    if meta["infeasible"]:
+        lines += [
+            "",
+            "Not run (no layout could be generated): "
+            + ", ".join(meta["infeasible"])
+            + f" ({next(iter(meta['infeasible'].values()))})",
+        ]
     if meta["skipped"]:
         lines += ["", "Skipped: " + "; ".join(f"{k} ({v})" for k, v in meta["skipped"].items())]
     lines += ["", "## Per strategy (all cells)", "", *strategy_table(report)]
@@ -715,6 +744,9 @@ def main(argv: list[str] | None = None, stream: TextIO | None = None) -> int:
         configs = episode_configs(modes, counts, speeds, episodes, args.seed, base)
     except InputError as exc:
         parser.error(str(exc))
+    configs, infeasible = feasible(configs)
+    if not configs:
+        parser.error("no episode of the grid can be built: " + "; ".join(infeasible.values()))
     jobs = [Job(i, s, c) for i, (s, c) in enumerate((s, c) for s in strategies for c in configs)]
     workers = 1 if args.executor == "serial" else (args.workers or os.cpu_count() or 1)
     meta = {
@@ -729,6 +761,7 @@ def main(argv: list[str] | None = None, stream: TextIO | None = None) -> int:
         "episode_config": asdict(base),
         "strategies": strategies,
         "skipped": skipped,
+        "infeasible": infeasible,
         "control_intervals": {s: iv for s in strategies if (iv := control_interval(s)) is not None},
         "success": f"goals_reached == {LEGS} and contacts == 0",
         "wall_clock_keys": "every key starting with 'wall' or 'tick_ms'",
