@@ -77,9 +77,15 @@ class StripParams:
 
     Attributes:
         influence_distance: d0 (length units, > 0): obstacles farther than this exert no force.
-        repulsion_gain: k_r (rad per length^2, >= 0): ``Gamma = k_r J^T (d0 - d) n``.
+        repulsion_gain: k_r (rad per length^2, >= 0): ``Gamma = k_r J^T (d0 - d) n``. With the
+            paper arm ``|J^T n|`` is up to ~17, so 0.005 gives up to ~0.25 rad per sweep at
+            contact: comparable to the contraction of a bent strip, so the two can balance
+            (0.02 saturated the step clamp near every obstacle and the strip never settled: node
+            1 swung by ~0.07 rad per tick near an obstacle-close goal).
         contraction_gain: k_c (>= 0, dimensionless): ``k_c (q_{j-1} + q_{j+1} - 2 q_j)``; 0.5
-            would move a node onto its neighbours' midpoint in one step.
+            would move a node onto its neighbours' midpoint in one step. All nodes move at once
+            (a Jacobi sweep), which damps a zig-zag by ``1 - 4 k_c`` per sweep: 0.25 removes it
+            in one sweep, values above 0.5 amplify it.
         posture_gain: k_p (>= 0): ``-k_p (q_j - q_j^ref)``, the pull toward the initial plan.
         max_step: rad (> 0), largest joint change of one node per sweep (max-norm clamp of
             the force, before the anti-oscillation factor scales it).
@@ -113,8 +119,8 @@ class StripParams:
     """
 
     influence_distance: float = 3.0
-    repulsion_gain: float = 0.02
-    contraction_gain: float = 0.2
+    repulsion_gain: float = 0.005
+    contraction_gain: float = 0.25
     posture_gain: float = 0.0
     max_step: float = 0.05
     neighbour_step: float = 0.5

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from numpy.typing import NDArray
 
 from elastic.arm import PlanarArm
 from elastic.certify import certify_path
@@ -380,3 +381,44 @@ def test_blocked_ahead_for_too_long_reports_no_convergence() -> None:
     reasons = [strip.update(scene, PARK, 0.04).reason for _ in range(4)]
     assert reasons == [BLOCKED_AHEAD, BLOCKED_AHEAD, BROKEN_CONVERGENCE, BROKEN_CONVERGENCE]
     assert strip.status.broken
+
+
+# ------------------------------------------------------------------------------------ wobble
+def _node_one_swings(strip: ElasticStrip, scene: Scene, ticks: int = 200) -> tuple[NDArray, int]:
+    """Follow node 1 at 1 rad/s (100 Hz); per tick the turn (rad) of the direction q_now ->
+    node 1, and how many ticks node 1 lay behind q_now (against the direction to the goal).
+
+    Ticks where the robot reached node 1 (so the next node 1 is the node after a corner of the
+    path) are not counted as turns.
+    """
+    arm, step = strip.arm, 0.01
+    q, turns, behind, last = PARK.copy(), [], 0, None
+    for _ in range(ticks):
+        assert strip.update(scene, q, 0.01).ok
+        if len(strip.configs) <= 2 or np.max(np.abs(q - GOAL)) < 0.02:
+            break
+        d = strip.configs[1] - q
+        angle = float(np.arctan2(d[1], d[0]))
+        if last is not None:
+            turns.append(abs(np.angle(np.exp(1j * (angle - last)))))
+        behind += float(d @ (GOAL - q)) < 0
+        last = None if np.max(np.abs(d)) <= step else angle  # reached: a corner comes next
+        q = _follow(strip, q, 0.01, 1.0)
+        assert scene.clearance(arm, q) > 0
+    return np.array(turns), behind
+
+
+@pytest.mark.parametrize("gap", [0.1, 0.18, 0.3])
+def test_node_one_does_not_wobble_near_an_obstacle_close_to_the_goal(gap: float) -> None:
+    # A disc beside the forearm at the goal, `gap` from its capsule: the strip must come in to a
+    # goal inside the safety margin. Node 1 (where the robot steers) must not swing tick to tick.
+    arm = PlanarArm((10.0, 7.0), link_radius=0.1)
+    elbow, tip = arm.fk(GOAL)[1:]
+    normal = np.array([-(tip - elbow)[1], (tip - elbow)[0]]) / 7.0
+    scene = Scene([Circle(0.5 * (elbow + tip) + (1.0 + gap + 0.1) * normal, 1.0)])
+    assert scene.clearance(arm, GOAL) == pytest.approx(gap)
+    strip = ElasticStrip(arm, Trajectory(np.stack((PARK, GOAL))).resample(np.radians(5)))
+    turns, behind = _node_one_swings(strip, scene)
+    assert len(turns) > 50
+    assert behind == 0
+    assert np.percentile(turns, 90) < 0.05 and turns.max() < 0.3
