@@ -292,11 +292,32 @@ class Chromium:
                 self._events.append(reply)
         raise BrowserError(f"no reply to {method} within {self.timeout} s")
 
+    def wait_event(self, method: str, timeout: float | None = None) -> dict[str, Any]:
+        """The next DevTools event ``method`` of the page (already received ones first)."""
+        for i, ev in enumerate(self._events):
+            if ev.get("method") == method:
+                return dict(self._events.pop(i).get("params", {}))
+        if self.ws is None:
+            raise BrowserError("the browser is closed")
+        deadline = time.monotonic() + (self.timeout if timeout is None else timeout)
+        while time.monotonic() < deadline:
+            if not self.ws.pending():
+                time.sleep(0.02)
+                continue
+            msg = json.loads(self.ws.recv())
+            if msg.get("method") == method:
+                return dict(msg.get("params", {}))
+            if "method" in msg and len(self._events) < 1000:
+                self._events.append(msg)
+        raise BrowserError(f"no {method} event within {timeout or self.timeout} s")
+
     def navigate(self, url: str) -> None:
-        """Open ``url`` in the page (returns once the navigation is committed)."""
+        """Open ``url`` in the page; returns after its load event (scripts may still run)."""
+        self._events.clear()
         result = self.call("Page.navigate", {"url": url})
         if result.get("errorText"):
             raise BrowserError(f"could not open {url}: {result['errorText']}")
+        self.wait_event("Page.loadEventFired")
 
     def evaluate(self, expression: str) -> Any:
         """The value of a JavaScript expression in the page (promises are awaited)."""

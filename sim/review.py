@@ -51,7 +51,7 @@ from numpy.typing import NDArray
 from rerun.chunk import Chunk, RrdReader
 
 from elastic.errors import ElasticError, InputError
-from sim.browser import BrowserError, BrowserNotFoundError, Chromium, decode_png
+from sim.browser import BrowserError, BrowserNotFoundError, Chromium, decode_png, find_chromium
 from sim.record import _ARM_COLOR, _MOVING_COLOR, _rerun_executable, default_blueprint
 
 PROG = "python -m sim.review"
@@ -244,11 +244,13 @@ def trim_recording(path: str | Path, until: float, out: str | Path) -> Path:
 
 def save_blueprint(application_id: str, out: str | Path, *, follow: bool = False) -> Path:
     """The project's blueprint as an ``.rbl`` for ``application_id`` (the viewer applies a
-    blueprint to recordings of the same application). ``follow``: the time panel follows the
-    newest data (the cursor rests at the end)."""
+    blueprint to recordings of the same application). ``follow``: the time panel, collapsed to
+    one line, follows the newest data (the cursor rests at the end), as for a picture."""
     bp = default_blueprint()
     if follow:
-        bp.time_panel = rrb.TimePanel(timeline="sim_time", play_state="following")
+        bp.time_panel = rrb.TimePanel(
+            timeline="sim_time", play_state="following", state="collapsed"
+        )
     out = Path(out)
     bp.save(application_id, str(out))
     return out
@@ -339,8 +341,8 @@ class Screenshot:
     arm_pixels: int
     obstacle_pixels: int
     captures: int
-    seconds_to_render: float
-    seconds_total: float
+    seconds_to_render: float  # until the settled, rendered capture
+    seconds_total: float  # including writing the file
 
 
 def color_pixels(pixels: NDArray[np.uint8], rgb: Sequence[int], tol: int = 0) -> int:
@@ -385,6 +387,7 @@ def screenshot(
     """
     t_start = time.monotonic()
     path = Path(path)
+    chromium = find_chromium(chromium)  # before anything starts: no browser, no server
     if at is not None and (not math.isfinite(at) or at < 0):
         raise InputError(f"--at must be a finite number of seconds >= 0, got {at}")
     with tempfile.TemporaryDirectory(prefix="sim-review-") as tmp:
@@ -392,28 +395,23 @@ def screenshot(
         with WebViewer(files) as server, Chromium(chromium, width=width, height=height) as page:
             page.navigate(server.url)
             previous: bytes | None = None
-            captures = 0
-            rendered_at = None
+            captures, arm, rendered_at = 0, 0, None
             while True:
                 time.sleep(settle)
                 png = page.screenshot()
                 captures += 1
-                pixels = decode_png(png)
-                arm = color_pixels(pixels, ARM_COLOR)
-                if arm >= min_arm_pixels:
-                    rendered_at = rendered_at or time.monotonic()
-                    if png == previous:
+                if png == previous:  # settled: decode only now (a decode costs ~1 s)
+                    pixels = decode_png(png)
+                    arm = color_pixels(pixels, ARM_COLOR)
+                    if arm >= min_arm_pixels:
+                        rendered_at = time.monotonic()
                         break
                 previous = png
                 if time.monotonic() - t_start > timeout:
-                    state = (
-                        "it rendered but never settled"
-                        if rendered_at
-                        else "the arm never appeared (still loading or a blank page)"
-                    )
                     raise BrowserError(
-                        f"the viewer did not render {path} within {timeout:.0f} s: {state} "
-                        f"({captures} captures, {arm} arm pixels in the last)"
+                        f"the viewer did not render {path} within {timeout:.0f} s ({captures} "
+                        f"captures; the last settled one had {arm} arm-coloured pixels, fewer "
+                        f"than {min_arm_pixels}: still loading, or a blank page)"
                     )
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -421,7 +419,7 @@ def screenshot(
     now = time.monotonic()
     return Screenshot(
         out, pixels, arm, color_pixels(pixels, MOVING_COLOR), captures,
-        (rendered_at or now) - t_start, now - t_start,
+        rendered_at - t_start, now - t_start,
     )  # fmt: skip
 
 
