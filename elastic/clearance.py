@@ -28,29 +28,25 @@ def _unit_clip(x: NDArray) -> NDArray:
 
 
 class LinkWitnesses(NamedTuple):
-    """Link-to-obstacle distances with witnesses, by coordinate (the strip's force inputs).
+    """Link-to-obstacle distances with witnesses, points as complex numbers ``x + iy``.
 
-    Shapes for configurations ``(..., n)`` and M obstacles: ``(..., n, M)``, except the link
-    start points ``ox, oy`` ``(..., n)`` (joint k's position o_k for link k). The fields of
-    :class:`elastic.scene.LinkDistances` split by coordinate (``s`` and the obstacle point left
-    out), plus the joint positions the point Jacobians need.
+    The strip's force inputs: the fields of :class:`elastic.scene.LinkDistances` that the forces
+    need, plus the joint positions of the point Jacobians. Shapes for configurations ``(..., n)``
+    and M obstacles: ``(..., n, M)``, except ``origin`` ``(..., n)``.
 
     Attributes:
         distance: signed distance between link capsule and obstacle (link radius subtracted).
-        px, py: witness point ``p`` on the link's centreline.
-        nx, ny: unit normal from the obstacle toward the link (for a circle ``(p - c) / |p - c|``,
+        point: witness point ``p`` on the link's centreline.
+        normal: unit normal from the obstacle toward the link (for a circle ``(p - c) / |p - c|``,
             the link's left normal when the centre lies on the centreline, as
             :func:`elastic.geometry.segment_circle_xy`).
-        ox, oy: the link's start point.
+        origin: the link's start point ``o_k`` (joint k).
     """
 
     distance: NDArray
-    px: NDArray
-    py: NDArray
-    nx: NDArray
-    ny: NDArray
-    ox: NDArray
-    oy: NDArray
+    point: NDArray
+    normal: NDArray
+    origin: NDArray
 
 
 class ClearanceKernel:
@@ -63,22 +59,25 @@ class ClearanceKernel:
     """
 
     def __init__(self, arm: PlanarArm, scene: Scene) -> None:
-        from elastic.scene import Circle, Polygon
+        from elastic.scene import Polygon
 
         obs = scene.obstacles
         self.arm = arm
         self.m = len(obs)
-        self.ci = np.array([i for i, o in enumerate(obs) if isinstance(o, Circle)], dtype=int)
-        self.pi = np.array([i for i, o in enumerate(obs) if isinstance(o, Polygon)], dtype=int)
-        self.centers = np.array([obs[i].center for i in self.ci]).reshape(-1, 2)
-        self.radii = np.array([obs[i].radius for i in self.ci], dtype=float)
-        self.circle_vel = np.array([obs[i].velocity for i in self.ci]).reshape(-1, 2)
-        self.bound_centers = np.array([obs[i].center for i in self.pi]).reshape(-1, 2)
-        self.bound_radii = np.array([obs[i].radius for i in self.pi], dtype=float)
-        self.poly_vel = np.array([obs[i].velocity for i in self.pi]).reshape(-1, 2)
+        # The scene's validated per-family arrays (built once per snapshot): no per-obstacle loop.
+        self.ci, self.pi = scene._circle_idx, scene._poly_idx
+        self.centers, self.radii, self.circle_vel = scene._centers, scene._radii, scene._circle_vel
+        self.poly_vel = scene._poly_vel
+        polys = [obs[i] for i in self.pi.tolist()]
+        assert all(isinstance(o, Polygon) for o in polys)
+        self.bound_centers = np.array([o.center for o in polys]).reshape(-1, 2)
+        self.bound_radii = np.array([o.radius for o in polys], dtype=float)
         self.lengths = np.asarray(arm.lengths, dtype=float)
         self.inv_len2 = (1.0 / self.lengths**2)[:, None]  # (n, 1)
-        polys = [o for o in obs if isinstance(o, Polygon)]
+        # Complex forms (x + iy) for the witness kernel.
+        self.cz = self.centers[:, 0] + 1j * self.centers[:, 1]
+        self.vz = self.circle_vel[:, 0] + 1j * self.circle_vel[:, 1]
+        self.rr = self.radii + arm.link_radius
         if polys:
             self._prepare_polygons(polys)
 
@@ -216,27 +215,32 @@ class ClearanceKernel:
         """Distances and witnesses of the arm at ``q (..., n)`` to the circles (polygons ignored).
 
         The arithmetic of :func:`elastic.geometry.segment_circle_xy` (``Scene.distances`` for the
-        circle columns) with the link geometry computed once; ``dt`` (s) broadcastable to
-        ``q.shape[:-1]`` predicts the centres (c + v dt). ``q`` must be a float array.
+        circle columns) in complex numbers, about half the numpy calls: link k runs from
+        ``a_k`` along ``e_k = l_k exp(i theta_k)``; ``s = clip(Re((c - a) conj(e)) / l^2, 0, 1)``,
+        ``p = a + s e``. ``dt`` (s) broadcastable to ``q.shape[:-1]`` predicts the centres
+        (c + v dt). ``q`` must be a float array.
         """
-        ax, ay, dx, dy = self._links(q)
-        cx, cy = self.centers[:, 0], self.centers[:, 1]
-        if dt is not None:
-            dt_arr = np.asarray(dt, dtype=float)[..., None, None]
-            cx, cy = cx + dt_arr * self.circle_vel[:, 0], cy + dt_arr * self.circle_vel[:, 1]
-        ex, ey = dx[..., None], dy[..., None]
-        acx, acy = cx - ax[..., None], cy - ay[..., None]  # (..., n, Mc)
-        s = _unit_clip((acx * ex + acy * ey) * self.inv_len2)
-        gx, gy = s * ex - acx, s * ey - acy  # p - c
-        d = np.sqrt(gx * gx + gy * gy)
-        on = d < 1e-12
-        inv = 1.0 / np.where(on, 1.0, d)
-        nx, ny = gx * inv, gy * inv
-        if on.any():
-            ln = np.sqrt(ex * ex + ey * ey)
-            nx, ny = np.where(on, -ey / ln, nx), np.where(on, ex / ln, ny)
-        px, py = cx + gx, cy + gy
-        return LinkWitnesses(d - (self.radii + self.arm.link_radius), px, py, nx, ny, ax, ay)
+        theta = np.add.accumulate(q, axis=-1)
+        e = np.exp(1j * theta)
+        e *= self.lengths
+        a = np.add.accumulate(e, axis=-1)
+        a -= e  # link start points
+        c = self.cz if dt is None else self.cz + np.asarray(dt)[..., None, None] * self.vz
+        ac = c - a[..., None]  # (..., n, Mc)
+        ez = e[..., None]
+        s = (ac * ez.conj()).real
+        s *= self.inv_len2
+        _unit_clip(s)
+        g = s * ez
+        g -= ac  # p - c
+        d = np.abs(g)
+        if d.size and np.minimum.reduce(d, axis=None) < 1e-12:  # a centre on a centreline
+            on = d < 1e-12
+            normal = np.where(on, 1j * ez / self.lengths[:, None], g / np.where(on, 1.0, d))
+        else:
+            normal = g / d
+        d -= self.rr
+        return LinkWitnesses(d, c + g, normal, a)
 
     def clearance(
         self, q: ArrayLike, dt: ArrayLike | None = None, exact_below: float = np.inf

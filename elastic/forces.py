@@ -80,31 +80,33 @@ def external_torques(
 
 
 def witnesses_of(arm: PlanarArm, q: NDArray, dist: LinkDistances) -> LinkWitnesses:
-    """``dist`` (``Scene.distances`` at ``q (N, n)``) by coordinate, with the link start points."""
+    """``dist`` (``Scene.distances`` at ``q (N, n)``) as complex witnesses, with joint origins."""
     ax, ay, _, _ = arm.segment_xy(q)
     pl, nl = dist.point_link, dist.normal
-    return LinkWitnesses(dist.distance, pl[..., 0], pl[..., 1], nl[..., 0], nl[..., 1], ax, ay)
+    return LinkWitnesses(
+        dist.distance, pl[..., 0] + 1j * pl[..., 1], nl[..., 0] + 1j * nl[..., 1], ax + 1j * ay
+    )
 
 
-def external_torques_xy(w: LinkWitnesses, d0: float, k_r: float) -> NDArray | None:
-    """``(N, n)``: :func:`external_torques` from witnesses by coordinate; None when all are zero.
+def external_torques_witnesses(w: LinkWitnesses, d0: float, k_r: float) -> NDArray | None:
+    """``(N, n)``: :func:`external_torques` from complex witnesses; None when all are zero.
 
-    The same suffix sums, ``Gamma_k = T_k - o_k x P_k``, with ``o_k = (ox, oy)[:, k]``. Returns
-    ``None`` (no force anywhere) when no link is within ``d0`` of an obstacle.
+    The same suffix sums, ``Gamma_k = T_k - o_k x P_k``, with the 2-D cross product
+    ``a x b = Im(conj(a) b)``. Returns ``None`` (no force anywhere) when no link is within ``d0``
+    of an obstacle.
     """
     d = w.distance
     if d.size == 0 or not np.minimum.reduce(d, axis=None) < d0:
         return None
     mag = np.maximum(d0 - d, 0.0)
     mag *= k_r
-    fx, fy = mag * w.nx, mag * w.ny  # (N, n, M)
-    torque = np.add.reduce(w.px * fy - w.py * fx, axis=-1)  # (N, n): sum_m p x F
-    px_sum, py_sum = np.add.reduce(fx, axis=-1), np.add.reduce(fy, axis=-1)
+    f = mag * w.normal  # (N, n, M) workspace forces
+    torque = np.add.reduce((w.point.conj() * f).imag, axis=-1)  # (N, n): sum_m p x F
+    force = np.add.reduce(f, axis=-1)
     if torque.shape[-1] > 1:  # suffix sums over links i >= k
         torque = np.add.accumulate(torque[:, ::-1], axis=1)[:, ::-1]
-        px_sum = np.add.accumulate(px_sum[:, ::-1], axis=1)[:, ::-1]
-        py_sum = np.add.accumulate(py_sum[:, ::-1], axis=1)[:, ::-1]
-    return torque - (w.ox * py_sum - w.oy * px_sum)
+        force = np.add.accumulate(force[:, ::-1], axis=1)[:, ::-1]
+    return torque - (w.origin.conj() * force).imag
 
 
 def external_torques_jacobian(

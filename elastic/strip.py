@@ -50,7 +50,7 @@ from elastic.clearance import LinkWitnesses
 from elastic.errors import InputError, UnknownOptionError
 from elastic.forces import (
     contraction,
-    external_torques_xy,
+    external_torques_witnesses,
     suppress_tangential,
     witnesses_of,
 )
@@ -313,7 +313,9 @@ class ElasticStrip:
         w = self._witnesses()
         p = self.params
         gamma = (
-            None if w is None else external_torques_xy(w, p.influence_distance, p.repulsion_gain)
+            None
+            if w is None
+            else external_torques_witnesses(w, p.influence_distance, p.repulsion_gain)
         )
         return np.zeros_like(self._q) if gamma is None else gamma
 
@@ -352,9 +354,8 @@ class ElasticStrip:
         p = self.params
         mag = p.repulsion_gain * np.maximum(p.influence_distance - w.distance, 0.0)
         active = mag > 0
-        points = np.stack((w.px[active], w.py[active]), axis=-1)
-        vectors = np.stack((mag[active] * w.nx[active], mag[active] * w.ny[active]), axis=-1)
-        return points, vectors
+        points, vectors = w.point[active], mag[active] * w.normal[active]
+        return np.stack((points.real, points.imag), -1), np.stack((vectors.real, vectors.imag), -1)
 
     def path_certified(self, scene: Scene) -> bool:
         """``certify_path`` on the nodes at their prediction times (static unless ``predict``)."""
@@ -485,7 +486,7 @@ class ElasticStrip:
             self._w = self._measure(scene, q, self._tau, True)[1]
         external = None
         if self._w is not None:
-            external = external_torques_xy(self._w, p.influence_distance, p.repulsion_gain)
+            external = external_torques_witnesses(self._w, p.influence_distance, p.repulsion_gain)
         gamma = self._interior_force(external)
         alpha = self._alpha[1:-1]
         reversed_ = np.add.reduce(gamma * self._prev[1:-1], axis=1) < 0
