@@ -16,6 +16,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from elastic.arm import PlanarArm
+from elastic.geometry import segment_polygon
 
 if TYPE_CHECKING:
     from elastic.scene import Scene
@@ -100,6 +101,8 @@ class ClearanceKernel:
         self.inv_elen2 = np.where(real, 1.0 / np.maximum(length * length, 1e-300), 0.0)
         self.nx, self.ny = normal[..., 0], normal[..., 1]
         self.pmin, self.pmax = proj.min(axis=-1), proj.max(axis=-1)
+        self.poly_z, self.edge_z = self.vx + 1j * self.vy, self.ex + 1j * self.ey
+        self.poly_vz = self.poly_vel[:, 0] + 1j * self.poly_vel[:, 1]
 
     def _links(self, q: NDArray) -> tuple[NDArray, NDArray, NDArray, NDArray]:
         """Link start points and vectors ``(..., n)`` each: ax, ay, dx, dy."""
@@ -136,13 +139,20 @@ class ClearanceKernel:
         )
 
     def _polygons(
-        self, ax: NDArray, ay: NDArray, dx: NDArray, dy: NDArray, dt: NDArray | None
+        self,
+        ax: NDArray,
+        ay: NDArray,
+        dx: NDArray,
+        dy: NDArray,
+        dt: NDArray | None,
+        per_link: bool = False,
     ) -> NDArray:
         """``(..., Mp)``: segment to convex polygon, as :func:`elastic.geometry.segment_polygon`.
 
         Apart: the least of end points to edges and vertices to the segment. Overlapping (the
         projections overlap on every edge normal and on the segment's normal): minus the least
-        overlap. ``dt (..., 1, 1)`` translates the polygons by their velocities.
+        overlap. ``dt (..., 1, 1)`` translates the polygons by their velocities. The least over
+        the links, or ``(..., n, Mp)`` per link with ``per_link``. Link radius not subtracted.
         """
         ax, ay = ax[..., None, None], ay[..., None, None]  # (..., n, 1, 1)
         bx, by = ax + dx[..., None, None], ay + dy[..., None, None]
@@ -173,7 +183,8 @@ class ClearanceKernel:
         side = (wy * dx - wx * dy) * np.sqrt(inv_l2)  # vertices along the segment's normal
         over_s = np.minimum(side.max(axis=-1), -side.min(axis=-1))
         over = np.minimum(over_e, over_s)
-        return np.where(over > 0, -over, apart).min(axis=-2)
+        raw = np.where(over > 0, -over, apart)
+        return raw if per_link else raw.min(axis=-2)
 
     def per_obstacle(
         self, q: ArrayLike, dt: ArrayLike | None = None, exact_below: float = np.inf
@@ -241,6 +252,92 @@ class ClearanceKernel:
             normal = g / d
         d -= self.rr
         return LinkWitnesses(d, c + g, normal, a)
+
+    def witnesses(
+        self, q: NDArray, dt: NDArray | None = None, within: float = np.inf
+    ) -> LinkWitnesses:
+        """Distances ``(..., n, M)`` of the arm at ``q (..., n)`` to every obstacle, with witnesses.
+
+        Circles as :meth:`circle_witnesses`. Polygons: the distance of :meth:`per_obstacle` per
+        link, and the witness point and normal of :func:`elastic.geometry.segment_polygon` only
+        for the pairs closer than ``within`` (length units; the strip passes its influence
+        distance, beyond which a pair exerts no force); farther pairs get point ``o_k`` and a zero
+        normal. ``dt`` (s) broadcastable to ``q.shape[:-1]`` predicts the obstacles (x + v dt).
+        """
+        if not self.pi.size:
+            return self.circle_witnesses(q, dt)
+        n = q.shape[-1]
+        shape = (*q.shape[:-1], n, self.m)
+        distance = np.empty(shape)
+        point = np.zeros(shape, dtype=complex)
+        normal = np.zeros(shape, dtype=complex)
+        if self.ci.size:
+            wc = self.circle_witnesses(q, dt)
+            distance[..., self.ci], point[..., self.ci], normal[..., self.ci] = wc[:3]
+        ax, ay, dx, dy = self._links(q)
+        dt_b = None
+        if dt is not None:
+            dt_b = np.broadcast_to(np.asarray(dt, dtype=float), q.shape[:-1])
+        raw = self._polygons(ax, ay, dx, dy, None if dt_b is None else dt_b[..., None, None], True)
+        distance[..., self.pi] = raw - self.arm.link_radius
+        origin = ax + 1j * ay
+        active = raw - self.arm.link_radius < within  # (..., n, Mp)
+        if np.any(active):
+            where = np.nonzero(active)
+            link, poly = where[:-1], where[-1]
+            a, e = origin[link], (dx + 1j * dy)[link]  # (K,)
+            shift = self.poly_vz[poly] * (0.0 if dt_b is None else dt_b[where[:-2]])
+            v = self.poly_z[poly] + shift[:, None]  # (K, V)
+            pt, nm = self._polygon_witnesses(a, e, v, self.edge_z[poly], self.inv_elen2[poly])
+            inside = raw[active] <= 1e-12  # the centreline touches the polygon: SAT witnesses
+            if np.any(inside):
+                a2, b2 = a[inside], a[inside] + e[inside]
+                res = segment_polygon(
+                    np.stack((a2.real, a2.imag), -1),
+                    np.stack((b2.real, b2.imag), -1),
+                    np.stack((v[inside].real, v[inside].imag), -1),
+                )
+                pt[inside] = res.point_segment[..., 0] + 1j * res.point_segment[..., 1]
+                nm[inside] = res.normal[..., 0] + 1j * res.normal[..., 1]
+            sub_p = np.zeros(active.shape, dtype=complex)
+            sub_n = np.zeros(active.shape, dtype=complex)
+            sub_p[active], sub_n[active] = pt, nm
+            point[..., self.pi], normal[..., self.pi] = sub_p, sub_n
+        return LinkWitnesses(distance, point, normal, origin)
+
+    @staticmethod
+    def _polygon_witnesses(
+        a: NDArray, e: NDArray, v: NDArray, ed: NDArray, inv_elen2: NDArray
+    ) -> tuple[NDArray, NDArray]:
+        """Witness on the segment ``a -> a + e`` ``(K,)`` and unit normal from polygon ``v (K, V)``.
+
+        The closest pair of two disjoint convex sets involves a vertex of one of them: end points
+        against edges ``v_j -> v_j + ed_j``, vertices against the segment, 3V candidates, the
+        least taken (complex coordinates). The normal is ``(p - o) / |p - o|`` (undefined, and
+        replaced by the caller, when the segment touches the polygon).
+        """
+        b = a + e
+        a_, b_, e_ = a[:, None], b[:, None], e[:, None]
+
+        def on_edges(p: NDArray) -> NDArray:
+            t = ((p - v) * ed.conj()).real
+            t *= inv_elen2
+            return v + _unit_clip(t) * ed
+
+        s = ((v - a_) * e_.conj()).real
+        s /= (e * e.conj()).real[:, None]
+        on_seg = a_ + _unit_clip(s) * e_
+        p_link = np.concatenate(
+            (np.broadcast_to(a_, v.shape), np.broadcast_to(b_, v.shape), on_seg), axis=1
+        )
+        p_obs = np.concatenate((on_edges(a_), on_edges(b_), v), axis=1)
+        g = p_link - p_obs
+        d2 = g.real * g.real + g.imag * g.imag
+        pick = np.argmin(d2, axis=1)[:, None]
+        p, o = np.take_along_axis(p_link, pick, 1)[:, 0], np.take_along_axis(p_obs, pick, 1)[:, 0]
+        g = p - o
+        d = np.abs(g)
+        return p, g / np.where(d > 0, d, 1.0)
 
     def clearance(
         self, q: ArrayLike, dt: ArrayLike | None = None, exact_below: float = np.inf

@@ -79,15 +79,6 @@ def external_torques(
     return t_suffix - (origin[..., 0] * f_suffix[..., 1] - origin[..., 1] * f_suffix[..., 0])
 
 
-def witnesses_of(arm: PlanarArm, q: NDArray, dist: LinkDistances) -> LinkWitnesses:
-    """``dist`` (``Scene.distances`` at ``q (N, n)``) as complex witnesses, with joint origins."""
-    ax, ay, _, _ = arm.segment_xy(q)
-    pl, nl = dist.point_link, dist.normal
-    return LinkWitnesses(
-        dist.distance, pl[..., 0] + 1j * pl[..., 1], nl[..., 0] + 1j * nl[..., 1], ax + 1j * ay
-    )
-
-
 def external_torques_witnesses(w: LinkWitnesses, d0: float, k_r: float) -> NDArray | None:
     """``(N, n)``: :func:`external_torques` from complex witnesses; None when all are zero.
 

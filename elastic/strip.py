@@ -52,7 +52,6 @@ from elastic.forces import (
     contraction,
     external_torques_witnesses,
     suppress_tangential,
-    witnesses_of,
 )
 from elastic.scene import Scene
 from elastic.trajectory import Trajectory
@@ -409,8 +408,9 @@ class ElasticStrip:
     ) -> tuple[NDArray, LinkWitnesses | None]:
         """Clearances ``(N,)`` of nodes ``q (N, n)`` at times ``tau``; witnesses if asked.
 
-        Distance-only (the clearance kernel) without witnesses; with them, the circle kernel's
-        witnesses, or ``Scene.distances`` when the scene has polygons.
+        Distance-only (the clearance kernel) without witnesses; with them,
+        :meth:`~elastic.clearance.ClearanceKernel.witnesses`, polygon witnesses only for pairs
+        within the influence distance (the others exert no force).
         """
         if len(scene) == 0:
             return np.full(len(q), np.inf), None
@@ -418,10 +418,7 @@ class ElasticStrip:
         kernel = scene.kernel(self.arm)
         if not witnesses:
             return kernel.clearance(q, dt), None
-        if kernel.pi.size:
-            w = witnesses_of(self.arm, q, scene.distances(self.arm, q, dt))
-        else:
-            w = kernel.circle_witnesses(q, dt)
+        w = kernel.witnesses(q, dt, self.params.influence_distance)
         return np.minimum.reduce(np.minimum.reduce(w.distance, axis=-1), axis=-1), w
 
     def _attach(self, q_now: NDArray) -> None:
