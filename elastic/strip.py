@@ -112,6 +112,9 @@ class StripParams:
             than this (the sum of the ``dt`` given to :meth:`ElasticStrip.update`) is reported as
             not converging, so the caller replans.
         max_insert_depth: bisection levels per gap and update (>= 1).
+        min_split: rad (>= 0): a failing segment shorter than this (largest joint change) is not
+            split: both its bubbles are then below ~``min_split * sum(lengths) / 2`` (about 0.01
+            with the default and the paper's arm), the strip is touching an obstacle there.
         stall_updates: consecutive updates (>= 0; 0 disables) in which the strip's minimum
             clearance is below ``safety_margin`` and decreasing before the strip is reported as
             not converging.
@@ -132,6 +135,7 @@ class StripParams:
     prediction_horizon: float = 1.0
     blocked_timeout: float = 2.0
     max_insert_depth: int = 6
+    min_split: float = 1e-3
     stall_updates: int = 50
 
     def __post_init__(self) -> None:
@@ -142,6 +146,7 @@ class StripParams:
         positive(self.neighbour_step, "neighbour_step")
         positive(self.max_joint_speed, "max_joint_speed")
         positive(self.blocked_timeout, "blocked_timeout", allow_zero=True)
+        positive(self.min_split, "min_split", allow_zero=True)
         horizon = self.prediction_horizon
         if isinstance(horizon, bool) or not isinstance(horizon, (int, float, np.floating)):
             raise InputError(f"prediction_horizon must be a number >= 0 (s), got {horizon!r}")
@@ -526,6 +531,8 @@ class ElasticStrip:
             self._retime()
         if not last:
             drop = removable(self.arm, self._q, self._tau, self._clear, v_max, p.bubble_overlap)
+            bad = self._clear <= 0
+            drop[1:-1] |= bad[:-2] & bad[1:-1] & bad[2:]  # inside a run in collision: no use
             if drop.any():
                 self._take(~drop)
                 exact = False
@@ -534,16 +541,22 @@ class ElasticStrip:
     def _close_gaps(self, scene: Scene, v_max: float) -> int | None:
         """Insert midpoints (times averaged) into segments failing the bubble test, recursively.
 
-        A segment with a node in collision is not split (it cannot pass). Returns the first
-        segment still failing, or ``None``.
+        A segment with a node in collision is not split (it cannot pass), nor is any segment
+        beyond the first node in collision: the strip there cannot be certified until that node
+        clears (:meth:`_judge` looks no further), and splitting it while the obstacle passes
+        would only pile up nodes. Returns the first segment still failing, or ``None``.
         """
         p = self.params
         for depth in range(p.max_insert_depth + 1):
             ok = connected(self.arm, self._q, self._tau, self._clear, v_max)
             if ok.all():
                 return None
-            hopeless = (self._clear[:-1] <= 0) | (self._clear[1:] <= 0)
-            split = np.flatnonzero(~ok & ~hopeless)
+            bad = self._clear <= 0
+            hopeless = bad[:-1] | bad[1:]
+            if bad.any():
+                hopeless[int(bad.argmax()) :] = True
+            long = np.maximum.reduce(np.abs(self._q[1:] - self._q[:-1]), axis=1) > p.min_split
+            split = np.flatnonzero(~ok & ~hopeless & long)
             if split.size == 0 or depth == p.max_insert_depth:
                 return int(np.flatnonzero(~ok)[0])
             if len(self._q) + split.size > p.max_nodes:
