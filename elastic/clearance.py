@@ -73,6 +73,7 @@ class ClearanceKernel:
         assert all(isinstance(o, Polygon) for o in polys)
         self.bound_centers = np.array([o.center for o in polys]).reshape(-1, 2)
         self.bound_radii = np.array([o.radius for o in polys], dtype=float)
+        self.bound_z = self.bound_centers[:, 0] + 1j * self.bound_centers[:, 1]
         self.lengths = np.asarray(arm.lengths, dtype=float)
         self.inv_len2 = (1.0 / self.lengths**2)[:, None]  # (n, 1)
         # Complex forms (x + iy) for the witness kernel.
@@ -104,39 +105,35 @@ class ClearanceKernel:
         self.poly_z, self.edge_z = self.vx + 1j * self.vy, self.ex + 1j * self.ey
         self.poly_vz = self.poly_vel[:, 0] + 1j * self.poly_vel[:, 1]
 
-    def _links(self, q: NDArray) -> tuple[NDArray, NDArray, NDArray, NDArray]:
-        """Link start points and vectors ``(..., n)`` each: ax, ay, dx, dy."""
-        theta = np.add.accumulate(q, axis=-1)  # (..., n) absolute link angles
-        dx, dy = self.lengths * np.cos(theta), self.lengths * np.sin(theta)
-        return np.add.accumulate(dx, axis=-1) - dx, np.add.accumulate(dy, axis=-1) - dy, dx, dy
+    def _links(self, q: NDArray) -> tuple[NDArray, NDArray]:
+        """Link start points ``a`` and vectors ``e_k = l_k exp(i theta_k)``, complex, ``(..., n)``.
 
-    def _circles(
-        self,
-        ax: NDArray,
-        ay: NDArray,
-        dx: NDArray,
-        dy: NDArray,
-        dt: NDArray | None,
-        bound: bool = False,
-    ) -> NDArray:
-        """``(..., Mc)``: ``min_links |c - a - s (b - a)| - r``, s = clip((c-a).(b-a)/l^2, 0, 1).
+        ``theta_k`` is the absolute angle of link k (the sum of the joint angles up to k).
+        """
+        e = np.exp(1j * np.add.accumulate(q, axis=-1))
+        e *= self.lengths
+        a = np.add.accumulate(e, axis=-1)
+        a -= e
+        return a, e
+
+    def _circles(self, a: NDArray, e: NDArray, dt: NDArray | None, bound: bool = False) -> NDArray:
+        """``(..., Mc)``: ``min_k |c - a_k - s e_k| - r``, ``s = clip(Re((c-a) e*) / l^2, 0, 1)``.
 
         ``bound=True`` measures the polygons' bounding discs instead; ``dt (..., 1, 1)`` moves the
         centres by their velocities.
         """
-        centers = self.bound_centers if bound else self.centers
-        cx, cy = centers[:, 0], centers[:, 1]
+        if bound:
+            c, v, r = self.bound_z, self.poly_vz, self.bound_radii
+        else:
+            c, v, r = self.cz, self.vz, self.radii
         if dt is not None:
-            vel = self.poly_vel if bound else self.circle_vel
-            cx, cy = cx + dt * vel[:, 0], cy + dt * vel[:, 1]  # (..., 1, Mc)
-        acx = cx - ax[..., None]  # (..., n, Mc)
-        acy = cy - ay[..., None]
-        dx, dy = dx[..., None], dy[..., None]
-        s = _unit_clip((acx * dx + acy * dy) * self.inv_len2)
-        gx, gy = acx - s * dx, acy - s * dy
-        return np.sqrt(np.minimum.reduce(gx * gx + gy * gy, axis=-2)) - (
-            self.bound_radii if bound else self.radii
-        )
+            c = c + dt * v  # (..., 1, Mc)
+        ac = c - a[..., None]  # (..., n, Mc)
+        ez = e[..., None]
+        s = (ac * ez.conj()).real
+        s *= self.inv_len2
+        ac -= _unit_clip(s) * ez
+        return np.minimum.reduce(np.abs(ac), axis=-2) - r
 
     def _polygons(
         self,
@@ -201,7 +198,7 @@ class ClearanceKernel:
         """
         q = np.asarray(q, dtype=float)
         out = np.empty((*q.shape[:-1], self.m))
-        links = self._links(q)
+        a, e = self._links(q)
         dt_arr = None
         if dt is not None:
             dt_arr = np.asarray(dt, dtype=float)
@@ -209,16 +206,16 @@ class ClearanceKernel:
                 dt_arr = np.broadcast_to(dt_arr, q.shape[:-1])
             dt_arr = dt_arr[..., None, None]
         if self.ci.size:
-            out[..., self.ci] = self._circles(*links, dt_arr)
+            out[..., self.ci] = self._circles(a, e, dt_arr)
         if self.pi.size:
-            disc = self._circles(*links, dt_arr, bound=True)  # (..., Mp)
+            disc = self._circles(a, e, dt_arr, bound=True)  # (..., Mp)
             near = np.any(disc - self.arm.link_radius <= exact_below, axis=-1)
             if np.all(near):
-                disc = self._polygons(*links, dt_arr)
+                disc = self._polygons(a.real, a.imag, e.real, e.imag, dt_arr)
             elif np.any(near):
                 sub_dt = None if dt_arr is None else dt_arr[near]
-                ax, ay, dx, dy = (x[near] for x in links)
-                disc[near] = self._polygons(ax, ay, dx, dy, sub_dt)
+                an, en = a[near], e[near]
+                disc[near] = self._polygons(an.real, an.imag, en.real, en.imag, sub_dt)
             out[..., self.pi] = disc
         return out - self.arm.link_radius
 
@@ -231,11 +228,7 @@ class ClearanceKernel:
         ``p = a + s e``. ``dt`` (s) broadcastable to ``q.shape[:-1]`` predicts the centres
         (c + v dt). ``q`` must be a float array.
         """
-        theta = np.add.accumulate(q, axis=-1)
-        e = np.exp(1j * theta)
-        e *= self.lengths
-        a = np.add.accumulate(e, axis=-1)
-        a -= e  # link start points
+        a, e = self._links(q)
         c = self.cz if dt is None else self.cz + np.asarray(dt)[..., None, None] * self.vz
         ac = c - a[..., None]  # (..., n, Mc)
         ez = e[..., None]
@@ -274,18 +267,18 @@ class ClearanceKernel:
         if self.ci.size:
             wc = self.circle_witnesses(q, dt)
             distance[..., self.ci], point[..., self.ci], normal[..., self.ci] = wc[:3]
-        ax, ay, dx, dy = self._links(q)
+        origin, link_e = self._links(q)
         dt_b = None
         if dt is not None:
             dt_b = np.broadcast_to(np.asarray(dt, dtype=float), q.shape[:-1])
-        raw = self._polygons(ax, ay, dx, dy, None if dt_b is None else dt_b[..., None, None], True)
+        dt_p = None if dt_b is None else dt_b[..., None, None]
+        raw = self._polygons(origin.real, origin.imag, link_e.real, link_e.imag, dt_p, True)
         distance[..., self.pi] = raw - self.arm.link_radius
-        origin = ax + 1j * ay
         active = raw - self.arm.link_radius < within  # (..., n, Mp)
         if np.any(active):
             where = np.nonzero(active)
             link, poly = where[:-1], where[-1]
-            a, e = origin[link], (dx + 1j * dy)[link]  # (K,)
+            a, e = origin[link], link_e[link]  # (K,)
             shift = self.poly_vz[poly] * (0.0 if dt_b is None else dt_b[where[:-2]])
             v = self.poly_z[poly] + shift[:, None]  # (K, V)
             pt, nm = self._polygon_witnesses(a, e, v, self.edge_z[poly], self.inv_elen2[poly])
