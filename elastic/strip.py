@@ -113,8 +113,10 @@ class StripParams:
             not converging, so the caller replans.
         max_insert_depth: bisection levels per gap and update (>= 1).
         min_split: rad (>= 0): a failing segment shorter than this (largest joint change) is not
-            split: both its bubbles are then below ~``min_split * sum(lengths) / 2`` (about 0.01
-            with the default and the paper's arm), the strip is touching an obstacle there.
+            split: its bubbles are then below ~``min_split * sum(lengths) / 2`` (0.03 with the
+            default and the paper's arm), the strip is touching an obstacle there. Without it a
+            strip blocked by a passing obstacle split the same stretch every tick up to
+            ``max_nodes`` (1e-3 halved that growth, 3e-3 quartered it with the same statuses).
         stall_updates: consecutive updates (>= 0; 0 disables) in which the strip's minimum
             clearance is below ``safety_margin`` and decreasing before the strip is reported as
             not converging.
@@ -135,7 +137,7 @@ class StripParams:
     prediction_horizon: float = 1.0
     blocked_timeout: float = 2.0
     max_insert_depth: int = 6
-    min_split: float = 1e-3
+    min_split: float = 3e-3
     stall_updates: int = 50
 
     def __post_init__(self) -> None:

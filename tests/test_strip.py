@@ -422,3 +422,27 @@ def test_node_one_does_not_wobble_near_an_obstacle_close_to_the_goal(gap: float)
     assert len(turns) > 50
     assert behind == 0
     assert np.percentile(turns, 90) < 0.05 and turns.max() < 0.3
+
+
+# ------------------------------------------------------------------------------ blocked growth
+def test_a_strip_blocked_by_a_passing_obstacle_does_not_pile_up_nodes() -> None:
+    """A disc sweeping across the middle of the strip toward the base, predicted into it for a
+    while: the strip reports the block but does not split the blocked stretch again every tick
+    (it used to grow to ``max_nodes`` = 200 here), and whenever ok it is certified (oracle)."""
+    strip = ElasticStrip(ARM, _line(12), max_joint_speed=0.5)
+    start, velocity = MID_EE + 6.0 * OUT, -3.0 * OUT
+    counts, blocked = [], 0
+    for tick in range(150):
+        t = 0.02 * tick
+        scene = Scene([Circle(start + t * velocity, 1.2, velocity=velocity)])
+        status = strip.update(scene, PARK, 0.02)
+        counts.append(len(strip.configs))
+        blocked += status.reason == BLOCKED_AHEAD
+        if status.ok:
+            _assert_invariant(strip, scene, PARK)
+        elif status.reason == BLOCKED_AHEAD:  # what the robot may follow is certified
+            k = strip.certified_nodes
+            tau = np.minimum(strip.times, strip.params.prediction_horizon)[:k]
+            assert not path_collides(ARM, scene, strip.configs[:k], tau)
+    assert blocked > 20  # the disc did block the strip for a while
+    assert max(counts) <= 100
