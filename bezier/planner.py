@@ -62,7 +62,7 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from bezier.curve import evaluate
+from bezier.curve import bernstein
 from elastic._validate import as_config, as_float_array, positive
 from elastic.arm import PlanarArm
 from elastic.certify import bubble_bound, certify_path
@@ -245,7 +245,23 @@ class _Context:
         self.l1, self.l2 = (float(x) for x in self.arm.lengths)
         self.r_in, self.r_out = abs(self.l1 - self.l2), self.l1 + self.l2
         self.t_dense = np.linspace(0.0, 1.0, _DENSE)
+        self._basis: dict[int, NDArray] = {}  # degree -> Bernstein matrix at t_dense
         self.reasons: list[str] = []
+
+    def dense(self, control: NDArray) -> NDArray:
+        """``(K, D, 2)`` curve points at ``t_dense`` (the Bernstein matrix cached per degree)."""
+        deg = control.shape[-2] - 1
+        basis = self._basis.get(deg)
+        if basis is None:
+            basis = self._basis[deg] = bernstein(deg, self.t_dense)
+        return basis @ control
+
+    def along_dense(self, q_dense: NDArray, t: NDArray) -> NDArray:
+        """``(M, 2)``: ``q_dense (D, 2)`` linearly interpolated at ``t (M,)`` in [0, 1]."""
+        x = t * (_DENSE - 1)
+        i = np.minimum(x.astype(int), _DENSE - 2)
+        f = (x - i)[:, None]
+        return q_dense[i] * (1.0 - f) + q_dense[i + 1] * f
 
     # --- workspace curves -------------------------------------------------------------------
 
@@ -269,18 +285,21 @@ class _Context:
 
     def workspace_dense(self, control: NDArray, elbow: str) -> tuple[NDArray, NDArray]:
         """Dense unwrapped configurations ``(K, D, 2)`` and reachability ``(K,)``."""
-        pts = evaluate(control, self.t_dense)  # (K, D, 2)
-        q, ok = self.ik(pts, elbow)
-        q = np.unwrap(q, axis=-2)
+        q, ok = self.ik(self.dense(control), elbow)
+        jump = np.diff(q, axis=-2)  # unwrapped: consecutive samples less than pi apart
+        jump -= TWO_PI * np.round(jump / TWO_PI)
+        q[:, 1:] = q[:, :1] + np.cumsum(jump, axis=-2)
         q += TWO_PI * np.round((self.start - q[:, :1, :]) / TWO_PI)
         return q, np.all(ok, axis=-1, keepdims=False).reshape(-1)
 
     def workspace_rows_fn(
         self, control: NDArray, elbow: str, q_dense: NDArray
     ) -> Callable[[NDArray], tuple[NDArray, NDArray]]:
+        degree = len(control) - 1
+
         def rows(t: NDArray) -> tuple[NDArray, NDArray]:
-            q, ok = self.ik(evaluate(control, t), elbow)
-            ref = np.stack([np.interp(t, self.t_dense, q_dense[:, j]) for j in range(2)], -1)
+            q, ok = self.ik(bernstein(degree, t) @ control, elbow)
+            ref = self.along_dense(q_dense, t)
             return q + TWO_PI * np.round((ref - q) / TWO_PI), ok
 
         return rows
@@ -349,7 +368,7 @@ class _Context:
         if space == "workspace":
             q_dense, reach = self.workspace_dense(control, elbow)
         else:
-            q_dense = evaluate(control, self.t_dense)
+            q_dense = self.dense(control)
             reach = np.ones(len(control), bool)
         # Coarse to fine: every 4th sample first, all samples only for the survivors.
         clear = np.full(q_dense.shape[:2], np.inf)
@@ -373,7 +392,7 @@ class _Context:
                 ctrl = control[c]
 
                 def rows_fn(t: NDArray, ctrl: NDArray = ctrl) -> tuple[NDArray, NDArray]:
-                    return evaluate(ctrl, t), np.ones(len(t), bool)
+                    return bernstein(len(ctrl) - 1, t) @ ctrl, np.ones(len(t), bool)
 
             sampled = self.sample(rows_fn, q_dense[c])
             if sampled is None:
@@ -468,7 +487,7 @@ class BezierPlanner:
     def _workspace(self, ctx: _Context) -> BezierPlan | None:
         arm, q0, q1 = self.arm, ctx.start, ctx.goal
         elbow = arm.elbow_of(q1)
-        a, b = arm.end_effector(q0), arm.end_effector(q1)
+        a, b = arm.end_effector(np.stack((q0, q1)))
         q_a, _ = ctx.ik(a, elbow)
         if np.abs(wrap(q_a - q0)).max() > 1e-6:
             ctx.reasons.append(
