@@ -21,7 +21,9 @@ from elastic.arm import PlanarArm
 def node_times(configs: NDArray, max_joint_speed: float) -> NDArray:
     """``(N,)`` s: ``t_j = sum_{i<j} max_k |q_{i+1,k} - q_{i,k}| / max_joint_speed``, t_0 = 0."""
     t = np.zeros(len(configs))
-    np.cumsum(np.max(np.abs(np.diff(configs, axis=0)), axis=1), out=t[1:])
+    step = configs[1:] - configs[:-1]
+    np.abs(step, out=step)
+    np.add.accumulate(np.maximum.reduce(step, axis=1), out=t[1:])
     t /= max_joint_speed
     return t
 
