@@ -29,14 +29,21 @@ Per tick, in order:
    score ``c_hold = min_t c(q_now, t) < evade_distance`` and ``c_hold < rho_0``, over
    ``t = dt, 2 dt, ... <= H`` (checked only when ``rho_0 - v_max H < evade_distance``, so static
    obstacles never trigger it: the strip and the certificate handle them). In danger, candidates
-   are scored by ``min_t c(q_now + v t, t)``, the clearance if each kept its joint velocity ``v``.
-   Candidates: the strip's step, the repulsive direction ``g = sum_p w_p J_p^T n_p`` over the
-   close link/obstacle pairs (witness point ``p``, unit normal ``n_p`` from the obstacle toward the
-   link, ``w_p = 1/d_p - 1/d_infl``, the Khatib 1986 potential's magnitude), the joint axes
-   ``+-e_k`` at full speed, and holding still. The strip's step is kept while its score is at least
-   ``evade_distance``; otherwise the best-scoring candidate is taken (``evade`` when that is not
-   the strip or holding). While evading, both thresholds are ``RESUME_FACTOR`` times larger
-   (hysteresis against switching back and forth every tick).
+   are scored by ``min_t c(q_now + v t, t)`` over ``t <= H``, the clearance if each kept its joint
+   velocity ``v``. Candidates: the strip's step, the repulsive direction
+   ``g = sum_p w_p J_p^T n_p`` over the close link/obstacle pairs (witness point ``p``, unit normal
+   ``n_p`` from the obstacle toward the link, ``w_p = 1/d_p - 1/d_infl``, the Khatib 1986
+   potential's magnitude), every single and combined joint motion at full speed (the non-zero
+   vectors of ``{-1, 0, 1}^n`` for ``n <= MAX_COMBINED_JOINTS``, else ``+-e_k``), holding still,
+   and while evading the last evasion step. The strip's step is kept while its score is at least
+   ``evade_distance``; otherwise the candidates are ranked by their escape value over the longer
+   :data:`ESCAPE_HORIZON`: the best of ``min_t c`` when the velocity is kept throughout or the arm
+   stops after each of :data:`ESCAPE_STOPS` seconds (a fast obstacle takes about a second to pass;
+   over ``H`` alone, holding still and the dodge that gets out of its way score alike). While
+   evading, the last evasion step is kept unless another candidate ranks more than
+   :data:`KEEP_TOLERANCE` better, and both thresholds are ``RESUME_FACTOR`` times larger
+   (hysteresis against switching back and forth every tick, which halves the escape speed). The
+   mode is ``evade`` when the motion taken is not the strip's step or holding.
 5. Certification: the chosen motion ``q_now -> q`` must pass :func:`certify_motion`; if not it is
    halved (``max_halvings`` times), then the other candidates are tried. If none passes, the same
    candidates are tried against the constant-velocity prediction only
@@ -83,6 +90,11 @@ OPTIONS: dict[str, Any] = {
     "strip_params": None,  # a StripParams; individual StripParams fields override it
 }
 MAX_SCORE_SAMPLES = 8  # time samples per candidate when scoring evasion
+MAX_COMBINED_JOINTS = 3  # up to this many joints, evasion also tries combined joint motions
+ESCAPE_HORIZON = 1.2  # s, how far ahead evasion candidates are ranked (move, then stop)
+ESCAPE_SAMPLES = 6  # time samples between evade_horizon and ESCAPE_HORIZON
+ESCAPE_STOPS = (0.3, 0.6)  # s, times at which a ranked escape may stop (besides never)
+KEEP_TOLERANCE = 0.1  # while evading, the last evasion velocity is kept within this of the best
 CERTIFICATES: tuple[str, ...] = ("robust", "predicted", "none")
 RESUME_FACTOR = 1.5  # while evading, the preferred motion must score RESUME_FACTOR * evade_distance
 
@@ -91,6 +103,16 @@ def wrap(angle: ArrayLike) -> NDArray:
     """Angles mapped to ``(-pi, pi]``."""
     a = np.asarray(angle, dtype=float)
     return -(np.mod(-a + math.pi, TWO_PI) - math.pi)
+
+
+def _directions(n: int) -> NDArray:
+    """``(D, n)`` evasion directions at full speed: every non-zero vector of ``{-1, 0, 1}^n``
+    (single and combined joint motions) for ``n <= MAX_COMBINED_JOINTS``, else ``+-e_k``."""
+    if n <= MAX_COMBINED_JOINTS:
+        grid = np.array(np.meshgrid(*([[-1.0, 0.0, 1.0]] * n), indexing="ij")).reshape(n, -1).T
+        return grid[np.any(grid != 0.0, axis=1)]
+    eye = np.eye(n)
+    return np.concatenate((eye, -eye))
 
 
 def certify_motion(
@@ -274,6 +296,7 @@ class Replanner:
         self._done = False
         self._mode = "none"  # no command yet
         self._clearance = math.nan
+        self._last_step = np.zeros(arm.n)  # q - q_now of the last command
         self.plans = 0
         self.breaks = 0
         self.fallbacks = 0
@@ -379,6 +402,7 @@ class Replanner:
                 why = "holding still is predicted safest"
             events.append(Event("hold", self._time, f"holding: {why}", reason=why, clearance=rho0))
         self._mode = mode
+        self._last_step = q - q0
         return Command(q, (q - q0) / dt, self._status, tuple(events), mode, certificate, rho0)
 
     # ------------------------------------------------------------------ planning
@@ -539,16 +563,21 @@ class Replanner:
         # Score every candidate by its predicted clearance if it kept its velocity; the preferred
         # one (row 0) keeps priority while it scores above the threshold.
         cands, kinds = self._candidates(q0, scene, dt, candidate, preferred)
-        scores = self._scores(q0, cands, scene, dt)
-        order = [int(i) for i in np.argsort(-scores, kind="stable")]
+        scores, escape = self._escape_scores(q0, cands, scene, dt)
+        order = [int(i) for i in np.argsort(-escape, kind="stable")]
         if scores[0] >= threshold:
             order.remove(0)
             order.insert(0, 0)
+        elif kinds[-1] == "keep" and escape[-1] >= escape[order[0]] - KEEP_TOLERANCE:
+            # Hysteresis: a dodge switched every tick goes nowhere; keep the last one unless
+            # another motion ranks clearly better.
+            order.remove(len(kinds) - 1)
+            order.insert(0, len(kinds) - 1)
         for certificate in CERTIFICATES[:2]:
             for i in order:
                 q = self._certified_step(q0, cands[i], scene, dt, rho0, certificate)
                 if q is not None:
-                    return q, kinds[i], certificate
+                    return q, "evade" if kinds[i] == "keep" else kinds[i], certificate
         return q0.copy(), "hold", "none"
 
     def _candidates(
@@ -564,13 +593,15 @@ class Replanner:
         if gmax > 1e-12:
             rows.append(q0 + limit * g / gmax)
             kinds.append("evade")
-        eye = np.eye(n) * limit
-        rows.extend(q0 + eye)
-        rows.extend(q0 - eye)
-        kinds.extend(["evade"] * (2 * n))
+        dirs = _directions(n)
+        rows.extend(q0 + limit * dirs)
+        kinds.extend(["evade"] * len(dirs))
         if preferred != "hold":
             rows.append(q0.copy())
             kinds.append("hold")
+        if self._mode == "evade" and np.any(self._last_step):
+            rows.append(q0 + np.clip(self._last_step, -limit, limit))
+            kinds.append("keep")  # the last evasion velocity (always the last row)
         return np.array(rows), kinds
 
     def _repulsion(self, q0: NDArray, scene: Scene, dt: float) -> NDArray:
@@ -599,6 +630,51 @@ class Replanner:
         vel = (targets - q0) / dt  # (C, n)
         q = q0 + vel[:, None, :] * t[:, None]  # (C, K, n)
         return scene.clearance(self.arm, q, t).min(axis=1)
+
+    def _escape_scores(
+        self, q0: NDArray, targets: NDArray, scene: Scene, dt: float
+    ) -> tuple[NDArray, NDArray]:
+        """``(score, escape)``, both ``(C,)``.
+
+        ``score`` is :meth:`_scores` (the candidate's velocity kept over ``evade_horizon``).
+        ``escape`` ranks the candidates over the longer :data:`ESCAPE_HORIZON`: the best, over
+        keeping the velocity throughout or stopping after each of :data:`ESCAPE_STOPS` seconds, of
+        the min predicted clearance. A dodge must often be kept up for a second while a fast
+        obstacle passes; over ``evade_horizon`` alone holding still and the dodge look alike.
+        """
+        c = len(targets)
+        if len(scene) == 0:
+            inf = np.full(c, np.inf)
+            return inf, inf
+        h = max(dt, self.evade_horizon)
+        k = min(max(1, math.ceil(self.evade_horizon / dt - 1e-9)), MAX_SCORE_SAMPLES)
+        t_short = np.linspace(dt, h, k)
+        t_long = (
+            np.linspace(h, ESCAPE_HORIZON, ESCAPE_SAMPLES + 1)[1:] if ESCAPE_HORIZON > h else []
+        )
+        t = np.concatenate((t_short, t_long))
+        vel = (targets - q0) / dt  # (C, n)
+        parts = [q0 + vel[:, None, :] * t[:, None]]  # (C, T, n): keep the velocity
+        times = [t]
+        stops = [(stop, t > stop) for stop in ESCAPE_STOPS if t[0] <= stop < t[-1]]
+        for stop, later in stops:  # stopped at q0 + vel stop from then on
+            parts.append(
+                np.broadcast_to((q0 + vel * stop)[:, None, :], (c, int(later.sum()), len(q0)))
+            )
+            times.append(t[later])
+        cap = RESUME_FACTOR * self.evade_distance + scene.max_speed * ESCAPE_HORIZON
+        kernel = scene.kernel(self.arm)
+        per = kernel.clearance(np.concatenate(parts, axis=1), np.concatenate(times), cap)  # (C, S)
+        score = per[:, :k].min(axis=1)
+        moving = per[:, : len(t)]
+        escape = moving.min(axis=1)
+        j = len(t)
+        for _, later in stops:
+            m = int(later.sum())
+            before = moving[:, ~later].min(axis=1)
+            escape = np.maximum(escape, np.minimum(before, per[:, j : j + m].min(axis=1)))
+            j += m
+        return score, escape
 
     def _certified_step(
         self,

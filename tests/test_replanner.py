@@ -281,6 +281,28 @@ def test_evades_an_obstacle_coming_at_the_resting_arm() -> None:
     check_events(out["events"], dt)
 
 
+def test_held_arm_dodges_two_discs_converging_on_the_forearm() -> None:
+    """No plan at all (safe mode: the arm only holds or evades). Two fast discs (2/s) converge on
+    the forearm at PARK from below and from above, so a pure single-axis step looks as bad as
+    holding over the short horizon; holding would be hit. The evasion must find a dodge (ranked
+    over ESCAPE_HORIZON, combined joint motions among the candidates) and keep it up: the
+    oracle finds no contact and every motion is certified."""
+    dt = 0.02
+    discs = [
+        Disc((-3.9, 11.2), 0.9, (1.96, 0.38)),
+        Disc((-3.6, 16.2), 0.9, (-1.33, -1.49)),
+    ]
+    world = MovingWorld(discs, half=40.0, pedestal=2.0)
+    assert min_clearance_dense(ARM, world.snapshot(), [PARK, PARK], [0.0, 2.0]) < 0
+    rp = Replanner(ARM, PARK + np.array([0.0, 1.5]), FailingPlanner(), FailingPlanner())
+    out = run(rp, world, PARK, 100, dt)
+    assert out["worst"] > 0.0, f"contact (oracle clearance {out['worst']})"
+    assert all(c.certified for c in out["commands"])
+    assert rp.evasions >= 1 and rp.strip is None
+    assert np.max(np.abs(out["q"] - PARK)) > 0.2  # it really moved out of the way
+    check_events(out["events"], dt)
+
+
 def test_fallback_after_goal_covered_retries_until_free() -> None:
     """A disc parks on the goal for 1.5 s: both planners fail, safe mode retries, then succeeds."""
     fallback = global_planner()
