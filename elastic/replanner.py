@@ -470,9 +470,8 @@ class Replanner:
                     return
         self.fallback_failures += 1
         self._retry_at = self._time + self.retry_interval
-        msg = (
-            f"fallback failed ({reason}) after: {why}; safe mode, retry at t={self._retry_at:.3f} s"
-        )
+        retry = f"retry in {self.retry_interval:g} s"
+        msg = f"fallback failed ({reason}) after: {why}; safe mode, {retry}"
         events.append(
             Event("fallback_failed", self._time, msg, reason=reason, planner=name, seconds=seconds)
         )
