@@ -40,6 +40,7 @@ from elastic.cspace import GlobalPlanner
 from elastic.errors import ElasticError, InputError, PlanningError, UnknownOptionError
 from elastic.provenance import machine_info
 from elastic.scene import Scene
+from elastic.tables import format_markdown, format_plain
 from elastic.trajectory import Trajectory
 
 METHODS: tuple[str, ...] = (
@@ -384,22 +385,6 @@ def scene_table(
         ]
         rows.append(row)
     return head, rows
-
-
-def format_plain(head: list[str], rows: list[list[str]]) -> str:
-    """An aligned plain-text table (numbers right-aligned)."""
-    widths = [max(len(h), *(len(r[i]) for r in rows)) for i, h in enumerate(head)]
-    lines = ["  ".join(h.rjust(w) for h, w in zip(head, widths, strict=True))]
-    lines.append("  ".join("-" * w for w in widths))
-    lines += ["  ".join(c.rjust(w) for c, w in zip(r, widths, strict=True)) for r in rows]
-    return "\n".join(lines)
-
-
-def format_markdown(head: list[str], rows: list[list[str]]) -> str:
-    """A GitHub markdown table."""
-    lines = ["| " + " | ".join(head) + " |", "|" + "|".join("---:" for _ in head) + "|"]
-    lines += ["| " + " | ".join(r) + " |" for r in rows]
-    return "\n".join(lines)
 
 
 def _verdict_lines(items: list[dict[str, Any]], key: str) -> list[str]:

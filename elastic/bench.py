@@ -69,6 +69,7 @@ from elastic.errors import ElasticError, InputError
 from elastic.provenance import machine_info
 from elastic.replanner import Replanner
 from elastic.strip import ElasticStrip
+from elastic.tables import format_markdown, format_plain
 
 NODES: tuple[int, ...] = (10, 20, 50, 100, 200)
 OBSTACLES: tuple[int, ...] = (1, 2, 4, 10, 20, 50, 100)
@@ -548,22 +549,6 @@ def planner_table(results: dict[str, Any]) -> tuple[list[str], list[list[str]]]:
                 ]
             )
     return head, rows
-
-
-def format_plain(head: list[str], rows: list[list[str]]) -> str:
-    widths = [
-        max(len(h), *(len(r[i]) for r in rows)) if rows else len(h) for i, h in enumerate(head)
-    ]
-    lines = ["  ".join(h.rjust(w) for h, w in zip(head, widths, strict=True))]
-    lines.append("  ".join("-" * w for w in widths))
-    lines += ["  ".join(c.rjust(w) for c, w in zip(r, widths, strict=True)) for r in rows]
-    return "\n".join(lines)
-
-
-def format_markdown(head: list[str], rows: list[list[str]]) -> str:
-    lines = ["| " + " | ".join(head) + " |", "|" + "|".join("---:" for _ in head) + "|"]
-    lines += ["| " + " | ".join(r) + " |" for r in rows]
-    return "\n".join(lines)
 
 
 def report_text(results: dict[str, Any], markdown: bool) -> str:
