@@ -39,6 +39,7 @@ import json
 import math
 import os
 import platform
+import re
 import subprocess
 import sys
 import time
@@ -118,6 +119,17 @@ def feasible(configs: Sequence[EpisodeConfig]) -> tuple[list[EpisodeConfig], dic
     return ok, bad
 
 
+_CONFIG = re.compile(r"\[[^\]]*\]")
+_DECIMAL = re.compile(r"-?\d+\.\d+(?:e[-+]?\d+)?")
+
+
+def reason_class(reason: str) -> str:
+    """``reason`` with its configurations and decimal numbers elided, so reasons can be counted:
+    ``"goal configuration [2.35, 1.57] is in collision: clearance -0.4 <= margin 0.0"`` becomes
+    ``"goal configuration [...] is in collision: clearance x <= margin x"``."""
+    return _DECIMAL.sub("x", _CONFIG.sub("[...]", reason))
+
+
 class _Probe:
     """Wraps a controller: counts its modes, event kinds and break reasons, keeps its plan times."""
 
@@ -131,7 +143,7 @@ class _Probe:
         for e in cmd.events:
             self._log["events"][e.kind] += 1
             if e.kind in ("strip_broken", "fallback_failed") and e.reason:
-                self._log["reasons"][f"{e.kind}: {e.reason}"] += 1
+                self._log["reasons"][f"{e.kind}: {reason_class(e.reason)}"] += 1
         return cmd
 
     def __getattr__(self, name: str) -> Any:

@@ -151,3 +151,12 @@ def test_bad_usage_exits_2(tmp_path: Path) -> None:
     with pytest.raises(SystemExit) as exc:
         bench.main(["--strategies", "nope", "--out-dir", str(tmp_path)])
     assert exc.value.code == 2
+
+
+def test_reason_class_elides_configurations_and_decimals_only() -> None:
+    a = "goal configuration [2.356194490, 1.57] is in collision: clearance -0.4057 <= margin 0"
+    b = "goal configuration [1.5, 0.78] is in collision: clearance -1.2e-05 <= margin 0"
+    assert bench.reason_class(a) == bench.reason_class(b)
+    assert bench.reason_class(a).startswith("goal configuration [...] is in collision: clearance x")
+    grid = "no path at resolution 5 deg (72x72 grid, margin 0)"
+    assert bench.reason_class(grid) == grid  # integers are part of the reason
