@@ -22,9 +22,12 @@ Strategies (:data:`STRATEGIES`):
   at ``max_joint_speed`` along the newest plan (:func:`step_along`). A failed plan holds the arm
   until the next replan.
 - ``replan-ompl``: the same with OMPL RRT-Connect (:class:`~elastic.ompl_planner.OmplPlanner`,
-  ``motion_check="certified"``, no simplification, ``time_limit`` :data:`OMPL_TIME_LIMIT`,
-  seeded with the episode seed) every :data:`OMPL_REPLAN_INTERVAL` s (10 Hz). Only when ``ompl``
-  imports (:func:`available`).
+  ``motion_check="certified"``, OMPL's path simplification, ``time_limit``
+  :data:`OMPL_TIME_LIMIT`, seeded with the episode seed) every :data:`OMPL_REPLAN_INTERVAL` s
+  (10 Hz). Only when ``ompl`` imports (:func:`available`). Unsimplified RRT-Connect paths
+  wander, and re-planned every 0.1 s with the same seed they led the arm the same wrong way
+  every time: with simplification the plans are near-shortest and consecutive plans agree, as
+  a user of OMPL would run it.
 
 The replanning baselines plan at a lower rate than the 100 Hz control loop because a plan from
 scratch costs 1-10 ms (GlobalPlanner) or 20-500 ms (OMPL in Python): between plans the arm keeps
@@ -97,20 +100,28 @@ class StrategyCommand:
 def step_along(path: NDArray, q0: NDArray, limit: float) -> NDArray:
     """The farthest point of the piecewise-linear ``path`` inside ``|q - q0|_inf <= limit``.
 
-    As the Replanner's follow step: with ``j`` the last node inside the ball, the point where
-    segment ``j -> j + 1`` leaves it (the last node when it is inside). When no node is inside,
-    a step of ``limit`` (per joint, clipped) toward the nearest node.
+    The path is first cut at its point nearest to ``q0`` (Euclidean, over all segments): the arm
+    is usually a step past the plan's first row, since the plan was made a few ticks ago. From
+    there, as the Replanner's follow step: with ``j`` the last node inside the ball, the point
+    where segment ``j -> j + 1`` leaves it (the last node when it is inside). When the nearest
+    point is outside the ball, a step of ``limit`` (per joint, clipped) toward it.
 
     Args:
         path: ``(N, n)`` configurations (rad), unwrapped.
         q0: ``(n,)`` the current configuration.
         limit: the ball's radius (rad, ``max_joint_speed * dt``).
     """
+    if len(path) > 1:
+        seg = path[1:] - path[:-1]
+        length2 = np.einsum("ij,ij->i", seg, seg)
+        s = np.einsum("ij,ij->i", q0 - path[:-1], seg) / np.maximum(length2, 1e-300)
+        foot = path[:-1] + np.clip(s, 0.0, 1.0)[:, None] * seg
+        i = int(np.argmin(np.einsum("ij,ij->i", foot - q0, foot - q0)))
+        path = np.vstack((foot[i], path[i + 1 :]))
     dist = np.abs(path - q0).max(axis=1)
     inside = dist <= limit
     if not inside.any():
-        nearest = path[int(dist.argmin())]
-        return q0 + np.clip(nearest - q0, -limit, limit)
+        return q0 + np.clip(path[0] - q0, -limit, limit)
     j = len(path) - 1 - int(inside[::-1].argmax())
     if j == len(path) - 1:
         return path[-1].copy()
@@ -335,7 +346,7 @@ def make_factory(name: str) -> Factory:
             arm,
             res,
             time_limit=OMPL_TIME_LIMIT,
-            simplify=False,
+            simplify=True,
             seed=int(config.seed),
             motion_check="certified",
         )

@@ -105,6 +105,20 @@ def test_step_along_is_the_farthest_path_point_in_the_ball() -> None:
             assert np.min(np.max(np.abs(dense - q), axis=1)) < 2e-3
 
 
+def test_step_along_makes_progress_from_a_point_just_past_the_first_row() -> None:
+    """The plan was made a tick ago: the arm is one full step along its first segment, so the
+    first row is at exactly ``limit`` (or a rounding error beyond). The step goes on along the
+    path, never back to the first row (the replanning baselines used to oscillate there)."""
+    path = np.array([[0.0, 0.0], [0.085, -0.054], [0.3, -0.2]])
+    limit = 0.01
+    q = np.zeros(2)
+    for _ in range(20):
+        nxt = step_along(path, q, limit)
+        assert np.max(np.abs(nxt - q)) <= limit + 1e-12
+        assert nxt[0] > q[0] + 0.5 * limit  # forward along the path (joint 0 increases)
+        q = nxt
+
+
 def test_open_loop_follows_its_timed_plan_to_the_goal() -> None:
     arm = PlanarArm((10.0, 7.0), link_radius=0.1)
     planner = make_factory("open-loop")(arm, np.array(GOAL), EpisodeConfig()).planner
