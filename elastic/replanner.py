@@ -17,7 +17,13 @@ Per tick, in order:
    only its certified prefix is followed (or the arm holds). When it breaks, the fallback plans from
    ``q_now`` on the current scene and a new strip is built (``strip_broken``, then
    ``fallback_planned`` or ``fallback_failed``). After a failure the arm is in safe mode (no strip)
-   and the fallback is retried every ``retry_interval`` seconds.
+   and the fallback is retried every ``retry_interval`` seconds. Except when the strip broke
+   because the goal is in collision (:data:`elastic.strip.BROKEN_GOAL`: an obstacle on or
+   about to reach the goal) and the fallback fails too: no planner can reach an occupied goal,
+   so the broken strip is kept, updated every tick and followed as far as it is certified (as
+   when blocked ahead), and the arm waits near the goal instead of where the goal was covered;
+   the fallback is still retried every ``retry_interval`` s, and the strip is followed in full
+   again once the goal clears.
 3. Follow: the candidate is the farthest point along the strip's piecewise-linear path inside the
    max-norm ball ``|q - q_now|_inf <= s`` around ``q_now`` (the goal if it is inside): where the
    path leaves the ball for the last time, so wiggles of the strip smaller than a step are cut. With
@@ -72,7 +78,7 @@ from elastic.certify import certify_path
 from elastic.errors import InputError, PlanningError, UnknownOptionError
 from elastic.events import Event
 from elastic.scene import Scene
-from elastic.strip import ElasticStrip, StripParams, StripStatus
+from elastic.strip import BROKEN_GOAL, ElasticStrip, StripParams, StripStatus
 from elastic.trajectory import Trajectory
 
 TWO_PI = 2.0 * math.pi
@@ -293,6 +299,7 @@ class Replanner:
         self._pending = 0.0  # s since the strip was last updated
         self._started = False
         self._retry_at = 0.0
+        self._goal_wait = False  # following a strip broken only by an occupied goal
         self._done = False
         self._mode = "none"  # no command yet
         self._clearance = math.nan
@@ -444,7 +451,12 @@ class Replanner:
         self._run_fallback(q0, scene, events, f"{name} failed: {reason}")
 
     def _run_fallback(self, q0: NDArray, scene: Scene, events: list[Event], why: str) -> None:
-        """Plan with the fallback; on failure enter safe mode and schedule a retry."""
+        """Plan with the fallback; on failure enter safe mode and schedule a retry.
+
+        Safe mode keeps the old strip when it broke only because the goal is in collision (the
+        module docstring, step 2).
+        """
+        old = self._strip
         self._strip = None
         if self.fallback is None:
             reason: str | None = "no fallback planner"
@@ -471,7 +483,13 @@ class Replanner:
         self.fallback_failures += 1
         self._retry_at = self._time + self.retry_interval
         retry = f"retry in {self.retry_interval:g} s"
-        msg = f"fallback failed ({reason}) after: {why}; safe mode, {retry}"
+        self._goal_wait = old is not None and old.status.reason == BROKEN_GOAL
+        if self._goal_wait:
+            self._strip = old
+            mode = "goal occupied: following the strip's certified part"
+        else:
+            mode = "safe mode"
+        msg = f"fallback failed ({reason}) after: {why}; {mode}, {retry}"
         events.append(
             Event("fallback_failed", self._time, msg, reason=reason, planner=name, seconds=seconds)
         )
@@ -485,7 +503,13 @@ class Replanner:
             status = self._status
             assert status is not None
             if not status.broken:  # ok, or blocked ahead by prediction: follow what is certified
+                self._goal_wait = False
                 return
+            if self._goal_wait and status.reason == BROKEN_GOAL:
+                if self._time >= self._retry_at:
+                    self._run_fallback(q0, scene, events, "retry: the goal is occupied")
+                return
+            self._goal_wait = False
             self.breaks += 1
             events.append(
                 Event(

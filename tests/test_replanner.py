@@ -410,3 +410,40 @@ def test_goal_predicted_blocked_beyond_the_horizon_does_not_replan() -> None:
     assert np.max(np.abs(out["q"] - PARK)) > 0.04  # it moved along the prefix
     assert out["worst"] > 0.0
     check_events(out["events"], dt)
+
+
+def test_goal_occupied_on_the_way_the_arm_waits_near_it_then_arrives() -> None:
+    """A disc lands on the goal while the arm is under way and stays for 2 s: no planner can
+    reach the goal, so the arm follows the strip's certified part toward it (not holding where
+    the goal was covered), never touches the disc (oracle), and arrives soon after it leaves."""
+    dt, release = 0.02, 2.0
+    tip = ARM.end_effector(GOAL)
+    out_dir = tip / np.linalg.norm(tip)
+    disc = Disc(tip, 1.0, 3.0 * out_dir, release=release, stop=5.0, appear=0.2)
+    world = MovingWorld([disc], half=40.0)
+    rp = Replanner(ARM, GOAL, StraightPlanner(ARM), global_planner(), retry_interval=0.5)
+    q, covered_at, at_release, waited = PARK.copy(), None, None, []
+    events: list[Event] = []
+    for k in range(int(3.5 / dt)):
+        t = k * dt
+        scene = world.snapshot()
+        cmd = rp.step(q, scene, dt)
+        assert min_clearance_dense(ARM, scene, [q, cmd.q], [0.0, dt]) > 0.0
+        events.extend(cmd.events)
+        if covered_at is None and any(e.kind == "strip_broken" for e in cmd.events):
+            covered_at = q.copy()
+        if covered_at is not None and t < release:
+            waited.append(cmd.mode)
+            at_release = cmd.q.copy()
+        world.step(dt)
+        q = cmd.q
+    kinds = [e.kind for e in events]
+    assert covered_at is not None and "fallback_failed" in kinds
+    assert at_release is not None
+    left_when_covered = np.max(np.abs(wrap(GOAL - covered_at)))
+    left_at_release = np.max(np.abs(wrap(GOAL - at_release)))
+    assert left_at_release < 0.5 * left_when_covered  # it went on toward the occupied goal
+    assert "follow" in waited
+    arrived = [e.time for e in events if e.kind == "goal_reached"]
+    assert arrived and release < arrived[0] < release + 1.0
+    check_events(events, dt)
