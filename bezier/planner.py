@@ -270,18 +270,21 @@ class _Context:
 
         The closed form of :meth:`PlanarArm.ik` (q1 in (-pi, pi]), inlined without its input
         checks and with cos q2 clipped, so points outside the annulus map to its boundary and are
-        flagged instead of raising.
+        flagged instead of raising. With ``s2 = +-sqrt(1 - c2^2)`` (the elbow's sign),
+        ``q2 = atan2(s2, c2)`` and ``q1 = arg((x + i y) conj(l1 + l2 c2 + i l2 s2))``: the angle of
+        the point minus that of the elbow-to-tip offset, wrapped by ``arg`` itself.
         """
         x, y = pts[..., 0], pts[..., 1]
         r2 = x * x + y * y
         tol = 1e-9 * self.r_out
         ok = (r2 >= (max(self.r_in - tol, 0.0)) ** 2) & (r2 <= (self.r_out + tol) ** 2)
         c2 = np.clip((r2 - self.l1 * self.l1 - self.l2 * self.l2) / (2 * self.l1 * self.l2), -1, 1)
-        q2 = np.arccos(c2)
+        s2 = np.sqrt(1.0 - c2 * c2)
         if elbow == "down":
-            q2 = -q2
-        q1 = np.arctan2(y, x) - np.arctan2(self.l2 * np.sin(q2), self.l1 + self.l2 * c2)
-        return np.stack((wrap(q1), q2), axis=-1), ok
+            s2 = -s2
+        q2 = np.arctan2(s2, c2)
+        q1 = np.angle((x + 1j * y) * ((self.l1 + self.l2 * c2) - 1j * (self.l2 * s2)))
+        return np.stack((q1, q2), axis=-1), ok
 
     def workspace_dense(self, control: NDArray, elbow: str) -> tuple[NDArray, NDArray]:
         """Dense unwrapped configurations ``(K, D, 2)`` and reachability ``(K,)``."""
