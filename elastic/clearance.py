@@ -80,30 +80,28 @@ class ClearanceKernel:
         self.cz = self.centers[:, 0] + 1j * self.centers[:, 1]
         self.vz = self.circle_vel[:, 0] + 1j * self.circle_vel[:, 1]
         self.rr = self.radii + arm.link_radius
-        if polys:
-            self._prepare_polygons(polys)
-
-    def _prepare_polygons(self, polys: list) -> None:
-        count = max(len(p.vertices) for p in polys)
-        verts = np.array(
-            [
-                np.vstack((p.vertices, np.repeat(p.vertices[:1], count - len(p.vertices), 0)))
-                for p in polys
-            ]
-        )  # (Mp, V, 2), padded with vertex 0
-        edge = np.roll(verts, -1, axis=1) - verts
-        length = np.hypot(edge[..., 0], edge[..., 1])
-        real = length > 1e-12
-        normal = np.stack((edge[..., 1], -edge[..., 0]), -1) / np.maximum(length, 1e-300)[..., None]
-        normal = np.where(real[..., None], normal, normal[:, :1])  # padded edges: repeat axis 0
-        proj = np.einsum("mak,mvk->mav", normal, verts)  # (Mp, axes, V)
-        self.vx, self.vy = verts[..., 0], verts[..., 1]
-        self.ex, self.ey = edge[..., 0], edge[..., 1]
-        self.inv_elen2 = np.where(real, 1.0 / np.maximum(length * length, 1e-300), 0.0)
-        self.nx, self.ny = normal[..., 0], normal[..., 1]
-        self.pmin, self.pmax = proj.min(axis=-1), proj.max(axis=-1)
-        self.poly_z, self.edge_z = self.vx + 1j * self.vy, self.ex + 1j * self.ey
         self.poly_vz = self.poly_vel[:, 0] + 1j * self.poly_vel[:, 1]
+        self._verts = scene._vertices
+        self._prepared = False  # the polygons' separating-axis data, built on first need
+
+    def _prepare_polygons(self) -> None:
+        """Edges, edge normals and the vertices' projections on them (the separating axes)."""
+        self._prepared = True
+        verts = self._verts  # (Mp, V, 2), padded with vertex 0 (zero-length edges)
+        vz = verts[..., 0] + 1j * verts[..., 1]
+        ez = np.concatenate((vz[:, 1:], vz[:, :1]), axis=1) - vz
+        length = np.abs(ez)
+        real = length > 1e-12
+        nz = -1j * ez / np.maximum(length, 1e-300)  # outward for CCW vertices
+        nz = np.where(real, nz, nz[:, :1])  # padded edges: repeat axis 0
+        proj = (nz.conj()[:, :, None] * vz[:, None, :]).real  # (Mp, axes, V)
+        self.vx, self.vy = verts[..., 0], verts[..., 1]
+        self.ex, self.ey = ez.real, ez.imag
+        self.inv_elen2 = np.where(real, 1.0 / np.maximum(length * length, 1e-300), 0.0)
+        self.nx, self.ny = nz.real, nz.imag
+        self.pmin = np.minimum.reduce(proj, axis=-1)
+        self.pmax = np.maximum.reduce(proj, axis=-1)
+        self.poly_z, self.edge_z = vz, ez
 
     def _links(self, q: NDArray) -> tuple[NDArray, NDArray]:
         """Link start points ``a`` and vectors ``e_k = l_k exp(i theta_k)``, complex, ``(..., n)``.
@@ -151,6 +149,8 @@ class ClearanceKernel:
         overlap. ``dt (..., 1, 1)`` translates the polygons by their velocities. The least over
         the links, or ``(..., n, Mp)`` per link with ``per_link``. Link radius not subtracted.
         """
+        if not self._prepared:
+            self._prepare_polygons()
         ax, ay = ax[..., None, None], ay[..., None, None]  # (..., n, 1, 1)
         bx, by = ax + dx[..., None, None], ay + dy[..., None, None]
         dx, dy = dx[..., None, None], dy[..., None, None]
@@ -255,7 +255,10 @@ class ClearanceKernel:
         link, and the witness point and normal of :func:`elastic.geometry.segment_polygon` only
         for the pairs closer than ``within`` (length units; the strip passes its influence
         distance, beyond which a pair exerts no force); farther pairs get point ``o_k`` and a zero
-        normal. ``dt`` (s) broadcastable to ``q.shape[:-1]`` predicts the obstacles (x + v dt).
+        normal. At configurations where every polygon's bounding disc is at least ``within`` from
+        every link, the polygons are not measured: their distance is the disc's (a lower bound,
+        itself >= ``within``). ``dt`` (s) broadcastable to ``q.shape[:-1]`` predicts the
+        obstacles (x + v dt).
         """
         if not self.pi.size:
             return self.circle_witnesses(q, dt)
@@ -272,7 +275,21 @@ class ClearanceKernel:
         if dt is not None:
             dt_b = np.broadcast_to(np.asarray(dt, dtype=float), q.shape[:-1])
         dt_p = None if dt_b is None else dt_b[..., None, None]
-        raw = self._polygons(origin.real, origin.imag, link_e.real, link_e.imag, dt_p, True)
+        c = self.bound_z if dt_p is None else self.bound_z + dt_p * self.poly_vz
+        ac = c - origin[..., None]  # (..., n, Mp): bounding discs, per link
+        ez = link_e[..., None]
+        s = (ac * ez.conj()).real
+        s *= self.inv_len2
+        ac -= _unit_clip(s) * ez
+        raw = np.abs(ac)
+        raw -= self.bound_radii
+        near = np.any(raw - self.arm.link_radius < within, axis=(-2, -1))  # (...,)
+        if np.all(near):
+            raw = self._polygons(origin.real, origin.imag, link_e.real, link_e.imag, dt_p, True)
+        elif np.any(near):
+            a_n, e_n = origin[near], link_e[near]
+            dt_n = None if dt_p is None else dt_p[near]
+            raw[near] = self._polygons(a_n.real, a_n.imag, e_n.real, e_n.imag, dt_n, True)
         distance[..., self.pi] = raw - self.arm.link_radius
         active = raw - self.arm.link_radius < within  # (..., n, Mp)
         if np.any(active):

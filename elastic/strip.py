@@ -290,7 +290,12 @@ class ElasticStrip:
 
     @property
     def clearance(self) -> NDArray:
-        """``(N,)`` each node's clearance against the obstacles predicted at its prediction time."""
+        """``(N,)`` each node's clearance against the obstacles predicted at its prediction time.
+
+        Exact below ``params.influence_distance``; a node farther than that from every polygon
+        may report a lower bound (the polygons' bounding discs), itself >= the influence distance:
+        enough for its bubble and its forces, and it skips the polygons' exact geometry.
+        """
         return self._clear
 
     @property

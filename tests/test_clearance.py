@@ -42,7 +42,12 @@ def test_witnesses_match_scene_distances(link_radius: float, predict: bool) -> N
         dt = rng.uniform(0.0, 1.0, 60) if predict else None
         ref = scene.distances(arm, q, dt)
         w = scene.kernel(arm).witnesses(q, dt, within)
-        np.testing.assert_allclose(w.distance, ref.distance, atol=1e-9)
+        # Exact for circles and wherever a pair is within reach; beyond it a lower bound.
+        exact = ref.distance < within
+        exact[..., list(scene.kernel(arm).ci)] = True
+        np.testing.assert_allclose(w.distance[exact], ref.distance[exact], atol=1e-9)
+        assert np.all(w.distance[~exact] <= ref.distance[~exact] + 1e-9)
+        assert np.all(w.distance[~exact] >= within - 1e-9)
         np.testing.assert_allclose(w.origin, complex_of(arm.fk(q)[:, :-1]), atol=1e-9)
         near = ref.distance < within
         np.testing.assert_allclose(w.point[near], complex_of(ref.point_link)[near], atol=1e-9)
