@@ -114,11 +114,18 @@ class ClearanceKernel:
         a -= e
         return a, e
 
-    def _circles(self, a: NDArray, e: NDArray, dt: NDArray | None, bound: bool = False) -> NDArray:
+    def _circles(
+        self,
+        a: NDArray,
+        e: NDArray,
+        dt: NDArray | None,
+        bound: bool = False,
+        per_link: bool = False,
+    ) -> NDArray:
         """``(..., Mc)``: ``min_k |c - a_k - s e_k| - r``, ``s = clip(Re((c-a) e*) / l^2, 0, 1)``.
 
         ``bound=True`` measures the polygons' bounding discs instead; ``dt (..., 1, 1)`` moves the
-        centres by their velocities.
+        centres by their velocities; ``per_link`` keeps the links apart, ``(..., n, Mc)``.
         """
         if bound:
             c, v, r = self.bound_z, self.poly_vz, self.bound_radii
@@ -131,7 +138,8 @@ class ClearanceKernel:
         s = (ac * ez.conj()).real
         s *= self.inv_len2
         ac -= _unit_clip(s) * ez
-        return np.minimum.reduce(np.abs(ac), axis=-2) - r
+        d = np.abs(ac)
+        return (d if per_link else np.minimum.reduce(d, axis=-2)) - r
 
     def _polygons(
         self,
@@ -219,16 +227,15 @@ class ClearanceKernel:
             out[..., self.pi] = disc
         return out - self.arm.link_radius
 
-    def circle_witnesses(self, q: NDArray, dt: NDArray | None = None) -> LinkWitnesses:
-        """Distances and witnesses of the arm at ``q (..., n)`` to the circles (polygons ignored).
+    def _circle_witnesses(self, a: NDArray, e: NDArray, dt: NDArray | None) -> LinkWitnesses:
+        """Distances and witnesses of the links ``a + s e`` (:meth:`_links`) to the circles.
 
         The arithmetic of :func:`elastic.geometry.segment_circle_xy` (``Scene.distances`` for the
         circle columns) in complex numbers, about half the numpy calls: link k runs from
         ``a_k`` along ``e_k = l_k exp(i theta_k)``; ``s = clip(Re((c - a) conj(e)) / l^2, 0, 1)``,
-        ``p = a + s e``. ``dt`` (s) broadcastable to ``q.shape[:-1]`` predicts the centres
-        (c + v dt). ``q`` must be a float array.
+        ``p = a + s e``. ``dt`` (s) broadcastable to the batch shape predicts the centres
+        (c + v dt).
         """
-        a, e = self._links(q)
         c = self.cz if dt is None else self.cz + np.asarray(dt)[..., None, None] * self.vz
         ac = c - a[..., None]  # (..., n, Mc)
         ez = e[..., None]
@@ -251,7 +258,7 @@ class ClearanceKernel:
     ) -> LinkWitnesses:
         """Distances ``(..., n, M)`` of the arm at ``q (..., n)`` to every obstacle, with witnesses.
 
-        Circles as :meth:`circle_witnesses`. Polygons: the distance of :meth:`per_obstacle` per
+        Circles as :meth:`_circle_witnesses`. Polygons: the distance of :meth:`per_obstacle` per
         link, and the witness point and normal of :func:`elastic.geometry.segment_polygon` only
         for the pairs closer than ``within`` (length units; the strip passes its influence
         distance, beyond which a pair exerts no force); farther pairs get point ``o_k`` and a zero
@@ -260,29 +267,22 @@ class ClearanceKernel:
         itself >= ``within``). ``dt`` (s) broadcastable to ``q.shape[:-1]`` predicts the
         obstacles (x + v dt).
         """
+        origin, link_e = self._links(q)
         if not self.pi.size:
-            return self.circle_witnesses(q, dt)
+            return self._circle_witnesses(origin, link_e, dt)
         n = q.shape[-1]
         shape = (*q.shape[:-1], n, self.m)
         distance = np.empty(shape)
         point = np.zeros(shape, dtype=complex)
         normal = np.zeros(shape, dtype=complex)
         if self.ci.size:
-            wc = self.circle_witnesses(q, dt)
+            wc = self._circle_witnesses(origin, link_e, dt)
             distance[..., self.ci], point[..., self.ci], normal[..., self.ci] = wc[:3]
-        origin, link_e = self._links(q)
         dt_b = None
         if dt is not None:
             dt_b = np.broadcast_to(np.asarray(dt, dtype=float), q.shape[:-1])
         dt_p = None if dt_b is None else dt_b[..., None, None]
-        c = self.bound_z if dt_p is None else self.bound_z + dt_p * self.poly_vz
-        ac = c - origin[..., None]  # (..., n, Mp): bounding discs, per link
-        ez = link_e[..., None]
-        s = (ac * ez.conj()).real
-        s *= self.inv_len2
-        ac -= _unit_clip(s) * ez
-        raw = np.abs(ac)
-        raw -= self.bound_radii
+        raw = self._circles(origin, link_e, dt_p, bound=True, per_link=True)  # (..., n, Mp)
         near = np.any(raw - self.arm.link_radius < within, axis=(-2, -1))  # (...,)
         if np.all(near):
             raw = self._polygons(origin.real, origin.imag, link_e.real, link_e.imag, dt_p, True)
