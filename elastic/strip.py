@@ -116,7 +116,8 @@ class StripParams:
             split: its bubbles are then below ~``min_split * sum(lengths) / 2`` (0.03 with the
             default and the paper's arm), the strip is touching an obstacle there. Without it a
             strip blocked by a passing obstacle split the same stretch every tick up to
-            ``max_nodes`` (1e-3 halved that growth, 3e-3 quartered it with the same statuses).
+            ``max_nodes`` (200 nodes in tests/test_strip.py's sweeping disc; 107 with 1e-3, 69
+            with 3e-3, the same statuses tick by tick).
         stall_updates: consecutive updates (>= 0; 0 disables) in which the strip's minimum
             clearance is below ``safety_margin`` and decreasing before the strip is reported as
             not converging.
