@@ -675,7 +675,9 @@ class Replanner:
         k = min(max(1, math.ceil(self.evade_horizon / dt - 1e-9)), MAX_SCORE_SAMPLES)
         t_short = np.linspace(dt, h, k)
         t_long = (
-            np.linspace(h, ESCAPE_HORIZON, ESCAPE_SAMPLES + 1)[1:] if ESCAPE_HORIZON > h else []
+            np.linspace(h, ESCAPE_HORIZON, ESCAPE_SAMPLES + 1)[1:]
+            if ESCAPE_HORIZON > h
+            else np.zeros(0)
         )
         t = np.concatenate((t_short, t_long))
         vel = (targets - q0) / dt  # (C, n)
