@@ -1,11 +1,13 @@
-"""Distance-only clearance of an arm against a scene: the lean kernel behind ``Scene.clearance``.
+"""The lean kernel behind ``Scene.clearance`` and the strip's forces: arm-to-obstacle distances.
 
 Planners and certificates ask "how far is the arm from each obstacle" millions of times and need no
-witness points, so this computes only distances, per coordinate (numpy reductions over a
-length-2 axis are slow), with the polygons' separating-axis data precomputed once per scene. The
-arithmetic is that of :func:`elastic.geometry.segment_circle` and
-:func:`elastic.geometry.segment_polygon` (signed: negative is penetration depth), which the tests
-check it against.
+witness points: :meth:`ClearanceKernel.per_obstacle` and :meth:`ClearanceKernel.clearance`
+compute only distances. The strip needs witness points and normals for the pairs within its
+influence distance: :meth:`ClearanceKernel.witnesses`. Links and circle centres are complex
+numbers ``x + iy`` (fewer numpy calls than coordinate pairs; reductions over a length-2 axis are
+slow); the polygons' separating-axis data is built once per scene, on first need. The arithmetic
+is that of :func:`elastic.geometry.segment_circle` and :func:`elastic.geometry.segment_polygon`
+(signed: negative is penetration depth), which the tests check it against.
 """
 
 from __future__ import annotations
@@ -67,20 +69,20 @@ class ClearanceKernel:
         self.m = len(obs)
         # The scene's validated per-family arrays (built once per snapshot): no per-obstacle loop.
         self.ci, self.pi = scene._circle_idx, scene._poly_idx
-        self.centers, self.radii, self.circle_vel = scene._centers, scene._radii, scene._circle_vel
-        self.poly_vel = scene._poly_vel
+        self.radii, self.poly_vel = scene._radii, scene._poly_vel
+        centers, circle_vel = scene._centers, scene._circle_vel
         polys = [obs[i] for i in self.pi.tolist()]
         assert all(isinstance(o, Polygon) for o in polys)
-        self.bound_centers = np.array([o.center for o in polys]).reshape(-1, 2)
+        bound_centers = np.array([o.center for o in polys]).reshape(-1, 2)
         self.bound_radii = np.array([o.radius for o in polys], dtype=float)
-        self.bound_z = self.bound_centers[:, 0] + 1j * self.bound_centers[:, 1]
         self.lengths = np.asarray(arm.lengths, dtype=float)
         self.inv_len2 = (1.0 / self.lengths**2)[:, None]  # (n, 1)
-        # Complex forms (x + iy) for the witness kernel.
-        self.cz = self.centers[:, 0] + 1j * self.centers[:, 1]
-        self.vz = self.circle_vel[:, 0] + 1j * self.circle_vel[:, 1]
-        self.rr = self.radii + arm.link_radius
+        # Centres and velocities as complex numbers x + iy.
+        self.cz = centers[:, 0] + 1j * centers[:, 1]
+        self.vz = circle_vel[:, 0] + 1j * circle_vel[:, 1]
+        self.bound_z = bound_centers[:, 0] + 1j * bound_centers[:, 1]
         self.poly_vz = self.poly_vel[:, 0] + 1j * self.poly_vel[:, 1]
+        self.rr = self.radii + arm.link_radius
         self._verts = scene._vertices
         self._prepared = False  # the polygons' separating-axis data, built on first need
 
