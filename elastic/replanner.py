@@ -385,8 +385,9 @@ class Replanner:
             self._advance_strip(q0, scene, events)
             if self._strip is not None:
                 candidate, rho0 = self._follow(q0, limit)
-                if rho0 >= self._strip.params.influence_distance:
-                    rho0 = None  # the strip's far clearances are lower bounds: measure q_now
+                far = rho0 >= self._strip.params.influence_distance
+                if far and scene.kernel(self.arm).pi.size:
+                    rho0 = None  # far from polygons the strip keeps lower bounds: measure q_now
                 blocked = self._status is not None and not self._status.ok
                 preferred = "hold" if blocked and np.array_equal(candidate, q0) else "follow"
 
