@@ -16,6 +16,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from elastic.arm import PlanarArm
+from elastic.certify import bubble_bound
 
 
 def node_times(configs: NDArray, max_joint_speed: float) -> NDArray:
@@ -29,8 +30,11 @@ def node_times(configs: NDArray, max_joint_speed: float) -> NDArray:
 
 
 def segment_bounds(arm: PlanarArm, a: NDArray, b: NDArray, dt: NDArray, v_max: float) -> NDArray:
-    """``(...)``: ``D + v_max |dt|``, how far any arm point and any obstacle may close in."""
-    return np.abs(b - a) @ arm.reach + v_max * np.abs(dt)
+    """``(...)``: ``D + v_max |dt|``, how far any arm point and any obstacle may close in.
+
+    ``D`` is :func:`elastic.certify.bubble_bound` of the segment ``a -> b``.
+    """
+    return bubble_bound(arm, b - a) + v_max * np.abs(dt)
 
 
 def connected(

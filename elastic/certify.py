@@ -1,14 +1,19 @@
-"""Certifying that a piecewise-linear joint-space path is collision-free between its rows.
+"""Certifying that joint-space motions are collision-free between their rows: paths, single motions.
 
-The bound (Quinlan & Khatib 1993, the "bubble"; ELASTIC_STRIPS.md): along the straight joint-space
-segment from q_a to q_b no point of the arm moves more than ``D = sum_k R_k |q_b,k - q_a,k|``, with
-R_k the reach beyond joint k. Obstacles moving at most ``v_max`` travel at most
-``v_max |t_b - t_a|`` in the segment's time. With rho the signed clearance, the segment is free when
+The bound (Quinlan & Khatib, "Elastic Bands", ICRA 1993, the "bubble"): along the straight
+joint-space segment from q_a to q_b no point of the arm moves more than
+``D = sum_k R_k |q_b,k - q_a,k|`` (:func:`bubble_bound`), with R_k the reach beyond joint k.
+Obstacles moving at most ``v_max`` travel at most ``v_max |t_b - t_a|`` in the segment's time.
+With rho the signed clearance, the segment is free when
 
     D + v_max |t_b - t_a| < rho(q_a, t_a) + rho(q_b, t_b).
 
 Segments that fail the test are bisected (the midpoint's clearance is computed) until every piece
 passes, a sampled configuration touches an obstacle, or the depth limit is reached.
+
+:func:`certify_path` certifies a path against the constant-velocity prediction of the obstacles;
+:func:`certify_motion` certifies one motion against *any* obstacle motion below the scene's fastest
+speed.
 """
 
 from __future__ import annotations
@@ -42,7 +47,12 @@ class Certificate(NamedTuple):
 
 
 def bubble_bound(arm: PlanarArm, dq: NDArray) -> NDArray:
-    """``(...)``: ``sum_k R_k |dq_k|``, the most any arm point moves along the segment ``dq``."""
+    """``(...)``: ``D = sum_k R_k |dq_k|``, the most any arm point moves along the segment ``dq``.
+
+    ``dq`` is ``(..., n)``; ``R_k = arm.reach[k]`` the reach beyond joint k (Quinlan & Khatib
+    1993). The one copy of the bound: the path and motion certificates and the strip's bubbles
+    use it.
+    """
     return np.abs(dq) @ arm.reach
 
 
@@ -106,3 +116,65 @@ def certify_path(
         ta, tb = np.concatenate((ta, tm)), np.concatenate((tm, tb))
         ra, rb = np.concatenate((ra, rm)), np.concatenate((rm, rb))
     return Certificate(False, int(seg.min()), min_c, rho + margin)
+
+
+def certify_motion(
+    arm: PlanarArm,
+    scene: Scene,
+    q_a: NDArray,
+    q_b: NDArray,
+    duration: float,
+    *,
+    margin: float = 0.0,
+    rho_a: float | None = None,
+    max_depth: int = 8,
+) -> bool:
+    """True when the straight motion ``q_a -> q_b`` over ``duration`` seconds is collision-free.
+
+    The arm moves linearly in time, ``q(tau) = q_a + (tau / duration)(q_b - q_a)``. Obstacles may
+    move in any way at speed at most ``v_max = scene.max_speed``, so at time tau each is within
+    ``v_max tau`` of where the snapshot shows it. For a piece ``[f_a, f_b]`` of the motion (times
+    ``t_a <= t_b``) with static clearances ``rho_a, rho_b`` at its ends and bubble bound
+    ``D = sum_k R_k |dq_k|`` (:func:`bubble_bound`), every configuration on it has static
+    clearance at least ``(rho_a + rho_b - D) / 2``, hence the piece is free with ``margin`` when
+
+        D + 2 v_max t_b + 2 margin < rho_a + rho_b.
+
+    Failing pieces are bisected up to ``max_depth`` times. ``rho_a`` is the static clearance at
+    ``q_a`` when the caller knows it; with it, a motion with ``D + v_max duration + margin < rho_a``
+    is certified without any geometry call (``rho_b >= rho_a - D``).
+
+    Args:
+        arm, scene: the robot and the obstacles (snapshot and speed bound).
+        q_a, q_b: ``(n,)`` start and end configurations (rad).
+        duration: s (>= 0), the motion's time.
+        margin: length units (>= 0), clearance the motion must keep.
+        rho_a: the static clearance at ``q_a`` if known (trusted, not re-measured).
+        max_depth: bisection levels (at most ``2^max_depth`` pieces).
+    """
+    v_max = scene.max_speed
+    dq = q_b - q_a
+    d_full = float(bubble_bound(arm, dq))
+    if rho_a is not None and d_full + v_max * duration + margin < rho_a:
+        return True
+    if rho_a is None:
+        rho = scene.clearance(arm, np.stack((q_a, q_b)))
+        ra0, rb0 = float(rho[0]), float(rho[1])
+    else:
+        ra0, rb0 = rho_a, float(scene.clearance(arm, q_b))
+    if ra0 <= margin or rb0 <= margin + v_max * duration:
+        return False
+    fa, fb = np.zeros(1), np.ones(1)
+    ra, rb = np.array([ra0]), np.array([rb0])
+    for _ in range(max_depth + 1):
+        need = d_full * (fb - fa) + 2 * v_max * duration * fb + 2 * margin >= ra + rb
+        if not np.any(need):
+            return True
+        fa, fb, ra, rb = fa[need], fb[need], ra[need], rb[need]
+        fm = 0.5 * (fa + fb)
+        rm = scene.clearance(arm, q_a + fm[:, None] * dq)
+        if np.any(rm <= margin + v_max * duration * fm):
+            return False
+        fa, fb = np.concatenate((fa, fm)), np.concatenate((fm, fb))
+        ra, rb = np.concatenate((ra, rm)), np.concatenate((rm, rb))
+    return False

@@ -4,8 +4,8 @@ One :meth:`Replanner.step` is one control tick. It keeps the strip attached to t
 configuration, replans with the fallback when the strip breaks, and returns a :class:`Command`: the
 configuration to be at ``dt`` seconds later. Every commanded motion is certified collision-free
 over the tick against *any* obstacle motion whose speed stays below the scene's fastest obstacle
-(not only the constant-velocity prediction) by :func:`certify_motion`; when no motion can be
-certified the arm holds still.
+(not only the constant-velocity prediction) by :func:`~elastic.certify.certify_motion`; when no
+motion can be certified the arm holds still.
 
 Per tick, in order:
 
@@ -50,7 +50,7 @@ Per tick, in order:
    :data:`KEEP_TOLERANCE` better, and both thresholds are ``RESUME_FACTOR`` times larger
    (hysteresis against switching back and forth every tick, which halves the escape speed). The
    mode is ``evade`` when the motion taken is not the strip's step or holding.
-5. Certification: the chosen motion ``q_now -> q`` must pass :func:`certify_motion`; if not it is
+5. Certification: the chosen motion ``q_now -> q`` must pass ``certify_motion``; if not it is
    halved (``max_halvings`` times), then the other candidates are tried. If none passes, the same
    candidates are tried against the constant-velocity prediction only
    (``certify_path(arm, scene, [q_now, q], [0, dt])``, certificate "predicted": the robust test
@@ -74,7 +74,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from elastic._validate import as_config, positive
 from elastic.arm import PlanarArm
-from elastic.certify import certify_path
+from elastic.certify import certify_motion, certify_path
 from elastic.errors import InputError, PlanningError, UnknownOptionError
 from elastic.events import Event
 from elastic.scene import Scene
@@ -121,61 +121,6 @@ def _directions(n: int) -> NDArray:
     return np.concatenate((eye, -eye))
 
 
-def certify_motion(
-    arm: PlanarArm,
-    scene: Scene,
-    q_a: NDArray,
-    q_b: NDArray,
-    duration: float,
-    *,
-    margin: float = 0.0,
-    rho_a: float | None = None,
-    max_depth: int = 8,
-) -> bool:
-    """True when the straight motion ``q_a -> q_b`` over ``duration`` seconds is collision-free.
-
-    The arm moves linearly in time, ``q(tau) = q_a + (tau / duration)(q_b - q_a)``. Obstacles may
-    move in any way at speed at most ``v_max = scene.max_speed``, so at time tau each is within
-    ``v_max tau`` of where the snapshot shows it. For a piece ``[f_a, f_b]`` of the motion (times
-    ``t_a <= t_b``) with static clearances ``rho_a, rho_b`` at its ends and bubble bound
-    ``D = sum_k R_k |dq_k|`` (Quinlan & Khatib 1993), every configuration on it has static
-    clearance at least ``(rho_a + rho_b - D) / 2``, hence the piece is free with ``margin`` when
-
-        D + 2 v_max t_b + 2 margin < rho_a + rho_b.
-
-    Failing pieces are bisected up to ``max_depth`` times. ``rho_a`` is the static clearance at
-    ``q_a`` when the caller knows it; with it, a motion with ``D + v_max duration + margin < rho_a``
-    is certified without any geometry call (``rho_b >= rho_a - D``).
-    """
-    v_max = scene.max_speed
-    reach = arm.reach
-    dq = q_b - q_a
-    d_full = float(np.abs(dq) @ reach)
-    if rho_a is not None and d_full + v_max * duration + margin < rho_a:
-        return True
-    if rho_a is None:
-        rho = scene.clearance(arm, np.stack((q_a, q_b)))
-        ra0, rb0 = float(rho[0]), float(rho[1])
-    else:
-        ra0, rb0 = rho_a, float(scene.clearance(arm, q_b))
-    if ra0 <= margin or rb0 <= margin + v_max * duration:
-        return False
-    fa, fb = np.zeros(1), np.ones(1)
-    ra, rb = np.array([ra0]), np.array([rb0])
-    for _ in range(max_depth + 1):
-        need = d_full * (fb - fa) + 2 * v_max * duration * fb + 2 * margin >= ra + rb
-        if not np.any(need):
-            return True
-        fa, fb, ra, rb = fa[need], fb[need], ra[need], rb[need]
-        fm = 0.5 * (fa + fb)
-        rm = scene.clearance(arm, q_a + fm[:, None] * dq)
-        if np.any(rm <= margin + v_max * duration * fm):
-            return False
-        fa, fb = np.concatenate((fa, fm)), np.concatenate((fm, fb))
-        ra, rb = np.concatenate((ra, rm)), np.concatenate((rm, rb))
-    return False
-
-
 @dataclass(frozen=True, eq=False)
 class Command:
     """What the replanner asks for this tick.
@@ -187,7 +132,7 @@ class Command:
         events: the :class:`~elastic.events.Event` records of this tick, in order.
         mode: "follow" (along the strip), "goal" (at the goal), "evade" or "hold".
         certificate: how the motion ``q_now -> q`` was certified, one of :data:`CERTIFICATES`:
-            "robust" (:func:`certify_motion`: free for any obstacle motion at speed <= v_max),
+            "robust" (``certify_motion``: free for any obstacle motion at speed <= v_max),
             "predicted" (``certify_path`` with times ``[0, dt]``: free if the obstacles keep their
             velocities; used only when no robust motion exists) or "none" (a forced hold).
         clearance: clearance at ``q_now`` (length units).

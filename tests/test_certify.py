@@ -7,7 +7,8 @@ import pytest
 from scipy.spatial import ConvexHull
 
 from elastic.arm import PlanarArm
-from elastic.certify import bubble_bound, certify_path
+from elastic.bubbles import segment_bounds
+from elastic.certify import bubble_bound, certify_motion, certify_path
 from elastic.geometry import polygon_is_convex
 from elastic.scene import Circle, Polygon, Scene
 from tests.oracle import first_collision, min_clearance_dense, path_collides
@@ -212,3 +213,62 @@ def test_bad_input_raises_input_error(configs, kwargs):
     arm = PlanarArm((10.0, 7.0))
     with pytest.raises(InputError):
         certify_path(arm, Scene([Circle((30.0, 0.0), 1.0)]), configs, **kwargs)
+
+
+# ----------------------------------------------------------------------------- the single motion
+ARM2 = PlanarArm((10.0, 7.0))
+PARK = np.array([np.pi / 2, np.pi / 4])
+GOAL = np.array([3 * np.pi / 4, np.pi / 2])
+
+
+def test_certify_motion_against_the_oracle() -> None:
+    """Certified motions are free for any obstacle motion at speed <= v_max (brute force)."""
+    rng = np.random.default_rng(7)
+    certified = 0
+    for _ in range(120):
+        qa = rng.uniform(-np.pi, np.pi, 2)
+        qb = qa + rng.uniform(-0.08, 0.08, 2)
+        c = rng.uniform(-15, 15, 2)
+        v = rng.normal(size=2)
+        v *= rng.uniform(0.5, 3.0) / np.linalg.norm(v)
+        scene = Scene([Circle(c, rng.uniform(0.5, 3.0), v)])
+        dt = 0.05
+        if not certify_motion(ARM2, scene, qa, qb, dt):
+            continue
+        certified += 1
+        speed = float(np.linalg.norm(v))
+        for ang in np.linspace(0, 2 * np.pi, 8, endpoint=False):  # any direction, same speed
+            w = speed * np.array([np.cos(ang), np.sin(ang)])
+            other = Scene([Circle(c, scene.obstacles[0].radius, w)])
+            assert min_clearance_dense(ARM2, other, [qa, qb], [0.0, dt]) > -1e-9
+    assert certified > 30
+    # A motion ending inside an obstacle is refused; so is one from inside.
+    scene = Scene([Circle(ARM2.end_effector(GOAL), 0.5)])
+    assert not certify_motion(ARM2, scene, PARK, GOAL, 1.0)
+    assert not certify_motion(ARM2, scene, GOAL, GOAL, 0.01)
+
+
+def test_certify_motion_shortcut_agrees_with_the_measured_test() -> None:
+    """With rho_a given, the no-geometry shortcut never certifies what the full test refuses."""
+    rng = np.random.default_rng(11)
+    scene = Scene([Circle((-9.0, 9.0), 1.0, (0.5, -0.5)), Circle((4.0, 12.0), 1.5)])
+    agree = 0
+    for _ in range(60):
+        qa = PARK + rng.normal(0.0, 0.3, 2)
+        qb = qa + rng.uniform(-0.05, 0.05, 2)
+        rho_a = float(scene.clearance(ARM2, qa))
+        full = certify_motion(ARM2, scene, qa, qb, 0.05)
+        assert certify_motion(ARM2, scene, qa, qb, 0.05, rho_a=rho_a) == full
+        agree += full
+    assert agree > 10
+
+
+# ------------------------------------------------------------------------- one bubble bound
+def test_the_bubble_bound_is_one_function() -> None:
+    """The strip's segment bound is bubble_bound plus the obstacles' travel."""
+    rng = np.random.default_rng(4)
+    a, b = rng.normal(size=(5, 2)), rng.normal(size=(5, 2))
+    dt = rng.normal(size=5)
+    np.testing.assert_array_equal(
+        segment_bounds(ARM2, a, b, dt, 2.0), bubble_bound(ARM2, b - a) + 2.0 * np.abs(dt)
+    )

@@ -16,10 +16,10 @@ import numpy as np
 import pytest
 
 from elastic.arm import PlanarArm
-from elastic.certify import certify_path
+from elastic.certify import certify_motion, certify_path
 from elastic.errors import InputError, PlanningError, UnknownOptionError
 from elastic.events import EVENT_KINDS, Event
-from elastic.replanner import OPTIONS, Command, Replanner, certify_motion, wrap
+from elastic.replanner import OPTIONS, Command, Replanner, wrap
 from elastic.scene import Circle, Scene
 from elastic.strip import StripParams
 from elastic.trajectory import Trajectory
@@ -211,33 +211,6 @@ def test_slows_down_near_obstacles() -> None:
             assert step >= 0.2 * dt * (1 - 1e-9) or rp.strip.configs.shape[0] <= 2
         q = cmd.q
     assert rp.done
-
-
-def test_certify_motion_against_the_oracle() -> None:
-    """Certified motions are free for any obstacle motion at speed <= v_max (brute force)."""
-    rng = np.random.default_rng(7)
-    certified = 0
-    for _ in range(120):
-        qa = rng.uniform(-np.pi, np.pi, 2)
-        qb = qa + rng.uniform(-0.08, 0.08, 2)
-        c = rng.uniform(-15, 15, 2)
-        v = rng.normal(size=2)
-        v *= rng.uniform(0.5, 3.0) / np.linalg.norm(v)
-        scene = Scene([Circle(c, rng.uniform(0.5, 3.0), v)])
-        dt = 0.05
-        if not certify_motion(ARM, scene, qa, qb, dt):
-            continue
-        certified += 1
-        speed = float(np.linalg.norm(v))
-        for ang in np.linspace(0, 2 * np.pi, 8, endpoint=False):  # any direction, same speed
-            w = speed * np.array([np.cos(ang), np.sin(ang)])
-            other = Scene([Circle(c, scene.obstacles[0].radius, w)])
-            assert min_clearance_dense(ARM, other, [qa, qb], [0.0, dt]) > -1e-9
-    assert certified > 30
-    # A motion ending inside an obstacle is refused; so is one from inside.
-    scene = Scene([Circle(ARM.end_effector(GOAL), 0.5)])
-    assert not certify_motion(ARM, scene, PARK, GOAL, 1.0)
-    assert not certify_motion(ARM, scene, GOAL, GOAL, 0.01)
 
 
 # ----------------------------------------------------------------------------- moving world
