@@ -6,7 +6,7 @@ from the optional ``bench`` extra).
 """
 
 from elastic.arm import PlanarArm
-from elastic.certify import Certificate, certify_path
+from elastic.certify import Certificate, certify_motion, certify_path
 from elastic.cspace import CSpace, GlobalPlanner, cspace_grid
 from elastic.errors import (
     ElasticError,
@@ -16,28 +16,31 @@ from elastic.errors import (
     UnknownOptionError,
     UnreachableError,
 )
-from elastic.events import Event
+from elastic.events import EVENT_KINDS, Event
 from elastic.ompl_planner import OmplPlanner, OmplUnavailableError
+from elastic.params import ReplannerParams, StripParams
 from elastic.replanner import Command, Replanner
 from elastic.scene import Circle, Polygon, Scene
-from elastic.strip import (
+from elastic.status import (
+    BLOCKED_AHEAD,
     BROKEN_ATTACH,
     BROKEN_COLLISION,
     BROKEN_CONVERGENCE,
     BROKEN_GAP,
     BROKEN_GOAL,
-    ElasticStrip,
-    StripParams,
     StripStatus,
 )
+from elastic.strip import ElasticStrip
 from elastic.trajectory import Trajectory
 
 __all__ = [
+    "BLOCKED_AHEAD",
     "BROKEN_ATTACH",
     "BROKEN_COLLISION",
     "BROKEN_CONVERGENCE",
     "BROKEN_GAP",
     "BROKEN_GOAL",
+    "EVENT_KINDS",
     "CSpace",
     "Certificate",
     "Circle",
@@ -54,12 +57,14 @@ __all__ = [
     "PlanningError",
     "Polygon",
     "Replanner",
+    "ReplannerParams",
     "Scene",
     "StripParams",
     "StripStatus",
     "Trajectory",
     "UnknownOptionError",
     "UnreachableError",
+    "certify_motion",
     "certify_path",
     "cspace_grid",
 ]

@@ -66,6 +66,7 @@ from elastic._benchscenes import (
 )
 from elastic.cspace import GlobalPlanner
 from elastic.errors import ElasticError, InputError
+from elastic.params import StripParams
 from elastic.provenance import machine_info
 from elastic.replanner import Replanner
 from elastic.strip import ElasticStrip
@@ -168,8 +169,7 @@ def _new_replanner(n_nodes: int, max_nodes: int) -> Replanner:
         GOAL,
         FixedPlanner(n_nodes),
         fallback,
-        bubble_overlap=NO_REMOVAL_OVERLAP,
-        max_nodes=max_nodes,
+        strip=StripParams(bubble_overlap=NO_REMOVAL_OVERLAP, max_nodes=max_nodes),
     )
 
 

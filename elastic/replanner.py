@@ -5,7 +5,8 @@ configuration, replans with the fallback when the strip breaks, and returns a :c
 configuration to be at ``dt`` seconds later. Every commanded motion is certified collision-free
 over the tick against *any* obstacle motion whose speed stays below the scene's fastest obstacle
 (not only the constant-velocity prediction) by :func:`~elastic.certify.certify_motion`; when no
-motion can be certified the arm holds still.
+motion can be certified the arm holds still. The tunables are one
+:class:`~elastic.params.ReplannerParams`.
 
 Per tick, in order:
 
@@ -13,12 +14,12 @@ Per tick, in order:
    (clamped) last step onto the goal; ``goal_reached`` is emitted once per arrival and ``done``
    becomes True. The strip is not updated while the arm rests at the goal.
 2. Strip: otherwise ``strip.update(scene, q_now, dt)``. When it is blocked ahead (a node in
-   collision with the predicted obstacles only, :data:`elastic.strip.BLOCKED_AHEAD`) it is kept and
+   collision with the predicted obstacles only, :data:`elastic.status.BLOCKED_AHEAD`) it is kept and
    only its certified prefix is followed (or the arm holds). When it breaks, the fallback plans from
    ``q_now`` on the current scene and a new strip is built (``strip_broken``, then
    ``fallback_planned`` or ``fallback_failed``). After a failure the arm is in safe mode (no strip)
    and the fallback is retried every ``retry_interval`` seconds. Except when the strip broke
-   because the goal is in collision (:data:`elastic.strip.BROKEN_GOAL`: an obstacle on or
+   because the goal is in collision (:data:`elastic.status.BROKEN_GOAL`: an obstacle on or
    about to reach the goal) and the fallback fails too: no planner can reach an occupied goal,
    so the broken strip is kept, updated every tick and followed as far as it is certified (as
    when blocked ahead), and the arm waits near the goal instead of where the goal was covered;
@@ -40,14 +41,14 @@ Per tick, in order:
    ``g = sum_p w_p J_p^T n_p`` over the close link/obstacle pairs (witness point ``p``, unit normal
    ``n_p`` from the obstacle toward the link, ``w_p = 1/d_p - 1/d_infl``, the Khatib 1986
    potential's magnitude), every single and combined joint motion at full speed (the non-zero
-   vectors of ``{-1, 0, 1}^n`` for ``n <= MAX_COMBINED_JOINTS``, else ``+-e_k``), holding still,
+   vectors of ``{-1, 0, 1}^n`` for ``n <= max_combined_joints``, else ``+-e_k``), holding still,
    and while evading the last evasion step. The strip's step is kept while its score is at least
    ``evade_distance``; otherwise the candidates are ranked by their escape value over the longer
-   :data:`ESCAPE_HORIZON`: the best of ``min_t c`` when the velocity is kept throughout or the arm
-   stops after each of :data:`ESCAPE_STOPS` seconds (a fast obstacle takes about a second to pass;
+   ``escape_horizon``: the best of ``min_t c`` when the velocity is kept throughout or the arm
+   stops after each of ``escape_stops`` seconds (a fast obstacle takes about a second to pass;
    over ``H`` alone, holding still and the dodge that gets out of its way score alike). While
    evading, the last evasion step is kept unless another candidate ranks more than
-   :data:`KEEP_TOLERANCE` better, and both thresholds are ``RESUME_FACTOR`` times larger
+   ``keep_tolerance`` better, and both thresholds are ``resume_factor`` times larger
    (hysteresis against switching back and forth every tick, which halves the escape speed). The
    mode is ``evade`` when the motion taken is not the strip's step or holding.
 5. Certification: the chosen motion ``q_now -> q`` must pass ``certify_motion``; if not it is
@@ -63,7 +64,6 @@ Per tick, in order:
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import time
 from dataclasses import dataclass
@@ -73,48 +73,24 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from elastic._validate import as_config, positive
+from elastic.angles import wrap_angle
 from elastic.arm import PlanarArm
 from elastic.certify import certify_motion, certify_path
-from elastic.errors import InputError, PlanningError, UnknownOptionError
+from elastic.errors import InputError, PlanningError
 from elastic.events import Event
+from elastic.params import ReplannerParams
 from elastic.scene import Scene
-from elastic.strip import BROKEN_GOAL, ElasticStrip, StripParams, StripStatus
+from elastic.status import BROKEN_GOAL, StripStatus
+from elastic.strip import ElasticStrip
 from elastic.trajectory import Trajectory
 
-TWO_PI = 2.0 * math.pi
-
-# Replanner options and their defaults (lengths in the scene's units, times in seconds).
-OPTIONS: dict[str, Any] = {
-    "goal_tolerance": 1e-3,  # rad, max-norm of the wrapped joint error
-    "slow_distance": 1.0,  # clearance below which the arm slows down along the strip
-    "min_speed_fraction": 0.25,  # slowest speed along the strip, as a fraction of the limit
-    "evade_distance": 0.75,  # predicted clearance below which evasion is considered
-    "evade_horizon": 0.3,  # s, how far ahead candidate motions are scored
-    "retry_interval": 0.5,  # s between fallback attempts in safe mode
-    "margin": 0.0,  # extra clearance every commanded motion must keep
-    "max_halvings": 4,  # times a rejected step is halved before trying something else
-    "strip_params": None,  # a StripParams; individual StripParams fields override it
-}
-MAX_SCORE_SAMPLES = 8  # time samples per candidate when scoring evasion
-MAX_COMBINED_JOINTS = 3  # up to this many joints, evasion also tries combined joint motions
-ESCAPE_HORIZON = 1.2  # s, how far ahead evasion candidates are ranked (move, then stop)
-ESCAPE_SAMPLES = 6  # time samples between evade_horizon and ESCAPE_HORIZON
-ESCAPE_STOPS = (0.3, 0.6)  # s, times at which a ranked escape may stop (besides never)
-KEEP_TOLERANCE = 0.1  # while evading, the last evasion velocity is kept within this of the best
 CERTIFICATES: tuple[str, ...] = ("robust", "predicted", "none")
-RESUME_FACTOR = 1.5  # while evading, the preferred motion must score RESUME_FACTOR * evade_distance
 
 
-def wrap(angle: ArrayLike) -> NDArray:
-    """Angles mapped to ``(-pi, pi]``."""
-    a = np.asarray(angle, dtype=float)
-    return -(np.mod(-a + math.pi, TWO_PI) - math.pi)
-
-
-def _directions(n: int) -> NDArray:
+def _directions(n: int, max_combined_joints: int) -> NDArray:
     """``(D, n)`` evasion directions at full speed: every non-zero vector of ``{-1, 0, 1}^n``
-    (single and combined joint motions) for ``n <= MAX_COMBINED_JOINTS``, else ``+-e_k``."""
-    if n <= MAX_COMBINED_JOINTS:
+    (single and combined joint motions) for ``n <= max_combined_joints``, else ``+-e_k``."""
+    if n <= max_combined_joints:
         grid = np.array(np.meshgrid(*([[-1.0, 0.0, 1.0]] * n), indexing="ij")).reshape(n, -1).T
         return grid[np.any(grid != 0.0, axis=1)]
     eye = np.eye(n)
@@ -152,10 +128,6 @@ class Command:
         return self.certificate != "none"
 
 
-def _strip_fields() -> tuple[str, ...]:
-    return tuple(f.name for f in dataclasses.fields(StripParams) if f.name != "max_joint_speed")
-
-
 class Replanner:
     """Follows an elastic strip toward ``goal``, with a global fallback and a safe mode.
 
@@ -165,12 +137,16 @@ class Replanner:
         planner: plans the first trajectory: ``.plan(start, goal, scene) -> Trajectory``, raising
             :class:`~elastic.errors.PlanningError`.
         fallback: the same contract; plans whenever the strip breaks (None: no fallback).
-        max_joint_speed: speed limit of every joint (rad/s), shared with the strip.
-        **params: the keys of :data:`OPTIONS` and the fields of ``StripParams``.
+        params: the tunables (default :class:`~elastic.params.ReplannerParams`).
+        **overrides: fields of :class:`~elastic.params.ReplannerParams` replacing those of
+            ``params`` (e.g. ``max_joint_speed=1.0``, ``strip=StripParams(predict=False)``).
 
     Raises:
         UnknownOptionError: an unknown keyword (the message lists the valid ones).
         InputError: a bad value.
+
+    Counters (read-only ints): ``plans``, ``breaks``, ``fallbacks``, ``fallback_failures``,
+    ``evasions``, ``holds``.
     """
 
     def __init__(
@@ -179,8 +155,8 @@ class Replanner:
         goal: ArrayLike,
         planner: Any,
         fallback: Any,
-        max_joint_speed: float = 1.0,
-        **params: Any,
+        params: ReplannerParams | None = None,
+        **overrides: Any,
     ) -> None:
         if not isinstance(arm, PlanarArm):
             raise InputError(f"arm must be a PlanarArm, got {type(arm).__name__}")
@@ -194,48 +170,10 @@ class Replanner:
                 raise InputError(f"{name} must have a .plan(start, goal, scene) method, got {p!r}")
         self.planner = planner
         self.fallback = fallback
-        self.max_joint_speed = positive(max_joint_speed, "max_joint_speed")
-
-        strip_fields = _strip_fields()
-        valid = (*OPTIONS, "max_joint_speed", *strip_fields)
-        opts = dict(OPTIONS)
-        overrides: dict[str, Any] = {}
-        for key, value in params.items():
-            if key in OPTIONS:
-                opts[key] = value
-            elif key in strip_fields:
-                overrides[key] = value
-            else:
-                raise UnknownOptionError("Replanner option", key, valid)
-        self.goal_tolerance = positive(opts["goal_tolerance"], "goal_tolerance")
-        self.slow_distance = positive(opts["slow_distance"], "slow_distance")
-        frac = positive(opts["min_speed_fraction"], "min_speed_fraction")
-        if frac > 1:
-            raise InputError(f"min_speed_fraction must be in (0, 1], got {frac!r}")
-        self.min_speed_fraction = frac
-        self.evade_distance = positive(opts["evade_distance"], "evade_distance", allow_zero=True)
-        self.evade_horizon = positive(opts["evade_horizon"], "evade_horizon", allow_zero=True)
-        self.retry_interval = positive(opts["retry_interval"], "retry_interval", allow_zero=True)
-        self.margin = positive(opts["margin"], "margin", allow_zero=True)
-        halvings = opts["max_halvings"]
-        if isinstance(halvings, bool) or not isinstance(halvings, (int, np.integer)):
-            raise InputError(f"max_halvings must be an int >= 0, got {halvings!r}")
-        if halvings < 0:
-            raise InputError(f"max_halvings must be >= 0, got {halvings!r}")
-        self.max_halvings = int(halvings)
-        base = opts["strip_params"]
-        if base is None:
-            base = StripParams()
-        elif not isinstance(base, StripParams):
-            raise InputError(f"strip_params must be a StripParams, got {type(base).__name__}")
-        try:
-            self.strip_params = dataclasses.replace(
-                base, **overrides, max_joint_speed=self.max_joint_speed
-            )
-        except (TypeError, ValueError) as exc:
-            if isinstance(exc, InputError):
-                raise
-            raise InputError(f"bad strip parameter: {exc}") from exc
+        base = ReplannerParams() if params is None else params
+        if not isinstance(base, ReplannerParams):
+            raise InputError(f"params must be a ReplannerParams, got {type(base).__name__}")
+        self.params = base.replace(**overrides)
 
         self._strip: ElasticStrip | None = None
         self._trajectory: Trajectory | None = None
@@ -257,6 +195,11 @@ class Replanner:
         self.holds = 0
 
     # ------------------------------------------------------------------ recorder-facing state
+    @property
+    def max_joint_speed(self) -> float:
+        """The speed limit of every joint (rad/s): ``params.max_joint_speed``."""
+        return self.params.max_joint_speed
+
     @property
     def strip(self) -> ElasticStrip | None:
         """The current strip, or None (before the first plan, or in safe mode)."""
@@ -307,7 +250,7 @@ class Replanner:
         dt = positive(dt, "dt")
         self._time += dt
         events: list[Event] = []
-        limit = self.max_joint_speed * dt
+        limit = self.params.max_joint_speed * dt
 
         if not self._started:
             self._started = True
@@ -315,11 +258,11 @@ class Replanner:
         else:
             self._pending += dt
 
-        err = wrap(self.goal - q0)
+        err = wrap_angle(self.goal - q0)
         candidate = q0.copy()
         preferred = "hold"
         rho0: float | None = None
-        if np.max(np.abs(err)) < self.goal_tolerance:
+        if np.max(np.abs(err)) < self.params.goal_tolerance:
             if not self._done:
                 self._done = True
                 events.append(Event("goal_reached", self._time, "arrived at the goal"))
@@ -364,7 +307,7 @@ class Replanner:
     def _build(self, traj: Trajectory, q0: NDArray, scene: Scene) -> str | None:
         """Build a strip on ``traj`` and attach it; returns the break reason, or None if ok."""
         try:
-            strip = ElasticStrip(self.arm, traj, self.strip_params)
+            strip = ElasticStrip(self.arm, traj, self.params.strip)
         except InputError as exc:  # e.g. more rows than max_nodes: the plan is unusable
             return f"the strip cannot take the new plan: {exc}"
         status = strip.update(scene, q0, 0.0)
@@ -429,8 +372,8 @@ class Replanner:
                     )
                     return
         self.fallback_failures += 1
-        self._retry_at = self._time + self.retry_interval
-        retry = f"retry in {self.retry_interval:g} s"
+        self._retry_at = self._time + self.params.retry_interval
+        retry = f"retry in {self.params.retry_interval:g} s"
         self._goal_wait = old is not None and old.status.reason == BROKEN_GOAL
         if self._goal_wait:
             self._strip = old
@@ -489,7 +432,7 @@ class Replanner:
         beyond = dist > limit
         last = int(beyond.argmax()) + 1 if beyond.any() else len(path)
         c = float(clear[:last].min())
-        s = limit * min(1.0, max(self.min_speed_fraction, c / self.slow_distance))
+        s = limit * min(1.0, max(self.params.min_speed_fraction, c / self.params.slow_distance))
         inside = dist <= s  # True at node 0 (configs[0] == q_now)
         j = len(path) - 1 - int(inside[::-1].argmax())
         if j == len(path) - 1:
@@ -520,10 +463,11 @@ class Replanner:
         ``candidate`` is the motion of the ``preferred`` mode ("follow", "goal", or "hold", where
         ``candidate`` is ``q0``).
         """
+        p = self.params
         v_max = scene.max_speed
-        threshold = self.evade_distance * (RESUME_FACTOR if self._mode == "evade" else 1.0)
+        threshold = p.evade_distance * (p.resume_factor if self._mode == "evade" else 1.0)
         danger = False
-        if v_max > 0.0 and rho0 - v_max * self.evade_horizon < threshold:
+        if v_max > 0.0 and rho0 - v_max * p.evade_horizon < threshold:
             # Obstacles closing in on q_now: holding still is predicted to lose clearance.
             still = float(self._scores(q0, q0[None], scene, dt)[0])
             danger = still < threshold and still < rho0
@@ -539,7 +483,7 @@ class Replanner:
         if scores[0] >= threshold:
             order.remove(0)
             order.insert(0, 0)
-        elif kinds[-1] == "keep" and escape[-1] >= escape[order[0]] - KEEP_TOLERANCE:
+        elif kinds[-1] == "keep" and escape[-1] >= escape[order[0]] - p.keep_tolerance:
             # Hysteresis: a dodge switched every tick goes nowhere; keep the last one unless
             # another motion ranks clearly better.
             order.remove(len(kinds) - 1)
@@ -556,7 +500,7 @@ class Replanner:
     ) -> tuple[NDArray, list[str]]:
         """``(C, n)`` candidate targets after ``dt`` and their modes, the preferred one first."""
         n = self.arm.n
-        limit = self.max_joint_speed * dt
+        limit = self.params.max_joint_speed * dt
         rows = [candidate]
         kinds = [preferred]
         g = self._repulsion(q0, scene, dt)
@@ -564,7 +508,7 @@ class Replanner:
         if gmax > 1e-12:
             rows.append(q0 + limit * g / gmax)
             kinds.append("evade")
-        dirs = _directions(n)
+        dirs = _directions(n, self.params.max_combined_joints)
         rows.extend(q0 + limit * dirs)
         kinds.extend(["evade"] * len(dirs))
         if preferred != "hold":
@@ -580,7 +524,8 @@ class Replanner:
         if len(scene) == 0:
             return np.zeros(self.arm.n)
         dist = scene.distances(self.arm, q0, dt)
-        d_infl = self.evade_distance + scene.max_speed * self.evade_horizon + 1e-9
+        p = self.params
+        d_infl = p.evade_distance + scene.max_speed * p.evade_horizon + 1e-9
         d = dist.distance  # (n, M)
         close = d < d_infl
         if not np.any(close):
@@ -595,9 +540,10 @@ class Replanner:
         """``(C,)`` min predicted clearance of each candidate continued over the horizon."""
         if len(scene) == 0:
             return np.full(len(targets), np.inf)
-        k = max(1, math.ceil(self.evade_horizon / dt - 1e-9))
-        k = min(k, MAX_SCORE_SAMPLES)
-        t = np.linspace(dt, max(dt, self.evade_horizon), k)
+        p = self.params
+        k = max(1, math.ceil(p.evade_horizon / dt - 1e-9))
+        k = min(k, p.max_score_samples)
+        t = np.linspace(dt, max(dt, p.evade_horizon), k)
         vel = (targets - q0) / dt  # (C, n)
         q = q0 + vel[:, None, :] * t[:, None]  # (C, K, n)
         return scene.clearance(self.arm, q, t).min(axis=1)
@@ -608,8 +554,8 @@ class Replanner:
         """``(score, escape)``, both ``(C,)``.
 
         ``score`` is :meth:`_scores` (the candidate's velocity kept over ``evade_horizon``).
-        ``escape`` ranks the candidates over the longer :data:`ESCAPE_HORIZON`: the best, over
-        keeping the velocity throughout or stopping after each of :data:`ESCAPE_STOPS` seconds, of
+        ``escape`` ranks the candidates over the longer ``escape_horizon``: the best, over
+        keeping the velocity throughout or stopping after each of ``escape_stops`` seconds, of
         the min predicted clearance. A dodge must often be kept up for a second while a fast
         obstacle passes; over ``evade_horizon`` alone holding still and the dodge look alike.
         """
@@ -617,25 +563,26 @@ class Replanner:
         if len(scene) == 0:
             inf = np.full(c, np.inf)
             return inf, inf
-        h = max(dt, self.evade_horizon)
-        k = min(max(1, math.ceil(self.evade_horizon / dt - 1e-9)), MAX_SCORE_SAMPLES)
+        p = self.params
+        h = max(dt, p.evade_horizon)
+        k = min(max(1, math.ceil(p.evade_horizon / dt - 1e-9)), p.max_score_samples)
         t_short = np.linspace(dt, h, k)
         t_long = (
-            np.linspace(h, ESCAPE_HORIZON, ESCAPE_SAMPLES + 1)[1:]
-            if ESCAPE_HORIZON > h
+            np.linspace(h, p.escape_horizon, p.escape_samples + 1)[1:]
+            if p.escape_horizon > h
             else np.zeros(0)
         )
         t = np.concatenate((t_short, t_long))
         vel = (targets - q0) / dt  # (C, n)
         parts = [q0 + vel[:, None, :] * t[:, None]]  # (C, T, n): keep the velocity
         times = [t]
-        stops = [(stop, t > stop) for stop in ESCAPE_STOPS if t[0] <= stop < t[-1]]
+        stops = [(stop, t > stop) for stop in p.escape_stops if t[0] <= stop < t[-1]]
         for stop, later in stops:  # stopped at q0 + vel stop from then on
             parts.append(
                 np.broadcast_to((q0 + vel * stop)[:, None, :], (c, int(later.sum()), len(q0)))
             )
             times.append(t[later])
-        cap = RESUME_FACTOR * self.evade_distance + scene.max_speed * ESCAPE_HORIZON
+        cap = p.resume_factor * p.evade_distance + scene.max_speed * p.escape_horizon
         kernel = scene.kernel(self.arm)
         per = kernel.clearance(np.concatenate(parts, axis=1), np.concatenate(times), cap)  # (C, S)
         score = per[:, :k].min(axis=1)
@@ -659,15 +606,24 @@ class Replanner:
         certificate: str,
     ) -> NDArray | None:
         """``target`` or a halved step toward it passing ``certificate``, else None."""
-        limit = self.max_joint_speed * dt
+        limit = self.params.max_joint_speed * dt
         dq = np.clip(target - q0, -limit, limit)
-        for _ in range(self.max_halvings + 1):
+        for _ in range(self.params.max_halvings + 1):
             q = q0 + dq
             if certificate == "robust":
-                ok = certify_motion(self.arm, scene, q0, q, dt, margin=self.margin, rho_a=rho0)
+                ok = certify_motion(
+                    self.arm,
+                    scene,
+                    q0,
+                    q,
+                    dt,
+                    margin=self.params.margin,
+                    rho_a=rho0,
+                    max_depth=self.params.motion_depth,
+                )
             else:
                 path = np.stack((q0, q))
-                ok = certify_path(self.arm, scene, path, (0.0, dt), margin=self.margin).ok
+                ok = certify_path(self.arm, scene, path, (0.0, dt), margin=self.params.margin).ok
             if ok:
                 return q
             if not np.any(dq):

@@ -1,7 +1,9 @@
 """The elastic strip: a time-stamped joint-space path that deforms away from moving obstacles.
 
-Brock & Khatib, "Elastic Strips", IJRR 2002, on the elastic band of Quinlan & Khatib, ICRA 1993;
-see ``/work/shared/design/ELASTIC_STRIPS.md``. One :meth:`ElasticStrip.update` per control tick:
+Brock & Khatib, "Elastic Strips: A Framework for Motion Generation in Human Environments", IJRR
+2002, on the elastic band of Quinlan & Khatib, "Elastic Bands: Connecting Path Planning and
+Control", ICRA 1993; ``docs/ARCHITECTURE.md`` places it among the layers. One
+:meth:`ElasticStrip.update` per control tick:
 
 1. attach: drop the nodes the robot has passed, make the measured ``q_now`` node 0;
 2. time stamps ``t_j`` from the joint speed limit (:func:`elastic.bubbles.node_times`); with
@@ -21,7 +23,8 @@ see ``/work/shared/design/ELASTIC_STRIPS.md``. One :meth:`ElasticStrip.update` p
    ``certify_path(arm, scene, configs, prediction_times).ok``: the strip is collision-free against
    the scene predicted at the nodes' times, clamped to the horizon.
 
-Not ok is either broken (:data:`BROKEN_REASONS`, the caller replans) or :data:`BLOCKED_AHEAD`: a
+Not ok is either broken (:data:`~elastic.status.BROKEN_REASONS`, the caller replans) or
+:data:`~elastic.status.BLOCKED_AHEAD`: a
 node is in collision only with the *predicted* obstacles (it is clear of the current snapshot;
 for the goal, its time stamp is also beyond the horizon) and everything before it is certified.
 The strip keeps deforming and the robot may follow the certified prefix
@@ -35,8 +38,6 @@ re-evaluation and inserted midpoints (:class:`elastic.clearance.ClearanceKernel`
 
 from __future__ import annotations
 
-import dataclasses
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -47,154 +48,26 @@ from elastic.arm import PlanarArm
 from elastic.bubbles import connected, node_times, removable
 from elastic.certify import certify_path
 from elastic.clearance import LinkWitnesses
-from elastic.errors import InputError, UnknownOptionError
+from elastic.errors import InputError
 from elastic.forces import (
     contraction,
     external_torques_witnesses,
     suppress_tangential,
 )
+from elastic.params import StripParams
 from elastic.scene import Scene
+from elastic.status import (
+    BLOCKED_AHEAD,
+    BROKEN_ATTACH,
+    BROKEN_COLLISION,
+    BROKEN_CONVERGENCE,
+    BROKEN_GAP,
+    BROKEN_GOAL,
+    StripStatus,
+)
 from elastic.trajectory import Trajectory
 
-BROKEN_COLLISION = "node in collision"
-BROKEN_GAP = "gap cannot be closed"
-BROKEN_GOAL = "goal in collision"
-BROKEN_ATTACH = "current configuration cannot be attached"
-BROKEN_CONVERGENCE = "no convergence"
-BROKEN_REASONS = (BROKEN_COLLISION, BROKEN_GAP, BROKEN_GOAL, BROKEN_ATTACH, BROKEN_CONVERGENCE)
-BLOCKED_AHEAD = "blocked ahead (predicted)"
-STATUS_REASONS = (*BROKEN_REASONS, BLOCKED_AHEAD)
-
-_STEP_GROWTH = 1.25  # a node's step factor recovers by this per sweep without force reversal
-_MIN_STEP = 1.0 / 64
 _RELAXED = 1e-9  # rad: a sweep whose largest step is below this is skipped
-
-
-@dataclass(frozen=True)
-class StripParams:
-    """Tunables of the elastic strip, validated on construction (:class:`InputError`).
-
-    Attributes:
-        influence_distance: d0 (length units, > 0): obstacles farther than this exert no force.
-        repulsion_gain: k_r (rad per length^2, >= 0): ``Gamma = k_r J^T (d0 - d) n``. With the
-            paper arm ``|J^T n|`` is up to ~17, so 0.005 gives up to ~0.25 rad per sweep at
-            contact: comparable to the contraction of a bent strip, so the two can balance
-            (0.02 saturated the step clamp near every obstacle and the strip never settled: node
-            1 swung by ~0.07 rad per tick near an obstacle-close goal).
-        contraction_gain: k_c (>= 0, dimensionless): ``k_c (q_{j-1} + q_{j+1} - 2 q_j)``; 0.5
-            would move a node onto its neighbours' midpoint in one step. All nodes move at once
-            (a Jacobi sweep), which damps a zig-zag by ``1 - 4 k_c`` per sweep: 0.25 removes it
-            in one sweep, values above 0.5 amplify it.
-        posture_gain: k_p (>= 0): ``-k_p (q_j - q_j^ref)``, the pull toward the initial plan.
-        max_step: rad (> 0), largest joint change of one node per sweep (max-norm clamp of
-            the force, before the anti-oscillation factor scales it).
-        neighbour_step: (> 0) a node's step per sweep is at most this times its max-norm
-            distance to the nearer neighbour, so nodes never jump past their neighbours (node 1
-            swinging around ``q_now`` when the nodes are dense near an obstacle).
-        sweeps: deformation sweeps per update (>= 0).
-        safety_margin: length units (>= 0): a move that ends closer than this to an obstacle is
-            accepted only if it does not reduce the node's clearance.
-        bubble_overlap: in (0, 1]: node j is removed when its neighbours pass the bubble test with
-            ``overlap * (rho_{j-1} + rho_{j+1})`` (eband's ``min_bubble_overlap``).
-        max_nodes: cap on the number of nodes (>= 2); insertion beyond it breaks the strip.
-        max_joint_speed: rad/s (> 0), to time-stamp the nodes.
-        predict: check each node against the obstacles predicted at its time stamp (and grow the
-            bubble test by the obstacles' travel); ``False`` uses the current snapshot only.
-        prediction_horizon: H (s, >= 0; ``inf`` allowed): node j is checked against the obstacles
-            predicted at ``tau_j = min(t_j, H)`` (:attr:`ElasticStrip.prediction_times`), not at
-            its arrival time ``t_j``: constant-velocity extrapolation over seconds is not
-            trustworthy (obstacles bounce off walls and each other). The bubble test grows by
-            ``v_max |tau_{j+1} - tau_j|``, so an ok strip is collision-free against the scene
-            predicted at the nodes' times clamped to the horizon (and at the linearly
-            interpolated clamped times between them); beyond H the scene is frozen at its
-            prediction for H.
-        blocked_timeout: s (>= 0; 0 disables): a strip reported :data:`BLOCKED_AHEAD` for longer
-            than this (the sum of the ``dt`` given to :meth:`ElasticStrip.update`) is reported as
-            not converging, so the caller replans.
-        max_insert_depth: bisection levels per gap and update (>= 1).
-        min_split: rad (>= 0): a failing segment shorter than this (largest joint change) is not
-            split: its bubbles are then below ~``min_split * sum(lengths) / 2`` (0.03 with the
-            default and the paper's arm), the strip is touching an obstacle there. Without it a
-            strip blocked by a passing obstacle split the same stretch every tick up to
-            ``max_nodes`` (200 nodes in tests/test_strip.py's sweeping disc; 107 with 1e-3, 69
-            with 3e-3, the same statuses tick by tick).
-        stall_updates: consecutive updates (>= 0; 0 disables) in which the strip's minimum
-            clearance is below ``safety_margin`` and decreasing before the strip is reported as
-            not converging.
-    """
-
-    influence_distance: float = 3.0
-    repulsion_gain: float = 0.005
-    contraction_gain: float = 0.25
-    posture_gain: float = 0.0
-    max_step: float = 0.05
-    neighbour_step: float = 0.5
-    sweeps: int = 2
-    safety_margin: float = 0.5
-    bubble_overlap: float = 0.7
-    max_nodes: int = 200
-    max_joint_speed: float = 1.0
-    predict: bool = True
-    prediction_horizon: float = 1.0
-    blocked_timeout: float = 2.0
-    max_insert_depth: int = 6
-    min_split: float = 3e-3
-    stall_updates: int = 50
-
-    def __post_init__(self) -> None:
-        positive(self.influence_distance, "influence_distance")
-        for name in ("repulsion_gain", "contraction_gain", "posture_gain", "safety_margin"):
-            positive(getattr(self, name), name, allow_zero=True)
-        positive(self.max_step, "max_step")
-        positive(self.neighbour_step, "neighbour_step")
-        positive(self.max_joint_speed, "max_joint_speed")
-        positive(self.blocked_timeout, "blocked_timeout", allow_zero=True)
-        positive(self.min_split, "min_split", allow_zero=True)
-        horizon = self.prediction_horizon
-        if isinstance(horizon, bool) or not isinstance(horizon, (int, float, np.floating)):
-            raise InputError(f"prediction_horizon must be a number >= 0 (s), got {horizon!r}")
-        if not horizon >= 0:  # also rejects nan
-            raise InputError(f"prediction_horizon must be >= 0 (s, inf allowed), got {horizon!r}")
-        overlap = positive(self.bubble_overlap, "bubble_overlap")
-        if overlap > 1:
-            raise InputError(f"bubble_overlap must be in (0, 1], got {self.bubble_overlap!r}")
-        for name, low in (("sweeps", 0), ("max_nodes", 2), ("max_insert_depth", 1)):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
-                raise InputError(f"{name} must be an integer >= {low}, got {value!r}")
-        value = self.stall_updates
-        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 0:
-            raise InputError(f"stall_updates must be an integer >= 0, got {value!r}")
-        if not isinstance(self.predict, (bool, np.bool_)):
-            raise InputError(f"predict must be a bool, got {self.predict!r}")
-
-
-@dataclass(frozen=True)
-class StripStatus:
-    """The verdict of one update.
-
-    Attributes:
-        ok: the strip connects ``q_now`` to the goal through certified free space.
-        reason: ``None`` when ok, else one of :data:`BROKEN_REASONS` or :data:`BLOCKED_AHEAD`
-            (``None`` before the first update).
-        node: index of the offending node (for a gap, the segment's first node), or ``None``.
-        min_clearance: smallest node clearance (length units; ``inf`` with no obstacles).
-        nodes: number of nodes.
-    """
-
-    ok: bool
-    reason: str | None
-    node: int | None
-    min_clearance: float
-    nodes: int
-
-    @property
-    def broken(self) -> bool:
-        """The strip cannot be used: the caller must replan (``reason in BROKEN_REASONS``).
-
-        False when ok and when :data:`BLOCKED_AHEAD` (follow the certified prefix, or hold).
-        """
-        return self.reason in BROKEN_REASONS
 
 
 class ElasticStrip:
@@ -228,11 +101,7 @@ class ElasticStrip:
         base = StripParams() if params is None else params
         if not isinstance(base, StripParams):
             raise InputError(f"params must be a StripParams, got {type(base).__name__}")
-        valid = [f.name for f in dataclasses.fields(StripParams)]
-        for key in overrides:
-            if key not in valid:
-                raise UnknownOptionError("strip parameter", key, valid)
-        self.params = dataclasses.replace(base, **overrides) if overrides else base
+        self.params = base.replace(**overrides)
         self.arm = arm
         q = np.array(trajectory.configs, dtype=float)
         if q.shape[1] != arm.n:
@@ -478,15 +347,42 @@ class ElasticStrip:
             total -= p.posture_gain * (q[1:-1] - self._ref[1:-1])
         return suppress_tangential(total, q)
 
-    def _sweep(self, scene: Scene, v_max: float, last: bool) -> bool | None:
-        """One deformation sweep of the interior nodes.
+    def _steps(self, external: NDArray | None) -> tuple[NDArray, NDArray] | None:
+        """``(step (N-2, n), alpha (N-2,))`` of the interior nodes, or None when all negligible.
 
         ``q_j += alpha_j clamp(Gamma_j, max_step)`` (max-norm clamp), the step also at most
         ``neighbour_step`` times the distance to the nearer neighbour; ``alpha_j`` halves when
-        ``Gamma_j`` reverses direction or the move is rejected, and otherwise recovers. Scaling
-        the clamped step (not the raw force) makes the halving damp even when the force is far
-        above the clamp. Returns None when no node would move (nothing evaluated), else True
-        when the state is exactly evaluated (clearances at the current times).
+        ``Gamma_j`` reverses direction (the caller halves it for a rejected move) and otherwise
+        grows by ``step_growth`` up to 1. Scaling the clamped step (not the raw force) makes the
+        halving damp even when the force is far above the clamp.
+        """
+        p = self.params
+        q = self._q
+        gamma = self._interior_force(external)
+        alpha = self._alpha[1:-1]
+        reversed_ = np.add.reduce(gamma * self._prev[1:-1], axis=1) < 0
+        alpha = np.where(
+            reversed_,
+            np.maximum(0.5 * alpha, p.min_step_factor),
+            np.minimum(1.0, alpha * p.step_growth),
+        )
+        self._prev[1:-1] = gamma
+        biggest = np.maximum.reduce(np.abs(gamma), axis=1)
+        gaps = np.maximum.reduce(np.abs(q[1:] - q[:-1]), axis=1)  # (N-1,) max-norm spacing
+        room = p.neighbour_step * np.minimum(gaps[:-1], gaps[1:])
+        scale = np.minimum(alpha * p.max_step, room) / np.maximum(biggest, 1e-300)
+        np.minimum(scale, alpha, out=scale)
+        if not np.maximum.reduce(biggest * scale) > _RELAXED:
+            return None
+        return gamma * scale[:, None], alpha
+
+    def _sweep(self, scene: Scene, v_max: float, last: bool) -> bool | None:
+        """One deformation sweep of the interior nodes (steps of :meth:`_steps`).
+
+        A move is kept where the node's clearance stays above ``safety_margin`` or does not
+        decrease; elsewhere the node stays and its ``alpha`` halves. Returns None when no node
+        would move (nothing evaluated), else True when the state is exactly evaluated
+        (clearances at the current times).
         """
         p = self.params
         q = self._q
@@ -497,21 +393,10 @@ class ElasticStrip:
         external = None
         if self._w is not None:
             external = external_torques_witnesses(self._w, p.influence_distance, p.repulsion_gain)
-        gamma = self._interior_force(external)
-        alpha = self._alpha[1:-1]
-        reversed_ = np.add.reduce(gamma * self._prev[1:-1], axis=1) < 0
-        alpha = np.where(
-            reversed_, np.maximum(0.5 * alpha, _MIN_STEP), np.minimum(1.0, alpha * _STEP_GROWTH)
-        )
-        self._prev[1:-1] = gamma
-        biggest = np.maximum.reduce(np.abs(gamma), axis=1)
-        gaps = np.maximum.reduce(np.abs(q[1:] - q[:-1]), axis=1)  # (N-1,) max-norm spacing
-        room = p.neighbour_step * np.minimum(gaps[:-1], gaps[1:])
-        scale = np.minimum(alpha * p.max_step, room) / np.maximum(biggest, 1e-300)
-        np.minimum(scale, alpha, out=scale)
-        step = gamma * scale[:, None]
-        if not np.maximum.reduce(biggest * scale) > _RELAXED:
+        steps = self._steps(external)
+        if steps is None:
             return None
+        step, alpha = steps
         cand = q.copy()
         cand[1:-1] += step
         t_c = node_times(cand, p.max_joint_speed)
@@ -524,7 +409,8 @@ class ElasticStrip:
             self._q, self._t, self._tau, self._w, self._clear = cand, t_c, tau_c, w_c, clear_c
             self._alpha[1:-1] = alpha
         else:
-            self._alpha[1:-1] = np.where(accept[1:-1], alpha, np.maximum(0.5 * alpha, _MIN_STEP))
+            halved = np.maximum(0.5 * alpha, p.min_step_factor)
+            self._alpha[1:-1] = np.where(accept[1:-1], alpha, halved)
             self._q = np.where(accept[:, None], cand, q)
             self._clear = np.where(accept, clear_c, self._clear)
             if w_c is not None and self._w is not None:

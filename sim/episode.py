@@ -276,7 +276,7 @@ def elastic_controller(arm: PlanarArm, goal: NDArray, config: EpisodeConfig) -> 
         goal,
         BezierPlanner(arm, resolution_deg=res),
         GlobalPlanner(arm, resolution_deg=res),
-        float(config.max_joint_speed),
+        max_joint_speed=float(config.max_joint_speed),
     )
 
 

@@ -49,11 +49,13 @@ from numpy.typing import ArrayLike, NDArray
 
 from bezier.planner import BezierPlanner
 from elastic._validate import as_config, positive
+from elastic.angles import wrap_angle
 from elastic.arm import PlanarArm
 from elastic.cspace import GlobalPlanner
 from elastic.errors import InputError, PlanningError, UnknownOptionError
 from elastic.events import Event
-from elastic.replanner import Replanner, wrap
+from elastic.params import StripParams
+from elastic.replanner import Replanner
 from elastic.scene import Scene
 from elastic.trajectory import Trajectory
 
@@ -175,7 +177,7 @@ class _Baseline:
         self.time += dt
         limit = self.max_joint_speed * dt
         events: list[Event] = []
-        err = wrap(self.goal - q0)
+        err = wrap_angle(self.goal - q0)
         planned = False
         if np.max(np.abs(err)) < GOAL_TOLERANCE:
             if not self._done:
@@ -334,8 +336,9 @@ def make_factory(name: str) -> Factory:
         res, speed = float(config.resolution_deg), float(config.max_joint_speed)
         if name.startswith("elastic"):
             fallback = None if name == "elastic-no-fallback" else GlobalPlanner(arm, res)
-            extra = {"predict": False} if name == "elastic-no-prediction" else {}
-            return Replanner(arm, goal, BezierPlanner(arm, res), fallback, speed, **extra)
+            strip = StripParams(predict=name != "elastic-no-prediction")
+            planner = BezierPlanner(arm, res)
+            return Replanner(arm, goal, planner, fallback, max_joint_speed=speed, strip=strip)
         if name == "open-loop":
             return OpenLoop(arm, goal, BezierPlanner(arm, res), speed)
         if name == "replan-global":

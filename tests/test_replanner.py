@@ -15,13 +15,14 @@ import math
 import numpy as np
 import pytest
 
+from elastic.angles import wrap_angle
 from elastic.arm import PlanarArm
 from elastic.certify import certify_motion, certify_path
 from elastic.errors import InputError, PlanningError, UnknownOptionError
 from elastic.events import EVENT_KINDS, Event
-from elastic.replanner import OPTIONS, Command, Replanner, wrap
+from elastic.params import ReplannerParams, StripParams
+from elastic.replanner import Command, Replanner
 from elastic.scene import Circle, Scene
-from elastic.strip import StripParams
 from elastic.trajectory import Trajectory
 from tests.moving_world import Disc, MovingWorld
 from tests.oracle import min_clearance_dense
@@ -40,7 +41,7 @@ class StraightPlanner:
 
     def plan(self, start, goal, scene):
         start = np.asarray(start, float)
-        end = start + wrap(np.asarray(goal, float) - start)
+        end = start + wrap_angle(np.asarray(goal, float) - start)
         traj = Trajectory(np.stack((start, end))).resample(self.step)
         if not certify_path(self.arm, scene, traj.configs).ok:
             raise PlanningError("straight line blocked")
@@ -114,8 +115,10 @@ def test_bad_parameters_raise() -> None:
     p = StraightPlanner(ARM)
     with pytest.raises(UnknownOptionError) as info:
         Replanner(ARM, GOAL, p, p, speed=2.0)
-    for name in ("goal_tolerance", "evade_distance", "retry_interval", "repulsion_gain"):
+    for name in ("goal_tolerance", "evade_distance", "retry_interval", "escape_horizon", "strip"):
         assert name in str(info.value)
+    with pytest.raises(UnknownOptionError, match="repulsion_gain"):  # a strip field: says where
+        Replanner(ARM, GOAL, p, p, repulsion_gain=0.01)
     bad = [
         dict(max_joint_speed=0.0),
         dict(max_joint_speed=-1.0),
@@ -125,13 +128,18 @@ def test_bad_parameters_raise() -> None:
         dict(evade_distance=-0.1),
         dict(retry_interval=-1.0),
         dict(max_halvings=1.5),
-        dict(strip_params="fast"),
-        dict(sweeps=-1),
-        dict(bubble_overlap=2.0),
+        dict(strip="fast"),
+        dict(keep_tolerance=-1.0),
+        dict(escape_stops=(math.nan,)),
     ]
     for kw in bad:
         with pytest.raises(InputError):
             Replanner(ARM, GOAL, p, p, **kw)
+    for kw in (dict(sweeps=-1), dict(bubble_overlap=2.0)):
+        with pytest.raises(InputError):
+            Replanner(ARM, GOAL, p, p, strip=StripParams(**kw))
+    with pytest.raises(InputError):
+        Replanner(ARM, GOAL, p, p, 1.0)  # params must be a ReplannerParams
     with pytest.raises(InputError):
         Replanner(ARM, [1.0, 2.0, 3.0], p, p)
     with pytest.raises(InputError):
@@ -148,14 +156,21 @@ def test_bad_parameters_raise() -> None:
 
 def test_strip_params_pass_through_and_speed_is_shared() -> None:
     p = StraightPlanner(ARM)
-    rp = Replanner(
-        ARM, GOAL, p, p, max_joint_speed=2.0, strip_params=StripParams(sweeps=1), max_step=0.02
-    )
-    assert rp.strip_params.sweeps == 1 and rp.strip_params.max_step == 0.02
-    assert rp.strip_params.max_joint_speed == 2.0 == rp.max_joint_speed
+    rp = Replanner(ARM, GOAL, p, p, max_joint_speed=2.0, strip=StripParams(sweeps=1, max_step=0.02))
+    assert rp.params.strip.sweeps == 1 and rp.params.strip.max_step == 0.02
+    assert rp.params.strip.max_joint_speed == 2.0 == rp.max_joint_speed
     rp.step(PARK, Scene(), 0.02)
-    assert rp.strip is not None and rp.strip.params == rp.strip_params
-    assert "strip_params" in OPTIONS
+    assert rp.strip is not None and rp.strip.params == rp.params.strip
+    assert "strip" in {f.name for f in dataclasses.fields(ReplannerParams)}
+
+
+def test_params_object_and_overrides_combine() -> None:
+    p = StraightPlanner(ARM)
+    base = ReplannerParams(max_joint_speed=0.5, retry_interval=0.2)
+    rp = Replanner(ARM, GOAL, p, None, base, goal_tolerance=0.01)
+    assert rp.params == base.replace(goal_tolerance=0.01)
+    assert rp.max_joint_speed == 0.5 and rp.params.strip.max_joint_speed == 0.5
+    assert Replanner(ARM, GOAL, p, None).params == ReplannerParams()
 
 
 # ----------------------------------------------------------------------------- the motion
@@ -166,7 +181,7 @@ def test_empty_scene_full_speed_to_goal_then_done_once() -> None:
     kinds = [e.kind for e in out["events"]]
     assert kinds == ["plan", "goal_reached"]
     assert rp.done and rp.plans == 1 and rp.breaks == 0 and rp.fallbacks == 0
-    np.testing.assert_allclose(wrap(out["q"] - GOAL), 0.0, atol=1e-12)
+    np.testing.assert_allclose(wrap_angle(out["q"] - GOAL), 0.0, atol=1e-12)
     # Full speed (max-norm) on every tick until the goal is within one step.
     steps = [np.max(np.abs(c.qdot)) * dt for c in out["commands"]]
     remaining = np.max(np.abs(GOAL - PARK))
@@ -258,7 +273,7 @@ def test_held_arm_dodges_two_discs_converging_on_the_forearm() -> None:
     """No plan at all (safe mode: the arm only holds or evades). Two fast discs (2/s) converge on
     the forearm at PARK from below and from above, so a pure single-axis step looks as bad as
     holding over the short horizon; holding would be hit. The evasion must find a dodge (ranked
-    over ESCAPE_HORIZON, combined joint motions among the candidates) and keep it up: the
+    over escape_horizon, combined joint motions among the candidates) and keep it up: the
     oracle finds no contact and every motion is certified."""
     dt = 0.02
     discs = [
@@ -413,8 +428,8 @@ def test_goal_occupied_on_the_way_the_arm_waits_near_it_then_arrives() -> None:
     kinds = [e.kind for e in events]
     assert covered_at is not None and "fallback_failed" in kinds
     assert at_release is not None
-    left_when_covered = np.max(np.abs(wrap(GOAL - covered_at)))
-    left_at_release = np.max(np.abs(wrap(GOAL - at_release)))
+    left_when_covered = np.max(np.abs(wrap_angle(GOAL - covered_at)))
+    left_at_release = np.max(np.abs(wrap_angle(GOAL - at_release)))
     assert left_at_release < 0.5 * left_when_covered  # it went on toward the occupied goal
     assert "follow" in waited
     arrived = [e.time for e in events if e.kind == "goal_reached"]

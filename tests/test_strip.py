@@ -9,8 +9,9 @@ from numpy.typing import NDArray
 from elastic.arm import PlanarArm
 from elastic.certify import certify_path
 from elastic.errors import InputError, UnknownOptionError
+from elastic.params import StripParams
 from elastic.scene import Circle, Polygon, Scene
-from elastic.strip import (
+from elastic.status import (
     BLOCKED_AHEAD,
     BROKEN_ATTACH,
     BROKEN_CONVERGENCE,
@@ -18,10 +19,9 @@ from elastic.strip import (
     BROKEN_GOAL,
     BROKEN_REASONS,
     STATUS_REASONS,
-    ElasticStrip,
-    StripParams,
     StripStatus,
 )
+from elastic.strip import ElasticStrip
 from elastic.trajectory import Trajectory
 from tests.oracle import path_collides
 
@@ -70,30 +70,6 @@ def _assert_prefix_certified(strip: ElasticStrip, scene: Scene, q_now: np.ndarra
 
 
 # ---------------------------------------------------------------------------------------- params
-@pytest.mark.parametrize(
-    "bad",
-    [
-        {"repulsion_gain": -1.0},
-        {"contraction_gain": -0.1},
-        {"posture_gain": float("nan")},
-        {"influence_distance": 0.0},
-        {"max_step": -0.1},
-        {"sweeps": -1},
-        {"sweeps": 2.5},
-        {"bubble_overlap": 1.5},
-        {"max_nodes": 1},
-        {"max_joint_speed": 0.0},
-        {"safety_margin": -1.0},
-        {"predict": "yes"},
-    ],
-)
-def test_params_validation_rejects_bad_values(bad: dict) -> None:
-    with pytest.raises(InputError):
-        StripParams(**bad)
-    with pytest.raises(InputError):
-        ElasticStrip(ARM, _line(5), **bad)
-
-
 def test_unknown_override_lists_valid_names() -> None:
     with pytest.raises(UnknownOptionError, match="repulsion_gain"):
         ElasticStrip(ARM, _line(5), repulsion_gian=1.0)
@@ -271,6 +247,12 @@ def test_goal_covered_later_by_a_moving_obstacle_breaks_with_prediction() -> Non
     assert status.reason == BROKEN_GOAL
 
 
+def test_status_reasons_are_the_broken_ones_and_blocked_ahead() -> None:
+    assert set(STATUS_REASONS) == {*BROKEN_REASONS, BLOCKED_AHEAD}
+    assert not StripStatus(False, BLOCKED_AHEAD, 3, 0.1, 9).broken
+    assert all(StripStatus(False, r, 0, 0.0, 2).broken for r in BROKEN_REASONS)
+
+
 def test_current_configuration_in_collision_cannot_be_attached() -> None:
     scene = Scene([Circle(ARM.end_effector(PARK) + np.array([0.5, 0.0]), 1.0)])
     strip = ElasticStrip(ARM, _line(10))
@@ -328,15 +310,6 @@ def _goal_crossed_at(t_cross: float) -> Scene:
     """A disc clear of the arm now that covers the goal's tip at ``t_cross`` s (4 units/s)."""
     goal_ee = ARM.end_effector(GOAL)
     return Scene([Circle(goal_ee + np.array([4.0 * t_cross, 0.0]), 1.0, velocity=(-4.0, 0.0))])
-
-
-@pytest.mark.parametrize("bad", [-0.5, float("nan"), "1", True])
-def test_prediction_horizon_validation(bad) -> None:
-    with pytest.raises(InputError, match="prediction_horizon"):
-        StripParams(prediction_horizon=bad)
-    assert StripParams(prediction_horizon=np.inf).prediction_horizon == np.inf
-    assert StripParams().prediction_horizon == pytest.approx(1.0)
-    assert set(STATUS_REASONS) == {*BROKEN_REASONS, BLOCKED_AHEAD}
 
 
 def test_nodes_are_checked_at_their_times_clamped_to_the_horizon() -> None:
