@@ -1,4 +1,6 @@
-"""The forces that deform an elastic strip, batched over its configurations (nodes).
+"""The force laws: the strip's repulsion, contraction and posture, and the evasion's repulsion.
+
+Both repulsive laws live here; the strip uses the linear one, the replanner's evasion the other.
 
 External (repulsive) force. Every (link, obstacle) pair within the influence distance ``d0``
 contributes one control point: the witness point ``p`` on the link's centreline that is nearest to
@@ -20,6 +22,13 @@ Internal (contraction) force, in joint space (Quinlan & Khatib 1993, linear spri
 Posture force: ``-k_p (q_j - q_j^ref)``. The tangential component along ``q_{j+1} - q_{j-1}`` is
 removed from the total (eband_local_planner's ``suppressTangentialForces``) so nodes do not slide
 along the strip.
+
+Evasion (the replanner's repulsive direction, :mod:`elastic.evasion`): each close (link, obstacle)
+pair pushes along ``J_p^T n_p`` with the weight ``w = 1/d - 1/d0``, the magnitude of Khatib's
+potential (Khatib, "Real-Time Obstacle Avoidance for Manipulators and Mobile Robots", IJRR 1986:
+``U = eta/2 (1/d - 1/d0)^2``, so ``w = sqrt(2 U / eta)``), and ``g = sum_p w_p J_p^T n_p``. Unlike
+the linear law it grows without bound as ``d -> 0``, so the closest pair dominates the direction;
+only the direction is used (the replanner moves along it at full speed).
 """
 
 from __future__ import annotations
@@ -35,7 +44,10 @@ _EPS = 1e-12
 
 
 def repulsion_magnitude(distance: NDArray, d0: float, k_r: float) -> NDArray:
-    """``(...)``: ``k_r max(d0 - d, 0)``, the size of the repulsive force at signed distance d."""
+    """``(...)``: ``k_r max(d0 - d, 0)``, the size of the strip's repulsion at signed distance d.
+
+    The linear law ``F = k_r (d0 - d) n`` of Brock & Khatib 2002 (module docstring).
+    """
     return k_r * np.maximum(d0 - distance, 0.0)
 
 
@@ -122,3 +134,36 @@ def suppress_tangential(force: NDArray, q: NDArray) -> NDArray:
     tt = np.einsum("jk,jk->j", tangent, tangent)
     ft = np.einsum("jk,jk->j", force, tangent)
     return force - (ft / np.maximum(tt, _EPS))[:, None] * tangent
+
+
+def evasion_weight(distance: NDArray, d0: float, floor: float = 1e-3) -> NDArray:
+    """``(...)``: ``w = 1 / max(d, floor) - 1 / d0`` where ``d < d0``, else 0.
+
+    The magnitude of Khatib's (1986) potential ``U = eta/2 (1/d - 1/d0)^2`` (module docstring).
+    ``floor`` (length units, > 0) keeps the weight finite at contact and for penetration; a nan
+    distance gets weight 0 (it pushes nowhere).
+    """
+    close = distance < d0
+    return np.where(close, 1.0 / np.maximum(distance, floor) - 1.0 / d0, 0.0)
+
+
+def evasion_direction(arm: PlanarArm, q: NDArray, dist: LinkDistances, d0: float) -> NDArray:
+    """``(n,)``: ``g = sum_p w_p J_p(q)^T n_p``, the evasion's joint-space repulsive direction.
+
+    Args:
+        arm: the arm.
+        q: ``(n,)`` one configuration.
+        dist: ``scene.distances(arm, q, ...)``, fields ``(n, M[, 2])``: witness point ``p`` on each
+            link and unit normal ``n_p`` from the obstacle toward it.
+        d0: influence distance (length units, > 0); pairs at ``d >= d0`` do not contribute.
+
+    With ``w_p`` :func:`evasion_weight` (Khatib 1986). Zero when no pair is within ``d0``.
+    """
+    d = dist.distance  # (n, M)
+    if not np.any(d < d0):
+        return np.zeros(arm.n)
+    w = evasion_weight(d, d0)
+    link = np.broadcast_to(np.arange(arm.n)[:, None], d.shape)
+    jac = arm.jacobian_at(q, link, dist.point_link)  # (n, M, 2, n)
+    torque = np.einsum("lmxk,lmx->lmk", jac, dist.normal)
+    return np.einsum("lm,lmk->k", w, torque)

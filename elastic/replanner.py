@@ -14,52 +14,35 @@ Per tick, in order:
    (clamped) last step onto the goal; ``goal_reached`` is emitted once per arrival and ``done``
    becomes True. The strip is not updated while the arm rests at the goal.
 2. Strip: otherwise ``strip.update(scene, q_now, dt)``. When it is blocked ahead (a node in
-   collision with the predicted obstacles only, :data:`elastic.status.BLOCKED_AHEAD`) it is kept and
-   only its certified prefix is followed (or the arm holds). When it breaks, the fallback plans from
-   ``q_now`` on the current scene and a new strip is built (``strip_broken``, then
+   collision with the predicted obstacles only, :data:`elastic.status.BLOCKED_AHEAD`) it is kept
+   and only its certified prefix is followed (or the arm holds). When it breaks, the fallback plans
+   from ``q_now`` on the current scene and a new strip is built (``strip_broken``, then
    ``fallback_planned`` or ``fallback_failed``). After a failure the arm is in safe mode (no strip)
    and the fallback is retried every ``retry_interval`` seconds. Except when the strip broke
-   because the goal is in collision (:data:`elastic.status.BROKEN_GOAL`: an obstacle on or
-   about to reach the goal) and the fallback fails too: no planner can reach an occupied goal,
-   so the broken strip is kept, updated every tick and followed as far as it is certified (as
-   when blocked ahead), and the arm waits near the goal instead of where the goal was covered;
-   the fallback is still retried every ``retry_interval`` s, and the strip is followed in full
-   again once the goal clears.
+   because the goal is in collision (:data:`elastic.status.BROKEN_GOAL`: an obstacle on or about
+   to reach the goal) and the fallback fails too: no planner can reach an occupied goal, so the
+   broken strip is kept, updated every tick and followed as far as it is certified (as when
+   blocked ahead), and the arm waits near the goal instead of where the goal was covered; the
+   fallback is still retried every ``retry_interval`` s, and the strip is followed in full again
+   once the goal clears.
 3. Follow: the candidate is the farthest point along the strip's piecewise-linear path inside the
    max-norm ball ``|q - q_now|_inf <= s`` around ``q_now`` (the goal if it is inside): where the
    path leaves the ball for the last time, so wiggles of the strip smaller than a step are cut. With
    ``s = max_joint_speed dt clip(c / slow_distance, min_speed_fraction, 1)`` and ``c`` the smallest
    strip clearance among the nodes reached.
-4. Evasion rule: with ``rho_0`` the clearance at ``q_now``, ``v_max`` the fastest obstacle's
-   speed, ``H`` = ``evade_horizon`` and ``c(q, t)`` the clearance against the obstacles predicted
-   ``t`` seconds ahead, the arm is in danger when obstacles close in on it: holding still would
-   score ``c_hold = min_t c(q_now, t) < evade_distance`` and ``c_hold < rho_0``, over
-   ``t = dt, 2 dt, ... <= H`` (checked only when ``rho_0 - v_max H < evade_distance``, so static
-   obstacles never trigger it: the strip and the certificate handle them). In danger, candidates
-   are scored by ``min_t c(q_now + v t, t)`` over ``t <= H``, the clearance if each kept its joint
-   velocity ``v``. Candidates: the strip's step, the repulsive direction
-   ``g = sum_p w_p J_p^T n_p`` over the close link/obstacle pairs (witness point ``p``, unit normal
-   ``n_p`` from the obstacle toward the link, ``w_p = 1/d_p - 1/d_infl``, the Khatib 1986
-   potential's magnitude), every single and combined joint motion at full speed (the non-zero
-   vectors of ``{-1, 0, 1}^n`` for ``n <= max_combined_joints``, else ``+-e_k``), holding still,
-   and while evading the last evasion step. The strip's step is kept while its score is at least
-   ``evade_distance``; otherwise the candidates are ranked by their escape value over the longer
-   ``escape_horizon``: the best of ``min_t c`` when the velocity is kept throughout or the arm
-   stops after each of ``escape_stops`` seconds (a fast obstacle takes about a second to pass;
-   over ``H`` alone, holding still and the dodge that gets out of its way score alike). While
-   evading, the last evasion step is kept unless another candidate ranks more than
-   ``keep_tolerance`` better, and both thresholds are ``resume_factor`` times larger
-   (hysteresis against switching back and forth every tick, which halves the escape speed). The
-   mode is ``evade`` when the motion taken is not the strip's step or holding.
-5. Certification: the chosen motion ``q_now -> q`` must pass ``certify_motion``; if not it is
-   halved (``max_halvings`` times), then the other candidates are tried. If none passes, the same
-   candidates are tried against the constant-velocity prediction only
-   (``certify_path(arm, scene, [q_now, q], [0, dt])``, certificate "predicted": the robust test
-   refuses every motion that cannot outrun a worst-case approach, even one away from a fast
-   obstacle); then the arm holds (``hold``,
-   certificate "none"). The common case costs no geometry call: with
-   ``D = sum_k R_k |q_k - q_now,k|`` the motion is certified outright when
-   ``D + v_max dt + margin < rho_0``.
+4. Evasion: when obstacles close in on ``q_now`` (holding still is predicted to lose clearance
+   below ``evade_distance``), the candidate is not simply certified: the candidates of
+   :mod:`elastic.evasion` (the strip's step, the repulsive direction, joint motions, holding, the
+   last dodge) are ranked by their predicted clearance, and the first that certifies is taken.
+   The mode is ``evade`` when the motion taken is not the strip's step or holding.
+5. Certification (:mod:`elastic.motion`): the chosen motion ``q_now -> q`` must pass
+   :func:`~elastic.certify.certify_motion`; if not it is halved (``max_halvings`` times), then
+   the other candidates are tried. If none passes, the same candidates are tried against the
+   constant-velocity prediction only (``certify_path(arm, scene, [q_now, q], [0, dt])``,
+   certificate "predicted": the robust test refuses every motion that cannot outrun a worst-case
+   approach, even one away from a fast obstacle); then the arm holds (``hold``, certificate
+   "none"). The common case costs no geometry call: with ``D = sum_k R_k |q_k - q_now,k|`` the
+   motion is certified outright when ``D + v_max dt + margin < rho_0``.
 """
 
 from __future__ import annotations
@@ -75,26 +58,14 @@ from numpy.typing import ArrayLike, NDArray
 from elastic._validate import as_config, positive
 from elastic.angles import wrap_angle
 from elastic.arm import PlanarArm
-from elastic.certify import certify_motion, certify_path
 from elastic.errors import InputError, PlanningError
 from elastic.events import Event
+from elastic.motion import choose_motion, follow_step
 from elastic.params import ReplannerParams
 from elastic.scene import Scene
 from elastic.status import BROKEN_GOAL, StripStatus
 from elastic.strip import ElasticStrip
 from elastic.trajectory import Trajectory
-
-CERTIFICATES: tuple[str, ...] = ("robust", "predicted", "none")
-
-
-def _directions(n: int, max_combined_joints: int) -> NDArray:
-    """``(D, n)`` evasion directions at full speed: every non-zero vector of ``{-1, 0, 1}^n``
-    (single and combined joint motions) for ``n <= max_combined_joints``, else ``+-e_k``."""
-    if n <= max_combined_joints:
-        grid = np.array(np.meshgrid(*([[-1.0, 0.0, 1.0]] * n), indexing="ij")).reshape(n, -1).T
-        return grid[np.any(grid != 0.0, axis=1)]
-    eye = np.eye(n)
-    return np.concatenate((eye, -eye))
 
 
 @dataclass(frozen=True, eq=False)
@@ -107,10 +78,12 @@ class Command:
         status: the strip's status this tick, or None before any strip exists.
         events: the :class:`~elastic.events.Event` records of this tick, in order.
         mode: "follow" (along the strip), "goal" (at the goal), "evade" or "hold".
-        certificate: how the motion ``q_now -> q`` was certified, one of :data:`CERTIFICATES`:
-            "robust" (``certify_motion``: free for any obstacle motion at speed <= v_max),
-            "predicted" (``certify_path`` with times ``[0, dt]``: free if the obstacles keep their
-            velocities; used only when no robust motion exists) or "none" (a forced hold).
+        certificate: how the motion ``q_now -> q`` was certified, one of
+            :data:`elastic.motion.CERTIFICATES`:
+            "robust" (:func:`~elastic.certify.certify_motion`: free for any obstacle motion at
+            speed <= v_max), "predicted" (``certify_path`` with times ``[0, dt]``: free if the
+            obstacles keep their velocities; used only when no robust motion exists) or "none"
+            (a forced hold).
         clearance: clearance at ``q_now`` (length units).
     """
 
@@ -250,39 +223,57 @@ class Replanner:
         dt = positive(dt, "dt")
         self._time += dt
         events: list[Event] = []
-        limit = self.params.max_joint_speed * dt
-
         if not self._started:
             self._started = True
             self._initial_plan(q0, scene, events)
         else:
             self._pending += dt
 
+        candidate, preferred, rho0 = self._preferred(q0, scene, dt, events)
+        if rho0 is None:
+            rho0 = float(scene.clearance(self.arm, q0))
+        self._clearance = rho0
+        keep = self._last_step if self._mode == "evade" else None
+        q, mode, certificate = choose_motion(
+            self.arm, scene, q0, dt, rho0, self.params, candidate, preferred, keep
+        )
+        self._report(mode, certificate, preferred, rho0, events)
+        self._mode = mode
+        self._last_step = q - q0
+        return Command(q, (q - q0) / dt, self._status, tuple(events), mode, certificate, rho0)
+
+    def _preferred(
+        self, q0: NDArray, scene: Scene, dt: float, events: list[Event]
+    ) -> tuple[NDArray, str, float | None]:
+        """``(target, mode, clearance at q0 or None)`` of the preferred motion (steps 1-3)."""
+        limit = self.params.max_joint_speed * dt
         err = wrap_angle(self.goal - q0)
-        candidate = q0.copy()
-        preferred = "hold"
-        rho0: float | None = None
         if np.max(np.abs(err)) < self.params.goal_tolerance:
             if not self._done:
                 self._done = True
                 events.append(Event("goal_reached", self._time, "arrived at the goal"))
-            candidate = q0 + np.clip(err, -limit, limit)
-            preferred = "goal"
-        else:
-            self._done = False
-            self._advance_strip(q0, scene, events)
-            if self._strip is not None:
-                candidate, rho0 = self._follow(q0, limit)
-                far = rho0 >= self._strip.params.influence_distance
-                if far and scene.kernel(self.arm).pi.size:
-                    rho0 = None  # far from polygons the strip keeps lower bounds: measure q_now
-                blocked = self._status is not None and not self._status.ok
-                preferred = "hold" if blocked and np.array_equal(candidate, q0) else "follow"
+            return q0 + np.clip(err, -limit, limit), "goal", None
+        self._done = False
+        self._advance_strip(q0, scene, events)
+        if self._strip is None:
+            return q0.copy(), "hold", None
+        strip = self._strip
+        k = max(strip.certified_nodes, 1)  # all nodes when ok; the certified prefix when blocked
+        candidate = follow_step(strip.configs[:k], strip.clearance[:k], q0, limit, self.params)
+        rho0 = float(strip.clearance[0])
+        far = rho0 >= strip.params.influence_distance
+        rho: float | None = rho0
+        if far and scene.kernel(self.arm).pi.size:
+            rho = None  # far from polygons the strip keeps lower bounds: measure q_now
+        blocked = self._status is not None and not self._status.ok
+        preferred = "hold" if blocked and np.array_equal(candidate, q0) else "follow"
+        return candidate, preferred, rho
 
-        if rho0 is None:
-            rho0 = float(scene.clearance(self.arm, q0))
-        self._clearance = rho0
-        q, mode, certificate = self._choose(q0, scene, dt, candidate, preferred, rho0)
+    def _report(
+        self, mode: str, certificate: str, preferred: str, rho0: float, events: list[Event]
+    ) -> None:
+        """The ``evade`` event when evasion starts, the ``hold`` event when holding starts (every
+        tick while nothing is certified)."""
         certified = certificate != "none"
         if mode == "evade" and self._mode != "evade":
             self.evasions += 1
@@ -299,9 +290,6 @@ class Replanner:
             else:
                 why = "holding still is predicted safest"
             events.append(Event("hold", self._time, f"holding: {why}", reason=why, clearance=rho0))
-        self._mode = mode
-        self._last_step = q - q0
-        return Command(q, (q - q0) / dt, self._status, tuple(events), mode, certificate, rho0)
 
     # ------------------------------------------------------------------ planning
     def _build(self, traj: Trajectory, q0: NDArray, scene: Scene) -> str | None:
@@ -417,216 +405,3 @@ class Replanner:
             self._run_fallback(q0, scene, events, "retry after a failed fallback")
 
     # ------------------------------------------------------------------ motion
-    def _follow(self, q0: NDArray, limit: float) -> tuple[NDArray, float]:
-        """The farthest point along the strip within ``s`` (max-norm) of ``q0``; clearance at q0.
-
-        When the strip is blocked ahead (by prediction), only its certified prefix is followed.
-        """
-        strip = self._strip
-        assert strip is not None
-        k = max(strip.certified_nodes, 1)  # all nodes when ok; the certified prefix when blocked
-        path = strip.configs[:k]
-        clear = strip.clearance[:k]
-        rho0 = float(clear[0])
-        dist = np.abs(path - q0).max(axis=1)
-        beyond = dist > limit
-        last = int(beyond.argmax()) + 1 if beyond.any() else len(path)
-        c = float(clear[:last].min())
-        s = limit * min(1.0, max(self.params.min_speed_fraction, c / self.params.slow_distance))
-        inside = dist <= s  # True at node 0 (configs[0] == q_now)
-        j = len(path) - 1 - int(inside[::-1].argmax())
-        if j == len(path) - 1:
-            return path[-1].copy(), rho0
-        a = path[j] - q0  # node j is inside the ball, node j + 1 outside
-        b = path[j + 1] - path[j]
-        # The segment leaves the ball where the first joint reaches |a_k + lam b_k| = s.
-        lam = 1.0
-        for ak, bk in zip(a.tolist(), b.tolist(), strict=True):
-            if bk > 0.0:
-                lam = min(lam, (s - ak) / bk)
-            elif bk < 0.0:
-                lam = min(lam, (s + ak) / -bk)
-        target = q0 + np.clip(a + max(lam, 0.0) * b, -s, s)
-        return target, rho0
-
-    def _choose(
-        self,
-        q0: NDArray,
-        scene: Scene,
-        dt: float,
-        candidate: NDArray,
-        preferred: str,
-        rho0: float,
-    ) -> tuple[NDArray, str, str]:
-        """Pick a certified motion: ``(q, mode, certificate)``.
-
-        ``candidate`` is the motion of the ``preferred`` mode ("follow", "goal", or "hold", where
-        ``candidate`` is ``q0``).
-        """
-        p = self.params
-        v_max = scene.max_speed
-        threshold = p.evade_distance * (p.resume_factor if self._mode == "evade" else 1.0)
-        danger = False
-        if v_max > 0.0 and rho0 - v_max * p.evade_horizon < threshold:
-            # Obstacles closing in on q_now: holding still is predicted to lose clearance.
-            still = float(self._scores(q0, q0[None], scene, dt)[0])
-            danger = still < threshold and still < rho0
-        if not danger:
-            q = self._certified_step(q0, candidate, scene, dt, rho0, "robust")
-            if q is not None:
-                return q, preferred, "robust"
-        # Score every candidate by its predicted clearance if it kept its velocity; the preferred
-        # one (row 0) keeps priority while it scores above the threshold.
-        cands, kinds = self._candidates(q0, scene, dt, candidate, preferred)
-        scores, escape = self._escape_scores(q0, cands, scene, dt)
-        order = [int(i) for i in np.argsort(-escape, kind="stable")]
-        if scores[0] >= threshold:
-            order.remove(0)
-            order.insert(0, 0)
-        elif kinds[-1] == "keep" and escape[-1] >= escape[order[0]] - p.keep_tolerance:
-            # Hysteresis: a dodge switched every tick goes nowhere; keep the last one unless
-            # another motion ranks clearly better.
-            order.remove(len(kinds) - 1)
-            order.insert(0, len(kinds) - 1)
-        for certificate in CERTIFICATES[:2]:
-            for i in order:
-                q = self._certified_step(q0, cands[i], scene, dt, rho0, certificate)
-                if q is not None:
-                    return q, "evade" if kinds[i] == "keep" else kinds[i], certificate
-        return q0.copy(), "hold", "none"
-
-    def _candidates(
-        self, q0: NDArray, scene: Scene, dt: float, candidate: NDArray, preferred: str
-    ) -> tuple[NDArray, list[str]]:
-        """``(C, n)`` candidate targets after ``dt`` and their modes, the preferred one first."""
-        n = self.arm.n
-        limit = self.params.max_joint_speed * dt
-        rows = [candidate]
-        kinds = [preferred]
-        g = self._repulsion(q0, scene, dt)
-        gmax = float(np.max(np.abs(g)))
-        if gmax > 1e-12:
-            rows.append(q0 + limit * g / gmax)
-            kinds.append("evade")
-        dirs = _directions(n, self.params.max_combined_joints)
-        rows.extend(q0 + limit * dirs)
-        kinds.extend(["evade"] * len(dirs))
-        if preferred != "hold":
-            rows.append(q0.copy())
-            kinds.append("hold")
-        if self._mode == "evade" and np.any(self._last_step):
-            rows.append(q0 + np.clip(self._last_step, -limit, limit))
-            kinds.append("keep")  # the last evasion velocity (always the last row)
-        return np.array(rows), kinds
-
-    def _repulsion(self, q0: NDArray, scene: Scene, dt: float) -> NDArray:
-        """``(n,)`` joint-space repulsive direction ``sum_p w_p J_p^T n_p`` (obstacles at +dt)."""
-        if len(scene) == 0:
-            return np.zeros(self.arm.n)
-        dist = scene.distances(self.arm, q0, dt)
-        p = self.params
-        d_infl = p.evade_distance + scene.max_speed * p.evade_horizon + 1e-9
-        d = dist.distance  # (n, M)
-        close = d < d_infl
-        if not np.any(close):
-            return np.zeros(self.arm.n)
-        w = np.where(close, 1.0 / np.maximum(d, 1e-3) - 1.0 / d_infl, 0.0)
-        link = np.broadcast_to(np.arange(self.arm.n)[:, None], d.shape)
-        jac = self.arm.jacobian_at(q0, link, dist.point_link)  # (n, M, 2, n)
-        torque = np.einsum("lmxk,lmx->lmk", jac, dist.normal)
-        return np.einsum("lm,lmk->k", w, torque)
-
-    def _scores(self, q0: NDArray, targets: NDArray, scene: Scene, dt: float) -> NDArray:
-        """``(C,)`` min predicted clearance of each candidate continued over the horizon."""
-        if len(scene) == 0:
-            return np.full(len(targets), np.inf)
-        p = self.params
-        k = max(1, math.ceil(p.evade_horizon / dt - 1e-9))
-        k = min(k, p.max_score_samples)
-        t = np.linspace(dt, max(dt, p.evade_horizon), k)
-        vel = (targets - q0) / dt  # (C, n)
-        q = q0 + vel[:, None, :] * t[:, None]  # (C, K, n)
-        return scene.clearance(self.arm, q, t).min(axis=1)
-
-    def _escape_scores(
-        self, q0: NDArray, targets: NDArray, scene: Scene, dt: float
-    ) -> tuple[NDArray, NDArray]:
-        """``(score, escape)``, both ``(C,)``.
-
-        ``score`` is :meth:`_scores` (the candidate's velocity kept over ``evade_horizon``).
-        ``escape`` ranks the candidates over the longer ``escape_horizon``: the best, over
-        keeping the velocity throughout or stopping after each of ``escape_stops`` seconds, of
-        the min predicted clearance. A dodge must often be kept up for a second while a fast
-        obstacle passes; over ``evade_horizon`` alone holding still and the dodge look alike.
-        """
-        c = len(targets)
-        if len(scene) == 0:
-            inf = np.full(c, np.inf)
-            return inf, inf
-        p = self.params
-        h = max(dt, p.evade_horizon)
-        k = min(max(1, math.ceil(p.evade_horizon / dt - 1e-9)), p.max_score_samples)
-        t_short = np.linspace(dt, h, k)
-        t_long = (
-            np.linspace(h, p.escape_horizon, p.escape_samples + 1)[1:]
-            if p.escape_horizon > h
-            else np.zeros(0)
-        )
-        t = np.concatenate((t_short, t_long))
-        vel = (targets - q0) / dt  # (C, n)
-        parts = [q0 + vel[:, None, :] * t[:, None]]  # (C, T, n): keep the velocity
-        times = [t]
-        stops = [(stop, t > stop) for stop in p.escape_stops if t[0] <= stop < t[-1]]
-        for stop, later in stops:  # stopped at q0 + vel stop from then on
-            parts.append(
-                np.broadcast_to((q0 + vel * stop)[:, None, :], (c, int(later.sum()), len(q0)))
-            )
-            times.append(t[later])
-        cap = p.resume_factor * p.evade_distance + scene.max_speed * p.escape_horizon
-        kernel = scene.kernel(self.arm)
-        per = kernel.clearance(np.concatenate(parts, axis=1), np.concatenate(times), cap)  # (C, S)
-        score = per[:, :k].min(axis=1)
-        moving = per[:, : len(t)]
-        escape = moving.min(axis=1)
-        j = len(t)
-        for _, later in stops:
-            m = int(later.sum())
-            before = moving[:, ~later].min(axis=1)
-            escape = np.maximum(escape, np.minimum(before, per[:, j : j + m].min(axis=1)))
-            j += m
-        return score, escape
-
-    def _certified_step(
-        self,
-        q0: NDArray,
-        target: NDArray,
-        scene: Scene,
-        dt: float,
-        rho0: float,
-        certificate: str,
-    ) -> NDArray | None:
-        """``target`` or a halved step toward it passing ``certificate``, else None."""
-        limit = self.params.max_joint_speed * dt
-        dq = np.clip(target - q0, -limit, limit)
-        for _ in range(self.params.max_halvings + 1):
-            q = q0 + dq
-            if certificate == "robust":
-                ok = certify_motion(
-                    self.arm,
-                    scene,
-                    q0,
-                    q,
-                    dt,
-                    margin=self.params.margin,
-                    rho_a=rho0,
-                    max_depth=self.params.motion_depth,
-                )
-            else:
-                path = np.stack((q0, q))
-                ok = certify_path(self.arm, scene, path, (0.0, dt), margin=self.params.margin).ok
-            if ok:
-                return q
-            if not np.any(dq):
-                break
-            dq = 0.5 * dq
-        return None

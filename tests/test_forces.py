@@ -1,4 +1,4 @@
-"""Forces and bubble tests of the elastic strip, against finite differences and brute force."""
+"""Force laws and bubble tests, against finite differences and brute force."""
 
 from __future__ import annotations
 
@@ -10,6 +10,8 @@ from elastic.bubbles import connected, node_times, removable
 from elastic.certify import certify_path
 from elastic.forces import (
     contraction,
+    evasion_direction,
+    evasion_weight,
     external_torques,
     external_torques_jacobian,
     repulsion_potential,
@@ -179,3 +181,40 @@ def test_removable_nodes_are_never_adjacent_and_keep_strip_certified() -> None:
     assert not np.any(drop[1:] & drop[:-1])
     kept = q[~drop]
     assert certify_path(ARM, scene, kept, node_times(kept, 1.0), max_depth=0).ok
+
+
+# ------------------------------------------------------------------------- the evasion's law
+def test_evasion_weight_is_khatibs_magnitude() -> None:
+    d0 = 2.0
+    d = np.array([0.5, 1.0, 2.0, 3.0, np.nan, 1e-6, -0.5])
+    w = evasion_weight(d, d0)
+    np.testing.assert_allclose(w[:4], [1 / 0.5 - 1 / d0, 1 / 1.0 - 1 / d0, 0.0, 0.0])
+    assert w[4] == 0.0  # nan: no push (the certificates refuse the configuration)
+    np.testing.assert_allclose(w[5:], 1 / 1e-3 - 1 / d0)  # floored at contact and inside
+    # w = sqrt(2 U / eta) for Khatib's U = eta/2 (1/d - 1/d0)^2.
+    eta = 0.7
+    u = 0.5 * eta * (1 / d[:2] - 1 / d0) ** 2
+    np.testing.assert_allclose(w[:2], np.sqrt(2 * u / eta))
+
+
+@pytest.mark.parametrize(
+    "obstacle",
+    [Circle((4.0, 9.0), 1.5), Polygon([(3.0, 8.0), (6.0, 8.5), (5.0, 11.0)])],
+    ids=["circle", "polygon"],
+)
+def test_evasion_direction_is_the_gradient_of_its_potential(obstacle) -> None:
+    """g = sum_p w_p J_p^T n_p = grad_q P with P = sum_p f(min(d_p, d0)),
+    f(d) = ln(d / d0) - d / d0 + 1 (f' = w, f(d0) = 0): moving along g moves away."""
+    scene = Scene([obstacle])
+    rng = np.random.default_rng(8)
+
+    def potential(x: np.ndarray) -> float:
+        d = np.minimum(scene.distances(ARM, x).distance, D0)
+        return float(np.sum(np.log(d / D0) - d / D0 + 1.0))
+
+    for q in _configs_in_range(scene, rng, 10):
+        g = evasion_direction(ARM, q, scene.distances(ARM, q), D0)
+        np.testing.assert_allclose(g, _fd_gradient(potential, q), rtol=1e-5, atol=1e-6)
+    far = Scene([Circle((30.0, 0.0), 1.0)])
+    q = np.array([np.pi / 2, 0.3])
+    assert np.all(evasion_direction(ARM, q, far.distances(ARM, q), D0) == 0)
