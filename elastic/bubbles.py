@@ -7,7 +7,8 @@ predicted at its own time) are connected through free space when
     D_j + v_max |t_{j+1} - t_j| < rho_j + rho_{j+1},   D_j = sum_k R_k |q_{j+1,k} - q_{j,k}|,
 
 the test of :func:`elastic.certify.certify_path` without bisection: the bubbles shrink by how far
-the fastest obstacle can travel between the two time stamps.
+the fastest obstacle can travel between the two time stamps. A nan clearance fails every test here
+(they are written ``bound < rho``), so it counts as collision.
 """
 
 from __future__ import annotations

@@ -13,7 +13,7 @@ passes, a sampled configuration touches an obstacle, or the depth limit is reach
 
 :func:`certify_path` certifies a path against the constant-velocity prediction of the obstacles;
 :func:`certify_motion` certifies one motion against *any* obstacle motion below the scene's fastest
-speed.
+speed. A nan clearance counts as collision in both (every test is written ``not rho > bound``).
 """
 
 from __future__ import annotations
@@ -86,7 +86,7 @@ def certify_path(
     vmax = scene.max_speed if t is not None else 0.0
     rho = scene.clearance(arm, q, t) - margin
     min_c = float(np.min(rho)) + margin if rho.size else np.inf
-    bad_rows = np.flatnonzero(rho <= 0)
+    bad_rows = np.flatnonzero(~(rho > 0))  # nan counts as collision
     if len(q) == 1 or bad_rows.size:
         if bad_rows.size:
             j = int(bad_rows[0])
@@ -102,15 +102,16 @@ def certify_path(
     ra: NDArray = rho[:-1]
     rb: NDArray = rho[1:]
     for _ in range(max_depth + 1):
-        need = bubble_bound(arm, qb - qa) + vmax * np.abs(tb - ta) >= ra + rb
+        need = ~(bubble_bound(arm, qb - qa) + vmax * np.abs(tb - ta) < ra + rb)
         if not np.any(need):
             return Certificate(True, -1, min_c, rho + margin)
         seg, qa, qb, ta, tb, ra, rb = (x[need] for x in (seg, qa, qb, ta, tb, ra, rb))
         qm, tm = 0.5 * (qa + qb), 0.5 * (ta + tb)
         rm = scene.clearance(arm, qm, tm if t is not None else None) - margin
         min_c = min(min_c, float(rm.min()) + margin)
-        if np.any(rm <= 0):
-            return Certificate(False, int(seg[rm <= 0].min()), min_c, rho + margin)
+        hit = ~(rm > 0)
+        if np.any(hit):
+            return Certificate(False, int(seg[hit].min()), min_c, rho + margin)
         seg = np.concatenate((seg, seg))
         qa, qb = np.concatenate((qa, qm)), np.concatenate((qm, qb))
         ta, tb = np.concatenate((ta, tm)), np.concatenate((tm, tb))
@@ -142,7 +143,8 @@ def certify_motion(
 
     Failing pieces are bisected up to ``max_depth`` times. ``rho_a`` is the static clearance at
     ``q_a`` when the caller knows it; with it, a motion with ``D + v_max duration + margin < rho_a``
-    is certified without any geometry call (``rho_b >= rho_a - D``).
+    is certified without any geometry call (``rho_b >= rho_a - D``). A nan clearance (given or
+    measured) fails the motion.
 
     Args:
         arm, scene: the robot and the obstacles (snapshot and speed bound).
@@ -162,18 +164,18 @@ def certify_motion(
         ra0, rb0 = float(rho[0]), float(rho[1])
     else:
         ra0, rb0 = rho_a, float(scene.clearance(arm, q_b))
-    if ra0 <= margin or rb0 <= margin + v_max * duration:
+    if not (ra0 > margin and rb0 > margin + v_max * duration):  # nan fails
         return False
     fa, fb = np.zeros(1), np.ones(1)
     ra, rb = np.array([ra0]), np.array([rb0])
     for _ in range(max_depth + 1):
-        need = d_full * (fb - fa) + 2 * v_max * duration * fb + 2 * margin >= ra + rb
+        need = ~(d_full * (fb - fa) + 2 * v_max * duration * fb + 2 * margin < ra + rb)
         if not np.any(need):
             return True
         fa, fb, ra, rb = fa[need], fb[need], ra[need], rb[need]
         fm = 0.5 * (fa + fb)
         rm = scene.clearance(arm, q_a + fm[:, None] * dq)
-        if np.any(rm <= margin + v_max * duration * fm):
+        if not np.all(rm > margin + v_max * duration * fm):  # nan fails
             return False
         fa, fb = np.concatenate((fa, fm)), np.concatenate((fm, fb))
         ra, rb = np.concatenate((ra, rm)), np.concatenate((rm, rb))

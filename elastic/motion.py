@@ -73,7 +73,7 @@ def certified_step(
     """``target`` (clipped to the speed limit) or a halved step toward it passing ``certificate``
     ("robust" or "predicted"), halved at most ``max_halvings`` times; else None.
 
-    ``rho0`` is the clearance at ``q0`` (length units).
+    ``rho0`` is the clearance at ``q0`` (length units; nan fails every motion).
     """
     limit = params.max_joint_speed * dt
     dq = np.clip(target - q0, -limit, limit)

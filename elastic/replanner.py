@@ -42,7 +42,8 @@ Per tick, in order:
    certificate "predicted": the robust test refuses every motion that cannot outrun a worst-case
    approach, even one away from a fast obstacle); then the arm holds (``hold``, certificate
    "none"). The common case costs no geometry call: with ``D = sum_k R_k |q_k - q_now,k|`` the
-   motion is certified outright when ``D + v_max dt + margin < rho_0``.
+   motion is certified outright when ``D + v_max dt + margin < rho_0``. A nan clearance anywhere
+   counts as collision.
 """
 
 from __future__ import annotations

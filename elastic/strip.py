@@ -425,7 +425,7 @@ class ElasticStrip:
             self._retime()
         if not last:
             drop = removable(self.arm, self._q, self._tau, self._clear, v_max, p.bubble_overlap)
-            bad = self._clear <= 0
+            bad = ~(self._clear > 0)  # nan counts as collision
             drop[1:-1] |= bad[:-2] & bad[1:-1] & bad[2:]  # inside a run in collision: no use
             if drop.any():
                 self._take(~drop)
@@ -445,7 +445,7 @@ class ElasticStrip:
             ok = connected(self.arm, self._q, self._tau, self._clear, v_max)
             if ok.all():
                 return None
-            bad = self._clear <= 0
+            bad = ~(self._clear > 0)  # nan counts as collision
             hopeless = bad[:-1] | bad[1:]
             if bad.any():
                 hopeless[int(bad.argmax()) :] = True
@@ -501,7 +501,7 @@ class ElasticStrip:
         q, clear, n_nodes = self._q, self._clear, len(self._q)
         min_c = float(clear.min())
         seg_ok = connected(self.arm, q, self._tau, clear, v_max)
-        bad = clear <= 0
+        bad = ~(clear > 0)  # nan counts as collision
         fail = bad.copy()
         fail[1:] |= ~seg_ok
         self._prefix = int(fail.argmax()) if fail.any() else n_nodes
@@ -514,7 +514,7 @@ class ElasticStrip:
             """The nodes ``idx`` in collision with the current snapshot (not only predicted)."""
             if not p.predict:
                 return idx
-            return idx[scene.clearance(self.arm, q[idx]) <= 0]
+            return idx[~(scene.clearance(self.arm, q[idx]) > 0)]
 
         goal = n_nodes - 1
         if bad[goal] and (self._t[goal] <= self._horizon or now_colliding(np.array([goal])).size):

@@ -1,4 +1,4 @@
-"""Tests of elastic.certify: soundness against the dense oracle, rejection, margin, motion."""
+"""Tests of elastic.certify: soundness against the dense oracle, rejection, margin, motion, nan."""
 
 from __future__ import annotations
 
@@ -11,6 +11,7 @@ from elastic.bubbles import segment_bounds
 from elastic.certify import bubble_bound, certify_motion, certify_path
 from elastic.geometry import polygon_is_convex
 from elastic.scene import Circle, Polygon, Scene
+from tests.nan_scene import NaNClearanceSceneDouble
 from tests.oracle import first_collision, min_clearance_dense, path_collides
 
 N_CASES = 40
@@ -272,3 +273,46 @@ def test_the_bubble_bound_is_one_function() -> None:
     np.testing.assert_array_equal(
         segment_bounds(ARM2, a, b, dt, 2.0), bubble_bound(ARM2, b - a) + 2.0 * np.abs(dt)
     )
+
+
+# ----------------------------------------------------------------------------- nan fails closed
+def _far_scene() -> NaNClearanceSceneDouble:
+    """One real disc far from the arm; the double makes every clearance nan."""
+    return NaNClearanceSceneDouble([Circle((40.0, 0.0), 1.0)])
+
+
+def test_nan_clearance_fails_the_path_certificate() -> None:
+    """A nan clearance at the rows, or only at a bisection midpoint, is a collision."""
+    q = np.array([PARK, GOAL])
+    assert certify_path(ARM2, Scene([Circle((40.0, 0.0), 1.0)]), q).ok  # really free
+    everywhere = certify_path(ARM2, _far_scene(), q)
+    assert not everywhere.ok and everywhere.bad_segment == 0
+    assert not certify_path(ARM2, _far_scene(), q[:1]).ok
+    assert not certify_path(ARM2, _far_scene(), q, [0.0, 1.0]).ok
+
+    def off_the_rows(x: np.ndarray) -> np.ndarray:
+        at_row = np.isclose(x, PARK).all(-1) | np.isclose(x, GOAL).all(-1)
+        return ~at_row
+
+    # Rows far from the disc but a long segment: the bound forces bisection onto the nan.
+    scene = NaNClearanceSceneDouble([Circle((0.0, 19.0), 1.0)], off_the_rows)
+    assert np.isfinite(scene.clearance(ARM2, q)).all()
+    cert = certify_path(ARM2, scene, q)
+    assert not cert.ok and cert.bad_segment == 0
+
+
+def test_nan_clearance_fails_the_motion_certificate() -> None:
+    scene = _far_scene()
+    assert certify_motion(ARM2, Scene([Circle((40.0, 0.0), 1.0)]), PARK, PARK + 0.01, 0.1)
+    assert not certify_motion(ARM2, scene, PARK, PARK + 0.01, 0.1)
+    assert not certify_motion(ARM2, scene, PARK, PARK, 0.1)
+    assert not certify_motion(
+        ARM2, Scene([Circle((40.0, 0.0), 1.0)]), PARK, PARK, 0.1, rho_a=np.nan
+    )
+
+    def only_ahead(x: np.ndarray) -> np.ndarray:
+        return ~np.isclose(x, PARK).all(-1) & ~np.isclose(x, GOAL).all(-1)
+
+    # Clear ends, nan between them: the bisection must not certify.
+    mid = NaNClearanceSceneDouble([Circle((0.0, 19.0), 1.0)], only_ahead)
+    assert not certify_motion(ARM2, mid, PARK, GOAL, 1.0)

@@ -218,3 +218,16 @@ def test_evasion_direction_is_the_gradient_of_its_potential(obstacle) -> None:
     far = Scene([Circle((30.0, 0.0), 1.0)])
     q = np.array([np.pi / 2, 0.3])
     assert np.all(evasion_direction(ARM, q, far.distances(ARM, q), D0) == 0)
+
+
+# ------------------------------------------------------------------------- nan fails closed
+def test_nan_clearance_never_connects_or_drops_a_node() -> None:
+    q = np.linspace([np.pi / 2, np.pi / 4], [np.pi / 2 + 0.01, np.pi / 4], 5)
+    t = node_times(q, 1.0)
+    rho = np.full(5, 5.0)
+    assert connected(ARM, q, t, rho, 0.0).all()
+    assert removable(ARM, q, t, rho, 0.0, 0.7).any()
+    rho[2] = np.nan
+    np.testing.assert_array_equal(connected(ARM, q, t, rho, 0.0), [True, False, False, True])
+    drop = removable(ARM, q, t, rho, 0.0, 0.7)
+    assert not drop[1] and not drop[3]  # their neighbour's bubble is unknown: kept

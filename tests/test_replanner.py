@@ -25,6 +25,7 @@ from elastic.replanner import Command, Replanner
 from elastic.scene import Circle, Scene
 from elastic.trajectory import Trajectory
 from tests.moving_world import Disc, MovingWorld
+from tests.nan_scene import NaNClearanceSceneDouble
 from tests.oracle import min_clearance_dense
 
 ARM = PlanarArm((10.0, 7.0))
@@ -435,3 +436,17 @@ def test_goal_occupied_on_the_way_the_arm_waits_near_it_then_arrives() -> None:
     arrived = [e.time for e in events if e.kind == "goal_reached"]
     assert arrived and release < arrived[0] < release + 1.0
     check_events(events, dt)
+
+
+def test_nan_clearance_is_never_certified() -> None:
+    """A scene double whose clearances are all nan (a perception fault): nothing is planned and
+    no motion is certified; the arm holds with certificate "none" and says why."""
+    scene = NaNClearanceSceneDouble([Circle((40.0, 0.0), 1.0, (0.5, 0.0))])
+    rp = Replanner(ARM, GOAL, StraightPlanner(ARM), StraightPlanner(ARM))
+    for _ in range(5):
+        cmd = rp.step(PARK, scene, 0.02)
+        np.testing.assert_array_equal(cmd.q, PARK)
+        assert cmd.mode == "hold" and cmd.certificate == "none" and not cmd.certified
+        assert math.isnan(cmd.clearance)
+        assert cmd.events[-1].kind == "hold" and cmd.events[-1].reason == "no certified motion"
+    assert rp.plans == 0 and rp.strip is None

@@ -14,6 +14,7 @@ from elastic.scene import Circle, Polygon, Scene
 from elastic.status import (
     BLOCKED_AHEAD,
     BROKEN_ATTACH,
+    BROKEN_COLLISION,
     BROKEN_CONVERGENCE,
     BROKEN_GAP,
     BROKEN_GOAL,
@@ -23,6 +24,7 @@ from elastic.status import (
 )
 from elastic.strip import ElasticStrip
 from elastic.trajectory import Trajectory
+from tests.nan_scene import NaNClearanceSceneDouble
 from tests.oracle import path_collides
 
 ARM = PlanarArm((10.0, 7.0))
@@ -251,6 +253,34 @@ def test_status_reasons_are_the_broken_ones_and_blocked_ahead() -> None:
     assert set(STATUS_REASONS) == {*BROKEN_REASONS, BLOCKED_AHEAD}
     assert not StripStatus(False, BLOCKED_AHEAD, 3, 0.1, 9).broken
     assert all(StripStatus(False, r, 0, 0.0, 2).broken for r in BROKEN_REASONS)
+
+
+def test_nan_clearance_counts_as_collision() -> None:
+    """A kernel double reporting nan: at the goal the strip breaks there, in the middle it breaks
+    at a node in collision, at q_now it cannot attach; never ok, the prefix stops before it."""
+    far = [Circle((40.0, 0.0), 1.0)]
+    assert ElasticStrip(ARM, _line(10)).update(Scene(far), PARK, 0.01).ok
+
+    def at_goal(q: np.ndarray) -> np.ndarray:
+        return np.isclose(q, GOAL).all(-1)
+
+    def middle(q: np.ndarray) -> np.ndarray:
+        return (q[..., 1] > 0.55 * np.pi / 2) & (q[..., 1] < 0.7 * np.pi / 2)
+
+    def at_park(q: np.ndarray) -> np.ndarray:
+        return np.isclose(q, PARK).all(-1)
+
+    for where, reason in (
+        (at_goal, BROKEN_GOAL),
+        (middle, BROKEN_COLLISION),
+        (at_park, BROKEN_ATTACH),
+    ):
+        strip = ElasticStrip(ARM, _line(10))
+        for _ in range(3):
+            status = strip.update(NaNClearanceSceneDouble(far, where), PARK, 0.01)
+            assert not status.ok and status.broken and status.reason == reason, where.__name__
+            k = strip.certified_nodes
+            assert not where(strip.configs[:k]).any()
 
 
 def test_current_configuration_in_collision_cannot_be_attached() -> None:
