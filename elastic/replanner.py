@@ -18,13 +18,14 @@ Per tick, in order:
    and only its certified prefix is followed (or the arm holds). When it breaks, the fallback plans
    from ``q_now`` on the current scene and a new strip is built (``strip_broken``, then
    ``fallback_planned`` or ``fallback_failed``). After a failure the arm is in safe mode (no strip)
-   and the fallback is retried every ``retry_interval`` seconds. Except when the strip broke
-   because the goal is in collision (:data:`elastic.status.BROKEN_GOAL`: an obstacle on or about
-   to reach the goal) and the fallback fails too: no planner can reach an occupied goal, so the
-   broken strip is kept, updated every tick and followed as far as it is certified (as when
-   blocked ahead), and the arm waits near the goal instead of where the goal was covered; the
-   fallback is still retried every ``retry_interval`` s, and the strip is followed in full again
-   once the goal clears.
+   and the fallback is retried every ``retry_interval`` seconds.
+   Goal occupied: when the fallback fails while the goal is in collision (the strip broke with
+   :data:`elastic.status.BROKEN_GOAL`, an obstacle on or about to reach the goal, or the goal
+   configuration is in collision now), no planner can reach it: the replanner waits, and says so
+   once (``goal_occupied``, instead of ``fallback_failed``); its retries emit nothing while the
+   goal stays occupied. A strip broken only by the occupied goal is kept, updated every tick and
+   followed as far as it is certified (as when blocked ahead), so the arm waits near the goal
+   instead of where the goal was covered, and is followed in full again once the goal clears.
 3. Follow: the candidate is the farthest point along the strip's piecewise-linear path inside the
    max-norm ball ``|q - q_now|_inf <= s`` around ``q_now`` (the goal if it is inside): where the
    path leaves the ball for the last time, so wiggles of the strip smaller than a step are cut. With
@@ -119,8 +120,9 @@ class Replanner:
         UnknownOptionError: an unknown keyword (the message lists the valid ones).
         InputError: a bad value.
 
-    Counters (read-only ints): ``plans``, ``breaks``, ``fallbacks``, ``fallback_failures``,
-    ``evasions``, ``holds``.
+    Counters (read-only ints): ``plans``, ``breaks``, ``fallbacks``, ``fallback_failures``
+    (failures reported by a ``fallback_failed`` event), ``goal_waits`` (``goal_occupied``
+    events), ``evasions``, ``holds``.
     """
 
     def __init__(
@@ -157,6 +159,7 @@ class Replanner:
         self._started = False
         self._retry_at = 0.0
         self._goal_wait = False  # following a strip broken only by an occupied goal
+        self._waiting = False  # the goal is occupied and goal_occupied was emitted
         self._done = False
         self._mode = "none"  # no command yet
         self._clearance = math.nan
@@ -165,6 +168,7 @@ class Replanner:
         self.breaks = 0
         self.fallbacks = 0
         self.fallback_failures = 0
+        self.goal_waits = 0
         self.evasions = 0
         self.holds = 0
 
@@ -305,6 +309,7 @@ class Replanner:
             return f"the strip built on the new plan is broken: {status.reason}"
         self._strip, self._trajectory, self._status = strip, traj, status
         self.plans += 1
+        self._waiting = False
         return None
 
     def _plan_with(self, planner: Any, q0: NDArray, scene: Scene) -> tuple[Any, float, str | None]:
@@ -331,11 +336,7 @@ class Replanner:
         self._run_fallback(q0, scene, events, f"{name} failed: {reason}")
 
     def _run_fallback(self, q0: NDArray, scene: Scene, events: list[Event], why: str) -> None:
-        """Plan with the fallback; on failure enter safe mode and schedule a retry.
-
-        Safe mode keeps the old strip when it broke only because the goal is in collision (the
-        module docstring, step 2).
-        """
+        """Plan with the fallback; on failure enter safe mode (or wait) and schedule a retry."""
         old = self._strip
         self._strip = None
         if self.fallback is None:
@@ -360,19 +361,55 @@ class Replanner:
                         )
                     )
                     return
-        self.fallback_failures += 1
         self._retry_at = self._time + self.params.retry_interval
-        retry = f"retry in {self.params.retry_interval:g} s"
+        self._failed(old, scene, events, why, reason, name, seconds)
+
+    def _failed(
+        self,
+        old: ElasticStrip | None,
+        scene: Scene,
+        events: list[Event],
+        why: str,
+        reason: str | None,
+        name: str | None,
+        seconds: float | None,
+    ) -> None:
+        """After a failed fallback: wait for an occupied goal (``goal_occupied`` once per wait),
+        else safe mode (``fallback_failed``). A strip broken only by the occupied goal is kept."""
         self._goal_wait = old is not None and old.status.reason == BROKEN_GOAL
         if self._goal_wait:
             self._strip = old
-            mode = "goal occupied: following the strip's certified part"
-        else:
-            mode = "safe mode"
-        msg = f"fallback failed ({reason}) after: {why}; {mode}, {retry}"
+        interval = self.params.retry_interval
+        if self._goal_wait or self._goal_in_collision(scene):
+            if not self._waiting:
+                self._waiting = True
+                self.goal_waits += 1
+                where = "following the strip's certified part" if self._goal_wait else "safe mode"
+                msg = (
+                    f"goal occupied, waiting ({where}, retry every {interval:g} s): "
+                    f"fallback failed ({reason})"
+                )
+                events.append(
+                    Event(
+                        "goal_occupied",
+                        self._time,
+                        msg,
+                        reason=reason,
+                        planner=name,
+                        seconds=seconds,
+                    )
+                )
+            return
+        self._waiting = False
+        self.fallback_failures += 1
+        msg = f"fallback failed ({reason}) after: {why}; safe mode, retry in {interval:g} s"
         events.append(
             Event("fallback_failed", self._time, msg, reason=reason, planner=name, seconds=seconds)
         )
+
+    def _goal_in_collision(self, scene: Scene) -> bool:
+        """The goal configuration is in collision with the current snapshot (nan counts)."""
+        return len(scene) > 0 and not float(scene.clearance(self.arm, self.goal)) > 0.0
 
     def _advance_strip(self, q0: NDArray, scene: Scene, events: list[Event]) -> None:
         """Update the strip (or retry the fallback in safe mode); replan when it breaks."""
@@ -383,7 +420,7 @@ class Replanner:
             status = self._status
             assert status is not None
             if not status.broken:  # ok, or blocked ahead by prediction: follow what is certified
-                self._goal_wait = False
+                self._goal_wait = self._waiting = False
                 return
             if self._goal_wait and status.reason == BROKEN_GOAL:
                 if self._time >= self._retry_at:

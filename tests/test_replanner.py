@@ -105,8 +105,10 @@ def check_events(events: list[Event], dt: float) -> None:
         assert abs(e.time / dt - round(e.time / dt)) < 1e-6  # on the replanner's tick clock
         if e.kind in ("plan", "fallback_planned"):
             assert e.planner and e.seconds is not None and e.seconds >= 0
-        if e.kind in ("strip_broken", "fallback_failed"):
+        if e.kind in ("strip_broken", "fallback_failed", "goal_occupied"):
             assert e.reason
+        if e.kind == "goal_occupied":
+            assert e.message.startswith("goal occupied, waiting")
     with pytest.raises(dataclasses.FrozenInstanceError):
         events[0].kind = "plan"  # type: ignore[misc]
 
@@ -292,27 +294,60 @@ def test_held_arm_dodges_two_discs_converging_on_the_forearm() -> None:
     check_events(out["events"], dt)
 
 
+class RecordingPlanner:
+    """Wraps a planner; records ``(clock(), succeeded)`` for every call (clock set by the test)."""
+
+    def __init__(self, inner) -> None:
+        self.inner, self.calls, self.clock = inner, [], lambda: 0.0
+
+    def plan(self, start, goal, scene):
+        try:
+            traj = self.inner.plan(start, goal, scene)
+        except PlanningError:
+            self.calls.append((self.clock(), False))
+            raise
+        self.calls.append((self.clock(), True))
+        return traj
+
+
 def test_fallback_after_goal_covered_retries_until_free() -> None:
-    """A disc parks on the goal for 1.5 s: both planners fail, safe mode retries, then succeeds."""
-    fallback = global_planner()
+    """A disc parks on the goal for 1.5 s: both planners fail. The replanner says once that the
+    goal is occupied (``goal_occupied``, no ``fallback_failed``), retries in safe mode every
+    ``retry_interval`` without another event, then plans once the goal is free and arrives."""
+    fallback = RecordingPlanner(global_planner())
     dt, retry = 0.04, 0.4
     tip = ARM.end_effector(GOAL)
     out_dir = tip / np.linalg.norm(tip)
     world = MovingWorld([Disc(tip, 1.0, 2.0 * out_dir, release=1.5, stop=4.0)], half=40.0)
     rp = Replanner(ARM, GOAL, StraightPlanner(ARM), fallback, retry_interval=retry)
+    fallback.clock = lambda: rp.time
     out = run(rp, world, PARK, 150, dt)
     kinds = [e.kind for e in out["events"]]
-    assert kinds[0] == "fallback_failed"
+    assert kinds[0] == "goal_occupied"
+    assert kinds.count("goal_occupied") == 1 and "fallback_failed" not in kinds
+    assert out["events"][0].message.startswith("goal occupied, waiting")
     assert "hold" in kinds
-    fails = [e.time for e in out["events"] if e.kind == "fallback_failed"]
+    fails = [t for t, ok in fallback.calls if not ok]
     assert len(fails) >= 3
     assert np.all(np.diff(fails) >= retry - 1e-9)
     i = kinds.index("fallback_planned")
     assert out["events"][i].time > 1.5
     assert "goal_reached" in kinds[i:]
     assert out["worst"] > 0.0
-    assert rp.fallback_failures == len(fails) and rp.fallbacks >= 1
+    assert rp.fallback_failures == 0 and rp.goal_waits == 1 and rp.fallbacks >= 1
     check_events(out["events"], dt)
+
+
+def test_a_fallback_failure_with_the_goal_free_is_reported_every_time() -> None:
+    """Only an occupied goal silences the retries: a fallback that fails on a free goal says so
+    at each retry (the arm starts in contact, so no plan can start)."""
+    scene = Scene([Circle(ARM.end_effector(PARK), 1.0)])
+    rp = Replanner(ARM, GOAL, FailingPlanner(), FailingPlanner(), retry_interval=0.09)
+    events = [e for _ in range(15) for e in rp.step(PARK, scene, 0.02).events]
+    fails = [e.time for e in events if e.kind == "fallback_failed"]
+    np.testing.assert_allclose(fails, [0.02, 0.12, 0.22])  # retries due at 0.11, 0.21, 0.31
+    assert rp.fallback_failures == 3
+    assert "goal_occupied" not in [e.kind for e in events] and rp.goal_waits == 0
 
 
 def test_strip_broken_by_an_obstacle_appearing_on_it_replans_with_the_fallback() -> None:
@@ -404,13 +439,16 @@ def test_goal_predicted_blocked_beyond_the_horizon_does_not_replan() -> None:
 def test_goal_occupied_on_the_way_the_arm_waits_near_it_then_arrives() -> None:
     """A disc lands on the goal while the arm is under way and stays for 2 s: no planner can
     reach the goal, so the arm follows the strip's certified part toward it (not holding where
-    the goal was covered), never touches the disc (oracle), and arrives soon after it leaves."""
+    the goal was covered), never touches the disc (oracle), and arrives soon after it leaves.
+    The event log says "goal occupied, waiting" once, not once per failed retry."""
     dt, release = 0.02, 2.0
     tip = ARM.end_effector(GOAL)
     out_dir = tip / np.linalg.norm(tip)
     disc = Disc(tip, 1.0, 3.0 * out_dir, release=release, stop=5.0, appear=0.2)
     world = MovingWorld([disc], half=40.0)
-    rp = Replanner(ARM, GOAL, StraightPlanner(ARM), global_planner(), retry_interval=0.5)
+    fallback = RecordingPlanner(global_planner())
+    rp = Replanner(ARM, GOAL, StraightPlanner(ARM), fallback, retry_interval=0.5)
+    fallback.clock = lambda: rp.time
     q, covered_at, at_release, waited = PARK.copy(), None, None, []
     events: list[Event] = []
     for k in range(int(3.5 / dt)):
@@ -427,7 +465,10 @@ def test_goal_occupied_on_the_way_the_arm_waits_near_it_then_arrives() -> None:
         world.step(dt)
         q = cmd.q
     kinds = [e.kind for e in events]
-    assert covered_at is not None and "fallback_failed" in kinds
+    assert covered_at is not None and "goal_occupied" in kinds
+    # Said once; the retries while the goal stays occupied are silent.
+    assert kinds.count("goal_occupied") == 1 and "fallback_failed" not in kinds
+    assert sum(1 for t, ok in fallback.calls if not ok and t < release) >= 3
     assert at_release is not None
     left_when_covered = np.max(np.abs(wrap_angle(GOAL - covered_at)))
     left_at_release = np.max(np.abs(wrap_angle(GOAL - at_release)))
