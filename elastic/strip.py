@@ -24,12 +24,12 @@ Control", ICRA 1993; ``docs/ARCHITECTURE.md`` places it among the layers. One
    the scene predicted at the nodes' times, clamped to the horizon.
 
 Not ok is either broken (:data:`~elastic.status.BROKEN_REASONS`, the caller replans) or
-:data:`~elastic.status.BLOCKED_AHEAD`: a
-node is in collision only with the *predicted* obstacles (it is clear of the current snapshot;
-for the goal, its time stamp is also beyond the horizon) and everything before it is certified.
-The strip keeps deforming and the robot may follow the certified prefix
-(:attr:`ElasticStrip.certified_nodes`): replanning from scratch would likely be blocked by the
-same forecast. Blocked for longer than ``blocked_timeout`` it reports no convergence.
+:data:`~elastic.status.BLOCKED_AHEAD`: a node is in collision only with the *predicted* obstacles
+(it is clear of the current snapshot; for the goal, its time stamp is also beyond the horizon) and
+everything before it is certified. The strip keeps deforming and the robot may follow the
+certified prefix (:attr:`ElasticStrip.certified_nodes`): replanning from scratch would likely be
+blocked by the same forecast. Blocked for longer than ``blocked_timeout`` it reports no
+convergence. A nan clearance counts as collision.
 
 Cost: at most one witness evaluation (distances with witness points, for the forces) per sweep
 that still needs forces, and distance-only clearances for the last sweep, the final
@@ -77,8 +77,8 @@ class ElasticStrip:
         arm: the robot.
         trajectory: the initial plan; ``trajectory.start`` is the current configuration and
             ``trajectory.end`` the goal. At most ``params.max_nodes`` rows.
-        params: the tunables (defaults :class:`StripParams`).
-        **overrides: fields of :class:`StripParams` replacing those of ``params``.
+        params: the tunables (default :class:`~elastic.params.StripParams`).
+        **overrides: fields of :class:`~elastic.params.StripParams` replacing those of ``params``.
 
     Attributes (read-only views, for recorders): ``configs (N, n)``, ``times (N,)`` s from now at
     which the robot reaches each node, ``prediction_times (N,)`` the times the nodes are checked
@@ -173,7 +173,7 @@ class ElasticStrip:
         """How many leading nodes ``q_0 .. q_{k-1}`` form a certified path (N when ok).
 
         Every one of them is clear and each segment between them passes the bubble test: when
-        :data:`BLOCKED_AHEAD` the robot may follow the strip up to node ``k - 1``.
+        :data:`~elastic.status.BLOCKED_AHEAD` the robot may follow the strip up to node ``k - 1``.
         """
         return self._prefix
 
