@@ -38,10 +38,9 @@ from bezier.planner import BezierPlanner
 from elastic.certify import certify_path
 from elastic.cspace import GlobalPlanner
 from elastic.errors import ElasticError, InputError, PlanningError, UnknownOptionError
-from elastic.provenance import machine_info
 from elastic.scene import Scene
-from elastic.tables import format_markdown, format_plain
 from elastic.trajectory import Trajectory
+from sim.bench.report import format_markdown, format_plain, machine_info
 
 METHODS: tuple[str, ...] = (
     "bezier",

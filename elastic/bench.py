@@ -66,10 +66,9 @@ from elastic._benchscenes import (
 )
 from elastic.cspace import GlobalPlanner
 from elastic.errors import ElasticError, InputError
-from elastic.provenance import machine_info
 from elastic.replanner import Replanner
 from elastic.strip import ElasticStrip
-from elastic.tables import format_markdown, format_plain
+from sim.bench.report import format_markdown, format_plain, machine_info
 
 NODES: tuple[int, ...] = (10, 20, 50, 100, 200)
 OBSTACLES: tuple[int, ...] = (1, 2, 4, 10, 20, 50, 100)

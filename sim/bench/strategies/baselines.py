@@ -1,77 +1,48 @@
-"""Controllers compared by the campaign benchmark (``python -m sim.bench``), one factory each.
+"""The baseline controllers of the campaign: the paper's plan followed open loop, and replanning
+from scratch on a schedule.
 
-A *controller factory* ``factory(arm, goal, config) -> controller`` builds the controller of one
-leg of an episode (:func:`sim.episode.run_episode` calls it at the start of every leg). A
-controller has ``step(q_now, scene, dt) -> command`` (``command.q``, ``.qdot``, ``.events``,
-``.status``), ``done`` (True while the arm rests at the goal) and the counters ``breaks``,
-``fallbacks``, ``fallback_failures``, ``evasions``, ``holds``.
-
-Strategies (:data:`STRATEGIES`):
-
-- ``elastic``: :class:`~elastic.replanner.Replanner` with the Bezier planner for the first plan and
-  the :class:`~elastic.cspace.GlobalPlanner` as fallback, default settings (ours).
-- ``elastic-no-fallback``: the same without fallback (a broken strip leaves the arm in safe mode).
-- ``elastic-no-prediction``: the same with ``StripParams.predict = False`` (nodes checked against
-  the current snapshot only).
-- ``open-loop``: the Bezier plan of the first tick, timed at ``max_joint_speed``
+- :class:`OpenLoop`: the Bezier plan of the first tick, timed at ``max_joint_speed``
   (:meth:`Trajectory.timed`) and followed blindly, ``q(t + dt)`` every tick; it never looks at
   the obstacles again (the paper alone). If the first plan fails it holds and retries every
   :data:`RETRY_INTERVAL` s.
-- ``replan-global``: every ``replan_interval`` s (default :data:`REPLAN_INTERVAL`, 20 Hz) the
-  GlobalPlanner plans from scratch from ``q_now`` on the current scene; every tick the arm steps
-  at ``max_joint_speed`` along the newest plan (:func:`step_along`). A failed plan holds the arm
+- :class:`ReplanFromScratch`: every ``replan_interval`` s a planner (the GlobalPlanner, or OMPL
+  RRT-Connect) plans from scratch from ``q_now`` on the current scene; every tick the arm steps at
+  ``max_joint_speed`` along the newest plan (:func:`step_along`). A failed plan holds the arm
   until the next replan.
-- ``replan-ompl``: the same with OMPL RRT-Connect (:class:`~elastic.ompl_planner.OmplPlanner`,
-  ``motion_check="certified"``, OMPL's path simplification, ``time_limit``
-  :data:`OMPL_TIME_LIMIT`, seeded with the episode seed) every :data:`OMPL_REPLAN_INTERVAL` s
-  (10 Hz). Only when ``ompl`` imports (:func:`available`). Unsimplified RRT-Connect paths
-  wander, and re-planned every 0.1 s with the same seed they led the arm the same wrong way
-  every time: with simplification the plans are near-shortest and consecutive plans agree, as
-  a user of OMPL would run it.
 
-The replanning baselines plan at a lower rate than the 100 Hz control loop because a plan from
-scratch costs 1-10 ms (GlobalPlanner) or 20-500 ms (OMPL in Python): between plans the arm keeps
-stepping along the last plan, as a real robot would while its planner thinks (the planning delay
-itself is not simulated, which favours them). Their cost per tick is what a planning tick takes:
-``plan_ms`` holds the wall time (ms) of every :meth:`step` that planned.
+They plan at a lower rate than the 100 Hz control loop because a plan from scratch costs 1-10 ms
+(GlobalPlanner) or 20-500 ms (OMPL in Python): between plans the arm keeps stepping along the
+last plan, as a real robot would while its planner thinks (the planning delay itself is not
+simulated, which favours them). Their cost per tick is what a planning tick takes: ``plan_ms``
+holds the wall time (ms) of every :meth:`~_Baseline.step` that planned.
+
+A controller has ``step(q_now, scene, dt) -> command`` (``command.q``, ``.qdot``, ``.events``,
+``.status``), ``done`` (True while the arm rests at the goal) and the counters ``breaks``,
+``fallbacks``, ``fallback_failures``, ``evasions``, ``holds``, as :func:`sim.episode.run_episode`
+expects.
 """
 
 from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from bezier.planner import BezierPlanner
 from elastic._validate import as_config, positive
+from elastic.angles import wrap_angle
 from elastic.arm import PlanarArm
-from elastic.cspace import GlobalPlanner
-from elastic.errors import InputError, PlanningError, UnknownOptionError
+from elastic.errors import InputError, PlanningError
 from elastic.events import Event
-from elastic.replanner import Replanner, wrap
 from elastic.scene import Scene
 from elastic.trajectory import Trajectory
 
-STRATEGIES: tuple[str, ...] = (
-    "elastic",
-    "elastic-no-fallback",
-    "elastic-no-prediction",
-    "open-loop",
-    "replan-global",
-    "replan-ompl",
-)
 GOAL_TOLERANCE = 1e-3  # rad, max-norm of the wrapped joint error (the Replanner's default)
 RETRY_INTERVAL = 0.5  # s between first-plan attempts of open-loop
-REPLAN_INTERVAL = 0.05  # s between GlobalPlanner plans of replan-global (20 Hz)
-OMPL_REPLAN_INTERVAL = 0.1  # s between OMPL plans of replan-ompl (10 Hz)
-OMPL_TIME_LIMIT = 0.1  # s, OMPL's solve budget per plan: the replanning period
-
-Factory = Callable[[PlanarArm, NDArray, Any], Any]
+REPLAN_INTERVAL = 0.05  # s between plans of ReplanFromScratch by default (20 Hz)
 
 
 @dataclass(frozen=True, eq=False)
@@ -175,7 +146,7 @@ class _Baseline:
         self.time += dt
         limit = self.max_joint_speed * dt
         events: list[Event] = []
-        err = wrap(self.goal - q0)
+        err = wrap_angle(self.goal - q0)
         planned = False
         if np.max(np.abs(err)) < GOAL_TOLERANCE:
             if not self._done:
@@ -288,69 +259,3 @@ class ReplanFromScratch(_Baseline):
         if self.trajectory is None:
             return None
         return step_along(self.trajectory.configs, q0, limit)
-
-
-def available(name: str) -> str | None:
-    """None when strategy ``name`` can run here, else why not (e.g. ompl missing).
-
-    Raises:
-        UnknownOptionError: ``name`` is not one of :data:`STRATEGIES`.
-    """
-    if name not in STRATEGIES:
-        raise UnknownOptionError("strategy", name, STRATEGIES)
-    if name == "replan-ompl":
-        try:
-            from elastic.ompl_planner import import_ompl
-
-            import_ompl()
-        except ImportError as exc:
-            return str(exc)
-    return None
-
-
-def control_interval(name: str) -> float | None:
-    """Seconds between plans of a replanning baseline, None for the per-tick strategies."""
-    return {"replan-global": REPLAN_INTERVAL, "replan-ompl": OMPL_REPLAN_INTERVAL}.get(name)
-
-
-def make_factory(name: str) -> Factory:
-    """The controller factory ``factory(arm, goal, config)`` of strategy ``name``.
-
-    ``config`` is a :class:`sim.episode.EpisodeConfig` (used: ``resolution_deg``,
-    ``max_joint_speed``, ``seed``).
-
-    Raises:
-        UnknownOptionError: an unknown strategy.
-        OmplUnavailableError: ``replan-ompl`` without ompl (check :func:`available` first).
-    """
-    if name not in STRATEGIES:
-        raise UnknownOptionError("strategy", name, STRATEGIES)
-    if name == "replan-ompl":
-        from elastic.ompl_planner import import_ompl
-
-        import_ompl()
-
-    def factory(arm: PlanarArm, goal: NDArray, config: Any) -> Any:
-        res, speed = float(config.resolution_deg), float(config.max_joint_speed)
-        if name.startswith("elastic"):
-            fallback = None if name == "elastic-no-fallback" else GlobalPlanner(arm, res)
-            extra = {"predict": False} if name == "elastic-no-prediction" else {}
-            return Replanner(arm, goal, BezierPlanner(arm, res), fallback, speed, **extra)
-        if name == "open-loop":
-            return OpenLoop(arm, goal, BezierPlanner(arm, res), speed)
-        if name == "replan-global":
-            return ReplanFromScratch(arm, goal, GlobalPlanner(arm, res), speed, REPLAN_INTERVAL)
-        from elastic.ompl_planner import OmplPlanner
-
-        ompl = OmplPlanner(
-            arm,
-            res,
-            time_limit=OMPL_TIME_LIMIT,
-            simplify=True,
-            seed=int(config.seed),
-            motion_check="certified",
-        )
-        return ReplanFromScratch(arm, goal, ompl, speed, OMPL_REPLAN_INTERVAL)
-
-    factory.__name__ = f"factory_{name.replace('-', '_')}"
-    return factory

@@ -1,6 +1,14 @@
-"""Plain-text and Markdown tables for the benchmark reports (bezier.bench, elastic.bench)."""
+"""Plain-text and Markdown tables, and the one-line verdicts of targets and claims."""
 
 from __future__ import annotations
+
+from collections.abc import Mapping
+
+TARGET_MARKS: Mapping[bool | None, str] = {True: "MET", False: "MISSED", None: "n/a"}
+"""How a target's ``holds`` (True, False, or None when not measurable) is written."""
+
+CLAIM_MARKS: Mapping[bool | None, str] = {True: "HOLDS", False: "FAILS", None: "n/a"}
+"""How a claim's ``holds`` is written (the paper's claims, checked on its tables or ours)."""
 
 
 def format_plain(head: list[str], rows: list[list[str]]) -> str:
@@ -19,3 +27,10 @@ def format_markdown(head: list[str], rows: list[list[str]]) -> str:
     lines = ["| " + " | ".join(head) + " |", "|" + "|".join("---:" for _ in head) + "|"]
     lines += ["| " + " | ".join(r) + " |" for r in rows]
     return "\n".join(lines)
+
+
+def verdict(
+    holds: bool | None, name: str, detail: str, marks: Mapping[bool | None, str] = TARGET_MARKS
+) -> str:
+    """``"[MET] name: detail"`` (or ``MISSED``, ``n/a``; ``marks`` chooses the words)."""
+    return f"[{marks[holds]}] {name}: {detail}"

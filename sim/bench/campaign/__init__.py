@@ -1,0 +1,57 @@
+"""The campaign benchmark (``python -m sim.bench``): does the elastic strip beat the alternatives?
+
+Seeded episodes of :func:`sim.episode.run_episode` (the loop of ``python -m sim.dynamic``, no
+recording) over a grid of difficulty, obstacle mode x obstacle count x obstacle speed, for every
+strategy of :mod:`sim.bench.strategies`:
+
+- :mod:`~sim.bench.campaign.jobs`: the grid, one :class:`Job` per episode, :func:`run_job`;
+- :mod:`~sim.bench.campaign.executors`: the executor seam (:func:`make_executor`,
+  :class:`SerialExecutor`, a process pool) and :func:`run_campaign`;
+- :mod:`~sim.bench.campaign.progress`: the progress line;
+- :mod:`~sim.bench.campaign.aggregate`: metrics per strategy and cell;
+- :mod:`~sim.bench.campaign.targets`: the targets computed from them;
+- :mod:`~sim.bench.campaign.document`: the JSON document and its Markdown.
+
+Caveat: ``replan-ompl`` plans under a time limit, so a plan that needs about that long may
+succeed or not depending on the machine's load.
+"""
+
+from sim.bench.campaign.aggregate import OURS, aggregate, failure_analysis, strip_wall, summarise
+from sim.bench.campaign.document import build_report, markdown, reproduce
+from sim.bench.campaign.executors import EXECUTORS, SerialExecutor, make_executor, run_campaign
+from sim.bench.campaign.jobs import (
+    DURATION,
+    LEGS,
+    Job,
+    episode_configs,
+    feasible,
+    reason_class,
+    run_job,
+)
+from sim.bench.campaign.progress import CampaignProgress
+from sim.bench.campaign.targets import check_targets, wall_targets
+
+__all__ = [
+    "DURATION",
+    "EXECUTORS",
+    "LEGS",
+    "OURS",
+    "CampaignProgress",
+    "Job",
+    "SerialExecutor",
+    "aggregate",
+    "build_report",
+    "check_targets",
+    "episode_configs",
+    "failure_analysis",
+    "feasible",
+    "make_executor",
+    "markdown",
+    "reason_class",
+    "reproduce",
+    "run_campaign",
+    "run_job",
+    "strip_wall",
+    "summarise",
+    "wall_targets",
+]

@@ -1,0 +1,179 @@
+"""The campaign's grid and its episodes: one :class:`Job` per strategy and episode, run by
+:func:`run_job` in any process.
+
+An episode is the fixed shuttle PARK -> GOAL -> PARK (:data:`LEGS` = 2) within ``duration``
+simulated seconds (default :data:`DURATION`; unobstructed the two legs take about 2.2 s with the
+dwell). It is a *success* when both legs reach their goal and pymunk reports no contact. Every
+strategy meets the same layouts: episode ``i`` of a cell has seed ``seed + i``.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from collections import Counter
+from collections.abc import Sequence
+from dataclasses import dataclass, replace
+from typing import Any
+
+from elastic.errors import InputError
+from sim.bench.strategies import control_interval, make_factory
+from sim.episode import EpisodeConfig, EpisodeResult, make_world, run_episode
+
+DEFAULT_COUNTS: tuple[int, ...] = (2, 4, 6, 8)
+DEFAULT_SPEEDS: tuple[float, ...] = (0.5, 1.0, 2.0, 3.0)
+DEFAULT_MODES: tuple[str, ...] = ("moving", "crossing", "mixed")
+QUICK_COUNTS: tuple[int, ...] = (2, 6)
+QUICK_SPEEDS: tuple[float, ...] = (1.0, 2.0)
+QUICK_MODES: tuple[str, ...] = ("moving", "crossing")
+LEGS = 2
+DURATION = 10.0  # simulated s per episode
+
+
+@dataclass(frozen=True)
+class Job:
+    """One episode of the campaign: ``index`` orders the results, whatever order they finish in."""
+
+    index: int
+    strategy: str
+    config: EpisodeConfig
+
+
+def episode_configs(
+    modes: Sequence[str],
+    counts: Sequence[int],
+    speeds: Sequence[float],
+    episodes: int,
+    seed: int,
+    base: EpisodeConfig,
+) -> list[EpisodeConfig]:
+    """The grid's episodes: mode x count x speed x ``episodes`` seeds ``seed, seed + 1, ...``."""
+    return [
+        replace(base, mode=m, n_obstacles=int(n), speed=float(v), seed=seed + i)
+        for m in modes
+        for n in counts
+        for v in speeds
+        for i in range(episodes)
+    ]
+
+
+def feasible(configs: Sequence[EpisodeConfig]) -> tuple[list[EpisodeConfig], dict[str, str]]:
+    """The configs whose world can be built, and why the others cannot (by cell label).
+
+    Layouts are rejection-sampled (:mod:`sim.scenarios`): e.g. 8 ``crossing`` obstacles may not
+    fit. Building a world takes milliseconds, so this runs before any episode is submitted.
+    """
+    ok, bad = [], {}
+    for c in configs:
+        try:
+            make_world(c)
+        except InputError as exc:
+            bad[f"{c.mode} n={c.n_obstacles} v={c.speed:g} seed={c.seed}"] = str(exc)
+            continue
+        ok.append(c)
+    return ok, bad
+
+
+_CONFIG = re.compile(r"\[[^\]]*\]")
+_DECIMAL = re.compile(r"-?\d+\.\d+(?:e[-+]?\d+)?")
+
+
+def reason_class(reason: str) -> str:
+    """``reason`` with its configurations and decimal numbers elided, so reasons can be counted:
+    ``"goal configuration [2.35, 1.57] is in collision: clearance -0.4 <= margin 0.0"`` becomes
+    ``"goal configuration [...] is in collision: clearance x <= margin x"``."""
+    return _DECIMAL.sub("x", _CONFIG.sub("[...]", reason))
+
+
+class _Probe:
+    """Wraps a controller: counts its modes, event kinds and break reasons, keeps its plan times."""
+
+    def __init__(self, inner: Any, log: dict[str, Any]) -> None:
+        self._inner = inner
+        self._log = log
+
+    def step(self, q_now: Any, scene: Any, dt: float) -> Any:
+        cmd = self._inner.step(q_now, scene, dt)
+        self._log["modes"].append(str(getattr(cmd, "mode", "?")))
+        for e in cmd.events:
+            self._log["events"][e.kind] += 1
+            if e.kind in ("strip_broken", "fallback_failed") and e.reason:
+                self._log["reasons"][f"{e.kind}: {reason_class(e.reason)}"] += 1
+        return cmd
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._inner, name)
+
+
+def run_job(job: Job) -> dict[str, Any]:
+    """Run one episode; a picklable record (wall-clock keys: ``wall_seconds``, ``tick_ms*``).
+
+    Runs in a worker process; it needs nothing but ``job``.
+    """
+    inner = make_factory(job.strategy)
+    log: dict[str, Any] = {"modes": [], "events": Counter(), "reasons": Counter()}
+    controllers: list[Any] = []
+
+    def factory(arm: Any, goal: Any, config: EpisodeConfig) -> Any:
+        ctrl = inner(arm, goal, config)
+        controllers.append(ctrl)
+        return _Probe(ctrl, log)
+
+    res = run_episode(replace(job.config, strategy=job.strategy), controller_factory=factory)
+    plan_ms = [x for c in controllers for x in getattr(c, "plan_ms", [])]
+    tick_ms = plan_ms if control_interval(job.strategy) is not None else res.tick_ms.tolist()
+    return _record(job, res, log, tick_ms)
+
+
+def _contact_modes(res: EpisodeResult, modes: list[str], dt: float) -> list[str]:
+    """The controller's mode at the tick of each contact."""
+    return [
+        modes[min(len(modes) - 1, max(0, math.ceil(c.time / dt - 1e-9) - 1))]
+        for c in res.contact_events
+    ]
+
+
+def _record(
+    job: Job, res: EpisodeResult, log: dict[str, Any], tick_ms: list[float]
+) -> dict[str, Any]:
+    """The JSON record of one finished episode."""
+    cfg = job.config
+    modes: list[str] = log["modes"]
+    contact_modes = _contact_modes(res, modes, cfg.dt)
+    first = res.contact_events[0] if res.contact_events else None
+    return {
+        "index": job.index,
+        "strategy": job.strategy,
+        "mode": cfg.mode,
+        "n_obstacles": cfg.n_obstacles,
+        "speed": cfg.speed,
+        "seed": cfg.seed,
+        "success": bool(res.goals_reached >= LEGS and res.contacts == 0 and not res.interrupted),
+        "goals_reached": res.goals_reached,
+        "contacts": res.contacts,
+        "first_contact": None
+        if first is None
+        else {
+            "time": round(first.time, 6),
+            "link": first.link,
+            "obstacle": first.obstacle,
+            "controller_mode": contact_modes[0],
+        },
+        "contact_modes": dict(Counter(contact_modes)),
+        "time_to_goal": [round(t, 9) for t in res.time_to_goal],
+        "path_length": res.path_length,
+        "min_clearance": res.min_clearance if math.isfinite(res.min_clearance) else None,
+        "sim_seconds": res.sim_seconds,
+        "ticks": res.ticks,
+        "strip_breaks": res.strip_breaks,
+        "fallbacks": res.fallbacks,
+        "fallback_failures": res.fallback_failures,
+        "evasions": res.evasions,
+        "holds": res.holds,
+        "mode_ticks": dict(sorted(Counter(modes).items())),
+        "events": dict(sorted(log["events"].items())),
+        "reasons": dict(sorted(log["reasons"].items())),
+        "tick_ms": tick_ms,
+        "tick_ms_all": res.tick_ms.tolist(),
+        "wall_seconds": res.wall_seconds,
+    }
