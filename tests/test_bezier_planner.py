@@ -8,11 +8,11 @@ import pytest
 from bezier.curve import evaluate
 from bezier.paper import ARM, GOAL, PARK, SCENARIOS
 from bezier.planner import VARIANTS, BezierPlanner, frame, reduce_obstacles, straight_path
-from bezier.success import random_query
 from elastic.certify import certify_path
 from elastic.errors import InCollisionError, InputError, PlanningError, UnknownOptionError
 from elastic.scene import Circle, Polygon, Scene
 from elastic.trajectory import Trajectory
+from sim.bench.success import random_query
 from tests.oracle import path_collides
 
 TWO_PI = 2 * np.pi
@@ -181,7 +181,7 @@ def test_improved_succeeds_at_least_as_often_as_paper() -> None:
 
 
 def test_fast_clearance_matches_scene_distances() -> None:
-    from bezier.success import random_obstacle
+    from sim.bench.success import random_obstacle
 
     rng = np.random.default_rng(5)
     for arm in (ARM, type(ARM)((10.0, 7.0), 0.3)):

@@ -16,11 +16,14 @@ Each function takes its benchmark's JSON document (and, where noted, labels), sa
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from bezier import paper
+from elastic.scene import Circle, Polygon, Scene
 
 
 def pyplot() -> Any:
@@ -97,3 +100,128 @@ def plot_campaign_ticks(
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=8)
     return _save(fig, path)
+
+
+# ---------------------------------------------------------------------------------------------
+# The paper's tables and figures
+
+_PAPER_STYLE: dict[str, dict[str, Any]] = {
+    "bezier": {"color": "tab:blue", "marker": "o"},
+    "bezier_paper": {"color": "tab:cyan", "marker": "v"},
+    "global_paper": {"color": "tab:red", "marker": "s"},
+    "global": {"color": "tab:orange", "marker": "D"},
+    "ompl": {"color": "tab:purple", "marker": "^"},
+    "ompl_cert": {"color": "tab:pink", "marker": "x"},
+}
+
+
+def plot_paper_times(results: dict[str, Any], path: Path | str, labels: Mapping[str, str]) -> Path:
+    """Time (s, log scale) against resolution (deg), one panel per scenario, ours beside the
+    paper's; ``labels`` name the methods."""
+    plt = pyplot()
+    names = list(results["scenes"])
+    cols = min(2, len(names))
+    rows = (len(names) + cols - 1) // cols
+    fig, axes = plt.subplots(rows, cols, figsize=(6 * cols, 4.2 * rows), squeeze=False)
+    for ax, name in zip(axes.flat, names, strict=False):
+        per_res = results["scenes"][name]
+        res = np.array([int(r) for r in per_res], float)
+        pb = [per_res[r]["paper"]["bezier_s"] for r in per_res]
+        pg = [per_res[r]["paper"]["global_s"] for r in per_res]
+        ax.plot(res, pb, "--", color="tab:blue", alpha=0.6, label="paper Bezier (Matlab, P4)")
+        ax.plot(res, pg, "--", color="tab:red", alpha=0.6, label="paper global (Matlab, P4)")
+        for method in results["config"]["methods"]:
+            t = [
+                np.nan
+                if per_res[r]["ours"][method]["successes"] == 0
+                else per_res[r]["ours"][method]["median_s"]
+                for r in per_res
+            ]
+            ax.plot(
+                res, t, "-", label=labels.get(method, method), ms=4, **_PAPER_STYLE.get(method, {})
+            )
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_xticks(res, [str(int(r)) for r in res], fontsize=7)
+        ax.minorticks_off()
+        ax.set_xlabel("trajectory resolution (deg)")
+        ax.set_ylabel("planning time (s)")
+        ax.set_title(f"Table {name}")
+        ax.grid(True, alpha=0.3)
+    for ax in list(axes.flat)[len(names) :]:
+        ax.axis("off")
+    axes.flat[0].legend(fontsize=7, loc="best")
+    cfg = results["config"]
+    fig.suptitle(
+        f"Planning time vs resolution: ours median {cfg.get('clock', 'wall')} time of "
+        f"{cfg['repeats']} runs (this machine), paper mean of 5 (Pentium IV, Matlab)"
+    )
+    return _save(fig, path, dpi=120)
+
+
+def _draw_obstacles(ax: Any, scene: Scene) -> None:
+    plt = pyplot()
+    for ob in scene.obstacles:
+        if isinstance(ob, Circle):
+            ax.add_patch(plt.Circle(tuple(ob.center), ob.radius, color="0.3", zorder=3))
+        elif isinstance(ob, Polygon):
+            ax.add_patch(plt.Polygon(ob.vertices, closed=True, color="0.3", zorder=3))
+
+
+def _draw_arm(ax: Any, q: np.ndarray, **kw: Any) -> None:
+    joints = paper.ARM.fk(q)
+    ax.plot(joints[:, 0], joints[:, 1], "-o", solid_capstyle="round", **kw)
+
+
+def plot_paper_scenes(
+    raw: dict[str, dict[int, dict[str, Any]]], path: Path | str, labels: Mapping[str, str]
+) -> Path:
+    """The workspaces with PARK, GOAL and the trajectories found at each scene's finest resolution.
+
+    ``raw[scene][res][method]`` are :class:`sim.bench.paper.Cell` (with ``.trajectory``);
+    ``labels`` name the methods.
+    """
+    plt = pyplot()
+    names = list(raw)
+    cols = min(2, len(names))
+    rows = (len(names) + cols - 1) // cols
+    fig, axes = plt.subplots(rows, cols, figsize=(5.5 * cols, 5.5 * rows), squeeze=False)
+    reach = float(np.sum(paper.ARM.lengths))
+    inner = float(abs(paper.ARM.lengths[0] - paper.ARM.lengths[1]))
+    theta = np.linspace(0, 2 * np.pi, 200)
+    for ax, name in zip(axes.flat, names, strict=False):
+        res = min(raw[name])
+        cells = raw[name][res]
+        for r, style in ((reach, "--"), (inner, ":")):
+            ax.plot(r * np.cos(theta), r * np.sin(theta), style, color="0.75", lw=0.8)
+        _draw_obstacles(ax, paper.SCENARIOS[name])
+        for method in ("global", "global_paper", "bezier", "bezier_paper"):
+            cell = cells.get(method)
+            if cell is None or cell.trajectory is None:
+                continue
+            q = cell.trajectory.configs
+            color = _PAPER_STYLE[method]["color"]
+            for k in np.linspace(0, len(q) - 1, min(len(q), 7)).astype(int)[1:-1]:
+                _draw_arm(ax, q[k], color=color, alpha=0.15, lw=1.5, ms=2)
+            ee = paper.ARM.end_effector(q)
+            ls = "--" if method.endswith("paper") else "-"
+            ax.plot(
+                ee[:, 0],
+                ee[:, 1],
+                ls,
+                color=color,
+                lw=1.6,
+                label=labels.get(method, method),
+                zorder=4,
+            )
+        _draw_arm(ax, paper.PARK, color="black", lw=3, ms=4, label="PARK", zorder=5)
+        _draw_arm(ax, paper.GOAL, color="tab:green", lw=3, ms=4, label="GOAL", zorder=5)
+        ax.set_aspect("equal")
+        ax.set_xlim(-reach - 1, reach + 1)
+        ax.set_ylim(-reach - 1, reach + 1)
+        ax.set_title(f"Scenario {name} (trajectories at {res} deg)")
+        ax.grid(True, alpha=0.2)
+    for ax in list(axes.flat)[len(names) :]:
+        ax.axis("off")
+    axes.flat[0].legend(fontsize=7, loc="lower left")
+    return _save(fig, path, dpi=120)

@@ -1,4 +1,5 @@
-"""Tests of bezier.bench: a tiny run writes full reports with the paper's numbers beside ours."""
+"""The paper benchmark (``python -m sim.bench.paper``): a tiny run writes full reports with the
+paper's numbers beside ours; claims, targets and the planner contract on known data."""
 
 from __future__ import annotations
 
@@ -8,10 +9,12 @@ import math
 import numpy as np
 import pytest
 
-from bezier import bench, paper
+from bezier import paper
 from elastic.errors import InputError
 from elastic.scene import Circle, Scene
 from elastic.trajectory import Trajectory
+from sim.bench import paper as bench
+from sim.bench.paper.__main__ import main
 from tests.oracle import path_collides
 
 
@@ -25,7 +28,7 @@ def test_quick_run_writes_json_and_markdown(tmp_path, capsys):
         "--json",
         str(json_path),
     ]
-    assert bench.main(argv) == 0
+    assert main(argv) == 0
     results = json.loads(json_path.read_text())
     assert results["config"]["repeats"] == 1
     assert results["config"]["resolutions_deg"] == [5, 20]
@@ -137,11 +140,22 @@ def test_contract_violation_catches_each_breach():
     assert "certified" in why
 
 
-def test_bad_arguments_raise_input_error(tmp_path):
+def test_bad_arguments_raise_input_error_and_the_cli_exits_2(tmp_path, capsys):
     with pytest.raises(InputError, match="not in the paper"):
-        bench.main(["--resolutions", "7", "--no-ompl", "--no-plots", "--out-dir", str(tmp_path)])
+        bench.run(["1a"], [7], 1, use_ompl=False)
     with pytest.raises(InputError, match="unknown scenes"):
-        bench.main(["--scenes", "3c", "--quick", "--no-ompl", "--out-dir", str(tmp_path)])
+        bench.run(["3c"], [5, 20], 1, use_ompl=False)
+    for argv, match in (
+        (["--resolutions", "7", "--no-ompl", "--no-plots"], "not in the paper"),
+        (["--scenes", "3c", "--quick", "--no-ompl"], "unknown scenes"),
+        (["--resolutions", "5,x", "--no-ompl"], "--resolutions"),
+    ):
+        with pytest.raises(SystemExit) as exc:
+            main([*argv, "--out-dir", str(tmp_path)])
+        assert exc.value.code == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert match in err[-1] and "Traceback" not in "".join(err)
+    assert not list(tmp_path.iterdir())  # nothing written for a run that was refused
 
 
 def test_cell_reports_the_chosen_clock():

@@ -1,0 +1,64 @@
+"""The planners the paper benchmark compares, each built afresh for every timed run.
+
+bezier        BezierPlanner(variant="improved"), ours (the default)
+bezier_paper  BezierPlanner(variant="paper"), the paper's control-point placement
+global_paper  GlobalPlanner(method="paper"): full C-space grid, then the straight candidates
+global        GlobalPlanner(method="auto"), ours (the default)
+ompl          OmplPlanner RRT-Connect: set-up + solve + simplify, Python validity callback,
+              OMPL's discrete motion checks at the resolution
+ompl_cert     the same with one batched certify_path per motion (motion_check="certified")
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+from bezier import paper
+from bezier.planner import BezierPlanner
+from elastic.cspace import GlobalPlanner
+
+METHODS: tuple[str, ...] = (
+    "bezier",
+    "bezier_paper",
+    "global_paper",
+    "global",
+    "ompl",
+    "ompl_cert",
+)
+OMPL_METHODS: tuple[str, ...] = ("ompl", "ompl_cert")
+LABELS: dict[str, str] = {
+    "bezier": "Bezier (ours)",
+    "bezier_paper": "Bezier (paper variant)",
+    "global_paper": "global (paper method)",
+    "global": "global (ours, auto)",
+    "ompl": "OMPL RRTConnect",
+    "ompl_cert": "OMPL RRTConnect, certified motions",
+}
+
+PlannerFactory = Callable[[float, int], Any]
+"""``(resolution_deg, repeat) -> planner`` with ``.plan(start, goal, scene)``."""
+
+
+def factories(ompl_time_limit: float) -> dict[str, PlannerFactory]:
+    """``method -> factory`` for :data:`METHODS`; OMPL (seeded with ``repeat``) only when
+    ``ompl_time_limit > 0`` (its solve budget, s)."""
+    arm = paper.ARM
+
+    def ompl(motion_check: str) -> PlannerFactory:
+        from elastic.ompl_planner import OmplPlanner
+
+        return lambda res, rep: OmplPlanner(
+            arm, res, time_limit=ompl_time_limit, seed=rep, motion_check=motion_check
+        )
+
+    out: dict[str, PlannerFactory] = {
+        "bezier": lambda res, rep: BezierPlanner(arm, res),
+        "bezier_paper": lambda res, rep: BezierPlanner(arm, res, variant="paper"),
+        "global_paper": lambda res, rep: GlobalPlanner(arm, res, method="paper"),
+        "global": lambda res, rep: GlobalPlanner(arm, res),
+    }
+    if ompl_time_limit > 0:
+        out["ompl"] = ompl("discrete")
+        out["ompl_cert"] = ompl("certified")
+    return out
