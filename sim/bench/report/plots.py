@@ -225,3 +225,59 @@ def plot_paper_scenes(
         ax.axis("off")
     axes.flat[0].legend(fontsize=7, loc="lower left")
     return _save(fig, path, dpi=120)
+
+
+# ---------------------------------------------------------------------------------------------
+# The tick cost
+
+
+def plot_tick_costs(
+    results: dict[str, Any],
+    path: Path | str,
+    labels: Mapping[str, str],
+    pooled: Sequence[dict[str, Any]],
+    limit_us: float,
+) -> Path:
+    """Strip and replanner p50 (solid) and p99 (dashed) against mean node count, one colour per
+    M, log-log, with the ``limit_us`` line; and the ``pooled`` from-scratch planners (rows of
+    ``obstacles``, ``kind``, ``p50_ms``) against M beside ``Replanner.step`` p50 per N."""
+    plt = pyplot()
+    cfg = results["config"]
+    fig, axes = plt.subplots(1, 3, figsize=(17, 5))
+    cmap = plt.get_cmap("viridis")
+    obstacles = cfg["obstacles"]
+    for ax, what in zip(axes[:2], ("strip", "replanner"), strict=True):
+        for i, m in enumerate(obstacles):
+            color = cmap(i / max(1, len(obstacles) - 1))
+            cells = [c for c in results["cells"].values() if c["obstacles"] == m]
+            x = [c[what]["mean_nodes"] or np.nan for c in cells]
+            ax.plot(x, [c[what]["p50_us"] for c in cells], "o-", color=color, label=f"M={m} p50")
+            ax.plot(x, [c[what]["p99_us"] for c in cells], "--", color=color, alpha=0.6)
+        ax.axhline(limit_us, color="red", lw=0.8, ls=":", label=f"{limit_us / 1e3:g} ms")
+        ax.set(xscale="log", yscale="log", xlabel="mean nodes", ylabel="us per call")
+        ax.set_title(f"{labels[what]} (p50 solid, p99 dashed)")
+        ax.grid(True, which="both", alpha=0.3)
+    axes[0].legend(fontsize=7, ncol=2)
+    ax = axes[2]
+    kinds = [k for k in labels if any(r["kind"] == k for r in pooled)]  # labels' order
+    for kind, marker in zip(kinds, "osD^v<>", strict=False):
+        pts = [(r["obstacles"], r["p50_ms"]) for r in pooled if r["kind"] == kind]
+        ax.plot(*zip(*pts, strict=True), marker=marker, label=labels.get(kind, kind))
+    for n in cfg["nodes"]:
+        pts = [
+            (c["obstacles"], c["replanner"]["p50_us"] / 1e3)
+            for c in results["cells"].values()
+            if c["nodes"] == n
+        ]
+        ax.plot(*zip(*pts, strict=True), ":", color="gray", alpha=0.7)
+    ax.plot([], [], ":", color="gray", label=f"{labels['replanner']} p50 (each N)")
+    ax.set(xscale="log", yscale="log", xlabel="obstacles M", ylabel="ms per call")
+    ax.set_title(f"from-scratch replanning vs {labels['replanner']} (p50)")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=7)
+    fig.suptitle(
+        f"sim.bench.tick: dt {cfg['dt_s'] * 1e3:g} ms, {cfg['ticks']} ticks/cell, "
+        f"{results['machine']['cpu']}",
+        fontsize=9,
+    )
+    return _save(fig, path)

@@ -1,11 +1,11 @@
-"""Seeded scenes and strips for :mod:`elastic.bench`: circles drifting near the paper arm's path.
+"""Seeded scenes and strips for the tick benchmark: circles drifting near the paper arm's path.
 
-The arm is the paper's ``PlanarArm((10, 7))`` moving from ``PARK = (pi/2, pi/4)`` to
-``GOAL = (3 pi/4, pi/2)`` (restated here: ``elastic`` never imports ``bezier``). Each obstacle is a
-circle placed, by rejection sampling, at a *slack* in ``[gap_low, gap_high]`` (length units) from
-the straight joint-space path PARK -> GOAL: the slack is ``min_f (d(f) - speed t(f))`` over the
-path configurations ``q(f) = PARK + f (GOAL - PARK)``, with ``d(f)`` the circle's clearance to the
-arm at ``q(f)`` and ``t(f) = stretch f |GOAL - PARK|_inf / max_joint_speed`` the time at which the
+The arm is the paper's (:data:`bezier.paper.ARM`, links 10 and 7) moving from
+:data:`~bezier.paper.PARK` to :data:`~bezier.paper.GOAL`. Each obstacle is a circle placed, by
+rejection sampling, at a *slack* in ``[gap_low, gap_high]`` (length units) from the straight
+joint-space path PARK -> GOAL: the slack is ``min_f (d(f) - speed t(f))`` over the path
+configurations ``q(f) = PARK + f (GOAL - PARK)``, with ``d(f)`` the circle's clearance to the arm
+at ``q(f)`` and ``t(f) = stretch f |GOAL - PARK|_inf / max_joint_speed`` the time at which the
 strip reaches ``q(f)``, stretched by ``stretch`` (a deformed strip is longer, so its time stamps
 are later). So the path is free at t = 0, stays free of the obstacles predicted at the nodes' time
 stamps (``c + v t_j``, what the strip checks; the goal's too) with room to spare, and the
@@ -24,14 +24,10 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from elastic.arm import PlanarArm
+from bezier.paper import ARM, GOAL, PARK
 from elastic.errors import InputError
 from elastic.scene import Circle, Scene
 from elastic.trajectory import Trajectory
-
-ARM = PlanarArm((10.0, 7.0))
-PARK = np.array([math.pi / 2, math.pi / 4])
-GOAL = np.array([3 * math.pi / 4, math.pi / 2])
 
 
 @dataclass(frozen=True)
@@ -203,7 +199,8 @@ def resample_to(traj: Trajectory, nodes: int) -> Trajectory:
 class FixedPlanner:
     """``.plan(start, goal, scene)``: the straight line resampled to ``nodes`` rows (no checks).
 
-    The replanner's initial plan in the benchmark: the scenes keep that line free.
+    The replanner's initial plan in the benchmark: the scenes keep that line free (a test
+    double of a planner, not one: it checks nothing).
     """
 
     def __init__(self, nodes: int) -> None:

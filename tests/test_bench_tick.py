@@ -1,4 +1,5 @@
-"""Tests of elastic.bench and its scenes: a tiny run writes the reports; scene and helper facts."""
+"""The tick benchmark (``python -m sim.bench.tick``) and its scenes: a tiny run writes the
+reports; scene and helper facts."""
 
 from __future__ import annotations
 
@@ -8,18 +9,12 @@ import math
 import numpy as np
 import pytest
 
-import elastic.bench as bench
-from elastic._benchscenes import (
-    ARM,
-    GOAL,
-    PARK,
-    drifting_circles,
-    path_configs,
-    resample_to,
-    straight_strip,
-)
+from bezier.paper import ARM, GOAL, PARK
 from elastic.certify import certify_path
 from elastic.trajectory import Trajectory
+from sim.bench import tick as bench
+from sim.bench.tick.__main__ import main
+from sim.bench.tick.scenes import drifting_circles, path_configs, resample_to, straight_strip
 from tests.oracle import path_collides
 
 
@@ -27,7 +22,7 @@ def test_tiny_run_writes_json_and_markdown(tmp_path, capsys):
     json_path = tmp_path / "sub" / "b.json"
     argv = ["--quick", "--no-ompl", "--nodes", "10,20", "--obstacles", "1,4", "--ticks", "6"]
     argv += ["--out-dir", str(tmp_path), "--json", str(json_path), "--no-plots", "--no-profile"]
-    assert bench.main(argv) == 0
+    assert main(argv) == 0
     results = json.loads(json_path.read_text())
     assert results["config"]["ticks"] == 6 and results["config"]["dt_s"] == 1e-3
     assert set(results["cells"]) == {"M1_N10", "M1_N20", "M4_N10", "M4_N20"}
@@ -46,7 +41,7 @@ def test_tiny_run_writes_json_and_markdown(tmp_path, capsys):
         assert results["machine"][key]
     ratio_targets = [t for t in results["targets"] if "OMPL" in t["name"]]
     assert ratio_targets and all(t["holds"] is None for t in ratio_targets)
-    md = (tmp_path / "bench-elastic.md").read_text()
+    md = (tmp_path / "bench-tick.md").read_text()
     assert "Targets" in md and "Replanner.step" in md
     assert "Targets" in capsys.readouterr().out
 
@@ -120,3 +115,16 @@ def test_profile_cell_reports_hot_spots():
     assert len(prof["top_own"]) == 5
     own = [r["own_us_per_tick"] for r in prof["top_own"]]
     assert own == sorted(own, reverse=True) and own[0] > 0
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [["--nodes", "1"], ["--obstacles", "0"], ["--ticks", "0"], ["--dt-ms", "nan"], ["--nodes", ""]],
+)
+def test_bad_usage_exits_2_with_one_line(tmp_path, capsys, argv):
+    with pytest.raises(SystemExit) as exc:
+        main([*argv, "--out-dir", str(tmp_path)])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err[-1].startswith("python -m sim.bench.tick: error:")
+    assert not list(tmp_path.iterdir())
