@@ -1,8 +1,8 @@
 """elastic: real-time replanning of planar arm motion among moving obstacles with elastic strips.
 
 The core layer: kinematics, scene geometry, trajectories, the global planner, the elastic strip and
-the replanning loop. It depends on numpy and scipy only (the OMPL baseline imports ``ompl`` lazily,
-from the optional ``bench`` extra).
+the replanning loop. It depends on numpy and scipy only (the optional OMPL planner backend imports
+``ompl`` lazily, from the ``ompl`` extra). It measures nothing: the benchmarks are in ``sim.bench``.
 """
 
 from elastic.arm import PlanarArm

@@ -1,4 +1,13 @@
-"""A baseline planner: OMPL's sampling-based planners (RRT-Connect by default) on the arm's C-space.
+"""A global planner backend: OMPL's sampling-based planners (RRT-Connect by default) on the arm's
+C-space, behind the framework's planner contract (``.plan(start, goal, scene) -> Trajectory``).
+
+Why it lives in ``elastic`` and not with the benchmarks in ``sim.bench``: it is a planner a user
+puts in their own loop (for example as the ``Replanner``'s fallback), not a measuring tool, and it
+is the sampling-based choice for arms with more than 3 joints, where a grid over the whole
+configuration space grows too large for :class:`~elastic.cspace.GlobalPlanner`. The benchmarks
+use it as a baseline through this same adapter. OMPL stays optional, so ``import elastic`` needs
+numpy and scipy only: ``ompl`` is imported lazily, when a planner is constructed (``pip install
+-e ".[ompl]"``; the ``bench`` extra includes it).
 
 The configuration space of an n-joint revolute arm is the torus (S^1)^n, modelled in OMPL as a
 ``CompoundStateSpace`` of n ``SO2StateSpace`` with unit weights. A state is valid when the arm's
@@ -11,8 +20,6 @@ set-up with a Python validity callback), or by one batched ``certify_path`` call
 OMPL's solution path (SO2 angles in [-pi, pi), interpolated along the shorter arc) is unwrapped so
 consecutive rows differ by the actual joint motion, resampled to the resolution and certified with
 :func:`elastic.certify.certify_path`; a path that fails is a :class:`PlanningError`.
-
-OMPL (``pip install .[bench]``) is imported lazily, when a planner is constructed.
 """
 
 from __future__ import annotations
