@@ -5,23 +5,22 @@ witness points: :meth:`ClearanceKernel.per_obstacle` and :meth:`ClearanceKernel.
 compute only distances. The strip needs witness points and normals for the pairs within its
 influence distance: :meth:`ClearanceKernel.witnesses`. Links and circle centres are complex
 numbers ``x + iy`` (fewer numpy calls than coordinate pairs; reductions over a length-2 axis are
-slow); the polygons' separating-axis data is built once per scene, on first need. The arithmetic
+slow); the polygons' separating-axis data is built once per scene, on first need. The kernel
+reads only the scene's packed form (:class:`elastic.packed.PackedScene`). The arithmetic
 is that of :func:`elastic.geometry.segment_circle` and :func:`elastic.geometry.segment_polygon`
 (signed: negative is penetration depth), which the tests check it against.
 """
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, NamedTuple
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from elastic.arm import PlanarArm
 from elastic.geometry import segment_polygon
-
-if TYPE_CHECKING:
-    from elastic.scene import Scene
+from elastic.packed import PackedScene
 
 
 def _unit_clip(x: NDArray) -> NDArray:
@@ -53,37 +52,36 @@ class LinkWitnesses(NamedTuple):
 
 
 class ClearanceKernel:
-    """Per-obstacle signed clearance of ``arm`` against the obstacles of ``scene``.
+    """Per-obstacle signed clearance of ``arm`` against the obstacles of a packed scene.
 
     Args:
-        arm, scene: the robot and the obstacles.
+        arm: the robot.
+        packed: the obstacles, :attr:`elastic.scene.Scene.packed` (the kernel reads nothing else).
 
-    Build it once per (arm, scene) pair; ``Scene.clearance`` caches one per arm.
+    Build it once per (arm, scene) pair; ``Scene.kernel`` caches one per arm. The methods take
+    arrays the caller has validated (finite, ``(..., n)``); ``Scene.clearance`` validates.
     """
 
-    def __init__(self, arm: PlanarArm, scene: Scene) -> None:
-        from elastic.scene import Polygon
-
-        obs = scene.obstacles
+    def __init__(self, arm: PlanarArm, packed: PackedScene) -> None:
         self.arm = arm
-        self.m = len(obs)
-        # The scene's validated per-family arrays (built once per snapshot): no per-obstacle loop.
-        self.ci, self.pi = scene._circle_idx, scene._poly_idx
-        self.radii, self.poly_vel = scene._radii, scene._poly_vel
-        centers, circle_vel = scene._centers, scene._circle_vel
-        polys = [obs[i] for i in self.pi.tolist()]
-        assert all(isinstance(o, Polygon) for o in polys)
-        bound_centers = np.array([o.center for o in polys]).reshape(-1, 2)
-        self.bound_radii = np.array([o.radius for o in polys], dtype=float)
+        self.m = packed.size
+        self.circle_index, self.polygon_index = packed.circle_index, packed.polygon_index
+        self.radii, self.poly_vel = packed.circle_radius, packed.polygon_velocity
+        self.bound_radii = packed.polygon_radius
         self.lengths = np.asarray(arm.lengths, dtype=float)
         self.inv_len2 = (1.0 / self.lengths**2)[:, None]  # (n, 1)
         # Centres and velocities as complex numbers x + iy.
+        centers, circle_vel, bounds = (
+            packed.circle_center,
+            packed.circle_velocity,
+            packed.polygon_center,
+        )
         self.cz = centers[:, 0] + 1j * centers[:, 1]
         self.vz = circle_vel[:, 0] + 1j * circle_vel[:, 1]
-        self.bound_z = bound_centers[:, 0] + 1j * bound_centers[:, 1]
+        self.bound_z = bounds[:, 0] + 1j * bounds[:, 1]
         self.poly_vz = self.poly_vel[:, 0] + 1j * self.poly_vel[:, 1]
         self.rr = self.radii + arm.link_radius
-        self._verts = scene._vertices
+        self._verts = packed.polygon_vertices
         self._prepared = False  # the polygons' separating-axis data, built on first need
 
     def _prepare_polygons(self) -> None:
@@ -215,9 +213,9 @@ class ClearanceKernel:
             if dt_arr.shape != q.shape[:-1]:
                 dt_arr = np.broadcast_to(dt_arr, q.shape[:-1])
             dt_arr = dt_arr[..., None, None]
-        if self.ci.size:
-            out[..., self.ci] = self._circles(a, e, dt_arr)
-        if self.pi.size:
+        if self.circle_index.size:
+            out[..., self.circle_index] = self._circles(a, e, dt_arr)
+        if self.polygon_index.size:
             disc = self._circles(a, e, dt_arr, bound=True)  # (..., Mp)
             near = np.any(disc - self.arm.link_radius <= exact_below, axis=-1)
             if np.all(near):
@@ -226,7 +224,7 @@ class ClearanceKernel:
                 sub_dt = None if dt_arr is None else dt_arr[near]
                 an, en = a[near], e[near]
                 disc[near] = self._polygons(an.real, an.imag, en.real, en.imag, sub_dt)
-            out[..., self.pi] = disc
+            out[..., self.polygon_index] = disc
         return out - self.arm.link_radius
 
     def _circle_witnesses(self, a: NDArray, e: NDArray, dt: NDArray | None) -> LinkWitnesses:
@@ -270,16 +268,17 @@ class ClearanceKernel:
         obstacles (x + v dt).
         """
         origin, link_e = self._links(q)
-        if not self.pi.size:
+        if not self.polygon_index.size:
             return self._circle_witnesses(origin, link_e, dt)
         n = q.shape[-1]
         shape = (*q.shape[:-1], n, self.m)
         distance = np.empty(shape)
         point = np.zeros(shape, dtype=complex)
         normal = np.zeros(shape, dtype=complex)
-        if self.ci.size:
+        if self.circle_index.size:
             wc = self._circle_witnesses(origin, link_e, dt)
-            distance[..., self.ci], point[..., self.ci], normal[..., self.ci] = wc[:3]
+            cols = self.circle_index
+            distance[..., cols], point[..., cols], normal[..., cols] = wc[:3]
         dt_b = None
         if dt is not None:
             dt_b = np.broadcast_to(np.asarray(dt, dtype=float), q.shape[:-1])
@@ -292,7 +291,7 @@ class ClearanceKernel:
             a_n, e_n = origin[near], link_e[near]
             dt_n = None if dt_p is None else dt_p[near]
             raw[near] = self._polygons(a_n.real, a_n.imag, e_n.real, e_n.imag, dt_n, True)
-        distance[..., self.pi] = raw - self.arm.link_radius
+        distance[..., self.polygon_index] = raw - self.arm.link_radius
         active = raw - self.arm.link_radius < within  # (..., n, Mp)
         if np.any(active):
             where = np.nonzero(active)
@@ -314,7 +313,7 @@ class ClearanceKernel:
             sub_p = np.zeros(active.shape, dtype=complex)
             sub_n = np.zeros(active.shape, dtype=complex)
             sub_p[active], sub_n[active] = pt, nm
-            point[..., self.pi], normal[..., self.pi] = sub_p, sub_n
+            point[..., self.polygon_index], normal[..., self.polygon_index] = sub_p, sub_n
         return LinkWitnesses(distance, point, normal, origin)
 
     @staticmethod

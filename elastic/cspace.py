@@ -34,7 +34,7 @@ from elastic.certify import certify_path
 from elastic.errors import InCollisionError, InputError, PlanningError, UnknownOptionError
 from elastic.geometry import segment_polygon
 from elastic.grid_search import grid_search, shortcut
-from elastic.scene import Circle, Polygon, Scene
+from elastic.scene import Scene
 from elastic.trajectory import Trajectory
 
 METHODS: tuple[str, ...] = ("auto", "straight", "paper", "grid")
@@ -77,20 +77,6 @@ def _check_resolution(resolution_deg: float) -> float:
 def grid_size(resolution_deg: float) -> int:
     """Cells per joint, ``N = round(360 / resolution_deg)`` (>= 4 for resolutions in (0, 90])."""
     return round(360.0 / _check_resolution(resolution_deg))
-
-
-def _split_scene(scene: Scene) -> tuple[NDArray, NDArray, NDArray]:
-    """``(centres (Mc, 2), radii (Mc,), polygon vertices (Mp, V, 2))``, polygons padded."""
-    circles = [o for o in scene.obstacles if isinstance(o, Circle)]
-    polys = [o.vertices for o in scene.obstacles if isinstance(o, Polygon)]
-    centers = np.array([c.center for c in circles], dtype=float).reshape(-1, 2)
-    radii = np.array([c.radius for c in circles], dtype=float)
-    vmax = max((len(v) for v in polys), default=3)
-    verts = np.zeros((len(polys), vmax, 2))
-    for j, v in enumerate(polys):
-        verts[j, : len(v)] = v
-        verts[j, len(v) :] = v[0]  # zero-length edges are ignored by segment_polygon
-    return centers, radii, verts
 
 
 def hit_intervals(
@@ -242,7 +228,8 @@ def cspace_grid(
     l1, l2 = (float(x) for x in arm.lengths)
     u = np.stack((np.cos(angles), np.sin(angles)), axis=-1)  # (N, 2) unit vectors at grid angles
     elbow = l1 * u
-    centers, radii, verts = _split_scene(scene)
+    packed = scene.packed
+    centers, radii, verts = packed.circle_center, packed.circle_radius, packed.polygon_vertices
     grow = arm.link_radius + margin
 
     occupied = np.zeros((n, n), dtype=bool)

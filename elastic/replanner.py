@@ -386,7 +386,7 @@ class Replanner:
             if self._strip is not None:
                 candidate, rho0 = self._follow(q0, limit)
                 far = rho0 >= self._strip.params.influence_distance
-                if far and scene.kernel(self.arm).pi.size:
+                if far and scene.has_polygons:
                     rho0 = None  # far from polygons the strip keeps lower bounds: measure q_now
                 blocked = self._status is not None and not self._status.ok
                 preferred = "hold" if blocked and np.array_equal(candidate, q0) else "follow"

@@ -24,12 +24,7 @@ from elastic.geometry import (
     segment_circle_xy,
     segment_polygon,
 )
-
-
-def _frozen(arr: NDArray) -> NDArray:
-    arr = np.array(arr, dtype=float)
-    arr.setflags(write=False)
-    return arr
+from elastic.packed import PackedScene, read_only
 
 
 def _vec2(value: Any, name: str) -> NDArray:
@@ -74,9 +69,9 @@ class Circle:
         obstacles); the arrays are copied and made read-only.
         """
         circle = object.__new__(cls)
-        object.__setattr__(circle, "center", _frozen(center))
+        object.__setattr__(circle, "center", read_only(center))
         object.__setattr__(circle, "radius", float(radius))
-        object.__setattr__(circle, "velocity", _frozen(velocity))
+        object.__setattr__(circle, "velocity", read_only(velocity))
         return circle
 
     def moved(self, dt: float) -> Circle:
@@ -109,7 +104,7 @@ class Polygon:
             raise InputError(f"polygon vertices must form a strictly convex polygon: {v.tolist()}")
         if polygon_area(v) < 0:
             v = v[::-1]
-        object.__setattr__(self, "vertices", _frozen(v))
+        object.__setattr__(self, "vertices", read_only(v))
         object.__setattr__(self, "velocity", _vec2(velocity, "velocity"))
 
     @classmethod
@@ -120,8 +115,8 @@ class Polygon:
         convex and counter-clockwise); the arrays are copied and made read-only.
         """
         polygon = object.__new__(cls)
-        object.__setattr__(polygon, "vertices", _frozen(vertices))
-        object.__setattr__(polygon, "velocity", _frozen(velocity))
+        object.__setattr__(polygon, "vertices", read_only(vertices))
+        object.__setattr__(polygon, "velocity", read_only(velocity))
         return polygon
 
     @property
@@ -171,6 +166,35 @@ class LinkDistances(NamedTuple):
     normal: NDArray
 
 
+def _pack(obs: tuple[Obstacle, ...]) -> PackedScene:
+    """The obstacles' :class:`~elastic.packed.PackedScene` (polygons padded with vertex 0)."""
+    circles = [i for i, o in enumerate(obs) if isinstance(o, Circle)]
+    polys = [i for i, o in enumerate(obs) if isinstance(o, Polygon)]
+    vertices = [o.vertices for o in obs if isinstance(o, Polygon)]
+    counts = np.array([len(v) for v in vertices], dtype=int)
+    padded = np.zeros((len(polys), max(counts, default=3), 2))
+    for j, v in enumerate(vertices):
+        padded[j, : len(v)] = v
+        padded[j, len(v) :] = v[0]  # zero-length edges
+    # Centroid of the real vertices: the padding repeats vertex 0 (counts.max() - count) times.
+    extra = (padded.shape[1] - counts)[:, None]
+    center = (padded.sum(axis=1) - extra * padded[:, 0]) / np.maximum(counts, 1)[:, None]
+    gap = padded - center[:, None, :]
+    radius = np.sqrt(np.max(gap[..., 0] ** 2 + gap[..., 1] ** 2, axis=1, initial=0.0))
+    return PackedScene(
+        circle_index=read_only(circles, int),
+        circle_center=read_only(np.array([obs[i].center for i in circles]).reshape(-1, 2)),
+        circle_radius=read_only([obs[i].radius for i in circles]),
+        circle_velocity=read_only(np.array([obs[i].velocity for i in circles]).reshape(-1, 2)),
+        polygon_index=read_only(polys, int),
+        polygon_vertices=read_only(padded),
+        polygon_velocity=read_only(np.array([obs[i].velocity for i in polys]).reshape(-1, 2)),
+        polygon_center=read_only(center.reshape(-1, 2)),
+        polygon_radius=read_only(radius),
+        size=len(obs),
+    )
+
+
 class Scene:
     """An immutable snapshot of the obstacles.
 
@@ -186,23 +210,9 @@ class Scene:
                     f"obstacle {i} must be a Circle or Polygon, got {type(o).__name__}"
                 )
         self._obstacles = obs
-        circles = [i for i, o in enumerate(obs) if isinstance(o, Circle)]
-        polys = [i for i, o in enumerate(obs) if isinstance(o, Polygon)]
-        self._circle_idx = np.array(circles, dtype=int)
-        self._poly_idx = np.array(polys, dtype=int)
-        self._centers = _frozen(np.array([obs[i].center for i in circles]).reshape(-1, 2))
-        self._radii = _frozen(np.array([obs[i].radius for i in circles], dtype=float))
-        self._circle_vel = _frozen(np.array([obs[i].velocity for i in circles]).reshape(-1, 2))
-        poly_vertices = [o.vertices for o in obs if isinstance(o, Polygon)]
-        vmax = max((v.shape[0] for v in poly_vertices), default=3)
-        verts = np.zeros((len(polys), vmax, 2))
-        for j, v in enumerate(poly_vertices):
-            verts[j, : len(v)] = v
-            verts[j, len(v) :] = v[0]  # pad with zero-length edges
-        self._vertices = _frozen(verts)
-        self._poly_vel = _frozen(np.array([obs[i].velocity for i in polys]).reshape(-1, 2))
+        self._packed = _pack(obs)
         vel = np.array([o.velocity for o in obs]).reshape(-1, 2)
-        self._speeds = _frozen(np.hypot(vel[:, 0], vel[:, 1]))
+        self._speeds = read_only(np.hypot(vel[:, 0], vel[:, 1]))
         self._kernels: dict[tuple[bytes, float], ClearanceKernel] = {}
 
     @property
@@ -215,6 +225,16 @@ class Scene:
 
     def __repr__(self) -> str:
         return f"Scene({list(self._obstacles)!r})"
+
+    @property
+    def packed(self) -> PackedScene:
+        """The obstacles as per-family arrays (:class:`~elastic.packed.PackedScene`), built once."""
+        return self._packed
+
+    @property
+    def has_polygons(self) -> bool:
+        """True when some obstacle is a :class:`Polygon`."""
+        return bool(self._packed.polygon_index.size)
 
     @property
     def speeds(self) -> NDArray:
@@ -244,42 +264,37 @@ class Scene:
         """
         ax, ay, bx, by = arm.segment_xy(q)  # (..., n)
         batch = ax.shape  # (..., n)
-        m = len(self._obstacles)
-        dist = np.empty((*batch, m))
-        s = np.empty((*batch, m))
-        p_link = np.empty((*batch, m, 2))
-        p_obs = np.empty((*batch, m, 2))
-        normal = np.empty((*batch, m, 2))
+        pk = self._packed
+        dist = np.empty((*batch, pk.size))
+        s = np.empty((*batch, pk.size))
+        p_link = np.empty((*batch, pk.size, 2))
+        p_obs = np.empty((*batch, pk.size, 2))
+        normal = np.empty((*batch, pk.size, 2))
         dt_arr = None if dt is None else np.asarray(dt, dtype=float)[..., None, None]
-        if self._circle_idx.size:
-            cx, cy = self._circle_centers_xy(dt_arr)
+        if pk.circle_index.size:
+            idx, radius = pk.circle_index, pk.circle_radius
+            cx, cy = pk.circle_center[:, 0], pk.circle_center[:, 1]
+            if dt_arr is not None:  # (..., 1, Mc)
+                cx = cx + dt_arr * pk.circle_velocity[:, 0]
+                cy = cy + dt_arr * pk.circle_velocity[:, 1]
             r = segment_circle_xy(ax, ay, bx, by, cx, cy, witnesses=True)
-            idx = self._circle_idx
-            dist[..., idx] = r[0] - self._radii
+            dist[..., idx] = r[0] - radius
             s[..., idx] = r[1]
             p_link[..., idx, 0], p_link[..., idx, 1] = r[2], r[3]
             nx, ny = r[4], r[5]
             normal[..., idx, 0], normal[..., idx, 1] = nx, ny
-            p_obs[..., idx, 0] = cx + self._radii * nx
-            p_obs[..., idx, 1] = cy + self._radii * ny
-        if self._poly_idx.size:
+            p_obs[..., idx, 0] = cx + radius * nx
+            p_obs[..., idx, 1] = cy + radius * ny
+        if pk.polygon_index.size:
             a = np.stack((ax, ay), axis=-1)[..., None, :]  # (..., n, 1, 2)
             b = np.stack((bx, by), axis=-1)[..., None, :]
-            v = self._vertices  # (Mp, V, 2)
-            if dt_arr is not None:
-                v = v + dt_arr[..., None, None] * self._poly_vel[:, None, :]  # (..., 1, Mp, V, 2)
+            v = pk.polygon_vertices  # (Mp, V, 2)
+            if dt_arr is not None:  # (..., 1, Mp, V, 2)
+                v = v + dt_arr[..., None, None] * pk.polygon_velocity[:, None, :]
             res = segment_polygon(a, b, v)
-            self._scatter((dist, s, p_link, p_obs, normal), res, self._poly_idx)
+            self._scatter((dist, s, p_link, p_obs, normal), res, pk.polygon_index)
         dist -= arm.link_radius
         return LinkDistances(dist, s, p_link, p_obs, normal)
-
-    def _circle_centers_xy(self, dt_arr: NDArray | None) -> tuple[NDArray, NDArray]:
-        """Circle centres by coordinate, ``(Mc,)`` or predicted ``(..., 1, Mc)`` for ``dt``."""
-        cx, cy = self._centers[:, 0], self._centers[:, 1]
-        if dt_arr is not None:
-            cx = cx + dt_arr * self._circle_vel[:, 0]
-            cy = cy + dt_arr * self._circle_vel[:, 1]
-        return cx, cy
 
     @staticmethod
     def _scatter(out: tuple[NDArray, ...], result: Any, idx: NDArray) -> None:
@@ -296,7 +311,7 @@ class Scene:
         key = (arm.lengths.tobytes(), arm.link_radius)
         kernel = self._kernels.get(key)
         if kernel is None:
-            kernel = self._kernels[key] = ClearanceKernel(arm, self)
+            kernel = self._kernels[key] = ClearanceKernel(arm, self._packed)
         return kernel
 
     def clearance(self, arm: PlanarArm, q: ArrayLike, dt: ArrayLike | None = None) -> NDArray:

@@ -44,7 +44,7 @@ def test_witnesses_match_scene_distances(link_radius: float, predict: bool) -> N
         w = scene.kernel(arm).witnesses(q, dt, within)
         # Exact for circles and wherever a pair is within reach; beyond it a lower bound.
         exact = ref.distance < within
-        exact[..., list(scene.kernel(arm).ci)] = True
+        exact[..., list(scene.packed.circle_index)] = True
         np.testing.assert_allclose(w.distance[exact], ref.distance[exact], atol=1e-9)
         assert np.all(w.distance[~exact] <= ref.distance[~exact] + 1e-9)
         assert np.all(w.distance[~exact] >= within - 1e-9)

@@ -9,7 +9,9 @@ import numpy as np
 import pytest
 
 from elastic.arm import PlanarArm
+from elastic.clearance import ClearanceKernel
 from elastic.errors import InputError
+from elastic.packed import PackedScene
 from elastic.scene import Circle, Polygon, Scene
 from tests.oracle import DEFAULT_POINT_STEP, clearance_dense
 
@@ -316,3 +318,66 @@ def test_clearance_kernel_matches_distances_with_prediction():
         np.testing.assert_allclose(scene.clearance_per_obstacle(arm, q, dt), ref, atol=1e-9)
         np.testing.assert_allclose(scene.clearance(arm, q, dt), ref.min(axis=-1), atol=1e-9)
         assert np.any(ref < 0) and np.any(ref > 0)
+
+
+# ----------------------------------------------------------------------------- the packed form
+def test_packed_form_holds_each_family_in_scene_order() -> None:
+    scene = mixed_scene(velocities=True)
+    pk = scene.packed
+    assert pk.size == len(scene) == 5
+    np.testing.assert_array_equal(pk.circle_index, [0, 2])
+    np.testing.assert_array_equal(pk.polygon_index, [1, 3, 4])
+    for j, i in enumerate(pk.circle_index):
+        o = scene.obstacles[i]
+        assert isinstance(o, Circle)
+        np.testing.assert_array_equal(pk.circle_center[j], o.center)
+        assert pk.circle_radius[j] == o.radius
+        np.testing.assert_array_equal(pk.circle_velocity[j], o.velocity)
+    assert pk.polygon_vertices.shape == (3, 4, 2)  # the most vertices: 4
+    for j, i in enumerate(pk.polygon_index):
+        o = scene.obstacles[i]
+        assert isinstance(o, Polygon)
+        v = len(o.vertices)
+        np.testing.assert_array_equal(pk.polygon_vertices[j, :v], o.vertices)
+        np.testing.assert_array_equal(
+            pk.polygon_vertices[j, v:], np.repeat(o.vertices[:1], 4 - v, 0)
+        )
+        np.testing.assert_array_equal(pk.polygon_velocity[j], o.velocity)
+        # The bounding disc: centred on the vertex centroid, touching the farthest vertex.
+        np.testing.assert_allclose(pk.polygon_center[j], o.vertices.mean(axis=0), atol=1e-12)
+        gap = np.linalg.norm(o.vertices - pk.polygon_center[j], axis=1)
+        assert pk.polygon_radius[j] == pytest.approx(gap.max(), abs=1e-12)
+    for field in pk[:-1]:
+        with pytest.raises(ValueError):
+            field.flat[0] = 0
+    assert scene.has_polygons and not Scene([Circle((0, 0), 1.0)]).has_polygons
+    assert not Scene().has_polygons and Scene().packed.size == 0
+
+
+def test_kernel_needs_only_the_packed_form() -> None:
+    """A kernel fed a PackedScene made by hand (no Scene behind it) gives Scene's clearances."""
+    scene = mixed_scene(velocities=True)
+    circles = [o for o in scene.obstacles if isinstance(o, Circle)]
+    polygons = [o for o in scene.obstacles if isinstance(o, Polygon)]
+    padded = np.array([np.vstack((p.vertices, p.vertices[:1]))[:4] for p in polygons])
+    packed = PackedScene(
+        circle_index=np.array([0, 2]),
+        circle_center=np.array([c.center for c in circles]),
+        circle_radius=np.array([c.radius for c in circles]),
+        circle_velocity=np.array([c.velocity for c in circles]),
+        polygon_index=np.array([1, 3, 4]),
+        polygon_vertices=padded,
+        polygon_velocity=np.array([p.velocity for p in polygons]),
+        polygon_center=np.array([p.center for p in polygons]),
+        polygon_radius=np.array([p.radius for p in polygons]),
+        size=5,
+    )
+    arm = PlanarArm((10.0, 7.0), 0.2)
+    rng = np.random.default_rng(12)
+    q, dt = rng.uniform(-np.pi, np.pi, (100, 2)), rng.uniform(0, 2, 100)
+    kernel = ClearanceKernel(arm, packed)
+    np.testing.assert_allclose(kernel.per_obstacle(q, dt), scene.clearance_per_obstacle(arm, q, dt))
+    w = kernel.witnesses(q, dt, 2.0)
+    ref = scene.kernel(arm).witnesses(q, dt, 2.0)
+    for got, want in zip(w, ref, strict=True):
+        np.testing.assert_allclose(got, want, atol=1e-12)
