@@ -469,7 +469,7 @@ class BezierPlanner:
         ctx = _Context(self, q0, q1, scene)
         clear = ctx.obs.clearance(np.stack((q0, q1)), exact_below=ctx.exact_below)
         for name, q, c in (("start", q0, clear[0]), ("goal", q1, clear[1])):
-            if c <= self.margin:
+            if not c > self.margin:  # NaN counts as collision
                 raise InCollisionError(
                     f"{name} {q.tolist()} has clearance {c:.6g} <= margin {self.margin}"
                 )

@@ -212,6 +212,9 @@ def cspace_grid(
         with_clearance: also compute the ``(N, N)`` signed clearance grid (vectorised, closed form
             for discs).
 
+    An obstacle with a non-finite coordinate (possible only through the unchecked ``trusted``
+    constructors) occupies every cell, with a NaN clearance: unknown counts as collision.
+
     Raises:
         InputError: an arm that is not 2-link, a resolution outside (0, 90] or finer than 0.1 deg.
     """
@@ -229,6 +232,9 @@ def cspace_grid(
     u = np.stack((np.cos(angles), np.sin(angles)), axis=-1)  # (N, 2) unit vectors at grid angles
     elbow = l1 * u
     packed = scene.packed
+    if not all(np.isfinite(a).all() for a in packed[:-1]):  # an unknown obstacle: nothing is free
+        full = np.full((n, n), np.nan) if with_clearance else None
+        return CSpace(np.ones((n, n), dtype=bool), angles, step, full)
     centers, radii, verts = packed.circle_center, packed.circle_radius, packed.polygon_vertices
     grow = arm.link_radius + margin
 
@@ -381,7 +387,7 @@ class GlobalPlanner:
 
     def _require_free(self, q: NDArray, scene: Scene, name: str) -> None:
         rho = float(scene.clearance(self.arm, q))
-        if rho <= self.margin:
+        if not rho > self.margin:  # NaN counts as collision
             raise InCollisionError(
                 f"{name} configuration {q.tolist()} is in collision: clearance {rho:.6g} "
                 f"<= margin {self.margin}"
@@ -418,7 +424,7 @@ class GlobalPlanner:
             cell = np.mod(np.round(samples / cs.step).astype(int), n)
             hit = cs.occupied[cell[:, 0], cell[:, 1]]
         else:
-            hit = scene.clearance(self.arm, samples) <= self.margin
+            hit = ~(scene.clearance(self.arm, samples) > self.margin)  # NaN is a hit
         blocked = np.bincount(owner, weights=hit, minlength=len(cand)) > 0
         for c in np.flatnonzero(~blocked):
             rows = samples[owner == c]

@@ -78,7 +78,7 @@ def segments_free(
         qm = 0.5 * (qa + qb)
         rm = scene.clearance(arm, qm) - margin
         bad = np.zeros(n_seg, dtype=bool)
-        bad[owner[rm <= 0]] = True
+        bad[owner[~(rm > 0)]] = True  # NaN counts as collision
         ok &= ~bad
         keep = ~bad[owner]
         owner, qa, qb, ra, rb, qm, rm = (x[keep] for x in (owner, qa, qb, ra, rb, qm, rm))

@@ -175,7 +175,7 @@ class OmplPlanner:
             raise InputError(f"scene must be a Scene, got {type(scene).__name__}")
         rho = scene.clearance(self.arm, np.vstack((q0, q1)))
         for name, q, r in (("start", q0, rho[0]), ("goal", q1, rho[1])):
-            if r <= 0:
+            if not r > 0:  # NaN counts as collision
                 raise InCollisionError(f"{name} {q.tolist()} is in collision (clearance {r:.4g})")
 
         waypoints = self._solve(q0, q1, scene)

@@ -42,6 +42,26 @@ def _vec2(value: Any, name: str) -> NDArray:
     return arr
 
 
+def _seconds(dt: Any) -> float:
+    """``dt`` as a finite float (s)."""
+    try:
+        t = float(dt)
+    except (TypeError, ValueError) as exc:
+        raise InputError(f"dt must be a finite number of seconds, got {dt!r}") from exc
+    if not math.isfinite(t):
+        raise InputError(f"dt must be a finite number of seconds, got {dt!r}")
+    return t
+
+
+def _moved(points: NDArray, velocity: NDArray, dt: float) -> NDArray:
+    """``points + dt velocity``, refusing a non-finite ``dt`` (s) or result."""
+    with np.errstate(over="ignore", invalid="ignore"):
+        out = points + _seconds(dt) * velocity
+    if not np.isfinite(out).all():
+        raise InputError(f"moving by dt={dt!r} s leaves the finite range: {out.tolist()}")
+    return out
+
+
 @dataclass(frozen=True, eq=False)
 class Circle:
     """A disc obstacle.
@@ -75,8 +95,13 @@ class Circle:
         return circle
 
     def moved(self, dt: float) -> Circle:
-        """This circle after ``dt`` seconds at constant velocity."""
-        return Circle.trusted(self.center + dt * self.velocity, self.radius, self.velocity)
+        """This circle after ``dt`` seconds at constant velocity (``c + v dt``).
+
+        Raises:
+            InputError: ``dt`` or the moved centre is not finite.
+        """
+        center = _moved(self.center, self.velocity, dt)
+        return Circle.trusted(center, self.radius, self.velocity)
 
     def __repr__(self) -> str:
         c, v = self.center.tolist(), self.velocity.tolist()
@@ -141,8 +166,12 @@ class Polygon:
         return bounds
 
     def moved(self, dt: float) -> Polygon:
-        """This polygon after ``dt`` seconds at constant velocity (a translation stays valid)."""
-        return Polygon.trusted(self.vertices + dt * self.velocity, self.velocity)
+        """This polygon after ``dt`` seconds at constant velocity (a translation stays valid).
+
+        Raises:
+            InputError: ``dt`` or a moved vertex is not finite.
+        """
+        return Polygon.trusted(_moved(self.vertices, self.velocity, dt), self.velocity)
 
     def __repr__(self) -> str:
         return f"Polygon(vertices={self.vertices.tolist()}, velocity={self.velocity.tolist()})"
@@ -247,8 +276,13 @@ class Scene:
         return float(self._speeds.max()) if len(self._speeds) else 0.0
 
     def predict(self, dt: float) -> Scene:
-        """The scene ``dt`` seconds later, every obstacle moved at its constant velocity."""
-        return Scene(o.moved(dt) for o in self._obstacles)
+        """The scene ``dt`` seconds later, every obstacle moved at its constant velocity.
+
+        Raises:
+            InputError: ``dt`` (s) or a moved obstacle is not finite.
+        """
+        t = _seconds(dt)
+        return Scene(o.moved(t) for o in self._obstacles)
 
     def distances(self, arm: PlanarArm, q: ArrayLike, dt: ArrayLike | None = None) -> LinkDistances:
         """Signed distances from each link capsule of ``arm`` at ``q (..., n)`` to each obstacle.

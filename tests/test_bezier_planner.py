@@ -107,6 +107,17 @@ def test_start_or_goal_in_collision() -> None:
             BezierPlanner(ARM, 5, variant).plan(GOAL, PARK, scene)
 
 
+@pytest.mark.parametrize("variant", VARIANTS)
+def test_nan_obstacle_counts_as_collision(variant: str) -> None:
+    # A NaN obstacle (made unchecked) beside a disc on PARK's elbow: the start is in collision.
+    unknown = Circle.trusted(np.array([np.nan, 0.0]), 1.0, np.zeros(2))
+    scene = Scene([unknown, Circle(ARM.fk(PARK)[1], 1.0)])
+    with pytest.raises(InCollisionError):
+        BezierPlanner(ARM, 5, variant).plan(PARK, GOAL, scene)
+    with pytest.raises(InCollisionError):
+        BezierPlanner(ARM, 5, variant).plan(GOAL, PARK, scene)
+
+
 def test_bad_input() -> None:
     p = BezierPlanner(ARM)
     with pytest.raises(InputError):

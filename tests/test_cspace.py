@@ -30,6 +30,12 @@ PAPER_SCENES = {
 }
 
 
+def _nan_scene(blocking: Circle) -> Scene:
+    """``blocking`` and an obstacle with a NaN centre (made unchecked, like a broken sensor)."""
+    unknown = Circle.trusted(np.array([np.nan, np.nan]), 1.0, np.zeros(2))
+    return Scene([unknown, blocking])
+
+
 def _brute_grid(arm: PlanarArm, scene: Scene, n: int) -> np.ndarray:
     angles = 2 * np.pi * np.arange(n) / n
     q = np.stack(np.meshgrid(angles, angles, indexing="ij"), axis=-1)
@@ -240,3 +246,23 @@ def test_polygon_scene_every_method(method: str, res: float) -> None:
     scene = Scene([Polygon([[-12, 9], [-9, 9], [-9, 12], [-12, 12]]), Circle((12, 12), 2)])
     planner = GlobalPlanner(arm, res, method)
     _check_contract(planner, scene, planner.plan(PARK, GOAL, scene), PARK, GOAL)
+
+
+@pytest.mark.parametrize("method", METHODS)
+def test_nan_obstacle_counts_as_collision(method: str) -> None:
+    # The issue's case: a NaN obstacle made every clearance NaN and the planner returned a path
+    # starting inside a real obstacle (here a disc on the elbow at PARK).
+    scene = _nan_scene(Circle(ARM.fk(PARK)[1], 1.0))
+    assert path_collides(ARM, Scene([scene.obstacles[1]]), [PARK])
+    with pytest.raises(InCollisionError):
+        GlobalPlanner(ARM, 5.0, method).plan(PARK, GOAL, scene)
+    with pytest.raises(InCollisionError):
+        GlobalPlanner(ARM, 5.0, method).plan_to_point(PARK, ARM.end_effector(GOAL), scene)
+
+
+def test_nan_obstacle_occupies_the_whole_grid() -> None:
+    scene = _nan_scene(Circle((30.0, 30.0), 1.0))
+    for with_clearance in (False, True):
+        cs = cspace_grid(ARM, scene, 10.0, with_clearance=with_clearance)
+        assert cs.occupied.all()
+        assert cs.clearance is None or np.isnan(cs.clearance).all()

@@ -81,6 +81,13 @@ def test_start_in_collision_raises():
         OmplPlanner(ARM, 5.0).plan(PARK, GOAL, scene)
 
 
+def test_nan_obstacle_counts_as_collision():
+    unknown = Circle.trusted(np.array([np.nan, np.nan]), 1.0, np.zeros(2))
+    scene = Scene([unknown, Circle(ARM.fk(PARK)[1], 1.0)])
+    with pytest.raises(InCollisionError):
+        OmplPlanner(ARM, 5.0, seed=0).plan(PARK, GOAL, scene)
+
+
 def test_bad_arguments_raise_typed_errors():
     with pytest.raises(UnknownOptionError, match="RRTConnect"):
         OmplPlanner(ARM, planner="Nope")

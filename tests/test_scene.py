@@ -148,6 +148,27 @@ def test_speeds_and_predict() -> None:
             np.testing.assert_allclose(m.vertices, o.vertices + 0.7 * o.velocity)
 
 
+@pytest.mark.parametrize("dt", [np.nan, np.inf, -np.inf, 1e308, "soon"])
+def test_moving_by_a_non_finite_time_raises(dt: object) -> None:
+    # The case: a NaN time made a NaN centre, whose clearance passed every check.
+    moving = [Circle((30.0, 30.0), 1.0, (2.0, 0.0)), Polygon(TRI, (0.0, 2.0))]
+    for o in moving:
+        with pytest.raises(InputError, match="finite"):
+            o.moved(dt)  # type: ignore[arg-type]
+    with pytest.raises(InputError, match="finite"):
+        Scene(moving).predict(dt)  # type: ignore[arg-type]
+    if dt != 1e308:  # a non-finite time is refused even where nothing moves
+        with pytest.raises(InputError):
+            Circle((30.0, 30.0), 1.0).moved(dt)  # type: ignore[arg-type]
+        with pytest.raises(InputError):
+            Scene().predict(dt)  # type: ignore[arg-type]
+
+
+def test_moving_a_static_obstacle_any_finite_time() -> None:
+    c = Circle((30.0, 30.0), 1.0)
+    np.testing.assert_array_equal(c.moved(1e308).center, c.center)
+
+
 # ----------------------------------------------------------------------------- distances
 def test_distances_and_clearance_shapes() -> None:
     arm = PlanarArm((10.0, 7.0, 2.0))
