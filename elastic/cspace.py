@@ -424,7 +424,8 @@ class GlobalPlanner:
             cell = np.mod(np.round(samples / cs.step).astype(int), n)
             hit = cs.occupied[cell[:, 0], cell[:, 1]]
         else:
-            hit = ~(scene.clearance(self.arm, samples) > self.margin)  # NaN is a hit
+            clear = scene.kernel(self.arm).clearance(samples)  # validated end points
+            hit = ~(clear > self.margin)  # NaN is a hit
         blocked = np.bincount(owner, weights=hit, minlength=len(cand)) > 0
         for c in np.flatnonzero(~blocked):
             rows = samples[owner == c]

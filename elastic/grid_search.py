@@ -63,6 +63,7 @@ def segments_free(
     ``max_depth`` halvings.
     """
     n_seg = len(qa)
+    kernel = scene.kernel(arm)  # the rows are the planner's own: no validation per round
     ok = (rho_a > 0) & (rho_b > 0)
     owner = np.flatnonzero(ok)
     qa, qb, ra, rb = qa[owner], qb[owner], rho_a[owner], rho_b[owner]
@@ -76,7 +77,7 @@ def segments_free(
             unresolved[owner] = True
             break
         qm = 0.5 * (qa + qb)
-        rm = scene.clearance(arm, qm) - margin
+        rm = kernel.clearance(qm) - margin
         bad = np.zeros(n_seg, dtype=bool)
         bad[owner[~(rm > 0)]] = True  # NaN counts as collision
         ok &= ~bad

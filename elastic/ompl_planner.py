@@ -205,8 +205,10 @@ class OmplPlanner:
         def angles(state: Any) -> NDArray:
             return np.array([state[i].value for i in range(n)])
 
+        kernel = scene.kernel(arm)  # OMPL's states are finite (n,): no validation per call
+
         def is_valid(state: Any) -> bool:
-            return bool(scene.clearance(arm, angles(state)) > 0.0)
+            return bool(kernel.clearance(angles(state)) > 0.0)
 
         setup.setStateValidityChecker(is_valid)
         si = setup.getSpaceInformation()

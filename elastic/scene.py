@@ -195,6 +195,42 @@ class LinkDistances(NamedTuple):
     normal: NDArray
 
 
+def _query(arm: PlanarArm, q: ArrayLike, dt: ArrayLike | None) -> tuple[NDArray, NDArray | None]:
+    """A distance query's ``q (..., n)`` and ``dt`` as float arrays, checked.
+
+    Raises:
+        InputError: ``arm`` not a PlanarArm; ``q`` not numeric, not finite or not ``(..., n)``;
+            ``dt`` not numeric, not finite or not broadcastable to ``q.shape[:-1]``.
+    """
+    if not isinstance(arm, PlanarArm):
+        raise InputError(f"arm must be a PlanarArm, got {type(arm).__name__}")
+    try:
+        q_arr = np.asarray(q, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise InputError(f"q must be numeric configurations (..., {arm.n}), got {q!r}") from exc
+    if q_arr.ndim == 0 or q_arr.shape[-1] != arm.n:
+        raise InputError(f"q must have shape (..., {arm.n}) for this arm, got {q_arr.shape}")
+    if not np.isfinite(q_arr).all():
+        raise InputError(f"q must be finite, got {q!r}")
+    if dt is None:
+        return q_arr, None
+    try:
+        dt_arr = np.asarray(dt, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise InputError(f"dt must be numeric time offsets (s), got {dt!r}") from exc
+    batch = q_arr.shape[:-1]
+    if dt_arr.ndim and dt_arr.shape != batch:
+        try:
+            ok = np.broadcast_shapes(dt_arr.shape, batch) == batch
+        except ValueError:
+            ok = False
+        if not ok:
+            raise InputError(f"dt of shape {dt_arr.shape} does not broadcast to {batch}")
+    if not np.isfinite(dt_arr).all():
+        raise InputError(f"dt must be finite, got {dt!r}")
+    return q_arr, dt_arr
+
+
 def _pack(obs: tuple[Obstacle, ...]) -> PackedScene:
     """The obstacles' :class:`~elastic.packed.PackedScene` (polygons padded with vertex 0)."""
     circles = [i for i, o in enumerate(obs) if isinstance(o, Circle)]
@@ -295,8 +331,12 @@ class Scene:
 
         Returns:
             :class:`LinkDistances` with shapes ``(..., n, M)`` (and ``(..., n, M, 2)``).
+
+        Raises:
+            InputError: ``q`` not finite ``(..., n)``, ``dt`` not finite or not broadcastable.
         """
-        ax, ay, bx, by = arm.segment_xy(q)  # (..., n)
+        q_arr, dt_arr = _query(arm, q, dt)
+        ax, ay, bx, by = arm.segment_xy(q_arr)  # (..., n)
         batch = ax.shape  # (..., n)
         pk = self._packed
         dist = np.empty((*batch, pk.size))
@@ -304,7 +344,8 @@ class Scene:
         p_link = np.empty((*batch, pk.size, 2))
         p_obs = np.empty((*batch, pk.size, 2))
         normal = np.empty((*batch, pk.size, 2))
-        dt_arr = None if dt is None else np.asarray(dt, dtype=float)[..., None, None]
+        if dt_arr is not None:
+            dt_arr = dt_arr[..., None, None]
         if pk.circle_index.size:
             idx, radius = pk.circle_index, pk.circle_radius
             cx, cy = pk.circle_center[:, 0], pk.circle_center[:, 1]
@@ -352,11 +393,15 @@ class Scene:
         """Signed minimum distance ``(...)`` between the arm's link capsules and the obstacles.
 
         Negative means overlap; ``+inf`` for an empty scene. ``dt`` as in :meth:`distances`.
+        Validates ``q`` and ``dt`` (:class:`~elastic.errors.InputError`); callers holding
+        validated arrays in a hot loop use :meth:`kernel` directly.
         """
-        return self.kernel(arm).clearance(np.asarray(q, dtype=float), dt)
+        q_arr, dt_arr = _query(arm, q, dt)
+        return self.kernel(arm).clearance(q_arr, dt_arr)
 
     def clearance_per_obstacle(
         self, arm: PlanarArm, q: ArrayLike, dt: ArrayLike | None = None
     ) -> NDArray:
-        """Signed distance ``(..., M)`` from the arm (nearest link) to each obstacle."""
-        return self.kernel(arm).per_obstacle(np.asarray(q, dtype=float), dt)
+        """Signed distance ``(..., M)`` from the arm (nearest link) to each obstacle (validated)."""
+        q_arr, dt_arr = _query(arm, q, dt)
+        return self.kernel(arm).per_obstacle(q_arr, dt_arr)

@@ -282,6 +282,41 @@ def test_witness_points_and_normals_when_apart() -> None:
     np.testing.assert_allclose(d.normal[apart], direction, atol=1e-9)
 
 
+BAD_CONFIGS = [
+    [0.0, 1.0, 2.0],  # three joints for a two-link arm
+    np.zeros((5, 3)),
+    np.zeros((5, 1)),
+    0.5,
+    [],
+    [0.0, np.nan],
+    [[0.0, 0.0], [np.inf, 0.0]],
+    "ab",
+    [[0.0, 1.0], [2.0]],  # ragged
+]
+
+
+@pytest.mark.parametrize("scene", [mixed_scene(), Scene()], ids=["obstacles", "empty"])
+@pytest.mark.parametrize("q", BAD_CONFIGS, ids=range(len(BAD_CONFIGS)))
+def test_distance_queries_validate_configurations(scene: Scene, q: object) -> None:
+    arm = PlanarArm((10.0, 7.0))
+    for query in (scene.clearance, scene.clearance_per_obstacle, scene.distances):
+        with pytest.raises(InputError):
+            query(arm, q)  # type: ignore[arg-type]
+
+
+def test_distance_queries_validate_time_offsets() -> None:
+    arm, scene = PlanarArm((10.0, 7.0)), mixed_scene(velocities=True)
+    q = np.zeros((4, 2))
+    for dt in (np.nan, [0.0, 1.0, np.inf, 0.0], np.zeros(3), np.zeros((4, 2)), "later"):
+        for query in (scene.clearance, scene.clearance_per_obstacle, scene.distances):
+            with pytest.raises(InputError):
+                query(arm, q, dt)  # type: ignore[arg-type]
+    with pytest.raises(InputError, match="PlanarArm"):
+        scene.clearance((10.0, 7.0), q)  # type: ignore[arg-type]
+    # Valid offsets broadcast: one per configuration, or one for all.
+    np.testing.assert_allclose(scene.clearance(arm, q, np.ones(4)), scene.clearance(arm, q, 1.0))
+
+
 def test_empty_scene() -> None:
     arm = PlanarArm((10.0, 7.0))
     q = np.zeros((3, 4, 2))
