@@ -19,8 +19,8 @@ What the paper leaves open, and the choices made here:
   ``v . A = v . B``, so the two conditions are one. When the line AB passes through the origin
   (``v . A = 0``) both sides qualify; we take u rotated by +90 degrees.
 * **The straight joint-space path** used for obstacle reduction is the shortest one,
-  ``start -> start + wrap(goal - start)`` (each joint difference wrapped into (-pi, pi]). It is
-  sampled so the arm moves at most 0.25 length units between samples (the bubble bound
+  ``start -> start + wrap_angle(goal - start)`` (each joint difference wrapped into (-pi, pi]).
+  It is sampled so the arm moves at most 0.25 length units between samples (the bubble bound
   ``sum_k R_k |dq_k|``), and an obstacle is kept when its clearance is <= ``margin`` (obstacles
   within half a step of that are decided by ``certify_path`` against them alone). If
   more than four collide, the four deepest penetrations are kept. Kept obstacles are ordered by
@@ -64,6 +64,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from bezier.curve import bernstein
 from elastic._validate import as_config, as_float_array, positive
+from elastic.angles import TWO_PI, wrap_angle
 from elastic.arm import PlanarArm
 from elastic.certify import bubble_bound, certify_path
 from elastic.clearance import ClearanceKernel
@@ -91,7 +92,6 @@ GAINS: tuple[float, ...] = (
 )
 """Multipliers of the offset scale tried for k, smallest deformation first."""
 
-TWO_PI = 2.0 * np.pi
 _DENSE = 129  # curve parameters per candidate for the reachability / collision pre-check
 _REDUCE_STEP = 0.25  # length units the arm moves between samples of the straight path
 _MAX_BISECT = 40  # rounds of halving over-long row intervals
@@ -125,12 +125,6 @@ class BezierPlan(NamedTuple):
     stage: str
 
 
-def wrap(angle: ArrayLike) -> NDArray:
-    """Angles wrapped into (-pi, pi]."""
-    a = np.asarray(angle, dtype=float)
-    return np.pi - np.mod(np.pi - a, TWO_PI)
-
-
 def frame(a: ArrayLike, b: ArrayLike) -> tuple[NDArray, NDArray]:
     """The paper's unit vectors ``(u, v)``, each ``(2,)``, for end-effector positions A and B.
 
@@ -156,7 +150,7 @@ def frame(a: ArrayLike, b: ArrayLike) -> tuple[NDArray, NDArray]:
 
 def straight_path(arm: PlanarArm, start: NDArray, goal: NDArray) -> NDArray:
     """``(S, n)`` samples of the shortest straight joint path, <= ``_REDUCE_STEP`` apart."""
-    dq = wrap(goal - start)
+    dq = wrap_angle(goal - start)
     count = int(np.clip(np.ceil(float(bubble_bound(arm, dq)) / _REDUCE_STEP), 1, 2000)) + 1
     return start + np.linspace(0.0, 1.0, count)[:, None] * dq
 
@@ -473,7 +467,7 @@ class BezierPlanner:
                 raise InCollisionError(
                     f"{name} {q.tolist()} has clearance {c:.6g} <= margin {self.margin}"
                 )
-        if np.all(np.abs(wrap(q1 - q0)) < 1e-12):
+        if np.all(np.abs(wrap_angle(q1 - q0)) < 1e-12):
             last = q1 + TWO_PI * np.round((q0 - q1) / TWO_PI)
             traj = Trajectory(last[None] if np.allclose(last, q0, atol=0) else q0[None])
             return BezierPlan(traj, "joint", np.stack((q0, q0)), np.zeros(1), (), np.zeros(0), "")
@@ -492,7 +486,7 @@ class BezierPlanner:
         elbow = arm.elbow_of(q1)
         a, b = arm.end_effector(np.stack((q0, q1)))
         q_a, _ = ctx.ik(a, elbow)
-        if np.abs(wrap(q_a - q0)).max() > 1e-6:
+        if np.abs(wrap_angle(q_a - q0)).max() > 1e-6:
             ctx.reasons.append(
                 f"start is not on the goal's elbow branch ({elbow!r}); "
                 "a workspace curve cannot join them"
@@ -608,7 +602,7 @@ class BezierPlanner:
     def _joint(self, ctx: _Context) -> BezierPlan | None:
         """Cubic joint-space curves to the four nearest 2 pi images of the goal, bent sideways."""
         q0 = ctx.start
-        base = q0 + wrap(ctx.goal - q0)
+        base = q0 + wrap_angle(ctx.goal - q0)
         shifts = TWO_PI * np.array([(i, j) for i in (-1, 0, 1) for j in (-1, 0, 1)], float)
         ends = base + shifts
         ends = ends[np.argsort(np.linalg.norm(ends - q0, axis=1), kind="stable")[:4]]

@@ -29,6 +29,7 @@ from numpy.lib.stride_tricks import sliding_window_view
 from numpy.typing import ArrayLike, NDArray
 
 from elastic._validate import as_config, as_float_array, positive
+from elastic.angles import TWO_PI, wrap_angle
 from elastic.arm import ELBOWS, PlanarArm
 from elastic.certify import certify_path
 from elastic.errors import InCollisionError, InputError, PlanningError, UnknownOptionError
@@ -38,7 +39,6 @@ from elastic.scene import Scene
 from elastic.trajectory import Trajectory
 
 METHODS: tuple[str, ...] = ("auto", "straight", "paper", "grid")
-TWO_PI = 2.0 * np.pi
 MAX_CELLS_PER_JOINT = 3600  # 0.1 degree; finer grids would need gigabytes
 _POLY_CHUNK = 400_000  # segment-polygon pairs per vectorised batch
 
@@ -60,11 +60,6 @@ class CSpace(NamedTuple):
     angles: NDArray
     step: float
     clearance: NDArray | None
-
-
-def wrap(angle: ArrayLike) -> NDArray:
-    """Angles mapped to ``[-pi, pi)``."""
-    return np.mod(np.asarray(angle, dtype=float) + np.pi, TWO_PI) - np.pi
 
 
 def _check_resolution(resolution_deg: float) -> float:
@@ -89,7 +84,7 @@ def hit_intervals(
 
     Returns:
         ``(alpha, half)`` each ``(..., M)``: the segment at absolute angle ``theta`` touches disc j
-        iff ``|wrap(theta - alpha)| <= half``; ``half < 0`` means never, ``half > pi`` always.
+        iff ``|wrap_angle(theta - alpha)| <= half``; ``half < 0`` means never, ``half > pi`` always.
     """
     v = centers - start[..., None, :]
     d2 = np.sum(v * v, axis=-1)
@@ -108,7 +103,7 @@ def hit_intervals(
 
 
 def _rasterise(alpha: NDArray, half: NDArray, step: float, n: int) -> NDArray:
-    """``(N1, N)`` bool: ``[i, k]`` hit when ``|wrap((i + k) step - alpha[i, j])| <= half[i, j]``.
+    """``(N1, N)`` bool: ``[i, k]`` hit when ``|wrap_angle((i + k) step - alpha[i, j])| <= half``.
 
     Each interval of absolute-angle indices ``t in [lo, hi]`` becomes the q2 indices ``t - i``
     (mod N); the hit cells of all intervals are enumerated at once (O(number of hit cells)).
@@ -241,7 +236,7 @@ def cspace_grid(
     occupied = np.zeros((n, n), dtype=bool)
     if len(radii):
         a1, h1 = hit_intervals(np.zeros(2), centers, radii + grow, l1)
-        row_hit = np.any(np.abs(wrap(angles[:, None] - a1)) <= h1, axis=1)
+        row_hit = np.any(np.abs(wrap_angle(angles[:, None] - a1)) <= h1, axis=1)
         a2, h2 = hit_intervals(elbow, centers, radii + grow, l2)
         occupied = _rasterise(a2, h2, step, n)
         occupied[row_hit] = True
@@ -274,13 +269,14 @@ def cspace_grid(
 def _straight_candidates(start: NDArray, goals: list[NDArray]) -> NDArray:
     """``(C, n)`` joint displacements: every goal, every joint the short or the long way round.
 
-    The short way is ``dq_k = wrap(goal_k - start_k)``, the long way ``dq_k - sign(dq_k) 2 pi``
-    (Fixter 2003, Fig. 3: the four straight paths on the torus for 2 joints). A joint that need not
-    move (dq_k = 0) has only the short way. Sorted by joint-space length ``|dq|``.
+    The short way is ``dq_k = wrap_angle(goal_k - start_k)``, the long way
+    ``dq_k - sign(dq_k) 2 pi`` (Fixter 2003, Fig. 3: the four straight paths on the torus for 2
+    joints). A joint that need not move (dq_k = 0) has only the short way. Sorted by joint-space
+    length ``|dq|``.
     """
     out = []
     for goal in goals:
-        dq = wrap(goal - start)
+        dq = wrap_angle(goal - start)
         ways = [np.unique([d, d - np.sign(d) * TWO_PI]) for d in dq]
         grid = np.meshgrid(*ways, indexing="ij")
         out.append(np.stack([g.ravel() for g in grid], axis=-1))
@@ -369,7 +365,7 @@ class GlobalPlanner:
         goals: list[NDArray] = []
         for elbow in ELBOWS:
             q = self.arm.ik(p, elbow)  # type: ignore[arg-type]
-            if not any(np.allclose(wrap(q - g), 0.0, atol=1e-12) for g in goals):
+            if not any(np.allclose(wrap_angle(q - g), 0.0, atol=1e-12) for g in goals):
                 goals.append(q)
         rho = scene.clearance(self.arm, np.array(goals))
         free = [g for g, r in zip(goals, rho, strict=True) if r > self.margin]
@@ -429,7 +425,7 @@ class GlobalPlanner:
         blocked = np.bincount(owner, weights=hit, minlength=len(cand)) > 0
         for c in np.flatnonzero(~blocked):
             rows = samples[owner == c]
-            goal = min(goals, key=lambda g: float(np.max(np.abs(wrap(rows[-1] - g)))))
+            goal = min(goals, key=lambda g: float(np.max(np.abs(wrap_angle(rows[-1] - g)))))
             rows[-1] = goal + TWO_PI * np.round((rows[-1] - goal) / TWO_PI)
             if certify_path(self.arm, scene, rows, margin=self.margin).ok:
                 return rows

@@ -26,6 +26,7 @@ from numpy.typing import NDArray
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import breadth_first_order, dijkstra
 
+from elastic.angles import TWO_PI, wrap_angle
 from elastic.arm import PlanarArm
 from elastic.certify import bubble_bound
 from elastic.errors import PlanningError
@@ -34,15 +35,10 @@ from elastic.scene import Scene
 if TYPE_CHECKING:
     from elastic.cspace import CSpace
 
-TWO_PI = 2.0 * np.pi
 EDGE_DEPTH = 6  # bisection depth for grid and connection edges (2^6 pieces at most)
 SHORTCUT_CANDIDATES = 24  # rows tried per shortcut jump
 SHORTCUT_DEPTH = 8
 _NEIGHBOURS = np.array([(0, 1), (1, 0), (1, 1), (1, -1)])  # each undirected edge once
-
-
-def _wrap(x: NDArray) -> NDArray:
-    return np.mod(x + np.pi, TWO_PI) - np.pi
 
 
 def segments_free(
@@ -166,7 +162,7 @@ def _connections(
     kk = np.mod(base[1] + offs, n)[None, :].repeat(4, 0).ravel()
     ids = np.unique(ii * n + kk)
     vert = np.stack(np.divmod(ids, n), axis=-1) * step
-    qb = q + _wrap(vert - q)
+    qb = q + wrap_angle(vert - q)
     rho_b = rho.ravel()[ids]
     ok = segments_free(
         arm,
@@ -216,7 +212,7 @@ def grid_search(
     for goal in goals:
         rho_g = float(scene.clearance(arm, goal)) - margin
         ids, lens = _connections(arm, scene, goal, rho_g, rho, step, margin)
-        dq = _wrap(goal - start)
+        dq = wrap_angle(goal - start)
         direct = segments_free(
             arm,
             scene,
@@ -267,7 +263,7 @@ def grid_search(
     nodes = np.array(chain[::-1], dtype=int)
     verts = np.stack(np.divmod(nodes, n), axis=-1) * step
     pts = np.vstack((start, verts.reshape(-1, 2), goals[g]))
-    rows = start + np.vstack((np.zeros(2), np.cumsum(_wrap(np.diff(pts, axis=0)), axis=0)))
+    rows = start + np.vstack((np.zeros(2), np.cumsum(wrap_angle(np.diff(pts, axis=0)), axis=0)))
     rows[-1] = goals[g] + TWO_PI * np.round((rows[-1] - goals[g]) / TWO_PI)
     return rows, g
 

@@ -25,6 +25,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from elastic._validate import as_config, positive
+from elastic.angles import TWO_PI, wrap_angle
 from elastic.arm import PlanarArm
 from elastic.certify import certify_path
 from elastic.errors import (
@@ -42,8 +43,6 @@ PLANNERS: tuple[str, ...] = ("RRTConnect", "RRT", "RRTstar", "PRM")
 
 MOTION_CHECKS: tuple[str, ...] = ("discrete", "certified")
 """How motions are validated: OMPL's discrete validator, or one batched certificate per motion."""
-
-_TWO_PI = 2.0 * math.pi
 
 
 class OmplUnavailableError(ElasticError, ImportError):
@@ -79,11 +78,6 @@ def ompl_version() -> str | None:
         return None
 
 
-def wrap_angle(x: ArrayLike) -> NDArray:
-    """Angles mapped to [-pi, pi) (rad), OMPL's SO2 range."""
-    return (np.asarray(x, dtype=float) + math.pi) % _TWO_PI - math.pi
-
-
 def unwrap_so2_path(start: NDArray, waypoints: NDArray) -> NDArray:
     """Unwrapped ``(K, n)`` rows following OMPL's SO2 interpolation from ``start``.
 
@@ -92,7 +86,7 @@ def unwrap_so2_path(start: NDArray, waypoints: NDArray) -> NDArray:
     ``d - 2 pi sign(d)`` when ``|d| > pi``. Row 0 is ``start`` itself (any real angles).
     """
     d = np.diff(waypoints, axis=0)
-    d = np.where(np.abs(d) > math.pi, d - np.sign(d) * _TWO_PI, d)
+    d = np.where(np.abs(d) > math.pi, d - np.sign(d) * TWO_PI, d)
     return np.vstack((start, start + np.cumsum(d, axis=0)))
 
 
@@ -180,7 +174,7 @@ class OmplPlanner:
 
         waypoints = self._solve(q0, q1, scene)
         rows = unwrap_so2_path(q0, waypoints)
-        rows[-1] = q1 + _TWO_PI * np.round((rows[-1] - q1) / _TWO_PI)
+        rows[-1] = q1 + TWO_PI * np.round((rows[-1] - q1) / TWO_PI)
         path = Trajectory(rows).resample(self.resolution)
         cert = certify_path(self.arm, scene, path.configs)
         if not cert.ok:

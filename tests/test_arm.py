@@ -7,11 +7,11 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from bezier.paper import PARK
 from elastic.arm import PlanarArm
 from elastic.errors import InputError, UnknownOptionError, UnreachableError
 
 SETTINGS = settings(max_examples=60, derandomize=True, deadline=None)
-PARK = (np.pi / 2, np.pi / 4)
 
 
 def central_difference(f, q: np.ndarray, h: float = 1e-6) -> np.ndarray:

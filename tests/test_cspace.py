@@ -5,6 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from bezier.paper import ARM, GOAL, PARK
+from bezier.paper import SCENARIOS as PAPER_SCENES
 from elastic.arm import PlanarArm
 from elastic.certify import certify_path
 from elastic.cspace import METHODS, GlobalPlanner, _straight_candidates, cspace_grid
@@ -18,16 +20,6 @@ from elastic.errors import (
 from elastic.scene import Circle, Polygon, Scene
 from elastic.trajectory import Trajectory
 from tests.oracle import path_collides
-
-PARK = np.array([np.pi / 2, np.pi / 4])
-GOAL = np.array([3 * np.pi / 4, np.pi / 2])
-ARM = PlanarArm((10.0, 7.0))
-PAPER_SCENES = {
-    "1a": Scene([Circle((-13, 13), 1)]),
-    "1b": Scene([Circle((-8, 8), 1)]),
-    "2a": Scene([Circle((x, y), 0.5) for x in (-12, 12) for y in (-12, 12)]),
-    "2b": Scene([Circle((x, y), 2) for x in (-12, 12) for y in (-12, 12)]),
-}
 
 
 def _nan_scene(blocking: Circle) -> Scene:

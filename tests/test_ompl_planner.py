@@ -10,21 +10,18 @@ import pytest
 
 pytest.importorskip("ompl")
 
-from elastic.arm import PlanarArm
+from bezier.paper import ARM, GOAL, PARK
+from elastic.angles import wrap_angle
 from elastic.certify import certify_path
 from elastic.errors import InCollisionError, InputError, PlanningError, UnknownOptionError
 from elastic.ompl_planner import (
     OmplPlanner,
     OmplUnavailableError,
     unwrap_so2_path,
-    wrap_angle,
 )
 from elastic.scene import Circle, Scene
 from tests.oracle import path_collides
 
-ARM = PlanarArm((10.0, 7.0))
-PARK = np.array([math.pi / 2, math.pi / 4])
-GOAL = np.array([3 * math.pi / 4, math.pi / 2])
 # Blocks the straight joint-space path from PARK to GOAL (its midpoint's links pass near here).
 BLOCKING = Scene([Circle((-9.0, 9.5), 1.0), Circle((-13.0, 13.0), 1.0)])
 
@@ -116,4 +113,4 @@ def test_unwrap_follows_the_shorter_arc():
     rows = unwrap_so2_path(true[0], wrap_angle(true))
     np.testing.assert_allclose(rows, true, atol=1e-9)
     w = wrap_angle(true)
-    assert np.all(w >= -math.pi) and np.all(w < math.pi)
+    assert np.all(w > -math.pi) and np.all(w <= math.pi)

@@ -8,6 +8,7 @@ from collections.abc import Callable
 import numpy as np
 import pytest
 
+from bezier.paper import ARM, PARK
 from elastic.arm import PlanarArm
 from elastic.clearance import ClearanceKernel
 from elastic.errors import InputError
@@ -333,7 +334,7 @@ def test_oracle_known_answers() -> None:
     from tests.oracle import first_collision, forward_kinematics, min_clearance_dense
 
     np.testing.assert_allclose(
-        forward_kinematics((10.0, 7.0), (np.pi / 2, np.pi / 4))[-1],
+        forward_kinematics(ARM.lengths, PARK)[-1],
         [-7 / np.sqrt(2), 10 + 7 / np.sqrt(2)],
         atol=1e-12,
     )
