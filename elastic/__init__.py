@@ -7,7 +7,8 @@ from the optional ``bench`` extra).
 
 from elastic.arm import PlanarArm
 from elastic.certify import Certificate, certify_path
-from elastic.cspace import CSpace, GlobalPlanner, cspace_grid
+from elastic.cspace import GlobalPlanner
+from elastic.cspace_grid import CSpace, cspace_grid
 from elastic.errors import (
     ElasticError,
     InCollisionError,

@@ -33,7 +33,7 @@ from elastic.errors import PlanningError
 from elastic.scene import Scene
 
 if TYPE_CHECKING:
-    from elastic.cspace import CSpace
+    from elastic.cspace_grid import CSpace
 
 EDGE_DEPTH = 6  # bisection depth for grid and connection edges (2^6 pieces at most)
 SHORTCUT_CANDIDATES = 24  # rows tried per shortcut jump
