@@ -3,7 +3,8 @@
 Fixed public names: ``BezierPlanner`` here, ``PARK``, ``GOAL``, ``SCENARIOS`` in ``bezier.paper``.
 """
 
+from bezier.candidates import BezierPlan
 from bezier.curve import BezierCurve
-from bezier.planner import BezierPlan, BezierPlanner
+from bezier.planner import BezierPlanner
 
 __all__ = ["BezierCurve", "BezierPlan", "BezierPlanner"]
