@@ -161,8 +161,9 @@ class PlanContext:
             ok = np.concatenate((ok, okm))[order]
         else:
             return None
-        q[0] = self.start
-        q[-1] = self.goal + TWO_PI * np.round((q[-1] - self.goal) / TWO_PI)
+        if np.any(np.round((q[-1] - self.goal) / TWO_PI) != 0):
+            return None  # try_candidates filtered these; the rows' last point confirms
+        q[0], q[-1] = self.start, self.goal
         if np.abs(np.diff(q, axis=0)).max(initial=0.0) > self.res:
             return None
         return t, q
@@ -209,10 +210,15 @@ class PlanContext:
             clear[fine] = self.obs.clearance(q_dense[fine], exact_below=self.exact_below)
         free = reach & (clear.min(axis=-1, initial=np.inf) > self.margin)
         self.last = (control, q_dense, reach, clear)
+        # The continuous continuation must end at the goal as given, not whole turns from it.
+        at_goal = np.all(np.round((q_dense[:, -1] - self.goal) / TWO_PI) == 0, axis=-1)
         if not reach.any():
             self.reasons.append(f"{stage}: every curve leaves the reachable annulus")
+        elif not (reach & at_goal).any():
+            self.reasons.append(f"{stage}: every reachable curve ends a whole turn from the goal")
         elif not free.any():
             self.reasons.append(f"{stage}: every reachable curve collides")
+        free &= at_goal
         # The most clearance first (ties, e.g. when an end point is the closest, keep the
         # candidate order: least deformation first).
         score = np.round(clear.min(axis=-1, initial=np.inf), 9)

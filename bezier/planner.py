@@ -18,8 +18,8 @@ What the paper leaves open, and the choices made here:
   the origin's side of the line AB, as the text intends. Because v is perpendicular to AB,
   ``v . A = v . B``, so the two conditions are one. When the line AB passes through the origin
   (``v . A = 0``) both sides qualify; we take u rotated by +90 degrees.
-* **The straight joint-space path** used for obstacle reduction is the shortest one,
-  ``start -> start + wrap_angle(goal - start)`` (each joint difference wrapped into (-pi, pi]).
+* **The straight joint-space path** used for obstacle reduction runs from the start to the goal
+  as given (joint values are real numbers; the plan must end at the goal, not a turn from it).
   It is sampled so the arm moves at most 0.25 length units between samples (the bubble bound
   ``sum_k R_k |dq_k|``), and an obstacle is kept when its clearance is <= ``margin`` (obstacles
   within half a step of that are decided by ``certify_path`` against them alone). If
@@ -36,9 +36,11 @@ What the paper leaves open, and the choices made here:
   on it reproduces the start), else the paper variant fails.
 * **Sampling.** The curve is evaluated at 129 parameters, mapped by IK and unwrapped; the rows
   are placed evenly in the cumulative maximum joint change, then intervals whose largest joint
-  step exceeds the resolution are bisected in t. The first row is the start exactly, the last is
-  ``goal + 2 pi m`` (m integer, the continuous continuation), and every row lies on the curve.
-  A curve point outside the reachable annulus ``|l1 - l2| <= r <= l1 + l2`` rejects the candidate.
+  step exceeds the resolution are bisected in t. The first row is the start exactly, the last
+  the goal exactly, and every row lies on the curve. A curve whose continuous continuation ends
+  at the goal plus whole turns (the curve winds around the base, or the goal is given a turn
+  away) is rejected, and so is one with a point outside the reachable annulus
+  ``|l1 - l2| <= r <= l1 + l2``.
 * **Verification.** The piecewise-linear joint-space path through the rows must pass
   :func:`elastic.certify.certify_path`; a failing segment is bisected on the curve (up to eight
   times) before the candidate is abandoned.
@@ -48,10 +50,10 @@ control points for *all* colliding obstacles plus those the chord A -> B hits (a
 obstacle at the base when the chord crosses the unreachable inner disc), with per-obstacle offsets
 ``k_i = g (r_i + link_radius + margin)`` in six directions ``±u ± v``, ``±v`` and with each point
 pushed away from the chord on its own side; one more round adding the obstacles hit by the least
-colliding of those curves; and finally a joint-space Bezier fallback (cubics from start to each
-of the four nearest 2 pi images of the goal, the paper's four ways around the torus, bent
-perpendicular to the straight line). The fallback also covers start and goal on different elbow
-branches. Every candidate is checked vectorised, in batches.
+colliding of those curves; and finally a joint-space Bezier fallback (cubics from start to the
+goal, bent perpendicular to the straight line). The fallback also covers start and goal on
+different elbow branches, and goals given whole turns away. Every candidate is checked
+vectorised, in batches.
 """
 
 from __future__ import annotations
@@ -69,7 +71,7 @@ from bezier.reduction import (
     straight_depth,
 )
 from elastic._validate import as_config, positive
-from elastic.angles import TWO_PI, wrap_angle
+from elastic.angles import wrap_angle
 from elastic.arm import PlanarArm
 from elastic.errors import InCollisionError, InputError, PlanningError, UnknownOptionError
 from elastic.scene import Scene
@@ -157,9 +159,8 @@ class BezierPlanner:
                 raise InCollisionError(
                     f"{name} {q.tolist()} has clearance {c:.6g} <= margin {self.margin}"
                 )
-        if np.all(np.abs(wrap_angle(q1 - q0)) < 1e-12):
-            last = q1 + TWO_PI * np.round((q0 - q1) / TWO_PI)
-            traj = Trajectory(last[None] if np.allclose(last, q0, atol=0) else q0[None])
+        if np.array_equal(q0, q1):
+            traj = Trajectory(q0[None])
             return BezierPlan(traj, "joint", np.stack((q0, q0)), np.zeros(1), (), np.zeros(0), "")
         plan = self._workspace(ctx)
         if plan is None and self.variant == "improved":
@@ -290,12 +291,10 @@ class BezierPlanner:
         return ctx.try_candidates(control, meta, "workspace", elbow, stage)
 
     def _joint(self, ctx: PlanContext) -> BezierPlan | None:
-        """Cubic joint-space curves to the four nearest 2 pi images of the goal, bent sideways."""
-        q0 = ctx.start
-        base = q0 + wrap_angle(ctx.goal - q0)
-        shifts = TWO_PI * np.array([(i, j) for i in (-1, 0, 1) for j in (-1, 0, 1)], float)
-        ends = base + shifts
-        ends = ends[np.argsort(np.linalg.norm(ends - q0, axis=1), kind="stable")[:4]]
+        """Cubic joint-space curves from the start to the goal, bent sideways."""
+        q0, e = ctx.start, ctx.goal
+        dq = e - q0
+        w = np.array([-dq[1], dq[0]]) / np.linalg.norm(dq)
         cands = []
         for level in _JOINT_LEVELS:
             pairs = {
@@ -304,12 +303,9 @@ class BezierPlanner:
                 for y in (-level, 0.0, level)
                 if max(abs(x), abs(y)) == level
             }
-            for e in ends:
-                dq = e - q0
-                w = np.array([-dq[1], dq[0]]) / np.linalg.norm(dq)
-                for x, y in sorted(pairs):
-                    ctrl = np.stack((q0, q0 + dq / 3 + x * w, q0 + 2 * dq / 3 + y * w, e))
-                    cands.append((ctrl, np.array([x, y])))
+            for x, y in sorted(pairs):
+                ctrl = np.stack((q0, q0 + dq / 3 + x * w, q0 + 2 * dq / 3 + y * w, e))
+                cands.append((ctrl, np.array([x, y])))
         for batch in batches(cands):
             control = np.array([c for c, _ in batch])
             meta = [((), kk) for _, kk in batch]

@@ -10,7 +10,6 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from elastic._validate import as_config, as_float_array
-from elastic.angles import wrap_angle
 from elastic.arm import PlanarArm
 from elastic.certify import bubble_bound, certify_path
 from elastic.clearance import ClearanceKernel
@@ -45,8 +44,8 @@ def frame(a: ArrayLike, b: ArrayLike) -> tuple[NDArray, NDArray]:
 
 
 def straight_path(arm: PlanarArm, start: NDArray, goal: NDArray) -> NDArray:
-    """``(S, n)`` samples of the shortest straight joint path, <= ``_REDUCE_STEP`` apart."""
-    dq = wrap_angle(goal - start)
+    """``(S, n)`` samples of the straight joint path start -> goal (arm moves <= _REDUCE_STEP)."""
+    dq = goal - start
     count = int(np.clip(np.ceil(float(bubble_bound(arm, dq)) / _REDUCE_STEP), 1, 2000)) + 1
     return start + np.linspace(0.0, 1.0, count)[:, None] * dq
 

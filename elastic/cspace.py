@@ -23,39 +23,41 @@ from elastic.trajectory import Trajectory
 METHODS: tuple[str, ...] = ("auto", "straight", "paper", "grid")
 
 
-def _straight_candidates(start: NDArray, goals: list[NDArray]) -> NDArray:
-    """``(C, n)`` joint displacements: every goal, every joint the short or the long way round.
+def four_ways(start: NDArray, goal: NDArray) -> NDArray:
+    """``(W, n)`` images of ``goal`` reached from ``start`` each joint the short or the long way.
 
-    The short way is ``dq_k = wrap_angle(goal_k - start_k)``, the long way
-    ``dq_k - sign(dq_k) 2 pi`` (Fixter 2003, Fig. 3: the four straight paths on the torus for 2
-    joints). A joint that need not move (dq_k = 0) has only the short way. Sorted by joint-space
-    length ``|dq|``.
+    The short way is ``dq_k = wrap_angle(goal_k - start_k)``, the long way ``dq_k - sign(dq_k) 2
+    pi`` (Fixter 2003, Fig. 3: the four straight paths on the torus for 2 joints); a joint that need
+    not move (dq_k = 0) has only the short way. Returns ``start + dq`` sorted by ``|dq|``: the
+    ends :meth:`GlobalPlanner.plan_to_point` may choose among, whose goal is a point, not angles.
     """
-    out = []
-    for goal in goals:
-        dq = wrap_angle(goal - start)
-        ways = [np.unique([d, d - np.sign(d) * TWO_PI]) for d in dq]
-        grid = np.meshgrid(*ways, indexing="ij")
-        out.append(np.stack([g.ravel() for g in grid], axis=-1))
-    cand = np.concatenate(out)
-    return cand[np.argsort(np.linalg.norm(cand, axis=1), kind="stable")]
+    dq = wrap_angle(goal - start)
+    ways = [np.unique([d, d - np.sign(d) * TWO_PI]) for d in dq]
+    grid = np.meshgrid(*ways, indexing="ij")
+    cand = np.stack([g.ravel() for g in grid], axis=-1)
+    return start + cand[np.argsort(np.linalg.norm(cand, axis=1), kind="stable")]
 
 
 class GlobalPlanner:
-    """Global planner on the configuration-space torus of a planar arm.
+    """Global planner in the configuration space of a planar arm.
 
-    Methods:
-        - ``"straight"``: the paper's simplistic planner (Fixter 2003): straight joint-space lines
-          from start to goal the four ways around the torus (eight with both elbow solutions in
-          :meth:`plan_to_point`), sampled every ``resolution_deg``; the shortest whose samples are
-          free and which ``certify_path`` certifies between samples wins. Any number of joints.
+    A plan ends at the goal as given: joint values are real numbers, and a goal a full turn away
+    from the start is a full turn of motion (:meth:`plan_to_point`, whose goal is a point, may
+    choose the turn). Methods:
+
+        - ``"straight"``: the paper's simplistic planner (Fixter 2003): the straight joint-space
+          line from start to goal, sampled every ``resolution_deg``, when its samples are free and
+          ``certify_path`` certifies it between samples. For :meth:`plan_to_point` the candidates
+          are the paper's four ways around the torus to each elbow solution (:func:`four_ways`),
+          the shortest certified one wins. Any number of joints.
         - ``"paper"``: the same candidates checked against the grid cells of :func:`cspace_grid`
           (computed first, as the paper did), then certified. 2-link arms.
-        - ``"grid"``: Dijkstra on the 8-connected toroidal grid with certified edges
+        - ``"grid"``: Dijkstra on the 8-connected grid with certified edges
           (:mod:`elastic.grid_search`), complete at the resolution, then greedy shortcutting.
         - ``"auto"``: straight first, then grid (grid only for 2-link arms).
 
-    straight and paper are incomplete: they fail when all candidate lines collide.
+    straight and paper are incomplete: they fail when every candidate line collides (for
+    :meth:`plan`, the one line to the goal as given).
 
     Args:
         arm: the robot.
@@ -96,8 +98,8 @@ class GlobalPlanner:
         """A certified collision-free trajectory from ``start`` to the configuration ``goal``.
 
         Returns:
-            :class:`Trajectory` with ``configs (K, n)``: row 0 is ``start``, the last row is
-            ``goal + 2 pi m`` (unwrapped), no joint changes by more than ``resolution_deg``.
+            :class:`Trajectory` with ``configs (K, n)``: row 0 is ``start`` and the last row
+            ``goal``, both exactly as given; no joint changes by more than ``resolution_deg``.
 
         Raises:
             InputError: bad shapes or non-finite values; InCollisionError: start or goal collides;
@@ -111,6 +113,10 @@ class GlobalPlanner:
 
     def plan_to_point(self, start: ArrayLike, xy: ArrayLike, scene: Scene) -> Trajectory:
         """A trajectory from ``start`` to either elbow solution reaching the end-effector ``xy``.
+
+        The last row is an elbow solution plus whole turns: the shortest of the four ways around
+        the torus (:func:`four_ways`) whose path is free and certified, or for the grid search the
+        nearest reachable image within the search window.
 
         Raises:
             UnreachableError: ``xy`` outside the arm's annulus; InCollisionError: start collides
@@ -131,7 +137,8 @@ class GlobalPlanner:
                 f"every goal configuration for point {p.tolist()} is in collision: "
                 f"clearances {np.round(rho, 6).tolist()} <= margin {self.margin}"
             )
-        return self._plan(q0, free, scene)
+        ends = [w for g in free for w in four_ways(q0, g)]
+        return self._plan(q0, sorted(ends, key=lambda e: float(np.linalg.norm(e - q0))), scene)
 
     def _check(self, start: ArrayLike, scene: Scene) -> NDArray:
         if not isinstance(scene, Scene):
@@ -163,8 +170,8 @@ class GlobalPlanner:
     def _straight(
         self, start: NDArray, goals: list[NDArray], scene: Scene, *, use_grid: bool
     ) -> NDArray | None:
-        """Rows of the shortest certified straight candidate, or None when all collide."""
-        cand = _straight_candidates(start, goals)
+        """Rows of the shortest certified straight line to one of ``goals``, or None."""
+        cand = np.array(goals) - start
         steps = np.maximum(1, np.ceil(np.max(np.abs(cand), axis=1) / self.step - 1e-12))
         steps = steps.astype(int)
         owner = np.repeat(np.arange(len(cand)), steps + 1)
@@ -182,8 +189,7 @@ class GlobalPlanner:
         blocked = np.bincount(owner, weights=hit, minlength=len(cand)) > 0
         for c in np.flatnonzero(~blocked):
             rows = samples[owner == c]
-            goal = min(goals, key=lambda g: float(np.max(np.abs(wrap_angle(rows[-1] - g)))))
-            rows[-1] = goal + TWO_PI * np.round((rows[-1] - goal) / TWO_PI)
+            rows[-1] = goals[c]  # exactly, not start + (goal - start)
             if certify_path(self.arm, scene, rows, margin=self.margin).ok:
                 return rows
         return None

@@ -1,32 +1,37 @@
-"""Shortest-path search on the toroidal C-space grid of a 2-link arm, complete at the resolution.
+"""Shortest-path search on the C-space grid of a 2-link arm, complete at the resolution.
 
-Vertices are the grid configurations ``(i h, k h)``, ``h = 2 pi / N``; edges join 8-connected
-neighbours with wrap-around. An edge is kept only when its straight joint-space segment is
-certified collision-free: first by the bubble bound (Quinlan & Khatib 1993; ``elastic.certify``)
+A plan must end at the goal as given, not at the goal plus full turns, so the search runs on the
+torus's cover: joint values are real numbers, not angles modulo 2 pi. Vertices are the grid
+configurations ``(a_1 h, a_2 h)`` (integers ``a``, ``h = 2 pi / N``) inside a window that spans
+start and goals with ``WINDOW_MARGIN`` to spare on each side per joint; a vertex's clearance is
+that of its torus cell ``(a_1 mod N, a_2 mod N)``. Edges join 8-connected neighbours. An edge is
+kept only when its straight joint-space segment is certified collision-free: first by the bubble
+bound (Quinlan & Khatib 1993; ``elastic.certify``)
 
     sum_k R_k |dq_k| < rho_a + rho_b          (rho = clearance - margin at the two vertices),
 
 then, for edges between free vertices that fail it, by the same test applied recursively to the
 halves (vectorised bisection, :func:`segments_free`, depth ``EDGE_DEPTH``); edges still not proven
-free at that depth are dropped. Start and goals are extra vertices joined to the 4 x 4 block of
-grid vertices around them (and to each other) by certified segments. The CSR graph is built with
-numpy (8 neighbour slots per vertex, weights = joint-space lengths). A breadth-first search
+free at that depth are dropped. Edges are certified once per torus cell and repeated over the
+window. Start and goals are extra vertices joined to the 4 x 4 block of grid vertices around them
+(and to each other) by certified segments. The CSR graph is built with numpy (8 neighbour slots
+per vertex, weights = joint-space lengths). A breadth-first search
 (``scipy.sparse.csgraph.breadth_first_order``) decides reachability, so the search finds a path
-whenever one exists in this graph ("complete at the resolution"); its path's length then limits
-the radius of ``scipy.sparse.csgraph.dijkstra``, which returns the shortest one.
+whenever one exists in this graph ("complete at the resolution" among paths that stay in the
+window); its path's length then limits the radius of ``scipy.sparse.csgraph.dijkstra``, which
+returns the shortest one.
 """
 
 from __future__ import annotations
 
-from functools import lru_cache
-from typing import TYPE_CHECKING
+import math
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import breadth_first_order, dijkstra
 
-from elastic.angles import TWO_PI, wrap_angle
 from elastic.arm import PlanarArm
 from elastic.certify import bubble_bound
 from elastic.errors import PlanningError
@@ -38,7 +43,9 @@ if TYPE_CHECKING:
 EDGE_DEPTH = 6  # bisection depth for grid and connection edges (2^6 pieces at most)
 SHORTCUT_CANDIDATES = 24  # rows tried per shortcut jump
 SHORTCUT_DEPTH = 8
+WINDOW_MARGIN = math.pi  # rad the search may go beyond start and goals in each joint
 _NEIGHBOURS = np.array([(0, 1), (1, 0), (1, 1), (1, -1)])  # each undirected edge once
+_SLOTS = np.concatenate((_NEIGHBOURS, -_NEIGHBOURS))  # forward then backward neighbours
 
 
 def segments_free(
@@ -113,36 +120,85 @@ def _grid_edges(arm: PlanarArm, scene: Scene, rho: NDArray, step: float, margin:
     return ok
 
 
-def _grid_graph(ok: NDArray, step: float, start_ids: NDArray, start_w: NDArray) -> csr_matrix:
-    """Symmetric CSR graph of the grid (vertex ``i N + k``) plus a last row for the start node.
+class Window(NamedTuple):
+    """The part of the cover the search runs on: grid values ``(first + (u, w)) h``.
+
+    Attributes:
+        first: ``(2,)`` int, the grid index ``a`` of vertex ``(0, 0)`` per joint.
+        shape: ``(W1, W2)`` vertices per joint; vertex ``(u, w)`` has id ``u W2 + w``.
+        n: torus cells per joint (N).
+        step: grid spacing h (rad).
+    """
+
+    first: NDArray
+    shape: tuple[int, int]
+    n: int
+    step: float
+
+    @property
+    def size(self) -> int:
+        """The number of vertices, ``W1 W2``."""
+        return self.shape[0] * self.shape[1]
+
+    def configs(self, ids: NDArray) -> NDArray:
+        """``(K, 2)`` the configurations (rad) of vertices ``ids``."""
+        u, w = np.divmod(ids, self.shape[1])
+        return (np.stack((u, w), axis=-1) + self.first) * self.step
+
+    def cells(self, ids: NDArray) -> NDArray:
+        """``(K,)`` the torus cells ``i N + k`` of vertices ``ids`` (their clearance's index)."""
+        u, w = np.divmod(ids, self.shape[1])
+        return np.mod(u + self.first[0], self.n) * self.n + np.mod(w + self.first[1], self.n)
+
+    def around(self, q: NDArray) -> NDArray:
+        """``(16,)`` ids of the 4 x 4 block of vertices around ``q (2,)`` (inside the window)."""
+        base = np.floor(q / self.step).astype(int) - 1 - self.first
+        offs = np.arange(4)
+        return ((base[0] + offs)[:, None] * self.shape[1] + (base[1] + offs)[None, :]).ravel()
+
+
+def window(start: NDArray, goals: list[NDArray], n: int) -> Window:
+    """The window spanning ``start`` and ``goals`` with ``WINDOW_MARGIN`` (and the 4 x 4 blocks)."""
+    step = 2 * math.pi / n
+    pts = np.vstack((start, *goals))
+    spare = WINDOW_MARGIN + 2 * step
+    first = np.floor((pts.min(axis=0) - spare) / step).astype(int)
+    last = np.ceil((pts.max(axis=0) + spare) / step).astype(int)
+    w1, w2 = (int(x) for x in last - first + 1)
+    return Window(first, (w1, w2), n, step)
+
+
+def _window_edges(ok: NDArray, win: Window) -> NDArray:
+    """``(W1 W2, 8)`` bool: the torus edges ``ok (N, N, 4)`` at every window vertex, forward and
+    backward along ``_SLOTS``, without the edges leaving the window."""
+    w1, w2 = win.shape
+    u, w = np.arange(w1)[:, None], np.arange(w2)[None, :]
+    i, k = np.mod(u + win.first[0], win.n), np.mod(w + win.first[1], win.n)
+    mask = np.zeros((w1, w2, len(_SLOTS)), dtype=bool)
+    for s, (du, dw) in enumerate(_SLOTS):
+        inside = (0 <= u + du) & (u + du < w1) & (0 <= w + dw) & (w + dw < w2)
+        if s < len(_NEIGHBOURS):
+            mask[..., s] = inside & ok[i, k, s]
+        else:  # the edge from the neighbour (u + du, w + dw) back to (u, w)
+            o = s - len(_NEIGHBOURS)
+            mask[..., s] = inside & ok[np.mod(i + du, win.n), np.mod(k + dw, win.n), o]
+    return mask.reshape(win.size, len(_SLOTS))
+
+
+def _grid_graph(mask: NDArray, win: Window, start_ids: NDArray, start_w: NDArray) -> csr_matrix:
+    """CSR graph of the window's vertices plus a last row for the start node.
 
     Rows are built directly in vertex order (8 neighbour slots each, invalid ones dropped), so no
     sorting or symmetrisation is needed; the start node only has outgoing edges.
     """
-    n = ok.shape[0]
-    back = np.stack(
-        [np.roll(ok[..., o], tuple(_NEIGHBOURS[o]), axis=(0, 1)) for o in range(len(_NEIGHBOURS))],
-        axis=-1,
-    )  # back[i, k, o]: the edge from (i - di, k - dk) along o is certified
-    mask = np.concatenate((ok, back), axis=-1).reshape(n * n, 2 * len(_NEIGHBOURS))
-    nbr, weight = _slots(n)
+    ids = np.arange(win.size, dtype=np.int64)[:, None]
+    nbr = ids + _SLOTS[:, 0] * win.shape[1] + _SLOTS[:, 1]  # (W1 W2, 8)
+    weight = np.broadcast_to(np.hypot(_SLOTS[:, 0], _SLOTS[:, 1]) * win.step, nbr.shape)
     counts = np.append(np.count_nonzero(mask, axis=1), start_ids.size)
     indptr = np.concatenate(([0], np.cumsum(counts)))
     indices = np.concatenate((nbr[mask], start_ids))
-    data = np.concatenate((weight[mask] * step, start_w))
-    return csr_matrix((data, indices, indptr), shape=(n * n + 1, n * n + 1))
-
-
-@lru_cache(maxsize=4)
-def _slots(n: int) -> tuple[NDArray, NDArray]:
-    """``(neighbour ids, lengths in grid steps)``, each ``(N^2, 8)``: forward then backward."""
-    ids = np.arange(n * n, dtype=np.int32).reshape(n, n)
-    offsets = np.concatenate((_NEIGHBOURS, -_NEIGHBOURS))
-    nbr = np.stack([np.roll(ids, (-di, -dk), axis=(0, 1)) for di, dk in offsets], axis=-1)
-    weight = np.tile(np.hypot(offsets[:, 0], offsets[:, 1]), (n * n, 1))
-    for arr in (nbr, weight):
-        arr.setflags(write=False)
-    return nbr.reshape(n * n, len(offsets)), weight
+    data = np.concatenate((weight[mask], start_w))
+    return csr_matrix((data, indices, indptr), shape=(win.size + 1, win.size + 1))
 
 
 def _connections(
@@ -151,26 +207,19 @@ def _connections(
     q: NDArray,
     rho_q: float,
     rho: NDArray,
-    step: float,
+    win: Window,
     margin: float,
 ) -> tuple[NDArray, NDArray]:
-    """Certified segments from ``q`` to the 4 x 4 grid vertices around it: ``(ids, lengths)``."""
-    n = rho.shape[0]
-    base = np.floor(q / step).astype(int) - 1
-    offs = np.arange(4)
-    ii = np.mod(base[0] + offs, n)[:, None].repeat(4, 1).ravel()
-    kk = np.mod(base[1] + offs, n)[None, :].repeat(4, 0).ravel()
-    ids = np.unique(ii * n + kk)
-    vert = np.stack(np.divmod(ids, n), axis=-1) * step
-    qb = q + wrap_angle(vert - q)
-    rho_b = rho.ravel()[ids]
+    """Certified segments from ``q`` to the 4 x 4 window vertices around it: ``(ids, lengths)``."""
+    ids = win.around(q)
+    qb = win.configs(ids)
     ok = segments_free(
         arm,
         scene,
         np.broadcast_to(q, qb.shape),
         qb,
         np.full(len(ids), rho_q),
-        rho_b,
+        rho.ravel()[win.cells(ids)],
         margin,
         EDGE_DEPTH,
     )
@@ -190,61 +239,49 @@ def grid_search(
 
     Args:
         cspace: the grid with its clearance (``with_clearance=True``).
-        start: ``(2,)``; goals: ``(2,)`` configurations (all collision-free).
+        start: ``(2,)``; goals: ``(2,)`` configurations (all collision-free), each reached as
+            given (rad, any real values: a goal a full turn away is a full turn of motion).
 
     Returns:
-        ``(rows (K, 2), g)``: unwrapped joint-space rows from ``start`` exactly to
-        ``goals[g] + 2 pi m`` (consecutive rows never jump by 2 pi), and the index of the goal.
+        ``(rows (K, 2), g)``: joint-space rows from ``start`` exactly to ``goals[g]`` exactly, and
+        the index of the goal.
 
     Raises:
         PlanningError: no certified path in the grid graph.
     """
     assert cspace.clearance is not None
     rho = cspace.clearance - margin
-    n, step = rho.shape[0], cspace.step
-    s_node = n * n
+    win = window(start, goals, rho.shape[0])
+    s_node = win.size
     rho_s = float(scene.clearance(arm, start)) - margin
-    start_ids, start_w = _connections(arm, scene, start, rho_s, rho, step, margin)
-    graph = _grid_graph(_grid_edges(arm, scene, rho, step, margin), step, start_ids, start_w)
+    start_ids, start_w = _connections(arm, scene, start, rho_s, rho, win, margin)
+    mask = _window_edges(_grid_edges(arm, scene, rho, win.step, margin), win)
+    graph = _grid_graph(mask, win, start_ids, start_w)
 
     # Each goal: (vertex ids it connects to, their lengths, length of the direct line or inf).
     links = []
     for goal in goals:
         rho_g = float(scene.clearance(arm, goal)) - margin
-        ids, lens = _connections(arm, scene, goal, rho_g, rho, step, margin)
-        dq = wrap_angle(goal - start)
+        ids, lens = _connections(arm, scene, goal, rho_g, rho, win, margin)
         direct = segments_free(
             arm,
             scene,
             start[None],
-            (start + dq)[None],
+            goal[None],
             np.array([rho_s]),
             np.array([rho_g]),
             margin,
             EDGE_DEPTH,
         )[0]
-        links.append((ids, lens, float(np.linalg.norm(dq)) if direct else np.inf))
-
-    # Reachability by breadth-first search (cheap); its path length bounds Dijkstra's search.
-    order, bfs_pred = breadth_first_order(graph, s_node, directed=True, return_predecessors=True)
-    reached = np.zeros(n * n + 1, dtype=bool)
-    reached[order] = True
-    first = dict(zip(start_ids.tolist(), start_w.tolist(), strict=True))
-    bound = np.inf
-    for ids, lens, direct in links:
-        bound = min(bound, direct)
-        hit = np.flatnonzero(reached[ids])
-        if hit.size:  # any one reached connector gives a finite upper bound
-            v = int(ids[hit[0]])
-            bound = min(bound, _chain_length(bfs_pred, v, s_node, n, step, first) + lens[hit[0]])
-    if not np.isfinite(bound):
+        links.append((ids, lens, float(np.linalg.norm(goal - start)) if direct else np.inf))
+    found = _distances(graph, win, links, start_ids, start_w)
+    if found is None:
+        n = win.n
         raise PlanningError(
             f"no path at resolution {resolution_deg:g} deg ({n}x{n} grid, margin {margin:g}): "
             "the goal is not connected to the start through certified free grid edges"
         )
-    dist, pred = dijkstra(
-        graph, directed=True, indices=s_node, return_predecessors=True, limit=bound * (1 + 1e-9)
-    )
+    dist, pred = found
     best = (np.inf, -1, -1)  # (length, goal index, last grid vertex or -1 for the direct line)
     for g, (ids, lens, direct) in enumerate(links):
         if direct < best[0]:
@@ -260,28 +297,55 @@ def grid_search(
     while last >= 0 and last != s_node:
         chain.append(last)
         last = int(pred[last])
-    nodes = np.array(chain[::-1], dtype=int)
-    verts = np.stack(np.divmod(nodes, n), axis=-1) * step
-    pts = np.vstack((start, verts.reshape(-1, 2), goals[g]))
-    rows = start + np.vstack((np.zeros(2), np.cumsum(wrap_angle(np.diff(pts, axis=0)), axis=0)))
-    rows[-1] = goals[g] + TWO_PI * np.round((rows[-1] - goals[g]) / TWO_PI)
-    return rows, g
+    verts = win.configs(np.array(chain[::-1], dtype=np.int64)).reshape(-1, 2)
+    return np.vstack((start, verts, goals[g])), g
+
+
+def _distances(
+    graph: csr_matrix,
+    win: Window,
+    links: list[tuple[NDArray, NDArray, float]],
+    start_ids: NDArray,
+    start_w: NDArray,
+) -> tuple[NDArray, NDArray] | None:
+    """Dijkstra's distances and predecessors from the start node, or None when no goal is reached.
+
+    Reachability by breadth-first search (cheap); a reached goal connector's breadth-first path
+    length bounds Dijkstra's search radius.
+    """
+    s_node = win.size
+    order, bfs_pred = breadth_first_order(graph, s_node, directed=True, return_predecessors=True)
+    reached = np.zeros(win.size + 1, dtype=bool)
+    reached[order] = True
+    first = dict(zip(start_ids.tolist(), start_w.tolist(), strict=True))
+    bound = np.inf
+    for ids, lens, direct in links:
+        bound = min(bound, direct)
+        hit = np.flatnonzero(reached[ids])
+        if hit.size:  # any one reached connector gives a finite upper bound
+            v = int(ids[hit[0]])
+            bound = min(bound, _chain_length(bfs_pred, v, s_node, win, first) + lens[hit[0]])
+    if not np.isfinite(bound):
+        return None
+    dist, pred = dijkstra(
+        graph, directed=True, indices=s_node, return_predecessors=True, limit=bound * (1 + 1e-9)
+    )
+    return dist, pred
 
 
 def _chain_length(
-    pred: NDArray, v: int, source: int, n: int, step: float, first: dict[int, float]
+    pred: NDArray, v: int, source: int, win: Window, first: dict[int, float]
 ) -> float:
-    """Joint-space length of the predecessor chain from grid vertex ``v`` back to ``source``.
+    """Joint-space length of the predecessor chain from window vertex ``v`` back to ``source``.
 
     ``first`` maps the source's neighbours to the lengths of their connection edges.
     """
     chain = [v]
     while int(pred[chain[-1]]) != source:
         chain.append(int(pred[chain[-1]]))
-    ij = np.stack(np.divmod(np.array(chain), n), axis=-1)
-    d = np.abs(np.diff(ij, axis=0))
-    d = np.minimum(d, n - d)
-    return float(np.sum(np.hypot(d[:, 0], d[:, 1]))) * step + first[chain[-1]]
+    uw = np.stack(np.divmod(np.array(chain), win.shape[1]), axis=-1)
+    d = np.diff(uw, axis=0)
+    return float(np.sum(np.hypot(d[:, 0], d[:, 1]))) * win.step + first[chain[-1]]
 
 
 def shortcut(arm: PlanarArm, scene: Scene, rows: NDArray, margin: float) -> NDArray:

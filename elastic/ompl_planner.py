@@ -1,16 +1,17 @@
 """A baseline planner: OMPL's sampling-based planners (RRT-Connect by default) on the arm's C-space.
 
-The configuration space of an n-joint revolute arm is the torus (S^1)^n, modelled in OMPL as a
-``CompoundStateSpace`` of n ``SO2StateSpace`` with unit weights. A state is valid when the arm's
-signed clearance (``Scene.clearance``) is positive. Motions are checked by OMPL's discrete motion
-validator every ``resolution`` rad in each joint (``motion_check="discrete"``, OMPL's standard
-set-up with a Python validity callback), or by one batched ``certify_path`` call per motion
-(``motion_check="certified"``: the bubble bound ``sum_k R_k |dq_k| < rho_a + rho_b`` of
+A plan must end at the goal as given, not at the goal plus whole turns, so joint values are real
+numbers: the state space is OMPL's ``RealVectorStateSpace`` bounded per joint by the span of start
+and goal with ``WINDOW_MARGIN`` to spare on each side (the window of :mod:`elastic.grid_search`),
+not the torus (S^1)^n, on which a solution may end a turn from the goal. A state is valid when the
+arm's signed clearance (the scene's clearance kernel) is positive. Motions are checked by OMPL's
+discrete motion validator every ``resolution`` rad in each joint (``motion_check="discrete"``,
+OMPL's standard set-up with a Python validity callback), or by one batched ``certify_path`` call
+per motion (``motion_check="certified"``: the bubble bound ``sum_k R_k |dq_k| < rho_a + rho_b`` of
 ``elastic.certify``, so every accepted motion is collision-free between its samples too).
 
-OMPL's solution path (SO2 angles in [-pi, pi), interpolated along the shorter arc) is unwrapped so
-consecutive rows differ by the actual joint motion, resampled to the resolution and certified with
-:func:`elastic.certify.certify_path`; a path that fails is a :class:`PlanningError`.
+OMPL's solution path, from start to goal exactly, is resampled to the resolution and certified
+with :func:`elastic.certify.certify_path`; a path that fails is a :class:`PlanningError`.
 
 OMPL (``pip install .[bench]``) is imported lazily, when a planner is constructed.
 """
@@ -25,7 +26,6 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from elastic._validate import as_config, positive
-from elastic.angles import TWO_PI, wrap_angle
 from elastic.arm import PlanarArm
 from elastic.certify import certify_path
 from elastic.errors import (
@@ -35,6 +35,7 @@ from elastic.errors import (
     PlanningError,
     UnknownOptionError,
 )
+from elastic.grid_search import WINDOW_MARGIN
 from elastic.scene import Scene
 from elastic.trajectory import Trajectory
 
@@ -76,18 +77,6 @@ def ompl_version() -> str | None:
         return metadata.version("ompl")
     except metadata.PackageNotFoundError:
         return None
-
-
-def unwrap_so2_path(start: NDArray, waypoints: NDArray) -> NDArray:
-    """Unwrapped ``(K, n)`` rows following OMPL's SO2 interpolation from ``start``.
-
-    ``waypoints (K, n)`` are SO2 angles in [-pi, pi]; OMPL moves between consecutive ones along the
-    shorter arc (the direct one when the gap is exactly pi), so each step is the wrapped difference
-    ``d - 2 pi sign(d)`` when ``|d| > pi``. Row 0 is ``start`` itself (any real angles).
-    """
-    d = np.diff(waypoints, axis=0)
-    d = np.where(np.abs(d) > math.pi, d - np.sign(d) * TWO_PI, d)
-    return np.vstack((start, start + np.cumsum(d, axis=0)))
 
 
 class OmplPlanner:
@@ -155,8 +144,8 @@ class OmplPlanner:
         Set-up, solve and simplification all happen here, so timing this call times all three.
 
         Returns:
-            Untimed :class:`Trajectory`: row 0 is ``start``, the last row equals ``goal`` modulo
-            2 pi, no joint moves more than ``resolution`` between rows.
+            Untimed :class:`Trajectory`: row 0 is ``start`` and the last row ``goal``, both
+            exactly as given; no joint moves more than ``resolution`` between rows.
 
         Raises:
             InCollisionError: start or goal is in collision.
@@ -172,9 +161,8 @@ class OmplPlanner:
             if not r > 0:  # NaN counts as collision
                 raise InCollisionError(f"{name} {q.tolist()} is in collision (clearance {r:.4g})")
 
-        waypoints = self._solve(q0, q1, scene)
-        rows = unwrap_so2_path(q0, waypoints)
-        rows[-1] = q1 + TWO_PI * np.round((rows[-1] - q1) / TWO_PI)
+        rows = self._solve(q0, q1, scene)
+        rows[0], rows[-1] = q0, q1  # OMPL copies them; exactly, whatever it does
         path = Trajectory(rows).resample(self.resolution)
         cert = certify_path(self.arm, scene, path.configs)
         if not cert.ok:
@@ -186,18 +174,23 @@ class OmplPlanner:
         return path
 
     def _solve(self, q0: NDArray, q1: NDArray, scene: Scene) -> NDArray:
-        """OMPL's solution as ``(K, n)`` SO2 angles, start and goal included."""
+        """OMPL's solution as ``(K, n)`` joint values (rad), start and goal included."""
         ob, og, ou = self._ob, self._og, self._ou
         arm, n = self.arm, self.arm.n
         if self.seed is not None:
             ou.RNG.setSeed(self.seed + 1)
-        space = ob.CompoundStateSpace()
-        for _ in range(n):
-            space.addSubspace(ob.SO2StateSpace(), 1.0)
+        space = ob.RealVectorStateSpace(n)
+        bounds = ob.RealVectorBounds(n)
+        lo = np.minimum(q0, q1) - WINDOW_MARGIN
+        hi = np.maximum(q0, q1) + WINDOW_MARGIN
+        for i in range(n):
+            bounds.setLow(i, float(lo[i]))
+            bounds.setHigh(i, float(hi[i]))
+        space.setBounds(bounds)
         setup = og.SimpleSetup(space)
 
         def angles(state: Any) -> NDArray:
-            return np.array([state[i].value for i in range(n)])
+            return np.array([state[i] for i in range(n)])
 
         kernel = scene.kernel(arm)  # OMPL's states are finite (n,): no validation per call
 
@@ -206,17 +199,18 @@ class OmplPlanner:
 
         setup.setStateValidityChecker(is_valid)
         si = setup.getSpaceInformation()
-        # Each SO2 component's longest valid segment is fraction * pi (its maximum extent), so
-        # this fraction makes OMPL check every `resolution` rad in every joint.
-        si.setStateValidityCheckingResolution(min(1.0, self.resolution / math.pi))
+        # The longest valid segment is fraction * (the space's maximum extent, its diagonal), a
+        # Euclidean length that bounds every joint's change: a check every `resolution` rad.
+        extent = float(space.getMaximumExtent())
+        si.setStateValidityCheckingResolution(min(1.0, self.resolution / extent))
         if self.motion_check == "certified":
             validator = _certified_validator(ob, si, arm, scene, angles)
             si.setMotionValidator(validator)
         states = []
         for q in (q0, q1):
             s = space.allocState()
-            for i, v in enumerate(wrap_angle(q)):
-                s[i].value = float(v)
+            for i, v in enumerate(q):
+                s[i] = float(v)
             states.append(s)
         setup.setStartAndGoalStates(states[0], states[1])
         setup.setPlanner(getattr(og, self.planner)(si))
@@ -241,9 +235,7 @@ def _certified_validator(ob: ModuleType, si: Any, arm: PlanarArm, scene: Scene, 
                 # The (s1, s2, lastValid) form is not used by RRT-Connect or the simplifier;
                 # refusing the motion is the conservative answer.
                 return False
-            a = angles(s1)
-            b = unwrap_so2_path(a, np.vstack((a, angles(s2))))[1]
-            return bool(certify_path(arm, scene, np.vstack((a, b))).ok)
+            return bool(certify_path(arm, scene, np.vstack((angles(s1), angles(s2)))).ok)
 
     validator = CertifiedMotionValidator(si)
     return validator

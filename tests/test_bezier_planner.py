@@ -22,8 +22,7 @@ TWO_PI = 2 * np.pi
 def assert_contract(planner: BezierPlanner, traj: Trajectory, start, goal, scene: Scene) -> None:
     q = traj.configs
     np.testing.assert_array_equal(q[0], start)
-    m = np.round((q[-1] - goal) / TWO_PI)
-    np.testing.assert_allclose(q[-1], goal + TWO_PI * m, atol=1e-12)
+    np.testing.assert_array_equal(q[-1], goal)  # the goal as given, not goal + 2 pi k
     assert traj.max_step <= planner.resolution + 1e-12
     assert certify_path(planner.arm, scene, q, margin=planner.margin).ok
     assert not path_collides(planner.arm, scene, q)
@@ -124,17 +123,35 @@ def test_different_elbow_branches() -> None:
     assert_contract(planner, plan.trajectory, start, GOAL, SCENARIOS["2b"])
 
 
-def test_goal_given_modulo_two_pi_and_margin() -> None:
+def test_goal_a_turn_away_is_reached_as_given_with_margin() -> None:
+    # Before: the plan ended at GOAL, a turn of the elbow short of the goal asked for.
     planner = BezierPlanner(ARM, 4, "improved", margin=0.2)
-    goal = GOAL + TWO_PI * np.array([1.0, -1.0])
-    traj = planner.plan(PARK, goal, SCENARIOS["1b"])
-    assert_contract(planner, traj, PARK, goal, SCENARIOS["1b"])
-    assert certify_path(ARM, SCENARIOS["1b"], traj.configs, margin=0.2).ok
+    goal = GOAL + TWO_PI * np.array([0.0, -1.0])
+    plan = planner.plan_detailed(PARK, goal, SCENARIOS["1b"])
+    assert plan.space == "joint"  # no end-effector curve turns the elbow a full turn
+    assert_contract(planner, plan.trajectory, PARK, goal, SCENARIOS["1b"])
+    assert certify_path(ARM, SCENARIOS["1b"], plan.trajectory.configs, margin=0.2).ok
+
+
+def test_workspace_curves_end_at_the_goal_not_a_turn_past_it() -> None:
+    # GOAL's first joint a turn back: the workspace curve from PARK reaches GOAL's end effector
+    # with joint 1 at GOAL[0], a turn away from the goal as given, so the joint fallback serves.
+    goal = GOAL - np.array([TWO_PI, 0.0])
+    planner = BezierPlanner(ARM, 5, "improved")
+    plan = planner.plan_detailed(PARK, goal, SCENARIOS["2a"])
+    assert plan.space == "joint"
+    assert_contract(planner, plan.trajectory, PARK, goal, SCENARIOS["2a"])
+    with pytest.raises(PlanningError, match="turn"):
+        BezierPlanner(ARM, 5, "paper").plan(PARK, goal, SCENARIOS["2a"])
 
 
 def test_start_equal_to_goal() -> None:
-    traj = BezierPlanner(ARM).plan(PARK, PARK + TWO_PI, Scene())
+    traj = BezierPlanner(ARM).plan(PARK, PARK, Scene())
     np.testing.assert_array_equal(traj.configs, [PARK])
+    # A full turn of both joints is a motion, not a standstill.
+    planner = BezierPlanner(ARM)
+    traj = planner.plan(PARK, PARK + TWO_PI, Scene())
+    assert_contract(planner, traj, PARK, PARK + TWO_PI, Scene())
 
 
 def test_improved_succeeds_at_least_as_often_as_paper() -> None:

@@ -7,9 +7,10 @@ import pytest
 
 from bezier.paper import ARM, GOAL, PARK
 from bezier.paper import SCENARIOS as PAPER_SCENES
+from elastic.angles import wrap_angle
 from elastic.arm import PlanarArm
 from elastic.certify import certify_path
-from elastic.cspace import METHODS, GlobalPlanner, _straight_candidates
+from elastic.cspace import METHODS, GlobalPlanner, four_ways
 from elastic.errors import (
     InCollisionError,
     InputError,
@@ -34,8 +35,7 @@ def _check_contract(
     q = traj.configs
     assert q.shape[1] == planner.arm.n and len(q) >= 2
     np.testing.assert_array_equal(q[0], start)
-    turns = (q[-1] - goal) / (2 * np.pi)
-    np.testing.assert_allclose(turns, np.round(turns), atol=1e-12)
+    np.testing.assert_array_equal(q[-1], goal)  # the goal as given, not goal + 2 pi k
     assert np.all(np.abs(np.diff(q, axis=0)) <= np.radians(planner.resolution_deg) + 1e-9)
     assert certify_path(planner.arm, scene, q, margin=planner.margin).ok
     assert not path_collides(planner.arm, scene, q)
@@ -45,14 +45,60 @@ def _check_contract(
 @pytest.mark.parametrize("method", METHODS)
 @pytest.mark.parametrize("res", [1.0, 5.0, 20.0])
 def test_paper_scenes_every_method(name: str, method: str, res: float) -> None:
-    scene = PAPER_SCENES[name]
-    planner = GlobalPlanner(ARM, res, method)
-    traj = planner.plan(PARK, GOAL, scene)
-    _check_contract(planner, scene, traj, PARK, GOAL)
+    _plan_or_blocked(GlobalPlanner(ARM, res, method), PAPER_SCENES[name], PARK, GOAL)
 
 
-def test_straight_candidates_are_the_four_ways() -> None:
-    cand = _straight_candidates(PARK, [GOAL])
+def test_the_straight_methods_fail_on_1b() -> None:
+    # Scene 1b's disc is on the straight line PARK -> GOAL; the paper's other ways around the
+    # torus end at GOAL plus a turn, so only the grid search reaches GOAL as given.
+    scene = PAPER_SCENES["1b"]
+    assert path_collides(ARM, scene, [PARK, GOAL])
+    for method in ("straight", "paper"):
+        with pytest.raises(PlanningError, match="straight"):
+            GlobalPlanner(ARM, 5.0, method).plan(PARK, GOAL, scene)
+
+
+def _plan_or_blocked(planner: GlobalPlanner, scene: Scene, start: np.ndarray, goal: np.ndarray):
+    """The planner's contract; the incomplete methods may fail only where the oracle finds the
+    straight line from start to goal colliding (the paper's three other ways around the torus
+    end a full turn away from the goal as given)."""
+    straight_free = not path_collides(planner.arm, scene, [start, goal])
+    if planner.method in ("straight", "paper") and not straight_free:
+        with pytest.raises(PlanningError, match="straight"):
+            planner.plan(start, goal, scene)
+        return
+    _check_contract(planner, scene, planner.plan(start, goal, scene), start, goal)
+
+
+def _readme_fallback_query() -> tuple[np.ndarray, Scene]:
+    """Where the README's example asked its fallback for a plan: the disc blocks the short way."""
+    start = np.array([1.95779118, 2.35620431])
+    return start, Scene([Circle((-8.0, 4.7), 1.0, (0.0, -1.0))])
+
+
+@pytest.mark.parametrize("method", ["auto", "grid"])
+def test_the_readme_fallback_ends_at_the_goal_as_given(method: str) -> None:
+    # Before: the straight line the long way round the elbow, ending at GOAL + (0, 2 pi) after
+    # turning the elbow 5.5 rad.
+    start, scene = _readme_fallback_query()
+    planner = GlobalPlanner(ARM, 5.0, method)
+    traj = planner.plan(start, GOAL, scene)
+    _check_contract(planner, scene, traj, start, GOAL)
+    assert np.max(np.abs(np.diff(traj.configs[:, 1]))) > 0  # the elbow moves...
+    assert np.ptp(traj.configs[:, 1]) < 2 * np.pi  # ...but never a full turn
+
+
+def test_a_goal_a_turn_away_is_reached_as_given() -> None:
+    goal = GOAL + np.array([2 * np.pi, 0.0])
+    for method, scene in (("straight", Scene()), ("grid", PAPER_SCENES["2b"])):
+        planner = GlobalPlanner(ARM, 5.0, method)
+        traj = planner.plan(PARK, goal, scene)
+        _check_contract(planner, scene, traj, PARK, goal)
+        assert traj.configs[:, 0].max() - PARK[0] >= 2 * np.pi  # joint 1 turned a full turn
+
+
+def test_four_ways_around_the_torus() -> None:
+    cand = four_ways(PARK, GOAL) - PARK
     dq = GOAL - PARK
     expected = {(a, b) for a in (dq[0], dq[0] - 2 * np.pi) for b in (dq[1], dq[1] - 2 * np.pi)}
     assert {tuple(np.round(c, 12)) for c in cand} == {tuple(np.round(e, 12)) for e in expected}
@@ -65,7 +111,7 @@ def test_straight_candidates_are_the_four_ways() -> None:
 def _blocked_scene(seed: int) -> Scene:
     """Discs on the end effector halfway along each of the four straight lines PARK -> GOAL."""
     rng = np.random.default_rng(seed)
-    cand = _straight_candidates(PARK, [GOAL])
+    cand = four_ways(PARK, GOAL) - PARK
     frac = rng.uniform(0.4, 0.6, len(cand))
     points = ARM.end_effector(PARK + frac[:, None] * cand)
     return Scene(
@@ -120,6 +166,19 @@ def test_plan_to_point(method: str) -> None:
     _check_contract(planner, scene, traj, PARK, traj.configs[-1])
 
 
+@pytest.mark.parametrize("method", ["straight", "grid"])
+def test_plan_to_point_takes_the_shortest_way_where_free(method: str) -> None:
+    # A point goal leaves the turn free: the nearest image of an elbow solution when its way is
+    # free, another way round only when that one is blocked.
+    xy = ARM.end_effector([-2.5, 0.3])
+    traj = GlobalPlanner(ARM, 5.0, method).plan_to_point(PARK, xy, Scene())
+    moved = traj.configs[-1] - PARK
+    np.testing.assert_allclose(moved, wrap_angle(moved), atol=1e-12)  # at most half a turn
+    scene = _blocked_scene(0)  # every straight way to GOAL blocked halfway
+    traj = GlobalPlanner(ARM, 5.0, "grid").plan_to_point(PARK, ARM.end_effector(GOAL), scene)
+    _check_contract(GlobalPlanner(ARM, 5.0, "grid"), scene, traj, PARK, traj.configs[-1])
+
+
 def test_plan_to_point_skips_colliding_elbow() -> None:
     xy = np.array([-9.0, 8.0])
     down = ARM.ik(xy, "down")
@@ -141,9 +200,13 @@ def test_straight_any_number_of_joints() -> None:
 
 
 def test_start_equal_goal() -> None:
+    for method in METHODS:
+        traj = GlobalPlanner(ARM, 5.0, method).plan(PARK, PARK, PAPER_SCENES["1a"])
+        np.testing.assert_array_equal(traj.configs, [PARK, PARK])
+    # The same configuration a full turn of each joint away is a full turn of motion.
     planner = GlobalPlanner(ARM, 5.0, "grid")
     traj = planner.plan(PARK, PARK + 2 * np.pi, PAPER_SCENES["1a"])
-    _check_contract(planner, PAPER_SCENES["1a"], traj, PARK, PARK)
+    _check_contract(planner, PAPER_SCENES["1a"], traj, PARK, PARK + 2 * np.pi)
 
 
 def test_bad_inputs() -> None:
@@ -180,8 +243,7 @@ def test_bad_inputs() -> None:
 def test_polygon_scene_every_method(method: str, res: float) -> None:
     arm = PlanarArm((10.0, 7.0), link_radius=0.2)
     scene = Scene([Polygon([[-12, 9], [-9, 9], [-9, 12], [-12, 12]]), Circle((12, 12), 2)])
-    planner = GlobalPlanner(arm, res, method)
-    _check_contract(planner, scene, planner.plan(PARK, GOAL, scene), PARK, GOAL)
+    _plan_or_blocked(GlobalPlanner(arm, res, method), scene, PARK, GOAL)
 
 
 @pytest.mark.parametrize("method", METHODS)

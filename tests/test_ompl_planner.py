@@ -11,16 +11,15 @@ import pytest
 pytest.importorskip("ompl")
 
 from bezier.paper import ARM, GOAL, PARK
-from elastic.angles import wrap_angle
 from elastic.certify import certify_path
 from elastic.errors import InCollisionError, InputError, PlanningError, UnknownOptionError
 from elastic.ompl_planner import (
     OmplPlanner,
     OmplUnavailableError,
-    unwrap_so2_path,
 )
 from elastic.scene import Circle, Scene
 from tests.oracle import path_collides
+from tests.test_cspace import _readme_fallback_query
 
 # Blocks the straight joint-space path from PARK to GOAL (its midpoint's links pass near here).
 BLOCKING = Scene([Circle((-9.0, 9.5), 1.0), Circle((-13.0, 13.0), 1.0)])
@@ -28,9 +27,8 @@ BLOCKING = Scene([Circle((-9.0, 9.5), 1.0), Circle((-13.0, 13.0), 1.0)])
 
 def _check_contract(traj, start, goal, scene, res_deg):
     q = traj.configs
-    np.testing.assert_allclose(q[0], start, atol=1e-12)
-    turns = (q[-1] - goal) / (2 * math.pi)
-    np.testing.assert_allclose(turns, np.round(turns), atol=1e-9)
+    np.testing.assert_array_equal(q[0], start)
+    np.testing.assert_array_equal(q[-1], goal)  # the goal as given, not goal + 2 pi k
     assert np.max(np.abs(np.diff(q, axis=0))) <= math.radians(res_deg) * (1 + 1e-9)
     assert certify_path(ARM, scene, q).ok
     assert not path_collides(ARM, scene, q)
@@ -54,8 +52,8 @@ def test_unwrapped_start_and_goal_kept_as_given():
 
 
 def test_seed_makes_plans_deterministic():
-    a = OmplPlanner(ARM, 5.0, seed=3).plan(PARK, GOAL, BLOCKING)
-    b = OmplPlanner(ARM, 5.0, seed=3).plan(PARK, GOAL, BLOCKING)
+    a = OmplPlanner(ARM, 5.0, seed=3, motion_check="certified").plan(PARK, GOAL, BLOCKING)
+    b = OmplPlanner(ARM, 5.0, seed=3, motion_check="certified").plan(PARK, GOAL, BLOCKING)
     np.testing.assert_array_equal(a.configs, b.configs)
 
 
@@ -85,6 +83,12 @@ def test_nan_obstacle_counts_as_collision():
         OmplPlanner(ARM, 5.0, seed=0).plan(PARK, GOAL, scene)
 
 
+def test_the_readme_fallback_ends_at_the_goal_as_given():
+    start, scene = _readme_fallback_query()
+    traj = OmplPlanner(ARM, 5.0, seed=4, motion_check="certified").plan(start, GOAL, scene)
+    _check_contract(traj, start, GOAL, scene, 5.0)
+
+
 def test_bad_arguments_raise_typed_errors():
     with pytest.raises(UnknownOptionError, match="RRTConnect"):
         OmplPlanner(ARM, planner="Nope")
@@ -105,12 +109,3 @@ def test_missing_ompl_raises_import_error_naming_the_extra(monkeypatch):
     with pytest.raises(ImportError, match=r"pip install \.\[bench\]") as info:
         OmplPlanner(ARM)
     assert isinstance(info.value, OmplUnavailableError)
-
-
-def test_unwrap_follows_the_shorter_arc():
-    rng = np.random.default_rng(0)
-    true = np.cumsum(rng.uniform(-3.0, 3.0, size=(50, 3)), axis=0)  # steps below pi
-    rows = unwrap_so2_path(true[0], wrap_angle(true))
-    np.testing.assert_allclose(rows, true, atol=1e-9)
-    w = wrap_angle(true)
-    assert np.all(w > -math.pi) and np.all(w <= math.pi)

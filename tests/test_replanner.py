@@ -333,7 +333,7 @@ def test_strip_broken_by_an_obstacle_appearing_on_it_replans_with_the_fallback()
     dt = 0.04
     mid = 0.5 * (PARK + GOAL)
     center = ARM.fk(mid)[1:].mean(axis=0)  # the forearm's middle halfway along the straight path
-    world = MovingWorld([Disc(center, 2.0, (0.0, 0.0), appear=0.1)], half=40.0)
+    world = MovingWorld([Disc(center, 1.5, (0.0, 0.0), appear=0.1)], half=40.0)
     rp = Replanner(ARM, GOAL, StraightPlanner(ARM), fallback)
     out = run(rp, world, PARK, 200, dt)
     kinds = [e.kind for e in out["events"]]
