@@ -70,7 +70,7 @@ from bezier.reduction import (
     reduce_by_depth,
     straight_depth,
 )
-from elastic._validate import as_config, positive
+from elastic._validate import check_resolution_deg, planner_endpoints, positive
 from elastic.angles import wrap_angle
 from elastic.arm import PlanarArm
 from elastic.errors import InCollisionError, InputError, PlanningError, UnknownOptionError
@@ -104,7 +104,7 @@ class BezierPlanner:
     Args:
         arm: a 2-link :class:`~elastic.arm.PlanarArm` (closed-form IK).
         resolution_deg: the largest change of any joint between consecutive rows (degrees, in
-            (0, 180)).
+            ``elastic._validate.RESOLUTION_DEG_RANGE``, [0.5, 90]).
         variant: "paper" (the method as published, k found by search) or "improved" (a superset
             that succeeds more often; the default).
         margin: clearance every point of the path must keep (length units, >= 0).
@@ -121,9 +121,7 @@ class BezierPlanner:
             raise InputError(f"BezierPlanner needs a 2-link PlanarArm, got {arm!r}")
         if variant not in VARIANTS:
             raise UnknownOptionError("variant", variant, VARIANTS)
-        res = positive(resolution_deg, "resolution_deg")
-        if res >= 180.0:
-            raise InputError(f"resolution_deg must be in (0, 180), got {resolution_deg!r}")
+        res = check_resolution_deg(resolution_deg)
         self.arm = arm
         self.resolution_deg = res
         self.resolution = float(np.radians(res))
@@ -139,8 +137,12 @@ class BezierPlanner:
     def plan(self, start: ArrayLike, goal: ArrayLike, scene: Scene) -> Trajectory:
         """A certified collision-free trajectory from ``start`` to ``goal`` (``(2,)``, rad).
 
+        Its first row is ``start`` and its last ``goal``, both exactly as given.
+
         Raises:
-            InputError: a configuration that is not a finite ``(2,)`` array, or not a Scene.
+            InputError: a configuration that is not a finite ``(2,)`` array or beyond the joint
+                bounds (``MAX_JOINT_ANGLE``, ``MAX_JOINT_TRAVEL`` of ``elastic._validate``), or
+                not a Scene.
             InCollisionError: start or goal closer than ``margin`` to an obstacle.
             PlanningError: no candidate curve gave a certified trajectory (the reason says why).
         """
@@ -148,8 +150,7 @@ class BezierPlanner:
 
     def plan_detailed(self, start: ArrayLike, goal: ArrayLike, scene: Scene) -> BezierPlan:
         """As :meth:`plan`, returning the curve and the candidate that produced it."""
-        q0 = as_config(start, 2, "start")
-        q1 = as_config(goal, 2, "goal")
+        q0, q1 = planner_endpoints(start, goal, 2)
         if not isinstance(scene, Scene):
             raise InputError(f"scene must be a Scene, got {type(scene).__name__}")
         ctx = PlanContext(self.arm, self.resolution, self.margin, q0, q1, scene)

@@ -5,6 +5,7 @@ the replanning loop. It depends on numpy and scipy only (the OMPL baseline impor
 from the optional ``bench`` extra).
 """
 
+from elastic._validate import MAX_JOINT_ANGLE, MAX_JOINT_TRAVEL, RESOLUTION_DEG_RANGE
 from elastic.arm import PlanarArm
 from elastic.certify import Certificate, certify_path
 from elastic.cspace import GlobalPlanner
@@ -39,6 +40,9 @@ __all__ = [
     "BROKEN_CONVERGENCE",
     "BROKEN_GAP",
     "BROKEN_GOAL",
+    "MAX_JOINT_ANGLE",
+    "MAX_JOINT_TRAVEL",
+    "RESOLUTION_DEG_RANGE",
     "CSpace",
     "Certificate",
     "Circle",

@@ -10,11 +10,17 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from elastic._validate import as_config, as_float_array, positive
+from elastic._validate import (
+    as_float_array,
+    check_resolution_deg,
+    planner_endpoints,
+    planner_start,
+    positive,
+)
 from elastic.angles import TWO_PI, wrap_angle
 from elastic.arm import ELBOWS, PlanarArm
 from elastic.certify import certify_path
-from elastic.cspace_grid import _check_resolution, cspace_grid
+from elastic.cspace_grid import cspace_grid
 from elastic.errors import InCollisionError, InputError, PlanningError, UnknownOptionError
 from elastic.grid_search import grid_search, shortcut
 from elastic.scene import Scene
@@ -62,7 +68,7 @@ class GlobalPlanner:
     Args:
         arm: the robot.
         resolution_deg: grid spacing and the largest joint step between output rows (degrees,
-            in (0, 90]).
+            in ``RESOLUTION_DEG_RANGE``, [0.5, 90]).
         method: one of :data:`METHODS`.
         margin: required clearance along the path (length units, >= 0).
 
@@ -83,7 +89,7 @@ class GlobalPlanner:
         if method in ("paper", "grid") and arm.n != 2:
             raise InputError(f"method {method!r} needs a 2-link arm; this arm has {arm.n} links")
         self.arm = arm
-        self.resolution_deg = _check_resolution(resolution_deg)
+        self.resolution_deg = check_resolution_deg(resolution_deg)
         self.step = float(np.radians(self.resolution_deg))
         self.method = method
         self.margin = positive(margin, "margin", allow_zero=True)
@@ -102,11 +108,11 @@ class GlobalPlanner:
             ``goal``, both exactly as given; no joint changes by more than ``resolution_deg``.
 
         Raises:
-            InputError: bad shapes or non-finite values; InCollisionError: start or goal collides;
+            InputError: bad shapes, non-finite values or joint values beyond ``MAX_JOINT_ANGLE`` /
+            ``MAX_JOINT_TRAVEL`` (``elastic._validate``); InCollisionError: start or goal collides;
             PlanningError: no path found by the method.
         """
-        q0 = self._check(start, scene)
-        qg = as_config(goal, self.arm.n, "goal")
+        q0, qg = self._check(start, goal, scene)
         self._require_free(q0, scene, "start")
         self._require_free(qg, scene, "goal")
         return self._plan(q0, [qg], scene)
@@ -122,7 +128,7 @@ class GlobalPlanner:
             UnreachableError: ``xy`` outside the arm's annulus; InCollisionError: start collides
             or both goal solutions do; PlanningError: no path to either solution.
         """
-        q0 = self._check(start, scene)
+        q0 = self._check(start, None, scene)[0]
         p = as_float_array(xy, "xy", (2,))
         self._require_free(q0, scene, "start")
         goals: list[NDArray] = []
@@ -140,10 +146,16 @@ class GlobalPlanner:
         ends = [w for g in free for w in four_ways(q0, g)]
         return self._plan(q0, sorted(ends, key=lambda e: float(np.linalg.norm(e - q0))), scene)
 
-    def _check(self, start: ArrayLike, scene: Scene) -> NDArray:
+    def _check(
+        self, start: ArrayLike, goal: ArrayLike | None, scene: Scene
+    ) -> tuple[NDArray, NDArray]:
+        """``(start, goal)`` checked (``(start, start)`` without a goal), and the scene's type."""
         if not isinstance(scene, Scene):
             raise InputError(f"scene must be a Scene, got {type(scene).__name__}")
-        return as_config(start, self.arm.n, "start")
+        if goal is None:
+            q0 = planner_start(start, self.arm.n, "start")
+            return q0, q0
+        return planner_endpoints(start, goal, self.arm.n)
 
     def _require_free(self, q: NDArray, scene: Scene, name: str) -> None:
         rho = float(scene.clearance(self.arm, q))

@@ -25,14 +25,13 @@ import numpy as np
 from numpy.lib.stride_tricks import sliding_window_view
 from numpy.typing import NDArray
 
-from elastic._validate import positive
+from elastic._validate import check_resolution_deg, positive
 from elastic.angles import TWO_PI, wrap_angle
 from elastic.arm import PlanarArm
 from elastic.errors import InputError
 from elastic.geometry import segment_polygon
 from elastic.scene import Scene
 
-MAX_CELLS_PER_JOINT = 3600  # 0.1 degree; finer grids would need gigabytes
 _POLY_CHUNK = 400_000  # segment-polygon pairs per vectorised batch
 
 
@@ -55,16 +54,13 @@ class CSpace(NamedTuple):
     clearance: NDArray | None
 
 
-def _check_resolution(resolution_deg: float) -> float:
-    res = positive(resolution_deg, "resolution_deg")
-    if res > 90.0:
-        raise InputError(f"resolution_deg must be in (0, 90] degrees, got {resolution_deg!r}")
-    return res
-
-
 def grid_size(resolution_deg: float) -> int:
-    """Cells per joint, ``N = round(360 / resolution_deg)`` (>= 4 for resolutions in (0, 90])."""
-    return round(360.0 / _check_resolution(resolution_deg))
+    """Cells per joint, ``N = round(360 / resolution_deg)``: 4 to 720 over the planners' range.
+
+    Raises:
+        InputError: ``resolution_deg`` outside :data:`elastic._validate.RESOLUTION_DEG_RANGE`.
+    """
+    return round(360.0 / check_resolution_deg(resolution_deg))
 
 
 def hit_intervals(
@@ -193,7 +189,8 @@ def cspace_grid(
     Args:
         arm: a 2-link :class:`PlanarArm`.
         scene: the obstacles (their positions now; velocities are ignored).
-        resolution_deg: target grid spacing (degrees, in (0, 90]); the grid has
+        resolution_deg: target grid spacing (degrees, in ``RESOLUTION_DEG_RANGE``, [0.5, 90]);
+            the grid has
             ``N = round(360 / resolution_deg)`` points per joint, spacing ``2 pi / N``.
         margin: required clearance (length units, >= 0); a configuration with clearance <= margin
             counts as occupied.
@@ -204,15 +201,13 @@ def cspace_grid(
     constructors) occupies every cell, with a NaN clearance: unknown counts as collision.
 
     Raises:
-        InputError: an arm that is not 2-link, a resolution outside (0, 90] or finer than 0.1 deg.
+        InputError: an arm that is not 2-link, a resolution outside the range.
     """
     if not isinstance(arm, PlanarArm) or arm.n != 2:
         raise InputError(f"the C-space grid is for 2-link PlanarArms, got {arm!r}")
     if not isinstance(scene, Scene):
         raise InputError(f"scene must be a Scene, got {type(scene).__name__}")
     n = grid_size(resolution_deg)
-    if n > MAX_CELLS_PER_JOINT:
-        raise InputError(f"resolution_deg must be >= {360 / MAX_CELLS_PER_JOINT} for a grid")
     margin = positive(margin, "margin", allow_zero=True)
     step = TWO_PI / n
     angles = np.arange(n) * step

@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from elastic._validate import as_config, positive
+from elastic._validate import check_resolution_deg, planner_endpoints, positive
 from elastic.arm import PlanarArm
 from elastic.certify import certify_path
 from elastic.errors import (
@@ -84,7 +84,8 @@ class OmplPlanner:
 
     Args:
         arm: the robot.
-        resolution_deg: largest joint change between rows of the result (deg, (0, 180]); also
+        resolution_deg: largest joint change between rows of the result (deg, in
+            ``elastic._validate.RESOLUTION_DEG_RANGE``, [0.5, 90]); also
             the spacing of OMPL's discrete motion checks in every joint.
         planner: one of :data:`PLANNERS`.
         time_limit: OMPL's solve budget (s, > 0).
@@ -110,9 +111,7 @@ class OmplPlanner:
     ) -> None:
         if not isinstance(arm, PlanarArm):
             raise InputError(f"arm must be a PlanarArm, got {type(arm).__name__}")
-        res = positive(resolution_deg, "resolution_deg")
-        if res > 180.0:
-            raise InputError(f"resolution_deg must be in (0, 180], got {resolution_deg!r}")
+        res = check_resolution_deg(resolution_deg)
         if planner not in PLANNERS:
             raise UnknownOptionError("planner", planner, PLANNERS)
         if motion_check not in MOTION_CHECKS:
@@ -148,12 +147,13 @@ class OmplPlanner:
             exactly as given; no joint moves more than ``resolution`` between rows.
 
         Raises:
+            InputError: a malformed start or goal, or beyond the joint bounds of
+                ``elastic._validate`` (``MAX_JOINT_ANGLE``, ``MAX_JOINT_TRAVEL``).
             InCollisionError: start or goal is in collision.
             PlanningError: no exact solution within ``time_limit``, or the path failed to certify.
         """
         n = self.arm.n
-        q0 = as_config(start, n, "start")
-        q1 = as_config(goal, n, "goal")
+        q0, q1 = planner_endpoints(start, goal, n)
         if not isinstance(scene, Scene):
             raise InputError(f"scene must be a Scene, got {type(scene).__name__}")
         rho = scene.clearance(self.arm, np.vstack((q0, q1)))

@@ -11,6 +11,10 @@ from elastic._validate import as_float_array, positive
 from elastic.arm import PlanarArm
 from elastic.errors import InputError
 
+MAX_RESAMPLE_ROWS = 1_000_000
+"""The most rows :meth:`Trajectory.resample` creates (16 MB of float64 for two joints); a finer
+step raises :class:`~elastic.errors.InputError` before anything is allocated."""
+
 
 @dataclass(frozen=True, eq=False)
 class Trajectory:
@@ -76,13 +80,25 @@ class Trajectory:
 
         Every original row is kept; segment ``j`` is split into ``ceil(max|dq_j| / max_step)``
         equal parts, and time stamps are interpolated linearly.
+
+        Raises:
+            InputError: ``max_step`` not finite and > 0, or the result would have more than
+                :data:`MAX_RESAMPLE_ROWS` rows (checked before allocating).
         """
         step = positive(max_step, "max_step")
         q = self.configs
         if len(self) < 2:
             return self
         dq = np.diff(q, axis=0)
-        parts = np.maximum(1, np.ceil(np.max(np.abs(dq), axis=1) / step - 1e-12)).astype(int)
+        with np.errstate(over="ignore", invalid="ignore"):  # inf parts are refused below
+            parts_f = np.maximum(1.0, np.ceil(np.max(np.abs(dq), axis=1) / step - 1e-12))
+        rows = float(parts_f.sum()) + 1
+        if not rows <= MAX_RESAMPLE_ROWS:
+            raise InputError(
+                f"resampling at max_step={max_step!r} would make {rows:.3g} rows, more than "
+                f"{MAX_RESAMPLE_ROWS}: use a coarser step"
+            )
+        parts = parts_f.astype(int)
         seg = np.repeat(np.arange(len(dq)), parts)
         frac = np.concatenate([np.arange(p) / p for p in parts])
         new_q = np.vstack((q[seg] + frac[:, None] * dq[seg], q[-1:]))

@@ -45,7 +45,7 @@ def test_plan_satisfies_contract_around_obstacles(motion_check):
 
 
 def test_unwrapped_start_and_goal_kept_as_given():
-    start = PARK + np.array([2 * math.pi, -4 * math.pi])
+    start = PARK + np.array([2 * math.pi, -2 * math.pi])
     goal = GOAL + np.array([-2 * math.pi, 0.0])
     traj = OmplPlanner(ARM, 5.0, seed=1).plan(start, goal, Scene([Circle((-13.0, 13.0), 1.0)]))
     _check_contract(traj, start, goal, Scene([Circle((-13.0, 13.0), 1.0)]), 5.0)
@@ -94,13 +94,17 @@ def test_bad_arguments_raise_typed_errors():
         OmplPlanner(ARM, planner="Nope")
     with pytest.raises(UnknownOptionError, match="certified"):
         OmplPlanner(ARM, motion_check="exact")
-    for kwargs in ({"resolution_deg": 0.0}, {"resolution_deg": 200.0}, {"time_limit": -1.0}):
+    bad_res = [{"resolution_deg": r} for r in (0.0, 1e-9, 0.49, 90.5, 200.0)]
+    for kwargs in (*bad_res, {"time_limit": -1.0}):
         with pytest.raises(InputError):
             OmplPlanner(ARM, **kwargs)
     with pytest.raises(InputError, match="seed"):
         OmplPlanner(ARM, seed=-1)
     with pytest.raises(InputError, match="shape"):
         OmplPlanner(ARM).plan([0.0], GOAL, Scene())
+    for huge in ([1e17, 0.5], [1e16, 0.5]):  # before: paths that missed the goal
+        with pytest.raises(InputError, match="joint angles"):
+            OmplPlanner(ARM).plan(huge, GOAL, Scene())
 
 
 def test_missing_ompl_raises_import_error_naming_the_extra(monkeypatch):

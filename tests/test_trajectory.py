@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 
 from elastic.arm import PlanarArm
 from elastic.errors import InputError
-from elastic.trajectory import Trajectory
+from elastic.trajectory import MAX_RESAMPLE_ROWS, Trajectory
 
 SETTINGS = settings(max_examples=60, derandomize=True, deadline=None)
 
@@ -99,6 +99,19 @@ def test_resample_single_row_and_bad_step() -> None:
     for bad in (0.0, -0.1, np.nan, np.inf):
         with pytest.raises(InputError):
             two.resample(bad)
+
+
+def test_resample_refuses_too_many_rows_before_allocating() -> None:
+    # The case: resample(1e-9) tried to build a billion rows.
+    two = Trajectory([[0.0, 0.0], [1.0, 1.0]])
+    assert 2**19 < MAX_RESAMPLE_ROWS < 2**20
+    for step in (1e-9, 2.0**-20, 1e-300):
+        with pytest.raises(InputError, match="rows"):
+            two.resample(step)
+    huge = Trajectory([[0.0], [1e300], [-1e300]])  # segment lengths overflow to inf
+    with pytest.raises(InputError, match="rows"):
+        huge.resample(1.0)
+    assert len(two.resample(2.0**-19)) == 2**19 + 1  # exact steps: 2^19 parts
 
 
 def test_length_and_max_step_known_answers() -> None:
