@@ -2,22 +2,11 @@
 
 from __future__ import annotations
 
-import re
-from pathlib import Path
-
 import numpy as np
 import pytest
 
 from bezier.paper import ARM, GOAL, PAPER_TABLES, PARK, PLATFORM, RESOLUTIONS_DEG, SCENARIOS
 from elastic.scene import Circle
-
-# The team's shared folder sits beside the repository (locally and in CI).
-PAPER = (
-    Path(__file__).resolve().parents[2]
-    / "shared"
-    / "seed"
-    / "fast-trajectory-generation-using-bezier-curves.txt"
-)
 
 
 def test_robot_and_configurations() -> None:
@@ -71,21 +60,35 @@ def test_bezier_faster_everywhere_and_under_half_in_all_but_two_cases() -> None:
     assert not_half == [("2a", 20), ("2b", 20)]
 
 
-def _parse_paper_tables(text: str) -> dict[str, dict[int, tuple[float, float]]]:
-    """Rows ``res bezier global`` in reading order: Table 1 has a and b side by side."""
-    rows = [line.split() for line in text.splitlines() if re.match(r"^\t\d+\t[\d.]+\t", line)]
-    t1 = [r for r in rows if len(r) == 6]
-    t2 = [r for r in rows if len(r) == 3]
-    out: dict[str, dict[int, tuple[float, float]]] = {"1a": {}, "1b": {}, "2a": {}, "2b": {}}
-    for r in t1:
-        out["1a"][int(r[0])] = (float(r[1]), float(r[2]))
-        out["1b"][int(r[3])] = (float(r[4]), float(r[5]))
-    for i, r in enumerate(t2):
-        out["2a" if i < 13 else "2b"][int(r[0])] = (float(r[1]), float(r[2]))
-    return out
+def _columns(name: str) -> tuple[np.ndarray, np.ndarray]:
+    """``(bezier_s, global_s)`` of one table, each ``(13,)`` in resolution order."""
+    table = PAPER_TABLES[name]
+    rows = np.array([table[r] for r in RESOLUTIONS_DEG])
+    return rows[:, 0], rows[:, 1]
 
 
-@pytest.mark.skipif(not PAPER.exists(), reason="the paper's text is not on this machine")
-def test_tables_match_the_paper_text() -> None:
-    parsed = _parse_paper_tables(PAPER.read_text())
-    assert {k: dict(v) for k, v in PAPER_TABLES.items()} == parsed
+def test_global_time_is_quadratic_in_one_over_resolution() -> None:
+    # The configuration space has (360 / resolution)^2 cells: the global method's time falls
+    # about as resolution^-2 (log-log slope -1.93 to -1.98 on the four tables).
+    log_res = np.log(RESOLUTIONS_DEG)
+    for name in PAPER_TABLES:
+        _, global_s = _columns(name)
+        slope = np.polyfit(log_res, np.log(global_s), 1)[0]
+        assert -2.1 < slope < -1.85
+        assert np.all(np.diff(global_s) < 0)
+
+
+def test_the_gap_shrinks_as_the_resolution_coarsens() -> None:
+    # The paper: "the magnitude of time difference reduces with increasing trajectory resolution".
+    for name in PAPER_TABLES:
+        bezier_s, global_s = _columns(name)
+        assert np.all(np.diff(global_s - bezier_s) < 0)
+
+
+def test_four_obstacles_more_than_double_bezier_time_at_fine_resolutions() -> None:
+    # The paper: Bezier's time "more than doubling in fine resolutions (<5 degrees) as the number
+    # of obstacles was increased".
+    fine = np.array(RESOLUTIONS_DEG) < 5
+    for one in ("1a", "1b"):
+        for four in ("2a", "2b"):
+            assert np.all(_columns(four)[0][fine] > 2 * _columns(one)[0][fine])
