@@ -9,7 +9,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from elastic.arm import PlanarArm
+from bezier.paper import ARM, PARK
 from elastic.errors import InputError
 from elastic.trajectory import MAX_RESAMPLE_ROWS, Trajectory
 
@@ -147,8 +147,8 @@ def test_timed_single_row_and_bad_speed() -> None:
 
 
 def test_accessors() -> None:
-    arm = PlanarArm((10.0, 7.0))
-    q = np.array([[np.pi / 2, np.pi / 4], [0.0, 0.0]])
+    arm = ARM
+    q = np.array([PARK, [0.0, 0.0]])
     traj = Trajectory(q)
     assert len(traj) == 2 and traj.times is None
     np.testing.assert_array_equal(traj.start, q[0])
