@@ -30,6 +30,7 @@ from elastic.angles import TWO_PI, wrap_angle
 from elastic.arm import PlanarArm
 from elastic.errors import InputError
 from elastic.geometry import segment_polygon
+from elastic.packed import PackedScene
 from elastic.scene import Scene
 
 _POLY_CHUNK = 400_000  # segment-polygon pairs per vectorised batch
@@ -190,8 +191,8 @@ def cspace_grid(
         arm: a 2-link :class:`PlanarArm`.
         scene: the obstacles (their positions now; velocities are ignored).
         resolution_deg: target grid spacing (degrees, in ``RESOLUTION_DEG_RANGE``, [0.5, 90]);
-            the grid has
-            ``N = round(360 / resolution_deg)`` points per joint, spacing ``2 pi / N``.
+            the grid has ``N = round(360 / resolution_deg)`` points per joint, spacing
+            ``2 pi / N``.
         margin: required clearance (length units, >= 0); a configuration with clearance <= margin
             counts as occupied.
         with_clearance: also compute the ``(N, N)`` signed clearance grid (vectorised, closed form
@@ -211,44 +212,83 @@ def cspace_grid(
     margin = positive(margin, "margin", allow_zero=True)
     step = TWO_PI / n
     angles = np.arange(n) * step
-    l1, l2 = (float(x) for x in arm.lengths)
-    u = np.stack((np.cos(angles), np.sin(angles)), axis=-1)  # (N, 2) unit vectors at grid angles
-    elbow = l1 * u
     packed = scene.packed
     if not all(np.isfinite(a).all() for a in packed[:-1]):  # an unknown obstacle: nothing is free
         full = np.full((n, n), np.nan) if with_clearance else None
         return CSpace(np.ones((n, n), dtype=bool), angles, step, full)
-    centers, radii, verts = packed.circle_center, packed.circle_radius, packed.polygon_vertices
-    grow = arm.link_radius + margin
-
-    occupied = np.zeros((n, n), dtype=bool)
-    if len(radii):
-        a1, h1 = hit_intervals(np.zeros(2), centers, radii + grow, l1)
-        row_hit = np.any(np.abs(wrap_angle(angles[:, None] - a1)) <= h1, axis=1)
-        a2, h2 = hit_intervals(elbow, centers, radii + grow, l2)
-        occupied = _rasterise(a2, h2, step, n)
-        occupied[row_hit] = True
-
+    u = np.stack((np.cos(angles), np.sin(angles)), axis=-1)  # (N, 2) unit vectors at grid angles
+    occupied = _disc_occupancy(arm, packed, angles, u, margin)
+    polygons = packed.polygon_vertices
+    dirs = _link2_directions(u) if with_clearance or len(polygons) else None
     clearance = None
-    if with_clearance or len(verts):
-        # cos/sin of link 2's absolute angle (i + k) h: sliding windows of a doubled table
-        table = np.concatenate((u, u[:-1]))
-        cos_t = np.ascontiguousarray(sliding_window_view(table[:, 0], n))
-        sin_t = np.ascontiguousarray(sliding_window_view(table[:, 1], n))
     if with_clearance:
-        clearance = np.full((n, n), np.inf)
-        if len(radii):
-            c1 = _circle_clearance(np.zeros(2), u, l1, centers, radii).min(axis=-1)
-            c2 = _link2_circle_clearance(elbow, cos_t, sin_t, l2, centers, radii)
-            clearance = np.minimum(c2, c1[:, None])
-    if len(verts):
-        p1 = _polygon_clearance(np.zeros((n, 2)), elbow, verts).min(axis=-1)
-        tip = elbow[:, None, :] + l2 * np.stack((cos_t, sin_t), axis=-1)
-        p2 = _polygon_clearance(elbow[:, None, :], tip, verts)
-        poly = np.minimum(p2.min(axis=-1), p1[:, None])
+        assert dirs is not None
+        clearance = _disc_clearance(arm, packed, u, dirs)
+    if len(polygons):
+        assert dirs is not None
+        poly = _polygon_grid(arm, polygons, u, dirs)
         occupied |= poly - arm.link_radius <= margin
         if clearance is not None:
             clearance = np.minimum(clearance, poly)
     if clearance is not None:
         clearance = clearance - arm.link_radius
     return CSpace(occupied, angles, step, clearance)
+
+
+def _disc_occupancy(
+    arm: PlanarArm, packed: PackedScene, angles: NDArray, u: NDArray, margin: float
+) -> NDArray:
+    """``(N, N)`` cells where a link is within ``margin`` of a disc: hit intervals, rasterised.
+
+    Link 1 at angle ``angles[i]`` hits a row outright; link 2 from the elbow ``l1 u[i]`` hits the
+    cells of its absolute-angle intervals (:func:`hit_intervals`, :func:`_rasterise`).
+    """
+    n = len(angles)
+    if not len(packed.circle_radius):
+        return np.zeros((n, n), dtype=bool)
+    l1, l2 = (float(x) for x in arm.lengths)
+    grown = packed.circle_radius + arm.link_radius + margin
+    centers = packed.circle_center
+    a1, h1 = hit_intervals(np.zeros(2), centers, grown, l1)
+    row_hit = np.any(np.abs(wrap_angle(angles[:, None] - a1)) <= h1, axis=1)
+    a2, h2 = hit_intervals(l1 * u, centers, grown, l2)
+    occupied = _rasterise(a2, h2, TWO_PI / n, n)
+    occupied[row_hit] = True
+    return occupied
+
+
+def _link2_directions(u: NDArray) -> tuple[NDArray, NDArray]:
+    """``(cos, sin)`` of link 2's absolute angle ``(i + k) h``, each ``(N, N)``: sliding windows
+    of the doubled table of grid unit vectors ``u (N, 2)``."""
+    n = len(u)
+    table = np.concatenate((u, u[:-1]))
+    cos_t = np.ascontiguousarray(sliding_window_view(table[:, 0], n))
+    sin_t = np.ascontiguousarray(sliding_window_view(table[:, 1], n))
+    return cos_t, sin_t
+
+
+def _disc_clearance(
+    arm: PlanarArm, packed: PackedScene, u: NDArray, dirs: tuple[NDArray, NDArray]
+) -> NDArray:
+    """``(N, N)`` least distance from the links' centrelines to the discs (+inf without discs)."""
+    n = len(u)
+    centers, radii = packed.circle_center, packed.circle_radius
+    if not len(radii):
+        return np.full((n, n), np.inf)
+    l1, l2 = (float(x) for x in arm.lengths)
+    c1 = _circle_clearance(np.zeros(2), u, l1, centers, radii).min(axis=-1)
+    c2 = _link2_circle_clearance(l1 * u, *dirs, l2, centers, radii)
+    return np.minimum(c2, c1[:, None])
+
+
+def _polygon_grid(
+    arm: PlanarArm, polygons: NDArray, u: NDArray, dirs: tuple[NDArray, NDArray]
+) -> NDArray:
+    """``(N, N)`` least signed distance from the links' centrelines to the polygons."""
+    n = len(u)
+    l1, l2 = (float(x) for x in arm.lengths)
+    elbow = l1 * u
+    p1 = _polygon_clearance(np.zeros((n, 2)), elbow, polygons).min(axis=-1)
+    tip = elbow[:, None, :] + l2 * np.stack(dirs, axis=-1)
+    p2 = _polygon_clearance(elbow[:, None, :], tip, polygons)
+    return np.minimum(p2.min(axis=-1), p1[:, None])

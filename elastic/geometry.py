@@ -139,9 +139,14 @@ def segment_polygon(a: NDArray, b: NDArray, vertices: NDArray) -> SegmentDistanc
     b = np.asarray(b, dtype=float)
     v0 = np.asarray(vertices, dtype=float)
     v1 = np.roll(v0, -1, axis=-2)
-    a_, b_ = a[..., None, :], b[..., None, :]
+    apart = _segment_polygon_apart(a, b, v0, v1)
+    return _segment_polygon_overlap(a, b, v0, v1, apart)
 
-    # Candidates when apart: a vs edges, b vs edges, vertices vs segment, each (..., V).
+
+def _segment_polygon_apart(a: NDArray, b: NDArray, v0: NDArray, v1: NDArray) -> SegmentDistance:
+    """The closest pair when apart: end points against edges ``v0 -> v1``, vertices against the
+    segment, 3V candidates each ``(..., V)``, the least taken."""
+    a_, b_ = a[..., None, :], b[..., None, :]
     da, _, ca = point_segment(a_, v0, v1)
     db, _, cb = point_segment(b_, v0, v1)
     dv, tv, cv = point_segment(v0, a_, b_)
@@ -165,8 +170,15 @@ def segment_polygon(a: NDArray, b: NDArray, vertices: NDArray) -> SegmentDistanc
         (kind == 0)[..., None], pick(ca), np.where((kind == 1)[..., None], pick(cb), pick(v0))
     )
     normal, _ = _unit(p_seg - p_obs)
+    return SegmentDistance(dist, s, p_seg, p_obs, normal)
 
-    # Overlap by the separating axis theorem.
+
+def _segment_polygon_overlap(
+    a: NDArray, b: NDArray, v0: NDArray, v1: NDArray, apart: SegmentDistance
+) -> SegmentDistance:
+    """``apart`` where the shapes are apart; where they overlap on every separating-axis candidate,
+    minus the least overlap, its axis, and witnesses at the middle of the inside part."""
+    a_, b_ = a[..., None, :], b[..., None, :]
     edge_n, edge_len = _unit(-_perp(v1 - v0))  # outward normals for CCW polygons, (..., V, 2)
     seg_n, seg_len = _unit(_perp(b - a))
     axes = np.concatenate(np.broadcast_arrays(edge_n, seg_n[..., None, :]), axis=-2)  # (..., V+1)
@@ -184,35 +196,40 @@ def segment_polygon(a: NDArray, b: NDArray, vertices: NDArray) -> SegmentDistanc
     # Overlap on every candidate axis means the shapes intersect, even when no vertex or end
     # point is near the other shape (a segment crossing the polygon with both ends outside).
     inside = np.all(overlap > 0, axis=-1)
-    if np.any(inside):
-        j = np.argmin(overlap, axis=-1)
-        depth = np.take_along_axis(overlap, j[..., None], axis=-1)[..., 0]
-        axis = np.take_along_axis(axes, j[..., None, None], axis=-2)[..., 0, :]
-        sign = np.where(
-            np.take_along_axis(push_pos, j[..., None], axis=-1)[..., 0]
-            <= np.take_along_axis(push_neg, j[..., None], axis=-1)[..., 0],
-            1.0,
-            -1.0,
-        )
-        n_in = axis * sign[..., None]
-        # Witness on the segment: the middle of its part inside the polygon (Cyrus-Beck clipping
-        # against the edges' half-planes n_e . (p - v_e) <= 0), where repulsion should act.
-        ab = (b_b - a_b)[..., None, :]
-        num = np.sum(edge_n * (a_b[..., None, :] - v0), axis=-1)  # (..., V)
-        den = np.sum(edge_n * ab, axis=-1)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            t_cross = -num / den
-        usable = edge_len > 1e-12
-        t_enter = np.max(np.where(usable & (den < 0), t_cross, 0.0), axis=-1, initial=0.0)
-        t_leave = np.min(np.where(usable & (den > 0), t_cross, 1.0), axis=-1, initial=1.0)
-        s_in = np.clip(0.5 * (t_enter + t_leave), 0.0, 1.0)
-        p_in = a_b + s_in[..., None] * (b_b - a_b)
-        dist = np.where(inside, -depth, dist)
-        s = np.where(inside, s_in, s)
-        normal = np.where(inside[..., None], n_in, normal)
-        p_obs = np.where(inside[..., None], p_in + depth[..., None] * n_in, p_obs)
-        p_seg = np.where(inside[..., None], p_in, p_seg)
-    return SegmentDistance(dist, s, p_seg, p_obs, normal)
+    if not np.any(inside):
+        return apart
+    j = np.argmin(overlap, axis=-1)
+    depth = np.take_along_axis(overlap, j[..., None], axis=-1)[..., 0]
+    axis = np.take_along_axis(axes, j[..., None, None], axis=-2)[..., 0, :]
+    sign = np.where(
+        np.take_along_axis(push_pos, j[..., None], axis=-1)[..., 0]
+        <= np.take_along_axis(push_neg, j[..., None], axis=-1)[..., 0],
+        1.0,
+        -1.0,
+    )
+    n_in = axis * sign[..., None]
+    # Witness on the segment: the middle of its part inside the polygon (Cyrus-Beck clipping
+    # against the edges' half-planes n_e . (p - v_e) <= 0), where repulsion should act.
+    shape = apart.distance.shape
+    a_b, b_b = np.broadcast_to(a, (*shape, 2)), np.broadcast_to(b, (*shape, 2))
+    ab = (b_b - a_b)[..., None, :]
+    num = np.sum(edge_n * (a_b[..., None, :] - v0), axis=-1)  # (..., V)
+    den = np.sum(edge_n * ab, axis=-1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t_cross = -num / den
+    usable = edge_len > 1e-12
+    t_enter = np.max(np.where(usable & (den < 0), t_cross, 0.0), axis=-1, initial=0.0)
+    t_leave = np.min(np.where(usable & (den > 0), t_cross, 1.0), axis=-1, initial=1.0)
+    s_in = np.clip(0.5 * (t_enter + t_leave), 0.0, 1.0)
+    p_in = a_b + s_in[..., None] * (b_b - a_b)
+    inside_v = inside[..., None]
+    return SegmentDistance(
+        np.where(inside, -depth, apart.distance),
+        np.where(inside, s_in, apart.s),
+        np.where(inside_v, p_in, apart.point_segment),
+        np.where(inside_v, p_in + depth[..., None] * n_in, apart.point_obstacle),
+        np.where(inside_v, n_in, apart.normal),
+    )
 
 
 def polygon_is_convex(vertices: NDArray) -> bool:

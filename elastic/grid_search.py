@@ -252,28 +252,12 @@ def grid_search(
     assert cspace.clearance is not None
     rho = cspace.clearance - margin
     win = window(start, goals, rho.shape[0])
-    s_node = win.size
     rho_s = float(scene.clearance(arm, start)) - margin
     start_ids, start_w = _connections(arm, scene, start, rho_s, rho, win, margin)
     mask = _window_edges(_grid_edges(arm, scene, rho, win.step, margin), win)
     graph = _grid_graph(mask, win, start_ids, start_w)
 
-    # Each goal: (vertex ids it connects to, their lengths, length of the direct line or inf).
-    links = []
-    for goal in goals:
-        rho_g = float(scene.clearance(arm, goal)) - margin
-        ids, lens = _connections(arm, scene, goal, rho_g, rho, win, margin)
-        direct = segments_free(
-            arm,
-            scene,
-            start[None],
-            goal[None],
-            np.array([rho_s]),
-            np.array([rho_g]),
-            margin,
-            EDGE_DEPTH,
-        )[0]
-        links.append((ids, lens, float(np.linalg.norm(goal - start)) if direct else np.inf))
+    links = [_goal_link(arm, scene, start, rho_s, g, rho, win, margin) for g in goals]
     found = _distances(graph, win, links, start_ids, start_w)
     if found is None:
         n = win.n
@@ -281,6 +265,37 @@ def grid_search(
             f"no path at resolution {resolution_deg:g} deg ({n}x{n} grid, margin {margin:g}): "
             "the goal is not connected to the start through certified free grid edges"
         )
+    g, vertices = _best_path(found, links, win)
+    return np.vstack((start, win.configs(vertices).reshape(-1, 2), goals[g])), g
+
+
+GoalLink = tuple[NDArray, NDArray, float]
+"""A goal's window vertex ids, the lengths of its segments to them, and the length of the direct
+line from the start (inf when that line is not certified)."""
+
+
+def _goal_link(
+    arm: PlanarArm,
+    scene: Scene,
+    start: NDArray,
+    rho_s: float,
+    goal: NDArray,
+    rho: NDArray,
+    win: Window,
+    margin: float,
+) -> GoalLink:
+    """How ``goal`` joins the graph: its certified segments to the window, and the direct line."""
+    rho_g = float(scene.clearance(arm, goal)) - margin
+    ids, lens = _connections(arm, scene, goal, rho_g, rho, win, margin)
+    pair = (start[None], goal[None], np.array([rho_s]), np.array([rho_g]))
+    direct = segments_free(arm, scene, *pair, margin, EDGE_DEPTH)[0]
+    return ids, lens, float(np.linalg.norm(goal - start)) if direct else np.inf
+
+
+def _best_path(
+    found: tuple[NDArray, NDArray], links: list[GoalLink], win: Window
+) -> tuple[int, NDArray]:
+    """``(goal index, window vertex ids start to goal)`` of the shortest path (none: direct)."""
     dist, pred = found
     best = (np.inf, -1, -1)  # (length, goal index, last grid vertex or -1 for the direct line)
     for g, (ids, lens, direct) in enumerate(links):
@@ -294,17 +309,16 @@ def grid_search(
     _, g, last = best
     assert g >= 0
     chain = []
-    while last >= 0 and last != s_node:
+    while last >= 0 and last != win.size:  # the start node's id is win.size
         chain.append(last)
         last = int(pred[last])
-    verts = win.configs(np.array(chain[::-1], dtype=np.int64)).reshape(-1, 2)
-    return np.vstack((start, verts, goals[g])), g
+    return g, np.array(chain[::-1], dtype=np.int64)
 
 
 def _distances(
     graph: csr_matrix,
     win: Window,
-    links: list[tuple[NDArray, NDArray, float]],
+    links: list[GoalLink],
     start_ids: NDArray,
     start_w: NDArray,
 ) -> tuple[NDArray, NDArray] | None:
