@@ -177,7 +177,7 @@ class PlanContext:
             if cert.ok:
                 return t, q
             j = cert.bad_segment
-            if np.min(cert.clearance[j : j + 2]) <= self.margin:
+            if not np.min(cert.clearance[j : j + 2]) > self.margin:  # NaN counts as collision
                 return None
             tm = np.array([0.5 * (t[j] + t[j + 1])])
             qm, okm = rows_fn(tm)

@@ -104,7 +104,7 @@ class BezierPlanner:
     Args:
         arm: a 2-link :class:`~elastic.arm.PlanarArm` (closed-form IK).
         resolution_deg: the largest change of any joint between consecutive rows (degrees, in
-            ``elastic._validate.RESOLUTION_DEG_RANGE``, [0.5, 90]).
+            ``elastic.RESOLUTION_DEG_RANGE``, [0.5, 90]).
         variant: "paper" (the method as published, k found by search) or "improved" (a superset
             that succeeds more often; the default).
         margin: clearance every point of the path must keep (length units, >= 0).
@@ -141,7 +141,7 @@ class BezierPlanner:
 
         Raises:
             InputError: a configuration that is not a finite ``(2,)`` array or beyond the joint
-                bounds (``MAX_JOINT_ANGLE``, ``MAX_JOINT_TRAVEL`` of ``elastic._validate``), or
+                bounds (``elastic.MAX_JOINT_ANGLE``, ``elastic.MAX_JOINT_TRAVEL``), or
                 not a Scene.
             InCollisionError: start or goal closer than ``margin`` to an obstacle.
             PlanningError: no candidate curve gave a certified trajectory (the reason says why).

@@ -20,6 +20,7 @@ from elastic.errors import (
 )
 from elastic.events import Event
 from elastic.ompl_planner import OmplPlanner, OmplUnavailableError
+from elastic.packed import PackedScene
 from elastic.replanner import Command, Replanner
 from elastic.scene import Circle, Polygon, Scene
 from elastic.strip import (
@@ -55,6 +56,7 @@ __all__ = [
     "InputError",
     "OmplPlanner",
     "OmplUnavailableError",
+    "PackedScene",
     "PlanarArm",
     "PlanningError",
     "Polygon",

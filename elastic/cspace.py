@@ -68,7 +68,7 @@ class GlobalPlanner:
     Args:
         arm: the robot.
         resolution_deg: grid spacing and the largest joint step between output rows (degrees,
-            in ``RESOLUTION_DEG_RANGE``, [0.5, 90]).
+            in ``elastic.RESOLUTION_DEG_RANGE``, [0.5, 90]).
         method: one of :data:`METHODS`.
         margin: required clearance along the path (length units, >= 0).
 
@@ -108,8 +108,9 @@ class GlobalPlanner:
             ``goal``, both exactly as given; no joint changes by more than ``resolution_deg``.
 
         Raises:
-            InputError: bad shapes, non-finite values or joint values beyond ``MAX_JOINT_ANGLE`` /
-            ``MAX_JOINT_TRAVEL`` (``elastic._validate``); InCollisionError: start or goal collides;
+            InputError: bad shapes, non-finite values, or joint values beyond
+                ``elastic.MAX_JOINT_ANGLE`` / ``elastic.MAX_JOINT_TRAVEL``.
+            InCollisionError: start or goal collides.
             PlanningError: no path found by the method.
         """
         q0, qg = self._check(start, goal, scene)

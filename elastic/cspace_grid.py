@@ -59,7 +59,7 @@ def grid_size(resolution_deg: float) -> int:
     """Cells per joint, ``N = round(360 / resolution_deg)``: 4 to 720 over the planners' range.
 
     Raises:
-        InputError: ``resolution_deg`` outside :data:`elastic._validate.RESOLUTION_DEG_RANGE`.
+        InputError: ``resolution_deg`` outside :data:`elastic.RESOLUTION_DEG_RANGE`.
     """
     return round(360.0 / check_resolution_deg(resolution_deg))
 
@@ -190,7 +190,8 @@ def cspace_grid(
     Args:
         arm: a 2-link :class:`PlanarArm`.
         scene: the obstacles (their positions now; velocities are ignored).
-        resolution_deg: target grid spacing (degrees, in ``RESOLUTION_DEG_RANGE``, [0.5, 90]);
+        resolution_deg: target grid spacing (degrees, in ``elastic.RESOLUTION_DEG_RANGE``,
+            [0.5, 90]);
             the grid has ``N = round(360 / resolution_deg)`` points per joint, spacing
             ``2 pi / N``.
         margin: required clearance (length units, >= 0); a configuration with clearance <= margin
@@ -227,7 +228,7 @@ def cspace_grid(
     if len(polygons):
         assert dirs is not None
         poly = _polygon_grid(arm, polygons, u, dirs)
-        occupied |= poly - arm.link_radius <= margin
+        occupied |= ~(poly - arm.link_radius > margin)  # NaN counts as collision
         if clearance is not None:
             clearance = np.minimum(clearance, poly)
     if clearance is not None:

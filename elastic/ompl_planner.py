@@ -85,7 +85,7 @@ class OmplPlanner:
     Args:
         arm: the robot.
         resolution_deg: largest joint change between rows of the result (deg, in
-            ``elastic._validate.RESOLUTION_DEG_RANGE``, [0.5, 90]); also
+            ``elastic.RESOLUTION_DEG_RANGE``, [0.5, 90]); also
             the spacing of OMPL's discrete motion checks in every joint.
         planner: one of :data:`PLANNERS`.
         time_limit: OMPL's solve budget (s, > 0).
@@ -148,7 +148,7 @@ class OmplPlanner:
 
         Raises:
             InputError: a malformed start or goal, or beyond the joint bounds of
-                ``elastic._validate`` (``MAX_JOINT_ANGLE``, ``MAX_JOINT_TRAVEL``).
+                ``elastic.MAX_JOINT_ANGLE``, ``elastic.MAX_JOINT_TRAVEL``.
             InCollisionError: start or goal is in collision.
             PlanningError: no exact solution within ``time_limit``, or the path failed to certify.
         """

@@ -382,7 +382,12 @@ class Scene:
                 dst[..., idx, :] = np.broadcast_to(src, (*dst.shape[:-2], len(idx), 2))
 
     def kernel(self, arm: PlanarArm) -> ClearanceKernel:
-        """The distance-only :class:`~elastic.clearance.ClearanceKernel` for ``arm`` (cached)."""
+        """The distance-only :class:`~elastic.clearance.ClearanceKernel` for ``arm`` (cached).
+
+        Its methods take validated arrays: the fast path for callers that hold them.
+        """
+        if not isinstance(arm, PlanarArm):
+            raise InputError(f"arm must be a PlanarArm, got {type(arm).__name__}")
         key = (arm.lengths.tobytes(), arm.link_radius)
         kernel = self._kernels.get(key)
         if kernel is None:

@@ -314,6 +314,8 @@ def test_distance_queries_validate_time_offsets() -> None:
                 query(arm, q, dt)  # type: ignore[arg-type]
     with pytest.raises(InputError, match="PlanarArm"):
         scene.clearance((10.0, 7.0), q)  # type: ignore[arg-type]
+    with pytest.raises(InputError, match="PlanarArm"):
+        scene.kernel((10.0, 7.0))  # type: ignore[arg-type]
     # Valid offsets broadcast: one per configuration, or one for all.
     np.testing.assert_allclose(scene.clearance(arm, q, np.ones(4)), scene.clearance(arm, q, 1.0))
 
