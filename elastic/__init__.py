@@ -5,9 +5,11 @@ the replanning loop. It depends on numpy and scipy only (the optional OMPL plann
 ``ompl`` lazily, from the ``ompl`` extra). It measures nothing: the benchmarks are in ``sim.bench``.
 """
 
+from elastic._validate import MAX_JOINT_ANGLE, MAX_JOINT_TRAVEL, RESOLUTION_DEG_RANGE
 from elastic.arm import PlanarArm
 from elastic.certify import Certificate, certify_motion, certify_path
-from elastic.cspace import CSpace, GlobalPlanner, cspace_grid
+from elastic.cspace import GlobalPlanner
+from elastic.cspace_grid import CSpace, cspace_grid
 from elastic.errors import (
     ElasticError,
     InCollisionError,
@@ -18,6 +20,7 @@ from elastic.errors import (
 )
 from elastic.events import EVENT_KINDS, Event
 from elastic.ompl_planner import OmplPlanner, OmplUnavailableError
+from elastic.packed import PackedScene
 from elastic.params import ReplannerParams, StripParams
 from elastic.replanner import Command, Replanner
 from elastic.scene import Circle, Polygon, Scene
@@ -41,6 +44,9 @@ __all__ = [
     "BROKEN_GAP",
     "BROKEN_GOAL",
     "EVENT_KINDS",
+    "MAX_JOINT_ANGLE",
+    "MAX_JOINT_TRAVEL",
+    "RESOLUTION_DEG_RANGE",
     "CSpace",
     "Certificate",
     "Circle",
@@ -53,6 +59,7 @@ __all__ = [
     "InputError",
     "OmplPlanner",
     "OmplUnavailableError",
+    "PackedScene",
     "PlanarArm",
     "PlanningError",
     "Polygon",

@@ -1,320 +1,74 @@
-"""The global configuration-space planner of a planar arm: the C-space grid and straight lines.
+"""The global planner of a planar arm: the paper's straight lines and a grid search.
 
-The configuration space of a 2-link arm is the torus [0, 2 pi)^2. :func:`cspace_grid` samples it at
-``N = round(360 / resolution_deg)`` points per joint, exploiting its structure: link 1's collision
-depends on q1 only, link 2's on the elbow ``e(q1)`` and its absolute angle ``theta = q1 + q2``. For
-a disc ``(c, R)`` (``R`` = obstacle radius + link radius + margin) and a segment of length ``l``
-from ``e`` with direction ``theta``, the ray's first contact with the disc is at distance
-``d cos phi - sqrt(R^2 - d^2 sin^2 phi)`` (``d = |c - e|``, ``phi`` the angle from the direction of
-``c - e``), increasing in ``|phi|``, so the directions that hit form one interval
-``|phi| <= phi_max``:
-
-    d <= R: every direction;   d - R > l: none;
-    sqrt(d^2 - R^2) <= l: phi_max = asin(R / d)      (the tangent is reached);
-    otherwise: phi_max = acos((d^2 + l^2 - R^2) / (2 d l))   (the tip is on the circle).
-
-These intervals are rasterised into the grid with a cumulative sum. Polygons use the vectorised
-``segment_polygon`` over the grid. The planner (:class:`GlobalPlanner`) offers the paper's
-simplistic straight-line planner (Fixter's "four ways around the torus", checked directly or
-against the grid as the paper did) and a grid search complete at the resolution
-(:mod:`elastic.grid_search`).
+:class:`GlobalPlanner` offers the paper's simplistic straight-line planner (Fixter's "four ways
+around the torus", checked directly or against the C-space grid of :mod:`elastic.cspace_grid` as
+the paper did) and a grid search complete at the resolution (:mod:`elastic.grid_search`).
 """
 
 from __future__ import annotations
 
-from typing import NamedTuple
-
 import numpy as np
-from numpy.lib.stride_tricks import sliding_window_view
 from numpy.typing import ArrayLike, NDArray
 
-from elastic._validate import as_config, as_float_array, positive
+from elastic._validate import (
+    as_float_array,
+    check_resolution_deg,
+    planner_endpoints,
+    planner_start,
+    positive,
+)
+from elastic.angles import TWO_PI, wrap_angle
 from elastic.arm import ELBOWS, PlanarArm
 from elastic.certify import certify_path
+from elastic.cspace_grid import cspace_grid
 from elastic.errors import InCollisionError, InputError, PlanningError, UnknownOptionError
-from elastic.geometry import segment_polygon
 from elastic.grid_search import grid_search, shortcut
-from elastic.scene import Circle, Polygon, Scene
+from elastic.scene import Scene
 from elastic.trajectory import Trajectory
 
 METHODS: tuple[str, ...] = ("auto", "straight", "paper", "grid")
-TWO_PI = 2.0 * np.pi
-MAX_CELLS_PER_JOINT = 3600  # 0.1 degree; finer grids would need gigabytes
-_POLY_CHUNK = 400_000  # segment-polygon pairs per vectorised batch
 
 
-class CSpace(NamedTuple):
-    """A sampled configuration space of a 2-link arm over the torus ``[0, 2 pi)^2``.
+def four_ways(start: NDArray, goal: NDArray) -> NDArray:
+    """``(W, n)`` images of ``goal`` reached from ``start`` each joint the short or the long way.
 
-    Attributes:
-        occupied: ``(N, N)`` bool; ``occupied[i, k]`` is True when the configuration at the grid
-            point ``(angles[i], angles[k])`` collides (clearance <= margin); a cell is labelled by
-            its grid point only, not by the region around it.
-        angles: ``(N,)`` grid angles ``i * step`` (rad), the same for both joints.
-        step: grid spacing ``2 pi / N`` (rad).
-        clearance: ``(N, N)`` signed clearance (length units, margin not subtracted) at the grid
-            points, or ``None`` when not requested.
+    The short way is ``dq_k = wrap_angle(goal_k - start_k)``, the long way ``dq_k - sign(dq_k) 2
+    pi`` (Fixter 2003, Fig. 3: the four straight paths on the torus for 2 joints); a joint that need
+    not move (dq_k = 0) has only the short way. Returns ``start + dq`` sorted by ``|dq|``: the
+    ends :meth:`GlobalPlanner.plan_to_point` may choose among, whose goal is a point, not angles.
     """
-
-    occupied: NDArray
-    angles: NDArray
-    step: float
-    clearance: NDArray | None
-
-
-def wrap(angle: ArrayLike) -> NDArray:
-    """Angles mapped to ``[-pi, pi)``."""
-    return np.mod(np.asarray(angle, dtype=float) + np.pi, TWO_PI) - np.pi
-
-
-def _check_resolution(resolution_deg: float) -> float:
-    res = positive(resolution_deg, "resolution_deg")
-    if res > 90.0:
-        raise InputError(f"resolution_deg must be in (0, 90] degrees, got {resolution_deg!r}")
-    return res
-
-
-def grid_size(resolution_deg: float) -> int:
-    """Cells per joint, ``N = round(360 / resolution_deg)`` (>= 4 for resolutions in (0, 90])."""
-    return round(360.0 / _check_resolution(resolution_deg))
-
-
-def _split_scene(scene: Scene) -> tuple[NDArray, NDArray, NDArray]:
-    """``(centres (Mc, 2), radii (Mc,), polygon vertices (Mp, V, 2))``, polygons padded."""
-    circles = [o for o in scene.obstacles if isinstance(o, Circle)]
-    polys = [o.vertices for o in scene.obstacles if isinstance(o, Polygon)]
-    centers = np.array([c.center for c in circles], dtype=float).reshape(-1, 2)
-    radii = np.array([c.radius for c in circles], dtype=float)
-    vmax = max((len(v) for v in polys), default=3)
-    verts = np.zeros((len(polys), vmax, 2))
-    for j, v in enumerate(polys):
-        verts[j, : len(v)] = v
-        verts[j, len(v) :] = v[0]  # zero-length edges are ignored by segment_polygon
-    return centers, radii, verts
-
-
-def hit_intervals(
-    start: NDArray, centers: NDArray, radii: NDArray, length: float
-) -> tuple[NDArray, NDArray]:
-    """Directions in which a segment of ``length`` from ``start`` touches each disc (closed form).
-
-    Args:
-        start: ``(..., 2)`` segment origins; centers ``(M, 2)``; radii ``(M,)`` (inflated).
-
-    Returns:
-        ``(alpha, half)`` each ``(..., M)``: the segment at absolute angle ``theta`` touches disc j
-        iff ``|wrap(theta - alpha)| <= half``; ``half < 0`` means never, ``half > pi`` always.
-    """
-    v = centers - start[..., None, :]
-    d2 = np.sum(v * v, axis=-1)
-    d = np.sqrt(d2)
-    alpha = np.arctan2(v[..., 1], v[..., 0])
-    r = radii
-    with np.errstate(divide="ignore", invalid="ignore"):
-        half_tangent = np.arcsin(np.clip(r / d, -1.0, 1.0))
-        cos_tip = (d2 + length * length - r * r) / (2.0 * d * length)
-        half_tip = np.arccos(np.clip(cos_tip, -1.0, 1.0))
-    tangent_len = np.sqrt(np.maximum(d2 - r * r, 0.0))
-    half = np.where(tangent_len <= length, half_tangent, half_tip)
-    half = np.where(d - r > length, -1.0, half)
-    half = np.where(d <= r, 4.0, half)
-    return alpha, half
-
-
-def _rasterise(alpha: NDArray, half: NDArray, step: float, n: int) -> NDArray:
-    """``(N1, N)`` bool: ``[i, k]`` hit when ``|wrap((i + k) step - alpha[i, j])| <= half[i, j]``.
-
-    Each interval of absolute-angle indices ``t in [lo, hi]`` becomes the q2 indices ``t - i``
-    (mod N); the hit cells of all intervals are enumerated at once (O(number of hit cells)).
-    """
-    n1 = alpha.shape[0]
-    i = np.arange(n1)[:, None]
-    lo = np.ceil((alpha - half) / step).astype(np.int64) - i
-    hi = np.floor((alpha + half) / step).astype(np.int64) - i
-    count = np.where(half < 0, 0, np.clip(hi - lo + 1, 0, n))
-    full_row = np.any((count >= n) | (half > np.pi), axis=1)
-    out = np.zeros((n1, n), dtype=bool)
-    out[full_row] = True
-    c = np.where(full_row[:, None], 0, count).ravel()
-    total = int(c.sum())
-    if total:
-        first = np.repeat(np.cumsum(c) - c, c)
-        col = np.repeat(lo.ravel(), c) + (np.arange(total) - first)
-        row = np.repeat(np.broadcast_to(i, lo.shape).ravel(), c)
-        out.ravel()[row * n + np.mod(col, n)] = True
-    return out
-
-
-def _circle_clearance(
-    start: NDArray, direction: NDArray, length: float, centers: NDArray, radii: NDArray
-) -> NDArray:
-    """``(..., M)``: distance from segments ``start + t direction``, t in [0, length], to discs.
-
-    ``start (..., 2)``, unit ``direction (..., 2)``; the closest point is at
-    ``t* = clip((c - start) . u, 0, l)`` and ``|c - start - t* u|^2 = |c - start|^2 - 2 t* (c -
-    start) . u + t*^2``.
-    """
-    v = centers - start[..., None, :]
-    dot = v[..., 0] * direction[..., None, 0] + v[..., 1] * direction[..., None, 1]
-    t = np.clip(dot, 0.0, length)
-    d2 = np.sum(v * v, axis=-1) - 2.0 * t * dot + t * t
-    return np.sqrt(np.maximum(d2, 0.0)) - radii
-
-
-def _link2_circle_clearance(
-    elbow: NDArray, cos_t: NDArray, sin_t: NDArray, length: float, centers: NDArray, radii: NDArray
-) -> NDArray:
-    """``(N1, N2)``: min over discs of the distance from link 2 to the disc, one disc at a time.
-
-    Same formula as :func:`_circle_clearance` with ``|v - t u|^2 = |v|^2 - t (2 v.u - t)``, for
-    elbows ``(N1, 2)`` and link directions ``(cos_t, sin_t)`` each ``(N1, N2)``, computed in place.
-    """
-    best = np.full(cos_t.shape, np.inf)
-    dot, t, tmp = np.empty_like(best), np.empty_like(best), np.empty_like(best)
-    for c, r in zip(centers, radii, strict=True):
-        v = c - elbow
-        np.multiply(v[:, 0:1], cos_t, out=dot)
-        np.multiply(v[:, 1:2], sin_t, out=tmp)
-        dot += tmp
-        np.clip(dot, 0.0, length, out=t)
-        np.multiply(dot, 2.0, out=tmp)
-        tmp -= t
-        tmp *= t
-        np.subtract(np.sum(v * v, axis=1)[:, None], tmp, out=tmp)
-        np.maximum(tmp, 0.0, out=tmp)
-        np.sqrt(tmp, out=tmp)
-        tmp -= r
-        np.minimum(best, tmp, out=best)
-    return best
-
-
-def _polygon_clearance(start: NDArray, end: NDArray, verts: NDArray) -> NDArray:
-    """``(..., Mp)`` segment-to-polygon signed distances, evaluated in chunks along axis 0."""
-    a = np.broadcast_to(start, np.broadcast_shapes(start.shape, end.shape))
-    b = np.broadcast_to(end, a.shape)
-    rows = max(1, _POLY_CHUNK // max(1, int(np.prod(a.shape[1:-1])) * len(verts)))
-    out = [
-        segment_polygon(
-            a[s : s + rows, ..., None, :], b[s : s + rows, ..., None, :], verts
-        ).distance
-        for s in range(0, a.shape[0], rows)
-    ]
-    return np.concatenate(out, axis=0)
-
-
-def cspace_grid(
-    arm: PlanarArm,
-    scene: Scene,
-    resolution_deg: float,
-    *,
-    margin: float = 0.0,
-    with_clearance: bool = False,
-) -> CSpace:
-    """The sampled C-space of a 2-link arm: occupancy (and optionally clearance) at grid points.
-
-    Occupancy of discs comes from the closed-form hit intervals (module docstring) rasterised per
-    q1 row; polygons from ``segment_polygon`` over every grid configuration. Cost: O(N M) interval
-    evaluations plus an O(N^2) cumulative sum for discs.
-
-    Args:
-        arm: a 2-link :class:`PlanarArm`.
-        scene: the obstacles (their positions now; velocities are ignored).
-        resolution_deg: target grid spacing (degrees, in (0, 90]); the grid has
-            ``N = round(360 / resolution_deg)`` points per joint, spacing ``2 pi / N``.
-        margin: required clearance (length units, >= 0); a configuration with clearance <= margin
-            counts as occupied.
-        with_clearance: also compute the ``(N, N)`` signed clearance grid (vectorised, closed form
-            for discs).
-
-    Raises:
-        InputError: an arm that is not 2-link, a resolution outside (0, 90] or finer than 0.1 deg.
-    """
-    if not isinstance(arm, PlanarArm) or arm.n != 2:
-        raise InputError(f"the C-space grid is for 2-link PlanarArms, got {arm!r}")
-    if not isinstance(scene, Scene):
-        raise InputError(f"scene must be a Scene, got {type(scene).__name__}")
-    n = grid_size(resolution_deg)
-    if n > MAX_CELLS_PER_JOINT:
-        raise InputError(f"resolution_deg must be >= {360 / MAX_CELLS_PER_JOINT} for a grid")
-    margin = positive(margin, "margin", allow_zero=True)
-    step = TWO_PI / n
-    angles = np.arange(n) * step
-    l1, l2 = (float(x) for x in arm.lengths)
-    u = np.stack((np.cos(angles), np.sin(angles)), axis=-1)  # (N, 2) unit vectors at grid angles
-    elbow = l1 * u
-    centers, radii, verts = _split_scene(scene)
-    grow = arm.link_radius + margin
-
-    occupied = np.zeros((n, n), dtype=bool)
-    if len(radii):
-        a1, h1 = hit_intervals(np.zeros(2), centers, radii + grow, l1)
-        row_hit = np.any(np.abs(wrap(angles[:, None] - a1)) <= h1, axis=1)
-        a2, h2 = hit_intervals(elbow, centers, radii + grow, l2)
-        occupied = _rasterise(a2, h2, step, n)
-        occupied[row_hit] = True
-
-    clearance = None
-    if with_clearance or len(verts):
-        # cos/sin of link 2's absolute angle (i + k) h: sliding windows of a doubled table
-        table = np.concatenate((u, u[:-1]))
-        cos_t = np.ascontiguousarray(sliding_window_view(table[:, 0], n))
-        sin_t = np.ascontiguousarray(sliding_window_view(table[:, 1], n))
-    if with_clearance:
-        clearance = np.full((n, n), np.inf)
-        if len(radii):
-            c1 = _circle_clearance(np.zeros(2), u, l1, centers, radii).min(axis=-1)
-            c2 = _link2_circle_clearance(elbow, cos_t, sin_t, l2, centers, radii)
-            clearance = np.minimum(c2, c1[:, None])
-    if len(verts):
-        p1 = _polygon_clearance(np.zeros((n, 2)), elbow, verts).min(axis=-1)
-        tip = elbow[:, None, :] + l2 * np.stack((cos_t, sin_t), axis=-1)
-        p2 = _polygon_clearance(elbow[:, None, :], tip, verts)
-        poly = np.minimum(p2.min(axis=-1), p1[:, None])
-        occupied |= poly - arm.link_radius <= margin
-        if clearance is not None:
-            clearance = np.minimum(clearance, poly)
-    if clearance is not None:
-        clearance = clearance - arm.link_radius
-    return CSpace(occupied, angles, step, clearance)
-
-
-def _straight_candidates(start: NDArray, goals: list[NDArray]) -> NDArray:
-    """``(C, n)`` joint displacements: every goal, every joint the short or the long way round.
-
-    The short way is ``dq_k = wrap(goal_k - start_k)``, the long way ``dq_k - sign(dq_k) 2 pi``
-    (Fixter 2003, Fig. 3: the four straight paths on the torus for 2 joints). A joint that need not
-    move (dq_k = 0) has only the short way. Sorted by joint-space length ``|dq|``.
-    """
-    out = []
-    for goal in goals:
-        dq = wrap(goal - start)
-        ways = [np.unique([d, d - np.sign(d) * TWO_PI]) for d in dq]
-        grid = np.meshgrid(*ways, indexing="ij")
-        out.append(np.stack([g.ravel() for g in grid], axis=-1))
-    cand = np.concatenate(out)
-    return cand[np.argsort(np.linalg.norm(cand, axis=1), kind="stable")]
+    dq = wrap_angle(goal - start)
+    ways = [np.unique([d, d - np.sign(d) * TWO_PI]) for d in dq]
+    grid = np.meshgrid(*ways, indexing="ij")
+    cand = np.stack([g.ravel() for g in grid], axis=-1)
+    return start + cand[np.argsort(np.linalg.norm(cand, axis=1), kind="stable")]
 
 
 class GlobalPlanner:
-    """Global planner on the configuration-space torus of a planar arm.
+    """Global planner in the configuration space of a planar arm.
 
-    Methods:
-        - ``"straight"``: the paper's simplistic planner (Fixter 2003): straight joint-space lines
-          from start to goal the four ways around the torus (eight with both elbow solutions in
-          :meth:`plan_to_point`), sampled every ``resolution_deg``; the shortest whose samples are
-          free and which ``certify_path`` certifies between samples wins. Any number of joints.
+    A plan ends at the goal as given: joint values are real numbers, and a goal a full turn away
+    from the start is a full turn of motion (:meth:`plan_to_point`, whose goal is a point, may
+    choose the turn). Methods:
+
+        - ``"straight"``: the paper's simplistic planner (Fixter 2003): the straight joint-space
+          line from start to goal, sampled every ``resolution_deg``, when its samples are free and
+          ``certify_path`` certifies it between samples. For :meth:`plan_to_point` the candidates
+          are the paper's four ways around the torus to each elbow solution (:func:`four_ways`),
+          the shortest certified one wins. Any number of joints.
         - ``"paper"``: the same candidates checked against the grid cells of :func:`cspace_grid`
           (computed first, as the paper did), then certified. 2-link arms.
-        - ``"grid"``: Dijkstra on the 8-connected toroidal grid with certified edges
+        - ``"grid"``: Dijkstra on the 8-connected grid with certified edges
           (:mod:`elastic.grid_search`), complete at the resolution, then greedy shortcutting.
         - ``"auto"``: straight first, then grid (grid only for 2-link arms).
 
-    straight and paper are incomplete: they fail when all candidate lines collide.
+    straight and paper are incomplete: they fail when every candidate line collides (for
+    :meth:`plan`, the one line to the goal as given).
 
     Args:
         arm: the robot.
         resolution_deg: grid spacing and the largest joint step between output rows (degrees,
-            in (0, 90]).
+            in ``elastic.RESOLUTION_DEG_RANGE``, [0.5, 90]).
         method: one of :data:`METHODS`.
         margin: required clearance along the path (length units, >= 0).
 
@@ -335,7 +89,7 @@ class GlobalPlanner:
         if method in ("paper", "grid") and arm.n != 2:
             raise InputError(f"method {method!r} needs a 2-link arm; this arm has {arm.n} links")
         self.arm = arm
-        self.resolution_deg = _check_resolution(resolution_deg)
+        self.resolution_deg = check_resolution_deg(resolution_deg)
         self.step = float(np.radians(self.resolution_deg))
         self.method = method
         self.margin = positive(margin, "margin", allow_zero=True)
@@ -350,15 +104,16 @@ class GlobalPlanner:
         """A certified collision-free trajectory from ``start`` to the configuration ``goal``.
 
         Returns:
-            :class:`Trajectory` with ``configs (K, n)``: row 0 is ``start``, the last row is
-            ``goal + 2 pi m`` (unwrapped), no joint changes by more than ``resolution_deg``.
+            :class:`Trajectory` with ``configs (K, n)``: row 0 is ``start`` and the last row
+            ``goal``, both exactly as given; no joint changes by more than ``resolution_deg``.
 
         Raises:
-            InputError: bad shapes or non-finite values; InCollisionError: start or goal collides;
+            InputError: bad shapes, non-finite values, or joint values beyond
+                ``elastic.MAX_JOINT_ANGLE`` / ``elastic.MAX_JOINT_TRAVEL``.
+            InCollisionError: start or goal collides.
             PlanningError: no path found by the method.
         """
-        q0 = self._check(start, scene)
-        qg = as_config(goal, self.arm.n, "goal")
+        q0, qg = self._check(start, goal, scene)
         self._require_free(q0, scene, "start")
         self._require_free(qg, scene, "goal")
         return self._plan(q0, [qg], scene)
@@ -366,17 +121,21 @@ class GlobalPlanner:
     def plan_to_point(self, start: ArrayLike, xy: ArrayLike, scene: Scene) -> Trajectory:
         """A trajectory from ``start`` to either elbow solution reaching the end-effector ``xy``.
 
+        The last row is an elbow solution plus whole turns: the shortest of the four ways around
+        the torus (:func:`four_ways`) whose path is free and certified, or for the grid search the
+        nearest reachable image within the search window.
+
         Raises:
             UnreachableError: ``xy`` outside the arm's annulus; InCollisionError: start collides
             or both goal solutions do; PlanningError: no path to either solution.
         """
-        q0 = self._check(start, scene)
+        q0 = self._check(start, None, scene)[0]
         p = as_float_array(xy, "xy", (2,))
         self._require_free(q0, scene, "start")
         goals: list[NDArray] = []
         for elbow in ELBOWS:
             q = self.arm.ik(p, elbow)  # type: ignore[arg-type]
-            if not any(np.allclose(wrap(q - g), 0.0, atol=1e-12) for g in goals):
+            if not any(np.allclose(wrap_angle(q - g), 0.0, atol=1e-12) for g in goals):
                 goals.append(q)
         rho = scene.clearance(self.arm, np.array(goals))
         free = [g for g, r in zip(goals, rho, strict=True) if r > self.margin]
@@ -385,16 +144,23 @@ class GlobalPlanner:
                 f"every goal configuration for point {p.tolist()} is in collision: "
                 f"clearances {np.round(rho, 6).tolist()} <= margin {self.margin}"
             )
-        return self._plan(q0, free, scene)
+        ends = [w for g in free for w in four_ways(q0, g)]
+        return self._plan(q0, sorted(ends, key=lambda e: float(np.linalg.norm(e - q0))), scene)
 
-    def _check(self, start: ArrayLike, scene: Scene) -> NDArray:
+    def _check(
+        self, start: ArrayLike, goal: ArrayLike | None, scene: Scene
+    ) -> tuple[NDArray, NDArray]:
+        """``(start, goal)`` checked (``(start, start)`` without a goal), and the scene's type."""
         if not isinstance(scene, Scene):
             raise InputError(f"scene must be a Scene, got {type(scene).__name__}")
-        return as_config(start, self.arm.n, "start")
+        if goal is None:
+            q0 = planner_start(start, self.arm.n, "start")
+            return q0, q0
+        return planner_endpoints(start, goal, self.arm.n)
 
     def _require_free(self, q: NDArray, scene: Scene, name: str) -> None:
         rho = float(scene.clearance(self.arm, q))
-        if rho <= self.margin:
+        if not rho > self.margin:  # NaN counts as collision
             raise InCollisionError(
                 f"{name} configuration {q.tolist()} is in collision: clearance {rho:.6g} "
                 f"<= margin {self.margin}"
@@ -417,8 +183,8 @@ class GlobalPlanner:
     def _straight(
         self, start: NDArray, goals: list[NDArray], scene: Scene, *, use_grid: bool
     ) -> NDArray | None:
-        """Rows of the shortest certified straight candidate, or None when all collide."""
-        cand = _straight_candidates(start, goals)
+        """Rows of the shortest certified straight line to one of ``goals``, or None."""
+        cand = np.array(goals) - start
         steps = np.maximum(1, np.ceil(np.max(np.abs(cand), axis=1) / self.step - 1e-12))
         steps = steps.astype(int)
         owner = np.repeat(np.arange(len(cand)), steps + 1)
@@ -431,12 +197,12 @@ class GlobalPlanner:
             cell = np.mod(np.round(samples / cs.step).astype(int), n)
             hit = cs.occupied[cell[:, 0], cell[:, 1]]
         else:
-            hit = scene.clearance(self.arm, samples) <= self.margin
+            clear = scene.kernel(self.arm).clearance(samples)  # validated end points
+            hit = ~(clear > self.margin)  # NaN is a hit
         blocked = np.bincount(owner, weights=hit, minlength=len(cand)) > 0
         for c in np.flatnonzero(~blocked):
             rows = samples[owner == c]
-            goal = min(goals, key=lambda g: float(np.max(np.abs(wrap(rows[-1] - g)))))
-            rows[-1] = goal + TWO_PI * np.round((rows[-1] - goal) / TWO_PI)
+            rows[-1] = goals[c]  # exactly, not start + (goal - start)
             if certify_path(self.arm, scene, rows, margin=self.margin).ok:
                 return rows
         return None

@@ -9,17 +9,18 @@ use it as a baseline through this same adapter. OMPL stays optional, so ``import
 numpy and scipy only: ``ompl`` is imported lazily, when a planner is constructed (``pip install
 -e ".[ompl]"``; the ``bench`` extra includes it).
 
-The configuration space of an n-joint revolute arm is the torus (S^1)^n, modelled in OMPL as a
-``CompoundStateSpace`` of n ``SO2StateSpace`` with unit weights. A state is valid when the arm's
-signed clearance (``Scene.clearance``) is positive. Motions are checked by OMPL's discrete motion
-validator every ``resolution`` rad in each joint (``motion_check="discrete"``, OMPL's standard
-set-up with a Python validity callback), or by one batched ``certify_path`` call per motion
-(``motion_check="certified"``: the bubble bound ``sum_k R_k |dq_k| < rho_a + rho_b`` of
+A plan must end at the goal as given, not at the goal plus whole turns, so joint values are real
+numbers: the state space is OMPL's ``RealVectorStateSpace`` bounded per joint by the span of start
+and goal with ``WINDOW_MARGIN`` to spare on each side (the window of :mod:`elastic.grid_search`),
+not the torus (S^1)^n, on which a solution may end a turn from the goal. A state is valid when the
+arm's signed clearance (the scene's clearance kernel) is positive. Motions are checked by OMPL's
+discrete motion validator every ``resolution`` rad in each joint (``motion_check="discrete"``,
+OMPL's standard set-up with a Python validity callback), or by one batched ``certify_path`` call
+per motion (``motion_check="certified"``: the bubble bound ``sum_k R_k |dq_k| < rho_a + rho_b`` of
 ``elastic.certify``, so every accepted motion is collision-free between its samples too).
 
-OMPL's solution path (SO2 angles in [-pi, pi), interpolated along the shorter arc) is unwrapped so
-consecutive rows differ by the actual joint motion, resampled to the resolution and certified with
-:func:`elastic.certify.certify_path`; a path that fails is a :class:`PlanningError`.
+OMPL's solution path, from start to goal exactly, is resampled to the resolution and certified
+with :func:`elastic.certify.certify_path`; a path that fails is a :class:`PlanningError`.
 """
 
 from __future__ import annotations
@@ -31,7 +32,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from elastic._validate import as_config, positive
+from elastic._validate import check_resolution_deg, planner_endpoints, positive
 from elastic.arm import PlanarArm
 from elastic.certify import certify_path
 from elastic.errors import (
@@ -41,6 +42,7 @@ from elastic.errors import (
     PlanningError,
     UnknownOptionError,
 )
+from elastic.grid_search import WINDOW_MARGIN
 from elastic.scene import Scene
 from elastic.trajectory import Trajectory
 
@@ -49,8 +51,6 @@ PLANNERS: tuple[str, ...] = ("RRTConnect", "RRT", "RRTstar", "PRM")
 
 MOTION_CHECKS: tuple[str, ...] = ("discrete", "certified")
 """How motions are validated: OMPL's discrete validator, or one batched certificate per motion."""
-
-_TWO_PI = 2.0 * math.pi
 
 
 class OmplUnavailableError(ElasticError, ImportError):
@@ -86,29 +86,13 @@ def ompl_version() -> str | None:
         return None
 
 
-def wrap_angle(x: ArrayLike) -> NDArray:
-    """Angles mapped to [-pi, pi) (rad), OMPL's SO2 range."""
-    return (np.asarray(x, dtype=float) + math.pi) % _TWO_PI - math.pi
-
-
-def unwrap_so2_path(start: NDArray, waypoints: NDArray) -> NDArray:
-    """Unwrapped ``(K, n)`` rows following OMPL's SO2 interpolation from ``start``.
-
-    ``waypoints (K, n)`` are SO2 angles in [-pi, pi]; OMPL moves between consecutive ones along the
-    shorter arc (the direct one when the gap is exactly pi), so each step is the wrapped difference
-    ``d - 2 pi sign(d)`` when ``|d| > pi``. Row 0 is ``start`` itself (any real angles).
-    """
-    d = np.diff(waypoints, axis=0)
-    d = np.where(np.abs(d) > math.pi, d - np.sign(d) * _TWO_PI, d)
-    return np.vstack((start, start + np.cumsum(d, axis=0)))
-
-
 class OmplPlanner:
     """OMPL planning on the arm's joint torus, with the framework's planner contract.
 
     Args:
         arm: the robot.
-        resolution_deg: largest joint change between rows of the result (deg, (0, 180]); also
+        resolution_deg: largest joint change between rows of the result (deg, in
+            ``elastic.RESOLUTION_DEG_RANGE``, [0.5, 90]); also
             the spacing of OMPL's discrete motion checks in every joint.
         planner: one of :data:`PLANNERS`.
         time_limit: OMPL's solve budget (s, > 0).
@@ -134,9 +118,7 @@ class OmplPlanner:
     ) -> None:
         if not isinstance(arm, PlanarArm):
             raise InputError(f"arm must be a PlanarArm, got {type(arm).__name__}")
-        res = positive(resolution_deg, "resolution_deg")
-        if res > 180.0:
-            raise InputError(f"resolution_deg must be in (0, 180], got {resolution_deg!r}")
+        res = check_resolution_deg(resolution_deg)
         if planner not in PLANNERS:
             raise UnknownOptionError("planner", planner, PLANNERS)
         if motion_check not in MOTION_CHECKS:
@@ -168,26 +150,26 @@ class OmplPlanner:
         Set-up, solve and simplification all happen here, so timing this call times all three.
 
         Returns:
-            Untimed :class:`Trajectory`: row 0 is ``start``, the last row equals ``goal`` modulo
-            2 pi, no joint moves more than ``resolution`` between rows.
+            Untimed :class:`Trajectory`: row 0 is ``start`` and the last row ``goal``, both
+            exactly as given; no joint moves more than ``resolution`` between rows.
 
         Raises:
+            InputError: a malformed start or goal, or beyond the joint bounds of
+                ``elastic.MAX_JOINT_ANGLE``, ``elastic.MAX_JOINT_TRAVEL``.
             InCollisionError: start or goal is in collision.
             PlanningError: no exact solution within ``time_limit``, or the path failed to certify.
         """
         n = self.arm.n
-        q0 = as_config(start, n, "start")
-        q1 = as_config(goal, n, "goal")
+        q0, q1 = planner_endpoints(start, goal, n)
         if not isinstance(scene, Scene):
             raise InputError(f"scene must be a Scene, got {type(scene).__name__}")
         rho = scene.clearance(self.arm, np.vstack((q0, q1)))
         for name, q, r in (("start", q0, rho[0]), ("goal", q1, rho[1])):
-            if r <= 0:
+            if not r > 0:  # NaN counts as collision
                 raise InCollisionError(f"{name} {q.tolist()} is in collision (clearance {r:.4g})")
 
-        waypoints = self._solve(q0, q1, scene)
-        rows = unwrap_so2_path(q0, waypoints)
-        rows[-1] = q1 + _TWO_PI * np.round((rows[-1] - q1) / _TWO_PI)
+        rows = self._solve(q0, q1, scene)
+        rows[0], rows[-1] = q0, q1  # OMPL copies them; exactly, whatever it does
         path = Trajectory(rows).resample(self.resolution)
         cert = certify_path(self.arm, scene, path.configs)
         if not cert.ok:
@@ -199,35 +181,43 @@ class OmplPlanner:
         return path
 
     def _solve(self, q0: NDArray, q1: NDArray, scene: Scene) -> NDArray:
-        """OMPL's solution as ``(K, n)`` SO2 angles, start and goal included."""
+        """OMPL's solution as ``(K, n)`` joint values (rad), start and goal included."""
         ob, og, ou = self._ob, self._og, self._ou
         arm, n = self.arm, self.arm.n
         if self.seed is not None:
             ou.RNG.setSeed(self.seed + 1)
-        space = ob.CompoundStateSpace()
-        for _ in range(n):
-            space.addSubspace(ob.SO2StateSpace(), 1.0)
+        space = ob.RealVectorStateSpace(n)
+        bounds = ob.RealVectorBounds(n)
+        lo = np.minimum(q0, q1) - WINDOW_MARGIN
+        hi = np.maximum(q0, q1) + WINDOW_MARGIN
+        for i in range(n):
+            bounds.setLow(i, float(lo[i]))
+            bounds.setHigh(i, float(hi[i]))
+        space.setBounds(bounds)
         setup = og.SimpleSetup(space)
 
         def angles(state: Any) -> NDArray:
-            return np.array([state[i].value for i in range(n)])
+            return np.array([state[i] for i in range(n)])
+
+        kernel = scene.kernel(arm)  # OMPL's states are finite (n,): no validation per call
 
         def is_valid(state: Any) -> bool:
-            return bool(scene.clearance(arm, angles(state)) > 0.0)
+            return bool(kernel.clearance(angles(state)) > 0.0)
 
         setup.setStateValidityChecker(is_valid)
         si = setup.getSpaceInformation()
-        # Each SO2 component's longest valid segment is fraction * pi (its maximum extent), so
-        # this fraction makes OMPL check every `resolution` rad in every joint.
-        si.setStateValidityCheckingResolution(min(1.0, self.resolution / math.pi))
+        # The longest valid segment is fraction * (the space's maximum extent, its diagonal), a
+        # Euclidean length that bounds every joint's change: a check every `resolution` rad.
+        extent = float(space.getMaximumExtent())
+        si.setStateValidityCheckingResolution(min(1.0, self.resolution / extent))
         if self.motion_check == "certified":
             validator = _certified_validator(ob, si, arm, scene, angles)
             si.setMotionValidator(validator)
         states = []
         for q in (q0, q1):
             s = space.allocState()
-            for i, v in enumerate(wrap_angle(q)):
-                s[i].value = float(v)
+            for i, v in enumerate(q):
+                s[i] = float(v)
             states.append(s)
         setup.setStartAndGoalStates(states[0], states[1])
         setup.setPlanner(getattr(og, self.planner)(si))
@@ -252,9 +242,7 @@ def _certified_validator(ob: ModuleType, si: Any, arm: PlanarArm, scene: Scene, 
                 # The (s1, s2, lastValid) form is not used by RRT-Connect or the simplifier;
                 # refusing the motion is the conservative answer.
                 return False
-            a = angles(s1)
-            b = unwrap_so2_path(a, np.vstack((a, angles(s2))))[1]
-            return bool(certify_path(arm, scene, np.vstack((a, b))).ok)
+            return bool(certify_path(arm, scene, np.vstack((angles(s1), angles(s2)))).ok)
 
     validator = CertifiedMotionValidator(si)
     return validator

@@ -268,7 +268,7 @@ class Replanner:
         rho0 = float(strip.clearance[0])
         far = rho0 >= strip.params.influence_distance
         rho: float | None = rho0
-        if far and scene.kernel(self.arm).pi.size:
+        if far and scene.has_polygons:
             rho = None  # far from polygons the strip keeps lower bounds: measure q_now
         blocked = self._status is not None and not self._status.ok
         preferred = "hold" if blocked and np.array_equal(candidate, q0) else "follow"

@@ -7,10 +7,11 @@ import pytest
 
 from bezier.curve import evaluate
 from bezier.paper import ARM, GOAL, PARK, SCENARIOS
-from bezier.planner import VARIANTS, BezierPlanner, frame, reduce_obstacles, straight_path
+from bezier.planner import VARIANTS, BezierPlanner
+from bezier.reduction import frame, reduce_obstacles
 from elastic.certify import certify_path
 from elastic.errors import InCollisionError, InputError, PlanningError, UnknownOptionError
-from elastic.scene import Circle, Polygon, Scene
+from elastic.scene import Circle, Scene
 from elastic.trajectory import Trajectory
 from sim.bench.success import random_query
 from tests.oracle import path_collides
@@ -21,8 +22,7 @@ TWO_PI = 2 * np.pi
 def assert_contract(planner: BezierPlanner, traj: Trajectory, start, goal, scene: Scene) -> None:
     q = traj.configs
     np.testing.assert_array_equal(q[0], start)
-    m = np.round((q[-1] - goal) / TWO_PI)
-    np.testing.assert_allclose(q[-1], goal + TWO_PI * m, atol=1e-12)
+    np.testing.assert_array_equal(q[-1], goal)  # the goal as given, not goal + 2 pi k
     assert traj.max_step <= planner.resolution + 1e-12
     assert certify_path(planner.arm, scene, q, margin=planner.margin).ok
     assert not path_collides(planner.arm, scene, q)
@@ -52,40 +52,6 @@ def test_paper_rows_lie_on_the_bezier_curve(name: str, res: int) -> None:
     assert np.all(np.diff(plan.t) > 0)
 
 
-def test_v_points_to_the_origin_side() -> None:
-    rng = np.random.default_rng(3)
-    for _ in range(200):
-        a, b = rng.uniform(-17, 17, (2, 2))
-        u, v = frame(a, b)
-        np.testing.assert_allclose([u @ u, v @ v, u @ v], [1, 1, 0], atol=1e-12)
-        np.testing.assert_allclose(u, (b - a) / np.linalg.norm(b - a))
-        # v . (O - A) >= 0 and v . (O - B) >= 0: the origin is on v's side of the line AB.
-        assert v @ (-a) >= -1e-9 and v @ (-b) >= -1e-9
-        np.testing.assert_allclose(v @ a, v @ b, atol=1e-9)
-    # A line through the origin: the +90 degree rotation of u, deterministically.
-    u, v = frame([-5.0, 0.0], [5.0, 0.0])
-    np.testing.assert_allclose(v, [0.0, 1.0])
-    with pytest.raises(InputError):
-        frame([1.0, 2.0], [1.0, 2.0])
-
-
-def test_obstacle_reduction_keeps_at_most_four_ordered_along_u() -> None:
-    path = straight_path(ARM, PARK, GOAL)
-    tips = ARM.fk(path)[:, 1:, :].reshape(-1, 2)  # elbow and tip positions along the path
-    on_path = [Circle(tips[i], 0.4) for i in np.linspace(0, len(tips) - 1, 7).astype(int)]
-    far = [Circle((15.0, -5.0), 1.0), Polygon([(0, -12), (2, -12), (1, -10)])]
-    scene = Scene([*far[:1], *on_path, *far[1:]])
-    u, _ = frame(ARM.end_effector(PARK), ARM.end_effector(GOAL))
-    kept = reduce_obstacles(ARM, scene, PARK, GOAL, u)
-    assert 1 <= len(kept) <= 4
-    proj = [scene.obstacles[i].center @ u for i in kept]
-    assert proj == sorted(proj)
-    everything = reduce_obstacles(ARM, scene, PARK, GOAL, u, limit=None)
-    assert set(kept) <= set(everything)
-    for i, o in enumerate(scene.obstacles):
-        assert (i in everything) == path_collides(ARM, Scene([o]), path)
-
-
 def test_blocked_straight_line_gives_a_bending_curve() -> None:
     scene = SCENARIOS["1b"]
     a, b = ARM.end_effector(PARK), ARM.end_effector(GOAL)
@@ -105,6 +71,17 @@ def test_start_or_goal_in_collision() -> None:
             BezierPlanner(ARM, 5, variant).plan(PARK, GOAL, scene)
         with pytest.raises(InCollisionError):
             BezierPlanner(ARM, 5, variant).plan(GOAL, PARK, scene)
+
+
+@pytest.mark.parametrize("variant", VARIANTS)
+def test_nan_obstacle_counts_as_collision(variant: str) -> None:
+    # A NaN obstacle (made unchecked) beside a disc on PARK's elbow: the start is in collision.
+    unknown = Circle.trusted(np.array([np.nan, 0.0]), 1.0, np.zeros(2))
+    scene = Scene([unknown, Circle(ARM.fk(PARK)[1], 1.0)])
+    with pytest.raises(InCollisionError):
+        BezierPlanner(ARM, 5, variant).plan(PARK, GOAL, scene)
+    with pytest.raises(InCollisionError):
+        BezierPlanner(ARM, 5, variant).plan(GOAL, PARK, scene)
 
 
 def test_bad_input() -> None:
@@ -146,17 +123,35 @@ def test_different_elbow_branches() -> None:
     assert_contract(planner, plan.trajectory, start, GOAL, SCENARIOS["2b"])
 
 
-def test_goal_given_modulo_two_pi_and_margin() -> None:
+def test_goal_a_turn_away_is_reached_as_given_with_margin() -> None:
+    # Before: the plan ended at GOAL, a turn of the elbow short of the goal asked for.
     planner = BezierPlanner(ARM, 4, "improved", margin=0.2)
-    goal = GOAL + TWO_PI * np.array([1.0, -1.0])
-    traj = planner.plan(PARK, goal, SCENARIOS["1b"])
-    assert_contract(planner, traj, PARK, goal, SCENARIOS["1b"])
-    assert certify_path(ARM, SCENARIOS["1b"], traj.configs, margin=0.2).ok
+    goal = GOAL + TWO_PI * np.array([0.0, -1.0])
+    plan = planner.plan_detailed(PARK, goal, SCENARIOS["1b"])
+    assert plan.space == "joint"  # no end-effector curve turns the elbow a full turn
+    assert_contract(planner, plan.trajectory, PARK, goal, SCENARIOS["1b"])
+    assert certify_path(ARM, SCENARIOS["1b"], plan.trajectory.configs, margin=0.2).ok
+
+
+def test_workspace_curves_end_at_the_goal_not_a_turn_past_it() -> None:
+    # GOAL's first joint a turn back: the workspace curve from PARK reaches GOAL's end effector
+    # with joint 1 at GOAL[0], a turn away from the goal as given, so the joint fallback serves.
+    goal = GOAL - np.array([TWO_PI, 0.0])
+    planner = BezierPlanner(ARM, 5, "improved")
+    plan = planner.plan_detailed(PARK, goal, SCENARIOS["2a"])
+    assert plan.space == "joint"
+    assert_contract(planner, plan.trajectory, PARK, goal, SCENARIOS["2a"])
+    with pytest.raises(PlanningError, match="turn"):
+        BezierPlanner(ARM, 5, "paper").plan(PARK, goal, SCENARIOS["2a"])
 
 
 def test_start_equal_to_goal() -> None:
-    traj = BezierPlanner(ARM).plan(PARK, PARK + TWO_PI, Scene())
+    traj = BezierPlanner(ARM).plan(PARK, PARK, Scene())
     np.testing.assert_array_equal(traj.configs, [PARK])
+    # A full turn of both joints is a motion, not a standstill.
+    planner = BezierPlanner(ARM)
+    traj = planner.plan(PARK, PARK + TWO_PI, Scene())
+    assert_contract(planner, traj, PARK, PARK + TWO_PI, Scene())
 
 
 def test_improved_succeeds_at_least_as_often_as_paper() -> None:

@@ -10,30 +10,25 @@ import pytest
 
 pytest.importorskip("ompl")
 
-from elastic.arm import PlanarArm
+from bezier.paper import ARM, GOAL, PARK
 from elastic.certify import certify_path
 from elastic.errors import InCollisionError, InputError, PlanningError, UnknownOptionError
 from elastic.ompl_planner import (
     OmplPlanner,
     OmplUnavailableError,
-    unwrap_so2_path,
-    wrap_angle,
 )
 from elastic.scene import Circle, Scene
 from tests.oracle import path_collides
+from tests.test_cspace import _readme_fallback_query
 
-ARM = PlanarArm((10.0, 7.0))
-PARK = np.array([math.pi / 2, math.pi / 4])
-GOAL = np.array([3 * math.pi / 4, math.pi / 2])
 # Blocks the straight joint-space path from PARK to GOAL (its midpoint's links pass near here).
 BLOCKING = Scene([Circle((-9.0, 9.5), 1.0), Circle((-13.0, 13.0), 1.0)])
 
 
 def _check_contract(traj, start, goal, scene, res_deg):
     q = traj.configs
-    np.testing.assert_allclose(q[0], start, atol=1e-12)
-    turns = (q[-1] - goal) / (2 * math.pi)
-    np.testing.assert_allclose(turns, np.round(turns), atol=1e-9)
+    np.testing.assert_array_equal(q[0], start)
+    np.testing.assert_array_equal(q[-1], goal)  # the goal as given, not goal + 2 pi k
     assert np.max(np.abs(np.diff(q, axis=0))) <= math.radians(res_deg) * (1 + 1e-9)
     assert certify_path(ARM, scene, q).ok
     assert not path_collides(ARM, scene, q)
@@ -50,15 +45,15 @@ def test_plan_satisfies_contract_around_obstacles(motion_check):
 
 
 def test_unwrapped_start_and_goal_kept_as_given():
-    start = PARK + np.array([2 * math.pi, -4 * math.pi])
+    start = PARK + np.array([2 * math.pi, -2 * math.pi])
     goal = GOAL + np.array([-2 * math.pi, 0.0])
     traj = OmplPlanner(ARM, 5.0, seed=1).plan(start, goal, Scene([Circle((-13.0, 13.0), 1.0)]))
     _check_contract(traj, start, goal, Scene([Circle((-13.0, 13.0), 1.0)]), 5.0)
 
 
 def test_seed_makes_plans_deterministic():
-    a = OmplPlanner(ARM, 5.0, seed=3).plan(PARK, GOAL, BLOCKING)
-    b = OmplPlanner(ARM, 5.0, seed=3).plan(PARK, GOAL, BLOCKING)
+    a = OmplPlanner(ARM, 5.0, seed=3, motion_check="certified").plan(PARK, GOAL, BLOCKING)
+    b = OmplPlanner(ARM, 5.0, seed=3, motion_check="certified").plan(PARK, GOAL, BLOCKING)
     np.testing.assert_array_equal(a.configs, b.configs)
 
 
@@ -81,18 +76,35 @@ def test_start_in_collision_raises():
         OmplPlanner(ARM, 5.0).plan(PARK, GOAL, scene)
 
 
+def test_nan_obstacle_counts_as_collision():
+    unknown = Circle.trusted(np.array([np.nan, np.nan]), 1.0, np.zeros(2))
+    scene = Scene([unknown, Circle(ARM.fk(PARK)[1], 1.0)])
+    with pytest.raises(InCollisionError):
+        OmplPlanner(ARM, 5.0, seed=0).plan(PARK, GOAL, scene)
+
+
+def test_the_readme_fallback_ends_at_the_goal_as_given():
+    start, scene = _readme_fallback_query()
+    traj = OmplPlanner(ARM, 5.0, seed=4, motion_check="certified").plan(start, GOAL, scene)
+    _check_contract(traj, start, GOAL, scene, 5.0)
+
+
 def test_bad_arguments_raise_typed_errors():
     with pytest.raises(UnknownOptionError, match="RRTConnect"):
         OmplPlanner(ARM, planner="Nope")
     with pytest.raises(UnknownOptionError, match="certified"):
         OmplPlanner(ARM, motion_check="exact")
-    for kwargs in ({"resolution_deg": 0.0}, {"resolution_deg": 200.0}, {"time_limit": -1.0}):
+    bad_res = [{"resolution_deg": r} for r in (0.0, 1e-9, 0.49, 90.5, 200.0)]
+    for kwargs in (*bad_res, {"time_limit": -1.0}):
         with pytest.raises(InputError):
             OmplPlanner(ARM, **kwargs)
     with pytest.raises(InputError, match="seed"):
         OmplPlanner(ARM, seed=-1)
     with pytest.raises(InputError, match="shape"):
         OmplPlanner(ARM).plan([0.0], GOAL, Scene())
+    for huge in ([1e17, 0.5], [1e16, 0.5]):  # before: paths that missed the goal
+        with pytest.raises(InputError, match="joint angles"):
+            OmplPlanner(ARM).plan(huge, GOAL, Scene())
 
 
 def test_missing_ompl_raises_import_error_naming_the_extra(monkeypatch):
@@ -101,12 +113,3 @@ def test_missing_ompl_raises_import_error_naming_the_extra(monkeypatch):
     with pytest.raises(ImportError, match=r"pip install \.\[bench\]") as info:
         OmplPlanner(ARM)
     assert isinstance(info.value, OmplUnavailableError)
-
-
-def test_unwrap_follows_the_shorter_arc():
-    rng = np.random.default_rng(0)
-    true = np.cumsum(rng.uniform(-3.0, 3.0, size=(50, 3)), axis=0)  # steps below pi
-    rows = unwrap_so2_path(true[0], wrap_angle(true))
-    np.testing.assert_allclose(rows, true, atol=1e-9)
-    w = wrap_angle(true)
-    assert np.all(w >= -math.pi) and np.all(w < math.pi)

@@ -8,8 +8,11 @@ from collections.abc import Callable
 import numpy as np
 import pytest
 
+from bezier.paper import ARM, PARK
 from elastic.arm import PlanarArm
+from elastic.clearance import ClearanceKernel
 from elastic.errors import InputError
+from elastic.packed import PackedScene
 from elastic.scene import Circle, Polygon, Scene
 from tests.oracle import DEFAULT_POINT_STEP, clearance_dense
 
@@ -146,6 +149,27 @@ def test_speeds_and_predict() -> None:
             np.testing.assert_allclose(m.vertices, o.vertices + 0.7 * o.velocity)
 
 
+@pytest.mark.parametrize("dt", [np.nan, np.inf, -np.inf, 1e308, "soon"])
+def test_moving_by_a_non_finite_time_raises(dt: object) -> None:
+    # The issue's case: a NaN time made a NaN centre, whose clearance passed every check.
+    moving = [Circle((30.0, 30.0), 1.0, (2.0, 0.0)), Polygon(TRI, (0.0, 2.0))]
+    for o in moving:
+        with pytest.raises(InputError, match="finite"):
+            o.moved(dt)  # type: ignore[arg-type]
+    with pytest.raises(InputError, match="finite"):
+        Scene(moving).predict(dt)  # type: ignore[arg-type]
+    if dt != 1e308:  # a non-finite time is refused even where nothing moves
+        with pytest.raises(InputError):
+            Circle((30.0, 30.0), 1.0).moved(dt)  # type: ignore[arg-type]
+        with pytest.raises(InputError):
+            Scene().predict(dt)  # type: ignore[arg-type]
+
+
+def test_moving_a_static_obstacle_any_finite_time() -> None:
+    c = Circle((30.0, 30.0), 1.0)
+    np.testing.assert_array_equal(c.moved(1e308).center, c.center)
+
+
 # ----------------------------------------------------------------------------- distances
 def test_distances_and_clearance_shapes() -> None:
     arm = PlanarArm((10.0, 7.0, 2.0))
@@ -259,6 +283,43 @@ def test_witness_points_and_normals_when_apart() -> None:
     np.testing.assert_allclose(d.normal[apart], direction, atol=1e-9)
 
 
+BAD_CONFIGS = [
+    [0.0, 1.0, 2.0],  # three joints for a two-link arm
+    np.zeros((5, 3)),
+    np.zeros((5, 1)),
+    0.5,
+    [],
+    [0.0, np.nan],
+    [[0.0, 0.0], [np.inf, 0.0]],
+    "ab",
+    [[0.0, 1.0], [2.0]],  # ragged
+]
+
+
+@pytest.mark.parametrize("scene", [mixed_scene(), Scene()], ids=["obstacles", "empty"])
+@pytest.mark.parametrize("q", BAD_CONFIGS, ids=range(len(BAD_CONFIGS)))
+def test_distance_queries_validate_configurations(scene: Scene, q: object) -> None:
+    arm = PlanarArm((10.0, 7.0))
+    for query in (scene.clearance, scene.clearance_per_obstacle, scene.distances):
+        with pytest.raises(InputError):
+            query(arm, q)  # type: ignore[arg-type]
+
+
+def test_distance_queries_validate_time_offsets() -> None:
+    arm, scene = PlanarArm((10.0, 7.0)), mixed_scene(velocities=True)
+    q = np.zeros((4, 2))
+    for dt in (np.nan, [0.0, 1.0, np.inf, 0.0], np.zeros(3), np.zeros((4, 2)), "later"):
+        for query in (scene.clearance, scene.clearance_per_obstacle, scene.distances):
+            with pytest.raises(InputError):
+                query(arm, q, dt)  # type: ignore[arg-type]
+    with pytest.raises(InputError, match="PlanarArm"):
+        scene.clearance((10.0, 7.0), q)  # type: ignore[arg-type]
+    with pytest.raises(InputError, match="PlanarArm"):
+        scene.kernel((10.0, 7.0))  # type: ignore[arg-type]
+    # Valid offsets broadcast: one per configuration, or one for all.
+    np.testing.assert_allclose(scene.clearance(arm, q, np.ones(4)), scene.clearance(arm, q, 1.0))
+
+
 def test_empty_scene() -> None:
     arm = PlanarArm((10.0, 7.0))
     q = np.zeros((3, 4, 2))
@@ -275,7 +336,7 @@ def test_oracle_known_answers() -> None:
     from tests.oracle import first_collision, forward_kinematics, min_clearance_dense
 
     np.testing.assert_allclose(
-        forward_kinematics((10.0, 7.0), (np.pi / 2, np.pi / 4))[-1],
+        forward_kinematics(ARM.lengths, PARK)[-1],
         [-7 / np.sqrt(2), 10 + 7 / np.sqrt(2)],
         atol=1e-12,
     )
@@ -316,3 +377,66 @@ def test_clearance_kernel_matches_distances_with_prediction():
         np.testing.assert_allclose(scene.clearance_per_obstacle(arm, q, dt), ref, atol=1e-9)
         np.testing.assert_allclose(scene.clearance(arm, q, dt), ref.min(axis=-1), atol=1e-9)
         assert np.any(ref < 0) and np.any(ref > 0)
+
+
+# ----------------------------------------------------------------------------- the packed form
+def test_packed_form_holds_each_family_in_scene_order() -> None:
+    scene = mixed_scene(velocities=True)
+    pk = scene.packed
+    assert pk.size == len(scene) == 5
+    np.testing.assert_array_equal(pk.circle_index, [0, 2])
+    np.testing.assert_array_equal(pk.polygon_index, [1, 3, 4])
+    for j, i in enumerate(pk.circle_index):
+        o = scene.obstacles[i]
+        assert isinstance(o, Circle)
+        np.testing.assert_array_equal(pk.circle_center[j], o.center)
+        assert pk.circle_radius[j] == o.radius
+        np.testing.assert_array_equal(pk.circle_velocity[j], o.velocity)
+    assert pk.polygon_vertices.shape == (3, 4, 2)  # the most vertices: 4
+    for j, i in enumerate(pk.polygon_index):
+        o = scene.obstacles[i]
+        assert isinstance(o, Polygon)
+        v = len(o.vertices)
+        np.testing.assert_array_equal(pk.polygon_vertices[j, :v], o.vertices)
+        np.testing.assert_array_equal(
+            pk.polygon_vertices[j, v:], np.repeat(o.vertices[:1], 4 - v, 0)
+        )
+        np.testing.assert_array_equal(pk.polygon_velocity[j], o.velocity)
+        # The bounding disc: centred on the vertex centroid, touching the farthest vertex.
+        np.testing.assert_allclose(pk.polygon_center[j], o.vertices.mean(axis=0), atol=1e-12)
+        gap = np.linalg.norm(o.vertices - pk.polygon_center[j], axis=1)
+        assert pk.polygon_radius[j] == pytest.approx(gap.max(), abs=1e-12)
+    for field in pk[:-1]:
+        with pytest.raises(ValueError):
+            field.flat[0] = 0
+    assert scene.has_polygons and not Scene([Circle((0, 0), 1.0)]).has_polygons
+    assert not Scene().has_polygons and Scene().packed.size == 0
+
+
+def test_kernel_needs_only_the_packed_form() -> None:
+    """A kernel fed a PackedScene made by hand (no Scene behind it) gives Scene's clearances."""
+    scene = mixed_scene(velocities=True)
+    circles = [o for o in scene.obstacles if isinstance(o, Circle)]
+    polygons = [o for o in scene.obstacles if isinstance(o, Polygon)]
+    padded = np.array([np.vstack((p.vertices, p.vertices[:1]))[:4] for p in polygons])
+    packed = PackedScene(
+        circle_index=np.array([0, 2]),
+        circle_center=np.array([c.center for c in circles]),
+        circle_radius=np.array([c.radius for c in circles]),
+        circle_velocity=np.array([c.velocity for c in circles]),
+        polygon_index=np.array([1, 3, 4]),
+        polygon_vertices=padded,
+        polygon_velocity=np.array([p.velocity for p in polygons]),
+        polygon_center=np.array([p.center for p in polygons]),
+        polygon_radius=np.array([p.radius for p in polygons]),
+        size=5,
+    )
+    arm = PlanarArm((10.0, 7.0), 0.2)
+    rng = np.random.default_rng(12)
+    q, dt = rng.uniform(-np.pi, np.pi, (100, 2)), rng.uniform(0, 2, 100)
+    kernel = ClearanceKernel(arm, packed)
+    np.testing.assert_allclose(kernel.per_obstacle(q, dt), scene.clearance_per_obstacle(arm, q, dt))
+    w = kernel.witnesses(q, dt, 2.0)
+    ref = scene.kernel(arm).witnesses(q, dt, 2.0)
+    for got, want in zip(w, ref, strict=True):
+        np.testing.assert_allclose(got, want, atol=1e-12)

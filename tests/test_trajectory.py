@@ -9,9 +9,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from elastic.arm import PlanarArm
+from bezier.paper import ARM, PARK
 from elastic.errors import InputError
-from elastic.trajectory import Trajectory
+from elastic.trajectory import MAX_RESAMPLE_ROWS, Trajectory
 
 SETTINGS = settings(max_examples=60, derandomize=True, deadline=None)
 
@@ -101,6 +101,19 @@ def test_resample_single_row_and_bad_step() -> None:
             two.resample(bad)
 
 
+def test_resample_refuses_too_many_rows_before_allocating() -> None:
+    # The case: resample(1e-9) tried to build a billion rows.
+    two = Trajectory([[0.0, 0.0], [1.0, 1.0]])
+    assert 2**19 < MAX_RESAMPLE_ROWS < 2**20
+    for step in (1e-9, 2.0**-20, 1e-300):
+        with pytest.raises(InputError, match="rows"):
+            two.resample(step)
+    huge = Trajectory([[0.0], [1e300], [-1e300]])  # segment lengths overflow to inf
+    with pytest.raises(InputError, match="rows"):
+        huge.resample(1.0)
+    assert len(two.resample(2.0**-19)) == 2**19 + 1  # exact steps: 2^19 parts
+
+
 def test_length_and_max_step_known_answers() -> None:
     traj = Trajectory([[0.0, 0.0], [3.0, 4.0], [3.0, 4.0], [3.0, 3.0]])
     assert traj.length == pytest.approx(6.0)
@@ -134,8 +147,8 @@ def test_timed_single_row_and_bad_speed() -> None:
 
 
 def test_accessors() -> None:
-    arm = PlanarArm((10.0, 7.0))
-    q = np.array([[np.pi / 2, np.pi / 4], [0.0, 0.0]])
+    arm = ARM
+    q = np.array([PARK, [0.0, 0.0]])
     traj = Trajectory(q)
     assert len(traj) == 2 and traj.times is None
     np.testing.assert_array_equal(traj.start, q[0])
