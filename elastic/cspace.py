@@ -71,6 +71,10 @@ class GlobalPlanner:
             in ``elastic.RESOLUTION_DEG_RANGE``, [0.5, 90]).
         method: one of :data:`METHODS`.
         margin: required clearance along the path (length units, >= 0).
+        wrap: treat the joints as continuous (angles modulo 2 pi, the paper's torus): a plan may
+            end at ``goal + 2 pi k``, the first of :func:`four_ways` (shortest first) the method
+            reaches; ``Trajectory.end`` then equals ``goal`` only modulo 2 pi. For reproducing
+            the paper; off by default, so a plan ends at the goal as given.
 
     The scene is treated as static (obstacle velocities are ignored).
     """
@@ -81,6 +85,7 @@ class GlobalPlanner:
         resolution_deg: float = 5.0,
         method: str = "auto",
         margin: float = 0.0,
+        wrap: bool = False,
     ) -> None:
         if not isinstance(arm, PlanarArm):
             raise InputError(f"arm must be a PlanarArm, got {type(arm).__name__}")
@@ -93,11 +98,14 @@ class GlobalPlanner:
         self.step = float(np.radians(self.resolution_deg))
         self.method = method
         self.margin = positive(margin, "margin", allow_zero=True)
+        if not isinstance(wrap, bool):
+            raise InputError(f"wrap must be a bool, got {wrap!r}")
+        self.wrap = wrap
 
     def __repr__(self) -> str:
         return (
             f"GlobalPlanner({self.arm!r}, resolution_deg={self.resolution_deg}, "
-            f"method={self.method!r}, margin={self.margin})"
+            f"method={self.method!r}, margin={self.margin}, wrap={self.wrap})"
         )
 
     def plan(self, start: ArrayLike, goal: ArrayLike, scene: Scene) -> Trajectory:
@@ -105,7 +113,8 @@ class GlobalPlanner:
 
         Returns:
             :class:`Trajectory` with ``configs (K, n)``: row 0 is ``start`` and the last row
-            ``goal``, both exactly as given; no joint changes by more than ``resolution_deg``.
+            ``goal``, both exactly as given (with ``wrap``, ``goal + 2 pi k``); no joint changes
+            by more than ``resolution_deg``.
 
         Raises:
             InputError: bad shapes, non-finite values, or joint values beyond
@@ -116,7 +125,7 @@ class GlobalPlanner:
         q0, qg = self._check(start, goal, scene)
         self._require_free(q0, scene, "start")
         self._require_free(qg, scene, "goal")
-        return self._plan(q0, [qg], scene)
+        return self._plan(q0, list(four_ways(q0, qg)) if self.wrap else [qg], scene)
 
     def plan_to_point(self, start: ArrayLike, xy: ArrayLike, scene: Scene) -> Trajectory:
         """A trajectory from ``start`` to either elbow solution reaching the end-effector ``xy``.

@@ -127,11 +127,12 @@ def test_contract_violation_catches_each_breach():
     assert "goal" in bench.contract_violation(short, paper.PARK, paper.GOAL, 1.0, scene)
     late = Trajectory(good.configs[1:])
     assert "start" in bench.contract_violation(late, paper.PARK, paper.GOAL, 1.0, scene)
-    # A whole turn of joint 1 at the end still ends at the goal modulo 2 pi.
-    turned = Trajectory(np.vstack((good.configs, good.configs[-1] + [2 * np.pi, 0.0])))
-    assert (
-        bench.contract_violation(turned.resample(0.01), paper.PARK, paper.GOAL, 1.0, scene) is None
+    # A whole turn of joint 1 at the end ends at the goal only modulo 2 pi: on the torus only.
+    turned = Trajectory(np.vstack((good.configs, good.configs[-1] + [2 * np.pi, 0.0]))).resample(
+        0.01
     )
+    assert bench.contract_violation(turned, paper.PARK, paper.GOAL, 1.0, scene, wrap=True) is None
+    assert "goal" in bench.contract_violation(turned, paper.PARK, paper.GOAL, 1.0, scene)
     assert "step" in bench.contract_violation(good, paper.PARK, paper.GOAL, 0.5, scene)
     blocked = Scene([Circle((-9.0, 9.5), 1.0)])  # the straight line's midpoint pose hits it
     straight = Trajectory(np.linspace(paper.PARK, paper.GOAL, 200))

@@ -256,3 +256,16 @@ def test_nan_obstacle_counts_as_collision(method: str) -> None:
         GlobalPlanner(ARM, 5.0, method).plan(PARK, GOAL, scene)
     with pytest.raises(InCollisionError):
         GlobalPlanner(ARM, 5.0, method).plan_to_point(PARK, ARM.end_effector(GOAL), scene)
+
+
+def test_wrap_lets_the_paper_method_go_around_the_torus_on_1b():
+    """Scene 1b blocks the straight line to the goal as given; on the torus (wrap=True) one of
+    the four ways around is free, as in the paper, and the plan ends at the goal plus turns."""
+    scene = PAPER_SCENES["1b"]
+    with pytest.raises(PlanningError):
+        GlobalPlanner(ARM, 1.0, method="paper").plan(PARK, GOAL, scene)
+    traj = GlobalPlanner(ARM, 1.0, method="paper", wrap=True).plan(PARK, GOAL, scene)
+    turns = (traj.end - GOAL) / (2 * np.pi)
+    assert np.allclose(turns, np.round(turns)) and np.any(np.round(turns) != 0)
+    assert np.array_equal(traj.start, PARK)
+    assert not path_collides(ARM, scene, traj.configs)

@@ -7,7 +7,8 @@ chosen clock (wall, ``time.perf_counter``, or process CPU, ``time.process_time``
 Planners are constructed outside the timed region, afresh for every run.
 
 A run that raises PlanningError is a failure; a returned trajectory is also checked against the
-planner contract (start, goal modulo 2 pi, joint step, certify_path) outside the timer.
+planner contract (start, goal as given, or modulo 2 pi for the method that plans on the paper's
+torus, joint step, certify_path) outside the timer.
 """
 
 from __future__ import annotations
@@ -25,7 +26,7 @@ from elastic.certify import certify_path
 from elastic.errors import ElasticError, InputError, PlanningError, UnknownOptionError
 from elastic.scene import Scene
 from elastic.trajectory import Trajectory
-from sim.bench.paper.methods import OMPL_METHODS, PlannerFactory, factories
+from sim.bench.paper.methods import OMPL_METHODS, WRAPPING, PlannerFactory, factories
 from sim.bench.paper.text import cell_text
 from sim.bench.paper.verdicts import claims, finite_or_none, ratio, ratios, targets
 from sim.bench.report import machine_info
@@ -79,15 +80,26 @@ class Cell:
 
 
 def contract_violation(
-    traj: Trajectory, start: np.ndarray, goal: np.ndarray, res_deg: float, scene: Scene
+    traj: Trajectory,
+    start: np.ndarray,
+    goal: np.ndarray,
+    res_deg: float,
+    scene: Scene,
+    wrap: bool = False,
 ) -> str | None:
-    """Why ``traj`` breaks the planner contract, or ``None`` when it satisfies it."""
+    """Why ``traj`` breaks the planner contract, or ``None`` when it satisfies it.
+
+    The last row must be ``goal`` as given; with ``wrap`` (a planner on the torus), ``goal``
+    plus whole turns.
+    """
     q = traj.configs
     if not np.allclose(q[0], start, atol=1e-9):
         return "does not start at start"
     turns = (q[-1] - goal) / (2 * math.pi)
-    if not np.allclose(turns, np.round(turns), atol=1e-9):
+    if wrap and not np.allclose(turns, np.round(turns), atol=1e-9):
         return "does not end at goal (mod 2 pi)"
+    if not wrap and not np.allclose(q[-1], goal, atol=1e-9):
+        return "does not end at goal"
     if traj.max_step > math.radians(res_deg) * (1 + 1e-9):
         return f"joint step {math.degrees(traj.max_step):.3g} deg > resolution {res_deg} deg"
     cert = certify_path(paper.ARM, scene, q)
@@ -103,11 +115,11 @@ def run_cell(
     cells = {m: Cell() for m in planners}
     for rep in range(repeats):
         for method, make in planners.items():
-            _time_one(make(res_deg, rep), scene, res_deg, cells[method])
+            _time_one(make(res_deg, rep), scene, res_deg, cells[method], method in WRAPPING)
     return cells
 
 
-def _time_one(planner: Any, scene: Scene, res_deg: float, cell: Cell) -> None:
+def _time_one(planner: Any, scene: Scene, res_deg: float, cell: Cell, wrap: bool) -> None:
     """One timed ``planner.plan(PARK, GOAL, scene)`` into ``cell`` (contract checked after)."""
     c0, t0 = time.process_time(), time.perf_counter()
     try:
@@ -120,7 +132,7 @@ def _time_one(planner: Any, scene: Scene, res_deg: float, cell: Cell) -> None:
         return
     cell.times_s.append(time.perf_counter() - t0)
     cell.cpu_s.append(time.process_time() - c0)
-    why = contract_violation(traj, paper.PARK, paper.GOAL, res_deg, scene)
+    why = contract_violation(traj, paper.PARK, paper.GOAL, res_deg, scene, wrap)
     cell.ok.append(why is None)
     if why is not None:
         cell.errors.append(f"contract: {why}")

@@ -2,7 +2,9 @@
 
 bezier        BezierPlanner(variant="improved"), ours (the default)
 bezier_paper  BezierPlanner(variant="paper"), the paper's control-point placement
-global_paper  GlobalPlanner(method="paper"): full C-space grid, then the straight candidates
+global_paper  GlobalPlanner(method="paper", wrap=True): full C-space grid, then the straight
+              candidates, on the paper's torus (the four ways around it; a plan may end a turn
+              from the goal, as the paper's did: the only method here that may)
 global        GlobalPlanner(method="auto"), ours (the default)
 ompl          OmplPlanner RRT-Connect: set-up + solve + simplify, Python validity callback,
               OMPL's discrete motion checks at the resolution
@@ -27,6 +29,7 @@ METHODS: tuple[str, ...] = (
     "ompl_cert",
 )
 OMPL_METHODS: tuple[str, ...] = ("ompl", "ompl_cert")
+WRAPPING: frozenset[str] = frozenset({"global_paper"})  # plan on the torus: end at goal + 2 pi k
 LABELS: dict[str, str] = {
     "bezier": "Bezier (ours)",
     "bezier_paper": "Bezier (paper variant)",
@@ -55,7 +58,7 @@ def factories(ompl_time_limit: float) -> dict[str, PlannerFactory]:
     out: dict[str, PlannerFactory] = {
         "bezier": lambda res, rep: BezierPlanner(arm, res),
         "bezier_paper": lambda res, rep: BezierPlanner(arm, res, variant="paper"),
-        "global_paper": lambda res, rep: GlobalPlanner(arm, res, method="paper"),
+        "global_paper": lambda res, rep: GlobalPlanner(arm, res, method="paper", wrap=True),
         "global": lambda res, rep: GlobalPlanner(arm, res),
     }
     if ompl_time_limit > 0:
