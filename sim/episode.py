@@ -34,15 +34,16 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from bezier.paper import ARM, GOAL, PARK
 from bezier.planner import BezierPlanner
+from elastic.angles import wrap_angle
 from elastic.arm import PlanarArm
 from elastic.cspace import GlobalPlanner
 from elastic.errors import InputError, UnknownOptionError
 from elastic.replanner import Replanner
-from sim.scenarios import GOAL, MODES, PARK
+from sim.scenarios import MODES
 from sim.world import Contact, World
 
-ARM_LENGTHS: tuple[float, float] = (10.0, 7.0)  # the paper's robot
 COUNTERS: tuple[str, ...] = ("breaks", "fallbacks", "fallback_failures", "evasions", "holds")
 PROGRESS_HZ = 20.0  # progress callbacks per second of simulated time
 
@@ -172,7 +173,7 @@ class EpisodeResult:
         min_clearance: smallest clearance of the arm at a tick (units; +inf without obstacles).
         tick_ms: ``(ticks,)`` wall time of each ``controller.step`` (ms; wall clock).
         time_to_goal: simulated seconds from the start of each completed leg to its arrival.
-        path_length: executed joint-space path length ``sum |wrap(q_{k+1} - q_k)|_2`` (rad).
+        path_length: executed joint-space path length ``sum |wrap_angle(q_{k+1} - q_k)|_2`` (rad).
         interrupted: the loop was stopped by Ctrl-C.
     """
 
@@ -250,7 +251,7 @@ def _finite(v: float) -> float | None:
 
 def make_arm(config: EpisodeConfig) -> PlanarArm:
     """The paper's arm with the configured link radius."""
-    return PlanarArm(ARM_LENGTHS, link_radius=float(config.link_radius))
+    return PlanarArm(ARM.lengths.tolist(), link_radius=float(config.link_radius))
 
 
 def make_world(config: EpisodeConfig, arm: PlanarArm | None = None) -> World:
@@ -383,7 +384,7 @@ def run_episode(
             min_clear = min(min_clear, clear)
             world.step(cmd.q, cmd.qdot)
             q_next = world.q
-            dq = np.mod(q_next - q_now + math.pi, 2 * math.pi) - math.pi
+            dq = wrap_angle(q_next - q_now)
             path_length += math.sqrt(float(dq @ dq))
             q_now = q_next
             scene = world.snapshot()

@@ -23,15 +23,12 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from bezier.paper import GOAL, PARK
 from elastic.arm import PlanarArm
 from elastic.errors import InputError, UnknownOptionError
 from elastic.geometry import point_segment
 
 MODES: tuple[str, ...] = ("static", "moving", "crossing", "mixed")
-
-# The paper's start and goal configurations (mirrors bezier.paper.PARK / GOAL).
-PARK: tuple[float, float] = (np.pi / 2, np.pi / 4)
-GOAL: tuple[float, float] = (3 * np.pi / 4, np.pi / 2)
 
 CROSSING_TIME: tuple[float, float] = (1.0, 3.0)  # s until a crossing obstacle reaches the path
 MAX_TRIES = 2000  # rejection-sampling attempts per obstacle

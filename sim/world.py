@@ -37,11 +37,13 @@ import numpy as np
 import pymunk
 from numpy.typing import ArrayLike, NDArray
 
+from bezier.paper import GOAL, PARK
 from elastic._validate import as_config, positive
+from elastic.angles import wrap_angle
 from elastic.arm import PlanarArm
 from elastic.errors import InputError, UnknownOptionError
 from elastic.scene import Circle, Polygon, Scene
-from sim.scenarios import GOAL, MODES, PARK, ObstacleSpec, generate
+from sim.scenarios import MODES, ObstacleSpec, generate
 
 WALL_RADIUS = 0.5  # thickness of the wall segments (length units), outside the box
 COLLISION_SLOP = 1e-3  # pymunk's allowed overlap (default 0.1 is large for this scene)
@@ -86,11 +88,6 @@ class ObstacleState:
     velocity: NDArray
     radius: float
     vertices: NDArray | None
-
-
-def _wrap(a: NDArray) -> NDArray:
-    """Angles to (-pi, pi]."""
-    return np.pi - np.mod(np.pi - a, 2 * np.pi)
 
 
 def _polygon_fraction(polygons: bool | float) -> float:
@@ -331,7 +328,7 @@ class World:
         """
         q_arr = as_config(q, self.arm.n, "q")
         h = self._dt if dt is None else positive(dt, "dt")
-        dq = _wrap(q_arr - self._q)
+        dq = wrap_angle(q_arr - self._q)
         self._pose(self._q, self._q + dq, h)
         sub = h / self._substeps
         for k in range(self._substeps):

@@ -11,6 +11,8 @@ from typing import ClassVar
 import numpy as np
 import pytest
 
+from bezier.paper import GOAL, PARK
+from elastic.angles import wrap_angle
 from elastic.errors import InputError, UnknownOptionError
 from sim.episode import (
     EpisodeConfig,
@@ -20,7 +22,6 @@ from sim.episode import (
     make_world,
     run_episode,
 )
-from sim.scenarios import GOAL, PARK
 from tests.oracle import clearance_dense
 
 JSON_KEYS = {
@@ -37,10 +38,6 @@ JSON_KEYS = {
 }
 
 
-def _wrap(a):
-    return np.mod(np.asarray(a) + np.pi, 2 * np.pi) - np.pi
-
-
 class Blind:
     """Moves straight to the goal at the speed limit, ignoring obstacles; no counters."""
 
@@ -55,7 +52,7 @@ class Blind:
         self.ticks += 1
         if self.interrupt_at is not None and self.ticks > self.interrupt_at:
             raise KeyboardInterrupt
-        err = _wrap(self.goal - q_now)
+        err = wrap_angle(self.goal - q_now)
         events = []
         if np.max(np.abs(err)) < 1e-9:
             if not self.done:
@@ -113,11 +110,11 @@ def test_static_run_reaches_goals_and_metrics_agree_with_independent_checks():
     assert r.goals_reached >= 2 and r.legs >= r.goals_reached
     assert len(r.time_to_goal) == r.goals_reached and all(t > 0 for t in r.time_to_goal)
     # Each completed leg moves at least the straight joint distance, at most max speed * time.
-    leg = float(np.linalg.norm(_wrap(np.subtract(GOAL, PARK))))
+    leg = float(np.linalg.norm(wrap_angle(np.subtract(GOAL, PARK))))
     assert r.path_length >= r.goals_reached * leg - 1e-9
     assert r.path_length <= cfg.max_joint_speed * math.sqrt(2) * r.sim_seconds + 1e-9
     # The first leg cannot be faster than the slowest joint's straight distance at full speed.
-    assert r.time_to_goal[0] >= np.max(np.abs(_wrap(np.subtract(GOAL, PARK)))) - 1e-9
+    assert r.time_to_goal[0] >= np.max(np.abs(wrap_angle(np.subtract(GOAL, PARK)))) - 1e-9
     arm = make_arm(cfg)
     qs = np.array([q for q, _ in Spy.seen])
     dense = clearance_dense(arm, Spy.seen[0][1], qs, point_step=0.01).min()

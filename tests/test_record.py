@@ -13,14 +13,12 @@ import pytest
 import rerun as rr
 from rerun.chunk import RrdReader
 
-from elastic.arm import PlanarArm
+from bezier.paper import ARM, GOAL, PARK
 from elastic.scene import Circle, Polygon
 from sim.record import Recorder
-from sim.scenarios import GOAL, PARK
 from sim.world import World
 from tests import oracle
 
-ARM = PlanarArm((10.0, 7.0))
 PARK_A, GOAL_A = np.array(PARK), np.array(GOAL)
 
 

@@ -22,11 +22,10 @@ import numpy as np
 import pytest
 import rerun as rr
 
-from elastic.arm import PlanarArm
+from bezier.paper import ARM, PARK
 from sim import review
 from sim.browser import BrowserNotFoundError, Chromium, WebSocket, decode_png, find_chromium
 from sim.record import Recorder
-from sim.scenarios import PARK
 
 ROOT = Path(__file__).resolve().parents[1]
 HAVE_CHROMIUM = any(shutil.which(n) for n in ("chromium", "chromium-browser"))
@@ -167,7 +166,7 @@ def known_recording(path: Path, ticks: int = 200, dt: float = 0.01) -> np.ndarra
     rec = rr.RecordingStream("test_review", recording_id="review")
     rec.save(path)
     rec.log("world", rr.Transform3D(scale=[1.0, -1.0, 1.0]), static=True)
-    recorder = Recorder(rec, PlanarArm((10.0, 7.0)), None, scalar_batch=37)
+    recorder = Recorder(rec, ARM, None, scalar_batch=37)
     t = np.arange(ticks) * dt
     clearance = 2.0 + np.cos(3.0 * t)  # minimum 1.0 at t = pi / 3
     events = {

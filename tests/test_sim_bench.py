@@ -10,12 +10,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from bezier.paper import GOAL, PARK
 from elastic.arm import PlanarArm
 from elastic.errors import UnknownOptionError
 from elastic.scene import Scene
 from sim import bench
 from sim.episode import EpisodeConfig
-from sim.scenarios import GOAL, PARK
 from sim.strategies import STRATEGIES, OpenLoop, ReplanFromScratch, make_factory, step_along
 
 TINY = [

@@ -7,14 +7,14 @@ import numpy as np
 import pymunk
 import pytest
 
+from bezier.paper import ARM, GOAL, PARK
 from elastic.arm import PlanarArm
 from elastic.errors import InputError, UnknownOptionError
 from elastic.scene import Circle, Polygon, Scene
-from sim.scenarios import GOAL, MODES, PARK
+from sim.scenarios import MODES
 from sim.world import OBSTACLE, World
 from tests import oracle
 
-ARM = PlanarArm((10.0, 7.0))
 PARK_A, GOAL_A = np.array(PARK), np.array(GOAL)
 SQUARE = np.array([[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [0.0, -1.0]])  # a disc's axis extremes
 
