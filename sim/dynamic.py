@@ -29,13 +29,14 @@ import sys
 from pathlib import Path
 from typing import Any, NoReturn
 
-from elastic.errors import InputError
+from elastic.errors import ElasticError, InputError
 from sim.episode import EpisodeConfig, EpisodeResult, make_arm, make_world, run_episode
 from sim.progress import ProgressBar
-from sim.record import Recorder
 from sim.scenarios import MODES
+from sim.sinks import Sinks, add_recording_args, open_sinks, wants_viewer
 
 PROG = "python -m sim.dynamic"
+DEFAULT_SAVE = "logs/dynamic.rrd"
 _DEFAULTS = EpisodeConfig()
 
 
@@ -47,7 +48,7 @@ class _Parser(argparse.ArgumentParser):
 
 
 def build_parser() -> argparse.ArgumentParser:
-    """The command line (the recording options come from :meth:`Recorder.add_args`)."""
+    """The command line (the recording options come from :func:`sim.sinks.add_recording_args`)."""
     d = _DEFAULTS
     p = _Parser(prog=PROG, description=__doc__.split("\n\n")[0])
     p.add_argument("--obstacles", choices=MODES, default=d.mode, help="obstacle mode")
@@ -81,7 +82,7 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         help="progress bar on stderr (default: when stderr is a terminal)",
     )
-    Recorder.add_args(p)
+    add_recording_args(p, DEFAULT_SAVE)
     return p
 
 
@@ -124,11 +125,7 @@ def _flag_message(message: str) -> str:
     return message
 
 
-def _viewer(args: argparse.Namespace) -> bool:
-    return bool(args.spawn or args.connect is not None or args.serve)
-
-
-def summary_lines(result: EpisodeResult, recorder: Recorder | None = None) -> list[str]:
+def summary_lines(result: EpisodeResult, sinks: Sinks | None = None) -> list[str]:
     """The end-of-run table."""
     c, r = result.config, result
     ms = (r.tick_ms_percentile(50), r.tick_ms_percentile(99))
@@ -144,14 +141,14 @@ def summary_lines(result: EpisodeResult, recorder: Recorder | None = None) -> li
         ("simulated / wall", f"{r.sim_seconds:.2f} s / {r.wall_seconds:.2f} s"),
         ("real-time factor", f"{r.realtime_factor:.1f}x"),
     ]
-    if recorder is None or recorder.rec is None:
+    if sinks is None or sinks.recorder.rec is None:
         rows.append(("recording", "none (--no-record)"))
-    elif recorder.path is not None:
-        rows.append(("recording", f"{recorder.path}  (open it: rerun {recorder.path})"))
+    elif sinks.path is not None:
+        rows.append(("recording", f"{sinks.path}  (open it: rerun {sinks.path})"))
     else:
         rows.append(("recording", "streamed to the viewer only (add --save PATH to keep it)"))
-    if recorder is not None and recorder.web_url is not None:
-        rows.append(("web viewer", recorder.web_url))
+    if sinks is not None and sinks.web_url is not None:
+        rows.append(("web viewer", sinks.web_url))
     head = (
         f"{PROG}: {c.mode}, {c.n_obstacles} obstacles at {c.speed:g} units/s, seed {c.seed}, "
         f"{c.rate:g} Hz, {r.ticks} ticks" + ("  [interrupted by Ctrl-C]" if r.interrupted else "")
@@ -160,11 +157,11 @@ def summary_lines(result: EpisodeResult, recorder: Recorder | None = None) -> li
     return [head, *(f"  {k:<{width}}  {v}" for k, v in rows)]
 
 
-def summary_json(result: EpisodeResult, recorder: Recorder | None) -> dict[str, Any]:
+def summary_json(result: EpisodeResult, sinks: Sinks | None) -> dict[str, Any]:
     """``result.to_json()`` plus ``recording`` (the .rrd path or None) and ``web_viewer``."""
     out = result.to_json()
-    out["recording"] = None if recorder is None or recorder.path is None else str(recorder.path)
-    out["web_viewer"] = None if recorder is None else recorder.web_url
+    out["recording"] = None if sinks is None or sinks.path is None else str(sinks.path)
+    out["web_viewer"] = None if sinks is None else sinks.web_url
     return out
 
 
@@ -189,29 +186,37 @@ def main(argv: list[str] | None = None) -> int:
     show = sys.stderr.isatty() if args.progress is None else args.progress
     bar = ProgressBar(sys.stderr) if show else None
     try:
-        recorder = Recorder.from_args(args, make_arm(config), None, name="dynamic")
-    except InputError as exc:  # e.g. --serve without the viewer binary
+        sinks = open_sinks(args, make_arm(config), name="dynamic", default_save=DEFAULT_SAVE)
+    except ElasticError as exc:  # a bad --connect URL, --serve without the viewer binary...
         parser.error(str(exc))
+    if sinks.path is not None:
+        print(f"recording to {sinks.path}", flush=True)
+    if sinks.web_url is not None:
+        print(f"web viewer: {sinks.web_url}", flush=True)
+    recorder = sinks.recorder
     try:
         result = run_episode(
-            config, recorder=recorder, progress=bar, realtime=args.realtime or _viewer(args)
+            config, recorder=recorder, progress=bar, realtime=args.realtime or wants_viewer(args)
         )
     finally:
         if bar is not None:
             bar.close()
         _sink_call(recorder.flush)
     try:
-        for line in summary_lines(result, recorder):
+        for line in summary_lines(result, sinks):
             print(line)
         if args.summary:
             path = Path(args.summary)
             path.parent.mkdir(parents=True, exist_ok=True)
-            path.write_text(json.dumps(summary_json(result, recorder), indent=2) + "\n")
+            path.write_text(json.dumps(summary_json(result, sinks), indent=2) + "\n")
             print(f"summary written to {path}")
         sys.stdout.flush()
-        recorder.wait_for_viewer()
+        if sinks.viewer is not None:
+            print(f"web viewer still serving at {sinks.web_url} (Ctrl-C to stop)", flush=True)
+            if sinks.viewer.wait_for_interrupt():
+                print("Ctrl-C received: stopping the web viewer.", flush=True)
     finally:
-        _sink_call(recorder.close)
+        _sink_call(sinks.close)
     return 1 if result.contacts else 0
 
 

@@ -28,7 +28,6 @@ import math
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
-from types import SimpleNamespace
 from typing import Any
 
 import numpy as np
@@ -41,6 +40,7 @@ from elastic.arm import PlanarArm
 from elastic.cspace import GlobalPlanner
 from elastic.errors import InputError, UnknownOptionError
 from elastic.replanner import Replanner
+from sim.controller import EpisodeEvent
 from sim.scenarios import MODES
 from sim.world import Contact, World
 
@@ -293,13 +293,6 @@ def register_strategy(name: str, factory: ControllerFactory) -> None:
     STRATEGIES[name] = factory
 
 
-def _attach(recorder: Any, world: World) -> None:
-    """Give a recorder built without a world (``Recorder(rec, arm, None)``) this world."""
-    if getattr(recorder, "world", None) is None:
-        recorder.world = world
-        recorder.log_static(world)
-
-
 def run_episode(
     config: EpisodeConfig,
     *,
@@ -335,8 +328,8 @@ def run_episode(
         controller_factory = STRATEGIES[config.strategy]
     arm = make_arm(config)
     world = make_world(config, arm)
-    if recorder is not None:
-        _attach(recorder, world)
+    if recorder is not None and recorder.world is None:
+        recorder.attach(world)
     dt, n_ticks = config.dt, config.n_ticks
     ends = (np.array(GOAL, dtype=float), np.array(PARK, dtype=float))
     every = max(1, round(config.rate / PROGRESS_HZ))
@@ -406,7 +399,7 @@ def run_episode(
                 result.legs += 1
                 leg_start, arrived, rested = world.time, False, 0.0
                 to = "GOAL" if leg % 2 == 0 else "PARK"
-                events.append(SimpleNamespace(kind="leg", message=f"leg {leg}: toward {to}"))
+                events.append(EpisodeEvent("leg", f"leg {leg}: toward {to}"))
             if recorder is not None:
                 recorder.log_tick(
                     k - 1,

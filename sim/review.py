@@ -31,33 +31,28 @@ from __future__ import annotations
 import argparse
 import math
 import re
-import subprocess
 import sys
 import tempfile
-import threading
 import time
 from collections import Counter
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
-from urllib.parse import quote
 
 import numpy as np
 import pyarrow as pa
 import pyarrow.compute as pc
-import rerun.blueprint as rrb
 from numpy.typing import NDArray
 from rerun.chunk import Chunk, RrdReader
 
 from elastic.errors import ElasticError, InputError
 from sim.browser import BrowserError, BrowserNotFoundError, Chromium, decode_png, find_chromium
-from sim.record import _ARM_COLOR, _MOVING_COLOR, _rerun_executable, default_blueprint
+from sim.schema import ARM_COLOR, MOVING_COLOR, default_blueprint, event_kind
+from sim.viewer import WebViewer
+from sim.viewer import open_native as run_native_viewer
 
 PROG = "python -m sim.review"
-ARM_COLOR = _ARM_COLOR  # the recorder's arm links (RGB)
-MOVING_COLOR = _MOVING_COLOR  # the recorder's moving obstacles (RGB)
-_EVENT_KIND = re.compile(r"^\[(\w+)\]\s*")
 
 
 # ---------------------------------------------------------------------------------- reading
@@ -202,8 +197,7 @@ def read_recording(path: str | Path) -> RecordingSummary:
             for ti, text, level in zip(t, texts, levels, strict=True):
                 if text is None:
                     continue
-                m = _EVENT_KIND.match(text)
-                kind = m.group(1) if m else "message"
+                kind = event_kind(text)
                 out.events.append(LoggedEvent(float(ti), level or "INFO", kind, text))
     out.entities = sorted(e for e in entities if not e.startswith("/__"))
     if ticks:
@@ -246,92 +240,12 @@ def save_blueprint(application_id: str, out: str | Path, *, follow: bool = False
     """The project's blueprint as an ``.rbl`` for ``application_id`` (the viewer applies a
     blueprint to recordings of the same application). ``follow``: the time panel, collapsed to
     one line, follows the newest data (the cursor rests at the end), as for a picture."""
-    bp = default_blueprint()
-    if follow:
-        bp.time_panel = rrb.TimePanel(
-            timeline="sim_time", play_state="following", state="collapsed"
-        )
     out = Path(out)
-    bp.save(application_id, str(out))
+    default_blueprint(follow=follow).save(application_id, str(out))
     return out
 
 
-# ---------------------------------------------------------------------------------- viewers
-def _viewer_binary() -> str:
-    exe = _rerun_executable()
-    if exe is None:
-        raise InputError("the rerun viewer binary was not found (install rerun-sdk)")
-    return exe
-
-
-class WebViewer:
-    """``rerun --bind 127.0.0.1 --serve-web FILES...``: the web viewer (HTTP) and the gRPC
-    proxy that serves the files to it. Ports 0 pick free ones; :attr:`url` opens the files.
-
-    Use as a context manager; :meth:`close` stops the server.
-    """
-
-    def __init__(
-        self,
-        files: Sequence[str | Path],
-        *,
-        web_port: int = 0,
-        grpc_port: int = 0,
-        timeout: float = 30.0,
-    ) -> None:
-        cmd = [_viewer_binary(), "--bind", "127.0.0.1", "--serve-web",
-               "--port", str(int(grpc_port)), "--web-viewer-port", str(int(web_port)),
-               *map(str, files)]  # fmt: skip
-        self.proc = subprocess.Popen(
-            cmd, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-            text=True, errors="replace",
-        )  # fmt: skip
-        self.log: list[str] = []
-        grpc = web = None
-        deadline = time.monotonic() + timeout
-        assert self.proc.stderr is not None
-        while (grpc is None or web is None) and time.monotonic() < deadline:
-            line = self.proc.stderr.readline()
-            if not line:
-                break
-            self.log.append(line)
-            if m := re.search(r"gRPC connections on [\d.]+:(\d+)", line):
-                grpc = int(m.group(1))
-            if m := re.search(r"web-viewer at http://[\d.]+:(\d+)", line):
-                web = int(m.group(1))
-        if grpc is None or web is None:
-            self.close()
-            raise InputError(
-                f"`{' '.join(cmd)}` did not start a web viewer (port taken?): "
-                + "".join(self.log)[-1500:]
-            )
-        threading.Thread(target=self._drain, daemon=True).start()
-        self.grpc_port, self.web_port = grpc, web
-        proxy = f"rerun+http://127.0.0.1:{grpc}/proxy"  # 127.0.0.1, not localhost (IPv6)
-        self.url = f"http://127.0.0.1:{web}/?url={quote(proxy, safe='')}"
-
-    def _drain(self) -> None:
-        assert self.proc.stderr is not None
-        for line in self.proc.stderr:
-            if len(self.log) < 500:
-                self.log.append(line)
-
-    def close(self) -> None:
-        if self.proc.poll() is None:
-            self.proc.terminate()
-            try:
-                self.proc.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                self.proc.kill()
-                self.proc.wait()
-
-    def __enter__(self) -> WebViewer:
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        self.close()
-
-
+# ---------------------------------------------------------------------------------- pictures
 @dataclass
 class Screenshot:
     """What :func:`screenshot` did: the PNG, its pixels, and how long each stage took (s)."""
@@ -428,7 +342,7 @@ def open_native(path: Path) -> int:
     _, rec = _open(path)
     with tempfile.TemporaryDirectory(prefix="sim-review-") as tmp:
         bp = save_blueprint(rec.application_id, Path(tmp) / "review.rbl")
-        return subprocess.call([_viewer_binary(), str(path), str(bp)])
+        return run_native_viewer([path, bp])
 
 
 def serve(path: Path, at: float | None, web_port: int, grpc_port: int) -> int:

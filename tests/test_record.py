@@ -16,6 +16,7 @@ from rerun.chunk import RrdReader
 from bezier.paper import ARM, GOAL, PARK
 from elastic.scene import Circle, Polygon
 from sim.record import Recorder
+from sim.sinks import add_recording_args, open_sinks
 from sim.world import World
 from tests import oracle
 
@@ -39,8 +40,8 @@ class FakeStrip:
         self._forces = forces
 
     def workspace_forces(self):
-        if not self._forces:
-            return None
+        if not self._forces:  # no node within the influence distance: no arrows
+            return np.zeros((0, 2)), np.zeros((0, 2))
         a, _ = ARM.segments(self.configs[:1])
         return a[0], np.ones_like(a[0])
 
@@ -204,32 +205,31 @@ def test_missing_strip_or_forces(tmp_path, strip_every, forces):
 
 def parse(argv: list[str]) -> argparse.Namespace:
     parser = argparse.ArgumentParser()
-    Recorder.add_args(parser)
+    add_recording_args(parser, "logs/demo.rrd")
     return parser.parse_args(argv)
 
 
-def test_from_args_default_saves_to_logs(tmp_path, capsys):
-    recorder = Recorder.from_args(parse([]), ARM, make_world(), name="demo", log_dir=tmp_path)
-    assert recorder.enabled and recorder.path == tmp_path / "demo.rrd"
+def test_open_sinks_default_saves_to_the_default_file(tmp_path):
+    sinks = open_sinks(parse([]), ARM, name="demo", default_save=tmp_path / "demo.rrd")
+    recorder = sinks.recorder
+    recorder.attach(make_world())
+    assert recorder.enabled and sinks.path == tmp_path / "demo.rrd" and sinks.viewer is None
     recorder.log_tick(0, 0.0, PARK_A)
-    recorder.close()
-    assert "demo.rrd" in capsys.readouterr().out
-    entities = {
-        c.entity_path for c in RrdReader(recorder.path).store().schema().component_columns()
-    }
+    sinks.close()
+    entities = {c.entity_path for c in RrdReader(sinks.path).store().schema().component_columns()}
     assert "/world/arm/links" in entities
 
 
-def test_from_args_save_and_no_record(tmp_path):
+def test_open_sinks_save_and_no_record(tmp_path):
     target = tmp_path / "sub" / "x.rrd"
-    recorder = Recorder.from_args(parse(["--save", str(target)]), ARM, make_world())
-    recorder.log_tick(0, 0.0, PARK_A)
-    recorder.close()
+    sinks = open_sinks(parse(["--save", str(target)]), ARM, name="x", default_save="unused.rrd")
+    sinks.recorder.log_tick(0, 0.0, PARK_A)
+    sinks.close()
     assert target.exists()
-    off = Recorder.from_args(parse(["--no-record"]), ARM, make_world(), log_dir=tmp_path / "n")
-    assert not off.enabled
-    off.log_tick(0, 0.0, PARK_A, strip=None, events=[FakeEvent("plan", "p", 0.0)])
-    off.flush()
+    off = open_sinks(parse(["--no-record"]), ARM, name="n", default_save=tmp_path / "n" / "n.rrd")
+    assert not off.recorder.enabled and off.path is None
+    off.recorder.log_tick(0, 0.0, PARK_A, strip=None, events=[FakeEvent("plan", "p", 0.0)])
+    off.recorder.flush()
     off.close()
     assert not (tmp_path / "n").exists()
     with pytest.raises(SystemExit):

@@ -23,9 +23,10 @@ import pytest
 import rerun as rr
 
 from bezier.paper import ARM, PARK
-from sim import review
+from sim import review, schema
 from sim.browser import BrowserNotFoundError, Chromium, WebSocket, decode_png, find_chromium
 from sim.record import Recorder
+from sim.viewer import WebViewer
 
 ROOT = Path(__file__).resolve().parents[1]
 HAVE_CHROMIUM = any(shutil.which(n) for n in ("chromium", "chromium-browser"))
@@ -159,6 +160,8 @@ class FakeEvent:
     kind: str
     message: str
     time: float
+    reason: str | None = None
+    seconds: float | None = None
 
 
 def known_recording(path: Path, ticks: int = 200, dt: float = 0.01) -> np.ndarray:
@@ -255,9 +258,9 @@ def arm_and_obstacles(pixels: np.ndarray) -> tuple[int, int, int]:
     w = pixels.shape[1]
     view, rest = pixels[:, : int(0.6 * w)], pixels[:, int(0.6 * w) :]
     return (
-        review.color_pixels(view, review.ARM_COLOR),
-        review.color_pixels(view, review.MOVING_COLOR),
-        review.color_pixels(rest, review.ARM_COLOR),
+        review.color_pixels(view, schema.ARM_COLOR),
+        review.color_pixels(view, schema.MOVING_COLOR),
+        review.color_pixels(rest, schema.ARM_COLOR),
     )
 
 
@@ -274,7 +277,7 @@ def moving_run(tmp_path_factory) -> Path:
 @needs_chromium
 def test_loading_page_fails_the_check(moving_run):
     """The colour check tells the viewer's loading page (captured at once) from a rendered one."""
-    with review.WebViewer([moving_run]) as server, Chromium(width=1000, height=600) as page:
+    with WebViewer([moving_run]) as server, Chromium(width=1000, height=600) as page:
         page.navigate(server.url)
         pixels = decode_png(page.screenshot())
     assert pixels.shape[:2] == (600, 1000)
