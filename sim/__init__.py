@@ -4,7 +4,8 @@
 (kept out of this ``__init__`` so that using the world does not import Rerun).
 """
 
-from sim.episode import EpisodeConfig, EpisodeResult, Progress, run_episode
+from sim.episode import EpisodeConfig, run_episode
+from sim.results import EpisodeResult, Progress
 from sim.scenarios import MODES
 from sim.world import Contact, ObstacleState, World
 

@@ -27,13 +27,16 @@ import threading
 import time
 from collections.abc import Sequence
 from types import ModuleType
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
 from PIL import Image, UnidentifiedImageError
 
 from elastic.errors import ElasticError, InputError
+
+if TYPE_CHECKING:
+    import websocket
 
 INSTALL_HINT = "install it with `sudo apt-get install chromium` (Debian/Ubuntu package `chromium`)"
 LIBRARY_HINT = "pip install 'elastic-strips[review]' (or: pip install websocket-client)"
@@ -155,7 +158,7 @@ class Chromium:
         self._stderr: list[str] = []
         self._next_id = 0
         self._events: list[dict[str, Any]] = []
-        self.ws: Any = None
+        self.ws: websocket.WebSocket | None = None
         self.session: str | None = None
         try:
             self._attach(int(width), int(height))
@@ -214,6 +217,8 @@ class Chromium:
         remaining = deadline - time.monotonic()
         if remaining <= 0:
             return None
+        if self.ws is None:
+            raise BrowserError("the browser is closed")
         self.ws.settimeout(remaining)
         try:
             raw = self.ws.recv()

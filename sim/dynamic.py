@@ -26,12 +26,14 @@ import argparse
 import json
 import math
 import sys
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any, NoReturn
 
 from elastic.errors import ElasticError, InputError
-from sim.episode import EpisodeConfig, EpisodeResult, make_arm, make_world, run_episode
+from sim.episode import EpisodeConfig, make_arm, make_world, run_episode
 from sim.progress import ProgressBar
+from sim.results import EpisodeResult
 from sim.scenarios import MODES
 from sim.sinks import Sinks, add_recording_args, open_sinks, wants_viewer
 
@@ -165,7 +167,7 @@ def summary_json(result: EpisodeResult, sinks: Sinks | None) -> dict[str, Any]:
     return out
 
 
-def _sink_call(fn: Any) -> None:
+def _sink_call(fn: Callable[[], None]) -> None:
     """Flush or close the recorder; a sink that went away (a viewer closed, or killed by the same
     Ctrl-C) is reported in one line instead of a traceback."""
     try:

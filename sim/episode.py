@@ -5,11 +5,14 @@ and shuttles PARK -> GOAL -> PARK ...; every leg gets a new controller from
 ``controller_factory(arm, goal, config)``. Each control tick (``dt = 1 / config.rate`` s of
 simulated time):
 
-1. the controller perceives ``scene = world.snapshot()`` (geometry and velocities only);
-2. ``command = controller.step(q_now, scene, dt)``; ``tick_ms`` is the wall time of this call;
-3. ``world.step(command.q, command.qdot)`` moves the links and the obstacles; pymunk is the
-   ground truth, every link-obstacle touch is a contact;
-4. the recorder (if any) logs the tick; the progress callback (if any) gets a :class:`Progress`.
+1. command: the controller (a :class:`~sim.controller.Controller`) perceives
+   ``scene = world.snapshot()`` (geometry and velocities only) and returns
+   ``command = controller.step(q_now, scene, dt)``; ``tick_ms`` is the wall time of this call;
+2. actuate: ``world.step(command.q, command.qdot)`` moves the links and the obstacles; pymunk is
+   the ground truth, every link-obstacle touch is a contact;
+3. legs: an arrival is counted, and a rested arrival starts the next leg (or ends the episode);
+4. record: the recorder (if any) logs the tick; the progress callback (if any) gets a
+   :class:`~sim.results.Progress`.
 
 When the controller is ``done`` (at its goal) and the arm has rested ``dwell`` s, the next leg
 starts toward the other end (``legs`` legs in all, 0 = until ``duration``). The clearance metric
@@ -27,8 +30,8 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, field
-from typing import Any
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -40,14 +43,20 @@ from elastic.arm import PlanarArm
 from elastic.cspace import GlobalPlanner
 from elastic.errors import InputError, UnknownOptionError
 from elastic.replanner import Replanner
-from sim.controller import EpisodeEvent
+from sim.controller import ControlCommand, Controller, EpisodeEvent, EventRecord
+from sim.results import EpisodeResult, Progress
 from sim.scenarios import MODES
-from sim.world import Contact, World
+from sim.world import World
+
+if TYPE_CHECKING:
+    from sim.record import Recorder
 
 COUNTERS: tuple[str, ...] = ("breaks", "fallbacks", "fallback_failures", "evasions", "holds")
+"""The :class:`~sim.controller.Controller` counters summed over an episode's legs."""
 PROGRESS_HZ = 20.0  # progress callbacks per second of simulated time
 
-ControllerFactory = Callable[[PlanarArm, NDArray, "EpisodeConfig"], Any]
+ControllerFactory = Callable[[PlanarArm, NDArray, "EpisodeConfig"], Controller]
+"""``(arm, goal (n,), config) -> controller``: builds the controller of one leg."""
 
 
 def _is_int(v: Any) -> bool:
@@ -136,119 +145,6 @@ class EpisodeConfig:
         return round(float(self.duration) * float(self.rate))
 
 
-@dataclass(frozen=True)
-class Progress:
-    """What a progress callback sees (times in s)."""
-
-    tick: int  # ticks done
-    n_ticks: int  # ticks of the full episode
-    sim_time: float
-    wall_time: float
-    legs_completed: int
-    contacts: int
-    min_clearance: float
-
-    @property
-    def fraction(self) -> float:
-        """Ticks done / ticks planned, in [0, 1]."""
-        return min(1.0, self.tick / self.n_ticks)
-
-
-@dataclass
-class EpisodeResult:
-    """The metrics of one episode.
-
-    Attributes:
-        config: the episode's configuration.
-        ticks: control ticks run.
-        sim_seconds: simulated time (s).
-        wall_seconds: wall time of the loop (s; wall clock).
-        goals_reached: legs whose goal was reached (the first arrival of each leg).
-        legs: legs started.
-        contacts: link-obstacle touches reported by pymunk (ground truth).
-        contact_events: the :class:`~sim.world.Contact` records (time, link, obstacle, point,
-            depth).
-        strip_breaks, fallbacks, fallback_failures, evasions, holds: the controllers' counters
-            summed over the legs (0 for a counter a controller lacks).
-        min_clearance: smallest clearance of the arm at a tick (units; +inf without obstacles).
-        tick_ms: ``(ticks,)`` wall time of each ``controller.step`` (ms; wall clock).
-        time_to_goal: simulated seconds from the start of each completed leg to its arrival.
-        path_length: executed joint-space path length ``sum |wrap_angle(q_{k+1} - q_k)|_2`` (rad).
-        interrupted: the loop was stopped by Ctrl-C.
-    """
-
-    config: EpisodeConfig
-    ticks: int = 0
-    sim_seconds: float = 0.0
-    wall_seconds: float = 0.0
-    goals_reached: int = 0
-    legs: int = 0
-    contacts: int = 0
-    contact_events: list[Contact] = field(default_factory=list)
-    strip_breaks: int = 0
-    fallbacks: int = 0
-    fallback_failures: int = 0
-    evasions: int = 0
-    holds: int = 0
-    min_clearance: float = math.inf
-    tick_ms: NDArray = field(default_factory=lambda: np.zeros(0))
-    time_to_goal: list[float] = field(default_factory=list)
-    path_length: float = 0.0
-    interrupted: bool = False
-
-    WALL_FIELDS = ("wall_seconds", "tick_ms")  # the only fields that depend on the wall clock
-
-    def tick_ms_percentile(self, p: float) -> float:
-        """The ``p``-th percentile of ``tick_ms`` (nan for an empty run)."""
-        return float(np.percentile(self.tick_ms, p)) if len(self.tick_ms) else math.nan
-
-    @property
-    def realtime_factor(self) -> float:
-        """Simulated seconds per wall second (nan before any tick)."""
-        return self.sim_seconds / self.wall_seconds if self.wall_seconds > 0 else math.nan
-
-    def to_json(self) -> dict[str, Any]:
-        """A JSON-ready dict of the metrics (non-finite floats become None)."""
-        out: dict[str, Any] = {
-            "strategy": self.config.strategy,
-            "contacts": self.contacts,
-            "goals_reached": self.goals_reached,
-            "legs": self.legs,
-            "strip_breaks": self.strip_breaks,
-            "fallbacks": self.fallbacks,
-            "fallback_failures": self.fallback_failures,
-            "evasions": self.evasions,
-            "holds": self.holds,
-            "min_clearance": _finite(self.min_clearance),
-            "ticks": self.ticks,
-            "tick_ms_p50": _finite(self.tick_ms_percentile(50)),
-            "tick_ms_p99": _finite(self.tick_ms_percentile(99)),
-            "tick_ms_max": _finite(float(self.tick_ms.max()) if len(self.tick_ms) else math.nan),
-            "sim_seconds": self.sim_seconds,
-            "wall_seconds": self.wall_seconds,
-            "realtime_factor": _finite(self.realtime_factor),
-            "time_to_goal": list(self.time_to_goal),
-            "path_length": self.path_length,
-            "interrupted": self.interrupted,
-            "contact_events": [
-                {
-                    "time": c.time,
-                    "link": c.link,
-                    "obstacle": c.obstacle,
-                    "point": [_finite(float(x)) for x in c.point],
-                    "depth": c.depth,
-                }
-                for c in self.contact_events
-            ],
-            "config": asdict(self.config),
-        }
-        return out
-
-
-def _finite(v: float) -> float | None:
-    return float(v) if math.isfinite(v) else None
-
-
 def make_arm(config: EpisodeConfig) -> PlanarArm:
     """The paper's arm with the configured link radius."""
     return PlanarArm(ARM.lengths.tolist(), link_radius=float(config.link_radius))
@@ -293,11 +189,151 @@ def register_strategy(name: str, factory: ControllerFactory) -> None:
     STRATEGIES[name] = factory
 
 
+class _Episode:
+    """The state of one episode's loop, advanced one tick at a time by :meth:`tick` (the steps
+    of the module docstring: :meth:`_command`, :meth:`_actuate`, :meth:`_advance_legs`, then
+    recording)."""
+
+    def __init__(
+        self,
+        config: EpisodeConfig,
+        factory: ControllerFactory,
+        recorder: Recorder | None,
+        progress: Callable[[Progress], None] | None,
+    ) -> None:
+        self.config, self.factory = config, factory
+        self.recorder, self.progress = recorder, progress
+        self.arm = make_arm(config)
+        self.world = make_world(config, self.arm)
+        if recorder is not None and recorder.world is None:
+            recorder.attach(self.world)
+        self.ends = (np.array(GOAL, dtype=float), np.array(PARK, dtype=float))
+        self.report_every = max(1, round(config.rate / PROGRESS_HZ))
+        self.result = EpisodeResult(config, legs=1)
+        self.ctrl = factory(self.arm, self.ends[0], config)
+        self.leg, self.leg_start, self.arrived, self.rested = 0, 0.0, False, 0.0
+        self.k = 0  # ticks done
+        self.finished = False  # the last leg's goal was reached and rested at
+        self.tick_ms: list[float] = []
+        self.counts = dict.fromkeys(COUNTERS, 0)
+        self.min_clear = math.inf
+        self.path_length = 0.0
+        self.scene = self.world.snapshot()
+        self.q_now = self.world.q
+        self.start = time.perf_counter()
+
+    def tick(self) -> None:
+        """One control tick: perceive, command, move the world, advance the legs, record."""
+        t_tick = self.world.time
+        cmd, clearance = self._command()
+        self._actuate(cmd)
+        events: list[EventRecord] = list(cmd.events)
+        strip = self.ctrl.strip
+        self._advance_legs(events, t_tick)
+        self.k += 1
+        if self.recorder is not None:
+            metrics = {"min_clearance": clearance, "tick_ms": self.tick_ms[-1]}
+            self.recorder.log_tick(
+                self.k - 1, self.world.time, self.q_now, strip=strip, events=events,
+                metrics=metrics,
+            )  # fmt: skip
+        if self.k % self.report_every == 0:
+            self.report()
+
+    def _command(self) -> tuple[ControlCommand, float]:
+        """The controller's command for the current snapshot, and the clearance at ``q_now``
+        (the command's when it carries a finite one, else measured against the same scene)."""
+        t0 = time.perf_counter()
+        cmd = self.ctrl.step(self.q_now, self.scene, self.config.dt)
+        self.tick_ms.append(1e3 * (time.perf_counter() - t0))
+        clearance = float(cmd.clearance)
+        if not math.isfinite(clearance):
+            clearance = float(self.scene.clearance(self.arm, self.q_now))
+        self.min_clear = min(self.min_clear, clearance)
+        return cmd, clearance
+
+    def _actuate(self, cmd: ControlCommand) -> None:
+        """Step the world with the command; the new configuration and snapshot."""
+        self.world.step(cmd.q, cmd.qdot)
+        q_next = self.world.q
+        dq = wrap_angle(q_next - self.q_now)
+        self.path_length += math.sqrt(float(dq @ dq))
+        self.q_now = q_next
+        self.scene = self.world.snapshot()
+
+    def _advance_legs(self, events: list[EventRecord], t_tick: float) -> None:
+        """Count an arrival; after ``dwell`` s at the goal start the next leg (or finish)."""
+        r, c = self.result, self.config
+        if not self.arrived and any(e.kind == "goal_reached" for e in events):
+            self.arrived = True
+            r.goals_reached += 1
+            r.time_to_goal.append(t_tick - self.leg_start)
+        done = bool(self.ctrl.done)
+        self.rested = self.rested + c.dt if done else 0.0
+        if not (done and self.rested >= c.dwell):
+            return
+        if c.legs > 0 and self.leg + 1 >= c.legs:
+            self.finished = True
+            return
+        self._count(self.ctrl)
+        self.leg += 1
+        self.ctrl = self.factory(self.arm, self.ends[self.leg % 2], c)
+        r.legs += 1
+        self.leg_start, self.arrived, self.rested = self.world.time, False, 0.0
+        to = "GOAL" if self.leg % 2 == 0 else "PARK"
+        events.append(EpisodeEvent("leg", f"leg {self.leg}: toward {to}"))
+
+    def _count(self, ctrl: Controller) -> None:
+        counts = self.counts
+        counts["breaks"] += ctrl.breaks
+        counts["fallbacks"] += ctrl.fallbacks
+        counts["fallback_failures"] += ctrl.fallback_failures
+        counts["evasions"] += ctrl.evasions
+        counts["holds"] += ctrl.holds
+
+    def report(self) -> None:
+        """Call the progress callback (if any)."""
+        if self.progress is not None:
+            self.progress(
+                Progress(
+                    self.k, self.config.n_ticks, self.world.time,
+                    time.perf_counter() - self.start, self.result.goals_reached,
+                    len(self.world.contacts), self.min_clear,
+                )
+            )  # fmt: skip
+
+    def pace(self) -> None:
+        """Sleep until the wall clock has caught up with simulated time."""
+        lag = self.world.time - (time.perf_counter() - self.start)
+        if lag > 0:
+            time.sleep(lag)
+
+    def finish(self) -> EpisodeResult:
+        """The result, after the last tick (or an interruption)."""
+        self._count(self.ctrl)
+        r = self.result
+        r.wall_seconds = time.perf_counter() - self.start
+        if len(self.scene):
+            self.min_clear = min(self.min_clear, float(self.scene.clearance(self.arm, self.q_now)))
+        r.ticks, r.sim_seconds = self.k, self.world.time
+        r.tick_ms = np.array(self.tick_ms[: self.k])
+        r.min_clearance, r.path_length = self.min_clear, self.path_length
+        r.contact_events = list(self.world.contacts)
+        r.contacts = len(self.world.contacts)
+        c = self.counts
+        r.strip_breaks, r.fallbacks = c["breaks"], c["fallbacks"]
+        r.fallback_failures, r.evasions, r.holds = c["fallback_failures"], c["evasions"], c["holds"]
+        self.report()
+        if self.recorder is not None:
+            self.recorder.flush()
+        return r
+
+
 def run_episode(
     config: EpisodeConfig,
     *,
     controller_factory: ControllerFactory | None = None,
-    recorder: Any = None,
+    recorder: Recorder | None = None,
     progress: Callable[[Progress], None] | None = None,
     realtime: bool = False,
 ) -> EpisodeResult:
@@ -305,10 +341,8 @@ def run_episode(
 
     Args:
         config: the episode.
-        controller_factory: ``(arm, goal (n,), config) -> controller`` with
-            ``.step(q_now, scene, dt) -> command`` (``.q``, ``.qdot``, ``.events``; optional
-            ``.clearance``), ``.done`` and optional counters :data:`COUNTERS` and ``.strip``.
-            Default: ``STRATEGIES[config.strategy]``.
+        controller_factory: ``(arm, goal (n,), config) -> Controller``
+            (:class:`sim.controller.Controller`). Default: ``STRATEGIES[config.strategy]``.
         recorder: a :class:`sim.record.Recorder` (or None). One built without a world gets this
             episode's world attached (static geometry logged). It is flushed, not closed: the
             caller owns it.
@@ -326,115 +360,12 @@ def run_episode(
         if config.strategy not in STRATEGIES:
             raise UnknownOptionError("strategy", config.strategy, tuple(STRATEGIES))
         controller_factory = STRATEGIES[config.strategy]
-    arm = make_arm(config)
-    world = make_world(config, arm)
-    if recorder is not None and recorder.world is None:
-        recorder.attach(world)
-    dt, n_ticks = config.dt, config.n_ticks
-    ends = (np.array(GOAL, dtype=float), np.array(PARK, dtype=float))
-    every = max(1, round(config.rate / PROGRESS_HZ))
-
-    result = EpisodeResult(config)
-    tick_ms = np.zeros(n_ticks)
-    leg, leg_start, arrived, rested = 0, 0.0, False, 0.0
-    ctrl = controller_factory(arm, ends[0], config)
-    result.legs = 1
-    counts = dict.fromkeys(COUNTERS, 0)
-    min_clear = math.inf
-    path_length = 0.0
-    scene = world.snapshot()
-    q_now = world.q
-    k = 0
-    start = time.perf_counter()
-
-    def report() -> None:
-        if progress is not None:
-            progress(
-                Progress(
-                    k,
-                    n_ticks,
-                    world.time,
-                    time.perf_counter() - start,
-                    result.goals_reached,
-                    len(world.contacts),
-                    min_clear,
-                )
-            )
-
-    def count(c: Any) -> None:
-        for name in COUNTERS:
-            counts[name] += int(getattr(c, name, 0))
-
+    episode = _Episode(config, controller_factory, recorder, progress)
     try:
-        while k < n_ticks:
-            t_tick = world.time
-            t0 = time.perf_counter()
-            cmd = ctrl.step(q_now, scene, dt)
-            tick_ms[k] = 1e3 * (time.perf_counter() - t0)
-            clear = getattr(cmd, "clearance", None)
-            if clear is None or not math.isfinite(clear):
-                clear = float(scene.clearance(arm, q_now))
-            min_clear = min(min_clear, clear)
-            world.step(cmd.q, cmd.qdot)
-            q_next = world.q
-            dq = wrap_angle(q_next - q_now)
-            path_length += math.sqrt(float(dq @ dq))
-            q_now = q_next
-            scene = world.snapshot()
-            events: list[Any] = list(cmd.events)
-            if not arrived and any(e.kind == "goal_reached" for e in events):
-                arrived = True
-                result.goals_reached += 1
-                result.time_to_goal.append(t_tick - leg_start)
-            done = bool(ctrl.done)
-            strip = getattr(ctrl, "strip", None)
-            rested = rested + dt if done else 0.0
-            k += 1
-            finished = done and rested >= config.dwell
-            last_leg = config.legs > 0 and leg + 1 >= config.legs
-            if finished and not last_leg:
-                count(ctrl)
-                leg += 1
-                ctrl = controller_factory(arm, ends[leg % 2], config)
-                result.legs += 1
-                leg_start, arrived, rested = world.time, False, 0.0
-                to = "GOAL" if leg % 2 == 0 else "PARK"
-                events.append(EpisodeEvent("leg", f"leg {leg}: toward {to}"))
-            if recorder is not None:
-                recorder.log_tick(
-                    k - 1,
-                    world.time,
-                    q_now,
-                    strip=strip,
-                    events=events,
-                    metrics={"min_clearance": clear, "tick_ms": tick_ms[k - 1]},
-                )
-            if k % every == 0:
-                report()
-            if finished and last_leg:
-                break
-            if realtime:
-                lag = world.time - (time.perf_counter() - start)
-                if lag > 0:
-                    time.sleep(lag)
+        while episode.k < config.n_ticks and not episode.finished:
+            episode.tick()
+            if realtime and not episode.finished:
+                episode.pace()
     except KeyboardInterrupt:
-        result.interrupted = True
-    finally:
-        count(ctrl)
-        result.wall_seconds = time.perf_counter() - start
-    if len(scene):
-        min_clear = min(min_clear, float(scene.clearance(arm, q_now)))
-    result.ticks = k
-    result.sim_seconds = world.time
-    result.tick_ms = tick_ms[:k]
-    result.min_clearance = min_clear
-    result.path_length = path_length
-    result.contact_events = list(world.contacts)
-    result.contacts = len(world.contacts)
-    result.strip_breaks = counts["breaks"]
-    for name in COUNTERS[1:]:
-        setattr(result, name, counts[name])
-    report()
-    if recorder is not None:
-        recorder.flush()
-    return result
+        episode.result.interrupted = True
+    return episode.finish()

@@ -10,7 +10,7 @@ import sys
 import time
 from typing import TextIO
 
-from sim.episode import Progress
+from sim.results import Progress
 
 
 class ProgressBar:

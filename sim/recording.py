@@ -25,7 +25,7 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.compute as pc
 from numpy.typing import NDArray
-from rerun.chunk import Chunk, LazyChunkStream, RrdReader
+from rerun.chunk import Chunk, LazyChunkStream, RrdReader, StoreEntry
 
 from elastic.errors import InputError
 from sim import schema
@@ -62,7 +62,7 @@ class RecordingFile:
                 return self.reader.stream()
 
 
-def _reader(path: Path) -> tuple[RrdReader, list[Any], bool]:
+def _reader(path: Path) -> tuple[RrdReader, list[StoreEntry], bool]:
     """The reader, its recordings, and whether the file has its footer."""
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")

@@ -27,6 +27,7 @@ from bezier.paper import GOAL, PARK
 from elastic.arm import PlanarArm
 from elastic.errors import InputError, UnknownOptionError
 from elastic.geometry import point_segment
+from elastic.scene import Circle, Polygon, Scene
 
 MODES: tuple[str, ...] = ("static", "moving", "crossing", "mixed")
 
@@ -168,4 +169,33 @@ def generate(
                 f"could not place obstacle {i} of {n_obstacles} (mode {mode!r}) after "
                 f"{MAX_TRIES} tries: use fewer or smaller obstacles or a larger box"
             )
+    return specs
+
+
+def polygon_fraction(polygons: bool | float) -> float:
+    """The fraction of polygons: ``polygons`` in [0, 1], or 0.5 for True and 0 for False."""
+    if isinstance(polygons, bool):
+        return 0.5 if polygons else 0.0
+    f = float(polygons)
+    if not 0.0 <= f <= 1.0:
+        raise InputError(f"polygons must be a bool or a fraction in [0, 1], got {polygons!r}")
+    return f
+
+
+def specs_of(obstacles: Scene | Sequence[Circle | Polygon], box_half: float) -> list[ObstacleSpec]:
+    """The specs of given obstacles (their speeds are their nominal ones); each must lie inside
+    the box ``[-box_half, box_half]^2`` (:class:`InputError` otherwise)."""
+    obs = obstacles.obstacles if isinstance(obstacles, Scene) else tuple(obstacles)
+    specs = []
+    for i, o in enumerate(obs):
+        if isinstance(o, Circle):
+            specs.append(ObstacleSpec(o.center.copy(), o.velocity.copy(), o.radius))
+        elif isinstance(o, Polygon):
+            c = o.center
+            specs.append(ObstacleSpec(c.copy(), o.velocity.copy(), o.radius, o.vertices - c))
+        else:
+            raise InputError(f"obstacle {i} must be a Circle or Polygon, got {type(o).__name__}")
+    for i, s in enumerate(specs):
+        if np.any(np.abs(s.center) > box_half - s.radius):
+            raise InputError(f"obstacle {i} at {s.center.tolist()} is not inside the box")
     return specs

@@ -161,7 +161,7 @@ def open_sinks(
     connect = None if args.connect is None else check_url(args.connect or DEFAULT_CONNECT)
     bind = check_bind(args.bind)
     rec = rr.RecordingStream(f"elastic_{name}", send_properties=True)
-    sinks: list[Any] = [] if file is None else [rr.FileSink(str(file))]
+    sinks: list[rr.FileSink | rr.GrpcSink] = [] if file is None else [rr.FileSink(str(file))]
     viewer = None
     if args.spawn:
         rec.spawn(port=DEFAULT_GRPC_PORT, connect=False)

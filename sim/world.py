@@ -43,14 +43,10 @@ from elastic.angles import wrap_angle
 from elastic.arm import PlanarArm
 from elastic.errors import InputError, UnknownOptionError
 from elastic.scene import Circle, Polygon, Scene
-from sim.scenarios import MODES, ObstacleSpec, generate
+from sim.bodies import LINK, OBSTACLE, add_box, add_link, add_obstacle, extent, new_space
+from sim.scenarios import MODES, ObstacleSpec, generate, polygon_fraction, specs_of
 
-WALL_RADIUS = 0.5  # thickness of the wall segments (length units), outside the box
-COLLISION_SLOP = 1e-3  # pymunk's allowed overlap (default 0.1 is large for this scene)
-LINK, OBSTACLE = 1, 2  # pymunk collision types
-_CAT_ARM, _CAT_OBSTACLE, _CAT_STATIC = 0b001, 0b010, 0b100
 GUARD_TOL = 0.05  # an obstacle this far through a wall is put back inside (tunnelling guard)
-_ARM_GROUP = 1  # shapes of one group never collide: the links touch at the joints
 
 
 class Contact(NamedTuple):
@@ -88,29 +84,6 @@ class ObstacleState:
     velocity: NDArray
     radius: float
     vertices: NDArray | None
-
-
-def _polygon_fraction(polygons: bool | float) -> float:
-    if isinstance(polygons, bool):
-        return 0.5 if polygons else 0.0
-    f = float(polygons)
-    if not 0.0 <= f <= 1.0:
-        raise InputError(f"polygons must be a bool or a fraction in [0, 1], got {polygons!r}")
-    return f
-
-
-def _specs_of(obstacles: Scene | Sequence[Circle | Polygon]) -> list[ObstacleSpec]:
-    obs = obstacles.obstacles if isinstance(obstacles, Scene) else tuple(obstacles)
-    specs = []
-    for i, o in enumerate(obs):
-        if isinstance(o, Circle):
-            specs.append(ObstacleSpec(o.center.copy(), o.velocity.copy(), o.radius))
-        elif isinstance(o, Polygon):
-            c = o.center
-            specs.append(ObstacleSpec(c.copy(), o.velocity.copy(), o.radius, o.vertices - c))
-        else:
-            raise InputError(f"obstacle {i} must be a Circle or Polygon, got {type(o).__name__}")
-    return specs
 
 
 class World:
@@ -152,6 +125,37 @@ class World:
         obstacles: Scene | Sequence[Circle | Polygon] | None = None,
         min_link_radius: float = 0.05,
     ) -> None:
+        self._check(arm, mode, dt, substeps, box, pedestal_radius)
+        self._q = as_config(q0, arm.n, "q0").copy()
+        self._qdot = np.zeros(arm.n)
+        self._time = 0.0
+        self._t_sub = 0.0
+        self.contacts: list[Contact] = []
+        if obstacles is None:
+            specs = self._generate(n_obstacles, speed, seed, polygons, goal)
+        else:
+            specs = specs_of(obstacles, self._box)
+        self._specs = tuple(specs)
+        self._speeds = np.array([float(np.linalg.norm(s.velocity)) for s in specs])
+        self._extent = [extent(s) for s in specs]
+        self._dirs = [  # each obstacle's direction of motion, kept when it stops in a squeeze
+            (float(v[0]) / n, float(v[1]) / n) if n > 0 else (1.0, 0.0)
+            for v, n in ((s.velocity, float(np.linalg.norm(s.velocity))) for s in specs)
+        ]
+        self._touching = [0] * len(specs)  # active pymunk contacts of each obstacle
+        self._dirty: set[int] = set()  # obstacles whose contacts ended since the last restore
+        self.link_radius = max(arm.link_radius, float(min_link_radius))
+        self._lengths = [float(x) for x in arm.lengths]
+        self._build_space()
+        self._pose(self._q, np.zeros(arm.n), 1.0)
+        for body in self._links:
+            self.space.reindex_shapes_for_body(body)
+
+    # ----------------------------------------------------------------- construction steps
+    def _check(
+        self, arm: PlanarArm, mode: str, dt: float, substeps: int, box: float, pedestal: float
+    ) -> None:
+        """Validate and keep the arguments that do not depend on the obstacles."""
         if not isinstance(arm, PlanarArm):
             raise InputError(f"arm must be a PlanarArm, got {type(arm).__name__}")
         if mode not in MODES:
@@ -163,120 +167,50 @@ class World:
             raise InputError(f"substeps must be a positive integer, got {substeps!r}")
         self._substeps = int(substeps)
         self._box = positive(box, "box")
-        self._pedestal_radius = positive(pedestal_radius, "pedestal_radius", allow_zero=True)
+        self._pedestal_radius = positive(pedestal, "pedestal_radius", allow_zero=True)
         if self._box <= float(arm.reach[0]) + 1.0:
             raise InputError(f"box half-size {box} must exceed the arm's reach {arm.reach[0]} + 1")
-        self._q = as_config(q0, arm.n, "q0").copy()
-        self._qdot = np.zeros(arm.n)
-        self._time = 0.0
-        self._t_sub = 0.0
-        self.contacts: list[Contact] = []
 
-        if obstacles is None:
-            if int(n_obstacles) != n_obstacles or n_obstacles < 0:
-                raise InputError(f"n_obstacles must be an integer >= 0, got {n_obstacles!r}")
-            specs = generate(
-                arm,
-                mode,
-                int(n_obstacles),
-                positive(speed, "speed", allow_zero=True),
-                np.random.default_rng(seed),
-                box_half=self._box,
-                pedestal_radius=self._pedestal_radius,
-                polygon_fraction=_polygon_fraction(polygons),
-                q0=self._q,
-                goal=as_config(goal, arm.n, "goal"),
-            )
-        else:
-            specs = _specs_of(obstacles)
-            for i, s in enumerate(specs):
-                if np.any(np.abs(s.center) > self._box - s.radius):
-                    raise InputError(f"obstacle {i} at {s.center.tolist()} is not inside the box")
-        self._specs = tuple(specs)
-        self._speeds = np.array([float(np.linalg.norm(s.velocity)) for s in specs])
-        # Axis-aligned extents about the body position, (lo, hi) per obstacle (bodies never rotate).
-        self._extent = [
-            ((-s.radius, -s.radius), (s.radius, s.radius))
-            if s.local_vertices is None
-            else (
-                (float(s.local_vertices[:, 0].min()), float(s.local_vertices[:, 1].min())),
-                (float(s.local_vertices[:, 0].max()), float(s.local_vertices[:, 1].max())),
-            )
-            for s in specs
-        ]
+    def _generate(
+        self, n_obstacles: int, speed: float, seed: int, polygons: bool | float, goal: ArrayLike
+    ) -> list[ObstacleSpec]:
+        """The seeded layout of :attr:`mode` (:func:`sim.scenarios.generate`)."""
+        if int(n_obstacles) != n_obstacles or n_obstacles < 0:
+            raise InputError(f"n_obstacles must be an integer >= 0, got {n_obstacles!r}")
+        return generate(
+            self.arm,
+            self.mode,
+            int(n_obstacles),
+            positive(speed, "speed", allow_zero=True),
+            np.random.default_rng(seed),
+            box_half=self._box,
+            pedestal_radius=self._pedestal_radius,
+            polygon_fraction=polygon_fraction(polygons),
+            q0=self._q,
+            goal=as_config(goal, self.arm.n, "goal"),
+        )
 
-        self.space = pymunk.Space()
-        self.space.gravity = (0.0, 0.0)
-        self.space.collision_slop = COLLISION_SLOP
-        self._add_statics()
+    def _build_space(self) -> None:
+        """The pymunk space: box and pedestal, obstacles, links (in this order: the same order
+        gives bitwise-identical runs), then the collision callbacks."""
+        self.space = new_space()
+        add_box(self.space, self._box, self._pedestal_radius)
         self._bodies: list[pymunk.Body] = []
         self._shape_index: dict[pymunk.Shape, int] = {}
-        for i, s in enumerate(specs):
-            self._add_obstacle(i, s)
-        self._dirs = [
-            (float(v[0]) / n, float(v[1]) / n) if n > 0 else (1.0, 0.0)
-            for v, n in ((s.velocity, float(np.linalg.norm(s.velocity))) for s in specs)
-        ]
-        self._touching = [0] * len(specs)  # active pymunk contacts of each obstacle
-        self._dirty: set[int] = set()  # obstacles whose contacts ended since the last restore
+        for i, s in enumerate(self._specs):
+            body, shape = add_obstacle(self.space, s)
+            self._bodies.append(body)
+            self._shape_index[shape] = i
         self._links: list[pymunk.Body] = []
         self._link_index: dict[pymunk.Shape, int] = {}
-        self.link_radius = max(arm.link_radius, float(min_link_radius))
-        for i, length in enumerate(arm.lengths):
-            body = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
-            seg = pymunk.Segment(body, (0.0, 0.0), (float(length), 0.0), self.link_radius)
-            seg.elasticity, seg.friction = 1.0, 0.0
-            seg.collision_type = LINK
-            seg.filter = pymunk.ShapeFilter(
-                group=_ARM_GROUP, categories=_CAT_ARM, mask=_CAT_OBSTACLE
-            )
-            self.space.add(body, seg)
+        for i, length in enumerate(self._lengths):
+            body, seg = add_link(self.space, length, self.link_radius)
             self._links.append(body)
             self._link_index[seg] = i
-        self._lengths = [float(x) for x in arm.lengths]
         self.space.on_collision(LINK, OBSTACLE, begin=self._on_begin)
         self.space.on_collision(
             OBSTACLE, None, begin=self._on_obstacle_begin, separate=self._on_obstacle_separate
         )
-        self._pose(self._q, np.zeros(arm.n), 1.0)
-        for body in self._links:
-            self.space.reindex_shapes_for_body(body)
-
-    # ----------------------------------------------------------------- construction helpers
-    def _add_statics(self) -> None:
-        sb = self.space.static_body
-        e = self._box + WALL_RADIUS
-        corners = [(-e, -e), (e, -e), (e, e), (-e, e)]
-        statics: list[pymunk.Shape] = [
-            pymunk.Segment(sb, corners[k], corners[(k + 1) % 4], WALL_RADIUS) for k in range(4)
-        ]
-        if self._pedestal_radius > 0:
-            statics.append(pymunk.Circle(sb, self._pedestal_radius))
-        for shape in statics:
-            shape.elasticity, shape.friction = 1.0, 0.0
-            shape.filter = pymunk.ShapeFilter(categories=_CAT_STATIC, mask=_CAT_OBSTACLE)
-        self.space.add(*statics)
-
-    def _add_obstacle(self, i: int, s: ObstacleSpec) -> None:
-        if s.local_vertices is None:
-            area = np.pi * s.radius**2
-        else:
-            x, y = s.local_vertices[:, 0], s.local_vertices[:, 1]
-            area = 0.5 * abs(float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1))))
-        body = pymunk.Body(float(area), float("inf"))  # unit density; no rotation
-        body.position = (float(s.center[0]), float(s.center[1]))
-        body.velocity = (float(s.velocity[0]), float(s.velocity[1]))
-        if s.local_vertices is None:
-            shape: pymunk.Shape = pymunk.Circle(body, s.radius)
-        else:
-            verts = [(float(v[0]), float(v[1])) for v in s.local_vertices]
-            shape = pymunk.Poly(body, verts, radius=0)
-        shape.elasticity, shape.friction = 1.0, 0.0
-        shape.collision_type = OBSTACLE
-        shape.filter = pymunk.ShapeFilter(categories=_CAT_OBSTACLE)
-        self.space.add(body, shape)
-        self._bodies.append(body)
-        self._shape_index[shape] = i
 
     def _on_begin(self, arbiter: pymunk.Arbiter, space: pymunk.Space, data: object) -> None:
         a, b = arbiter.shapes

@@ -14,14 +14,9 @@ import pytest
 from bezier.paper import GOAL, PARK
 from elastic.angles import wrap_angle
 from elastic.errors import InputError, UnknownOptionError
-from sim.episode import (
-    EpisodeConfig,
-    EpisodeResult,
-    Progress,
-    make_arm,
-    make_world,
-    run_episode,
-)
+from sim.controller import EpisodeEvent
+from sim.episode import EpisodeConfig, make_arm, make_world, run_episode
+from sim.results import EpisodeResult, Progress
 from tests.oracle import clearance_dense
 
 JSON_KEYS = {
@@ -39,12 +34,15 @@ JSON_KEYS = {
 
 
 class Blind:
-    """Moves straight to the goal at the speed limit, ignoring obstacles; no counters."""
+    """Moves straight to the goal at the speed limit, ignoring obstacles (a test double of a
+    :class:`sim.controller.Controller`): no strip, counters that stay 0, no clearance."""
 
     def __init__(self, arm, goal, config, interrupt_at=None):
         self.goal = np.asarray(goal, dtype=float)
         self.limit = config.max_joint_speed
         self.done = False
+        self.strip = None
+        self.breaks = self.fallbacks = self.fallback_failures = self.evasions = self.holds = 0
         self.ticks = 0
         self.interrupt_at = interrupt_at
 
@@ -56,10 +54,10 @@ class Blind:
         events = []
         if np.max(np.abs(err)) < 1e-9:
             if not self.done:
-                events.append(SimpleNamespace(kind="goal_reached", message="at goal"))
+                events.append(EpisodeEvent("goal_reached", "at goal"))
             self.done = True
         q = q_now + np.clip(err, -self.limit * dt, self.limit * dt)
-        return SimpleNamespace(q=q, qdot=(q - q_now) / dt, events=events, status=None)
+        return SimpleNamespace(q=q, qdot=(q - q_now) / dt, events=events, clearance=math.nan)
 
 
 class Spy:
@@ -130,7 +128,7 @@ def test_legs_stop_the_run_after_the_last_goal_and_dwell():
     assert r.ticks == round((r.time_to_goal[0] + cfg.dwell) * cfg.rate)
 
 
-def test_custom_controller_without_counters_or_clearance():
+def test_custom_controller_with_zero_counters_and_no_clearance():
     seen = []
     cfg = EpisodeConfig(mode="static", n_obstacles=0, duration=3.0, dwell=0.0, strategy="blind")
     r = run_episode(cfg, controller_factory=Blind, progress=seen.append)

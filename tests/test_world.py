@@ -11,8 +11,9 @@ from bezier.paper import ARM, GOAL, PARK
 from elastic.arm import PlanarArm
 from elastic.errors import InputError, UnknownOptionError
 from elastic.scene import Circle, Polygon, Scene
+from sim.bodies import OBSTACLE
 from sim.scenarios import MODES
-from sim.world import OBSTACLE, World
+from sim.world import World
 from tests import oracle
 
 PARK_A, GOAL_A = np.array(PARK), np.array(GOAL)
