@@ -5,19 +5,21 @@ rescued by the global C-space planner when the strip breaks; pymunk is the groun
 contacts. The loop itself is :func:`sim.episode.run_episode` (shared with the benchmark); this
 module is the command line: options, progress bar, summary table, JSON summary, exit status.
 
-By default the run is saved to ``logs/dynamic.rrd`` (open it with ``rerun logs/dynamic.rrd``);
-``--spawn``, ``--connect`` and ``--serve`` stream to a viewer instead, and then the loop is paced
-to real time (``--realtime`` forces pacing without a viewer). With ``--serve`` the web viewer
-stays up after the run until Ctrl-C.
+By default the run is saved to ``logs/dynamic-<mode>.rrd`` (look at it with ``python -m
+sim.review logs/dynamic-<mode>.rrd``); ``--spawn``, ``--connect`` and ``--serve`` stream to a
+viewer instead, and then the loop is paced to real time (``--realtime`` forces pacing without a
+viewer). With ``--serve`` the web viewer stays up after the run until Ctrl-C.
 
-Exit status: 0 when the arm never touched an obstacle, 1 when pymunk reported a contact (also
-after Ctrl-C, which ends the run early with the recording flushed and the summary printed), 2 for
-bad usage (one line on stderr).
+Exit status: 0 when the arm never touched an obstacle, 1 when pymunk reported a contact, 2 for
+bad usage (one line on stderr; paths and URLs are checked before the run), 130 after Ctrl-C (the
+run ends early: the recording is closed and the summary printed and written, both marked
+interrupted), 143 after SIGTERM (the recording is closed and a web viewer stopped, no summary).
+Output into a pipe that closes early (``| head``) ends quietly.
 
 Example::
 
     python -m sim.dynamic --obstacles moving --n 6 --speed 2 --duration 20
-    rerun logs/dynamic.rrd
+    python -m sim.review logs/dynamic-moving.rrd
 """
 
 from __future__ import annotations
@@ -25,56 +27,72 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import signal
 import sys
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any, NoReturn
+from typing import Any
 
 from elastic.errors import ElasticError, InputError
-from sim.episode import EpisodeConfig, make_arm, make_world, run_episode
+from sim.cli import EXIT_CONTACT, EXIT_INTERRUPTED, EXIT_OK, Output, Parser
+from sim.episode import (
+    MAX_RATE,
+    MAX_SPEED,
+    RESOLUTION_RANGE_DEG,
+    EpisodeConfig,
+    make_arm,
+    make_world,
+    run_episode,
+)
 from sim.progress import ProgressBar
 from sim.results import EpisodeResult
 from sim.scenarios import MODES
-from sim.sinks import Sinks, add_recording_args, open_sinks, wants_viewer
+from sim.sinks import Sinks, add_recording_args, check_writable, open_sinks, wants_viewer
 
 PROG = "python -m sim.dynamic"
-DEFAULT_SAVE = "logs/dynamic.rrd"
 _DEFAULTS = EpisodeConfig()
 
 
-class _Parser(argparse.ArgumentParser):
-    """An ArgumentParser whose errors are one line on stderr (no usage block), exit status 2."""
-
-    def error(self, message: str) -> NoReturn:
-        self.exit(2, f"{self.prog}: error: {message}\n")
+def default_save(mode: str) -> str:
+    """The recording's path when neither ``--save`` nor a viewer is given."""
+    return f"logs/dynamic-{mode}.rrd"
 
 
 def build_parser() -> argparse.ArgumentParser:
     """The command line (the recording options come from :func:`sim.sinks.add_recording_args`)."""
     d = _DEFAULTS
-    p = _Parser(prog=PROG, description=__doc__.split("\n\n")[0])
+    p = Parser(prog=PROG, description=__doc__.split("\n\n")[0])
     p.add_argument("--obstacles", choices=MODES, default=d.mode, help="obstacle mode")
+    p.add_argument("--n", "--obstacle-count", dest="n_obstacles", type=int,
+                   default=d.n_obstacles, help="number of obstacles")  # fmt: skip
     p.add_argument(
-        "--n",
-        "--obstacle-count",
-        dest="n_obstacles",
-        type=int,
-        default=d.n_obstacles,
-        help=f"number of obstacles (default {d.n_obstacles})",
+        "--speed",
+        type=float,
+        default=d.speed,
+        help=f"obstacle speed (units/s, at most {MAX_SPEED:g})",
     )
-    p.add_argument("--speed", type=float, default=d.speed, help="obstacle speed (units/s)")
     p.add_argument("--polygons", type=float, default=d.polygons, help="fraction of polygons")
     p.add_argument("--seed", type=int, default=d.seed, help="seed of the obstacle layout")
     p.add_argument("--duration", type=float, default=d.duration, help="simulated seconds")
-    p.add_argument("--rate", type=float, default=d.rate, help="control rate (Hz)")
-    p.add_argument("--max-joint-speed", type=float, default=d.max_joint_speed, help="rad/s")
-    p.add_argument("--link-radius", type=float, default=d.link_radius, help="link half-width")
     p.add_argument(
-        "--resolution", type=float, default=d.resolution_deg, help="planner resolution (deg)"
+        "--rate", type=float, default=d.rate, help=f"control rate (Hz, at most {MAX_RATE:g})"
+    )
+    p.add_argument(
+        "--max-joint-speed", type=float, default=d.max_joint_speed, help="joint speed limit (rad/s)"
+    )
+    p.add_argument("--link-radius", type=float, default=d.link_radius, help="link half-width")
+    lo, hi = RESOLUTION_RANGE_DEG
+    p.add_argument(
+        "--resolution",
+        type=float,
+        default=d.resolution_deg,
+        help=f"planner resolution (degrees, {lo:g} to {hi:g})",
     )
     p.add_argument("--legs", type=int, default=d.legs, help="legs to run (0: until --duration)")
     p.add_argument("--dwell", type=float, default=d.dwell, help="rest at a goal (s)")
-    p.add_argument("--summary", metavar="PATH", help="write the summary as JSON to PATH")
+    p.add_argument(
+        "--summary", metavar="PATH", help="write the summary as JSON to PATH (default: none)"
+    )
     p.add_argument(
         "--realtime", action="store_true", help="pace to the wall clock (automatic with a viewer)"
     )
@@ -84,7 +102,7 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         help="progress bar on stderr (default: when stderr is a terminal)",
     )
-    add_recording_args(p, DEFAULT_SAVE)
+    add_recording_args(p, default_save("<mode>"))
     return p
 
 
@@ -139,6 +157,12 @@ def summary_lines(result: EpisodeResult, sinks: Sinks | None = None) -> list[str
         ("strip breaks", f"{r.strip_breaks}"),
         ("fallbacks", f"{r.fallbacks} planned, {r.fallback_failures} failed"),
         ("evasions / holds", f"{r.evasions} / {r.holds}"),
+    ]
+    waits = r.event_counts.get("goal_occupied", 0)
+    if waits:
+        times = "once" if waits == 1 else f"{waits} times"
+        rows.append(("goal occupied, waiting", f"{times}: the arm waited for it to clear"))
+    rows += [
         ("tick time", f"p50 {ms[0]:.2f} ms, p99 {ms[1]:.2f} ms, max {mx:.2f} ms"),
         ("simulated / wall", f"{r.sim_seconds:.2f} s / {r.wall_seconds:.2f} s"),
         ("real-time factor", f"{r.realtime_factor:.1f}x"),
@@ -146,7 +170,7 @@ def summary_lines(result: EpisodeResult, sinks: Sinks | None = None) -> list[str
     if sinks is None or sinks.recorder.rec is None:
         rows.append(("recording", "none (--no-record)"))
     elif sinks.path is not None:
-        rows.append(("recording", f"{sinks.path}  (open it: rerun {sinks.path})"))
+        rows.append(("recording", f"{sinks.path}"))
     else:
         rows.append(("recording", "streamed to the viewer only (add --save PATH to keep it)"))
     if sinks is not None and sinks.web_url is not None:
@@ -176,55 +200,84 @@ def _sink_call(fn: Callable[[], None]) -> None:
         print(f"{PROG}: recording sink failed: {exc}", file=sys.stderr)
 
 
-def main(argv: list[str] | None = None) -> int:
-    """Entry point: 0 without contact, 1 with one, 2 for bad usage (see the module docstring)."""
-    parser = build_parser()
-    args = parser.parse_args(argv)
+def _prepare(
+    args: argparse.Namespace, parser: argparse.ArgumentParser
+) -> tuple[EpisodeConfig, Sinks]:
+    """Everything checked before the run: the configuration, the layout, the output paths and
+    the sinks (bad usage exits 2 with one line)."""
     try:
         config = config_from_args(args)
         make_world(config)  # the layout can be impossible (too many obstacles): fail before I/O
+        if args.summary:
+            check_writable(args.summary, "--summary")
     except InputError as exc:
         parser.error(_flag_message(str(exc)))
+    try:
+        sinks = open_sinks(
+            args, make_arm(config), name="dynamic", default_save=default_save(config.mode)
+        )
+    except ElasticError as exc:  # an unwritable --save, a bad --connect URL, no viewer binary
+        parser.error(str(exc))
+    return config, sinks
+
+
+def _report(result: EpisodeResult, sinks: Sinks, summary: str | None, say: Output) -> None:
+    """The table, the JSON summary, and last, how to look at the recording."""
+    for line in summary_lines(result, sinks):
+        say(line)
+    if summary:
+        path = Path(summary)
+        path.write_text(json.dumps(summary_json(result, sinks), indent=2) + "\n")
+        say(f"summary written to {path}")
+    if sinks.path is not None:
+        say(f"review it: python -m sim.review {sinks.path}")
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point: 0 without contact, 1 with one, 2 for bad usage, 130 after Ctrl-C."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    config, sinks = _prepare(args, parser)
+    say = Output()
+    if sinks.path is not None:
+        say(f"recording to {sinks.path}")
+    if sinks.web_url is not None:
+        say(f"web viewer: {sinks.web_url}")
     show = sys.stderr.isatty() if args.progress is None else args.progress
     bar = ProgressBar(sys.stderr) if show else None
-    try:
-        sinks = open_sinks(args, make_arm(config), name="dynamic", default_save=DEFAULT_SAVE)
-    except ElasticError as exc:  # a bad --connect URL, --serve without the viewer binary...
-        parser.error(str(exc))
-    if sinks.path is not None:
-        print(f"recording to {sinks.path}", flush=True)
-    if sinks.web_url is not None:
-        print(f"web viewer: {sinks.web_url}", flush=True)
-    recorder = sinks.recorder
-    try:
-        result = run_episode(
-            config, recorder=recorder, progress=bar, realtime=args.realtime or wants_viewer(args)
-        )
-    finally:
-        if bar is not None:
-            bar.close()
-        _sink_call(recorder.flush)
-    try:
-        for line in summary_lines(result, sinks):
-            print(line)
-        if args.summary:
-            path = Path(args.summary)
-            path.parent.mkdir(parents=True, exist_ok=True)
-            path.write_text(json.dumps(summary_json(result, sinks), indent=2) + "\n")
-            print(f"summary written to {path}")
-        sys.stdout.flush()
-        if sinks.viewer is not None:
-            print(f"web viewer still serving at {sinks.web_url} (Ctrl-C to stop)", flush=True)
+    try:  # whatever happens, the file gets its footer and the web viewer stops
+        try:
+            result = run_episode(
+                config,
+                recorder=sinks.recorder,
+                progress=bar,
+                realtime=args.realtime or wants_viewer(args),
+            )
+        finally:
+            if bar is not None:
+                bar.close()
+            _sink_call(sinks.recorder.flush)
+        _report(result, sinks, args.summary, say)
+        if sinks.viewer is not None and not result.interrupted:
+            say(f"web viewer still serving at {sinks.web_url} (Ctrl-C to stop)")
             if sinks.viewer.wait_for_interrupt():
-                print("Ctrl-C received: stopping the web viewer.", flush=True)
+                say("Ctrl-C received: stopping the web viewer.")
     finally:
         _sink_call(sinks.close)
-    return 1 if result.contacts else 0
+    if result.interrupted:
+        return EXIT_INTERRUPTED
+    return EXIT_CONTACT if result.contacts else EXIT_OK
+
+
+def _terminated(signum: int, frame: object) -> None:
+    """SIGTERM: leave through the cleanup of :func:`main` (file closed, viewer stopped)."""
+    raise SystemExit(128 + signum)
 
 
 if __name__ == "__main__":
+    signal.signal(signal.SIGTERM, _terminated)
     try:
         raise SystemExit(main())
     except KeyboardInterrupt:  # outside the loop (setup, teardown): no summary to print
         print(f"{PROG}: interrupted", file=sys.stderr)
-        raise SystemExit(130) from None
+        raise SystemExit(EXIT_INTERRUPTED) from None

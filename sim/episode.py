@@ -22,13 +22,15 @@ anyway) and from ``scene.clearance`` otherwise; the final state is measured once
 
 Everything except the wall-clock fields (``wall_seconds``, ``tick_ms``) is a deterministic
 function of the :class:`EpisodeConfig`. ``run_episode`` never prints; Ctrl-C ends the loop and
-returns the partial result with ``interrupted=True``.
+returns the partial result with ``interrupted=True`` (the recording gets an ``interrupted``
+event).
 """
 
 from __future__ import annotations
 
 import math
 import time
+from collections import Counter
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
@@ -40,7 +42,7 @@ from bezier.paper import ARM, GOAL, PARK
 from bezier.planner import BezierPlanner
 from elastic.angles import wrap_angle
 from elastic.arm import PlanarArm
-from elastic.cspace import GlobalPlanner
+from elastic.cspace import MAX_CELLS_PER_JOINT, GlobalPlanner
 from elastic.errors import InputError, UnknownOptionError
 from elastic.replanner import Replanner
 from sim.controller import ControlCommand, Controller, EpisodeEvent, EventRecord
@@ -54,6 +56,17 @@ if TYPE_CHECKING:
 COUNTERS: tuple[str, ...] = ("breaks", "fallbacks", "fallback_failures", "evasions", "holds")
 """The :class:`~sim.controller.Controller` counters summed over an episode's legs."""
 PROGRESS_HZ = 20.0  # progress callbacks per second of simulated time
+MAX_RATE = 1000.0
+"""Hz. A tick of the elastic controller costs about 0.5 ms here, and the world steps pymunk 4
+times per tick: past 1 kHz a run can no longer keep up with real time for a viewer."""
+MAX_SPEED = 50.0
+"""Units/s of an obstacle: it crosses the 44-unit box in under a second. Faster obstacles test
+no avoidance (the arm's joints move at about 1 rad/s) and tunnel through the walls."""
+RESOLUTION_RANGE_DEG = (360.0 / MAX_CELLS_PER_JOINT, 90.0)
+"""Planner resolution (degrees): what the global fallback's grid accepts (0.1 degree is
+3600 cells per joint; finer grids need gigabytes)."""
+MAX_TICKS = 100_000_000
+"""Ticks of one episode (``duration * rate``): about 12 days at 100 Hz."""
 
 ControllerFactory = Callable[[PlanarArm, NDArray, "EpisodeConfig"], Controller]
 """``(arm, goal (n,), config) -> controller``: builds the controller of one leg."""
@@ -77,14 +90,15 @@ class EpisodeConfig:
     Attributes:
         mode: obstacle mode, one of :data:`sim.scenarios.MODES`.
         n_obstacles: number of obstacles (integer >= 0).
-        speed: obstacle speed (units/s, >= 0; > 0 for "crossing").
+        speed: obstacle speed (units/s, in [0, :data:`MAX_SPEED`]; > 0 for "crossing").
         polygons: fraction of obstacles that are convex polygons, in [0, 1].
         seed: seed of the obstacle layout (integer >= 0).
-        duration: simulated seconds (> 0); the episode has ``round(duration * rate)`` ticks.
-        rate: control rate (Hz, > 0).
+        duration: simulated seconds (> 0); the episode has ``round(duration * rate)`` ticks,
+            at least 1 and at most :data:`MAX_TICKS`.
+        rate: control rate (Hz, in (0, :data:`MAX_RATE`]).
         max_joint_speed: joint speed limit (rad/s, > 0).
         link_radius: half-width of the links (units, >= 0).
-        resolution_deg: planner resolution (degrees, in (0, 180)).
+        resolution_deg: planner resolution (degrees, in :data:`RESOLUTION_RANGE_DEG`).
         legs: legs to run (integer >= 0; 0 = until ``duration``).
         dwell: rest at a goal before the next leg (s, >= 0).
         strategy: name of the controller; run_episode knows the names in :data:`STRATEGIES`
@@ -116,20 +130,25 @@ class EpisodeConfig:
             v = getattr(self, name)
             if not _is_int(v) or v < 0:
                 raise InputError(f"{name} must be an integer >= 0, got {v!r}")
-        _number(self.speed, "speed", ">= 0", lambda v: v >= 0)
+        _number(
+            self.speed, "speed", f"in [0, {MAX_SPEED:g}] (units/s)", lambda v: 0 <= v <= MAX_SPEED
+        )
         if self.mode == "crossing" and self.speed <= 0:
             raise InputError(f"speed must be > 0 for mode 'crossing', got {self.speed!r}")
         _number(self.polygons, "polygons", "in [0, 1]", lambda v: 0 <= v <= 1)
         _number(self.duration, "duration", "> 0 (simulated s)", lambda v: v > 0)
-        _number(self.rate, "rate", "> 0 (Hz)", lambda v: v > 0)
+        _number(self.rate, "rate", f"in (0, {MAX_RATE:g}] (Hz)", lambda v: 0 < v <= MAX_RATE)
         _number(self.max_joint_speed, "max_joint_speed", "> 0 (rad/s)", lambda v: v > 0)
         _number(self.link_radius, "link_radius", ">= 0", lambda v: v >= 0)
-        _number(self.resolution_deg, "resolution_deg", "in (0, 180) degrees", lambda v: 0 < v < 180)
+        lo, hi = RESOLUTION_RANGE_DEG
+        _number(self.resolution_deg, "resolution_deg", f"in [{lo:g}, {hi:g}] degrees",
+                lambda v: lo <= v <= hi)  # fmt: skip
         _number(self.dwell, "dwell", ">= 0 (s)", lambda v: v >= 0)
-        if self.n_ticks < 1:
+        ticks = float(self.duration) * float(self.rate)
+        if not (ticks <= MAX_TICKS and round(ticks) >= 1):
             raise InputError(
-                f"duration * rate must give at least one tick, got {self.duration!r} s at "
-                f"{self.rate!r} Hz"
+                f"duration * rate must give 1 to {MAX_TICKS:.0e} ticks, got {self.duration!r} s "
+                f"at {self.rate!r} Hz"
             )
         if not isinstance(self.strategy, str) or not self.strategy:
             raise InputError(f"strategy must be a non-empty str, got {self.strategy!r}")
@@ -216,6 +235,7 @@ class _Episode:
         self.finished = False  # the last leg's goal was reached and rested at
         self.tick_ms: list[float] = []
         self.counts = dict.fromkeys(COUNTERS, 0)
+        self.kinds: Counter[str] = Counter()  # events by kind
         self.min_clear = math.inf
         self.path_length = 0.0
         self.scene = self.world.snapshot()
@@ -231,6 +251,8 @@ class _Episode:
         strip = self.ctrl.strip
         self._advance_legs(events, t_tick)
         self.k += 1
+        for e in events:
+            self.kinds[e.kind] += 1
         if self.recorder is not None:
             metrics = {"min_clearance": clearance, "tick_ms": self.tick_ms[-1]}
             self.recorder.log_tick(
@@ -323,6 +345,14 @@ class _Episode:
         c = self.counts
         r.strip_breaks, r.fallbacks = c["breaks"], c["fallbacks"]
         r.fallback_failures, r.evasions, r.holds = c["fallback_failures"], c["evasions"], c["holds"]
+        if r.interrupted:
+            note = EpisodeEvent(
+                "interrupted", f"interrupted by Ctrl-C at t = {r.sim_seconds:.2f} s"
+            )
+            self.kinds[note.kind] += 1
+            if self.recorder is not None:
+                self.recorder.log_event(note)
+        r.event_counts = dict(self.kinds)
         self.report()
         if self.recorder is not None:
             self.recorder.flush()

@@ -54,6 +54,8 @@ class EpisodeResult:
         time_to_goal: simulated seconds from the start of each completed leg to its arrival.
         path_length: executed joint-space path length ``sum |wrap_angle(q_{k+1} - q_k)|_2`` (rad).
         interrupted: the loop was stopped by Ctrl-C.
+        event_counts: events of the controllers and of the episode, by kind (e.g.
+            ``goal_occupied``, ``leg``, ``interrupted``).
     """
 
     config: EpisodeConfig
@@ -74,6 +76,7 @@ class EpisodeResult:
     time_to_goal: list[float] = field(default_factory=list)
     path_length: float = 0.0
     interrupted: bool = False
+    event_counts: dict[str, int] = field(default_factory=dict)
 
     WALL_FIELDS = ("wall_seconds", "tick_ms")  # the only fields that depend on the wall clock
 
@@ -109,6 +112,7 @@ class EpisodeResult:
             "time_to_goal": list(self.time_to_goal),
             "path_length": self.path_length,
             "interrupted": self.interrupted,
+            "event_counts": dict(self.event_counts),
             "contact_events": [
                 {
                     "time": c.time,

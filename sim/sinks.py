@@ -74,6 +74,11 @@ def check_writable(path: str | Path, flag: str) -> Path:
     p = Path(path)
     if p.is_dir():
         raise InputError(f"{flag} {p} is a directory, not a file")
+    for folder in p.parents:
+        if folder.exists():
+            if not folder.is_dir():
+                raise InputError(f"{flag} {p} cannot be written: {folder} is a file, not a folder")
+            break
     try:
         p.parent.mkdir(parents=True, exist_ok=True)
         existed = p.exists()

@@ -32,6 +32,7 @@ DEFAULT_WEB_PORT = 9090
 _ADDRESS = r"(\[[0-9a-fA-F:.]+\]|[\d.]+):(\d+)"
 _GRPC_LINE = re.compile(r"gRPC connections on " + _ADDRESS)
 _WEB_LINE = re.compile(r"web-viewer at http://" + _ADDRESS)
+_ANSI = re.compile(r"\x1b\[[0-9;]*m")  # colours in the viewer's log lines
 
 
 class ViewerError(ElasticError):
@@ -150,10 +151,9 @@ class WebViewer:
             if m := _WEB_LINE.search(line):
                 web = int(m.group(2))
         if grpc is None or web is None:
-            raise ViewerError(
-                f"`{' '.join(self.command)}` did not start a web viewer (port taken?): "
-                + "".join(self.log)[-1500:]
-            )
+            last = next((line for line in reversed(self.log) if line.strip()), "no output")
+            why = _ANSI.sub("", last).strip()
+            raise ViewerError(f"the web viewer did not start (`rerun --serve-web ...`): {why}")
         return grpc, web
 
     def _drain(self) -> None:

@@ -3,15 +3,22 @@
 from __future__ import annotations
 
 import json
+import math
+import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
+from types import SimpleNamespace
 
 import pytest
 from rerun.chunk import RrdReader
 
 import sim.episode
+from sim import schema
+from sim.controller import EpisodeEvent
 from sim.dynamic import main
+from sim.recording import read_recording
 from tests.test_episode import JSON_KEYS, Blind
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -22,7 +29,11 @@ def test_cli_run_writes_summary_and_a_readable_recording(tmp_path, capsys):
     argv = ["--obstacles", "moving", "--duration", "2", "--seed", "1", "--save", str(rrd)]
     assert main([*argv, "--summary", str(summary)]) == 0
     out = capsys.readouterr().out
-    assert f"rerun {rrd}" in out and "real-time factor" in out and "legs completed" in out
+    assert (
+        f"python -m sim.review {rrd}" in out
+        and "real-time factor" in out
+        and "legs completed" in out
+    )
     data = json.loads(summary.read_text())
     assert JSON_KEYS | {"recording"} <= set(data)
     assert data["recording"] == str(rrd) and data["ticks"] == 200 and data["contacts"] == 0
@@ -60,7 +71,7 @@ def test_ctrl_c_flushes_the_recording_and_prints_the_summary(tmp_path, monkeypat
         sim.episode.STRATEGIES, "elastic", lambda a, g, c: Blind(a, g, c, interrupt_at=30)
     )
     rrd = tmp_path / "i.rrd"
-    assert main(["--obstacles", "static", "--duration", "5", "--save", str(rrd)]) == 0
+    assert main(["--obstacles", "static", "--duration", "5", "--save", str(rrd)]) == 130
     out = capsys.readouterr().out
     assert "interrupted" in out and "30 ticks" in out
     entities = {c.entity_path for c in RrdReader(rrd).store().schema().component_columns()}
@@ -103,5 +114,172 @@ def test_bad_flag_from_the_shell():
     )
     assert proc.returncode == 2 and proc.stdout == ""
     assert proc.stderr.splitlines() == [
-        "python -m sim.dynamic: error: --rate must be finite and > 0 (Hz), got -5.0"
+        "python -m sim.dynamic: error: --rate must be finite and in (0, 1000] (Hz), got -5.0"
     ]
+
+
+# ---------------------------------------------------------------------------------- issue 9
+def usage_error(argv: list[str], capsys) -> str:
+    """Run main(argv), expecting exit status 2 and one line on stderr; that line."""
+    with pytest.raises(SystemExit) as exc:
+        main(argv)
+    assert exc.value.code == 2
+    captured = capsys.readouterr()
+    lines = captured.err.splitlines()
+    assert len(lines) == 1 and lines[0].startswith("python -m sim.dynamic: error: "), captured.err
+    assert captured.out == ""
+    return lines[0]
+
+
+@pytest.mark.parametrize(
+    "argv, flag",
+    [
+        (["--resolution", "1e-9"], "--resolution"),
+        (["--resolution", "120"], "--resolution"),
+        (["--speed", "1.7e308"], "--speed"),
+        (["--rate", "1e6"], "--rate"),
+        (["--duration", "1e308"], "--duration"),
+    ],
+)
+def test_values_past_the_documented_limits_exit_2(argv, flag, capsys):
+    # --duration 0.5 keeps a run short if a check is missing.
+    assert flag in usage_error(["--duration", "0.5", *argv, "--no-record"], capsys)
+
+
+def test_unwritable_outputs_are_refused_before_the_run(tmp_path, capsys):
+    blocker = tmp_path / "a-file"
+    blocker.write_text("not a folder")
+    for flag in ("--summary", "--save"):
+        for target in (blocker / "out", tmp_path):  # under a file; a folder itself
+            line = usage_error(["--duration", "0.5", flag, str(target)], capsys)
+            assert flag in line and str(target) in line
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a-file"]  # nothing written
+
+
+def test_connect_needs_a_rerun_url(capsys):
+    line = usage_error(["--duration", "0.5", "--connect", "notaurl"], capsys)
+    assert "--connect" in line and "rerun+http://" in line
+
+
+def test_help_shows_every_default(capsys):
+    from tests.test_review import option_helps
+
+    with pytest.raises(SystemExit) as exc:
+        main(["--help"])
+    assert exc.value.code == 0
+    entries = option_helps(capsys.readouterr().out)
+    assert {"--obstacles", "--n", "--speed", "--rate", "--save", "--bind"} <= set(entries)
+    for flag, text in entries.items():
+        if flag != "-h":
+            assert "default" in text, text
+    assert "(default: moving)" in entries["--obstacles"]
+    assert "at most 1000" in entries["--rate"] and "at most 50" in entries["--speed"]
+
+
+def test_recording_is_named_after_the_mode_and_the_last_line_says_how_to_review_it(
+    tmp_path, monkeypatch, capsys
+):
+    monkeypatch.chdir(tmp_path)
+    assert main(["--obstacles", "static", "--duration", "0.3"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert (tmp_path / "logs" / "dynamic-static.rrd").is_file()
+    assert not (tmp_path / "logs" / "dynamic.rrd").exists()
+    assert lines[-1] == "review it: python -m sim.review logs/dynamic-static.rrd"
+    assert not any("rerun logs" in line for line in lines)
+
+
+class OccupiedGoal(Blind):
+    """Waits at the start while 'the goal is occupied' for 30 ticks, saying so once (as the
+    Replanner's goal_occupied event does), then goes."""
+
+    def step(self, q_now, scene, dt):
+        self.ticks += 1
+        if self.ticks <= 30:
+            events = [EpisodeEvent("goal_occupied", "goal occupied, waiting for obstacle 0")]
+            events = events if self.ticks == 1 else []
+            return SimpleNamespace(q=q_now, qdot=0 * q_now, events=events, clearance=math.nan)
+        return super().step(q_now, scene, dt)
+
+
+def test_an_occupied_goal_is_said_once_calmly(monkeypatch, capsys):
+    monkeypatch.setitem(sim.episode.STRATEGIES, "elastic", OccupiedGoal)
+    assert main(["--obstacles", "static", "--duration", "2", "--legs", "1", "--no-record"]) == 0
+    out = capsys.readouterr().out
+    assert out.count("goal occupied, waiting") == 1
+    assert schema.event_level("goal_occupied") == "INFO"
+
+
+def read_until(proc: subprocess.Popen, prefix: str, timeout: float = 60) -> str:
+    """Lines of the child's stdout until one starts with ``prefix`` (that line)."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        line = proc.stdout.readline()
+        if not line:
+            break
+        if line.startswith(prefix):
+            return line
+    raise AssertionError(f"no line starting with {prefix!r}")
+
+
+def test_ctrl_c_exits_130_with_recording_and_summary_marked_interrupted(tmp_path):
+    """A real SIGINT to a real run: the recording is closed (footer) and says so, the summary
+    JSON is written with interrupted = true, the exit status is 130."""
+    rrd, summary = tmp_path / "run.rrd", tmp_path / "s.json"
+    cmd = [sys.executable, "-m", "sim.dynamic", "--duration", "600", "--no-progress",
+           "--save", str(rrd), "--summary", str(summary)]  # fmt: skip
+    proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True)  # fmt: skip
+    try:
+        read_until(proc, "recording to")
+        time.sleep(2.0)  # well inside the loop
+        proc.send_signal(signal.SIGINT)
+        out, err = proc.communicate(timeout=60)
+    finally:
+        proc.kill()
+    assert proc.returncode == 130, err
+    assert "Traceback" not in err
+    assert "interrupted" in out
+    data = json.loads(summary.read_text())
+    assert data["interrupted"] is True and 0 < data["ticks"] < 60000
+    s = read_recording(rrd)
+    assert s.note is None  # closed properly: the file has its footer
+    assert s.counts["interrupted"] == 1 and s.ticks == data["ticks"]
+
+
+def test_output_into_a_closed_pipe_ends_quietly(tmp_path):
+    """``python -m sim.dynamic | head -1``: no BrokenPipeError, the run's own exit status (0:
+    no contact), and a complete recording."""
+    rrd = tmp_path / "run.rrd"
+    cmd = [sys.executable, "-m", "sim.dynamic", "--duration", "2", "--save", str(rrd)]
+    proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True)  # fmt: skip
+    try:
+        first = proc.stdout.readline()
+        proc.stdout.close()  # head -1 has what it wanted
+        err = proc.stderr.read()
+        proc.wait(timeout=60)
+    finally:
+        proc.kill()
+    assert first.startswith("recording to")
+    assert proc.returncode == 0, err
+    assert err == ""
+    assert read_recording(rrd).note is None
+
+
+def test_sigterm_still_closes_the_recording(tmp_path):
+    rrd = tmp_path / "run.rrd"
+    cmd = [sys.executable, "-m", "sim.dynamic", "--duration", "600", "--no-progress",
+           "--save", str(rrd)]  # fmt: skip
+    proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True)  # fmt: skip
+    try:
+        read_until(proc, "recording to")
+        time.sleep(1.0)
+        proc.terminate()
+        _, err = proc.communicate(timeout=60)
+    finally:
+        proc.kill()
+    assert proc.returncode == 143, err
+    assert "Traceback" not in err
+    s = read_recording(rrd)
+    assert s.note is None and s.ticks > 0  # the footer was written

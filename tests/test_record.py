@@ -15,6 +15,7 @@ from rerun.chunk import RrdReader
 
 from bezier.paper import ARM, GOAL, PARK
 from elastic.scene import Circle, Polygon
+from sim import schema
 from sim.record import Recorder
 from sim.sinks import add_recording_args, open_sinks
 from sim.world import World
@@ -249,3 +250,17 @@ def test_ctrl_c_leaves_a_complete_file(tmp_path):
     data = read(path)
     assert [r["tick"] for r in data["/metrics/tick_ms"] if not r["static"]] == list(range(37))
     assert max(r["tick"] for r in data["/world/arm/links"] if not r["static"]) >= 33
+
+
+def test_event_levels_waiting_for_an_occupied_goal_is_calm():
+    """goal_occupied (emitted once by the Replanner while an obstacle sits on the goal) is INFO,
+    not the ERROR of a failed fallback; contacts are WARN up to a graze, ERROR deeper."""
+    assert schema.event_level("goal_occupied") == "INFO"
+    assert schema.event_level("fallback_failed") == "ERROR"
+    assert schema.event_level("strip_broken") == "WARN"
+    assert schema.event_level("some_new_kind") == "INFO"
+    assert schema.contact_level(schema.CONTACT_GRAZE) == "WARN"
+    assert schema.contact_level(2 * schema.CONTACT_GRAZE) == "ERROR"
+    assert schema.event_kind(schema.event_text("goal_occupied", "goal occupied, waiting")) == (
+        "goal_occupied"
+    )
