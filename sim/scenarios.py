@@ -125,51 +125,81 @@ def generate(
             f"cannot place {n_obstacles} obstacles of radius >= {r_lo} with gap {gap} in a box of "
             f"half-size {box_half}: their discs need more than the box's area"
         )
+    site = _Site(arm, q0_arr, goal_arr, float(box_half), float(pedestal_radius), float(gap))
     specs: list[ObstacleSpec] = []
     for i in range(n_obstacles):
-        if mode == "mixed":
-            kind = "static" if i < n_obstacles // 2 else "moving"
-        else:
-            kind = mode
+        kind = ("static" if i < n_obstacles // 2 else "moving") if mode == "mixed" else mode
         for _ in range(MAX_TRIES):
             radius = float(rng.uniform(r_lo, r_hi))
             verts = random_polygon(rng, radius) if rng.random() < polygon_fraction else None
             if kind == "crossing":
-                s, u = rng.random(2)
-                q = q0_arr + (0.1 + 0.8 * s) * (goal_arr - q0_arr)  # not on the path's ends
-                joints = arm.fk(q)
-                link = min(int(u * arm.n), arm.n - 1)
-                frac = u * arm.n - link
-                target = joints[link] + frac * (joints[link + 1] - joints[link])
-                ang = rng.uniform(0, 2 * np.pi)
-                direction = np.array([np.cos(ang), np.sin(ang)])
-                travel = speed * rng.uniform(*CROSSING_TIME)
-                center = target - travel * direction
-                velocity = speed * direction
-                # The straight run to the target must not be deflected by the pedestal.
-                if float(point_segment(np.zeros(2), center, target)[0]) < pedestal_radius + radius:
-                    continue
+                motion = _crossing_motion(rng, site, radius, speed)
             else:
-                center = rng.uniform(-box_half + radius + gap, box_half - radius - gap, 2)
-                ang = rng.uniform(0, 2 * np.pi)
-                v = speed if kind == "moving" else 0.0
-                velocity = v * np.array([np.cos(ang), np.sin(ang)])
-            if np.any(np.abs(center) > box_half - radius - gap):
-                continue
-            if np.linalg.norm(center) < pedestal_radius + radius + gap:
-                continue
-            if min(_arm_distance(arm, q, center) for q in (q0_arr, goal_arr)) < radius + gap:
-                continue
-            if any(np.linalg.norm(center - o.center) < radius + o.radius + gap for o in specs):
-                continue
-            specs.append(ObstacleSpec(center, velocity, radius, verts))
-            break
+                motion = _free_motion(rng, site, radius, speed if kind == "moving" else 0.0)
+            if motion is not None and site.fits(motion[0], radius, specs):
+                specs.append(ObstacleSpec(motion[0], motion[1], radius, verts))
+                break
         else:
             raise InputError(
                 f"could not place obstacle {i} of {n_obstacles} (mode {mode!r}) after "
                 f"{MAX_TRIES} tries: use fewer or smaller obstacles or a larger box"
             )
     return specs
+
+
+@dataclass(frozen=True, eq=False)
+class _Site:
+    """Where obstacles are placed: the box, the pedestal and the arm at both ends of its task."""
+
+    arm: PlanarArm
+    q0: NDArray
+    goal: NDArray
+    box_half: float
+    pedestal_radius: float
+    gap: float
+
+    def fits(self, center: NDArray, radius: float, placed: Sequence[ObstacleSpec]) -> bool:
+        """A disc of ``radius`` at ``center`` is inside the box and ``gap`` clear of the
+        pedestal, of the arm at ``q0`` and ``goal``, and of the obstacles already placed."""
+        r, gap = radius, self.gap
+        if np.any(np.abs(center) > self.box_half - r - gap):
+            return False
+        if np.linalg.norm(center) < self.pedestal_radius + r + gap:
+            return False
+        if min(_arm_distance(self.arm, q, center) for q in (self.q0, self.goal)) < r + gap:
+            return False
+        return not any(np.linalg.norm(center - o.center) < r + o.radius + gap for o in placed)
+
+
+def _free_motion(
+    rng: np.random.Generator, site: _Site, radius: float, speed: float
+) -> tuple[NDArray, NDArray]:
+    """A uniform position in the box and a uniform direction at ``speed``."""
+    lim = site.box_half - radius - site.gap
+    center = rng.uniform(-lim, lim, 2)
+    ang = rng.uniform(0, 2 * np.pi)
+    return center, speed * np.array([np.cos(ang), np.sin(ang)])
+
+
+def _crossing_motion(
+    rng: np.random.Generator, site: _Site, radius: float, speed: float
+) -> tuple[NDArray, NDArray] | None:
+    """A start from which the obstacle reaches, after :data:`CROSSING_TIME` s, a point swept by
+    the arm on the middle 80 % of the straight joint path ``q0 -> goal``; None when the
+    straight run there would be deflected by the pedestal."""
+    s, u = rng.random(2)
+    q = site.q0 + (0.1 + 0.8 * s) * (site.goal - site.q0)  # not on the path's ends
+    arm = site.arm
+    joints = arm.fk(q)
+    link = min(int(u * arm.n), arm.n - 1)
+    frac = u * arm.n - link
+    target = joints[link] + frac * (joints[link + 1] - joints[link])
+    ang = rng.uniform(0, 2 * np.pi)
+    direction = np.array([np.cos(ang), np.sin(ang)])
+    center = target - speed * rng.uniform(*CROSSING_TIME) * direction
+    if float(point_segment(np.zeros(2), center, target)[0]) < site.pedestal_radius + radius:
+        return None
+    return center, speed * direction
 
 
 def polygon_fraction(polygons: bool | float) -> float:
