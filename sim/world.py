@@ -43,7 +43,16 @@ from elastic.angles import wrap_angle
 from elastic.arm import PlanarArm
 from elastic.errors import InputError, UnknownOptionError
 from elastic.scene import Circle, Polygon, Scene
-from sim.bodies import LINK, OBSTACLE, add_box, add_link, add_obstacle, extent, new_space
+from sim.bodies import (
+    LINK,
+    OBSTACLE,
+    add_box,
+    add_link,
+    add_obstacle,
+    extent,
+    new_space,
+    restore_obstacle,
+)
 from sim.scenarios import MODES, ObstacleSpec, generate, polygon_fraction, specs_of
 
 GUARD_TOL = 0.05  # an obstacle this far through a wall is put back inside (tunnelling guard)
@@ -282,31 +291,10 @@ class World:
         check = self._dirty.union(i for i, c in enumerate(self._touching) if c > 0)
         self._dirty.clear()
         for i in sorted(check):
-            body = self._bodies[i]
-            vx, vy = body.velocity
-            s = self._speeds[i]
-            norm = math.hypot(vx, vy)
-            if s == 0.0:
-                vx = vy = 0.0
-            elif norm > 1e-12:
-                k = s / norm
-                vx, vy = vx * k, vy * k
-                self._dirs[i] = (vx / s, vy / s)
-            else:
-                vx, vy = s * self._dirs[i][0], s * self._dirs[i][1]
-            x, y = body.position
-            (xlo, ylo), (xhi, yhi) = self._extent[i]
-            b = self._box + GUARD_TOL
-            if x + xlo < -b or x + xhi > b or y + ylo < -b or y + yhi > b:
-                if x + xlo < -b or x + xhi > b:
-                    x = min(max(x, -self._box - xlo), self._box - xhi)
-                    vx = math.copysign(abs(vx), -x)
-                if y + ylo < -b or y + yhi > b:
-                    y = min(max(y, -self._box - ylo), self._box - yhi)
-                    vy = math.copysign(abs(vy), -y)
-                body.position = (x, y)
-                self.space.reindex_shapes_for_body(body)
-            body.velocity = (vx, vy)
+            self._dirs[i] = restore_obstacle(
+                self.space, self._bodies[i], float(self._speeds[i]), self._dirs[i],
+                self._extent[i], self._box, GUARD_TOL,
+            )  # fmt: skip
 
     def _on_obstacle_begin(
         self, arbiter: pymunk.Arbiter, space: pymunk.Space, data: object
