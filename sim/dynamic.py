@@ -48,6 +48,7 @@ from sim.progress import ProgressBar
 from sim.results import EpisodeResult
 from sim.scenarios import MODES
 from sim.sinks import Sinks, add_recording_args, check_writable, open_sinks, wants_viewer
+from sim.viewer import NoDisplayError
 
 PROG = "python -m sim.dynamic"
 _DEFAULTS = EpisodeConfig()
@@ -216,6 +217,9 @@ def _prepare(
         sinks = open_sinks(
             args, make_arm(config), name="dynamic", default_save=default_save(config.mode)
         )
+    except NoDisplayError as exc:
+        parser.error(f"{exc}: use --serve for a web viewer, or look at the recording later with "
+                     "python -m sim.review")  # fmt: skip
     except ElasticError as exc:  # an unwritable --save, a bad --connect URL, no viewer binary
         parser.error(str(exc))
     return config, sinks

@@ -21,7 +21,14 @@ from elastic.arm import PlanarArm
 from elastic.errors import InputError
 from sim.record import Recorder
 from sim.schema import default_blueprint
-from sim.viewer import DEFAULT_BIND, DEFAULT_GRPC_PORT, DEFAULT_WEB_PORT, WebViewer, check_bind
+from sim.viewer import (
+    DEFAULT_BIND,
+    DEFAULT_GRPC_PORT,
+    DEFAULT_WEB_PORT,
+    WebViewer,
+    check_bind,
+    spawn_native,
+)
 
 DEFAULT_CONNECT = f"rerun+http://127.0.0.1:{DEFAULT_GRPC_PORT}/proxy"
 URL_SCHEMES = ("rerun", "rerun+http", "rerun+https")
@@ -38,7 +45,9 @@ def add_recording_args(parser: argparse.ArgumentParser, default_save: str) -> No
     )
     viewer = g.add_mutually_exclusive_group()
     viewer.add_argument(
-        "--spawn", action="store_true", help="spawn a native Rerun viewer (default: off)"
+        "--spawn",
+        action="store_true",
+        help=f"open a native Rerun viewer (gRPC {DEFAULT_GRPC_PORT}); default: off",
     )
     viewer.add_argument(
         "--connect",
@@ -58,7 +67,8 @@ def add_recording_args(parser: argparse.ArgumentParser, default_save: str) -> No
         "--bind",
         default=DEFAULT_BIND,
         metavar="ADDRESS",
-        help=f"--serve: the address to listen on (default: {DEFAULT_BIND}, this machine only)",
+        help=f"--serve, --spawn: the address to listen on (default: {DEFAULT_BIND}, this machine "
+        "only)",
     )
     g.add_argument("--no-record", action="store_true", help="record nothing (default: off)")
 
@@ -155,7 +165,8 @@ def open_sinks(
     Raises:
         InputError: a ``--save`` path that cannot be written, a bad ``--connect`` URL or
             ``--bind`` address.
-        ViewerError: ``--serve`` could not start the web viewer.
+        ViewerError: ``--serve`` could not start the web viewer; NoDisplayError: ``--spawn``
+            without a display.
     """
     if args.no_record:
         return Sinks(Recorder(None, arm, **recorder_kwargs))
@@ -169,8 +180,7 @@ def open_sinks(
     sinks: list[rr.FileSink | rr.GrpcSink] = [] if file is None else [rr.FileSink(str(file))]
     viewer = None
     if args.spawn:
-        rec.spawn(port=DEFAULT_GRPC_PORT, connect=False)
-        connect = DEFAULT_CONNECT
+        connect = spawn_native(bind=bind, grpc_port=DEFAULT_GRPC_PORT)
     elif args.serve:
         viewer = WebViewer(bind=bind, web_port=DEFAULT_WEB_PORT, grpc_port=DEFAULT_GRPC_PORT)
         connect = viewer.proxy_url

@@ -7,7 +7,8 @@
   ``sim.review --web`` and ``--screenshot`` serve recorded files. Servers bind to
   :data:`DEFAULT_BIND` (127.0.0.1) unless told otherwise (Rerun's own default is 0.0.0.0).
 - :func:`open_native`: the native viewer on files, after checking that there is a display to
-  open it on (:class:`NoDisplayError` otherwise).
+  open it on (:class:`NoDisplayError` otherwise); :func:`spawn_native`: the native viewer for a
+  live stream (``sim.dynamic --spawn``), its server on :data:`DEFAULT_BIND` too.
 """
 
 from __future__ import annotations
@@ -16,6 +17,7 @@ import ipaddress
 import os
 import re
 import shutil
+import socket
 import subprocess
 import sys
 import threading
@@ -81,6 +83,55 @@ def open_native(files: Sequence[str | Path]) -> int:
     return subprocess.call([rerun_binary(), *map(str, files)])
 
 
+def port_in_use(host: str, port: int) -> bool:
+    """Something accepts TCP connections on ``host:port``."""
+    try:
+        with socket.create_connection((host, port), timeout=0.5):
+            return True
+    except OSError:
+        return False
+
+
+def native_command(*, bind: str = DEFAULT_BIND, grpc_port: int = DEFAULT_GRPC_PORT) -> list[str]:
+    """The native viewer with a gRPC server on ``bind:grpc_port`` for an SDK to stream to."""
+    return [rerun_binary(), "--bind", check_bind(bind), "--port", str(int(grpc_port)),
+            "--expect-data-soon"]  # fmt: skip
+
+
+def spawn_native(*, bind: str = DEFAULT_BIND, grpc_port: int = DEFAULT_GRPC_PORT) -> str:
+    """Start the native viewer for a live stream (``sim.dynamic --spawn``), detached: it stays
+    open after the program ends, as ``rr.spawn``'s does, but its server listens on ``bind``
+    (``rr.spawn``'s listens on 0.0.0.0). A viewer already listening there is reused.
+
+    Returns:
+        the URL to stream to, ``rerun+http://HOST:PORT/proxy``.
+
+    Raises:
+        NoDisplayError: no display (see :func:`has_display`).
+    """
+    host = _host(check_bind(bind))
+    url = f"rerun+http://{host}:{int(grpc_port)}/proxy"
+    if port_in_use(host.strip("[]"), int(grpc_port)):
+        return url
+    if not has_display():
+        raise NoDisplayError(
+            "no display for the native viewer (neither DISPLAY nor WAYLAND_DISPLAY is set)"
+        )
+    subprocess.Popen(
+        native_command(bind=bind, grpc_port=grpc_port), stdin=subprocess.DEVNULL,
+        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True,
+    )  # fmt: skip
+    return url
+
+
+def _host(address: str) -> str:
+    """How to reach a server bound to ``address`` from this machine, for a URL."""
+    ip = ipaddress.ip_address(address)
+    if ip.is_unspecified:
+        return "127.0.0.1"
+    return f"[{ip}]" if ip.version == 6 else str(ip)
+
+
 def check_bind(address: str) -> str:
     """``address`` if it is an IPv4 or IPv6 address, else :class:`InputError`."""
     try:
@@ -131,8 +182,7 @@ class WebViewer:
             self.close()
             raise
         threading.Thread(target=self._drain, daemon=True).start()
-        ip = ipaddress.ip_address(self.bind)
-        host = "127.0.0.1" if ip.is_unspecified else (f"[{ip}]" if ip.version == 6 else str(ip))
+        host = _host(self.bind)
         self.proxy_url = f"rerun+http://{host}:{self.grpc_port}/proxy"
         self.url = f"http://{host}:{self.web_port}/?url={quote(self.proxy_url, safe='')}"
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import signal
 import subprocess
 import sys
@@ -283,3 +284,15 @@ def test_sigterm_still_closes_the_recording(tmp_path):
     assert "Traceback" not in err
     s = read_recording(rrd)
     assert s.note is None and s.ticks > 0  # the footer was written
+
+
+def test_spawn_without_a_display_exits_2_with_one_line(tmp_path):
+    env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
+    proc = subprocess.run(
+        [sys.executable, "-m", "sim.dynamic", "--spawn", "--duration", "0.5"],
+        cwd=tmp_path, env={**env, "PYTHONPATH": str(ROOT)}, capture_output=True, text=True,
+        timeout=60,
+    )  # fmt: skip
+    assert proc.returncode == 2 and proc.stdout == ""
+    (line,) = proc.stderr.splitlines()
+    assert "display" in line and "--serve" in line and "sim.review" in line

@@ -62,3 +62,33 @@ def test_native_viewer_needs_a_display(monkeypatch):
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
     with pytest.raises(NoDisplayError, match="DISPLAY"):
         viewer.open_native(["nothing.rrd"])
+
+
+def test_the_spawned_native_viewer_listens_on_loopback_too():
+    """``sim.dynamic --spawn`` starts the viewer itself (rr.spawn's server binds 0.0.0.0)."""
+    cmd = viewer.native_command()
+    assert cmd[0] == viewer.rerun_binary()
+    assert cmd[cmd.index("--bind") + 1] == "127.0.0.1"
+    assert cmd[cmd.index("--port") + 1] == str(viewer.DEFAULT_GRPC_PORT)
+    assert viewer.native_command(bind="0.0.0.0", grpc_port=1234)[2:5] == [
+        "0.0.0.0",
+        "--port",
+        "1234",
+    ]
+    with pytest.raises(InputError):
+        viewer.native_command(bind="everywhere")
+
+
+@pytest.mark.skipif(sys.platform in ("darwin", "win32"), reason="X11/Wayland only")
+def test_spawn_without_a_display_is_one_line(monkeypatch):
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    port = free_port()
+    with pytest.raises(NoDisplayError, match="DISPLAY"):
+        viewer.spawn_native(grpc_port=port)
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
