@@ -11,16 +11,12 @@ from typing import ClassVar
 import numpy as np
 import pytest
 
+from bezier.paper import GOAL, PARK
+from elastic.angles import wrap_angle
 from elastic.errors import InputError, UnknownOptionError
-from sim.episode import (
-    EpisodeConfig,
-    EpisodeResult,
-    Progress,
-    make_arm,
-    make_world,
-    run_episode,
-)
-from sim.scenarios import GOAL, PARK
+from sim.controller import EpisodeEvent
+from sim.episode import EpisodeConfig, make_arm, make_world, run_episode
+from sim.results import EpisodeResult, Progress
 from tests.oracle import clearance_dense
 
 JSON_KEYS = {
@@ -37,17 +33,16 @@ JSON_KEYS = {
 }
 
 
-def _wrap(a):
-    return np.mod(np.asarray(a) + np.pi, 2 * np.pi) - np.pi
-
-
 class Blind:
-    """Moves straight to the goal at the speed limit, ignoring obstacles; no counters."""
+    """Moves straight to the goal at the speed limit, ignoring obstacles (a test double of a
+    :class:`sim.controller.Controller`): no strip, counters that stay 0, no clearance."""
 
     def __init__(self, arm, goal, config, interrupt_at=None):
         self.goal = np.asarray(goal, dtype=float)
         self.limit = config.max_joint_speed
         self.done = False
+        self.strip = None
+        self.breaks = self.fallbacks = self.fallback_failures = self.evasions = self.holds = 0
         self.ticks = 0
         self.interrupt_at = interrupt_at
 
@@ -55,14 +50,14 @@ class Blind:
         self.ticks += 1
         if self.interrupt_at is not None and self.ticks > self.interrupt_at:
             raise KeyboardInterrupt
-        err = _wrap(self.goal - q_now)
+        err = wrap_angle(self.goal - q_now)
         events = []
         if np.max(np.abs(err)) < 1e-9:
             if not self.done:
-                events.append(SimpleNamespace(kind="goal_reached", message="at goal"))
+                events.append(EpisodeEvent("goal_reached", "at goal"))
             self.done = True
         q = q_now + np.clip(err, -self.limit * dt, self.limit * dt)
-        return SimpleNamespace(q=q, qdot=(q - q_now) / dt, events=events, status=None)
+        return SimpleNamespace(q=q, qdot=(q - q_now) / dt, events=events, clearance=math.nan)
 
 
 class Spy:
@@ -113,11 +108,11 @@ def test_static_run_reaches_goals_and_metrics_agree_with_independent_checks():
     assert r.goals_reached >= 2 and r.legs >= r.goals_reached
     assert len(r.time_to_goal) == r.goals_reached and all(t > 0 for t in r.time_to_goal)
     # Each completed leg moves at least the straight joint distance, at most max speed * time.
-    leg = float(np.linalg.norm(_wrap(np.subtract(GOAL, PARK))))
+    leg = float(np.linalg.norm(wrap_angle(np.subtract(GOAL, PARK))))
     assert r.path_length >= r.goals_reached * leg - 1e-9
     assert r.path_length <= cfg.max_joint_speed * math.sqrt(2) * r.sim_seconds + 1e-9
     # The first leg cannot be faster than the slowest joint's straight distance at full speed.
-    assert r.time_to_goal[0] >= np.max(np.abs(_wrap(np.subtract(GOAL, PARK)))) - 1e-9
+    assert r.time_to_goal[0] >= np.max(np.abs(wrap_angle(np.subtract(GOAL, PARK)))) - 1e-9
     arm = make_arm(cfg)
     qs = np.array([q for q, _ in Spy.seen])
     dense = clearance_dense(arm, Spy.seen[0][1], qs, point_step=0.01).min()
@@ -133,7 +128,7 @@ def test_legs_stop_the_run_after_the_last_goal_and_dwell():
     assert r.ticks == round((r.time_to_goal[0] + cfg.dwell) * cfg.rate)
 
 
-def test_custom_controller_without_counters_or_clearance():
+def test_custom_controller_with_zero_counters_and_no_clearance():
     seen = []
     cfg = EpisodeConfig(mode="static", n_obstacles=0, duration=3.0, dwell=0.0, strategy="blind")
     r = run_episode(cfg, controller_factory=Blind, progress=seen.append)
