@@ -45,6 +45,7 @@ from elastic.angles import wrap_angle
 from elastic.arm import PlanarArm
 from elastic.cspace import GlobalPlanner
 from elastic.errors import InputError, UnknownOptionError
+from elastic.params import StripParams
 from elastic.replanner import Replanner
 from sim.controller import ControlCommand, Controller, EpisodeEvent, EventRecord
 from sim.results import EpisodeResult, Progress
@@ -100,7 +101,7 @@ class EpisodeConfig:
         legs: legs to run (integer >= 0; 0 = until ``duration``).
         dwell: rest at a goal before the next leg (s, >= 0).
         strategy: name of the controller; run_episode knows the names in :data:`STRATEGIES`
-            (see :func:`register_strategy`); any label is accepted with an explicit factory.
+            (the others are passed as an explicit factory); any label is accepted with one.
 
     Raises:
         InputError: a bad value (the message says what is valid); UnknownOptionError for
@@ -182,28 +183,33 @@ def make_world(config: EpisodeConfig, arm: PlanarArm | None = None) -> World:
     )
 
 
-def elastic_controller(arm: PlanarArm, goal: NDArray, config: EpisodeConfig) -> Replanner:
-    """The "elastic" strategy: a strip seeded by the Bezier planner, the global C-space fallback."""
+def elastic_controller(
+    arm: PlanarArm,
+    goal: NDArray,
+    config: EpisodeConfig,
+    *,
+    fallback: bool = True,
+    predict: bool = True,
+) -> Replanner:
+    """The "elastic" strategy: a strip seeded by the Bezier planner, the global C-space fallback.
+
+    ``fallback=False`` and ``predict=False`` build the benchmark's ablations (no fallback planner;
+    strip nodes checked against the current snapshot only, ``StripParams.predict``).
+    """
     res = float(config.resolution_deg)
     return Replanner(
         arm,
         goal,
         BezierPlanner(arm, resolution_deg=res),
-        GlobalPlanner(arm, resolution_deg=res),
+        GlobalPlanner(arm, resolution_deg=res) if fallback else None,
         max_joint_speed=float(config.max_joint_speed),
+        strip=StripParams(predict=predict),
     )
 
 
 STRATEGIES: dict[str, ControllerFactory] = {"elastic": elastic_controller}
-
-
-def register_strategy(name: str, factory: ControllerFactory) -> None:
-    """Make ``run_episode`` build ``factory``'s controllers for ``config.strategy == name``."""
-    if not isinstance(name, str) or not name:
-        raise InputError(f"strategy name must be a non-empty str, got {name!r}")
-    if not callable(factory):
-        raise InputError(f"strategy factory must be callable, got {factory!r}")
-    STRATEGIES[name] = factory
+"""The controllers ``run_episode`` builds by ``config.strategy`` without an explicit factory (the
+benchmark's other strategies pass theirs: :mod:`sim.bench.strategies`)."""
 
 
 class _Episode:

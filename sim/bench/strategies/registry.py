@@ -35,9 +35,8 @@ from bezier.planner import BezierPlanner
 from elastic.arm import PlanarArm
 from elastic.cspace import GlobalPlanner
 from elastic.errors import UnknownOptionError
-from elastic.params import StripParams
-from elastic.replanner import Replanner
 from sim.bench.strategies.baselines import REPLAN_INTERVAL, OpenLoop, ReplanFromScratch
+from sim.episode import elastic_controller
 
 STRATEGIES: tuple[str, ...] = (
     "elastic",
@@ -83,13 +82,6 @@ def control_interval(name: str) -> float | None:
     return {"replan-global": REPLAN_INTERVAL, "replan-ompl": OMPL_REPLAN_INTERVAL}.get(name)
 
 
-def _elastic(name: str, arm: PlanarArm, goal: NDArray, res: float, speed: float) -> Replanner:
-    fallback = None if name == "elastic-no-fallback" else GlobalPlanner(arm, res)
-    strip = StripParams(predict=name != "elastic-no-prediction")
-    planner = BezierPlanner(arm, res)
-    return Replanner(arm, goal, planner, fallback, max_joint_speed=speed, strip=strip)
-
-
 def _replan_ompl(arm: PlanarArm, goal: NDArray, res: float, speed: float, seed: int) -> Any:
     from elastic.ompl_planner import OmplPlanner
 
@@ -115,7 +107,13 @@ def make_factory(name: str) -> Factory:
     def factory(arm: PlanarArm, goal: NDArray, config: Any) -> Any:
         res, speed = float(config.resolution_deg), float(config.max_joint_speed)
         if name.startswith("elastic"):
-            return _elastic(name, arm, goal, res, speed)
+            return elastic_controller(
+                arm,
+                goal,
+                config,
+                fallback=name != "elastic-no-fallback",
+                predict=name != "elastic-no-prediction",
+            )
         if name == "open-loop":
             return OpenLoop(arm, goal, BezierPlanner(arm, res), speed)
         if name == "replan-global":
