@@ -171,8 +171,8 @@ class ReplannerParams:
 
     Attributes:
         max_joint_speed: rad/s (> 0), the speed limit of every joint: ``|q - q_now|_inf <= v dt``.
-        goal_tolerance: rad (> 0): the arm is at the goal when ``max_k |wrap(q_k - goal_k)|`` is
-            below this.
+        goal_tolerance: rad (> 0): the arm is at the goal when ``max_k |q_k - goal_k|`` is below
+            this (the goal as given, not ``goal + 2 pi k``).
         slow_distance: length (> 0): below this strip clearance the arm slows down along the
             strip, ``s = v dt clip(c / slow_distance, min_speed_fraction, 1)``.
         min_speed_fraction: in (0, 1], the slowest speed along the strip, a fraction of the limit.

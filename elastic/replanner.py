@@ -10,7 +10,7 @@ motion can be certified the arm holds still. The tunables are one
 
 Per tick, in order:
 
-1. Goal: when ``max_k |wrap(q_now,k - goal_k)| < goal_tolerance`` the candidate motion is the
+1. Goal: when ``max_k |q_now,k - goal_k| < goal_tolerance`` the candidate motion is the
    (clamped) last step onto the goal; ``goal_reached`` is emitted once per arrival and ``done``
    becomes True. The strip is not updated while the arm rests at the goal.
 2. Strip: otherwise ``strip.update(scene, q_now, dt)``. When it is blocked ahead (a node in
@@ -58,7 +58,6 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from elastic._validate import as_config, positive
-from elastic.angles import wrap_angle
 from elastic.arm import PlanarArm
 from elastic.errors import InputError, PlanningError
 from elastic.events import Event
@@ -252,7 +251,7 @@ class Replanner:
     ) -> tuple[NDArray, str, float | None]:
         """``(target, mode, clearance at q0 or None)`` of the preferred motion (steps 1-3)."""
         limit = self.params.max_joint_speed * dt
-        err = wrap_angle(self.goal - q0)
+        err = self.goal - q0  # joint values are real numbers: goal + 2 pi k is not the goal
         if np.max(np.abs(err)) < self.params.goal_tolerance:
             if not self._done:
                 self._done = True

@@ -491,3 +491,20 @@ def test_nan_clearance_is_never_certified() -> None:
         assert math.isnan(cmd.clearance)
         assert cmd.events[-1].kind == "hold" and cmd.events[-1].reason == "no certified motion"
     assert rp.plans == 0 and rp.strip is None
+
+
+def test_goal_plus_a_whole_turn_is_not_the_goal():
+    """Joint values are real numbers: an arm a full elbow turn from the goal is not done, and it
+    is brought to the goal as given (the README example once ended at goal + 2 pi)."""
+    from elastic.cspace import GlobalPlanner
+
+    arm = PlanarArm((10.0, 7.0))
+    goal = np.array([3 * np.pi / 4, np.pi / 2])
+    rep = Replanner(arm, goal, GlobalPlanner(arm), None, max_joint_speed=1.0)
+    q = goal + np.array([0.0, 2 * np.pi])
+    for _ in range(1500):
+        q = rep.step(q, Scene(), 0.01).q
+        if rep.done:
+            break
+    assert rep.done
+    assert np.max(np.abs(q - goal)) < rep.params.goal_tolerance

@@ -33,14 +33,14 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from elastic._validate import as_config, positive
-from elastic.angles import wrap_angle
 from elastic.arm import PlanarArm
 from elastic.errors import InputError, PlanningError
 from elastic.events import Event
+from elastic.params import ReplannerParams
 from elastic.scene import Scene
 from elastic.trajectory import Trajectory
 
-GOAL_TOLERANCE = 1e-3  # rad, max-norm of the wrapped joint error (the Replanner's default)
+GOAL_TOLERANCE = ReplannerParams().goal_tolerance  # rad, max-norm of the joint error
 RETRY_INTERVAL = 0.5  # s between first-plan attempts of open-loop
 REPLAN_INTERVAL = 0.05  # s between plans of ReplanFromScratch by default (20 Hz)
 
@@ -146,7 +146,7 @@ class _Baseline:
         self.time += dt
         limit = self.max_joint_speed * dt
         events: list[Event] = []
-        err = wrap_angle(self.goal - q0)
+        err = self.goal - q0  # the goal as given, not goal + 2 pi k
         planned = False
         if np.max(np.abs(err)) < GOAL_TOLERANCE:
             if not self._done:
