@@ -21,9 +21,9 @@ is the clearance at ``q_now`` against the snapshot the controller saw, taken fro
 anyway) and from ``scene.clearance`` otherwise; the final state is measured once at the end.
 
 Everything except the wall-clock fields (``wall_seconds``, ``tick_ms``) is a deterministic
-function of the :class:`EpisodeConfig`. ``run_episode`` never prints; Ctrl-C ends the loop and
-returns the partial result with ``interrupted=True`` (the recording gets an ``interrupted``
-event).
+function of the :class:`EpisodeConfig`. ``run_episode`` never prints; Ctrl-C ends the loop after
+the tick in progress (:mod:`sim.interrupt`) and returns the partial result with
+``interrupted=True`` (the recording gets an ``interrupted`` event).
 """
 
 from __future__ import annotations
@@ -48,6 +48,7 @@ from elastic.errors import InputError, UnknownOptionError
 from elastic.params import StripParams
 from elastic.replanner import Replanner
 from sim.controller import ControlCommand, Controller, EpisodeEvent, EventRecord
+from sim.interrupt import deferred_sigint
 from sim.results import EpisodeResult, Progress
 from sim.scenarios import MODES
 from sim.world import World
@@ -395,11 +396,14 @@ def run_episode(
             raise UnknownOptionError("strategy", config.strategy, tuple(STRATEGIES))
         controller_factory = STRATEGIES[config.strategy]
     episode = _Episode(config, controller_factory, recorder, progress)
-    try:
-        while episode.k < config.n_ticks and not episode.finished:
-            episode.tick()
-            if realtime and not episode.finished:
-                episode.pace()
-    except KeyboardInterrupt:
-        episode.result.interrupted = True
+    with deferred_sigint() as interrupted:
+        try:
+            while episode.k < config.n_ticks and not episode.finished:
+                episode.tick()
+                if interrupted():
+                    raise KeyboardInterrupt
+                if realtime and not episode.finished:
+                    episode.pace()
+        except KeyboardInterrupt:
+            episode.result.interrupted = True
     return episode.finish()

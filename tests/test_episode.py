@@ -5,6 +5,8 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
+import os
+import signal
 from types import SimpleNamespace
 from typing import ClassVar
 
@@ -154,6 +156,39 @@ def test_ctrl_c_ends_the_loop_with_a_partial_result():
     cfg = EpisodeConfig(mode="static", n_obstacles=2, duration=5.0)
     r = run_episode(cfg, controller_factory=lambda a, g, c: Blind(a, g, c, interrupt_at=40))
     assert r.interrupted and r.ticks == 40 and math.isclose(r.sim_seconds, 0.4)
+
+
+class SignallingRecorder:
+    """A recorder test double: sends this process a real SIGINT while logging tick ``at``, the
+    worst moment (the world has stepped, the tick is counted, its record not yet written)."""
+
+    def __init__(self, at: int) -> None:
+        self.world = None
+        self.at = at
+        self.ticks: list[int] = []
+
+    def attach(self, world) -> None:
+        self.world = world
+
+    def log_tick(self, tick, t, q, **kwargs) -> None:
+        if tick == self.at:
+            os.kill(os.getpid(), signal.SIGINT)
+        self.ticks.append(tick)
+
+    def log_event(self, note) -> None:
+        pass
+
+    def flush(self) -> None:
+        pass
+
+
+def test_a_sigint_while_a_tick_is_recorded_ends_the_loop_after_that_tick():
+    """Ctrl-C is acted on between ticks: every counted tick is recorded, none cut in half."""
+    cfg = EpisodeConfig(mode="static", n_obstacles=2, duration=5.0)
+    rec = SignallingRecorder(at=30)
+    r = run_episode(cfg, controller_factory=Blind, recorder=rec)  # type: ignore[arg-type]
+    assert r.interrupted
+    assert rec.ticks == list(range(r.ticks)) and r.ticks == 31
 
 
 def test_the_world_is_the_configured_one():
