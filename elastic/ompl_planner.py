@@ -12,12 +12,27 @@ numpy and scipy only: ``ompl`` is imported lazily, when a planner is constructed
 A plan must end at the goal as given, not at the goal plus whole turns, so joint values are real
 numbers: the state space is OMPL's ``RealVectorStateSpace`` bounded per joint by the span of start
 and goal with ``WINDOW_MARGIN`` to spare on each side (the window of :mod:`elastic.grid_search`),
-not the torus (S^1)^n, on which a solution may end a turn from the goal. A state is valid when the
-arm's signed clearance (the scene's clearance kernel) is positive. Motions are checked by OMPL's
-discrete motion validator every ``resolution`` rad in each joint (``motion_check="discrete"``,
-OMPL's standard set-up with a Python validity callback), or by one batched ``certify_path`` call
-per motion (``motion_check="certified"``: the bubble bound ``sum_k R_k |dq_k| < rho_a + rho_b`` of
-``elastic.certify``, so every accepted motion is collision-free between its samples too).
+not the torus (S^1)^n, on which a solution may end a turn from the goal.
+
+Validity is OMPL's fastest honest check we found for this arm (``python -m sim.bench.ompl``
+measures the options): a scalar closed-form clearance in plain Python
+(:class:`elastic.ompl_check.ScalarClearance`, forward kinematics and a capsule-circle or
+capsule-polygon distance per link and obstacle) as the per-state callback, since a batched numpy
+call costs about 15 us whatever its size. A state is valid when its clearance exceeds
+:data:`elastic.ompl_check.TIE_MARGIN`. Motions are validated by
+
+- ``motion_check="certified"`` (the default): a Python ``MotionValidator`` certifying each motion
+  with the bubble bound ``sum_k R_k |dq_k| < rho_a + rho_b`` of :mod:`elastic.certify`, bisected in
+  scalar arithmetic (:meth:`~elastic.ompl_check.ScalarClearance.certify`): every accepted motion is
+  collision-free between its samples too, and far from obstacles a motion costs two clearances;
+- ``motion_check="discrete"``: OMPL's own discrete motion validator (C++), calling the scalar
+  callback every ``resolution`` rad in each joint, OMPL's standard set-up.
+
+OMPL's Python bindings (2.0) forward a ``MotionValidator``'s ``checkMotion(s1, s2, lastValid)``
+to ``checkMotion(s1, s2)`` without filling ``lastValid``, so the planners that read it (the KPIECE
+family) are offered only with ``motion_check="discrete"``. A planner stops at its first exact
+solution (the asymptotically optimal ones too: the benchmarks time a first plan) or at
+``time_limit``.
 
 OMPL's solution path, from start to goal exactly, is resampled to the resolution and certified
 with :func:`elastic.certify.certify_path`; a path that fails is a :class:`PlanningError`.
@@ -26,6 +41,8 @@ with :func:`elastic.certify.certify_path`; a path that fails is a :class:`Planni
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
+from operator import itemgetter
 from types import ModuleType
 from typing import Any
 
@@ -43,14 +60,27 @@ from elastic.errors import (
     UnknownOptionError,
 )
 from elastic.grid_search import WINDOW_MARGIN
+from elastic.ompl_check import ScalarClearance
 from elastic.scene import Scene
 from elastic.trajectory import Trajectory
 
-PLANNERS: tuple[str, ...] = ("RRTConnect", "RRT", "RRTstar", "PRM")
+PLANNERS: tuple[str, ...] = (
+    "RRTConnect",
+    "RRT",
+    "PRM",
+    "BITstar",
+    "RRTstar",
+    "KPIECE1",
+    "BKPIECE1",
+    "LBKPIECE1",
+)
 """OMPL geometric planners this adapter can build (each needs only the space information)."""
 
-MOTION_CHECKS: tuple[str, ...] = ("discrete", "certified")
-"""How motions are validated: OMPL's discrete validator, or one batched certificate per motion."""
+DISCRETE_ONLY: frozenset[str] = frozenset({"KPIECE1", "BKPIECE1", "LBKPIECE1"})
+"""Planners that read ``checkMotion``'s ``lastValid``, which a Python validator cannot fill."""
+
+MOTION_CHECKS: tuple[str, ...] = ("certified", "discrete")
+"""How motions are validated: the scalar bubble certificate, or OMPL's discrete validator."""
 
 
 class OmplUnavailableError(ElasticError, ImportError):
@@ -87,19 +117,20 @@ def ompl_version() -> str | None:
 
 
 class OmplPlanner:
-    """OMPL planning on the arm's joint torus, with the framework's planner contract.
+    """OMPL planning in the arm's joint space, with the framework's planner contract.
 
     Args:
         arm: the robot.
         resolution_deg: largest joint change between rows of the result (deg, in
             ``elastic.RESOLUTION_DEG_RANGE``, [0.5, 90]); also
             the spacing of OMPL's discrete motion checks in every joint.
-        planner: one of :data:`PLANNERS`.
+        planner: one of :data:`PLANNERS` (those in :data:`DISCRETE_ONLY` need
+            ``motion_check="discrete"``).
         time_limit: OMPL's solve budget (s, > 0).
         simplify: run OMPL's path simplifier (shortcutting, smoothing) on the solution.
         seed: integer >= 0 for deterministic sampling (OMPL's global seed is set to ``seed + 1``
             before each plan, since OMPL rejects 0); ``None`` leaves OMPL's random seed.
-        motion_check: one of :data:`MOTION_CHECKS`.
+        motion_check: one of :data:`MOTION_CHECKS` (module docstring).
 
     Raises:
         OmplUnavailableError: ompl is not installed.
@@ -114,7 +145,7 @@ class OmplPlanner:
         time_limit: float = 1.0,
         simplify: bool = True,
         seed: int | None = None,
-        motion_check: str = "discrete",
+        motion_check: str = "certified",
     ) -> None:
         if not isinstance(arm, PlanarArm):
             raise InputError(f"arm must be a PlanarArm, got {type(arm).__name__}")
@@ -123,6 +154,11 @@ class OmplPlanner:
             raise UnknownOptionError("planner", planner, PLANNERS)
         if motion_check not in MOTION_CHECKS:
             raise UnknownOptionError("motion_check", motion_check, MOTION_CHECKS)
+        if planner in DISCRETE_ONLY and motion_check != "discrete":
+            raise InputError(
+                f"OMPL {planner} reads the last valid state of a motion, which a Python motion "
+                f"validator cannot report: use motion_check='discrete'"
+            )
         if seed is not None and (
             isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0
         ):
@@ -183,7 +219,7 @@ class OmplPlanner:
     def _solve(self, q0: NDArray, q1: NDArray, scene: Scene) -> NDArray:
         """OMPL's solution as ``(K, n)`` joint values (rad), start and goal included."""
         ob, og, ou = self._ob, self._og, self._ou
-        arm, n = self.arm, self.arm.n
+        n = self.arm.n
         if self.seed is not None:
             ou.RNG.setSeed(self.seed + 1)
         space = ob.RealVectorStateSpace(n)
@@ -195,24 +231,13 @@ class OmplPlanner:
             bounds.setHigh(i, float(hi[i]))
         space.setBounds(bounds)
         setup = og.SimpleSetup(space)
-
-        def angles(state: Any) -> NDArray:
-            return np.array([state[i] for i in range(n)])
-
-        kernel = scene.kernel(arm)  # OMPL's states are finite (n,): no validation per call
-
-        def is_valid(state: Any) -> bool:
-            return bool(kernel.clearance(angles(state)) > 0.0)
-
-        setup.setStateValidityChecker(is_valid)
         si = setup.getSpaceInformation()
         # The longest valid segment is fraction * (the space's maximum extent, its diagonal), a
         # Euclidean length that bounds every joint's change: a check every `resolution` rad.
         extent = float(space.getMaximumExtent())
         si.setStateValidityCheckingResolution(min(1.0, self.resolution / extent))
-        if self.motion_check == "certified":
-            validator = _certified_validator(ob, si, arm, scene, angles)
-            si.setMotionValidator(validator)
+        angles = _angles(n)
+        checks = self._install_checks(si, scene, angles)  # kept alive while OMPL calls them
         states = []
         for q in (q0, q1):
             s = space.allocState()
@@ -220,6 +245,9 @@ class OmplPlanner:
                 s[i] = float(v)
             states.append(s)
         setup.setStartAndGoalStates(states[0], states[1])
+        objective = ob.PathLengthOptimizationObjective(si)
+        objective.setCostThreshold(objective.infiniteCost())  # any path will do: the first one
+        setup.setOptimizationObjective(objective)
         setup.setPlanner(getattr(og, self.planner)(si))
         status = setup.solve(self.time_limit)
         if not (status and setup.haveExactSolutionPath()):
@@ -230,19 +258,46 @@ class OmplPlanner:
         if self.simplify:
             setup.simplifySolution()
         path = setup.getSolutionPath()
-        return np.array([angles(path.getState(k)) for k in range(path.getStateCount())])
+        del checks
+        return np.array([angles(path.getState(k)) for k in range(path.getStateCount())], float)
+
+    def _install_checks(
+        self, si: Any, scene: Scene, angles: Callable[[Any], tuple[float, ...]]
+    ) -> tuple[Any, ...]:
+        """Give OMPL's space information ``si`` its state validity checker and, for
+        ``motion_check="certified"``, the certifying motion validator; returns them.
+
+        The one place the checks are chosen (``sim.bench.ompl`` overrides it to measure others).
+        """
+        check = ScalarClearance(self.arm, scene)  # the closed form, for OMPL's one-state calls
+        free = check.free
+
+        def is_valid(state: Any) -> bool:
+            return free(angles(state))
+
+        si.setStateValidityChecker(is_valid)
+        if self.motion_check == "discrete":
+            return (is_valid,)
+        validator = _certified_validator(self._ob, si, check, angles)
+        si.setMotionValidator(validator)
+        return is_valid, validator
 
 
-def _certified_validator(ob: ModuleType, si: Any, arm: PlanarArm, scene: Scene, angles: Any) -> Any:
-    """An OMPL ``MotionValidator`` certifying each motion with one batched ``certify_path`` call."""
+def _angles(n: int) -> Callable[[Any], tuple[float, ...]]:
+    """``state -> (state[0], ..., state[n-1])``, OMPL's cheapest read of a state (about 0.1 us)."""
+    if n == 1:
+        return lambda state: (state[0],)
+    return itemgetter(*range(n))
+
+
+def _certified_validator(
+    ob: ModuleType, si: Any, check: ScalarClearance, angles: Callable[[Any], tuple[float, ...]]
+) -> Any:
+    """An OMPL ``MotionValidator`` accepting a motion when ``check.certify`` certifies it."""
+    certify = check.certify
 
     class CertifiedMotionValidator(ob.MotionValidator):  # type: ignore[name-defined]
-        def checkMotion(self, s1: Any, s2: Any, *last_valid: Any) -> bool:
-            if last_valid:
-                # The (s1, s2, lastValid) form is not used by RRT-Connect or the simplifier;
-                # refusing the motion is the conservative answer.
-                return False
-            return bool(certify_path(arm, scene, np.vstack((angles(s1), angles(s2)))).ok)
+        def checkMotion(self, s1: Any, s2: Any) -> bool:
+            return certify(angles(s1), angles(s2))
 
-    validator = CertifiedMotionValidator(si)
-    return validator
+    return CertifiedMotionValidator(si)

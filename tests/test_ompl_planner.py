@@ -11,13 +11,17 @@ import pytest
 pytest.importorskip("ompl")
 
 from bezier.paper import ARM, GOAL, PARK
+from elastic.arm import PlanarArm
 from elastic.certify import certify_path
+from elastic.clearance import ClearanceKernel
 from elastic.errors import InCollisionError, InputError, PlanningError, UnknownOptionError
 from elastic.ompl_planner import (
+    DISCRETE_ONLY,
+    PLANNERS,
     OmplPlanner,
     OmplUnavailableError,
 )
-from elastic.scene import Circle, Scene
+from elastic.scene import Circle, Polygon, Scene
 from tests.oracle import path_collides
 from tests.test_cspace import _readme_fallback_query
 
@@ -25,13 +29,13 @@ from tests.test_cspace import _readme_fallback_query
 BLOCKING = Scene([Circle((-9.0, 9.5), 1.0), Circle((-13.0, 13.0), 1.0)])
 
 
-def _check_contract(traj, start, goal, scene, res_deg):
+def _check_contract(traj, start, goal, scene, res_deg, arm=ARM):
     q = traj.configs
     np.testing.assert_array_equal(q[0], start)
     np.testing.assert_array_equal(q[-1], goal)  # the goal as given, not goal + 2 pi k
     assert np.max(np.abs(np.diff(q, axis=0))) <= math.radians(res_deg) * (1 + 1e-9)
-    assert certify_path(ARM, scene, q).ok
-    assert not path_collides(ARM, scene, q)
+    assert certify_path(arm, scene, q).ok
+    assert not path_collides(arm, scene, q)
 
 
 @pytest.mark.parametrize("motion_check", ["discrete", "certified"])
@@ -42,6 +46,41 @@ def test_plan_satisfies_contract_around_obstacles(motion_check):
     planner = OmplPlanner(ARM, 2.0, time_limit=2.0, seed=7, motion_check=motion_check)
     traj = planner.plan(PARK, GOAL, BLOCKING)
     _check_contract(traj, PARK, GOAL, BLOCKING, 2.0)
+
+
+@pytest.mark.parametrize("motion_check", ["discrete", "certified"])
+def test_plan_among_polygons_with_thick_links(motion_check):
+    arm = PlanarArm((10.0, 7.0), link_radius=0.4)
+    wedge = Polygon([(-11.0, 8.0), (-7.5, 9.0), (-9.5, 11.5)])  # across the straight path
+    scene = Scene([wedge, Polygon([(-14, 12), (-12, 12), (-13, 14.5)]), Circle((2.0, 14.0), 1.0)])
+    assert path_collides(arm, scene, np.linspace(PARK, GOAL, 200))
+    planner = OmplPlanner(arm, 2.0, time_limit=2.0, seed=5, motion_check=motion_check)
+    _check_contract(planner.plan(PARK, GOAL, scene), PARK, GOAL, scene, 2.0, arm)
+
+
+@pytest.mark.parametrize("name", PLANNERS)
+def test_every_planner_satisfies_the_contract(name):
+    check = "discrete" if name in DISCRETE_ONLY else "certified"
+    planner = OmplPlanner(ARM, 3.0, planner=name, time_limit=5.0, seed=1, motion_check=check)
+    _check_contract(planner.plan(PARK, GOAL, BLOCKING), PARK, GOAL, BLOCKING, 3.0)
+
+
+@pytest.mark.parametrize("motion_check", ["discrete", "certified"])
+def test_states_are_checked_in_closed_form_not_by_the_batched_kernel(monkeypatch, motion_check):
+    # The batched kernel costs ~15 us a call whatever its size; OMPL checks one state at a time.
+    # Only the planner's own start/goal check and the final certify_path may call it.
+    calls = []
+    real = ClearanceKernel.clearance
+
+    def counting(self, q, *args, **kwargs):
+        calls.append(np.shape(q))
+        return real(self, q, *args, **kwargs)
+
+    monkeypatch.setattr(ClearanceKernel, "clearance", counting)
+    OmplPlanner(ARM, 2.0, seed=7, motion_check=motion_check).plan(PARK, GOAL, BLOCKING)
+    single = [shape for shape in calls if shape == (ARM.n,)]
+    assert single == []  # before: one call per state OMPL checked (hundreds)
+    assert len(calls) < 15  # start and goal, the certificate's rows and bisection levels
 
 
 def test_unwrapped_start_and_goal_kept_as_given():
@@ -94,6 +133,9 @@ def test_bad_arguments_raise_typed_errors():
         OmplPlanner(ARM, planner="Nope")
     with pytest.raises(UnknownOptionError, match="certified"):
         OmplPlanner(ARM, motion_check="exact")
+    for name in DISCRETE_ONLY:
+        with pytest.raises(InputError, match="motion_check='discrete'"):
+            OmplPlanner(ARM, planner=name)
     bad_res = [{"resolution_deg": r} for r in (0.0, 1e-9, 0.49, 90.5, 200.0)]
     for kwargs in (*bad_res, {"time_limit": -1.0}):
         with pytest.raises(InputError):
