@@ -8,6 +8,8 @@ Programs (each prints its tables and writes a report, Markdown, JSON and plots, 
   (:mod:`sim.bench.paper`);
 - ``python -m sim.bench.success``: the planners' success rates on random scenes
   (:mod:`sim.bench.success`);
+- ``python -m sim.bench.ompl``: OMPL's validity checks and planners beside Bezier
+  (:mod:`sim.bench.ompl`);
 - ``python -m sim.bench.tick``: the strip's and the replanner's tick cost
   (:mod:`sim.bench.tick`).
 

@@ -6,9 +6,10 @@ global_paper  GlobalPlanner(method="paper", wrap=True): full C-space grid, then 
               candidates, on the paper's torus (the four ways around it; a plan may end a turn
               from the goal, as the paper's did: the only method here that may)
 global        GlobalPlanner(method="auto"), ours (the default)
-ompl          OmplPlanner RRT-Connect: set-up + solve + simplify, Python validity callback,
-              OMPL's discrete motion checks at the resolution
-ompl_cert     the same with one batched certify_path per motion (motion_check="certified")
+ompl          OmplPlanner RRT-Connect: set-up + solve + simplify, its fastest honest check
+              (elastic.ompl_check: closed-form state callback, bubble certificate per motion)
+ompl_discrete the same with OMPL's own discrete motion checks at the resolution, calling the
+              closed-form callback (motion_check="discrete")
 """
 
 from __future__ import annotations
@@ -26,9 +27,9 @@ METHODS: tuple[str, ...] = (
     "global_paper",
     "global",
     "ompl",
-    "ompl_cert",
+    "ompl_discrete",
 )
-OMPL_METHODS: tuple[str, ...] = ("ompl", "ompl_cert")
+OMPL_METHODS: tuple[str, ...] = ("ompl", "ompl_discrete")
 WRAPPING: frozenset[str] = frozenset({"global_paper"})  # plan on the torus: end at goal + 2 pi k
 LABELS: dict[str, str] = {
     "bezier": "Bezier (ours)",
@@ -36,7 +37,7 @@ LABELS: dict[str, str] = {
     "global_paper": "global (paper method)",
     "global": "global (ours, auto)",
     "ompl": "OMPL RRTConnect",
-    "ompl_cert": "OMPL RRTConnect, certified motions",
+    "ompl_discrete": "OMPL RRTConnect, discrete motion checks",
 }
 
 PlannerFactory = Callable[[float, int], Any]
@@ -62,6 +63,6 @@ def factories(ompl_time_limit: float) -> dict[str, PlannerFactory]:
         "global": lambda res, rep: GlobalPlanner(arm, res),
     }
     if ompl_time_limit > 0:
-        out["ompl"] = ompl("discrete")
-        out["ompl_cert"] = ompl("certified")
+        out["ompl"] = ompl("certified")
+        out["ompl_discrete"] = ompl("discrete")
     return out

@@ -11,7 +11,7 @@ from scratch on a schedule.
   until the next replan.
 
 They plan at a lower rate than the 100 Hz control loop because a plan from scratch costs 1-10 ms
-(GlobalPlanner) or 20-500 ms (OMPL in Python): between plans the arm keeps stepping along the
+(GlobalPlanner) or 1-5 ms (OMPL, 0.1 s if it fails): between plans the arm keeps stepping along the
 last plan, as a real robot would while its planner thinks (the planning delay itself is not
 simulated, which favours them). Their cost per tick is what a planning tick takes: ``plan_ms``
 holds the wall time (ms) of every :meth:`~_Baseline.step` that planned.

@@ -15,8 +15,9 @@ Strategies (:data:`STRATEGIES`):
 - ``open-loop``: :class:`~sim.bench.strategies.baselines.OpenLoop` with the Bezier planner.
 - ``replan-global``: :class:`~sim.bench.strategies.baselines.ReplanFromScratch` with the
   GlobalPlanner every :data:`REPLAN_INTERVAL` s (20 Hz).
-- ``replan-ompl``: the same with OMPL RRT-Connect (:class:`~elastic.ompl_planner.OmplPlanner`,
-  ``motion_check="certified"``, OMPL's path simplification, ``time_limit``
+- ``replan-ompl``: the same with OMPL RRT-Connect (:class:`~elastic.ompl_planner.OmplPlanner`
+  with its fastest honest check, ``motion_check="certified"``: the closed-form clearance and the
+  bubble certificate of :mod:`elastic.ompl_check`), OMPL's path simplification, ``time_limit``
   :data:`OMPL_TIME_LIMIT`, seeded with the episode seed) every :data:`OMPL_REPLAN_INTERVAL` s
   (10 Hz). Only when ``ompl`` imports (:func:`available`). Unsimplified RRT-Connect paths
   wander, and re-planned every 0.1 s with the same seed they led the arm the same wrong way

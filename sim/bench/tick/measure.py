@@ -21,7 +21,8 @@ constructed outside the timer; the order rotates every sample):
 
     global_5   ``GlobalPlanner(arm)``, default method "auto", 5 deg;
     global_1   the same at 1 deg (4-obstacle row only);
-    ompl_5     ``OmplPlanner(arm, 5.0)``, RRTConnect, set-up + solve + simplify, seeded;
+    ompl_5     ``OmplPlanner(arm, 5.0)``, RRTConnect, set-up + solve + simplify, seeded, with
+               its fastest honest check (:mod:`elastic.ompl_check`, ``motion_check="certified"``);
     ompl_1     the same at 1 deg (4-obstacle row only). OMPL only when ompl imports.
 
 Holding the node count near N: the strip's ``bubble_overlap`` is set to 1e-9 (eband's removal of
@@ -138,7 +139,9 @@ def _planner_factory(kind: str) -> Callable[[int], Any]:
         return lambda seed: GlobalPlanner(ARM, res)
     from elastic.ompl_planner import OmplPlanner
 
-    return lambda seed: OmplPlanner(ARM, res, planner="RRTConnect", seed=seed)
+    return lambda seed: OmplPlanner(
+        ARM, res, planner="RRTConnect", seed=seed, motion_check="certified"
+    )
 
 
 def _new_replanner(n_nodes: int, max_nodes: int) -> Replanner:

@@ -1,0 +1,173 @@
+"""The OMPL benchmark's measurement: every check and planner on every scene, timed beside Bezier.
+
+Scenes: the paper's four (:data:`bezier.paper.SCENARIOS`, PARK -> GOAL) and ``random`` seeded
+scenes of :func:`sim.bench.success.random_query` (1-6 circles and convex polygons, PARK -> GOAL),
+kept only when the complete grid planner solves them at the resolution, so every planner can.
+
+Methods (:func:`methods`): ``bezier`` (ours, the reference of the ratios); ``check:<name>``,
+OMPL RRT-Connect + simplify with each check of :mod:`sim.bench.ompl.checks`; and
+``planner:<name>``, each planner of :data:`PLANNER_ROWS` with OmplPlanner's default check
+(``certified``; ``discrete`` for the KPIECE family, :data:`elastic.ompl_planner.DISCRETE_ONLY`).
+In every repeat every method plans every scene, interleaved so all see the same load, OMPL
+seeded with the repeat; planners are built outside the timer, afresh for each run. A run that
+raises :class:`~elastic.errors.PlanningError` is a failure.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from bezier import paper
+from bezier.planner import BezierPlanner
+from elastic.cspace import GlobalPlanner
+from elastic.errors import PlanningError
+from elastic.ompl_planner import DISCRETE_ONLY, OmplPlanner
+from elastic.scene import Scene
+from sim.bench.ompl.checks import CHECKS, planner_with_check
+from sim.bench.report import machine_info
+from sim.bench.success import random_query
+
+PLANNER_ROWS: tuple[tuple[str, bool], ...] = (
+    ("RRTConnect", True),
+    ("RRTConnect", False),
+    ("RRT", True),
+    ("PRM", True),
+    ("BITstar", True),
+    ("RRTstar", True),
+    ("KPIECE1", True),
+    ("BKPIECE1", True),
+    ("LBKPIECE1", True),
+)
+"""``(planner, simplify)`` rows of the planners table: what a user of OMPL would try."""
+
+REFERENCE = "bezier"
+Factory = Callable[[int], Any]
+
+
+def planner_key(name: str, simplify: bool) -> str:
+    """The method key of a planners-table row; RRT-Connect + simplify is ``check:certified``."""
+    if name == "RRTConnect" and simplify:
+        return "check:certified"
+    return f"planner:{name}" + ("" if simplify else ":raw")
+
+
+def methods(resolution_deg: float, time_limit: float) -> dict[str, Factory]:
+    """``key -> (repeat -> planner)`` for every method of the run."""
+    arm = paper.ARM
+    out: dict[str, Factory] = {REFERENCE: lambda rep: BezierPlanner(arm, resolution_deg)}
+    for check in CHECKS:
+        out[f"check:{check}"] = lambda rep, c=check: planner_with_check(  # type: ignore[misc]
+            c, arm, resolution_deg, time_limit=time_limit, seed=rep
+        )
+    for name, simplify in PLANNER_ROWS:
+        key = planner_key(name, simplify)
+        if key in out:
+            continue
+        mc = "discrete" if name in DISCRETE_ONLY else "certified"
+        out[key] = lambda rep, n=name, s=simplify, m=mc: OmplPlanner(  # type: ignore[misc]
+            arm,
+            resolution_deg,
+            planner=n,
+            simplify=s,
+            motion_check=m,
+            time_limit=time_limit,
+            seed=rep,
+        )
+    return out
+
+
+def scenes(random_count: int, seed: int, resolution_deg: float) -> dict[str, Scene]:
+    """The paper's scenes and ``random_count`` solvable random ones (``r0``, ``r1``, ...)."""
+    out = dict(paper.SCENARIOS)
+    rng = np.random.default_rng(seed)
+    grid = GlobalPlanner(paper.ARM, resolution_deg, method="grid")
+    while len(out) < len(paper.SCENARIOS) + random_count:
+        _, _, scene = random_query(rng, paper.ARM, paper_pair=True)
+        try:
+            grid.plan(paper.PARK, paper.GOAL, scene)
+        except PlanningError:
+            continue
+        out[f"r{len(out) - len(paper.SCENARIOS)}"] = scene
+    return out
+
+
+def _path_rad(configs: np.ndarray) -> float:
+    """Joint-space length of a path ``(N, n)``: the sum of ``|q_{j+1} - q_j|`` (rad)."""
+    return float(np.linalg.norm(np.diff(configs, axis=0), axis=1).sum())
+
+
+def _time_one(planner: Any, scene: Scene) -> tuple[float, float, float | None]:
+    """``(wall s, cpu s, path rad or None when it failed)`` of one plan PARK -> GOAL."""
+    c0, t0 = time.process_time(), time.perf_counter()
+    try:
+        traj = planner.plan(paper.PARK, paper.GOAL, scene)
+    except PlanningError:
+        traj = None
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    return wall, cpu, None if traj is None else _path_rad(traj.configs)
+
+
+def run(
+    repeats: int,
+    resolution_deg: float,
+    random_count: int,
+    seed: int,
+    time_limit: float,
+    progress: Callable[[str], None] | None = None,
+) -> dict[str, Any]:
+    """Time every method on every scene ``repeats`` times; the JSON-ready results."""
+    machine = machine_info()  # the load at the start
+    factories = methods(resolution_deg, time_limit)
+    world = scenes(random_count, seed, resolution_deg)
+    runs: dict[str, dict[str, dict[str, list[Any]]]] = {
+        m: {s: {"wall_s": [], "cpu_s": [], "path_rad": []} for s in world} for m in factories
+    }
+    keys = list(factories)
+    for rep in range(repeats):
+        for name, scene in world.items():
+            order = keys[rep % len(keys) :] + keys[: rep % len(keys)]  # rotate who goes first
+            for key in order:
+                wall, cpu, length = _time_one(factories[key](rep), scene)
+                cell = runs[key][name]
+                cell["wall_s"].append(wall)
+                cell["cpu_s"].append(cpu)
+                cell["path_rad"].append(length)
+        if progress is not None:
+            progress(f"repeat {rep + 1}/{repeats} done")
+    return {
+        "repeats": repeats,
+        "resolution_deg": resolution_deg,
+        "random_scenes": random_count,
+        "seed": seed,
+        "time_limit_s": time_limit,
+        "scenes": list(world),
+        "checks": list(CHECKS),
+        "planner_rows": [[n, s, planner_key(n, s)] for n, s in PLANNER_ROWS],
+        "cells": {m: {s: _cell(c) for s, c in by_scene.items()} for m, by_scene in runs.items()},
+        "machine": machine,
+    }
+
+
+def _cell(runs: dict[str, list[Any]]) -> dict[str, Any]:
+    """Medians of one method on one scene (times of every run; paths of the successes)."""
+    paths = [p for p in runs["path_rad"] if p is not None]
+    return {
+        "wall_median_s": float(np.median(runs["wall_s"])),
+        "cpu_median_s": float(np.median(runs["cpu_s"])),
+        "successes": len(paths),
+        "runs": len(runs["path_rad"]),
+        "path_rad_median": float(np.median(paths)) if paths else None,
+        **runs,
+    }
+
+
+def median_over(cells: dict[str, Any], names: list[str], field: str) -> float:
+    """The median of ``cells[name][field]`` over ``names`` (NaN when none is finite)."""
+    vals = [cells[n][field] for n in names if cells[n][field] is not None]
+    finite = [float(v) for v in vals if math.isfinite(float(v))]
+    return float(np.median(finite)) if finite else math.nan
