@@ -48,10 +48,10 @@ def test_each_check_keeps_the_contract_and_uses_what_it_names(monkeypatch, check
 
 
 def test_tiny_run_writes_both_tables(tmp_path, capsys):
-    argv = ["--repeats", "1", "--random-scenes", "1", "--resolution", "5", "--out-dir"]
+    argv = ["--repeats", "1", "--blocked", "1", "--resolution", "5", "--out-dir"]
     assert main([*argv, str(tmp_path)]) == 0
     res = json.loads((tmp_path / "bench-ompl.json").read_text())
-    assert res["scenes"] == ["1a", "1b", "2a", "2b", "r0"]
+    assert res["scenes"] == ["1a", "1b", "2a", "2b", "b0"]
     methods = {"bezier", *(f"check:{c}" for c in CHECKS), *(k for _, _, k in res["planner_rows"])}
     assert set(res["cells"]) == methods
     for cells in res["cells"].values():
@@ -69,7 +69,7 @@ def test_tiny_run_writes_both_tables(tmp_path, capsys):
 )
 def test_bad_usage_exits_2_with_one_line(tmp_path, capsys, argv):
     with pytest.raises(SystemExit) as exc:
-        main([*argv, "--random-scenes", "0", "--out-dir", str(tmp_path)])
+        main([*argv, "--blocked", "0", "--out-dir", str(tmp_path)])
     assert exc.value.code == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert err and "Traceback" not in "".join(err)

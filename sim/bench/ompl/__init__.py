@@ -6,6 +6,6 @@ variants), :mod:`sim.bench.ompl.measure` times them and the planners beside Bezi
 """
 
 from sim.bench.ompl.checks import CHECKS, planner_with_check
-from sim.bench.ompl.measure import PLANNER_ROWS, methods, run, scenes
+from sim.bench.ompl.measure import PLANNER_ROWS, methods, queries, run
 
-__all__ = ["CHECKS", "PLANNER_ROWS", "methods", "planner_with_check", "run", "scenes"]
+__all__ = ["CHECKS", "PLANNER_ROWS", "methods", "planner_with_check", "queries", "run"]

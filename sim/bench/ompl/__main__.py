@@ -1,9 +1,9 @@
 """``python -m sim.bench.ompl``: OMPL with the fastest honest checks, its planners, beside Bezier.
 
-Two tables at the resolution (default 1 deg), PARK -> GOAL on the paper's four scenes and on
-seeded random scenes with circles and polygons (:mod:`sim.bench.ompl.measure`), median time per
-plan over the repeats (``--clock``: process CPU or wall), and each method's median over Bezier's
-measured in the same run:
+Two tables at the resolution (default 1 deg), PARK -> GOAL on the paper's four scenes and seeded
+random queries among circles and polygons whose straight line is blocked
+(:mod:`sim.bench.ompl.measure`), median time per plan over the repeats (``--clock``: process CPU
+or wall), and each method's median over Bezier's measured in the same run:
 
 1. checks: OMPL RRT-Connect + simplify with each validity check OMPL's Python bindings allow
    (:mod:`sim.bench.ompl.checks`), the old batched-kernel callback among them;
@@ -44,11 +44,11 @@ def _ms(seconds: float) -> str:
 
 
 def _row(res: dict[str, Any], key: str, clock: str) -> tuple[list[str], list[str], int, int]:
-    """Median ms per paper scene and over the random ones; ratios to Bezier; successes, runs."""
+    """Median ms per paper scene and over the blocked queries; ratios to Bezier; successes, runs."""
     cells, ref = res["cells"][key], res["cells"][REFERENCE]
     field = f"{clock}_median_s"
-    paper = [s for s in res["scenes"] if not s.startswith("r")]
-    rand = [s for s in res["scenes"] if s.startswith("r")]
+    paper = [s for s in res["scenes"] if not s.startswith("b")]
+    rand = [s for s in res["scenes"] if s.startswith("b")]
     times = [cells[s][field] for s in paper]
     ratios = [t / ref[s][field] for s, t in zip(paper, times, strict=True)]
     if rand:
@@ -67,8 +67,8 @@ def _row(res: dict[str, Any], key: str, clock: str) -> tuple[list[str], list[str
 
 def report(res: dict[str, Any], clock: str) -> str:
     """The Markdown report: the checks table and the planners table."""
-    paper = [s for s in res["scenes"] if not s.startswith("r")]
-    cols = paper + ([f"random ({res['random_scenes']})"] if res["random_scenes"] else [])
+    paper = [s for s in res["scenes"] if not s.startswith("b")]
+    cols = paper + ([f"blocked ({res['blocked_queries']})"] if res["blocked_queries"] else [])
     head = ["method", *[f"{c} ms" for c in cols], *[f"{c} / Bezier" for c in cols], "successes"]
     bez, _, ok, n = _row(res, REFERENCE, clock)
     rows = [["Bezier (ours)", *bez, *["1" for _ in cols], f"{ok}/{n}"]]
@@ -99,9 +99,10 @@ def report(res: dict[str, Any], clock: str) -> str:
         "",
         format_markdown([*head[:-1], "path rad (median)", "successes"], planner_rows),
         "",
-        f"Bezier's median path: {bez_path:.2f} rad. Random scenes: the median over the scenes of "
-        "each scene's median. A failed run (no plan within the time limit, or a path that fails "
-        "certify_path) counts with its time.",
+        f"Bezier's median path: {bez_path:.2f} rad. Blocked: random queries whose straight line "
+        "collides, the median over the queries of each query's median (times and ratios). A "
+        "failed run (no plan within the time limit, or a path that fails certify_path) counts "
+        "with its time.",
         "",
     ]
     return "\n".join(lines)
@@ -116,9 +117,9 @@ def build_parser() -> argparse.ArgumentParser:
         "--resolution", type=float, default=1.0, help="planning resolution, deg (default 1)"
     )
     ap.add_argument(
-        "--random-scenes", type=int, default=8, help="solvable random scenes (default 8)"
+        "--blocked", type=int, default=12, help="random queries, straight line blocked (default 12)"
     )
-    ap.add_argument("--seed", type=int, default=0, help="seed of the random scenes (default 0)")
+    ap.add_argument("--seed", type=int, default=0, help="seed of the random queries (default 0)")
     ap.add_argument(
         "--time-limit", type=float, default=5.0, help="OMPL's solve budget, s (default 5)"
     )
@@ -130,8 +131,8 @@ def main(argv: list[str] | None = None) -> int:
     """The command-line program; returns the exit status (2 for bad usage, one line)."""
     parser = build_parser()
     args = parser.parse_args(argv)
-    if args.repeats < 1 or args.random_scenes < 0 or args.seed < 0:
-        parser.error("--repeats must be >= 1, --random-scenes and --seed >= 0")
+    if args.repeats < 1 or args.blocked < 0 or args.seed < 0:
+        parser.error("--repeats must be >= 1, --blocked and --seed >= 0")
     if not (math.isfinite(args.time_limit) and args.time_limit > 0):
         parser.error(f"--time-limit must be > 0 s, got {args.time_limit}")
     from elastic.errors import InputError
@@ -141,7 +142,7 @@ def main(argv: list[str] | None = None) -> int:
         res = run(
             args.repeats,
             args.resolution,
-            args.random_scenes,
+            args.blocked,
             args.seed,
             args.time_limit,
             progress=lambda line: print(line, file=sys.stderr),

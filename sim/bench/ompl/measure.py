@@ -1,14 +1,17 @@
 """The OMPL benchmark's measurement: every check and planner on every scene, timed beside Bezier.
 
-Scenes: the paper's four (:data:`bezier.paper.SCENARIOS`, PARK -> GOAL) and ``random`` seeded
-scenes of :func:`sim.bench.success.random_query` (1-6 circles and convex polygons, PARK -> GOAL),
-kept only when the complete grid planner solves them at the resolution, so every planner can.
+Queries: the paper's four scenes (:data:`bezier.paper.SCENARIOS`, PARK -> GOAL), on three of
+which the straight joint-space line is free, and ``blocked`` seeded random queries of
+:func:`sim.bench.success.random_query` (1-6 circles and convex polygons, a random start and goal
+on one elbow branch) kept only when the straight line between them collides (``certify_path``
+fails) and the complete grid planner solves them at the resolution: queries a planner must plan
+for, and every planner can solve.
 
 Methods (:func:`methods`): ``bezier`` (ours, the reference of the ratios); ``check:<name>``,
 OMPL RRT-Connect + simplify with each check of :mod:`sim.bench.ompl.checks`; and
 ``planner:<name>``, each planner of :data:`PLANNER_ROWS` with OmplPlanner's default check
 (``certified``; ``discrete`` for the KPIECE family, :data:`elastic.ompl_planner.DISCRETE_ONLY`).
-In every repeat every method plans every scene, interleaved so all see the same load, OMPL
+In every repeat every method plans every query, interleaved so all see the same load, OMPL
 seeded with the repeat; planners are built outside the timer, afresh for each run. A run that
 raises :class:`~elastic.errors.PlanningError` is a failure.
 """
@@ -21,9 +24,11 @@ from collections.abc import Callable
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from bezier import paper
 from bezier.planner import BezierPlanner
+from elastic.certify import certify_path
 from elastic.cspace import GlobalPlanner
 from elastic.errors import PlanningError
 from elastic.ompl_planner import DISCRETE_ONLY, OmplPlanner
@@ -81,18 +86,25 @@ def methods(resolution_deg: float, time_limit: float) -> dict[str, Factory]:
     return out
 
 
-def scenes(random_count: int, seed: int, resolution_deg: float) -> dict[str, Scene]:
-    """The paper's scenes and ``random_count`` solvable random ones (``r0``, ``r1``, ...)."""
-    out = dict(paper.SCENARIOS)
+Query = tuple[NDArray, NDArray, Scene]
+"""``(start, goal, scene)``."""
+
+
+def queries(blocked: int, seed: int, resolution_deg: float) -> dict[str, Query]:
+    """The paper's scenes (PARK -> GOAL) and ``blocked`` random queries (``b0``, ``b1``, ...)."""
+    park, goal = np.array(paper.PARK), np.array(paper.GOAL)
+    out: dict[str, Query] = {name: (park, goal, s) for name, s in paper.SCENARIOS.items()}
     rng = np.random.default_rng(seed)
     grid = GlobalPlanner(paper.ARM, resolution_deg, method="grid")
-    while len(out) < len(paper.SCENARIOS) + random_count:
-        _, _, scene = random_query(rng, paper.ARM, paper_pair=True)
+    while len(out) < len(paper.SCENARIOS) + blocked:
+        start, end, scene = random_query(rng, paper.ARM, paper_pair=False)
+        if certify_path(paper.ARM, scene, np.stack((start, end))).ok:
+            continue  # the straight line is free: nothing to plan
         try:
-            grid.plan(paper.PARK, paper.GOAL, scene)
+            grid.plan(start, end, scene)
         except PlanningError:
             continue
-        out[f"r{len(out) - len(paper.SCENARIOS)}"] = scene
+        out[f"b{len(out) - len(paper.SCENARIOS)}"] = (start, end, scene)
     return out
 
 
@@ -101,11 +113,11 @@ def _path_rad(configs: np.ndarray) -> float:
     return float(np.linalg.norm(np.diff(configs, axis=0), axis=1).sum())
 
 
-def _time_one(planner: Any, scene: Scene) -> tuple[float, float, float | None]:
-    """``(wall s, cpu s, path rad or None when it failed)`` of one plan PARK -> GOAL."""
+def _time_one(planner: Any, query: Query) -> tuple[float, float, float | None]:
+    """``(wall s, cpu s, path rad or None when it failed)`` of one plan."""
     c0, t0 = time.process_time(), time.perf_counter()
     try:
-        traj = planner.plan(paper.PARK, paper.GOAL, scene)
+        traj = planner.plan(*query)
     except PlanningError:
         traj = None
     wall, cpu = time.perf_counter() - t0, time.process_time() - c0
@@ -115,24 +127,24 @@ def _time_one(planner: Any, scene: Scene) -> tuple[float, float, float | None]:
 def run(
     repeats: int,
     resolution_deg: float,
-    random_count: int,
+    blocked: int,
     seed: int,
     time_limit: float,
     progress: Callable[[str], None] | None = None,
 ) -> dict[str, Any]:
-    """Time every method on every scene ``repeats`` times; the JSON-ready results."""
+    """Time every method on every query ``repeats`` times; the JSON-ready results."""
     machine = machine_info()  # the load at the start
     factories = methods(resolution_deg, time_limit)
-    world = scenes(random_count, seed, resolution_deg)
+    world = queries(blocked, seed, resolution_deg)
     runs: dict[str, dict[str, dict[str, list[Any]]]] = {
         m: {s: {"wall_s": [], "cpu_s": [], "path_rad": []} for s in world} for m in factories
     }
     keys = list(factories)
     for rep in range(repeats):
-        for name, scene in world.items():
+        for name, query in world.items():
             order = keys[rep % len(keys) :] + keys[: rep % len(keys)]  # rotate who goes first
             for key in order:
-                wall, cpu, length = _time_one(factories[key](rep), scene)
+                wall, cpu, length = _time_one(factories[key](rep), query)
                 cell = runs[key][name]
                 cell["wall_s"].append(wall)
                 cell["cpu_s"].append(cpu)
@@ -142,10 +154,11 @@ def run(
     return {
         "repeats": repeats,
         "resolution_deg": resolution_deg,
-        "random_scenes": random_count,
+        "blocked_queries": blocked,
         "seed": seed,
         "time_limit_s": time_limit,
         "scenes": list(world),
+        "endpoints": {k: [q[0].tolist(), q[1].tolist()] for k, q in world.items()},
         "checks": list(CHECKS),
         "planner_rows": [[n, s, planner_key(n, s)] for n, s in PLANNER_ROWS],
         "cells": {m: {s: _cell(c) for s, c in by_scene.items()} for m, by_scene in runs.items()},

@@ -8,8 +8,9 @@ global_paper  GlobalPlanner(method="paper", wrap=True): full C-space grid, then 
 global        GlobalPlanner(method="auto"), ours (the default)
 ompl          OmplPlanner RRT-Connect: set-up + solve + simplify, its fastest honest check
               (elastic.ompl_check: closed-form state callback, bubble certificate per motion)
-ompl_discrete the same with OMPL's own discrete motion checks at the resolution, calling the
-              closed-form callback (motion_check="discrete")
+ompl_bitstar  the same with BIT*, stopped at its first solution: faster where the straight line
+              is free, since its first candidate edge is start -> goal (python -m sim.bench.ompl
+              compares OMPL's checks and planners)
 """
 
 from __future__ import annotations
@@ -27,9 +28,9 @@ METHODS: tuple[str, ...] = (
     "global_paper",
     "global",
     "ompl",
-    "ompl_discrete",
+    "ompl_bitstar",
 )
-OMPL_METHODS: tuple[str, ...] = ("ompl", "ompl_discrete")
+OMPL_METHODS: tuple[str, ...] = ("ompl", "ompl_bitstar")
 WRAPPING: frozenset[str] = frozenset({"global_paper"})  # plan on the torus: end at goal + 2 pi k
 LABELS: dict[str, str] = {
     "bezier": "Bezier (ours)",
@@ -37,7 +38,7 @@ LABELS: dict[str, str] = {
     "global_paper": "global (paper method)",
     "global": "global (ours, auto)",
     "ompl": "OMPL RRTConnect",
-    "ompl_discrete": "OMPL RRTConnect, discrete motion checks",
+    "ompl_bitstar": "OMPL BIT*, first solution",
 }
 
 PlannerFactory = Callable[[float, int], Any]
@@ -49,11 +50,11 @@ def factories(ompl_time_limit: float) -> dict[str, PlannerFactory]:
     ``ompl_time_limit > 0`` (its solve budget, s)."""
     arm = paper.ARM
 
-    def ompl(motion_check: str) -> PlannerFactory:
+    def ompl(planner: str) -> PlannerFactory:
         from elastic.ompl_planner import OmplPlanner
 
         return lambda res, rep: OmplPlanner(
-            arm, res, time_limit=ompl_time_limit, seed=rep, motion_check=motion_check
+            arm, res, planner=planner, time_limit=ompl_time_limit, seed=rep
         )
 
     out: dict[str, PlannerFactory] = {
@@ -63,6 +64,6 @@ def factories(ompl_time_limit: float) -> dict[str, PlannerFactory]:
         "global": lambda res, rep: GlobalPlanner(arm, res),
     }
     if ompl_time_limit > 0:
-        out["ompl"] = ompl("certified")
-        out["ompl_discrete"] = ompl("discrete")
+        out["ompl"] = ompl("RRTConnect")
+        out["ompl_bitstar"] = ompl("BITstar")
     return out

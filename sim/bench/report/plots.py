@@ -111,7 +111,7 @@ _PAPER_STYLE: dict[str, dict[str, Any]] = {
     "global_paper": {"color": "tab:red", "marker": "s"},
     "global": {"color": "tab:orange", "marker": "D"},
     "ompl": {"color": "tab:purple", "marker": "^"},
-    "ompl_discrete": {"color": "tab:pink", "marker": "x"},
+    "ompl_bitstar": {"color": "tab:pink", "marker": "x"},
 }
 
 
