@@ -8,7 +8,8 @@ or wall), and each method's median over Bezier's measured in the same run:
 1. checks: OMPL RRT-Connect + simplify with each validity check OMPL's Python bindings allow
    (:mod:`sim.bench.ompl.checks`), the old batched-kernel callback among them;
 2. planners: the OMPL planners a user would pick, with and without simplification, each with
-   OmplPlanner's default check; with the median joint-space length of their paths.
+   OmplPlanner's default check; with the joint-space length of their paths over Bezier's (the
+   median over the queries of the ratio of the medians).
 
 Writes ``<out-dir>/bench-ompl.md`` and ``.json``; exit status 0 after a run, 2 for bad usage.
 
@@ -65,6 +66,17 @@ def _row(res: dict[str, Any], key: str, clock: str) -> tuple[list[str], list[str
     )
 
 
+def _path_ratio(res: dict[str, Any], key: str) -> float:
+    """The median over the queries of ``key``'s median path length over Bezier's."""
+    cells, ref = res["cells"][key], res["cells"][REFERENCE]
+    ratios = {
+        s: {"r": cells[s]["path_rad_median"] / ref[s]["path_rad_median"]}
+        for s in res["scenes"]
+        if cells[s]["path_rad_median"] and ref[s]["path_rad_median"]
+    }
+    return median_over(ratios, list(ratios), "r")
+
+
 def report(res: dict[str, Any], clock: str) -> str:
     """The Markdown report: the checks table and the planners table."""
     paper = [s for s in res["scenes"] if not s.startswith("b")]
@@ -78,10 +90,9 @@ def report(res: dict[str, Any], clock: str) -> str:
     planner_rows = []
     for name, simplify, key in res["planner_rows"]:
         ms, ratio, ok, n = _row(res, key, clock)
-        path = median_over(res["cells"][key], res["scenes"], "path_rad_median")
         label = f"{name}{' + simplify' if simplify else ''}"
+        path = _path_ratio(res, key)
         planner_rows.append([label, *ms, *ratio, f"{path:.2f}", f"{ok}/{n}"])
-    bez_path = median_over(res["cells"][REFERENCE], res["scenes"], "path_rad_median")
     clock_name = "process CPU" if clock == "cpu" else "wall"
     lines = [
         f"# OMPL beside Bezier at {res['resolution_deg']:g} deg ({res['repeats']} repeats, "
@@ -97,9 +108,10 @@ def report(res: dict[str, Any], clock: str) -> str:
         "",
         "## Planners (OmplPlanner's default check; discrete motions for the KPIECE family)",
         "",
-        format_markdown([*head[:-1], "path rad (median)", "successes"], planner_rows),
+        format_markdown([*head[:-1], "path / Bezier", "successes"], planner_rows),
         "",
-        f"Bezier's median path: {bez_path:.2f} rad. Blocked: random queries whose straight line "
+        "Path / Bezier: joint-space length, the median over the queries of the ratio of the "
+        "medians. Blocked: random queries whose straight line "
         "collides, the median over the queries of each query's median (times and ratios). A "
         "failed run (no plan within the time limit, or a path that fails certify_path) counts "
         "with its time.",
