@@ -46,9 +46,9 @@ TIE_MARGIN = 1e-9
 """Clearance (length units) a state must exceed to be free here: far above the rounding
 difference between this closed form and the numpy kernel (about 1e-14 at the paper's scale)."""
 
-MEMO_SIZE = 100_000
+MEMO_SIZE = 20_000
 """Configurations whose clearance :meth:`ScalarClearance.certify` remembers (then it starts over):
-a few MB, more than a plan of the benchmarks visits."""
+about 3 MB for two joints, more than a plan of the benchmarks visits (hundreds to thousands)."""
 
 _Edge = tuple[float, float, float, float, float, float, float, float]
 """``(vx, vy, wx, wy, 1/|w|^2, nx, ny, n . v)``: vertex v, edge vector w to the next vertex, the
