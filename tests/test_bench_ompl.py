@@ -57,6 +57,7 @@ def test_tiny_run_writes_both_tables(tmp_path, capsys):
     for cells in res["cells"].values():
         for cell in cells.values():
             assert cell["runs"] == 1 and cell["cpu_s"][0] > 0
+            assert len(cell["errors"]) == cell["runs"] - cell["successes"]
     # The default check and the planners with it solve these scenes (the grid planner could).
     assert all(c["successes"] == 1 for c in res["cells"]["check:certified"].values())
     md = (tmp_path / "bench-ompl.md").read_text()

@@ -66,6 +66,18 @@ def _row(res: dict[str, Any], key: str, clock: str) -> tuple[list[str], list[str
     )
 
 
+def _failures(res: dict[str, Any]) -> list[str]:
+    """One line per method and query that failed some run, with the errors' first words."""
+    lines = [
+        f"- {key} on {query}: {cell['runs'] - cell['successes']} of {cell['runs']} runs failed "
+        f"({'; '.join(cell['errors'])})"
+        for key, cells in res["cells"].items()
+        for query, cell in cells.items()
+        if cell["successes"] < cell["runs"]
+    ]
+    return ["## Failures", "", *lines, ""] if lines else []
+
+
 def _path_ratio(res: dict[str, Any], key: str) -> float:
     """The median over the queries of ``key``'s median path length over Bezier's."""
     cells, ref = res["cells"][key], res["cells"][REFERENCE]
@@ -111,11 +123,11 @@ def report(res: dict[str, Any], clock: str) -> str:
         format_markdown([*head[:-1], "path / Bezier", "successes"], planner_rows),
         "",
         "Path / Bezier: joint-space length, the median over the queries of the ratio of the "
-        "medians. Blocked: random queries whose straight line "
-        "collides, the median over the queries of each query's median (times and ratios). A "
-        "failed run (no plan within the time limit, or a path that fails certify_path) counts "
-        "with its time.",
+        "medians. Blocked: random queries whose straight line collides, the median over the "
+        "queries of each query's median (times and ratios). A failed run (no plan within the "
+        "time limit, or a path that fails certify_path) counts with its time.",
         "",
+        *_failures(res),
     ]
     return "\n".join(lines)
 

@@ -113,15 +113,14 @@ def _path_rad(configs: np.ndarray) -> float:
     return float(np.linalg.norm(np.diff(configs, axis=0), axis=1).sum())
 
 
-def _time_one(planner: Any, query: Query) -> tuple[float, float, float | None]:
-    """``(wall s, cpu s, path rad or None when it failed)`` of one plan."""
+def _time_one(planner: Any, query: Query) -> tuple[float, float, float | str]:
+    """``(wall s, cpu s, path rad, or the error's first words when it failed)`` of one plan."""
     c0, t0 = time.process_time(), time.perf_counter()
     try:
-        traj = planner.plan(*query)
-    except PlanningError:
-        traj = None
-    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
-    return wall, cpu, None if traj is None else _path_rad(traj.configs)
+        out: float | str = _path_rad(planner.plan(*query).configs)
+    except PlanningError as exc:
+        out = " ".join(str(exc).split()[:8])
+    return time.perf_counter() - t0, time.process_time() - c0, out
 
 
 def run(
@@ -137,18 +136,21 @@ def run(
     factories = methods(resolution_deg, time_limit)
     world = queries(blocked, seed, resolution_deg)
     runs: dict[str, dict[str, dict[str, list[Any]]]] = {
-        m: {s: {"wall_s": [], "cpu_s": [], "path_rad": []} for s in world} for m in factories
+        m: {s: {"wall_s": [], "cpu_s": [], "path_rad": [], "errors": []} for s in world}
+        for m in factories
     }
     keys = list(factories)
     for rep in range(repeats):
         for name, query in world.items():
             order = keys[rep % len(keys) :] + keys[: rep % len(keys)]  # rotate who goes first
             for key in order:
-                wall, cpu, length = _time_one(factories[key](rep), query)
+                wall, cpu, out = _time_one(factories[key](rep), query)
                 cell = runs[key][name]
                 cell["wall_s"].append(wall)
                 cell["cpu_s"].append(cpu)
-                cell["path_rad"].append(length)
+                cell["path_rad"].append(out if isinstance(out, float) else None)
+                if isinstance(out, str):
+                    cell["errors"].append(out)
         if progress is not None:
             progress(f"repeat {rep + 1}/{repeats} done")
     return {
@@ -176,6 +178,7 @@ def _cell(runs: dict[str, list[Any]]) -> dict[str, Any]:
         "runs": len(runs["path_rad"]),
         "path_rad_median": float(np.median(paths)) if paths else None,
         **runs,
+        "errors": sorted(set(runs["errors"])),
     }
 
 
