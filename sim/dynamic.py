@@ -44,6 +44,7 @@ from sim.episode import (
     make_world,
     run_episode,
 )
+from sim.latency import PROGRAM_LATENCY, latency_label, parse_latency
 from sim.progress import ProgressBar
 from sim.results import EpisodeResult
 from sim.scenarios import MODES
@@ -92,6 +93,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--legs", type=int, default=d.legs, help="legs to run (0: until --duration)")
     p.add_argument("--dwell", type=float, default=d.dwell, help="rest at a goal (s)")
     p.add_argument(
+        "--latency",
+        default=PROGRAM_LATENCY,
+        help="what the controller's computation costs in simulated time: 'measured' (its wall "
+        "time), 'none' (the world waits) or a fixed number of seconds per tick",
+    )
+    p.add_argument(
         "--summary", metavar="PATH", help="write the summary as JSON to PATH (default: none)"
     )
     p.add_argument(
@@ -122,6 +129,7 @@ def config_from_args(args: argparse.Namespace) -> EpisodeConfig:
         resolution_deg=args.resolution,
         legs=args.legs,
         dwell=args.dwell,
+        latency=parse_latency(args.latency),
     )
 
 
@@ -141,7 +149,7 @@ def _flag_message(message: str) -> str:
         if message.startswith(field + " "):
             return flag + message[len(field) :]
     head = message.split(" ", 1)[0]
-    if head in {"speed", "polygons", "seed", "duration", "rate", "legs", "dwell"}:
+    if head in {"speed", "polygons", "seed", "duration", "rate", "legs", "dwell", "latency"}:
         return "--" + message
     return message
 
@@ -149,7 +157,7 @@ def _flag_message(message: str) -> str:
 def summary_lines(result: EpisodeResult, sinks: Sinks | None = None) -> list[str]:
     """The end-of-run table."""
     c, r = result.config, result
-    ms = (r.tick_ms_percentile(50), r.tick_ms_percentile(99))
+    ms = (r.tick_ms_percentile(50), r.tick_ms_percentile(99), r.tick_ms_percentile(99.9))
     mx = float(r.tick_ms.max()) if len(r.tick_ms) else math.nan
     rows = [
         ("legs completed", f"{r.goals_reached} (of {r.legs} started)"),
@@ -164,7 +172,11 @@ def summary_lines(result: EpisodeResult, sinks: Sinks | None = None) -> list[str
         times = "once" if waits == 1 else f"{waits} times"
         rows.append(("goal occupied, waiting", f"{times}: the arm waited for it to clear"))
     rows += [
-        ("tick time", f"p50 {ms[0]:.2f} ms, p99 {ms[1]:.2f} ms, max {mx:.2f} ms"),
+        (
+            "tick time",
+            f"p50 {ms[0]:.2f} ms, p99 {ms[1]:.2f} ms, p99.9 {ms[2]:.2f} ms, max {mx:.2f} ms",
+        ),
+        ("latency", f"{latency_label(c.latency)}: the arm held {r.latency_ticks} ticks for it"),
         ("simulated / wall", f"{r.sim_seconds:.2f} s / {r.wall_seconds:.2f} s"),
         ("real-time factor", f"{r.realtime_factor:.1f}x"),
     ]

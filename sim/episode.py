@@ -8,29 +8,34 @@ simulated time):
 1. command: the controller (a :class:`~sim.controller.Controller`) perceives
    ``scene = world.snapshot()`` (geometry and velocities only) and returns
    ``command = controller.step(q_now, scene, dt)``; ``tick_ms`` is the wall time of this call;
-2. actuate: ``world.step(command.q, command.qdot)`` moves the links and the obstacles; pymunk is
+2. latency: the call is charged ``L`` ticks of simulated time (``config.latency``,
+   :mod:`sim.latency`); for the first ``L - 1`` the world moves while the arm holds still
+   (``world.step(q_now, 0)``, counted in ``latency_ticks``);
+3. actuate: ``world.step(command.q, command.qdot)`` moves the links and the obstacles; pymunk is
    the ground truth, every link-obstacle touch is a contact;
-3. legs: an arrival is counted, and a rested arrival starts the next leg (or ends the episode);
-4. record: the recorder (if any) logs the tick; the progress callback (if any) gets a
-   :class:`~sim.results.Progress`.
+4. legs: an arrival is counted, and a rested arrival starts the next leg (or ends the episode);
+5. record: the recorder (if any) logs every tick (the step's events and ``tick_ms`` at the first
+   of its ticks); the progress callback (if any) gets a :class:`~sim.results.Progress`.
 
 When the controller is ``done`` (at its goal) and the arm has rested ``dwell`` s, the next leg
 starts toward the other end (``legs`` legs in all, 0 = until ``duration``). The clearance metric
 is the clearance at ``q_now`` against the snapshot the controller saw, taken from
 ``command.clearance`` when the command carries a finite one (the :class:`Replanner` computes it
-anyway) and from ``scene.clearance`` otherwise; the final state is measured once at the end.
+anyway) and from ``scene.clearance`` otherwise (and at the ticks the arm held while its
+controller computed); the final state is measured once at the end.
 
-Everything except the wall-clock fields (``wall_seconds``, ``tick_ms``) is a deterministic
-function of the :class:`EpisodeConfig`. ``run_episode`` never prints; Ctrl-C ends the loop after
-the tick in progress (:mod:`sim.interrupt`) and returns the partial result with
-``interrupted=True`` (the recording gets an ``interrupted`` event).
+With ``latency`` "none" or a fixed charge, everything except the wall-clock fields
+(``wall_seconds``, ``tick_ms``) is a deterministic function of the :class:`EpisodeConfig`; with
+"measured" the machine's speed decides when commands take effect. ``run_episode`` never prints;
+Ctrl-C ends the loop after the step in progress (:mod:`sim.interrupt`) and returns the partial
+result with ``interrupted=True`` (the recording gets an ``interrupted`` event). Every controller
+that has a ``close()`` is closed when its leg ends, and the last one when the episode ends, also
+on an exception or Ctrl-C.
 """
 
 from __future__ import annotations
 
 import math
-import time
-from collections import Counter
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
@@ -41,14 +46,15 @@ from numpy.typing import NDArray
 from bezier.paper import ARM, GOAL, PARK
 from bezier.planner import BezierPlanner
 from elastic._validate import RESOLUTION_DEG_RANGE
-from elastic.angles import wrap_angle
 from elastic.arm import PlanarArm
 from elastic.cspace import GlobalPlanner
 from elastic.errors import InputError, UnknownOptionError
 from elastic.params import StripParams
 from elastic.replanner import Replanner
-from sim.controller import ControlCommand, Controller, EpisodeEvent, EventRecord
+from sim.controller import Controller
 from sim.interrupt import deferred_sigint
+from sim.latency import Latency, check_latency
+from sim.loop import EpisodeLoop
 from sim.results import EpisodeResult, Progress
 from sim.scenarios import MODES
 from sim.world import World
@@ -56,9 +62,6 @@ from sim.world import World
 if TYPE_CHECKING:
     from sim.record import Recorder
 
-COUNTERS: tuple[str, ...] = ("breaks", "fallbacks", "fallback_failures", "evasions", "holds")
-"""The :class:`~sim.controller.Controller` counters summed over an episode's legs."""
-PROGRESS_HZ = 20.0  # progress callbacks per second of simulated time
 MAX_RATE = 1000.0
 """Hz. A tick of the elastic controller costs about 0.5 ms here, and the world steps pymunk 4
 times per tick: past 1 kHz a run can no longer keep up with real time for a viewer."""
@@ -103,6 +106,9 @@ class EpisodeConfig:
         dwell: rest at a goal before the next leg (s, >= 0).
         strategy: name of the controller; run_episode knows the names in :data:`STRATEGIES`
             (the others are passed as an explicit factory); any label is accepted with one.
+        latency: what a controller's computation costs in simulated time (:mod:`sim.latency`):
+            "none" (nothing: the world waits), "measured" (the wall time of each step) or a
+            fixed number of seconds per step (>= 0). The programs run "measured".
 
     Raises:
         InputError: a bad value (the message says what is valid); UnknownOptionError for
@@ -122,6 +128,7 @@ class EpisodeConfig:
     legs: int = 0
     dwell: float = 0.5
     strategy: str = "elastic"
+    latency: Latency = "none"
 
     def __post_init__(self) -> None:
         if self.mode not in MODES:
@@ -152,6 +159,7 @@ class EpisodeConfig:
             )
         if not isinstance(self.strategy, str) or not self.strategy:
             raise InputError(f"strategy must be a non-empty str, got {self.strategy!r}")
+        object.__setattr__(self, "latency", check_latency(self.latency))
 
     @property
     def dt(self) -> float:
@@ -213,157 +221,6 @@ STRATEGIES: dict[str, ControllerFactory] = {"elastic": elastic_controller}
 benchmark's other strategies pass theirs: :mod:`sim.bench.strategies`)."""
 
 
-class _Episode:
-    """The state of one episode's loop, advanced one tick at a time by :meth:`tick` (the steps
-    of the module docstring: :meth:`_command`, :meth:`_actuate`, :meth:`_advance_legs`, then
-    recording)."""
-
-    def __init__(
-        self,
-        config: EpisodeConfig,
-        factory: ControllerFactory,
-        recorder: Recorder | None,
-        progress: Callable[[Progress], None] | None,
-    ) -> None:
-        self.config, self.factory = config, factory
-        self.recorder, self.progress = recorder, progress
-        self.arm = make_arm(config)
-        self.world = make_world(config, self.arm)
-        if recorder is not None and recorder.world is None:
-            recorder.attach(self.world)
-        self.ends = (np.array(GOAL, dtype=float), np.array(PARK, dtype=float))
-        self.report_every = max(1, round(config.rate / PROGRESS_HZ))
-        self.result = EpisodeResult(config, legs=1)
-        self.ctrl = factory(self.arm, self.ends[0], config)
-        self.leg, self.leg_start, self.arrived, self.rested = 0, 0.0, False, 0.0
-        self.k = 0  # ticks done
-        self.finished = False  # the last leg's goal was reached and rested at
-        self.tick_ms: list[float] = []
-        self.counts = dict.fromkeys(COUNTERS, 0)
-        self.kinds: Counter[str] = Counter()  # events by kind
-        self.min_clear = math.inf
-        self.path_length = 0.0
-        self.scene = self.world.snapshot()
-        self.q_now = self.world.q
-        self.start = time.perf_counter()
-
-    def tick(self) -> None:
-        """One control tick: perceive, command, move the world, advance the legs, record."""
-        t_tick = self.world.time
-        cmd, clearance = self._command()
-        self._actuate(cmd)
-        events: list[EventRecord] = list(cmd.events)
-        strip = self.ctrl.strip
-        self._advance_legs(events, t_tick)
-        self.k += 1
-        for e in events:
-            self.kinds[e.kind] += 1
-        if self.recorder is not None:
-            metrics = {"min_clearance": clearance, "tick_ms": self.tick_ms[-1]}
-            self.recorder.log_tick(
-                self.k - 1, self.world.time, self.q_now, strip=strip, events=events,
-                metrics=metrics,
-            )  # fmt: skip
-        if self.k % self.report_every == 0:
-            self.report()
-
-    def _command(self) -> tuple[ControlCommand, float]:
-        """The controller's command for the current snapshot, and the clearance at ``q_now``
-        (the command's when it carries a finite one, else measured against the same scene)."""
-        t0 = time.perf_counter()
-        cmd = self.ctrl.step(self.q_now, self.scene, self.config.dt)
-        self.tick_ms.append(1e3 * (time.perf_counter() - t0))
-        clearance = float(cmd.clearance)
-        if not math.isfinite(clearance):
-            clearance = float(self.scene.clearance(self.arm, self.q_now))
-        self.min_clear = min(self.min_clear, clearance)
-        return cmd, clearance
-
-    def _actuate(self, cmd: ControlCommand) -> None:
-        """Step the world with the command; the new configuration and snapshot."""
-        self.world.step(cmd.q, cmd.qdot)
-        q_next = self.world.q
-        dq = wrap_angle(q_next - self.q_now)
-        self.path_length += math.sqrt(float(dq @ dq))
-        self.q_now = q_next
-        self.scene = self.world.snapshot()
-
-    def _advance_legs(self, events: list[EventRecord], t_tick: float) -> None:
-        """Count an arrival; after ``dwell`` s at the goal start the next leg (or finish)."""
-        r, c = self.result, self.config
-        if not self.arrived and any(e.kind == "goal_reached" for e in events):
-            self.arrived = True
-            r.goals_reached += 1
-            r.time_to_goal.append(t_tick - self.leg_start)
-        done = bool(self.ctrl.done)
-        self.rested = self.rested + c.dt if done else 0.0
-        if not (done and self.rested >= c.dwell):
-            return
-        if c.legs > 0 and self.leg + 1 >= c.legs:
-            self.finished = True
-            return
-        self._count(self.ctrl)
-        self.leg += 1
-        self.ctrl = self.factory(self.arm, self.ends[self.leg % 2], c)
-        r.legs += 1
-        self.leg_start, self.arrived, self.rested = self.world.time, False, 0.0
-        to = "GOAL" if self.leg % 2 == 0 else "PARK"
-        events.append(EpisodeEvent("leg", f"leg {self.leg}: toward {to}"))
-
-    def _count(self, ctrl: Controller) -> None:
-        counts = self.counts
-        counts["breaks"] += ctrl.breaks
-        counts["fallbacks"] += ctrl.fallbacks
-        counts["fallback_failures"] += ctrl.fallback_failures
-        counts["evasions"] += ctrl.evasions
-        counts["holds"] += ctrl.holds
-
-    def report(self) -> None:
-        """Call the progress callback (if any)."""
-        if self.progress is not None:
-            self.progress(
-                Progress(
-                    self.k, self.config.n_ticks, self.world.time,
-                    time.perf_counter() - self.start, self.result.goals_reached,
-                    len(self.world.contacts), self.min_clear,
-                )
-            )  # fmt: skip
-
-    def pace(self) -> None:
-        """Sleep until the wall clock has caught up with simulated time."""
-        lag = self.world.time - (time.perf_counter() - self.start)
-        if lag > 0:
-            time.sleep(lag)
-
-    def finish(self) -> EpisodeResult:
-        """The result, after the last tick (or an interruption)."""
-        self._count(self.ctrl)
-        r = self.result
-        r.wall_seconds = time.perf_counter() - self.start
-        if len(self.scene):
-            self.min_clear = min(self.min_clear, float(self.scene.clearance(self.arm, self.q_now)))
-        r.ticks, r.sim_seconds = self.k, self.world.time
-        r.tick_ms = np.array(self.tick_ms[: self.k])
-        r.min_clearance, r.path_length = self.min_clear, self.path_length
-        r.contact_events = list(self.world.contacts)
-        r.contacts = len(self.world.contacts)
-        c = self.counts
-        r.strip_breaks, r.fallbacks = c["breaks"], c["fallbacks"]
-        r.fallback_failures, r.evasions, r.holds = c["fallback_failures"], c["evasions"], c["holds"]
-        if r.interrupted:
-            note = EpisodeEvent(
-                "interrupted", f"interrupted by Ctrl-C at t = {r.sim_seconds:.2f} s"
-            )
-            self.kinds[note.kind] += 1
-            if self.recorder is not None:
-                self.recorder.log_event(note)
-        r.event_counts = dict(self.kinds)
-        self.report()
-        if self.recorder is not None:
-            self.recorder.flush()
-        return r
-
-
 def run_episode(
     config: EpisodeConfig,
     *,
@@ -374,6 +231,18 @@ def run_episode(
 ) -> EpisodeResult:
     """Run one episode (see the module docstring); returns its :class:`EpisodeResult`.
 
+    Latency (``config.latency``, :mod:`sim.latency`): each ``controller.step`` is charged a
+    computation time ``c`` ("none": 0; seconds: that; "measured": its wall time). The command
+    computed from the snapshot at tick ``k`` is executed over tick ``k + L - 1``, with ``L =
+    max(1, ceil(c / dt))``, and the next snapshot is taken at tick ``k + L``. During the ``L - 1``
+    ticks before it the world moves and the arm holds still where its previous command took it
+    (a position-controlled arm whose last command "be at ``q_now`` after ``dt``" is done holds
+    that set-point), for every strategy alike; a step that fits in one tick costs nothing extra.
+    Under "measured", a controller that plans beside the loop (``catch_up()``, e.g. an
+    asynchronous :class:`~elastic.replanner.Replanner`) is given the wall time its background
+    plan needs between steps, so that the plan becomes usable its wall-clock duration after its
+    request in simulated time, however fast the simulation runs.
+
     Args:
         config: the episode.
         controller_factory: ``(arm, goal (n,), config) -> Controller``
@@ -381,8 +250,8 @@ def run_episode(
         recorder: a :class:`sim.record.Recorder` (or None). One built without a world gets this
             episode's world attached (static geometry logged). It is flushed, not closed: the
             caller owns it.
-        progress: called with a :class:`Progress` about :data:`PROGRESS_HZ` times per simulated
-            second and once at the end.
+        progress: called with a :class:`Progress` about :data:`sim.loop.PROGRESS_HZ` times per
+            simulated second and once at the end.
         realtime: pace the loop so simulated time does not run ahead of the wall clock.
 
     Raises:
@@ -395,15 +264,24 @@ def run_episode(
         if config.strategy not in STRATEGIES:
             raise UnknownOptionError("strategy", config.strategy, tuple(STRATEGIES))
         controller_factory = STRATEGIES[config.strategy]
-    episode = _Episode(config, controller_factory, recorder, progress)
-    with deferred_sigint() as interrupted:
-        try:
-            while episode.k < config.n_ticks and not episode.finished:
-                episode.tick()
-                if interrupted():
-                    raise KeyboardInterrupt
-                if realtime and not episode.finished:
-                    episode.pace()
-        except KeyboardInterrupt:
-            episode.result.interrupted = True
-    return episode.finish()
+    arm = make_arm(config)
+    episode = EpisodeLoop(
+        config, arm, make_world(config, arm), controller_factory, recorder, progress
+    )
+    measured = config.latency == "measured"
+    try:
+        with deferred_sigint() as interrupted:
+            try:
+                while episode.k < config.n_ticks and not episode.finished:
+                    episode.step()
+                    if interrupted():
+                        raise KeyboardInterrupt
+                    if realtime and not episode.finished:
+                        episode.pace()
+                    if measured:
+                        episode.catch_up()
+            except KeyboardInterrupt:
+                episode.result.interrupted = True
+        return episode.finish()
+    finally:
+        episode.close()  # after an exception too (finish has closed it otherwise)

@@ -50,7 +50,10 @@ class EpisodeResult:
         strip_breaks, fallbacks, fallback_failures, evasions, holds: the controllers' counters
             summed over the legs (0 for a counter a controller lacks).
         min_clearance: smallest clearance of the arm at a tick (units; +inf without obstacles).
-        tick_ms: ``(ticks,)`` wall time of each ``controller.step`` (ms; wall clock).
+        tick_ms: ``(steps,)`` wall time of each ``controller.step`` (ms; wall clock); one per tick
+            unless a step was charged more than one (``latency_ticks``).
+        latency_ticks: ticks in which the world moved while the arm held, waiting for a command
+            still being computed (:mod:`sim.latency`; 0 with ``latency="none"``).
         time_to_goal: simulated seconds from the start of each completed leg to its arrival.
         path_length: executed joint-space path length ``sum |wrap_angle(q_{k+1} - q_k)|_2`` (rad).
         interrupted: the loop was stopped by Ctrl-C.
@@ -73,12 +76,15 @@ class EpisodeResult:
     holds: int = 0
     min_clearance: float = math.inf
     tick_ms: NDArray = field(default_factory=lambda: np.zeros(0))
+    latency_ticks: int = 0
     time_to_goal: list[float] = field(default_factory=list)
     path_length: float = 0.0
     interrupted: bool = False
     event_counts: dict[str, int] = field(default_factory=dict)
 
-    WALL_FIELDS = ("wall_seconds", "tick_ms")  # the only fields that depend on the wall clock
+    WALL_FIELDS = ("wall_seconds", "tick_ms")
+    """The only fields that depend on the wall clock, unless ``config.latency`` is "measured"
+    (then when each command takes effect does too)."""
 
     def tick_ms_percentile(self, p: float) -> float:
         """The ``p``-th percentile of ``tick_ms`` (nan for an empty run)."""
@@ -93,6 +99,7 @@ class EpisodeResult:
         """A JSON-ready dict of the metrics (non-finite floats become None)."""
         out: dict[str, Any] = {
             "strategy": self.config.strategy,
+            "latency": self.config.latency,
             "contacts": self.contacts,
             "goals_reached": self.goals_reached,
             "legs": self.legs,
@@ -103,8 +110,10 @@ class EpisodeResult:
             "holds": self.holds,
             "min_clearance": _finite(self.min_clearance),
             "ticks": self.ticks,
+            "latency_ticks": self.latency_ticks,
             "tick_ms_p50": _finite(self.tick_ms_percentile(50)),
             "tick_ms_p99": _finite(self.tick_ms_percentile(99)),
+            "tick_ms_p999": _finite(self.tick_ms_percentile(99.9)),
             "tick_ms_max": _finite(float(self.tick_ms.max()) if len(self.tick_ms) else math.nan),
             "sim_seconds": self.sim_seconds,
             "wall_seconds": self.wall_seconds,

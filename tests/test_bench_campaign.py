@@ -24,6 +24,8 @@ TINY = [
     "2",
     "--duration",
     "4",
+    "--latency",
+    "none",
     "--no-plots",
 ]
 
@@ -50,7 +52,8 @@ def test_tiny_campaign_json_has_the_keys(campaigns: tuple[dict, dict]) -> None:
             assert key in m, (name, key)
         assert m["episodes"] == 2
         assert 0.0 <= m["success_rate"] <= 1.0
-        assert m["tick_ms_p50"] <= m["tick_ms_p99"]
+        assert m["tick_ms_p50"] <= m["tick_ms_p99"] <= m["tick_ms_p999"] <= m["tick_ms_max"]
+    assert doc["latency"] == "none" and doc["meta"]["episode_config"]["latency"] == "none"
     rows = doc["rows"]
     assert {(r["strategy"], r["mode"], r["n_obstacles"], r["speed"]) for r in rows} == {
         ("elastic", "moving", 2, 1.5),
@@ -79,9 +82,27 @@ def test_serial_and_process_executors_give_the_same_results(
 
 
 def test_bad_usage_exits_2(tmp_path: Path) -> None:
-    with pytest.raises(SystemExit) as exc:
-        main(["--strategies", "nope", "--out-dir", str(tmp_path)])
-    assert exc.value.code == 2
+    for argv in (["--strategies", "nope"], ["--latency", "soon"], ["--latency", "-0.1"]):
+        with pytest.raises(SystemExit) as exc:
+            main([*argv, "--out-dir", str(tmp_path)])
+        assert exc.value.code == 2
+
+
+def test_the_campaign_charges_measured_latency_by_default_and_says_so(tmp_path: Path) -> None:
+    """The default latency is "measured": the JSON and the Markdown say which model ran, and the
+    tick budget is reported from every tick of elastic."""
+    from sim.bench.__main__ import build_parser
+
+    assert build_parser().parse_args([]).latency == "measured"
+    argv = [*TINY[: TINY.index("--latency")], "--episodes", "1", "--no-plots"]
+    argv += ["--executor", "serial", "--out-dir", str(tmp_path), "--strategies", "elastic"]
+    with open(tmp_path / "out.txt", "w") as stream:
+        assert main(argv, stream=stream) == 0
+    doc = json.loads((tmp_path / "bench-campaign.json").read_text())
+    assert doc["latency"] == "measured"
+    assert "Latency: measured" in (tmp_path / "bench-campaign.md").read_text()
+    budget = [t for t in doc["wall_targets"] if "p99.9" in t["name"]]
+    assert len(budget) == 1 and budget[0]["holds"] in (True, False)
 
 
 def test_reason_class_elides_configurations_and_decimals_only() -> None:

@@ -93,7 +93,7 @@ def test_same_config_same_result_except_wall_clock():
     assert a.ticks == 250 and math.isclose(a.sim_seconds, 2.5)
     assert _non_wall(a) == _non_wall(b)
     ja, jb = a.to_json(), b.to_json()
-    for key in ("wall_seconds", "tick_ms_p50", "tick_ms_p99", "tick_ms_max", "realtime_factor"):
+    for key in [k for k in ja if k.startswith(("wall", "tick_ms")) or k == "realtime_factor"]:
         ja.pop(key), jb.pop(key)
     assert ja == jb
     assert len(a.tick_ms) == a.ticks and np.all(a.tick_ms >= 0)

@@ -49,6 +49,7 @@ from sim.bench.cli import csv_type
 from sim.bench.report import write_json, write_text
 from sim.bench.strategies import STRATEGIES, available, control_interval
 from sim.episode import EpisodeConfig
+from sim.latency import PROGRAM_LATENCY, parse_latency
 from sim.scenarios import MODES
 
 
@@ -92,6 +93,13 @@ def build_parser() -> argparse.ArgumentParser:
         type=float,
         default=DURATION,
         help=f"simulated s per episode (default {DURATION:g})",
+    )
+    p.add_argument(
+        "--latency",
+        default=PROGRAM_LATENCY,
+        help="what a controller's computation costs in simulated time: 'measured' (its wall "
+        "time), 'none' (the world waits; deterministic) or a fixed number of seconds per tick "
+        f"(default {PROGRAM_LATENCY})",
     )
     p.add_argument(
         "--json", type=Path, default=None, help="JSON path (default <out-dir>/bench-campaign.json)"
@@ -151,7 +159,11 @@ def _jobs(
     strategies = [s for s in args.strategies if s not in skipped]
     if not strategies:
         parser.error("no strategy can run here: " + "; ".join(skipped.values()))
-    base = EpisodeConfig(duration=float(args.duration), legs=LEGS)
+    try:
+        latency = parse_latency(args.latency)
+    except InputError as exc:
+        parser.error(f"--{exc}")
+    base = EpisodeConfig(duration=float(args.duration), legs=LEGS, latency=latency)
     try:
         configs = episode_configs(
             grid.modes, grid.counts, grid.speeds, grid.episodes, args.seed, base
@@ -170,6 +182,7 @@ def _jobs(
         "seed": args.seed,
         "duration": float(args.duration),
         "legs": LEGS,
+        "latency": latency,
         "rate": base.rate,
         "episode_config": asdict(base),
         "strategies": strategies,

@@ -3,7 +3,8 @@
 Per group of episodes (:func:`aggregate`): success rate, contacts (touches, and episodes with
 one), time to goal (mean over completed legs), path length (mean executed joint-space length of
 the successful episodes, rad), minimum clearance (smallest over the episodes, and the median of
-the episodes' minima), strip breaks, fallbacks, holds, and the control tick's wall time p50/p99.
+the episodes' minima), strip breaks, fallbacks, holds, and the control tick's wall time p50,
+p99, p99.9 and max.
 For the replanning baselines the tick time is that of the ticks that planned (``tick_ms``), all
 ticks are in ``tick_ms_all``.
 """
@@ -61,6 +62,8 @@ def aggregate(records: Sequence[dict[str, Any]]) -> dict[str, Any]:
         "holds": _total(records, "holds"),
         "tick_ms_p50": _pct(ticks, 50),
         "tick_ms_p99": _pct(ticks, 99),
+        "tick_ms_p999": _pct(ticks, 99.9),
+        "tick_ms_max": max(ticks) if ticks else None,
         "tick_ms_all_p50": _pct(ticks_all, 50),
         "tick_ms_all_p99": _pct(ticks_all, 99),
     }

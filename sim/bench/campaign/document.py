@@ -1,10 +1,13 @@
 """The campaign's report: the JSON document (:func:`build_report`) and its Markdown
 (:func:`markdown`), with the tables the command line prints.
 
-The JSON holds ``meta`` (the grid and settings), ``strategies`` and ``rows`` (metrics over all
-cells and per cell), ``targets``, ``failures``, ``episodes`` (one record per episode, without
-tick times), ``wall_targets`` and ``wall_clock`` (run time and provenance). Everything except
-the wall-clock keys (``wall*``, ``tick_ms*``) is a deterministic function of the seeds.
+The JSON holds ``latency`` (the latency model the episodes ran under, :mod:`sim.latency`:
+"measured", "none" or seconds), ``meta`` (the grid and settings), ``strategies`` and ``rows``
+(metrics over all cells and per cell), ``targets``, ``failures``, ``episodes`` (one record per
+episode, without tick times), ``wall_targets`` and ``wall_clock`` (run time and provenance).
+Under latency "none" or a fixed charge, everything except the wall-clock keys (``wall*``,
+``tick_ms*``) is a deterministic function of the seeds; under "measured" the machine's speed
+decides when each command takes effect, so every result depends on it.
 """
 
 from __future__ import annotations
@@ -18,6 +21,7 @@ from sim.bench.campaign.aggregate import OURS, cell_of, failure_analysis, summar
 from sim.bench.campaign.jobs import LEGS
 from sim.bench.campaign.targets import check_targets, wall_targets
 from sim.bench.report import TARGET_MARKS, machine_info, machine_line, verdict
+from sim.latency import PROGRAM_LATENCY, Latency, latency_label
 
 
 def build_report(
@@ -32,6 +36,7 @@ def build_report(
         {k: v for k, v in r.items() if k not in ("tick_ms", "tick_ms_all")} for r in records
     ]
     return {
+        "latency": meta["latency"],
         "meta": meta,
         "strategies": summary["strategies"],
         "rows": summary["rows"],
@@ -55,16 +60,18 @@ def strategy_table(summary: dict[str, Any]) -> list[str]:
     """Markdown table of the per-strategy metrics over all cells."""
     head = (
         "| strategy | episodes | success | contacts (episodes) | time to goal s | path rad | "
-        "min clear (median) | breaks | fallbacks (failed) | holds | tick ms p50 | tick ms p99 |"
+        "min clear (median) | breaks | fallbacks (failed) | holds | tick ms p50 | tick ms p99 | "
+        "tick ms p99.9 | tick ms max |"
     )
-    lines = [head, "|" + "---|" * 12]
+    lines = [head, "|" + "---|" * 14]
     for name, m in summary["strategies"].items():
         lines.append(
             f"| {name} | {m['episodes']} | {_pc(m['success_rate'])} | {m['contacts']} "
             f"({m['contact_episodes']}) | {_f(m['time_to_goal'])} | {_f(m['path_length'])} | "
             f"{_f(m['min_clearance'])} ({_f(m['median_min_clearance'])}) | {m['strip_breaks']} | "
             f"{m['fallbacks']} ({m['fallback_failures']}) | {m['holds']} | "
-            f"{_f(m['tick_ms_p50'], '.3f')} | {_f(m['tick_ms_p99'], '.3f')} |"
+            f"{_f(m['tick_ms_p50'], '.3f')} | {_f(m['tick_ms_p99'], '.3f')} | "
+            f"{_f(m['tick_ms_p999'], '.3f')} | {_f(m['tick_ms_max'], '.3f')} |"
         )
     return lines
 
@@ -120,11 +127,12 @@ def target_lines(targets: Iterable[dict]) -> list[str]:
     return lines
 
 
-def reproduce(r: dict[str, Any], duration: float) -> str:
+def reproduce(r: dict[str, Any], duration: float, latency: Latency = PROGRAM_LATENCY) -> str:
     """The ``sim.dynamic`` command line that replays the ``elastic`` episode of record ``r``."""
+    flag = "" if latency == PROGRAM_LATENCY else f" --latency {latency}"
     return (
         f"python -m sim.dynamic --obstacles {r['mode']} --n {r['n_obstacles']} "
-        f"--speed {r['speed']:g} --seed {r['seed']} --legs {LEGS} --duration {duration:g}"
+        f"--speed {r['speed']:g} --seed {r['seed']} --legs {LEGS} --duration {duration:g}" + flag
     )
 
 
@@ -140,6 +148,14 @@ def _header(report: dict[str, Any]) -> list[str]:
         "contact (pymunk). Replanning baselines plan every "
         + ", ".join(f"{k} {v * 1e3:g} ms" for k, v in meta["control_intervals"].items())
         + " (their tick times are the planning ticks).",
+        "",
+        f"Latency: {latency_label(report['latency'])} (sim.latency: a step's computation is "
+        "charged in simulated time, the arm holding while it lasts"
+        + (
+            "; measured on this machine, so its speed and load enter every result)."
+            if report["latency"] == "measured"
+            else ")."
+        ),
         "",
         f"Wall time {wall['seconds']:.0f} s, {meta['workers']} worker(s) ({meta['executor']}).",
         "",
@@ -171,7 +187,7 @@ def _failures(report: dict[str, Any]) -> list[str]:
         for r in bad[:40]:
             why = f"{r['contacts']} contacts" if r["contacts"] else "timeout"
             lines.append(
-                f"- `{reproduce(r, report['meta']['duration'])}`: {why}, goals "
+                f"- `{reproduce(r, report['meta']['duration'], report['latency'])}`: {why}, goals "
                 f"{r['goals_reached']}/{LEGS}, min clearance {_f(r['min_clearance'])}, holds "
                 f"{r['holds']}, breaks {r['strip_breaks']}, fallbacks {r['fallbacks']}"
             )

@@ -6,6 +6,8 @@
    :data:`CONTACT_FREE_COUNT` obstacles.
 3. (wall clock, :func:`wall_targets`) ``elastic`` tick p99 <= replan-ompl tick p99 /
    :data:`TICK_RATIO`.
+4. (wall clock) the tick budget: ``elastic``'s ``Replanner.step`` p99.9 under
+   :data:`BUDGET_P999_MS` and max under :data:`BUDGET_MAX_MS`, fallbacks included.
 
 Each target is ``{"name", "holds" (bool, or None when not measurable), "detail", "misses"}``.
 """
@@ -20,6 +22,8 @@ from sim.bench.campaign.aggregate import OURS, Cell, cell_of
 CONTACT_FREE_SPEED = 2.0  # target: no contact for elastic at speeds up to this ...
 CONTACT_FREE_COUNT = 6  # ... with up to this many obstacles
 TICK_RATIO = 10.0  # target: elastic tick p99 <= replan-ompl tick p99 / TICK_RATIO
+BUDGET_P999_MS = 2.0  # target: elastic tick p99.9 below this (ms) ...
+BUDGET_MAX_MS = 5.0  # ... and its longest tick below this (ms)
 
 
 def check_targets(summary: dict[str, Any], records: Sequence[dict[str, Any]]) -> list[dict]:
@@ -81,22 +85,38 @@ def _contact_free(records: Sequence[dict[str, Any]]) -> dict:
 
 
 def wall_targets(summary: dict[str, Any]) -> list[dict]:
-    """Target 3 (depends on the wall clock)."""
+    """Targets 3 and 4 (they depend on the wall clock)."""
     s = summary["strategies"]
     ours, ompl = s.get(OURS), s.get("replan-ompl")
     name = f"elastic tick p99 <= replan-ompl tick p99 / {TICK_RATIO:g}"
     if not ours or not ompl or ours["tick_ms_p99"] is None or ompl["tick_ms_p99"] is None:
-        return [{"name": name, "holds": None, "detail": "replan-ompl or elastic not run"}]
-    ratio = ompl["tick_ms_p99"] / ours["tick_ms_p99"]
-    return [
-        {
+        ratio_target = {"name": name, "holds": None, "detail": "replan-ompl or elastic not run"}
+    else:
+        ratio = ompl["tick_ms_p99"] / ours["tick_ms_p99"]
+        ratio_target = {
             "name": name,
             "holds": ratio >= TICK_RATIO,
             "detail": f"elastic p99 {ours['tick_ms_p99']:.2f} ms, replan-ompl p99 "
             f"{ompl['tick_ms_p99']:.2f} ms: ratio {ratio:.1f}",
             "ratio": ratio,
         }
-    ]
+    return [ratio_target, _budget(ours)]
+
+
+def _budget(ours: dict[str, Any] | None) -> dict:
+    """Target 4: the tick budget of ``elastic`` (every tick, fallbacks included)."""
+    name = (
+        f"elastic tick (Replanner.step) p99.9 < {BUDGET_P999_MS:g} ms and max < "
+        f"{BUDGET_MAX_MS:g} ms"
+    )
+    if not ours or ours["tick_ms_p999"] is None:
+        return {"name": name, "holds": None, "detail": "elastic not run"}
+    p999, top = ours["tick_ms_p999"], ours["tick_ms_max"]
+    return {
+        "name": name,
+        "holds": p999 < BUDGET_P999_MS and top < BUDGET_MAX_MS,
+        "detail": f"p99.9 {p999:.2f} ms, max {top:.2f} ms",
+    }
 
 
 def episode_ref(r: dict[str, Any]) -> dict[str, Any]:
