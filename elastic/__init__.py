@@ -8,6 +8,7 @@ the replanning loop. It depends on numpy and scipy only (the optional OMPL plann
 from elastic._validate import MAX_JOINT_ANGLE, MAX_JOINT_TRAVEL, RESOLUTION_DEG_RANGE
 from elastic.arm import PlanarArm
 from elastic.certify import Certificate, certify_motion, certify_path
+from elastic.command import Command
 from elastic.cspace import GlobalPlanner
 from elastic.cspace_grid import CSpace, cspace_grid
 from elastic.errors import (
@@ -22,7 +23,7 @@ from elastic.events import EVENT_KINDS, Event
 from elastic.ompl_planner import OmplPlanner, OmplUnavailableError
 from elastic.packed import PackedScene
 from elastic.params import ReplannerParams, StripParams
-from elastic.replanner import Command, Replanner
+from elastic.replanner import Replanner
 from elastic.scene import Circle, Polygon, Scene
 from elastic.status import (
     BLOCKED_AHEAD,

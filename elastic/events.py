@@ -18,6 +18,7 @@ EVENT_KINDS: tuple[str, ...] = (
     "strip_broken",  # the strip reported it is broken (reason, node); the fallback runs next
     "fallback_planned",  # the fallback produced a trajectory; a new strip was built on it
     "fallback_failed",  # the fallback (or the strip built on its plan) failed; safe mode
+    "plan_stale",  # an asynchronous plan, certified where made, failed re-certification: replan
     "goal_occupied",  # the goal is in collision, no plan can reach it: waiting (once per wait)
     "goal_reached",  # the arm arrived within goal_tolerance of the goal (once per arrival)
     "evade",  # the arm started moving along the repulsive field instead of the strip

@@ -19,6 +19,11 @@ from elastic.errors import InputError, UnknownOptionError
 
 _P = TypeVar("_P", "StripParams", "ReplannerParams")
 
+FALLBACK_MODES: tuple[str, ...] = ("sync", "async")
+"""Values of ``ReplannerParams.fallback_mode``: plan inside the tick, or beside the loop."""
+FALLBACK_WORKERS: tuple[str, ...] = ("process", "thread")
+"""Values of ``ReplannerParams.fallback_worker``: where asynchronous plans run."""
+
 
 def _set(obj: object, name: str, value: Any) -> None:
     object.__setattr__(obj, name, value)
@@ -195,6 +200,15 @@ class ReplannerParams:
         max_halvings: times a rejected step is halved before the next candidate (integer >= 0).
         motion_depth: bisection levels of :func:`~elastic.certify.certify_motion` per motion
             (integer in [0, 16]; at most ``2^depth`` pieces).
+        fallback_mode: one of :data:`FALLBACK_MODES`. "sync": a plan (the first, or the
+            fallback's) is made inside the tick that needs it, which waits for it
+            (deterministic). "async": the plan is made beside the loop
+            (:mod:`elastic.planning`, in a ``fallback_worker``) and the tick never waits for it;
+            the arm holds or evades with certified motions meanwhile, and the plan is used only
+            once re-certified from the configuration it is then at (close the replanner:
+            :meth:`~elastic.replanner.Replanner.close`).
+        fallback_worker: one of :data:`FALLBACK_WORKERS`, where "async" plans run: "process" (a
+            forked process per replanner) or "thread" (:mod:`elastic.plan_worker`).
         strip: the strip's tunables (:class:`StripParams`).
     """
 
@@ -215,6 +229,8 @@ class ReplannerParams:
     margin: float = 0.0
     max_halvings: int = 4
     motion_depth: int = 8
+    fallback_mode: str = "sync"
+    fallback_worker: str = "process"
     strip: StripParams = field(default_factory=StripParams)
 
     def __post_init__(self) -> None:
@@ -231,6 +247,10 @@ class ReplannerParams:
         _integer(self, "escape_samples", 0)
         _integer(self, "max_halvings", 0)
         _integer(self, "motion_depth", 0, 16)
+        if self.fallback_mode not in FALLBACK_MODES:
+            raise UnknownOptionError("fallback_mode", self.fallback_mode, FALLBACK_MODES)
+        if self.fallback_worker not in FALLBACK_WORKERS:
+            raise UnknownOptionError("fallback_worker", self.fallback_worker, FALLBACK_WORKERS)
         stops = self.escape_stops
         if isinstance(stops, (str, bytes)) or not hasattr(stops, "__iter__"):
             raise InputError(f"escape_stops must be a sequence of times (s), got {stops!r}")

@@ -45,13 +45,28 @@ Per tick, in order:
    "none"). The common case costs no geometry call: with ``D = sum_k R_k |q_k - q_now,k|`` the
    motion is certified outright when ``D + v_max dt + margin < rho_0``. A nan clearance anywhere
    counts as collision.
+
+Plans (the first, and each fallback) are requests (:mod:`elastic.planning`). With
+``fallback_mode="sync"`` (the default) the tick that asks makes the plan and waits for it. With
+``"async"`` a worker beside the loop makes it (:mod:`elastic.plan_worker`; a forked process by
+default) and the tick returns at once: meanwhile there is no strip (a strip broken only by the
+occupied goal is kept), so the arm holds or evades with certified motions as in safe mode
+(``hold`` says "waiting for a plan"), and every tick looks for the outcome without waiting. A
+plan is usable from the first tick whose snapshot is at least its wall-clock latency after the
+request's (:meth:`Replanner.catch_up` keeps a loop that runs ahead of real time from seeing it
+late). It is then re-certified: the strip the worker built on it where it was made (a plan
+broken there already is a failure, as in sync mode) is attached at the current ``q_now``, the
+gap to the plan's start bridged, and updated against the current scene with its predicted
+obstacles. If that breaks, the plan is stale: it is discarded (``plan_stale``) and asked for
+again from ``q_now``. A newer request cancels an outdated one. :meth:`Replanner.close` (or
+``with Replanner(...) as r:``) stops the worker; nothing it started outlives it.
 """
 
 from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass
+import weakref
 from typing import Any
 
 import numpy as np
@@ -59,47 +74,17 @@ from numpy.typing import ArrayLike, NDArray
 
 from elastic._validate import as_config, positive
 from elastic.arm import PlanarArm
-from elastic.errors import InputError, PlanningError
+from elastic.command import Command
+from elastic.errors import InputError
 from elastic.events import Event
 from elastic.motion import choose_motion, follow_step
 from elastic.params import ReplannerParams
+from elastic.plan_worker import ProcessWorker, ThreadWorker
+from elastic.planning import AsyncPlanning, Planning, PlanOutcome, PlanRequest, SyncPlanning
 from elastic.scene import Scene
 from elastic.status import BROKEN_GOAL, StripStatus
 from elastic.strip import ElasticStrip
 from elastic.trajectory import Trajectory
-
-
-@dataclass(frozen=True, eq=False)
-class Command:
-    """What the replanner asks for this tick.
-
-    Attributes:
-        q: ``(n,)`` configuration to be at after ``dt`` (rad); ``|q - q_now|_inf <= v dt``.
-        qdot: ``(n,)`` joint velocity ``(q - q_now) / dt`` (rad/s).
-        status: the strip's status this tick, or None before any strip exists.
-        events: the :class:`~elastic.events.Event` records of this tick, in order.
-        mode: "follow" (along the strip), "goal" (at the goal), "evade" or "hold".
-        certificate: how the motion ``q_now -> q`` was certified, one of
-            :data:`elastic.motion.CERTIFICATES`:
-            "robust" (:func:`~elastic.certify.certify_motion`: free for any obstacle motion at
-            speed <= v_max), "predicted" (``certify_path`` with times ``[0, dt]``: free if the
-            obstacles keep their velocities; used only when no robust motion exists) or "none"
-            (a forced hold).
-        clearance: clearance at ``q_now`` (length units).
-    """
-
-    q: NDArray
-    qdot: NDArray
-    status: StripStatus | None
-    events: tuple[Event, ...]
-    mode: str
-    certificate: str
-    clearance: float
-
-    @property
-    def certified(self) -> bool:
-        """The motion passed a certificate ("robust" or "predicted")."""
-        return self.certificate != "none"
 
 
 class Replanner:
@@ -121,7 +106,10 @@ class Replanner:
 
     Counters (read-only ints): ``plans``, ``breaks``, ``fallbacks``, ``fallback_failures``
     (failures reported by a ``fallback_failed`` event), ``goal_waits`` (``goal_occupied``
-    events), ``evasions``, ``holds``.
+    events), ``evasions``, ``holds``, ``stale_plans`` (``plan_stale`` events, async mode).
+
+    In async mode it owns a worker process (or thread): close it (:meth:`close`, or use it as a
+    context manager); one that is garbage-collected unclosed stops its worker then.
     """
 
     def __init__(
@@ -170,6 +158,22 @@ class Replanner:
         self.goal_waits = 0
         self.evasions = 0
         self.holds = 0
+        self.stale_plans = 0
+        self._now = 0.0  # the replanner's clock at the current tick's snapshot (s)
+        self._requests = 0  # plan requests made (their ids)
+        self._asked: tuple[str, ElasticStrip | None] | None = None  # (why, old strip) of it
+        self._closed = False
+        self._planning = self._make_planning()
+        weakref.finalize(self, self._planning.close)  # a replanner never closed stops its worker
+
+    def _make_planning(self) -> Planning:
+        planners = {"planner": self.planner}
+        if self.fallback is not None:
+            planners["fallback"] = self.fallback
+        if self.params.fallback_mode == "sync":
+            return SyncPlanning(planners, self.arm)
+        worker = ProcessWorker if self.params.fallback_worker == "process" else ThreadWorker
+        return AsyncPlanning(worker(planners, self.arm, self.params.strip))
 
     # ------------------------------------------------------------------ recorder-facing state
     @property
@@ -221,17 +225,21 @@ class Replanner:
             scene: the obstacles as perceived now, with their velocities.
             dt: tick length (s, > 0).
         """
+        if self._closed:
+            raise InputError("this Replanner was closed: make a new one")
         q0 = as_config(q_now, self.arm.n, "q_now")
         if not isinstance(scene, Scene):
             raise InputError(f"scene must be a Scene, got {type(scene).__name__}")
         dt = positive(dt, "dt")
+        self._now = self._time
         self._time += dt
         events: list[Event] = []
         if not self._started:
             self._started = True
-            self._initial_plan(q0, scene, events)
+            self._request("planner", q0, scene, events, "the first plan")
         else:
             self._pending += dt
+            self._collect(q0, scene, events)
 
         candidate, preferred, rho0 = self._preferred(q0, scene, dt, events)
         if rho0 is None:
@@ -288,7 +296,7 @@ class Replanner:
             if not certified:
                 why = "no certified motion"
             elif preferred == "hold" and self._strip is None:
-                why = "no strip (safe mode)"
+                why = "waiting for a plan" if self._asked is not None else "no strip (safe mode)"
             elif preferred == "hold":
                 why = f"strip {self._status.reason if self._status else 'not ready'}"
             else:
@@ -296,12 +304,91 @@ class Replanner:
             events.append(Event("hold", self._time, f"holding: {why}", reason=why, clearance=rho0))
 
     # ------------------------------------------------------------------ planning
-    def _build(self, traj: Trajectory, q0: NDArray, scene: Scene) -> str | None:
-        """Build a strip on ``traj`` and attach it; returns the break reason, or None if ok."""
-        try:
-            strip = ElasticStrip(self.arm, traj, self.params.strip)
-        except InputError as exc:  # e.g. more rows than max_nodes: the plan is unusable
-            return f"the strip cannot take the new plan: {exc}"
+    def _request(
+        self, role: str, q0: NDArray, scene: Scene, events: list[Event], why: str,
+        old: ElasticStrip | None = None,
+    ) -> None:  # fmt: skip
+        """Ask for a plan from ``q0`` on ``scene`` (``old``: the strip it replaces, kept and
+        followed as far as certified meanwhile only when broken by the occupied goal); a sync
+        plan is collected at once."""
+        self._strip = old if old is not None and old.status.reason == BROKEN_GOAL else None
+        if role == "fallback" and self.fallback is None:
+            self._retry_at = self._time + self.params.retry_interval
+            self._failed(old, scene, events, why, "no fallback planner", None, None)
+            return
+        self._requests += 1
+        self._asked = (why, old)
+        check = self.params.fallback_mode == "async"
+        self._planning.submit(
+            PlanRequest(self._requests, role, q0, self.goal, scene, self._now,
+                        time.perf_counter(), check)
+        )  # fmt: skip
+        self._collect(q0, scene, events)
+
+    def _collect(self, q0: NDArray, scene: Scene, events: list[Event]) -> None:
+        """Use the outstanding plan once it is usable (:mod:`elastic.planning`): build a strip on
+        it from ``q0`` against ``scene``; a stale plan is asked for again, a failed one falls
+        back (the first plan) or leads to safe mode or a wait (:meth:`_failed`)."""
+        got = self._planning.poll(self._now)
+        if got is None:
+            return
+        request, outcome = got
+        assert self._asked is not None
+        (why, old), self._asked = self._asked, None
+        if outcome.error is not None:
+            raise outcome.error
+        name = type(self.planner if request.role == "planner" else self.fallback).__name__
+        reason = outcome.reason
+        if outcome.trajectory is not None:
+            reason = self._build(outcome.trajectory, q0, scene, outcome.strip)
+            if reason is None:
+                self._planned(request, outcome, name, why, events)
+                return
+            if request.check:  # certified where it was made: the world has moved onto it
+                self.stale_plans += 1
+                msg = f"{name}'s plan is stale, planning again: {reason}"
+                events.append(
+                    Event("plan_stale", self._time, msg, reason=reason, planner=name,
+                          seconds=outcome.seconds)
+                )  # fmt: skip
+                self._request(request.role, q0, scene, events, why, old)
+                return
+        if request.role == "planner":
+            self._request("fallback", q0, scene, events, f"{name} failed: {reason}")
+            return
+        self._retry_at = self._time + self.params.retry_interval
+        self._failed(old, scene, events, why, reason, name, outcome.seconds)
+
+    def _planned(
+        self, request: PlanRequest, outcome: PlanOutcome, name: str, why: str,
+        events: list[Event],
+    ) -> None:  # fmt: skip
+        """The event of a plan that is now followed (with its delay in simulated time when it
+        was made beside the loop)."""
+        assert outcome.trajectory is not None
+        msg = f"{name} planned {len(outcome.trajectory)} rows in {outcome.seconds * 1e3:.1f} ms"
+        if request.check:
+            msg += f", used {self._now - request.sim_time:.2f} s after the request"
+        if request.role == "planner":
+            events.append(Event("plan", self._time, msg, planner=name, seconds=outcome.seconds))
+            return
+        self.fallbacks += 1
+        events.append(
+            Event("fallback_planned", self._time, f"{msg} ({why})", reason=why, planner=name,
+                  seconds=outcome.seconds)
+        )  # fmt: skip
+
+    def _build(
+        self, traj: Trajectory, q0: NDArray, scene: Scene, strip: ElasticStrip | None = None
+    ) -> str | None:
+        """Build a strip on ``traj`` (or take ``strip``, built on it where it was planned) and
+        attach it at ``q0`` against ``scene`` (the gap to the plan's start bridged or the strip
+        broken, :meth:`ElasticStrip.update`); returns the break reason, or None if ok."""
+        if strip is None:
+            try:
+                strip = ElasticStrip(self.arm, traj, self.params.strip)
+            except InputError as exc:  # e.g. more rows than max_nodes: the plan is unusable
+                return f"the strip cannot take the new plan: {exc}"
         status = strip.update(scene, q0, 0.0)
         self._pending = 0.0
         if status.broken:
@@ -310,58 +397,6 @@ class Replanner:
         self.plans += 1
         self._waiting = False
         return None
-
-    def _plan_with(self, planner: Any, q0: NDArray, scene: Scene) -> tuple[Any, float, str | None]:
-        """``(trajectory or None, seconds, failure reason or None)``."""
-        t0 = time.perf_counter()
-        try:
-            traj = planner.plan(q0, self.goal, scene)
-        except PlanningError as exc:
-            return None, time.perf_counter() - t0, exc.reason
-        seconds = time.perf_counter() - t0
-        if not isinstance(traj, Trajectory):
-            raise InputError(f"{type(planner).__name__}.plan returned {type(traj).__name__}")
-        return traj, seconds, None
-
-    def _initial_plan(self, q0: NDArray, scene: Scene, events: list[Event]) -> None:
-        name = type(self.planner).__name__
-        traj, seconds, reason = self._plan_with(self.planner, q0, scene)
-        if traj is not None:
-            reason = self._build(traj, q0, scene)
-            if reason is None:
-                msg = f"{name} planned {len(traj)} rows in {seconds * 1e3:.1f} ms"
-                events.append(Event("plan", self._time, msg, planner=name, seconds=seconds))
-                return
-        self._run_fallback(q0, scene, events, f"{name} failed: {reason}")
-
-    def _run_fallback(self, q0: NDArray, scene: Scene, events: list[Event], why: str) -> None:
-        """Plan with the fallback; on failure enter safe mode (or wait) and schedule a retry."""
-        old = self._strip
-        self._strip = None
-        if self.fallback is None:
-            reason: str | None = "no fallback planner"
-            name, seconds = None, None
-        else:
-            name = type(self.fallback).__name__
-            traj, seconds, reason = self._plan_with(self.fallback, q0, scene)
-            if traj is not None:
-                reason = self._build(traj, q0, scene)
-                if reason is None:
-                    self.fallbacks += 1
-                    msg = f"{name} planned {len(traj)} rows in {seconds * 1e3:.1f} ms ({why})"
-                    events.append(
-                        Event(
-                            "fallback_planned",
-                            self._time,
-                            msg,
-                            reason=why,
-                            planner=name,
-                            seconds=seconds,
-                        )
-                    )
-                    return
-        self._retry_at = self._time + self.params.retry_interval
-        self._failed(old, scene, events, why, reason, name, seconds)
 
     def _failed(
         self,
@@ -376,8 +411,7 @@ class Replanner:
         """After a failed fallback: wait for an occupied goal (``goal_occupied`` once per wait),
         else safe mode (``fallback_failed``). A strip broken only by the occupied goal is kept."""
         self._goal_wait = old is not None and old.status.reason == BROKEN_GOAL
-        if self._goal_wait:
-            self._strip = old
+        self._strip = old if self._goal_wait else None
         interval = self.params.retry_interval
         if self._goal_wait or self._goal_in_collision(scene):
             if not self._waiting:
@@ -388,16 +422,8 @@ class Replanner:
                     f"goal occupied, waiting ({where}, retry every {interval:g} s): "
                     f"fallback failed ({reason})"
                 )
-                events.append(
-                    Event(
-                        "goal_occupied",
-                        self._time,
-                        msg,
-                        reason=reason,
-                        planner=name,
-                        seconds=seconds,
-                    )
-                )
+                events.append(Event("goal_occupied", self._time, msg, reason=reason,
+                                    planner=name, seconds=seconds))  # fmt: skip
             return
         self._waiting = False
         self.fallback_failures += 1
@@ -421,24 +447,46 @@ class Replanner:
             if not status.broken:  # ok, or blocked ahead by prediction: follow what is certified
                 self._goal_wait = self._waiting = False
                 return
-            if self._goal_wait and status.reason == BROKEN_GOAL:
-                if self._time >= self._retry_at:
-                    self._run_fallback(q0, scene, events, "retry: the goal is occupied")
+            if status.reason == BROKEN_GOAL and (self._goal_wait or self._asked is not None):
+                if self._asked is None and self._time >= self._retry_at:
+                    old = self._strip
+                    self._request("fallback", q0, scene, events, "retry: the goal is occupied", old)
                 return
             self._goal_wait = False
             self.breaks += 1
-            events.append(
-                Event(
-                    "strip_broken",
-                    self._time,
-                    f"strip broken: {status.reason}",
-                    reason=status.reason,
-                    node=status.node,
-                    clearance=status.min_clearance,
-                )
-            )
-            self._run_fallback(q0, scene, events, f"strip broken: {status.reason}")
-        elif self._started and self._time >= self._retry_at:
-            self._run_fallback(q0, scene, events, "retry after a failed fallback")
+            why = f"strip broken: {status.reason}"
+            events.append(Event("strip_broken", self._time, why, reason=status.reason,
+                                node=status.node, clearance=status.min_clearance))  # fmt: skip
+            self._request("fallback", q0, scene, events, why, self._strip)
+        elif self._started and self._asked is None and self._time >= self._retry_at:
+            self._request("fallback", q0, scene, events, "retry after a failed fallback")
 
-    # ------------------------------------------------------------------ motion
+    # ------------------------------------------------------------------ background planning
+    def catch_up(self) -> float:
+        """Between ticks, in a loop that runs faster than real time: wait on the wall clock until
+        the outstanding asynchronous plan is done, or until the wall time since its request has
+        caught up with the replanner's clock since it, whichever comes first; returns the
+        seconds waited (0 in sync mode or with no plan outstanding). The plan then becomes
+        usable its own wall-clock duration after its request in simulated time, not later
+        (:mod:`elastic.planning`)."""
+        return self._planning.catch_up(self._time)
+
+    @property
+    def planning(self) -> bool:
+        """A plan has been asked for and is not yet used (always False in sync mode between
+        ticks)."""
+        return self._asked is not None
+
+    def close(self) -> None:
+        """Stop the planner's worker (async mode; idempotent). Nothing it started keeps running
+        (a thread finishes its plan first, a process is terminated at once); :meth:`step`
+        raises after this."""
+        self._closed = True
+        self._asked = None
+        self._planning.close()
+
+    def __enter__(self) -> Replanner:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()

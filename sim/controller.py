@@ -6,6 +6,11 @@ tick. :class:`elastic.replanner.Replanner` is one (its :class:`~elastic.replanne
 :class:`ControlCommand`, its :class:`~elastic.events.Event` an :class:`EventRecord`, its
 :class:`~elastic.strip.ElasticStrip` a :class:`StripView`); the benchmark's baselines are
 others. The protocols are structural: a controller does not inherit from them.
+
+Two methods are optional, looked up by name: ``close()`` (called when the controller's leg ends,
+and on an exception or Ctrl-C: it may own a planner process) and ``catch_up()`` (called between
+steps under measured latency by a controller that plans beside the loop, to wait on the wall
+clock for its background plan; :meth:`elastic.replanner.Replanner.catch_up`).
 """
 
 from __future__ import annotations

@@ -203,7 +203,10 @@ def elastic_controller(
     """The "elastic" strategy: a strip seeded by the Bezier planner, the global C-space fallback.
 
     ``fallback=False`` and ``predict=False`` build the benchmark's ablations (no fallback planner;
-    strip nodes checked against the current snapshot only, ``StripParams.predict``).
+    strip nodes checked against the current snapshot only, ``StripParams.predict``). Under
+    ``config.latency == "measured"`` the plans are made beside the loop (``fallback_mode
+    "async"``: the world sees their real time, the tick never waits for them); with "none" or a
+    fixed charge inside the tick (``"sync"``: deterministic).
     """
     res = float(config.resolution_deg)
     return Replanner(
@@ -213,6 +216,7 @@ def elastic_controller(
         GlobalPlanner(arm, resolution_deg=res) if fallback else None,
         max_joint_speed=float(config.max_joint_speed),
         strip=StripParams(predict=predict),
+        fallback_mode="async" if config.latency == "measured" else "sync",
     )
 
 

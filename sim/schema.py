@@ -71,6 +71,7 @@ EVENT_LEVELS: Mapping[str, str] = MappingProxyType(
         "strip_broken": "WARN",
         "fallback_planned": "INFO",
         "fallback_failed": "ERROR",
+        "plan_stale": "WARN",
         "goal_occupied": "INFO",  # waiting for an obstacle to leave the goal is expected
         "goal_reached": "INFO",
         "evade": "WARN",

@@ -28,6 +28,7 @@ ROOT = Path(__file__).resolve().parents[1]
 def test_cli_run_writes_summary_and_a_readable_recording(tmp_path, capsys):
     rrd, summary = tmp_path / "d.rrd", tmp_path / "s.json"
     argv = ["--obstacles", "moving", "--duration", "2", "--seed", "1", "--save", str(rrd)]
+    argv += ["--latency", "none"]  # deterministic: the machine's load cannot cause a contact
     assert main([*argv, "--summary", str(summary)]) == 0
     out = capsys.readouterr().out
     assert (
@@ -72,7 +73,8 @@ def test_ctrl_c_flushes_the_recording_and_prints_the_summary(tmp_path, monkeypat
         sim.episode.STRATEGIES, "elastic", lambda a, g, c: Blind(a, g, c, interrupt_at=30)
     )
     rrd = tmp_path / "i.rrd"
-    assert main(["--obstacles", "static", "--duration", "5", "--save", str(rrd)]) == 130
+    argv = ["--obstacles", "static", "--duration", "5", "--latency", "none", "--save", str(rrd)]
+    assert main(argv) == 130  # latency none: one tick per step, so 30 steps are 30 ticks
     out = capsys.readouterr().out
     assert "interrupted" in out and "30 ticks" in out
     entities = {c.entity_path for c in RrdReader(rrd).store().schema().component_columns()}
@@ -93,6 +95,8 @@ def test_ctrl_c_flushes_the_recording_and_prints_the_summary(tmp_path, monkeypat
         ["--polygons", "2"],
         ["--bogus"],
         ["--spawn", "--serve"],
+        ["--latency", "soon"],
+        ["--latency", "-0.5"],
     ],
 )
 def test_bad_flags_exit_2_with_one_line(argv, capsys):
@@ -174,6 +178,7 @@ def test_help_shows_every_default(capsys):
         if flag != "-h":
             assert "default" in text, text
     assert "(default: moving)" in entries["--obstacles"]
+    assert "(default: measured)" in entries["--latency"]
     assert "at most 1000" in entries["--rate"] and "at most 50" in entries["--speed"]
 
 
@@ -222,9 +227,24 @@ def read_until(proc: subprocess.Popen, prefix: str, timeout: float = 60) -> str:
     raise AssertionError(f"no line starting with {prefix!r}")
 
 
+def processes_with(marker: str) -> list[int]:
+    """Pids of the processes whose command line contains ``marker`` (a forked planner process
+    has its parent's command line)."""
+    pids = []
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                if marker.encode() in (entry / "cmdline").read_bytes():
+                    pids.append(int(entry.name))
+            except OSError:  # gone meanwhile
+                pass
+    return pids
+
+
 def test_ctrl_c_exits_130_with_recording_and_summary_marked_interrupted(tmp_path):
     """A real SIGINT to a real run: the recording is closed (footer) and says so, the summary
-    JSON is written with interrupted = true, the exit status is 130."""
+    JSON is written with interrupted = true, the exit status is 130, and the planner processes
+    of its replanners (measured latency: plans beside the loop) are gone."""
     rrd, summary = tmp_path / "run.rrd", tmp_path / "s.json"
     cmd = [sys.executable, "-m", "sim.dynamic", "--duration", "600", "--no-progress",
            "--save", str(rrd), "--summary", str(summary)]  # fmt: skip
@@ -233,6 +253,7 @@ def test_ctrl_c_exits_130_with_recording_and_summary_marked_interrupted(tmp_path
     try:
         read_until(proc, "recording to")
         time.sleep(2.0)  # well inside the loop
+        assert len(processes_with(str(summary))) >= 2  # the run and its planner process
         proc.send_signal(signal.SIGINT)
         out, err = proc.communicate(timeout=60)
     finally:
@@ -245,13 +266,16 @@ def test_ctrl_c_exits_130_with_recording_and_summary_marked_interrupted(tmp_path
     s = read_recording(rrd)
     assert s.note is None  # closed properly: the file has its footer
     assert s.counts["interrupted"] == 1 and s.ticks == data["ticks"]
+    assert data["latency"] == "measured"
+    assert processes_with(str(summary)) == []
 
 
 def test_output_into_a_closed_pipe_ends_quietly(tmp_path):
     """``python -m sim.dynamic | head -1``: no BrokenPipeError, the run's own exit status (0:
     no contact), and a complete recording."""
     rrd = tmp_path / "run.rrd"
-    cmd = [sys.executable, "-m", "sim.dynamic", "--duration", "2", "--save", str(rrd)]
+    cmd = [sys.executable, "-m", "sim.dynamic", "--duration", "2", "--latency", "none",
+           "--save", str(rrd)]  # fmt: skip
     proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             text=True)  # fmt: skip
     try:

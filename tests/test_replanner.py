@@ -18,10 +18,11 @@ import pytest
 from elastic.angles import wrap_angle
 from elastic.arm import PlanarArm
 from elastic.certify import certify_motion, certify_path
+from elastic.command import Command
 from elastic.errors import InputError, PlanningError, UnknownOptionError
 from elastic.events import EVENT_KINDS, Event
 from elastic.params import ReplannerParams, StripParams
-from elastic.replanner import Command, Replanner
+from elastic.replanner import Replanner
 from elastic.scene import Circle, Scene
 from elastic.trajectory import Trajectory
 from tests.moving_world import Disc, MovingWorld

@@ -1,0 +1,214 @@
+"""Plan requests served beside the loop (elastic.planning, elastic.plan_worker): the release rule,
+catching up, cancellation, errors, and workers that stop when closed."""
+
+from __future__ import annotations
+
+import multiprocessing
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from elastic.arm import PlanarArm
+from elastic.errors import PlanningError
+from elastic.params import StripParams
+from elastic.plan_worker import ProcessWorker, ThreadWorker
+from elastic.planning import AsyncPlanning, PlanOutcome, PlanRequest, SyncPlanning
+from elastic.scene import Circle, Scene
+from elastic.trajectory import Trajectory
+
+ARM = PlanarArm((10.0, 7.0))
+PARK = np.array([np.pi / 2, np.pi / 4])
+GOAL = np.array([3 * np.pi / 4, np.pi / 2])
+EMPTY = Scene([])
+WORKERS = {"thread": ThreadWorker, "process": ProcessWorker}
+
+
+def plan_workers() -> list:
+    """The live plan-worker threads and processes of this process."""
+    threads = [t for t in threading.enumerate() if t.name == "plan-worker" and t.is_alive()]
+    return threads + [p for p in multiprocessing.active_children() if p.name == "plan-worker"]
+
+
+class LoggedLine:
+    """A planner test double: sleeps ``seconds`` (wall clock), appends the start's first joint to
+    ``log`` (a file: it works from a worker process too), returns the line start -> goal."""
+
+    def __init__(self, log: Path, seconds: float = 0.0) -> None:
+        self.log, self.seconds = log, seconds
+
+    def plan(self, start, goal, scene):
+        time.sleep(self.seconds)
+        with open(self.log, "a") as f:
+            f.write(f"{start[0]:.6f}\n")
+        return Trajectory(np.stack((start, goal))).resample(np.radians(5.0))
+
+
+class Broken:
+    """A planner test double with a bug: it raises something other than PlanningError."""
+
+    def plan(self, start, goal, scene):
+        raise ZeroDivisionError("a bug in the planner")
+
+
+def request(i: int, role: str = "planner", sim_time: float = 0.0, wall_time: float = 0.0,
+            start=PARK) -> PlanRequest:  # fmt: skip
+    return PlanRequest(i, role, np.asarray(start, float), GOAL, EMPTY, sim_time, wall_time)
+
+
+class FakeWorker:
+    """A worker test double: outcomes are set by the test, waits are recorded, nothing runs."""
+
+    def __init__(self) -> None:
+        self.outcomes: dict[int, PlanOutcome] = {}
+        self.waits: list[tuple[int, float]] = []
+        self.submitted: list[int] = []
+        self.closed = False
+
+    def submit(self, req: PlanRequest) -> None:
+        self.submitted.append(req.id)
+
+    def outcome(self, request_id: int) -> PlanOutcome | None:
+        return self.outcomes.get(request_id)
+
+    def wait(self, request_id: int, timeout: float) -> bool:
+        self.waits.append((request_id, timeout))
+        return request_id in self.outcomes
+
+    def close(self) -> None:
+        self.closed = True
+
+
+def done(i: int, finished: float) -> PlanOutcome:
+    return PlanOutcome(i, Trajectory(np.stack((PARK, GOAL))), None, 0.1, finished)
+
+
+def test_a_plan_is_usable_no_earlier_than_its_latency_after_the_request():
+    """Requested at t_r = 1.0 s (snapshot time) and wall time 50.0; done at wall 50.3: usable
+    from the first snapshot at t_r + 0.3, never before, even once it is done."""
+    worker = FakeWorker()
+    planning = AsyncPlanning(worker)
+    planning.submit(request(1, sim_time=1.0, wall_time=50.0))
+    assert planning.poll(1.5) is None  # not done yet: not usable, whatever the time
+    worker.outcomes[1] = done(1, 50.3)
+    assert planning.poll(1.0) is None and planning.poll(1.29) is None
+    got = planning.poll(1.3)
+    assert got is not None and got[0].id == 1 and got[1].id == 1
+    assert planning.pending is None and planning.poll(9.0) is None  # handed over once
+
+
+def test_a_newer_request_makes_the_outcome_of_an_outdated_one_unusable():
+    worker = FakeWorker()
+    planning = AsyncPlanning(worker)
+    planning.submit(request(1))
+    planning.submit(request(2))
+    worker.outcomes[1] = done(1, 0.0)
+    assert planning.poll(10.0) is None  # the outcome of request 1 answers nothing now
+    worker.outcomes[2] = done(2, 0.0)
+    assert planning.poll(10.0)[0].id == 2
+
+
+def test_catch_up_waits_no_longer_than_the_wall_clock_needs_to_catch_up():
+    """Requested 0.01 s of wall time ago at snapshot time 0; the loop is now at simulated time
+    0.05: the wait is for the plan, at most the 0.04 s the wall clock is behind."""
+    worker = FakeWorker()
+    planning = AsyncPlanning(worker)
+    planning.submit(request(1, sim_time=0.0, wall_time=time.perf_counter() - 0.01))
+    planning.catch_up(0.05)
+    ((rid, timeout),) = worker.waits
+    assert rid == 1 and 0.0 < timeout <= 0.04
+    planning.catch_up(-1.0)  # simulated time behind the wall clock: no wait at all
+    assert len(worker.waits) == 1
+    planning.close()
+    assert worker.closed and planning.catch_up(1.0) == 0.0 and len(worker.waits) == 1
+
+
+def test_sync_planning_plans_in_submit_and_hands_over_at_once(tmp_path):
+    planning = SyncPlanning({"planner": LoggedLine(tmp_path / "log")}, ARM)
+    planning.submit(request(7, sim_time=3.0))
+    assert (tmp_path / "log").read_text() == f"{PARK[0]:.6f}\n"  # planned already
+    req, out = planning.poll(-1.0)  # usable at once, whatever the time
+    assert req.id == out.id == 7 and out.trajectory is not None and out.strip is None
+    assert planning.poll(99.0) is None and planning.catch_up(99.0) == 0.0
+
+
+@pytest.mark.parametrize("kind", WORKERS)
+def test_a_newer_request_replaces_one_that_has_not_started(kind, tmp_path):
+    """While request 1 runs, 2 then 3 arrive: 2 is never planned, 3 is planned next."""
+    log = tmp_path / "log"
+    worker = WORKERS[kind]({"planner": LoggedLine(log, 0.2)}, ARM, StripParams())
+    try:
+        worker.submit(request(1, start=PARK))
+        time.sleep(0.05)  # request 1 is being planned
+        worker.submit(request(2, start=PARK + 0.1))
+        worker.submit(request(3, start=PARK + 0.2))
+        assert worker.wait(3, 30.0)
+        assert worker.outcome(1) is None and worker.outcome(2) is None  # answered by the newest
+        assert log.read_text().split() == [f"{PARK[0]:.6f}", f"{PARK[0] + 0.2:.6f}"]
+    finally:
+        worker.close()
+
+
+@pytest.mark.parametrize("kind", WORKERS)
+def test_the_worker_builds_the_strip_where_the_plan_was_made(kind, tmp_path):
+    worker = WORKERS[kind]({"planner": LoggedLine(tmp_path / "log")}, ARM, StripParams())
+    try:
+        req = PlanRequest(1, "planner", PARK, GOAL, EMPTY, 0.0, time.perf_counter(), check=True)
+        worker.submit(req)
+        assert worker.wait(1, 30.0)
+        out = worker.outcome(1)
+        assert out.trajectory is not None and out.strip is not None and out.error is None
+        assert np.array_equal(out.strip.configs[0], PARK) and out.strip.status.ok
+        assert out.finished >= req.wall_time + out.seconds  # one clock for both processes
+    finally:
+        worker.close()
+
+
+@pytest.mark.parametrize("kind", WORKERS)
+def test_a_plan_broken_where_it_was_made_is_a_failure_not_a_stale_plan(kind, tmp_path):
+    """The line PARK -> GOAL through a disc: the planner double returns it anyway; the strip
+    built on it against the same scene is broken, so the outcome is a failure with the reason."""
+    mid = ARM.fk(0.5 * (PARK + GOAL))[1:].mean(axis=0)
+    scene = Scene([Circle(mid, 1.5)])
+    worker = WORKERS[kind]({"planner": LoggedLine(tmp_path / "log")}, ARM, StripParams())
+    try:
+        worker.submit(PlanRequest(1, "planner", PARK, GOAL, scene, 0.0, 0.0, check=True))
+        assert worker.wait(1, 30.0)
+        out = worker.outcome(1)
+        assert out.trajectory is None and out.strip is None
+        assert "the strip built on the new plan is broken" in out.reason
+    finally:
+        worker.close()
+
+
+@pytest.mark.parametrize("kind", WORKERS)
+def test_a_planning_error_is_a_reason_and_a_bug_is_an_error(kind):
+    class Fails:
+        def plan(self, start, goal, scene):
+            raise PlanningError("no way through")
+
+    worker = WORKERS[kind]({"planner": Fails(), "fallback": Broken()}, ARM, StripParams())
+    try:
+        worker.submit(request(1))
+        assert worker.wait(1, 30.0)
+        out = worker.outcome(1)
+        assert out.reason == "no way through" and out.error is None and out.trajectory is None
+        worker.submit(request(2, role="fallback"))
+        assert worker.wait(2, 30.0)
+        assert isinstance(worker.outcome(2).error, ZeroDivisionError)
+    finally:
+        worker.close()
+
+
+@pytest.mark.parametrize("kind", WORKERS)
+def test_nothing_is_left_running_after_close_even_mid_plan(kind, tmp_path):
+    before = plan_workers()
+    worker = WORKERS[kind]({"planner": LoggedLine(tmp_path / "log", 0.3)}, ARM, StripParams())
+    assert len(plan_workers()) == len(before) + 1 and worker.alive
+    worker.submit(request(1))
+    time.sleep(0.05)  # mid-plan
+    worker.close()
+    assert not worker.alive and plan_workers() == before
+    worker.close()  # idempotent
