@@ -12,9 +12,11 @@ from scratch on a schedule.
 
 They plan at a lower rate than the 100 Hz control loop because a plan from scratch costs 1-10 ms
 (GlobalPlanner) or 20-500 ms (OMPL in Python): between plans the arm keeps stepping along the
-last plan, as a real robot would while its planner thinks (the planning delay itself is not
-simulated, which favours them). Their cost per tick is what a planning tick takes: ``plan_ms``
-holds the wall time (ms) of every :meth:`~_Baseline.step` that planned.
+last plan. The planning delay is charged by the episode's latency model (:mod:`sim.latency`):
+under measured latency a planning tick's wall time passes in simulated time, the arm holding
+meanwhile; under ``latency="none"`` it is free, which favours them. Their cost per tick is what a
+planning tick takes: ``plan_ms`` holds the wall time (ms) of every :meth:`~_Baseline.step` that
+planned.
 
 A controller has ``step(q_now, scene, dt) -> command`` (``command.q``, ``.qdot``, ``.events``,
 ``.status``), ``done`` (True while the arm rests at the goal) and the counters ``breaks``,
