@@ -14,8 +14,10 @@ still waiting, which is never run. Both are started on construction and stopped 
 - :class:`ProcessWorker`: one forked process, requests and outcomes pickled through a pipe. It
   shares nothing with the loop but the CPU cores. ``close`` terminates it at once, even
   mid-plan. The child ignores SIGINT (Ctrl-C is the parent's to handle) and ends when the
-  parent's end of the pipe closes. Fork needs a POSIX system; the child runs only the planners
-  (it never touches the parent's other threads' objects, e.g. a Rerun recording).
+  parent's end of the pipe closes. Fork needs a POSIX system. Forking beside other threads (a
+  Rerun recording's) is safe here because the child runs only the planners (numpy, whose
+  OpenBLAS re-initialises at fork) and never touches what those threads hold; Python 3.12's
+  warning about it is silenced for this fork only.
 
 Why a process by default (measured on the project's 2-core machine while other jobs kept it at
 a load of about 11, so the absolute numbers are inflated; the comparisons were interleaved):
@@ -38,6 +40,7 @@ from __future__ import annotations
 import multiprocessing
 import signal
 import threading
+import warnings
 from multiprocessing.connection import Connection
 from typing import Any
 
@@ -160,7 +163,9 @@ class ProcessWorker:
             name="plan-worker",
             daemon=True,
         )
-        self._process.start()
+        with warnings.catch_warnings():  # Python >= 3.12 warns on fork beside other threads
+            warnings.filterwarnings("ignore", ".* is multi-threaded", DeprecationWarning)
+            self._process.start()
         child.close()
 
     def submit(self, request: PlanRequest) -> None:

@@ -227,6 +227,8 @@ class AsyncPlanning:
         deadline = request.wall_time + (now - request.sim_time)
         if deadline > t0:
             self._worker.wait(request.id, deadline - t0)
+        else:
+            self._worker.outcome(request.id)  # receive it here, between ticks, not in the next
         return time.perf_counter() - t0
 
     def close(self) -> None:
