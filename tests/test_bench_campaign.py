@@ -112,3 +112,52 @@ def test_reason_class_elides_configurations_and_decimals_only() -> None:
     assert reason_class(a).startswith("goal configuration [...] is in collision: clearance x")
     grid = "no path at resolution 5 deg (72x72 grid, margin 0)"
     assert reason_class(grid) == grid  # integers are part of the reason
+
+
+def test_ctrl_c_stops_the_campaign_and_leaves_no_process(tmp_path: Path) -> None:
+    """A terminal's Ctrl-C (SIGINT to the whole process group) in the middle of a campaign: exit
+    130 with one line, no traceback, and no process of the group left (the pool's workers and
+    the planner processes of their replanners)."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    root = Path(__file__).resolve().parents[1]
+    cmd = [sys.executable, "-m", "sim.bench", "--quick", "--episodes", "1", "--strategies",
+           "elastic", "--workers", "2", "--out-dir", str(tmp_path), "--no-plots"]  # fmt: skip
+
+    def default_sigint() -> None:  # a child of a background job would inherit SIGINT ignored
+        signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+    proc = subprocess.Popen(
+        cmd, cwd=root, start_new_session=True, preexec_fn=default_sigint,
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    try:
+        time.sleep(4.0)  # episodes running in both workers
+        assert len(group(proc.pid)) >= 3  # the campaign, its workers (and planner processes)
+        os.killpg(proc.pid, signal.SIGINT)
+        _, err = proc.communicate(timeout=120)
+    finally:
+        proc.kill()
+    assert proc.returncode == 130, err
+    assert "Traceback" not in err and err.rstrip().endswith("interrupted, no report written")
+    time.sleep(0.5)
+    assert group(proc.pid) == []
+
+
+def group(pgid: int) -> list[int]:
+    """Pids of the live processes in process group ``pgid``."""
+    import os
+
+    pids = []
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                if os.getpgid(int(entry.name)) == pgid:
+                    pids.append(int(entry.name))
+            except OSError:
+                pass
+    return pids

@@ -48,6 +48,7 @@ from sim.bench.campaign.jobs import (
 from sim.bench.cli import csv_type
 from sim.bench.report import write_json, write_text
 from sim.bench.strategies import STRATEGIES, available, control_interval
+from sim.cli import EXIT_INTERRUPTED
 from sim.episode import EpisodeConfig
 from sim.latency import PROGRAM_LATENCY, parse_latency
 from sim.scenarios import MODES
@@ -253,4 +254,8 @@ def main(argv: list[str] | None = None, stream: TextIO | None = None) -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    try:
+        raise SystemExit(main())
+    except KeyboardInterrupt:  # the workers' episodes stop and close their controllers too
+        print("python -m sim.bench: interrupted, no report written", file=sys.stderr)
+        raise SystemExit(EXIT_INTERRUPTED) from None

@@ -2,9 +2,11 @@
 
 :func:`run_campaign` submits :func:`~sim.bench.campaign.jobs.run_job` for every job to any
 :class:`concurrent.futures.Executor` (only ``submit`` and futures are used) and collects the
-records in job order; the episode code does not know about the executor. Results are identical
-for the same seeds whatever the executor, except the wall-clock keys (every key named ``wall*``
-or ``tick_ms*``, see :func:`~sim.bench.campaign.aggregate.strip_wall`). :func:`make_executor`
+records in job order; the episode code does not know about the executor. Under latency "none"
+or a fixed charge, results are identical for the same seeds whatever the executor, except the
+wall-clock keys (every key named ``wall*`` or ``tick_ms*``, see
+:func:`~sim.bench.campaign.aggregate.strip_wall`); under "measured" the machine's speed and
+load enter every result (:mod:`sim.latency`). :func:`make_executor`
 builds the executors the command line offers (:data:`EXECUTORS`).
 """
 
