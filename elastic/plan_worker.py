@@ -113,9 +113,14 @@ class ThreadWorker:
 
 
 def _serve_process(
-    conn: Connection, planners: dict[str, Any], arm: PlanarArm, strip: StripParams
+    conn: Connection,
+    parent_end: Connection,
+    planners: dict[str, Any],
+    arm: PlanarArm,
+    strip: StripParams,
 ) -> None:
     """The worker process: answer the newest request until told to stop or orphaned."""
+    parent_end.close()  # else the pipe never reads EOF here when the parent dies (kill -9)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
     try:
@@ -128,6 +133,8 @@ def _serve_process(
             outcome = run_plan(planners[request.role], request, arm, strip)
             try:
                 conn.send(outcome)
+            except OSError:
+                raise
             except Exception:  # an unpicklable error: send what can be sent
                 err = RuntimeError(f"{type(outcome.error).__name__}: {outcome.error}")
                 conn.send(
@@ -159,7 +166,7 @@ class ProcessWorker:
         self._closed = False
         self._process = ctx.Process(
             target=_serve_process,
-            args=(child, planners, arm, strip),
+            args=(child, self._conn, planners, arm, strip),
             name="plan-worker",
             daemon=True,
         )

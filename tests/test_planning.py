@@ -212,3 +212,45 @@ def test_nothing_is_left_running_after_close_even_mid_plan(kind, tmp_path):
     worker.close()
     assert not worker.alive and plan_workers() == before
     worker.close()  # idempotent
+
+
+def test_the_planner_process_ends_when_its_parent_is_killed(tmp_path):
+    """kill -9 of the process that owns a ProcessWorker (no close, no atexit): the worker reads
+    the end of its pipe and exits instead of living on as an orphan."""
+    import os
+    import signal
+    import subprocess
+    import sys
+
+    script = (
+        "import time, numpy as np\n"
+        "from elastic.arm import PlanarArm\n"
+        "from elastic.params import StripParams\n"
+        "from elastic.plan_worker import ProcessWorker\n"
+        "w = ProcessWorker({}, PlanarArm((10.0, 7.0)), StripParams())\n"
+        "print(w._process.pid, flush=True)\n"
+        "time.sleep(600)\n"
+    )
+    root = Path(__file__).resolve().parents[1]
+    parent = subprocess.Popen([sys.executable, "-c", script], cwd=root, stdout=subprocess.PIPE,
+                              text=True)  # fmt: skip
+    try:
+        child = int(parent.stdout.readline())
+        assert alive(child)
+        os.kill(parent.pid, signal.SIGKILL)
+        parent.wait(timeout=30)
+        deadline = time.monotonic() + 30
+        while alive(child) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert not alive(child)
+    finally:
+        parent.kill()
+
+
+def alive(pid: int) -> bool:
+    """The process exists and is not a zombie."""
+    try:
+        stat = Path(f"/proc/{pid}/stat").read_text()
+    except OSError:
+        return False
+    return stat.rsplit(")", 1)[1].split()[0] != "Z"
