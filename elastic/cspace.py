@@ -10,6 +10,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from elastic import grid_astar
 from elastic._validate import (
     as_float_array,
     check_resolution_deg,
@@ -101,6 +102,8 @@ class GlobalPlanner:
         if not isinstance(wrap, bool):
             raise InputError(f"wrap must be a bool, got {wrap!r}")
         self.wrap = wrap
+        if method in ("auto", "grid") and arm.n == 2:
+            grid_astar.warm_up()  # compile before a control loop needs the grid search
 
     def __repr__(self) -> str:
         return (
@@ -217,11 +220,14 @@ class GlobalPlanner:
         return None
 
     def _grid(self, start: NDArray, goals: list[NDArray], scene: Scene) -> NDArray:
-        cs = cspace_grid(
-            self.arm, scene, self.resolution_deg, margin=self.margin, with_clearance=True
-        )
-        rows, _ = grid_search(self.arm, scene, cs, start, goals, self.margin, self.resolution_deg)
-        rows = shortcut(self.arm, scene, rows, self.margin)
+        res = self.resolution_deg
+        if grid_astar.applies(self.arm, scene):  # compiled A*, lazily evaluated: the same graph
+            rows, _ = grid_astar.astar_search(self.arm, scene, start, goals, self.margin, res)
+            rows = grid_astar.shortcut(self.arm, scene, rows, self.margin)
+        else:
+            cs = cspace_grid(self.arm, scene, res, margin=self.margin, with_clearance=True)
+            rows, _ = grid_search(self.arm, scene, cs, start, goals, self.margin, res)
+            rows = shortcut(self.arm, scene, rows, self.margin)
         cert = certify_path(self.arm, scene, rows, margin=self.margin)
         if not cert.ok:  # the edges were certified; this would be a bug, never return it
             raise PlanningError(f"internal: grid path failed certification at {cert.bad_segment}")

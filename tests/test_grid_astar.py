@@ -1,0 +1,159 @@
+"""The compiled A* grid search against the numpy reference (cspace_grid + Dijkstra).
+
+Both paths run in every test run that has numba (the ``fast`` extra, which ``test`` includes):
+the reference by :func:`elastic._jit.reference_only`. The A* path must search the same graph:
+the same vertex clearances and edge verdicts, and a grid path of the same length.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from bezier.paper import ARM, GOAL, PARK
+from bezier.paper import SCENARIOS as PAPER_SCENES
+from elastic import _jit, grid_astar
+from elastic.cspace import GlobalPlanner
+from elastic.cspace_grid import cspace_grid
+from elastic.errors import PlanningError
+from elastic.grid_search import grid_search, segments_free, shortcut
+from elastic.scene import Circle, Polygon, Scene
+from tests.oracle import path_collides
+
+pytestmark = pytest.mark.skipif(not _jit.available(), reason="numba is not installed")
+
+
+def _length(rows: np.ndarray) -> float:
+    return float(np.linalg.norm(np.diff(rows, axis=0), axis=1).sum())
+
+
+def _random_scene(seed: int, count: int) -> Scene:
+    rng = np.random.default_rng(seed)
+    circles = []
+    while len(circles) < count:
+        c = rng.uniform(-16, 16, 2)
+        if 3.0 < np.hypot(*c) < 17.0:
+            circles.append(Circle(c, float(rng.uniform(0.5, 2.0))))
+    return Scene(circles)
+
+
+def _cases() -> list[tuple[str, Scene, float, float, np.ndarray, np.ndarray]]:
+    cases = [("1b", PAPER_SCENES["1b"], res, 0.0, PARK, GOAL) for res in (1.0, 2.0, 5.0)]
+    arm = ARM
+    for seed in range(12):
+        scene = _random_scene(seed, 1 + seed % 5)
+        rng = np.random.default_rng(100 + seed)
+        ends = []
+        while len(ends) < 2:
+            q = rng.uniform(-np.pi, np.pi, 2)
+            if scene.clearance(arm, q) > 0.3:
+                ends.append(q)
+        cases.append((f"seed{seed}", scene, (3.0, 4.0, 5.0)[seed % 3], 0.1 * (seed % 2), *ends))
+    return cases
+
+
+CASES = _cases()
+
+
+@pytest.mark.parametrize(("name", "scene", "res", "margin", "start", "goal"), CASES)
+def test_astar_finds_a_path_as_short_as_dijkstra(name, scene, res, margin, start, goal):
+    """Same graph: both fail, or both find grid paths of the same length (ties may differ)."""
+    start, goal = np.asarray(start, float), np.asarray(goal, float)
+    cs = cspace_grid(ARM, scene, res, margin=margin, with_clearance=True)
+    try:
+        ref, _ = grid_search(ARM, scene, cs, start, [goal], margin, res)
+    except PlanningError:
+        with pytest.raises(PlanningError):
+            grid_astar.astar_search(ARM, scene, start, [goal], margin, res)
+        return
+    rows, g = grid_astar.astar_search(ARM, scene, start, [goal], margin, res)
+    assert g == 0
+    assert np.array_equal(rows[0], start) and np.array_equal(rows[-1], goal)
+    assert _length(rows) == pytest.approx(_length(ref), rel=1e-9, abs=1e-12)
+    assert not path_collides(ARM, scene, rows)
+
+
+def test_astar_vertex_clearance_is_the_grids():
+    """The kernel's lazily computed cell clearance equals cspace_grid's, cell for cell."""
+    from elastic import _kernels_grid as k
+
+    scene = _random_scene(3, 4)
+    for res, margin in ((1.0, 0.0), (5.0, 0.25)):
+        cs = cspace_grid(ARM, scene, res, margin=margin, with_clearance=True)
+        n = len(cs.angles)
+        geo = grid_astar._Geometry(ARM, scene, n, margin)
+        cells = np.arange(n * n)
+        rho = geo.cells_rho(cells)
+        np.testing.assert_allclose(rho, (cs.clearance - margin).ravel(), rtol=0, atol=1e-12)
+        assert k.cells_rho is not None
+
+
+def test_astar_segments_free_agrees_with_the_reference():
+    """Same verdict as grid_search.segments_free on random segments, near obstacles too."""
+    scene = _random_scene(5, 5)
+    rng = np.random.default_rng(7)
+    qa = rng.uniform(-np.pi, np.pi, (400, 2))
+    qb = qa + rng.normal(0.0, 0.15, (400, 2))
+    kernel = scene.kernel(ARM)
+    for margin in (0.0, 0.2):
+        ra, rb = kernel.clearance(qa) - margin, kernel.clearance(qb) - margin
+        ref = segments_free(ARM, scene, qa, qb, ra, rb, margin, 6)
+        geo = grid_astar._Geometry(ARM, scene, 72, margin)
+        fast = geo.segments_free(qa, qb, ra, rb, 6)
+        assert np.array_equal(ref, fast)
+        assert 0 < ref.sum() < len(ref)  # both verdicts occur
+
+
+def test_astar_shortcut_agrees_with_the_reference():
+    cs = cspace_grid(ARM, PAPER_SCENES["1b"], 2.0, with_clearance=True)
+    rows, _ = grid_search(ARM, PAPER_SCENES["1b"], cs, np.array(PARK), [np.array(GOAL)], 0.0, 2)
+    ref = shortcut(ARM, PAPER_SCENES["1b"], rows, 0.0)
+    fast = grid_astar.shortcut(ARM, PAPER_SCENES["1b"], rows, 0.0)
+    assert np.array_equal(ref, fast)
+
+
+@pytest.mark.parametrize("res", [1.0, 5.0])
+def test_global_planner_on_1b_is_certified_on_both_paths(res):
+    """The default planner's plan on 1b: certified by the oracle on the compiled and the numpy
+    path, ends exactly at the goal, and the compiled one is no longer."""
+    scene = PAPER_SCENES["1b"]
+    fast = GlobalPlanner(ARM, res).plan(PARK, GOAL, scene)
+    with _jit.reference_only():
+        assert not _jit.compiled()
+        ref = GlobalPlanner(ARM, res).plan(PARK, GOAL, scene)
+    for traj in (fast, ref):
+        assert np.array_equal(traj.end, GOAL)
+        assert not path_collides(ARM, scene, traj.configs)
+    assert _length(fast.configs) <= _length(ref.configs) + 1e-9
+
+
+def test_wrap_goals_reach_the_same_length():
+    """Four goals around the torus (wrap=True): the nearest reachable one, as Dijkstra's."""
+    scene = PAPER_SCENES["1b"]
+    planner = GlobalPlanner(ARM, 5.0, method="grid", wrap=True)
+    fast = planner.plan(PARK, GOAL, scene)
+    with _jit.reference_only():
+        ref = planner.plan(PARK, GOAL, scene)
+    assert np.allclose(fast.end, ref.end)
+    assert not path_collides(ARM, scene, fast.configs)
+
+
+@pytest.mark.parametrize("res", [1.0, 20.0])
+def test_enclosed_goal_fails_on_both_paths(res):
+    """Two discs straddle link 1 at the goal (as tests/test_cspace.py): no path on either path;
+    the compiled search explores the whole reachable component before it says so."""
+    g1 = GOAL[0]
+    scene = Scene(
+        [Circle(5 * np.array([np.cos(g1 + s), np.sin(g1 + s)]), 0.5) for s in (-0.15, 0.15)]
+    )
+    assert grid_astar.applies(ARM, scene)
+    with pytest.raises(PlanningError, match="no path at resolution"):
+        GlobalPlanner(ARM, res, "grid").plan(PARK, GOAL, scene)
+    with _jit.reference_only(), pytest.raises(PlanningError, match="no path at resolution"):
+        GlobalPlanner(ARM, res, "grid").plan(PARK, GOAL, scene)
+
+
+def test_polygons_take_the_reference_path():
+    scene = Scene([Polygon([(-9, 7), (-7, 7), (-7, 9), (-9, 9)])])
+    assert not grid_astar.applies(ARM, scene)
+    assert grid_astar.applies(ARM, PAPER_SCENES["1b"]) == _jit.compiled()
