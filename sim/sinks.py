@@ -145,6 +145,12 @@ class Sinks:
                 self.viewer.close()
 
 
+FILE_BATCHES = {"batch_frames": 60, "scalar_batch": 400}
+"""Recorder batch sizes when only a file is written: 2 s of geometry at 30 Hz, 4 s of scalars at
+100 Hz per ``send_columns`` call (a call costs about as much as its rows: a quarter as many calls
+cost about a third of the time). A live viewer keeps the Recorder's defaults (0.5 s, 1 s)."""
+
+
 def open_sinks(
     args: argparse.Namespace,
     arm: PlanarArm,
@@ -173,6 +179,8 @@ def open_sinks(
     path = args.save
     if path is None and not wants_viewer(args):
         path = default_save
+    if not wants_viewer(args):  # nobody watches live: fewer, larger batches (each send costs)
+        recorder_kwargs = {**FILE_BATCHES, **recorder_kwargs}
     file = None if path is None else check_writable(path, "--save")
     connect = None if args.connect is None else check_url(args.connect or DEFAULT_CONNECT)
     bind = check_bind(args.bind)
