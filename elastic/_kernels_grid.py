@@ -22,7 +22,7 @@ import math
 import numba
 import numpy as np
 
-_njit = numba.njit(cache=True, nogil=True)
+_njit = numba.njit(cache=True, nogil=True, error_model="numpy")  # IEEE division
 
 _STACK = 64  # bisection pieces pending at once (max_depth + 1 suffices)
 _SQRT2_1 = math.sqrt(2.0) - 1.0
@@ -109,7 +109,7 @@ def segment_free(qa0, qa1, qb0, qb1, ra, rb, reach, lengths, centers, radii, lin
 
 # Each helper twice: a plain kernel, and inlined into the search (a call that passes arrays costs
 # atomic reference-count updates per array, more than the arithmetic of a short helper).
-_inline = numba.njit(cache=True, nogil=True, inline="always")
+_inline = numba.njit(cache=True, nogil=True, inline="always", error_model="numpy")
 _put_inline = _inline(_put)
 _put = _njit(_put)
 config_clearance_inline = _inline(config_clearance)

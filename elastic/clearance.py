@@ -18,6 +18,7 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from elastic import _jit, clearance_compiled
 from elastic.arm import PlanarArm
 from elastic.geometry import segment_polygon
 from elastic.packed import PackedScene
@@ -83,6 +84,10 @@ class ClearanceKernel:
         self.rr = self.radii + arm.link_radius
         self._verts = packed.polygon_vertices
         self._prepared = False  # the polygons' separating-axis data, built on first need
+        # The compiled kernels take finite scenes only (NaN handling stays the reference's).
+        self._finite = all(np.isfinite(a).all() for a in packed[:-1])
+        self._packed = packed
+        self.compiled_args: tuple | None = None  # built by elastic.clearance_compiled
 
     def _prepare_polygons(self) -> None:
         """Edges, edge normals and the vertices' projections on them (the separating axes)."""
@@ -205,6 +210,8 @@ class ClearanceKernel:
                 with x <= exact_below is exact.
         """
         q = np.asarray(q, dtype=float)
+        if self._finite and _jit.compiled():
+            return clearance_compiled.per_obstacle(self, q, dt, exact_below)
         out = np.empty((*q.shape[:-1], self.m))
         a, e = self._links(q)
         dt_arr = None
@@ -267,6 +274,8 @@ class ClearanceKernel:
         itself >= ``within``). ``dt`` (s) broadcastable to ``q.shape[:-1]`` predicts the
         obstacles (x + v dt).
         """
+        if self._finite and _jit.compiled():
+            return clearance_compiled.witnesses(self, q, dt, within)
         origin, link_e = self._links(q)
         if not self.polygon_index.size:
             return self._circle_witnesses(origin, link_e, dt)

@@ -37,7 +37,6 @@ from elastic.grid_search import (
 )
 from elastic.scene import Circle, Scene
 
-
 _WARM = threading.Event()
 
 

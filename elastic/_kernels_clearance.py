@@ -1,0 +1,237 @@
+"""Compiled arm-to-obstacle clearance (numba; see :mod:`elastic._jit`): one call per batch.
+
+The arithmetic of :meth:`elastic.clearance.ClearanceKernel.per_obstacle` operation for
+operation, written as loops over configurations, links and obstacles instead of broadcast numpy
+expressions: link k from ``a_k`` along ``e_k = l_k (cos theta_k, sin theta_k)``; a disc's
+distance ``|c - a - s e| - r`` with ``s = clip(((c - a) . e) / l^2, 0, 1)``; a polygon's by
+separating axes (``_polygons``), measured only where its bounding disc is within
+``exact_below``. The kernels take finite inputs (the caller routes scenes with a non-finite
+value to the numpy reference, whose NaN handling they do not repeat).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+_njit = numba.njit(cache=True, nogil=True, error_model="numpy")  # IEEE division
+
+
+@_njit
+def _links(q, lengths, ar, ai, er, ei):
+    """Fill ``a_k`` and ``e_k`` (real and imaginary parts) of configuration ``q (n,)``."""
+    theta = 0.0
+    sr = 0.0
+    si = 0.0
+    for k in range(q.shape[0]):
+        theta = q[k] if k == 0 else theta + q[k]
+        er[k] = math.cos(theta) * lengths[k]
+        ei[k] = math.sin(theta) * lengths[k]
+        sr = er[k] if k == 0 else sr + er[k]
+        si = ei[k] if k == 0 else si + ei[k]
+        ar[k] = sr - er[k]
+        ai[k] = si - ei[k]
+
+
+@_njit
+def _disc(cr, ci, radius, ar, ai, er, ei, inv_len2):
+    """``min_k |c - a_k - s e_k| - r`` (``ClearanceKernel._circles``)."""
+    best = np.inf
+    for k in range(ar.shape[0]):
+        acr, aci = cr - ar[k], ci - ai[k]
+        s = min(max((acr * er[k] + aci * ei[k]) * inv_len2[k], 0.0), 1.0)
+        best = min(best, math.hypot(acr - s * er[k], aci - s * ei[k]))
+    return best - radius
+
+
+@_njit
+def _polygon(j, sx, sy, ar, ai, er, ei, inv_len2, sqrt_inv, sat):
+    """Least signed distance from the links to polygon ``j`` moved by ``(sx, sy)``
+    (``ClearanceKernel._polygons``, link radius not subtracted)."""
+    vxs, vys, exs, eys, inv_e, nxs, nys, pmins, pmaxs = sat
+    nv = vxs.shape[1]
+    best = np.inf
+    for k in range(ar.shape[0]):
+        ax, ay, dx, dy = ar[k], ai[k], er[k], ei[k]
+        bx, by = ax + dx, ay + dy
+        d2min = np.inf
+        over_e = np.inf
+        side_max = -np.inf
+        side_min = np.inf
+        for v in range(nv):
+            vx, vy = vxs[j, v] + sx, vys[j, v] + sy
+            ex, ey, ie = exs[j, v], eys[j, v], inv_e[j, v]
+            wx, wy = ax - vx, ay - vy  # to_edges(a)
+            t = min(max((wx * ex + wy * ey) * ie, 0.0), 1.0)
+            gx, gy = wx - t * ex, wy - t * ey
+            da = gx * gx + gy * gy
+            wx, wy = bx - vx, by - vy  # to_edges(b)
+            t = min(max((wx * ex + wy * ey) * ie, 0.0), 1.0)
+            gx, gy = wx - t * ex, wy - t * ey
+            db = gx * gx + gy * gy
+            wx, wy = vx - ax, vy - ay  # the vertex to the segment
+            s = min(max((wx * dx + wy * dy) * inv_len2[k], 0.0), 1.0)
+            gx, gy = wx - s * dx, wy - s * dy
+            d2min = min(d2min, min(min(da, db), gx * gx + gy * gy))
+            nx, ny = nxs[j, v], nys[j, v]
+            shift = nx * sx + ny * sy
+            pa, pb = nx * ax + ny * ay, nx * bx + ny * by
+            lo, hi = min(pa, pb), max(pa, pb)
+            over_e = min(over_e, min((pmaxs[j, v] + shift) - lo, hi - (pmins[j, v] + shift)))
+            side = (wy * dx - wx * dy) * sqrt_inv[k]
+            side_max = max(side_max, side)
+            side_min = min(side_min, side)
+        over = min(over_e, min(side_max, -side_min))
+        best = min(best, -over if over > 0 else math.sqrt(d2min))
+    return best
+
+
+@_njit
+def per_obstacle(q, dt, lengths, link_radius, exact_below, circles, polygons, sat, out):
+    """``out (K, M)``: the signed clearance of each configuration ``q (K, n)`` at time offset
+    ``dt (K,)`` (s) to each obstacle, as ``ClearanceKernel.per_obstacle``.
+
+    ``circles = (index, centre, velocity, radius)``, ``polygons = (index, bound centre,
+    velocity, bound radius)`` (``(M_f,)``, ``(M_f, 2)``, ``(M_f, 2)``, ``(M_f,)``), ``sat`` the
+    polygons' separating-axis data ``(vx, vy, ex, ey, inv_elen2, nx, ny, pmin, pmax)`` each
+    ``(Mp, V)``.
+    """
+    n = q.shape[1]
+    ar, ai, er, ei = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
+    inv_len2 = np.empty(n)
+    sqrt_inv = np.empty(n)
+    for k in range(n):
+        inv_len2[k] = 1.0 / (lengths[k] * lengths[k])
+        sqrt_inv[k] = math.sqrt(inv_len2[k])
+    c_idx, c_xy, c_v, c_r = circles
+    p_idx, p_xy, p_v, p_r = polygons
+    for row in range(q.shape[0]):
+        _links(q[row], lengths, ar, ai, er, ei)
+        t = dt[row]
+        for j in range(c_idx.shape[0]):
+            cr, ci = c_xy[j, 0] + t * c_v[j, 0], c_xy[j, 1] + t * c_v[j, 1]
+            out[row, c_idx[j]] = _disc(cr, ci, c_r[j], ar, ai, er, ei, inv_len2) - link_radius
+        if p_idx.shape[0] == 0:
+            continue
+        near = False
+        for j in range(p_idx.shape[0]):
+            cr, ci = p_xy[j, 0] + t * p_v[j, 0], p_xy[j, 1] + t * p_v[j, 1]
+            d = _disc(cr, ci, p_r[j], ar, ai, er, ei, inv_len2)
+            out[row, p_idx[j]] = d
+            near = near or d - link_radius <= exact_below
+        for j in range(p_idx.shape[0]):
+            if near:
+                sx, sy = t * p_v[j, 0], t * p_v[j, 1]
+                d = _polygon(j, sx, sy, ar, ai, er, ei, inv_len2, sqrt_inv, sat)
+                out[row, p_idx[j]] = d - link_radius
+            else:
+                out[row, p_idx[j]] -= link_radius
+
+
+@_njit
+def _polygon_witness(j, sx, sy, ar, ai, er, ei, sat):
+    """Witness on link ``a -> a + e`` and unit normal from polygon ``j`` moved by ``(sx, sy)``
+    (``ClearanceKernel._polygon_witnesses``: end points to edges, vertices to the segment, the
+    first least of the 3V candidates); ``(px, py, nx, ny)``."""
+    vxs, vys, exs, eys, inv_e = sat[0], sat[1], sat[2], sat[3], sat[4]
+    nv = vxs.shape[1]
+    ee = er * er + ei * ei
+    best = np.inf
+    plx = ply = pox = poy = 0.0
+    for which in range(3):
+        for v in range(nv):
+            vx, vy = vxs[j, v] + sx, vys[j, v] + sy
+            if which < 2:  # an end point to edge v
+                px, py = (ar, ai) if which == 0 else (ar + er, ai + ei)
+                ex, ey = exs[j, v], eys[j, v]
+                t = min(max(((px - vx) * ex + (py - vy) * ey) * inv_e[j, v], 0.0), 1.0)
+                ox, oy = vx + t * ex, vy + t * ey
+            else:  # vertex v to the segment
+                s = min(max(((vx - ar) * er + (vy - ai) * ei) / ee, 0.0), 1.0)
+                px, py = ar + s * er, ai + s * ei
+                ox, oy = vx, vy
+            gx, gy = px - ox, py - oy
+            d2 = gx * gx + gy * gy
+            if d2 < best:
+                best, plx, ply, pox, poy = d2, px, py, ox, oy
+    gx, gy = plx - pox, ply - poy
+    d = math.hypot(gx, gy)
+    if not d > 0:
+        d = 1.0
+    return plx, ply, gx / d, gy / d
+
+
+@_njit
+def witnesses(q, dt, lengths, link_radius, within, circles, polygons, sat, rr, out):
+    """Distances and witnesses of every link of ``q (K, n)`` to every obstacle at ``dt (K,)``,
+    as ``ClearanceKernel.witnesses``: ``out = (distance, px, py, nx, ny)`` each ``(K, n, M)``
+    as ``out = (distance, point, normal, origin, inside)``: ``(K, n, M)`` float, complex,
+    complex, ``(K, n)`` complex, and ``inside (K, n, Mp)`` marking the polygon pairs whose
+    centreline touches the polygon (their witnesses are left to the caller).
+
+    ``rr`` is the circles' radius plus the link radius; the other arguments as
+    :func:`per_obstacle`. Returns whether some circle centre lies on a centreline (the caller
+    then redoes the circles' normals as the reference does).
+    """
+    dist, point, normal, origin, inside = out
+    n = q.shape[1]
+    ar, ai, er, ei = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
+    inv_len2 = np.empty(n)
+    sqrt_inv = np.empty(n)
+    for k in range(n):
+        inv_len2[k] = 1.0 / (lengths[k] * lengths[k])
+        sqrt_inv[k] = math.sqrt(inv_len2[k])
+    c_idx, c_xy, c_v = circles[0], circles[1], circles[2]
+    p_idx, p_xy, p_v, p_r = polygons
+    on_line = False
+    for row in range(q.shape[0]):
+        _links(q[row], lengths, ar, ai, er, ei)
+        t = dt[row]
+        for k in range(n):
+            origin[row, k] = complex(ar[k], ai[k])
+        for j in range(c_idx.shape[0]):
+            cr, ci = c_xy[j, 0] + t * c_v[j, 0], c_xy[j, 1] + t * c_v[j, 1]
+            col = c_idx[j]
+            for k in range(n):
+                acr, aci = cr - ar[k], ci - ai[k]
+                s = min(max((acr * er[k] + aci * ei[k]) * inv_len2[k], 0.0), 1.0)
+                gx, gy = s * er[k] - acr, s * ei[k] - aci
+                d = math.hypot(gx, gy)
+                on_line = on_line or d < 1e-12
+                dist[row, k, col] = d - rr[j]
+                point[row, k, col] = complex(cr + gx, ci + gy)
+                normal[row, k, col] = complex(gx / d, gy / d)
+        if p_idx.shape[0] == 0:
+            continue
+        near = False
+        for j in range(p_idx.shape[0]):
+            cr, ci = p_xy[j, 0] + t * p_v[j, 0], p_xy[j, 1] + t * p_v[j, 1]
+            col = p_idx[j]
+            for k in range(n):
+                d = _disc(cr, ci, p_r[j], ar[k : k + 1], ai[k : k + 1], er[k : k + 1],
+                          ei[k : k + 1], inv_len2[k : k + 1])  # fmt: skip
+                dist[row, k, col] = d
+                near = near or d - link_radius < within
+        for j in range(p_idx.shape[0]):
+            col = p_idx[j]
+            sx, sy = t * p_v[j, 0], t * p_v[j, 1]
+            for k in range(n):
+                raw = dist[row, k, col]
+                if near:
+                    raw = _polygon(j, sx, sy, ar[k : k + 1], ai[k : k + 1], er[k : k + 1],
+                                   ei[k : k + 1], inv_len2[k : k + 1], sqrt_inv[k : k + 1],
+                                   sat)  # fmt: skip
+                dist[row, k, col] = raw - link_radius
+                point[row, k, col] = normal[row, k, col] = 0.0
+                inside[row, k, j] = False
+                if raw - link_radius < within:
+                    if raw <= 1e-12:
+                        inside[row, k, j] = True
+                    else:
+                        px, py, nx, ny = _polygon_witness(j, sx, sy, ar[k], ai[k], er[k], ei[k],
+                                                          sat)  # fmt: skip
+                        point[row, k, col] = complex(px, py)
+                        normal[row, k, col] = complex(nx, ny)
+    return on_line

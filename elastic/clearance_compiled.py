@@ -1,0 +1,128 @@
+"""The compiled paths of :class:`elastic.clearance.ClearanceKernel` (numba, :mod:`elastic._jit`).
+
+:func:`per_obstacle` and :func:`witnesses` take a kernel and return what its methods of the same
+names return, computed by :mod:`elastic._kernels_clearance` in one call per batch instead of
+some twenty numpy calls; the kernel calls them when the compiled kernels are on and its scene
+is finite. They agree with the numpy reference to rounding (about 1e-14; the tests compare
+them); the rare pairs the compiled witnesses leave, a circle centre or a polygon touching a
+link's centreline, are computed by the reference.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from elastic.geometry import segment_polygon
+
+if TYPE_CHECKING:
+    from elastic.clearance import ClearanceKernel, LinkWitnesses
+
+
+def per_obstacle(
+    kern: ClearanceKernel, q: NDArray, dt: ArrayLike | None, exact_below: float
+) -> NDArray:
+    """``kern.per_obstacle`` by the compiled kernel."""
+    from elastic import _kernels_clearance as k
+
+    lengths, link_radius, circles, polygons, sat = _args(kern)
+    batch = q.shape[:-1]
+    flat, times = _flat(q, dt)
+    out = np.empty((len(flat), kern.m))
+    kernel: Any = k.per_obstacle  # a numba dispatcher
+    kernel(flat, times, lengths, link_radius, float(exact_below), circles, polygons, sat, out)
+    return out.reshape(*batch, kern.m)
+
+
+def _flat(q: NDArray, dt: ArrayLike | None) -> tuple[NDArray, NDArray]:
+    """``(q (K, n), dt (K,))``: the batch flattened for the compiled kernels (dt 0 if None)."""
+    flat = np.ascontiguousarray(q.reshape(-1, q.shape[-1]))
+    if dt is None:
+        return flat, np.zeros(len(flat))
+    times = np.broadcast_to(np.asarray(dt, dtype=float), q.shape[:-1]).reshape(-1)
+    return flat, np.ascontiguousarray(times)
+
+
+def _args(kern: ClearanceKernel) -> tuple:
+    """The compiled kernels' scene arguments, built once per ``kern``."""
+    if kern.compiled_args is None:
+        if kern.polygon_index.size and not kern._prepared:
+            kern._prepare_polygons()
+        pk = kern._packed
+        empty = np.zeros((0, 0))
+        sat = (
+            (kern.vx, kern.vy, kern.ex, kern.ey, kern.inv_elen2, kern.nx, kern.ny,
+             kern.pmin, kern.pmax)
+            if kern.polygon_index.size else (empty,) * 9
+        )  # fmt: skip
+        kern.compiled_args = (
+            kern.lengths,
+            float(kern.arm.link_radius),
+            (pk.circle_index.astype(np.int64), pk.circle_center, pk.circle_velocity,
+             pk.circle_radius),
+            (pk.polygon_index.astype(np.int64), pk.polygon_center, pk.polygon_velocity,
+             pk.polygon_radius),
+            tuple(np.ascontiguousarray(x, dtype=float) for x in sat),
+        )  # fmt: skip
+    return kern.compiled_args
+
+
+def witnesses(
+    kern: ClearanceKernel, q: NDArray, dt: NDArray | None, within: float
+) -> LinkWitnesses:
+    """``kern.witnesses`` by the compiled kernel; the rare pairs it leaves (a circle centre or
+    a polygon on a centreline) as the reference."""
+    from elastic import _kernels_clearance as k
+    from elastic.clearance import LinkWitnesses
+
+    lengths, link_radius, circles, polygons, sat = _args(kern)
+    batch, n = q.shape[:-1], q.shape[-1]
+    flat, times = _flat(q, dt)
+    rows = len(flat)
+    out = (
+        np.empty((rows, n, kern.m)),
+        np.empty((rows, n, kern.m), dtype=complex),
+        np.empty((rows, n, kern.m), dtype=complex),
+        np.empty((rows, n), dtype=complex),
+        np.empty((rows, n, len(kern.polygon_index)), dtype=bool),
+    )
+    kernel: Any = k.witnesses  # a numba dispatcher
+    rr = np.ascontiguousarray(kern.rr, dtype=float)
+    on_line = kernel(flat, times, lengths, link_radius, float(within), circles, polygons,
+                     sat, rr, out)  # fmt: skip
+    distance, point, normal, origin, inside = out
+    if on_line or inside.any():
+        _rare_witnesses(kern, flat, times, dt is not None, out, on_line)
+    shape = (*batch, n, kern.m)
+    return LinkWitnesses(
+        distance.reshape(shape), point.reshape(shape), normal.reshape(shape),
+        origin.reshape(*batch, n),
+    )  # fmt: skip
+
+
+def _rare_witnesses(
+    kern: ClearanceKernel, q: NDArray, dt: NDArray, timed: bool, out: tuple, on_line: bool
+) -> None:
+    """The reference's witnesses where the compiled kernel leaves them: the circles' when a
+    centre lies on a centreline, the polygons' where a centreline touches one."""
+    point, normal, inside = out[1], out[2], out[4]
+    a, e = kern._links(q)
+    if on_line and kern.circle_index.size:
+        wc = kern._circle_witnesses(a, e, dt if timed else None)
+        cols = kern.circle_index
+        point[..., cols], normal[..., cols] = wc.point, wc.normal
+    if inside.any():
+        where = np.nonzero(inside)
+        row, link, poly = where
+        v = kern.poly_z[poly] + (kern.poly_vz[poly] * dt[row])[:, None]
+        a2, b2 = a[row, link], a[row, link] + e[row, link]
+        res = segment_polygon(
+            np.stack((a2.real, a2.imag), -1),
+            np.stack((b2.real, b2.imag), -1),
+            np.stack((v.real, v.imag), -1),
+        )
+        cols = kern.polygon_index[poly]
+        point[row, link, cols] = res.point_segment[..., 0] + 1j * res.point_segment[..., 1]
+        normal[row, link, cols] = res.normal[..., 0] + 1j * res.normal[..., 1]
