@@ -235,3 +235,98 @@ def witnesses(q, dt, lengths, link_radius, within, circles, polygons, sat, rr, o
                         point[row, k, col] = complex(px, py)
                         normal[row, k, col] = complex(nx, ny)
     return on_line
+
+
+@_njit
+def repulsion(q, dt, lengths, link_radius, d0, k_r, circles, polygons, sat, rr, clear, ext, rare):
+    """Each configuration's clearance and the strip's repulsion, witnesses not kept.
+
+    For ``q (K, n)`` at ``dt (K,)``: ``clear (K,)`` the least distance of
+    ``ClearanceKernel.witnesses(q, dt, within=d0)`` and ``ext (K, n)`` what
+    ``elastic.forces.external_torques_witnesses`` makes of them, ``Gamma_k = T_k - o_k x P_k``
+    with ``F = k_r max(d0 - d, 0) n`` summed over the pairs of links ``i >= k``. ``rare (K,)``
+    marks the configurations with a pair the reference must do (a disc centre or a polygon on a
+    centreline within ``d0``); their ``ext`` is not filled. Returns whether some distance is
+    below ``d0`` (else the reference's torques are None).
+    """
+    n = q.shape[1]
+    ar, ai, er, ei = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
+    inv_len2 = np.empty(n)
+    sqrt_inv = np.empty(n)
+    tq = np.empty(n)
+    fr = np.empty(n)
+    fi = np.empty(n)
+    for k in range(n):
+        inv_len2[k] = 1.0 / (lengths[k] * lengths[k])
+        sqrt_inv[k] = math.sqrt(inv_len2[k])
+    c_idx, c_xy, c_v = circles[0], circles[1], circles[2]
+    p_idx, p_xy, p_v, p_r = polygons
+    mp = p_idx.shape[0]
+    bound = np.empty((n, mp))
+    close = False
+    for row in range(q.shape[0]):
+        _links(q[row], lengths, ar, ai, er, ei)
+        t = dt[row]
+        best = np.inf
+        rare[row] = False
+        for k in range(n):
+            tq[k] = fr[k] = fi[k] = 0.0
+        for j in range(c_idx.shape[0]):
+            cr, ci = c_xy[j, 0] + t * c_v[j, 0], c_xy[j, 1] + t * c_v[j, 1]
+            for k in range(n):
+                acr, aci = cr - ar[k], ci - ai[k]
+                s = min(max((acr * er[k] + aci * ei[k]) * inv_len2[k], 0.0), 1.0)
+                gx, gy = s * er[k] - acr, s * ei[k] - aci
+                d = math.hypot(gx, gy)
+                dist = d - rr[j]
+                best = min(best, dist)
+                if dist < d0:
+                    if d < 1e-12:
+                        rare[row] = True
+                        continue
+                    mag = k_r * (d0 - dist)
+                    _add(k, cr + gx, ci + gy, mag * (gx / d), mag * (gy / d), tq, fr, fi)
+        if mp:
+            near = False
+            for j in range(mp):
+                cr, ci = p_xy[j, 0] + t * p_v[j, 0], p_xy[j, 1] + t * p_v[j, 1]
+                for k in range(n):
+                    d = _disc(cr, ci, p_r[j], ar[k : k + 1], ai[k : k + 1], er[k : k + 1],
+                              ei[k : k + 1], inv_len2[k : k + 1])  # fmt: skip
+                    bound[k, j] = d
+                    near = near or d - link_radius < d0
+            for j in range(mp):
+                sx, sy = t * p_v[j, 0], t * p_v[j, 1]
+                for k in range(n):
+                    raw = bound[k, j]
+                    if near:
+                        raw = _polygon(j, sx, sy, ar[k : k + 1], ai[k : k + 1], er[k : k + 1],
+                                       ei[k : k + 1], inv_len2[k : k + 1], sqrt_inv[k : k + 1],
+                                       sat)  # fmt: skip
+                    dist = raw - link_radius
+                    best = min(best, dist)
+                    if dist < d0:
+                        if raw <= 1e-12:
+                            rare[row] = True
+                            continue
+                        px, py, nx, ny = _polygon_witness(j, sx, sy, ar[k], ai[k], er[k], ei[k],
+                                                          sat)  # fmt: skip
+                        mag = k_r * (d0 - dist)
+                        _add(k, px, py, mag * nx, mag * ny, tq, fr, fi)
+        clear[row] = best
+        close = close or best < d0
+        t_sum = p_r_sum = p_i_sum = 0.0
+        for k in range(n - 1, -1, -1):  # suffix sums over links i >= k
+            t_sum += tq[k]
+            p_r_sum += fr[k]
+            p_i_sum += fi[k]
+            ext[row, k] = t_sum - (ar[k] * p_i_sum - ai[k] * p_r_sum)
+    return close
+
+
+@_njit
+def _add(k, px, py, fx, fy, tq, fr, fi):
+    """Add the force ``(fx, fy)`` at ``(px, py)`` on link k: its moment ``p x F`` and itself."""
+    tq[k] += px * fy - py * fx
+    fr[k] += fx
+    fi[k] += fy

@@ -325,6 +325,22 @@ class ClearanceKernel:
             point[..., self.polygon_index], normal[..., self.polygon_index] = sub_p, sub_n
         return LinkWitnesses(distance, point, normal, origin)
 
+    def repulsion(
+        self, q: NDArray, dt: NDArray | None, d0: float, k_r: float
+    ) -> tuple[NDArray, NDArray | None]:
+        """``(clearance (...), torques (..., n) or None)``: the least distance of
+        :meth:`witnesses` ``(q, dt, within=d0)`` per configuration, and
+        :func:`elastic.forces.external_torques_witnesses` of them (None when no pair is within
+        ``d0``). Compiled, it is one pass that keeps no witnesses.
+        """
+        if self._finite and _jit.compiled() and q.ndim == 2:
+            return clearance_compiled.repulsion(self, q, dt, d0, k_r)
+        from elastic.forces import external_torques_witnesses
+
+        w = self.witnesses(q, dt, d0)
+        clear = np.minimum.reduce(np.minimum.reduce(w.distance, axis=-1), axis=-1)
+        return clear, external_torques_witnesses(w, d0, k_r)
+
     @staticmethod
     def _polygon_witnesses(
         a: NDArray, e: NDArray, v: NDArray, ed: NDArray, inv_elen2: NDArray

@@ -126,3 +126,29 @@ def _rare_witnesses(
         cols = kern.polygon_index[poly]
         point[row, link, cols] = res.point_segment[..., 0] + 1j * res.point_segment[..., 1]
         normal[row, link, cols] = res.normal[..., 0] + 1j * res.normal[..., 1]
+
+
+def repulsion(
+    kern: ClearanceKernel, q: NDArray, dt: NDArray | None, d0: float, k_r: float
+) -> tuple[NDArray, NDArray | None]:
+    """``(clearance (K,), external torques (K, n) or None)`` of configurations ``q (K, n)``:
+    the least distance of ``kern.witnesses(q, dt, d0)`` and
+    ``elastic.forces.external_torques_witnesses`` of them (None when no pair is within d0),
+    in one compiled pass that keeps no witnesses; rows with a rare pair by the reference."""
+    from elastic import _kernels_clearance as k
+    from elastic.forces import external_torques_witnesses
+
+    lengths, link_radius, circles, polygons, sat = _args(kern)
+    flat, times = _flat(q, dt)
+    rows, n = flat.shape
+    clear, ext, rare = np.empty(rows), np.empty((rows, n)), np.empty(rows, dtype=bool)
+    kernel: Any = k.repulsion  # a numba dispatcher
+    rr = np.ascontiguousarray(kern.rr, dtype=float)
+    close = kernel(flat, times, lengths, link_radius, float(d0), float(k_r), circles, polygons,
+                   sat, rr, clear, ext, rare)  # fmt: skip
+    if rare.any():
+        sub = np.flatnonzero(rare)
+        w = witnesses(kern, flat[sub], None if dt is None else times[sub], d0)
+        gamma = external_torques_witnesses(w, d0, k_r)
+        ext[sub] = 0.0 if gamma is None else gamma
+    return clear, ext if close else None

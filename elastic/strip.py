@@ -47,11 +47,9 @@ from elastic._validate import as_config, positive
 from elastic.arm import PlanarArm
 from elastic.bubbles import connected, node_times, removable
 from elastic.certify import certify_path
-from elastic.clearance import LinkWitnesses
 from elastic.errors import InputError
 from elastic.forces import (
     contraction,
-    external_torques_witnesses,
     suppress_tangential,
 )
 from elastic.params import StripParams
@@ -119,7 +117,8 @@ class ElasticStrip:
         self._ref = q.copy()  # posture targets
         self._t = node_times(q, self.params.max_joint_speed)
         self._tau = np.minimum(self._t, self._horizon)
-        self._w: LinkWitnesses | None = None  # witnesses at the current nodes, or None (stale)
+        # The repulsion at the current nodes (zeros: none in reach), or None (stale).
+        self._ext: NDArray | None = None
         self._scene: Scene | None = None
         self._clear = np.full(len(q), np.nan)
         self._stall = 0
@@ -182,23 +181,17 @@ class ElasticStrip:
         """``(N, n)`` each node's posture target (interpolated on insertion)."""
         return self._ref
 
-    def _witnesses(self) -> LinkWitnesses | None:
-        """Witnesses at the current nodes (measured on demand for the recorder views)."""
-        if self._w is None and self._scene is not None and len(self._scene):
-            self._w = self._measure(self._scene, self._q, self._tau, True)[1]
-        return self._w
+    def _external(self) -> NDArray | None:
+        """The repulsion at the current nodes (measured on demand), None without obstacles."""
+        if self._ext is None and self._scene is not None and len(self._scene):
+            self._ext = self._measure(self._scene, self._q, self._tau, True)[1]
+        return self._ext
 
     @property
     def external_forces(self) -> NDArray:
         """``(N, n)`` the repulsion ``sum_p J_p^T F_p`` on each current node (0 before update)."""
-        w = self._witnesses()
-        p = self.params
-        gamma = (
-            None
-            if w is None
-            else external_torques_witnesses(w, p.influence_distance, p.repulsion_gain)
-        )
-        return np.zeros_like(self._q) if gamma is None else gamma
+        ext = self._external()
+        return np.zeros_like(self._q) if ext is None else ext
 
     @property
     def forces(self) -> NDArray:
@@ -229,10 +222,11 @@ class ElasticStrip:
         One control point per (node, link, obstacle) within the influence distance: the witness
         point on the link and ``k_r (d0 - d) n``.
         """
-        w = self._witnesses()
-        if w is None:
+        if self._scene is None or not len(self._scene):
             return np.zeros((0, 2)), np.zeros((0, 2))
         p = self.params
+        dt = self._tau if p.predict else None
+        w = self._scene.kernel(self.arm).witnesses(self._q, dt, p.influence_distance)
         mag = p.repulsion_gain * np.maximum(p.influence_distance - w.distance, 0.0)
         active = mag > 0
         points, vectors = w.point[active], mag[active] * w.normal[active]
@@ -266,7 +260,7 @@ class ElasticStrip:
         self._scene = scene
         self._attach(q_now)
         self._retime()
-        self._clear, self._w = self._measure(scene, self._q, self._tau, True)
+        self._clear, self._ext = self._measure(scene, self._q, self._tau, True)
         self._close_gaps(scene, v_max)
         exact = True
         for sweep in range(p.sweeps):
@@ -276,7 +270,7 @@ class ElasticStrip:
             exact &= moved
         if not exact:
             self._retime()
-            self._clear, self._w = self._measure(scene, self._q, self._tau, False)
+            self._clear, self._ext = self._measure(scene, self._q, self._tau, False)
         self._close_gaps(scene, v_max)
         self._status = self._judge(scene, q_now, v_max, dt)
         return self._status
@@ -286,22 +280,24 @@ class ElasticStrip:
         self._tau = np.minimum(self._t, self._horizon)
 
     def _measure(
-        self, scene: Scene, q: NDArray, tau: NDArray, witnesses: bool
-    ) -> tuple[NDArray, LinkWitnesses | None]:
-        """Clearances ``(N,)`` of nodes ``q (N, n)`` at times ``tau``; witnesses if asked.
+        self, scene: Scene, q: NDArray, tau: NDArray, forces: bool
+    ) -> tuple[NDArray, NDArray | None]:
+        """Clearances ``(N,)`` of nodes ``q (N, n)`` at times ``tau``; the repulsion if asked.
 
-        Distance-only (the clearance kernel) without witnesses; with them,
-        :meth:`~elastic.clearance.ClearanceKernel.witnesses`, polygon witnesses only for pairs
-        within the influence distance (the others exert no force).
+        Distance-only (the clearance kernel) without forces; with them,
+        :meth:`~elastic.clearance.ClearanceKernel.repulsion`: the distances of its witnesses
+        (polygon witnesses only for pairs within the influence distance; the others exert no
+        force) and ``(N, n)`` the torques ``sum_p J_p^T F_p``, zeros when none is in reach.
         """
         if len(scene) == 0:
             return np.full(len(q), np.inf), None
         dt = tau if self.params.predict else None
         kernel = scene.kernel(self.arm)
-        if not witnesses:
+        if not forces:
             return kernel.clearance(q, dt), None
-        w = kernel.witnesses(q, dt, self.params.influence_distance)
-        return np.minimum.reduce(np.minimum.reduce(w.distance, axis=-1), axis=-1), w
+        p = self.params
+        clear, ext = kernel.repulsion(q, dt, p.influence_distance, p.repulsion_gain)
+        return clear, np.zeros_like(q) if ext is None else ext
 
     def _attach(self, q_now: NDArray) -> None:
         """Drop the nodes the robot has passed and make ``q_now`` node 0.
@@ -333,8 +329,8 @@ class ElasticStrip:
         self._q, self._t, self._clear = self._q[keep], self._t[keep], self._clear[keep]
         self._tau = self._tau[keep]
         self._alpha, self._prev, self._ref = self._alpha[keep], self._prev[keep], self._ref[keep]
-        if self._w is not None:
-            self._w = LinkWitnesses(*(f[keep] for f in self._w))
+        if self._ext is not None:
+            self._ext = self._ext[keep]
 
     def _interior_force(self, external: NDArray | None) -> NDArray:
         """``(N-2, n)``: external + contraction + posture on the interior nodes, tangent removed."""
@@ -388,12 +384,9 @@ class ElasticStrip:
         q = self._q
         if len(q) < 3:
             return None
-        if self._w is None and self._scene is not None and len(self._scene):
-            self._w = self._measure(scene, q, self._tau, True)[1]
-        external = None
-        if self._w is not None:
-            external = external_torques_witnesses(self._w, p.influence_distance, p.repulsion_gain)
-        steps = self._steps(external)
+        if self._ext is None and self._scene is not None and len(self._scene):
+            self._ext = self._measure(scene, q, self._tau, True)[1]
+        steps = self._steps(self._ext)
         if steps is None:
             return None
         step, alpha = steps
@@ -401,27 +394,22 @@ class ElasticStrip:
         cand[1:-1] += step
         t_c = node_times(cand, p.max_joint_speed)
         tau_c = np.minimum(t_c, self._horizon)
-        clear_c, w_c = self._measure(scene, cand, tau_c, not last)
+        clear_c, ext_c = self._measure(scene, cand, tau_c, not last)
         accept = (clear_c > p.safety_margin) | (clear_c >= self._clear)
         accept[0] = accept[-1] = True  # fixed end nodes: only the goal's time changed
         exact = bool(accept.all())
         if exact:
-            self._q, self._t, self._tau, self._w, self._clear = cand, t_c, tau_c, w_c, clear_c
+            self._q, self._t, self._tau, self._ext, self._clear = cand, t_c, tau_c, ext_c, clear_c
             self._alpha[1:-1] = alpha
         else:
             halved = np.maximum(0.5 * alpha, p.min_step_factor)
             self._alpha[1:-1] = np.where(accept[1:-1], alpha, halved)
             self._q = np.where(accept[:, None], cand, q)
             self._clear = np.where(accept, clear_c, self._clear)
-            if w_c is not None and self._w is not None:
-                self._w = LinkWitnesses(
-                    *(
-                        np.where(accept.reshape(-1, *([1] * (new.ndim - 1))), new, old)
-                        for new, old in zip(w_c, self._w, strict=True)
-                    )
-                )
+            if ext_c is not None and self._ext is not None:
+                self._ext = np.where(accept[:, None], ext_c, self._ext)
             else:
-                self._w = None
+                self._ext = None
             self._retime()
         if not last:
             drop = removable(self.arm, self._q, self._tau, self._clear, v_max, p.bubble_overlap)
@@ -459,7 +447,7 @@ class ElasticStrip:
             q_m = 0.5 * (self._q[a] + self._q[b])
             t_m = 0.5 * (self._t[a] + self._t[b])
             tau_m = np.minimum(t_m, self._horizon)
-            clear_m, w_m = self._measure(scene, q_m, tau_m, self._w is not None)
+            clear_m, ext_m = self._measure(scene, q_m, tau_m, self._ext is not None)
             self._q = np.insert(self._q, b, q_m, axis=0)
             self._t = np.insert(self._t, b, t_m)
             self._tau = np.insert(self._tau, b, tau_m)
@@ -467,12 +455,10 @@ class ElasticStrip:
             self._alpha = np.insert(self._alpha, b, np.minimum(self._alpha[a], self._alpha[b]))
             self._prev = np.insert(self._prev, b, 0.0, axis=0)
             self._ref = np.insert(self._ref, b, 0.5 * (self._ref[a] + self._ref[b]), axis=0)
-            if self._w is not None and w_m is not None:
-                self._w = LinkWitnesses(
-                    *(np.insert(f, b, f_m, axis=0) for f, f_m in zip(self._w, w_m, strict=True))
-                )
+            if self._ext is not None and ext_m is not None:
+                self._ext = np.insert(self._ext, b, ext_m, axis=0)
             else:
-                self._w = None
+                self._ext = None
         return None  # pragma: no cover - the loop returns at depth == max_insert_depth
 
     def _gap_predicted(self, scene: Scene, j: int) -> bool:

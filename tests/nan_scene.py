@@ -46,6 +46,15 @@ class NaNKernelDouble:
         out = self._real.per_obstacle(q, dt, exact_below)
         return np.where(self._nan_where(q)[..., None], np.nan, out)
 
+    def repulsion(
+        self, q: NDArray, dt: Any, d0: float, k_r: float
+    ) -> tuple[NDArray, NDArray | None]:
+        """nan clearances where ``nan_where``; then no torques, as ``external_torques_witnesses``
+        gives for witnesses with a nan distance."""
+        clear, ext = self._real.repulsion(q, dt, d0, k_r)
+        mask = self._nan_where(np.asarray(q, dtype=float))
+        return np.where(mask, np.nan, clear), None if mask.any() else ext
+
     def witnesses(self, q: NDArray, dt: Any = None, within: float = np.inf) -> LinkWitnesses:
         w = self._real.witnesses(q, dt, within)
         mask = self._nan_where(np.asarray(q, dtype=float))[..., None, None]
