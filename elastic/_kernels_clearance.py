@@ -330,3 +330,35 @@ def _add(k, px, py, fx, fy, tq, fr, fi):
     tq[k] += px * fy - py * fx
     fr[k] += fx
     fi[k] += fy
+
+
+@_njit
+def prepare_sat(verts):
+    """The polygons' separating-axis data of ``ClearanceKernel._prepare_polygons`` from their
+    padded counter-clockwise vertices ``(Mp, V, 2)``: ``(vx, vy, ex, ey, inv_elen2, nx, ny,
+    pmin, pmax)`` each ``(Mp, V)``; a zero-length (padding) edge repeats axis 0."""
+    mp, nv = verts.shape[0], verts.shape[1]
+    vx, vy = np.empty((mp, nv)), np.empty((mp, nv))
+    ex, ey, inv_e = np.empty((mp, nv)), np.empty((mp, nv)), np.empty((mp, nv))
+    nx, ny = np.empty((mp, nv)), np.empty((mp, nv))
+    pmin, pmax = np.empty((mp, nv)), np.empty((mp, nv))
+    for j in range(mp):
+        for v in range(nv):
+            w = (v + 1) % nv
+            vx[j, v], vy[j, v] = verts[j, v, 0], verts[j, v, 1]
+            ex[j, v], ey[j, v] = verts[j, w, 0] - verts[j, v, 0], verts[j, w, 1] - verts[j, v, 1]
+            length = math.hypot(ex[j, v], ey[j, v])
+            if length > 1e-12:
+                big = max(length, 1e-300)
+                nx[j, v], ny[j, v] = ey[j, v] / big, -ex[j, v] / big  # outward (CCW)
+                inv_e[j, v] = 1.0 / max(length * length, 1e-300)
+            else:
+                nx[j, v], ny[j, v] = nx[j, 0], ny[j, 0]
+                inv_e[j, v] = 0.0
+        for a in range(nv):
+            lo, hi = np.inf, -np.inf
+            for v in range(nv):
+                p = nx[j, a] * vx[j, v] + ny[j, a] * vy[j, v]
+                lo, hi = min(lo, p), max(hi, p)
+            pmin[j, a], pmax[j, a] = lo, hi
+    return vx, vy, ex, ey, inv_e, nx, ny, pmin, pmax

@@ -13,6 +13,7 @@ is that of :func:`elastic.geometry.segment_circle` and :func:`elastic.geometry.s
 
 from __future__ import annotations
 
+from functools import cached_property
 from typing import NamedTuple
 
 import numpy as np
@@ -69,25 +70,54 @@ class ClearanceKernel:
         self.circle_index, self.polygon_index = packed.circle_index, packed.polygon_index
         self.radii, self.poly_vel = packed.circle_radius, packed.polygon_velocity
         self.bound_radii = packed.polygon_radius
-        self.lengths = np.asarray(arm.lengths, dtype=float)
-        self.inv_len2 = (1.0 / self.lengths**2)[:, None]  # (n, 1)
-        # Centres and velocities as complex numbers x + iy.
-        centers, circle_vel, bounds = (
-            packed.circle_center,
-            packed.circle_velocity,
-            packed.polygon_center,
-        )
-        self.cz = centers[:, 0] + 1j * centers[:, 1]
-        self.vz = circle_vel[:, 0] + 1j * circle_vel[:, 1]
-        self.bound_z = bounds[:, 0] + 1j * bounds[:, 1]
-        self.poly_vz = self.poly_vel[:, 0] + 1j * self.poly_vel[:, 1]
-        self.rr = self.radii + arm.link_radius
+        self.lengths = arm.lengths
         self._verts = packed.polygon_vertices
         self._prepared = False  # the polygons' separating-axis data, built on first need
-        # The compiled kernels take finite scenes only (NaN handling stays the reference's).
-        self._finite = all(np.isfinite(a).all() for a in packed[:-1])
         self._packed = packed
         self.compiled_args: tuple | None = None  # built by elastic.clearance_compiled
+        # Built on first use (a kernel is made per scene snapshot, every control tick): the
+        # reference's complex coordinates below, and whether the scene is finite.
+
+    @cached_property
+    def _finite(self) -> bool:
+        """Every obstacle number is finite (the compiled kernels take finite scenes only; NaN
+        handling stays the reference's)."""
+        pk = self._packed
+        parts = [a.ravel() for a in pk[:-1] if a.dtype.kind == "f"]
+        return bool(np.isfinite(np.concatenate(parts)).all()) if parts else True
+
+    @cached_property
+    def inv_len2(self) -> NDArray:
+        """``(n, 1)``: ``1 / l_k^2``."""
+        return (1.0 / self.lengths**2)[:, None]
+
+    @cached_property
+    def cz(self) -> NDArray:
+        """``(Mc,)`` circle centres as complex numbers ``x + iy``."""
+        c = self._packed.circle_center
+        return c[:, 0] + 1j * c[:, 1]
+
+    @cached_property
+    def vz(self) -> NDArray:
+        """``(Mc,)`` circle velocities, complex."""
+        v = self._packed.circle_velocity
+        return v[:, 0] + 1j * v[:, 1]
+
+    @cached_property
+    def bound_z(self) -> NDArray:
+        """``(Mp,)`` the centres of the polygons' bounding discs, complex."""
+        c = self._packed.polygon_center
+        return c[:, 0] + 1j * c[:, 1]
+
+    @cached_property
+    def poly_vz(self) -> NDArray:
+        """``(Mp,)`` polygon velocities, complex."""
+        return self.poly_vel[:, 0] + 1j * self.poly_vel[:, 1]
+
+    @cached_property
+    def rr(self) -> NDArray:
+        """``(Mc,)`` circle radii plus the link radius."""
+        return self.radii + self.arm.link_radius
 
     def _prepare_polygons(self) -> None:
         """Edges, edge normals and the vertices' projections on them (the separating axes)."""

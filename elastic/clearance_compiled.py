@@ -27,7 +27,7 @@ def per_obstacle(
     """``kern.per_obstacle`` by the compiled kernel."""
     from elastic import _kernels_clearance as k
 
-    lengths, link_radius, circles, polygons, sat = _args(kern)
+    lengths, link_radius, circles, polygons, sat, _ = _args(kern)
     batch = q.shape[:-1]
     flat, times = _flat(q, dt)
     out = np.empty((len(flat), kern.m))
@@ -48,23 +48,23 @@ def _flat(q: NDArray, dt: ArrayLike | None) -> tuple[NDArray, NDArray]:
 def _args(kern: ClearanceKernel) -> tuple:
     """The compiled kernels' scene arguments, built once per ``kern``."""
     if kern.compiled_args is None:
-        if kern.polygon_index.size and not kern._prepared:
-            kern._prepare_polygons()
+        from elastic import _kernels_clearance as k
+
         pk = kern._packed
-        empty = np.zeros((0, 0))
-        sat = (
-            (kern.vx, kern.vy, kern.ex, kern.ey, kern.inv_elen2, kern.nx, kern.ny,
-             kern.pmin, kern.pmax)
-            if kern.polygon_index.size else (empty,) * 9
-        )  # fmt: skip
+        if kern.polygon_index.size:
+            sat = k.prepare_sat(np.ascontiguousarray(pk.polygon_vertices, dtype=float))
+        else:
+            sat = (np.zeros((0, 0)),) * 9
+        index = np.int64
         kern.compiled_args = (
-            kern.lengths,
+            np.ascontiguousarray(kern.lengths, dtype=float),
             float(kern.arm.link_radius),
-            (pk.circle_index.astype(np.int64), pk.circle_center, pk.circle_velocity,
+            (np.asarray(pk.circle_index, dtype=index), pk.circle_center, pk.circle_velocity,
              pk.circle_radius),
-            (pk.polygon_index.astype(np.int64), pk.polygon_center, pk.polygon_velocity,
-             pk.polygon_radius),
-            tuple(np.ascontiguousarray(x, dtype=float) for x in sat),
+            (np.asarray(pk.polygon_index, dtype=index), pk.polygon_center,
+             pk.polygon_velocity, pk.polygon_radius),
+            tuple(sat),
+            np.ascontiguousarray(kern.rr, dtype=float),
         )  # fmt: skip
     return kern.compiled_args
 
@@ -77,7 +77,7 @@ def witnesses(
     from elastic import _kernels_clearance as k
     from elastic.clearance import LinkWitnesses
 
-    lengths, link_radius, circles, polygons, sat = _args(kern)
+    lengths, link_radius, circles, polygons, sat, rr = _args(kern)
     batch, n = q.shape[:-1], q.shape[-1]
     flat, times = _flat(q, dt)
     rows = len(flat)
@@ -89,7 +89,6 @@ def witnesses(
         np.empty((rows, n, len(kern.polygon_index)), dtype=bool),
     )
     kernel: Any = k.witnesses  # a numba dispatcher
-    rr = np.ascontiguousarray(kern.rr, dtype=float)
     on_line = kernel(flat, times, lengths, link_radius, float(within), circles, polygons,
                      sat, rr, out)  # fmt: skip
     distance, point, normal, origin, inside = out
@@ -109,6 +108,8 @@ def _rare_witnesses(
     centre lies on a centreline, the polygons' where a centreline touches one."""
     point, normal, inside = out[1], out[2], out[4]
     a, e = kern._links(q)
+    if not kern._prepared:
+        kern._prepare_polygons()
     if on_line and kern.circle_index.size:
         wc = kern._circle_witnesses(a, e, dt if timed else None)
         cols = kern.circle_index
@@ -138,12 +139,11 @@ def repulsion(
     from elastic import _kernels_clearance as k
     from elastic.forces import external_torques_witnesses
 
-    lengths, link_radius, circles, polygons, sat = _args(kern)
+    lengths, link_radius, circles, polygons, sat, rr = _args(kern)
     flat, times = _flat(q, dt)
     rows, n = flat.shape
     clear, ext, rare = np.empty(rows), np.empty((rows, n)), np.empty(rows, dtype=bool)
     kernel: Any = k.repulsion  # a numba dispatcher
-    rr = np.ascontiguousarray(kern.rr, dtype=float)
     close = kernel(flat, times, lengths, link_radius, float(d0), float(k_r), circles, polygons,
                    sat, rr, clear, ext, rare)  # fmt: skip
     if rare.any():

@@ -231,31 +231,58 @@ def _query(arm: PlanarArm, q: ArrayLike, dt: ArrayLike | None) -> tuple[NDArray,
     return q_arr, dt_arr
 
 
+def _frozen(arr: NDArray) -> NDArray:
+    """``arr`` (a new array) made read-only."""
+    arr.setflags(write=False)
+    return arr
+
+
 def _pack(obs: tuple[Obstacle, ...]) -> PackedScene:
-    """The obstacles' :class:`~elastic.packed.PackedScene` (polygons padded with vertex 0)."""
-    circles = [i for i, o in enumerate(obs) if isinstance(o, Circle)]
-    polys = [i for i, o in enumerate(obs) if isinstance(o, Polygon)]
-    vertices = [o.vertices for o in obs if isinstance(o, Polygon)]
-    counts = np.array([len(v) for v in vertices], dtype=int)
-    padded = np.zeros((len(polys), max(counts, default=3), 2))
-    for j, v in enumerate(vertices):
-        padded[j, : len(v)] = v
-        padded[j, len(v) :] = v[0]  # zero-length edges
-    # Centroid of the real vertices: the padding repeats vertex 0 (counts.max() - count) times.
-    extra = (padded.shape[1] - counts)[:, None]
+    """The obstacles' :class:`~elastic.packed.PackedScene` (polygons padded with vertex 0).
+
+    One pass over the obstacles and one array per field: a scene is packed every control tick.
+    """
+    c_idx: list[int] = []
+    c_xy: list[NDArray] = []
+    c_r: list[float] = []
+    c_v: list[NDArray] = []
+    p_idx: list[int] = []
+    verts: list[NDArray] = []
+    p_v: list[NDArray] = []
+    for i, o in enumerate(obs):
+        if isinstance(o, Circle):
+            c_idx.append(i)
+            c_xy.append(o.center)
+            c_r.append(o.radius)
+            c_v.append(o.velocity)
+        else:
+            p_idx.append(i)
+            verts.append(o.vertices)
+            p_v.append(o.velocity)
+    counts = np.array([len(v) for v in verts], dtype=int)
+    width = int(counts.max()) if len(verts) else 3
+    if len(verts) and (counts == width).all():
+        padded = np.array(verts, dtype=float)
+    else:
+        padded = np.zeros((len(verts), width, 2))
+        for j, v in enumerate(verts):
+            padded[j, : len(v)] = v
+            padded[j, len(v) :] = v[0]  # zero-length edges
+    # Centroid of the real vertices: the padding repeats vertex 0 (width - count) times.
+    extra = (width - counts)[:, None]
     center = (padded.sum(axis=1) - extra * padded[:, 0]) / np.maximum(counts, 1)[:, None]
     gap = padded - center[:, None, :]
     radius = np.sqrt(np.max(gap[..., 0] ** 2 + gap[..., 1] ** 2, axis=1, initial=0.0))
     return PackedScene(
-        circle_index=read_only(circles, int),
-        circle_center=read_only(np.array([obs[i].center for i in circles]).reshape(-1, 2)),
-        circle_radius=read_only([obs[i].radius for i in circles]),
-        circle_velocity=read_only(np.array([obs[i].velocity for i in circles]).reshape(-1, 2)),
-        polygon_index=read_only(polys, int),
-        polygon_vertices=read_only(padded),
-        polygon_velocity=read_only(np.array([obs[i].velocity for i in polys]).reshape(-1, 2)),
-        polygon_center=read_only(center.reshape(-1, 2)),
-        polygon_radius=read_only(radius),
+        circle_index=_frozen(np.array(c_idx, dtype=int)),
+        circle_center=_frozen(np.array(c_xy, dtype=float).reshape(-1, 2)),
+        circle_radius=_frozen(np.array(c_r, dtype=float)),
+        circle_velocity=_frozen(np.array(c_v, dtype=float).reshape(-1, 2)),
+        polygon_index=_frozen(np.array(p_idx, dtype=int)),
+        polygon_vertices=_frozen(padded),
+        polygon_velocity=_frozen(np.array(p_v, dtype=float).reshape(-1, 2)),
+        polygon_center=_frozen(center.reshape(-1, 2)),
+        polygon_radius=_frozen(radius),
         size=len(obs),
     )
 
