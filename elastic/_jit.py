@@ -40,3 +40,14 @@ def reference_only() -> Iterator[None]:
         yield
     finally:
         _enabled = before
+
+
+def warm_up() -> None:
+    """Compile (or load from the disk cache) every kernel now, once per process: the grid
+    search's and the clearance's. A no-op on the numpy path."""
+    if not _enabled:
+        return
+    from elastic import clearance_compiled, grid_astar
+
+    grid_astar.warm_up()
+    clearance_compiled.warm_up()

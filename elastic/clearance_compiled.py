@@ -10,11 +10,13 @@ link's centreline, are computed by the reference.
 
 from __future__ import annotations
 
+import threading
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from elastic import _jit
 from elastic.geometry import segment_polygon
 
 if TYPE_CHECKING:
@@ -152,3 +154,24 @@ def repulsion(
         gamma = external_torques_witnesses(w, d0, k_r)
         ext[sub] = 0.0 if gamma is None else gamma
     return clear, ext if close else None
+
+
+_WARM = threading.Event()
+
+
+def warm_up() -> None:
+    """Compile (or load from numba's disk cache) these kernels now, once per process, so that a
+    control loop's first tick does not wait for them (``ElasticStrip`` calls it)."""
+    if _WARM.is_set() or not _jit.compiled():
+        return
+    _WARM.set()
+    from elastic.arm import PlanarArm
+    from elastic.scene import Circle, Polygon, Scene
+
+    arm = PlanarArm((10.0, 7.0))
+    scene = Scene([Circle((-8.0, 8.0), 1.0), Polygon([(5, 5), (7, 5), (7, 7)], (0.5, 0.0))])
+    kern = scene.kernel(arm)
+    q = np.array([[1.5, 0.7], [2.0, 1.0]])
+    kern.per_obstacle(q, np.zeros(2), 1.0)
+    kern.witnesses(q, None, 2.0)
+    kern.repulsion(q, np.zeros(2), 2.0, 1.0)

@@ -43,6 +43,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from elastic import clearance_compiled
 from elastic._validate import as_config, positive
 from elastic.arm import PlanarArm
 from elastic.bubbles import connected, node_times, removable
@@ -101,6 +102,7 @@ class ElasticStrip:
             raise InputError(f"params must be a StripParams, got {type(base).__name__}")
         self.params = base.replace(**overrides)
         self.arm = arm
+        clearance_compiled.warm_up()  # the compiled kernels, before a control loop needs them
         q = np.array(trajectory.configs, dtype=float)
         if q.shape[1] != arm.n:
             raise InputError(f"trajectory has {q.shape[1]} joints, the arm has {arm.n}")

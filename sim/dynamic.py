@@ -33,7 +33,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from elastic import grid_astar
+from elastic import _jit
 from elastic._validate import RESOLUTION_DEG_RANGE
 from elastic.errors import ElasticError, InputError
 from sim.cli import EXIT_CONTACT, EXIT_INTERRUPTED, EXIT_OK, Output, Parser
@@ -210,7 +210,7 @@ def _prepare(
     try:
         config = config_from_args(args)
         make_world(config)  # the layout can be impossible (too many obstacles): fail before I/O
-        grid_astar.warm_up()  # the compiled grid search, before the run starts (once per process)
+        _jit.warm_up()  # the compiled kernels, before the run starts (once per process)
         if args.summary:
             check_writable(args.summary, "--summary")
     except InputError as exc:
