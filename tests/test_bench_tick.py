@@ -41,6 +41,11 @@ def test_tiny_run_writes_json_and_markdown(tmp_path, capsys):
         assert results["machine"][key]
     ratio_targets = [t for t in results["targets"] if "OMPL" in t["name"]]
     assert ratio_targets and all(t["holds"] is None for t in ratio_targets)
+    assert all("OMPL p50 / 20" in t["name"] for t in ratio_targets)
+    strip = [t for t in results["targets"] if "ElasticStrip.update p99" in t["name"]]
+    assert [t["name"] for t in strip] == ["M=4, N=20: ElasticStrip.update p99 < 0.5 ms"]
+    p99 = results["cells"]["M4_N20"]["strip"]["p99_us"]
+    assert strip[0]["holds"] == (p99 < 500.0)
     md = (tmp_path / "bench-tick.md").read_text()
     assert "Targets" in md and "Replanner.step" in md
     assert "Targets" in capsys.readouterr().out

@@ -1,8 +1,10 @@
 """The tick benchmark's analysis: scaling slopes, pooled planner times and the targets.
 
-Targets (computed from the data): with :data:`~sim.bench.tick.measure.PAPER_ROW` (4) moving
-obstacles, for each N, ``Replanner.step`` p50 <= 1/:data:`RATIO_TARGET` of OMPL's from-scratch
-p50 measured in the same cell, and ``Replanner.step`` p99 < :data:`P99_TARGET_US`; the cost grows
+Targets (computed from the data; issue 11): with :data:`~sim.bench.tick.measure.PAPER_ROW` (4)
+moving obstacles, for each N, ``Replanner.step`` p50 <= 1/:data:`RATIO_TARGET` of OMPL's
+from-scratch p50 measured in the same cell, and ``Replanner.step`` p99 < :data:`P99_TARGET_US`;
+``ElasticStrip.update`` p99 below :data:`STRIP_P99_TARGETS_US` in the cells it names (where they
+were run); the cost grows
 no worse than linearly: log-log slopes of p50 against the mean node count (fixed M) and against
 M (fixed N), fitted on the largest :data:`TAIL_POINTS` points of each line ("tail"; the
 full-range fit is reported too), are <= :data:`SLOPE_TARGET`.
@@ -17,8 +19,10 @@ import numpy as np
 
 from sim.bench.tick.measure import LABELS, PAPER_ROW, PLANNERS, cell_key
 
-RATIO_TARGET = 10.0
+RATIO_TARGET = 20.0
 P99_TARGET_US = 1000.0
+STRIP_P99_TARGETS_US: dict[tuple[int, int], float] = {(4, 20): 500.0, (100, 200): 1000.0}
+"""``(M obstacles, N nodes) -> ElasticStrip.update p99 bound (us)``."""
 SLOPE_TARGET = 1.1
 TAIL_POINTS = 3
 
@@ -115,6 +119,24 @@ def _p99_target(n: int, rep: dict[str, Any]) -> dict[str, Any]:
     }
 
 
+def _strip_targets(cells: dict[str, Any]) -> list[dict[str, Any]]:
+    out = []
+    for (m, n), bound in STRIP_P99_TARGETS_US.items():
+        cell = cells.get(cell_key(m, n))
+        if cell is None:
+            continue
+        s = cell["strip"]
+        out.append(
+            {
+                "name": f"M={m}, N={n}: ElasticStrip.update p99 < {bound / 1e3:g} ms",
+                "holds": bool(s["p99_us"] < bound),
+                "detail": f"p99 {s['p99_us'] / 1e3:.3f} ms (p50 {s['p50_us'] / 1e3:.3f} ms; "
+                f"CPU p99 {s['cpu_p99_us'] / 1e3:.3f} ms, p50 {s['cpu_p50_us'] / 1e3:.3f} ms)",
+            }
+        )
+    return out
+
+
 def _slope_targets(sl: dict[str, Any], what: str) -> list[dict[str, Any]]:
     out = []
     for axis, label in (("vs_nodes", "nodes at M="), ("vs_obstacles", "obstacles at N=")):
@@ -144,6 +166,7 @@ def targets(results: dict[str, Any]) -> list[dict[str, Any]]:
             continue
         rep = cell["replanner"]
         out += [_ratio_target(n, rep, cell["planners"].get("ompl_5")), _p99_target(n, rep)]
+    out += _strip_targets(cells)
     for what in ("strip", "replanner"):
         out += _slope_targets(results["slopes"][what], what)
     return out
