@@ -46,45 +46,62 @@ def _disc(cr, ci, radius, ar, ai, er, ei, inv_len2):
     return best - radius
 
 
+@numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def polygon_link(j, ax, ay, dx, dy, inv_l2, sqrt_inv_l2, sx, sy, sat):
+    """:func:`polygon_edges` with the polygons' data as one tuple."""
+    vxs, vys, exs, eys, inv_e, nxs, nys, pmins, pmaxs = sat
+    return polygon_edges(j, ax, ay, dx, dy, inv_l2, sqrt_inv_l2, sx, sy, vxs, vys, exs, eys,
+                         inv_e, nxs, nys, pmins, pmaxs)  # fmt: skip
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def polygon_edges(j, ax, ay, dx, dy, inv_l2, sqrt_inv_l2, sx, sy, vxs, vys, exs, eys, inv_e, nxs,
+                  nys, pmins, pmaxs):  # fmt: skip
+    """Signed distance from the segment ``a -> a + d`` to polygon ``j`` of ``sat`` moved by
+    ``(sx, sy)`` (``ClearanceKernel._polygons`` for one link, link radius not subtracted):
+    apart, the least of end points to edges and vertices to the segment; overlapping (the
+    projections overlap on every edge normal and on the segment's normal), minus the least
+    overlap. Inlined where it is called (its array arguments would cost reference counts)."""
+    bx, by = ax + dx, ay + dy
+    d2min = np.inf
+    over_e = np.inf
+    side_max = -np.inf
+    side_min = np.inf
+    for v in range(vxs.shape[1]):
+        vx, vy = vxs[j, v] + sx, vys[j, v] + sy
+        ex, ey, ie = exs[j, v], eys[j, v], inv_e[j, v]
+        wx, wy = ax - vx, ay - vy  # to_edges(a)
+        t = min(max((wx * ex + wy * ey) * ie, 0.0), 1.0)
+        gx, gy = wx - t * ex, wy - t * ey
+        da = gx * gx + gy * gy
+        wx, wy = bx - vx, by - vy  # to_edges(b)
+        t = min(max((wx * ex + wy * ey) * ie, 0.0), 1.0)
+        gx, gy = wx - t * ex, wy - t * ey
+        db = gx * gx + gy * gy
+        wx, wy = vx - ax, vy - ay  # the vertex to the segment
+        s = min(max((wx * dx + wy * dy) * inv_l2, 0.0), 1.0)
+        gx, gy = wx - s * dx, wy - s * dy
+        d2min = min(d2min, min(min(da, db), gx * gx + gy * gy))
+        nx, ny = nxs[j, v], nys[j, v]
+        shift = nx * sx + ny * sy
+        pa, pb = nx * ax + ny * ay, nx * bx + ny * by
+        lo, hi = min(pa, pb), max(pa, pb)
+        over_e = min(over_e, min((pmaxs[j, v] + shift) - lo, hi - (pmins[j, v] + shift)))
+        side = (wy * dx - wx * dy) * sqrt_inv_l2
+        side_max = max(side_max, side)
+        side_min = min(side_min, side)
+    over = min(over_e, min(side_max, -side_min))
+    return -over if over > 0 else math.sqrt(d2min)
+
+
 @_njit
 def _polygon(j, sx, sy, ar, ai, er, ei, inv_len2, sqrt_inv, sat):
     """Least signed distance from the links to polygon ``j`` moved by ``(sx, sy)``
     (``ClearanceKernel._polygons``, link radius not subtracted)."""
-    vxs, vys, exs, eys, inv_e, nxs, nys, pmins, pmaxs = sat
-    nv = vxs.shape[1]
     best = np.inf
     for k in range(ar.shape[0]):
-        ax, ay, dx, dy = ar[k], ai[k], er[k], ei[k]
-        bx, by = ax + dx, ay + dy
-        d2min = np.inf
-        over_e = np.inf
-        side_max = -np.inf
-        side_min = np.inf
-        for v in range(nv):
-            vx, vy = vxs[j, v] + sx, vys[j, v] + sy
-            ex, ey, ie = exs[j, v], eys[j, v], inv_e[j, v]
-            wx, wy = ax - vx, ay - vy  # to_edges(a)
-            t = min(max((wx * ex + wy * ey) * ie, 0.0), 1.0)
-            gx, gy = wx - t * ex, wy - t * ey
-            da = gx * gx + gy * gy
-            wx, wy = bx - vx, by - vy  # to_edges(b)
-            t = min(max((wx * ex + wy * ey) * ie, 0.0), 1.0)
-            gx, gy = wx - t * ex, wy - t * ey
-            db = gx * gx + gy * gy
-            wx, wy = vx - ax, vy - ay  # the vertex to the segment
-            s = min(max((wx * dx + wy * dy) * inv_len2[k], 0.0), 1.0)
-            gx, gy = wx - s * dx, wy - s * dy
-            d2min = min(d2min, min(min(da, db), gx * gx + gy * gy))
-            nx, ny = nxs[j, v], nys[j, v]
-            shift = nx * sx + ny * sy
-            pa, pb = nx * ax + ny * ay, nx * bx + ny * by
-            lo, hi = min(pa, pb), max(pa, pb)
-            over_e = min(over_e, min((pmaxs[j, v] + shift) - lo, hi - (pmins[j, v] + shift)))
-            side = (wy * dx - wx * dy) * sqrt_inv[k]
-            side_max = max(side_max, side)
-            side_min = min(side_min, side)
-        over = min(over_e, min(side_max, -side_min))
-        best = min(best, -over if over > 0 else math.sqrt(d2min))
+        d = polygon_link(j, ar[k], ai[k], er[k], ei[k], inv_len2[k], sqrt_inv[k], sx, sy, sat)
+        best = min(best, d)
     return best
 
 

@@ -2,10 +2,12 @@
 
 The graph is the reference's, vertex by vertex and edge by edge: a vertex's clearance is the
 closed form of :func:`elastic.cspace_grid.cspace_grid` for discs (``_circle_clearance`` for link
-1, ``_link2_circle_clearance`` for link 2, the same operations in the same order), an edge is
-certified by the bubble bound and then by the bisection of
+1, ``_link2_circle_clearance`` for link 2, the same operations in the same order) and the
+separating-axis distance of :class:`elastic.clearance.ClearanceKernel` for polygons (where
+``cspace_grid`` uses :func:`elastic.geometry.segment_polygon`: the same distance, to
+rounding); an edge is certified by the bubble bound and then by the bisection of
 :func:`elastic.grid_search.segments_free` with the midpoints' clearance computed as
-:meth:`elastic.clearance.ClearanceKernel.clearance` does for discs. Only the vertices and edges
+:meth:`elastic.clearance.ClearanceKernel.clearance` does. Only the vertices and edges
 the search reaches are evaluated (lazily, cached per torus cell), instead of the whole grid.
 
 A* (Hart, Nilsson & Raphael 1968) with the octile distance to the nearest goal as heuristic
@@ -22,6 +24,8 @@ import math
 import numba
 import numpy as np
 
+from elastic._kernels_clearance import polygon_edges, polygon_link
+
 _njit = numba.njit(cache=True, nogil=True, error_model="numpy")  # IEEE division
 
 _STACK = 64  # bisection pieces pending at once (max_depth + 1 suffices)
@@ -29,8 +33,10 @@ _SQRT2_1 = math.sqrt(2.0) - 1.0
 
 
 @_njit
-def cell_rho(i, k, u, centers, radii, l1, l2, link_radius, margin):
-    """Clearance minus margin of torus cell ``(i, k)``: ``cspace_grid``'s closed form for discs."""
+def cell_rho(i, k, u, centers, radii, l1, l2, link_radius, margin, sat):
+    """Clearance minus margin of torus cell ``(i, k)``: ``cspace_grid``'s closed form for discs,
+    the separating-axis distance (:func:`elastic._kernels_clearance.polygon_link`) for the
+    polygons of ``sat``."""
     u0, u1 = u[i, 0], u[i, 1]
     n = u.shape[0]
     j2 = (i + k) % n
@@ -49,11 +55,19 @@ def cell_rho(i, k, u, centers, radii, l1, l2, link_radius, margin):
         t = min(max(dot, 0.0), l2)
         tmp = (w0 * w0 + w1 * w1) - (dot * 2.0 - t) * t
         best2 = min(best2, math.sqrt(max(tmp, 0.0)) - radii[j])
-    return (min(best2, best1) - link_radius) - margin
+    best = min(best2, best1)
+    inv1, inv2 = 1.0 / (l1 * l1), 1.0 / (l2 * l2)
+    root1, root2 = math.sqrt(inv1), math.sqrt(inv2)
+    for j in range(sat[0].shape[0]):
+        p1 = polygon_link(j, 0.0, 0.0, e0, e1, inv1, root1, 0.0, 0.0, sat)
+        p2 = polygon_link(j, e0, e1, l2 * c0, l2 * s0, inv2, root2, 0.0, 0.0, sat)
+        best = min(best, min(p2, p1))
+    return (best - link_radius) - margin
 
 
-def config_clearance(q0, q1, lengths, centers, radii, link_radius):
-    """Clearance of configuration ``(q0, q1)`` to the discs: ``ClearanceKernel.clearance``."""
+def config_clearance(q0, q1, lengths, centers, radii, link_radius, sat):
+    """Clearance of configuration ``(q0, q1)`` to the discs and the polygons of ``sat``:
+    ``ClearanceKernel.clearance``."""
     l0, l1 = lengths[0], lengths[1]
     th1 = q0 + q1
     e0r, e0i = math.cos(q0) * l0, math.sin(q0) * l0
@@ -70,6 +84,11 @@ def config_clearance(q0, q1, lengths, centers, radii, link_radius):
         s = min(max((acr * e1r + aci * e1i) * inv1, 0.0), 1.0)
         d1 = math.hypot(acr - s * e1r, aci - s * e1i)
         best = min(best, (min(d0, d1) - radii[j]) - link_radius)
+    root0, root1 = math.sqrt(inv0), math.sqrt(inv1)
+    for j in range(sat[0].shape[0]):
+        p0 = polygon_link(j, 0.0, 0.0, e0r, e0i, inv0, root0, 0.0, 0.0, sat)
+        p1 = polygon_link(j, a1r, a1i, e1r, e1i, inv1, root1, 0.0, 0.0, sat)
+        best = min(best, min(p0, p1) - link_radius)
     return best
 
 
@@ -79,7 +98,7 @@ def _put(stack, j, a0, a1, b0, b1, ra, rb, depth):
 
 
 def segment_free(qa0, qa1, qb0, qb1, ra, rb, reach, lengths, centers, radii, link_radius, margin,
-                 max_depth, stack):  # fmt: skip
+                 max_depth, stack, sat):  # fmt: skip
     """``segments_free`` for one segment: proven free by the bubble bound within ``max_depth``
     halvings, every midpoint's clearance minus margin > 0 (depth first; the same verdict).
 
@@ -98,7 +117,7 @@ def segment_free(qa0, qa1, qb0, qb1, ra, rb, reach, lengths, centers, radii, lin
         if depth >= max_depth:
             return False
         m0, m1 = 0.5 * (a0 + b0), 0.5 * (a1 + b1)
-        rm = config_clearance(m0, m1, lengths, centers, radii, link_radius) - margin
+        rm = config_clearance(m0, m1, lengths, centers, radii, link_radius, sat) - margin
         if not rm > 0.0:
             return False
         _put(stack, top, a0, a1, m0, m1, r_a, rm, depth + 1.0)
@@ -119,7 +138,7 @@ segment_free = _njit(segment_free)
 
 
 @_njit
-def astar(u, centers, radii, lengths, reach, link_radius, margin, max_depth, bounds, dq, slots,
+def astar(u, centers, radii, sat, lengths, reach, link_radius, margin, max_depth, bounds, dq, slots,
           n, step, first0, first1, w2, size, weights,
           gen, rho, known, edges, dist, seen, pred, keys, ids, conn_best, conn_g, conn_at,
           start, start_ids, start_w, goals, conn_ids, conn_len, conn_goal, direct):  # fmt: skip
@@ -141,6 +160,9 @@ def astar(u, centers, radii, lengths, reach, link_radius, margin, max_depth, bou
     reference-count updates per array, more than their arithmetic.
     """
     l1, l2 = lengths[0], lengths[1]
+    inv1, inv2 = 1.0 / (l1 * l1), 1.0 / (l2 * l2)
+    root1, root2 = math.sqrt(inv1), math.sqrt(inv2)
+    vxs, vys, exs, eys, inv_e, nxs, nys, pmins, pmaxs = sat
     w1 = size // w2
     src, dst = size, size + 1
     queued, done = 2 * gen, 2 * gen + 1
@@ -172,7 +194,14 @@ def astar(u, centers, radii, lengths, reach, link_radius, margin, max_depth, bou
                 t = min(max(dot, 0.0), l2)
                 tmp = (w0_ * w0_ + w1_ * w1_) - (dot * 2.0 - t) * t
                 best2 = min(best2, math.sqrt(max(tmp, 0.0)) - radii[j])
-            rho[c] = (min(best2, best1) - link_radius) - margin
+            best = min(best2, best1)
+            for j in range(vxs.shape[0]):  # polygons, as cell_rho
+                p1 = polygon_edges(j, 0.0, 0.0, e0, e1, inv1, root1, 0.0, 0.0, vxs, vys, exs,
+                                   eys, inv_e, nxs, nys, pmins, pmaxs)  # fmt: skip
+                p2 = polygon_edges(j, e0, e1, l2 * c0, l2 * s0, inv2, root2, 0.0, 0.0, vxs, vys,
+                                   exs, eys, inv_e, nxs, nys, pmins, pmaxs)  # fmt: skip
+                best = min(best, min(p2, p1))
+            rho[c] = (best - link_radius) - margin
             known[c] = gen
         return rho[c]
 
@@ -187,7 +216,7 @@ def astar(u, centers, radii, lengths, reach, link_radius, margin, max_depth, bou
             qa0, qa1 = ci * step, ck * step
             ok = segment_free_inline(qa0, qa1, qa0 + dq[o, 0], qa1 + dq[o, 1], ra, rb, reach,
                                      lengths, centers, radii, link_radius, margin, max_depth,
-                                     stack)  # fmt: skip
+                                     stack, sat)  # fmt: skip
         edges[e] = queued if ok else done
         return ok
 
@@ -294,24 +323,25 @@ def astar(u, centers, radii, lengths, reach, link_radius, margin, max_depth, bou
 
 
 @_njit
-def cells_rho(cells, u, centers, radii, lengths, link_radius, margin):
+def cells_rho(cells, u, centers, radii, lengths, link_radius, margin, sat):
     """``(K,)`` :func:`cell_rho` of torus cells ``i N + k``."""
     n = u.shape[0]
     out = np.empty(cells.shape[0])
     for j in range(cells.shape[0]):
         c = cells[j]
         out[j] = cell_rho(c // n, c % n, u, centers, radii, lengths[0], lengths[1], link_radius,
-                          margin)  # fmt: skip
+                          margin, sat)  # fmt: skip
     return out
 
 
 @_njit
-def segments_free(qa, qb, ra, rb, reach, lengths, centers, radii, link_radius, margin, max_depth):
+def segments_free(qa, qb, ra, rb, reach, lengths, centers, radii, link_radius, margin, max_depth,
+                  sat):  # fmt: skip
     """``(K,)`` bool: :func:`segment_free` of each segment ``qa[j] -> qb[j]``."""
     out = np.empty(qa.shape[0], dtype=np.bool_)
     stack = np.empty((_STACK, 7))
     for j in range(qa.shape[0]):
         out[j] = segment_free(qa[j, 0], qa[j, 1], qb[j, 0], qb[j, 1], ra[j], rb[j], reach,
                               lengths, centers, radii, link_radius, margin, max_depth,
-                              stack)  # fmt: skip
+                              stack, sat)  # fmt: skip
     return out

@@ -1,4 +1,4 @@
-"""The grid search of :mod:`elastic.grid_search` by compiled, lazily evaluated A* (disc scenes).
+"""The grid search of :mod:`elastic.grid_search` by compiled, lazily evaluated A*.
 
 :func:`astar_search` returns what :func:`elastic.grid_search.grid_search` returns (rows from the
 start exactly to one goal exactly, through window vertices, and the goal's index) for the same
@@ -8,7 +8,7 @@ whole C-space grid, and its path is a shortest one in the graph (A* with a consi
 heuristic), of the length Dijkstra's has; among paths of equal length it may pick another.
 
 It applies when the compiled kernels are on (:func:`elastic._jit.compiled`), the arm has 2
-links and every obstacle is a finite disc; otherwise it returns None and the caller runs the
+links and every obstacle number is finite (discs and polygons); otherwise the caller runs the
 reference (``cspace_grid`` + ``grid_search``).
 """
 
@@ -57,11 +57,10 @@ def warm_up() -> None:
 
 
 def applies(arm: PlanarArm, scene: Scene) -> bool:
-    """The compiled search covers this query: kernels on, 2 links, finite discs only."""
-    if not _jit.compiled() or arm.n != 2 or scene.has_polygons:
+    """The compiled search covers this query: kernels on, 2 links, a finite scene."""
+    if not _jit.compiled() or arm.n != 2:
         return False
-    pk = scene.packed
-    return bool(np.isfinite(pk.circle_center).all() and np.isfinite(pk.circle_radius).all())
+    return bool(all(np.isfinite(a).all() for a in scene.packed[:-1]))
 
 
 class _Geometry:
@@ -74,6 +73,14 @@ class _Geometry:
         pk = scene.packed
         self.centers = np.ascontiguousarray(pk.circle_center, dtype=float).reshape(-1, 2)
         self.radii = np.ascontiguousarray(pk.circle_radius, dtype=float)
+        if len(pk.polygon_index):
+            from elastic import _kernels_clearance
+
+            self.sat = _kernels_clearance.prepare_sat(
+                np.ascontiguousarray(pk.polygon_vertices, dtype=float)
+            )
+        else:
+            self.sat = (np.zeros((0, 0)),) * 9
         self.lengths = np.asarray(arm.lengths, dtype=float)
         self.reach = np.asarray(arm.reach, dtype=float)
         self.link_radius, self.margin = float(arm.link_radius), float(margin)
@@ -85,8 +92,9 @@ class _Geometry:
         from elastic import _kernels_grid as k
 
         return k.cells_rho(
-            cells, self.u, self.centers, self.radii, self.lengths, self.link_radius, self.margin
-        )
+            cells, self.u, self.centers, self.radii, self.lengths, self.link_radius, self.margin,
+            self.sat,
+        )  # fmt: skip
 
     def segments_free(
         self, qa: NDArray, qb: NDArray, ra: NDArray, rb: NDArray, depth: int = EDGE_DEPTH
@@ -97,7 +105,7 @@ class _Geometry:
         qa, qb = (np.ascontiguousarray(np.broadcast_to(x, qb.shape), dtype=float) for x in (qa, qb))
         return k.segments_free(
             qa, qb, np.asarray(ra, float), np.asarray(rb, float), self.reach, self.lengths,
-            self.centers, self.radii, self.link_radius, self.margin, depth,
+            self.centers, self.radii, self.link_radius, self.margin, depth, self.sat,
         )  # fmt: skip
 
 
@@ -193,7 +201,7 @@ def astar_search(
         direct.append(float(np.linalg.norm(goal - start)) if ok else np.inf)
     weights = np.hypot(_SLOTS[:, 0], _SLOTS[:, 1]) * win.step
     geo_t = (
-        geo.u, geo.centers, geo.radii, geo.lengths, geo.reach, geo.link_radius, geo.margin,
+        geo.u, geo.centers, geo.radii, geo.sat, geo.lengths, geo.reach, geo.link_radius, geo.margin,
         EDGE_DEPTH, geo.bounds, geo.dq, _SLOTS,
     )  # fmt: skip
     first = win.first.astype(np.int64)

@@ -13,6 +13,7 @@ import pytest
 from bezier.paper import ARM, GOAL, PARK
 from bezier.paper import SCENARIOS as PAPER_SCENES
 from elastic import _jit, grid_astar
+from elastic.arm import PlanarArm
 from elastic.cspace import GlobalPlanner
 from elastic.cspace_grid import cspace_grid
 from elastic.errors import PlanningError
@@ -27,21 +28,27 @@ def _length(rows: np.ndarray) -> float:
     return float(np.linalg.norm(np.diff(rows, axis=0), axis=1).sum())
 
 
-def _random_scene(seed: int, count: int) -> Scene:
+def _random_scene(seed: int, count: int, polygons: int = 0) -> Scene:
     rng = np.random.default_rng(seed)
-    circles = []
-    while len(circles) < count:
+    obstacles: list[Circle | Polygon] = []
+    while len(obstacles) < count + polygons:
         c = rng.uniform(-16, 16, 2)
-        if 3.0 < np.hypot(*c) < 17.0:
-            circles.append(Circle(c, float(rng.uniform(0.5, 2.0))))
-    return Scene(circles)
+        if not 3.0 < np.hypot(*c) < 17.0:
+            continue
+        if len(obstacles) < count:
+            obstacles.append(Circle(c, float(rng.uniform(0.5, 2.0))))
+        else:
+            angles = np.sort(rng.uniform(0, 2 * np.pi, 3)) + np.array([0.0, 0.5, 1.0])
+            r = rng.uniform(0.8, 2.0)
+            obstacles.append(Polygon(c + r * np.stack((np.cos(angles), np.sin(angles)), -1)))
+    return Scene(obstacles)
 
 
 def _cases() -> list[tuple[str, Scene, float, float, np.ndarray, np.ndarray]]:
     cases = [("1b", PAPER_SCENES["1b"], res, 0.0, PARK, GOAL) for res in (1.0, 2.0, 5.0)]
     arm = ARM
-    for seed in range(12):
-        scene = _random_scene(seed, 1 + seed % 5)
+    for seed in range(16):
+        scene = _random_scene(seed, 1 + seed % 5, polygons=(seed % 4) // 2 * (1 + seed % 3))
         rng = np.random.default_rng(100 + seed)
         ends = []
         while len(ends) < 2:
@@ -73,11 +80,14 @@ def test_astar_finds_a_path_as_short_as_dijkstra(name, scene, res, margin, start
     assert not path_collides(ARM, scene, rows)
 
 
-def test_astar_vertex_clearance_is_the_grids():
-    """The kernel's lazily computed cell clearance equals cspace_grid's, cell for cell."""
+@pytest.mark.parametrize("polygons", [0, 3])
+def test_astar_vertex_clearance_is_the_grids(polygons):
+    """The kernel's lazily computed cell clearance equals cspace_grid's, cell for cell (discs:
+    the same operations; polygons: the same distance by separating axes, to rounding)."""
     from elastic import _kernels_grid as k
 
-    scene = _random_scene(3, 4)
+    scene = _random_scene(3, 4, polygons)
+    assert scene.has_polygons == bool(polygons)
     for res, margin in ((1.0, 0.0), (5.0, 0.25)):
         cs = cspace_grid(ARM, scene, res, margin=margin, with_clearance=True)
         n = len(cs.angles)
@@ -88,9 +98,10 @@ def test_astar_vertex_clearance_is_the_grids():
         assert k.cells_rho is not None
 
 
-def test_astar_segments_free_agrees_with_the_reference():
+@pytest.mark.parametrize("polygons", [0, 3])
+def test_astar_segments_free_agrees_with_the_reference(polygons):
     """Same verdict as grid_search.segments_free on random segments, near obstacles too."""
-    scene = _random_scene(5, 5)
+    scene = _random_scene(5, 5, polygons)
     rng = np.random.default_rng(7)
     qa = rng.uniform(-np.pi, np.pi, (400, 2))
     qb = qa + rng.normal(0.0, 0.15, (400, 2))
@@ -153,7 +164,10 @@ def test_enclosed_goal_fails_on_both_paths(res):
         GlobalPlanner(ARM, res, "grid").plan(PARK, GOAL, scene)
 
 
-def test_polygons_take_the_reference_path():
-    scene = Scene([Polygon([(-9, 7), (-7, 7), (-7, 9), (-9, 9)])])
-    assert not grid_astar.applies(ARM, scene)
+def test_non_finite_scenes_and_other_arms_take_the_reference_path():
+    nan = Scene([Circle.trusted(np.array([np.nan, 8.0]), 1.0, np.zeros(2))])
+    assert not grid_astar.applies(ARM, nan)
+    assert not grid_astar.applies(PlanarArm((5.0, 4.0, 3.0)), PAPER_SCENES["1b"])
+    polygon = Scene([Polygon([(-9, 7), (-7, 7), (-7, 9), (-9, 9)])])
+    assert grid_astar.applies(ARM, polygon) == grid_astar.applies(ARM, PAPER_SCENES["1b"])
     assert grid_astar.applies(ARM, PAPER_SCENES["1b"]) == _jit.compiled()
