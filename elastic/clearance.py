@@ -13,8 +13,8 @@ is that of :func:`elastic.geometry.segment_circle` and :func:`elastic.geometry.s
 
 from __future__ import annotations
 
-from functools import cached_property
-from typing import NamedTuple
+from collections.abc import Callable
+from typing import Any, Generic, NamedTuple, TypeVar
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -53,6 +53,25 @@ class LinkWitnesses(NamedTuple):
     origin: NDArray
 
 
+_T = TypeVar("_T")
+
+
+class _lazy(Generic[_T]):
+    """A property computed once per instance and kept in its ``__dict__`` (a non-data
+    descriptor, shadowed after the first get): ``cached_property`` without its lock, since a
+    kernel is built per snapshot and first accesses are the common case."""
+
+    def __init__(self, fn: Callable[[Any], _T]) -> None:
+        self._fn, self._name, self.__doc__ = fn, fn.__name__, fn.__doc__
+
+    def __get__(self, obj: Any, owner: Any = None) -> _T:
+        if obj is None:
+            raise AttributeError(self._name)
+        value = self._fn(obj)
+        obj.__dict__[self._name] = value
+        return value
+
+
 class ClearanceKernel:
     """Per-obstacle signed clearance of ``arm`` against the obstacles of a packed scene.
 
@@ -78,7 +97,7 @@ class ClearanceKernel:
         # Built on first use (a kernel is made per scene snapshot, every control tick): the
         # reference's complex coordinates below, and whether the scene is finite.
 
-    @cached_property
+    @_lazy
     def _finite(self) -> bool:
         """Every obstacle number is finite (the compiled kernels take finite scenes only; NaN
         handling stays the reference's)."""
@@ -86,35 +105,35 @@ class ClearanceKernel:
         parts = [a.ravel() for a in pk[:-1] if a.dtype.kind == "f"]
         return bool(np.isfinite(np.concatenate(parts)).all()) if parts else True
 
-    @cached_property
+    @_lazy
     def inv_len2(self) -> NDArray:
         """``(n, 1)``: ``1 / l_k^2``."""
         return (1.0 / self.lengths**2)[:, None]
 
-    @cached_property
+    @_lazy
     def cz(self) -> NDArray:
         """``(Mc,)`` circle centres as complex numbers ``x + iy``."""
         c = self._packed.circle_center
         return c[:, 0] + 1j * c[:, 1]
 
-    @cached_property
+    @_lazy
     def vz(self) -> NDArray:
         """``(Mc,)`` circle velocities, complex."""
         v = self._packed.circle_velocity
         return v[:, 0] + 1j * v[:, 1]
 
-    @cached_property
+    @_lazy
     def bound_z(self) -> NDArray:
         """``(Mp,)`` the centres of the polygons' bounding discs, complex."""
         c = self._packed.polygon_center
         return c[:, 0] + 1j * c[:, 1]
 
-    @cached_property
+    @_lazy
     def poly_vz(self) -> NDArray:
         """``(Mp,)`` polygon velocities, complex."""
         return self.poly_vel[:, 0] + 1j * self.poly_vel[:, 1]
 
-    @cached_property
+    @_lazy
     def rr(self) -> NDArray:
         """``(Mc,)`` circle radii plus the link radius."""
         return self.radii + self.arm.link_radius

@@ -23,12 +23,23 @@ if TYPE_CHECKING:
     from elastic.clearance import ClearanceKernel, LinkWitnesses
 
 
+_MODULE: list[Any] = []
+
+
+def _kernels() -> Any:
+    """:mod:`elastic._kernels_clearance`, imported on first use (it imports numba)."""
+    if not _MODULE:
+        from elastic import _kernels_clearance
+
+        _MODULE.append(_kernels_clearance)
+    return _MODULE[0]
+
+
 def per_obstacle(
     kern: ClearanceKernel, q: NDArray, dt: ArrayLike | None, exact_below: float
 ) -> NDArray:
     """``kern.per_obstacle`` by the compiled kernel."""
-    from elastic import _kernels_clearance as k
-
+    k = _kernels()
     lengths, link_radius, circles, polygons, sat, _ = _args(kern)
     batch = q.shape[:-1]
     flat, times = _flat(q, dt)
@@ -43,15 +54,16 @@ def _flat(q: NDArray, dt: ArrayLike | None) -> tuple[NDArray, NDArray]:
     flat = np.ascontiguousarray(q.reshape(-1, q.shape[-1]))
     if dt is None:
         return flat, np.zeros(len(flat))
-    times = np.broadcast_to(np.asarray(dt, dtype=float), q.shape[:-1]).reshape(-1)
-    return flat, np.ascontiguousarray(times)
+    times = np.asarray(dt, dtype=float)
+    if times.shape != q.shape[:-1]:
+        times = np.broadcast_to(times, q.shape[:-1])
+    return flat, np.ascontiguousarray(times.reshape(-1))
 
 
 def _args(kern: ClearanceKernel) -> tuple:
     """The compiled kernels' scene arguments, built once per ``kern``."""
     if kern.compiled_args is None:
-        from elastic import _kernels_clearance as k
-
+        k = _kernels()
         pk = kern._packed
         if kern.polygon_index.size:
             sat = k.prepare_sat(np.ascontiguousarray(pk.polygon_vertices, dtype=float))
@@ -76,7 +88,7 @@ def witnesses(
 ) -> LinkWitnesses:
     """``kern.witnesses`` by the compiled kernel; the rare pairs it leaves (a circle centre or
     a polygon on a centreline) as the reference."""
-    from elastic import _kernels_clearance as k
+    k = _kernels()
     from elastic.clearance import LinkWitnesses
 
     lengths, link_radius, circles, polygons, sat, rr = _args(kern)
@@ -138,7 +150,7 @@ def repulsion(
     the least distance of ``kern.witnesses(q, dt, d0)`` and
     ``elastic.forces.external_torques_witnesses`` of them (None when no pair is within d0),
     in one compiled pass that keeps no witnesses; rows with a rare pair by the reference."""
-    from elastic import _kernels_clearance as k
+    k = _kernels()
     from elastic.forces import external_torques_witnesses
 
     lengths, link_radius, circles, polygons, sat, rr = _args(kern)
