@@ -43,7 +43,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from elastic import clearance_compiled
+from elastic import _jit, clearance_compiled
 from elastic._validate import as_config, positive
 from elastic.arm import PlanarArm
 from elastic.bubbles import connected, node_times, removable
@@ -356,6 +356,8 @@ class ElasticStrip:
         """
         p = self.params
         q = self._q
+        if _jit.compiled():
+            return self._steps_compiled(external)
         gamma = self._interior_force(external)
         alpha = self._alpha[1:-1]
         reversed_ = np.add.reduce(gamma * self._prev[1:-1], axis=1) < 0
@@ -373,6 +375,21 @@ class ElasticStrip:
         if not np.maximum.reduce(biggest * scale) > _RELAXED:
             return None
         return gamma * scale[:, None], alpha
+
+    def _steps_compiled(self, external: NDArray | None) -> tuple[NDArray, NDArray] | None:
+        """:meth:`_steps` by the compiled kernel (:mod:`elastic._kernels_strip`)."""
+        from elastic import _kernels_strip
+
+        p, q = self.params, self._q
+        step, alpha = np.empty((len(q) - 2, q.shape[1])), np.empty(len(q) - 2)
+        ext = q if external is None else external  # not read without external forces
+        factors = (p.min_step_factor, p.step_growth, p.max_step, p.neighbour_step)
+        kernel: Any = _kernels_strip.steps  # a numba dispatcher
+        moves = kernel(
+            q, ext, external is not None, self._ref, float(p.posture_gain),
+            float(p.contraction_gain), self._alpha, self._prev, factors, _RELAXED, step, alpha,
+        )  # fmt: skip
+        return (step, alpha) if moves else None
 
     def _sweep(self, scene: Scene, v_max: float, last: bool) -> bool | None:
         """One deformation sweep of the interior nodes (steps of :meth:`_steps`).
