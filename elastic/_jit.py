@@ -44,10 +44,12 @@ def reference_only() -> Iterator[None]:
 
 def warm_up() -> None:
     """Compile (or load from the disk cache) every kernel now, once per process: the grid
-    search's and the clearance's. A no-op on the numpy path."""
+    search's, the clearance's and the strip's, each at the one specialisation the control loop
+    calls (``tests/test_kernel_warm_up.py``). A no-op on the numpy path."""
     if not _enabled:
         return
-    from elastic import clearance_compiled, grid_astar
+    from elastic import clearance_compiled, grid_astar, strip
 
     grid_astar.warm_up()
     clearance_compiled.warm_up()
+    strip.warm_up()

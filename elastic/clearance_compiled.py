@@ -49,15 +49,24 @@ def per_obstacle(
     return out.reshape(*batch, kern.m)
 
 
+def _writable(a: ArrayLike) -> NDArray:
+    """``a`` as a C-contiguous, writable float array (copied only when it is not one).
+
+    numba specialises a kernel per argument type, and a read-only array is another type: one
+    type per argument keeps every kernel at the one specialisation :func:`warm_up` compiles.
+    """
+    return np.require(a, dtype=float, requirements=("C", "W"))
+
+
 def _flat(q: NDArray, dt: ArrayLike | None) -> tuple[NDArray, NDArray]:
     """``(q (K, n), dt (K,))``: the batch flattened for the compiled kernels (dt 0 if None)."""
-    flat = np.ascontiguousarray(q.reshape(-1, q.shape[-1]))
+    flat = _writable(q.reshape(-1, q.shape[-1]))
     if dt is None:
         return flat, np.zeros(len(flat))
     times = np.asarray(dt, dtype=float)
     if times.shape != q.shape[:-1]:
         times = np.broadcast_to(times, q.shape[:-1])
-    return flat, np.ascontiguousarray(times.reshape(-1))
+    return flat, _writable(times.reshape(-1))
 
 
 def _args(kern: ClearanceKernel) -> tuple:
@@ -71,14 +80,14 @@ def _args(kern: ClearanceKernel) -> tuple:
             sat = (np.zeros((0, 0)),) * 9
         index = np.int64
         kern.compiled_args = (
-            np.ascontiguousarray(kern.lengths, dtype=float),
+            _writable(kern.lengths),
             float(kern.arm.link_radius),
             (np.asarray(pk.circle_index, dtype=index), pk.circle_center, pk.circle_velocity,
              pk.circle_radius),
             (np.asarray(pk.polygon_index, dtype=index), pk.polygon_center,
              pk.polygon_velocity, pk.polygon_radius),
             tuple(sat),
-            np.ascontiguousarray(kern.rr, dtype=float),
+            _writable(kern.rr),
         )  # fmt: skip
     return kern.compiled_args
 

@@ -72,6 +72,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from elastic import _jit
 from elastic._validate import as_config, positive
 from elastic.arm import PlanarArm
 from elastic.command import Command
@@ -137,6 +138,7 @@ class Replanner:
         if not isinstance(base, ReplannerParams):
             raise InputError(f"params must be a ReplannerParams, got {type(base).__name__}")
         self.params = base.replace(**overrides)
+        _jit.warm_up()  # every compiled kernel before the first tick (and the planner process)
 
         self._strip: ElasticStrip | None = None
         self._trajectory: Trajectory | None = None

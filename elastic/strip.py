@@ -38,12 +38,13 @@ re-evaluation and inserted midpoints (:class:`elastic.clearance.ClearanceKernel`
 
 from __future__ import annotations
 
+import threading
 from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from elastic import _jit, clearance_compiled
+from elastic import _jit
 from elastic._validate import as_config, positive
 from elastic.arm import PlanarArm
 from elastic.bubbles import connected, node_times, removable
@@ -67,6 +68,7 @@ from elastic.status import (
 from elastic.trajectory import Trajectory
 
 _RELAXED = 1e-9  # rad: a sweep whose largest step is below this is skipped
+_WARM = threading.Event()
 
 
 class ElasticStrip:
@@ -102,7 +104,7 @@ class ElasticStrip:
             raise InputError(f"params must be a StripParams, got {type(base).__name__}")
         self.params = base.replace(**overrides)
         self.arm = arm
-        clearance_compiled.warm_up()  # the compiled kernels, before a control loop needs them
+        _jit.warm_up()  # the compiled kernels, before a control loop needs them
         q = np.array(trajectory.configs, dtype=float)
         if q.shape[1] != arm.n:
             raise InputError(f"trajectory has {q.shape[1]} joints, the arm has {arm.n}")
@@ -548,3 +550,22 @@ class ElasticStrip:
         if not ends:  # the construction above guarantees it
             return broken(BROKEN_GAP, 0)
         return StripStatus(True, None, None, min_c, n_nodes)
+
+
+def warm_up() -> None:
+    """Compile (or load from numba's disk cache) the strip's kernel now, once per process, by
+    deforming a small strip beside a moving circle and polygon (:func:`elastic._jit.warm_up`
+    calls it; ``ElasticStrip`` calls that)."""
+    if _WARM.is_set() or not _jit.compiled():
+        return
+    _WARM.set()
+    from elastic.scene import Circle, Polygon
+
+    arm = PlanarArm((10.0, 7.0))
+    scene = Scene(
+        [Circle((-6.0, 12.0), 1.0, (0.5, 0.0)), Polygon([(2, 14), (4, 14), (3, 16)], (0.0, -0.5))]
+    )
+    rows = np.linspace((np.pi / 2, np.pi / 4), (3 * np.pi / 4, np.pi / 2), 6)
+    strip = ElasticStrip(arm, Trajectory(rows))
+    for _ in range(2):
+        strip.update(scene, rows[0], 0.01)

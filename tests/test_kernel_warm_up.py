@@ -1,0 +1,50 @@
+"""The compiled kernels' warm-up covers what a control loop calls: after ``_jit.warm_up()`` an
+episode compiles nothing more (a kernel first specialised mid-episode stops that tick for the
+compiler, 1-4 s uncached, and under measured latency the arm holds still meanwhile)."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from elastic import _jit
+
+pytestmark = pytest.mark.skipif(not _jit.available(), reason="numba (the fast extra) is absent")
+
+_SCRIPT = """
+import json
+import numba
+from elastic import _jit
+from elastic import _kernels_clearance, _kernels_grid, _kernels_strip
+from sim.episode import EpisodeConfig, run_episode
+
+def signatures():
+    out = {}
+    for module in (_kernels_clearance, _kernels_grid, _kernels_strip):
+        for name, f in vars(module).items():
+            if isinstance(f, numba.core.registry.CPUDispatcher):
+                out[module.__name__ + "." + name] = [str(s) for s in f.signatures]
+    return out
+
+_jit.warm_up()
+before = signatures()
+for mode in ("moving", "crossing", "mixed"):
+    for seed in (0, 1):
+        run_episode(EpisodeConfig(mode=mode, seed=seed, n_obstacles=6, duration=4.0))
+after = signatures()
+print(json.dumps({k: v for k, v in after.items() if v != before.get(k)}))
+"""
+
+
+def test_an_episode_after_warm_up_compiles_no_new_kernel() -> None:
+    root = Path(__file__).resolve().parents[1]
+    out = subprocess.run(
+        [sys.executable, "-c", _SCRIPT], cwd=root, capture_output=True, text=True, timeout=600
+    )
+    assert out.returncode == 0, out.stderr
+    new = json.loads(out.stdout.strip().splitlines()[-1])
+    assert new == {}, f"kernels specialised after warm-up: {sorted(new)}"
