@@ -140,8 +140,10 @@ def arm_and_obstacles(pixels: np.ndarray) -> tuple[int, int, int]:
 @pytest.fixture(scope="module")
 def moving_run(tmp_path_factory) -> Path:
     path = tmp_path_factory.mktemp("review") / "moving.rrd"
+    # latency none: the arm's pose at any time is the same on any machine (under measured
+    # latency a loaded machine shifts it, and thin diagonal links render with few exact pixels)
     cmd = [sys.executable, "-m", "sim.dynamic", "--obstacles", "moving", "--duration", "2",
-           "--save", str(path)]  # fmt: skip
+           "--latency", "none", "--save", str(path)]  # fmt: skip
     done = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=120)
     assert path.is_file(), done.stderr
     return path
