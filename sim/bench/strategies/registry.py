@@ -22,6 +22,9 @@ Strategies (:data:`STRATEGIES`):
   wander, and re-planned every 0.1 s with the same seed they led the arm the same wrong way
   every time: with simplification the plans are near-shortest and consecutive plans agree, as
   a user of OMPL would run it.
+- ``mppi``: :class:`~sim.bench.strategies.mppi.Mppi`, sampling-based model-predictive control
+  over joint velocities with the strip's obstacle prediction, default
+  :class:`~sim.bench.strategies.mppi.MppiParams`, its noise seeded with the episode seed.
 """
 
 from __future__ import annotations
@@ -36,6 +39,7 @@ from elastic.arm import PlanarArm
 from elastic.cspace import GlobalPlanner
 from elastic.errors import UnknownOptionError
 from sim.bench.strategies.baselines import REPLAN_INTERVAL, OpenLoop, ReplanFromScratch
+from sim.bench.strategies.mppi import Mppi, MppiParams
 from sim.episode import elastic_controller
 
 STRATEGIES: tuple[str, ...] = (
@@ -45,6 +49,7 @@ STRATEGIES: tuple[str, ...] = (
     "open-loop",
     "replan-global",
     "replan-ompl",
+    "mppi",
 )
 OMPL_REPLAN_INTERVAL = 0.1  # s between OMPL plans of replan-ompl (10 Hz)
 OMPL_TIME_LIMIT = 0.1  # s, OMPL's solve budget per plan: the replanning period
@@ -116,6 +121,8 @@ def make_factory(name: str) -> Factory:
             )
         if name == "open-loop":
             return OpenLoop(arm, goal, BezierPlanner(arm, res), speed)
+        if name == "mppi":
+            return Mppi(arm, goal, MppiParams(max_joint_speed=speed), seed=int(config.seed))
         if name == "replan-global":
             return ReplanFromScratch(arm, goal, GlobalPlanner(arm, res), speed, REPLAN_INTERVAL)
         return _replan_ompl(arm, goal, res, speed, int(config.seed))
