@@ -1,19 +1,23 @@
-"""The campaign benchmark (``python -m sim.bench``): a tiny campaign's JSON, executor
-independence, bad usage, reason classes."""
+"""The campaign benchmark (``python -m sim.bench``): a tiny campaign's JSON (its rows recompute
+its summary), executor independence, bad usage, reason classes."""
 
 from __future__ import annotations
 
 import json
+import math
+import statistics
 from pathlib import Path
 
 import pytest
 
 from sim.bench.__main__ import main
 from sim.bench.campaign import LEGS, reason_class, strip_wall
+from sim.bench.campaign.schema import EPISODE_KEYS, ORACLE_KEYS, STRATEGY_KEYS, problems
+from sim.bench.campaign.stats import Z95
 
 TINY = [
     "--strategies",
-    "elastic,open-loop",
+    "elastic,open-loop,mppi",
     "--modes",
     "moving",
     "--counts",
@@ -21,7 +25,7 @@ TINY = [
     "--speeds",
     "1.5",
     "--episodes",
-    "2",
+    "3",
     "--duration",
     "4",
     "--no-plots",
@@ -42,27 +46,67 @@ def campaigns(tmp_path_factory: pytest.TempPathFactory) -> tuple[dict, dict]:
     return docs[0], docs[1]
 
 
-def test_tiny_campaign_json_has_the_keys(campaigns: tuple[dict, dict]) -> None:
+def _wilson(k: int, n: int) -> list[float]:
+    """The Wilson interval written out again (Wilson 1927), to recompute the summary's."""
+    c = (k + Z95**2 / 2) / (n + Z95**2)
+    h = Z95 / (n + Z95**2) * math.sqrt(k * (n - k) / n + Z95**2 / 4)
+    return [0.0 if k == 0 else c - h, 1.0 if k == n else c + h]
+
+
+def _mcnemar(b: int, c: int) -> float:
+    m = b + c
+    return min(1.0, 2 * sum(math.comb(m, i) for i in range(min(b, c) + 1)) / 2**m)
+
+
+def test_tiny_campaign_json_follows_the_schema(campaigns: tuple[dict, dict]) -> None:
     doc = campaigns[0]
-    assert set(doc["strategies"]) == {"elastic", "open-loop"}
+    assert problems(doc) == []
+    assert doc["latency"] == "none"
+    assert set(doc["strategies"]) == {"elastic", "open-loop", "mppi"}
     for name, m in doc["strategies"].items():
-        for key in ("success_rate", "contacts", "episodes", "tick_ms_p50", "tick_ms_p99"):
-            assert key in m, (name, key)
-        assert m["episodes"] == 2
-        assert 0.0 <= m["success_rate"] <= 1.0
+        assert [k for k in STRATEGY_KEYS if k not in m] == [], name
+        assert m["episodes"] == 3
         assert m["tick_ms_p50"] <= m["tick_ms_p99"]
-    rows = doc["rows"]
-    assert {(r["strategy"], r["mode"], r["n_obstacles"], r["speed"]) for r in rows} == {
-        ("elastic", "moving", 2, 1.5),
-        ("open-loop", "moving", 2, 1.5),
+        assert m["success_vs_oracle"] is None  # until the oracle fills it
+    for row in doc["episodes"]:
+        assert list(row)[: len(EPISODE_KEYS)] == list(EPISODE_KEYS)
+        assert all(row[k] is None for k in ORACLE_KEYS)  # until the oracle fills them
+        assert "tick_ms" not in row and "tick_ms_all" not in row
+        assert row["success"] == (row["goals_reached"] >= LEGS and row["contacts"] == 0)
+        arrived = len(row["leg_times"]) >= LEGS
+        assert row["time_to_goal"] == (pytest.approx(sum(row["leg_times"])) if arrived else None)
+    assert {(r["strategy"], r["mode"], r["count"], r["speed"]) for r in doc["rows"]} == {
+        (s, "moving", 2, 1.5) for s in ("elastic", "open-loop", "mppi")
     }
-    # Independent recount of the success rate from the per-episode records.
+
+
+def test_tiny_campaign_rows_recompute_its_summary(campaigns: tuple[dict, dict]) -> None:
+    """Every rate, interval, paired table and p-value recomputed from the episode rows alone."""
+    doc = campaigns[0]
+    eps = doc["episodes"]
+    by = {s: {(e["mode"], e["count"], e["speed"], e["seed"]): e for e in eps if e["strategy"] == s}
+          for s in doc["strategies"]}  # fmt: skip
     for name, m in doc["strategies"].items():
-        eps = [e for e in doc["episodes"] if e["strategy"] == name]
-        ok = [e["goals_reached"] >= LEGS and e["contacts"] == 0 for e in eps]
+        ok = [e["success"] for e in by[name].values()]
+        assert sorted(k[3] for k in by[name]) == [0, 1, 2]
         assert m["success_rate"] == pytest.approx(sum(ok) / len(ok))
-        assert m["contacts"] == sum(e["contacts"] for e in eps)
-        assert sorted(e["seed"] for e in eps) == [0, 1]
+        assert m["success_ci"] == pytest.approx(_wilson(sum(ok), len(ok)))
+        assert m["contacts"] == sum(e["contacts"] for e in by[name].values())
+        times = [e["time_to_goal"] for e in by[name].values() if e["success"]]
+        assert m["time_to_goal"] == (pytest.approx(statistics.median(times)) if times else None)
+    for other, t in doc["paired"].items():
+        ours, theirs = by["elastic"], by[other]
+        b = sum(1 for k in ours if ours[k]["success"] and not theirs[k]["success"])
+        c = sum(1 for k in ours if theirs[k]["success"] and not ours[k]["success"])
+        assert (t["all"]["first_only"], t["all"]["second_only"]) == (b, c)
+        assert t["all"]["p"] == pytest.approx(_mcnemar(b, c))
+        assert t["all"]["pairs"] == 3 and [c["p"] for c in t["cells"]] == [t["all"]["p"]]
+    assert set(doc["paired"]) == {"open-loop", "mppi"}
+    (cell,) = doc["cells"]
+    wins = {s: sum(e["success"] for e in by[s].values()) for s in doc["strategies"]}
+    assert wins[cell["leader"]] == max(wins.values())
+    # Three seeds cannot make any strategy significantly best (p >= 2 / 2^3).
+    assert cell["best"] is None and cell["leader"] in cell["tie"]
     assert [t["name"] for t in doc["targets"]]
 
 

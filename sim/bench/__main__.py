@@ -36,7 +36,7 @@ from sim.bench.campaign import (
     markdown,
     run_campaign,
 )
-from sim.bench.campaign.document import cell_table, strategy_table, target_lines
+from sim.bench.campaign.document import cell_table, paired_table, strategy_table, target_lines
 from sim.bench.campaign.jobs import (
     DEFAULT_COUNTS,
     DEFAULT_MODES,
@@ -205,8 +205,10 @@ def _plots(report: dict[str, Any], records: list[dict[str, Any]], out_dir: Path)
 def _print_tables(report: dict[str, Any], out: TextIO) -> None:
     print("## Per strategy (all cells)", file=out)
     print("\n".join(strategy_table(report)), file=out)
-    print("\n## Success rate per cell (episodes with a contact)", file=out)
+    print("\n## Success rate per cell [95% CI] (episodes with a contact)", file=out)
     print("\n".join(cell_table(report)), file=out)
+    print("\n## elastic against each strategy on the same episodes (McNemar exact)", file=out)
+    print("\n".join(paired_table(report)), file=out)
     print("\n## Targets", file=out)
     print("\n".join(target_lines(report["targets"] + report["wall_targets"])), file=out)
 

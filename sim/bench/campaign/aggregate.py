@@ -1,11 +1,18 @@
-"""From the campaign's episode records to its metrics: per strategy, per cell, failures.
+"""From the campaign's episode records to its metrics: per strategy, per cell, comparisons.
 
-Per group of episodes (:func:`aggregate`): success rate, contacts (touches, and episodes with
-one), time to goal (mean over completed legs), path length (mean executed joint-space length of
-the successful episodes, rad), minimum clearance (smallest over the episodes, and the median of
-the episodes' minima), strip breaks, fallbacks, holds, and the control tick's wall time p50/p99.
-For the replanning baselines the tick time is that of the ticks that planned (``tick_ms``), all
-ticks are in ``tick_ms_all``.
+Per group of episodes (:func:`aggregate`): success rate with its 95 % Wilson interval, contacts
+(touches, and episodes with one), time to goal (median over the successful episodes of the
+episode's ``time_to_goal``, s), path length (mean executed joint-space length of the successful
+episodes, rad), minimum clearance (smallest over the episodes, and the median of the episodes'
+minima), strip breaks, fallbacks, holds, and the control tick's wall time p50/p99. For the
+replanning baselines the tick time is that of the ticks that planned (``tick_ms``), all ticks are
+in ``tick_ms_all``. Two seams leave keys of the schema (:mod:`sim.bench.campaign.schema`) null
+for the work that fills them: :func:`oracle_columns` and :func:`tick_tails`.
+
+Comparisons (:func:`summarise`): per cell the best strategy or a tie
+(:func:`sim.bench.campaign.stats.best_of`), and :data:`OURS` against every other strategy on the
+same episodes, over all cells and per cell, with McNemar's exact test
+(:func:`sim.bench.campaign.stats.paired`).
 """
 
 from __future__ import annotations
@@ -16,13 +23,15 @@ from typing import Any
 
 import numpy as np
 
+from sim.bench.campaign.schema import cell_key, episode_key
+from sim.bench.campaign.stats import best_of, paired, rate_with_interval
 from sim.scenarios import MODES
 
 OURS = "elastic"
 """The strategy the campaign is about (the targets and failure listings are its)."""
 
 Cell = tuple[str, int, float]
-"""A cell of the grid: ``(mode, n_obstacles, speed)``."""
+"""A cell of the grid: ``(mode, count, speed)``."""
 
 
 def _pct(values: Sequence[float], p: float) -> float | None:
@@ -37,6 +46,24 @@ def _total(records: Sequence[dict[str, Any]], key: str) -> int:
     return int(sum(r[key] for r in records))
 
 
+def oracle_columns(records: Sequence[dict[str, Any]]) -> dict[str, Any]:
+    """``{"success_vs_oracle": ...}`` of a group of episodes: null here.
+
+    The seam for the oracle (issue 10, "The ceiling"): it computes the group's success as a
+    fraction of the oracle's from the rows' oracle columns (:func:`schema.oracle_fields`).
+    """
+    return {"success_vs_oracle": None}
+
+
+def tick_tails(ticks: Sequence[float]) -> dict[str, Any]:
+    """``{"tick_ms_p999": ..., "tick_ms_max": ...}`` of a group's tick times (ms): null here.
+
+    The seam for the tick's tail under latency (issue 11, "A fallback that runs beside the loop"),
+    which fills them.
+    """
+    return {"tick_ms_p999": None, "tick_ms_max": None}
+
+
 def aggregate(records: Sequence[dict[str, Any]]) -> dict[str, Any]:
     """Metrics of a group of episodes (one strategy, one cell or all cells)."""
     n = len(records)
@@ -44,14 +71,16 @@ def aggregate(records: Sequence[dict[str, Any]]) -> dict[str, Any]:
     mins = [r["min_clearance"] for r in records if r["min_clearance"] is not None]
     ticks = [x for r in records for x in r["tick_ms"]]
     ticks_all = [x for r in records for x in r["tick_ms_all"]]
+    times = [r["time_to_goal"] for r in ok]
     return {
         "episodes": n,
         "successes": len(ok),
-        "success_rate": len(ok) / n if n else None,
+        **rate_with_interval(len(ok), n),
+        **oracle_columns(records),
         "contacts": _total(records, "contacts"),
         "contact_episodes": sum(1 for r in records if r["contacts"]),
         "goals_reached": _total(records, "goals_reached"),
-        "time_to_goal": _mean([t for r in records for t in r["time_to_goal"]]),
+        "time_to_goal": float(np.median(times)) if times else None,
         "path_length": _mean([r["path_length"] for r in ok]),
         "min_clearance": min(mins) if mins else None,
         "median_min_clearance": float(np.median(mins)) if mins else None,
@@ -61,28 +90,64 @@ def aggregate(records: Sequence[dict[str, Any]]) -> dict[str, Any]:
         "holds": _total(records, "holds"),
         "tick_ms_p50": _pct(ticks, 50),
         "tick_ms_p99": _pct(ticks, 99),
+        **tick_tails(ticks),
         "tick_ms_all_p50": _pct(ticks_all, 50),
         "tick_ms_all_p99": _pct(ticks_all, 99),
     }
 
 
-def cell_of(r: dict[str, Any]) -> Cell:
-    """The grid cell of a record or a row."""
-    return (r["mode"], r["n_obstacles"], r["speed"])
+def _outcomes(records: Sequence[dict[str, Any]]) -> dict[tuple, bool]:
+    return {episode_key(r): bool(r["success"]) for r in records}
+
+
+def _cell_fields(c: Cell) -> dict[str, Any]:
+    return {"mode": c[0], "count": c[1], "speed": c[2]}
+
+
+def compare(
+    by_strategy: dict[str, list[dict[str, Any]]], cells: Sequence[Cell]
+) -> tuple[list[dict], dict[str, dict]]:
+    """``(cells, paired)``: per cell the best strategy or a tie, and :data:`OURS` against every
+    other strategy on the same episodes (``{"all": table, "cells": [table per cell]}``)."""
+    best = []
+    for c in cells:
+        outcomes = {
+            s: _outcomes([r for r in rs if cell_key(r) == c]) for s, rs in by_strategy.items()
+        }
+        best.append(_cell_fields(c) | best_of({s: o for s, o in outcomes.items() if o}))
+    ours = by_strategy.get(OURS)
+    versus: dict[str, dict] = {}
+    for s, rs in by_strategy.items():
+        if ours is None or s == OURS:
+            continue
+        per_cell = []
+        for c in cells:
+            a = _outcomes([r for r in ours if cell_key(r) == c])
+            b = _outcomes([r for r in rs if cell_key(r) == c])
+            if a and b:
+                per_cell.append(_cell_fields(c) | paired(a, b))
+        versus[s] = {"all": paired(_outcomes(ours), _outcomes(rs)), "cells": per_cell}
+    return best, versus
 
 
 def summarise(records: Sequence[dict[str, Any]], strategies: Sequence[str]) -> dict[str, Any]:
-    """``{"strategies": name -> metrics over all cells, "rows": per (strategy, cell) metrics}``."""
+    """``{"strategies": name -> metrics over all cells, "rows": per (strategy, cell) metrics,
+    "cells": best or tie per cell, "paired": OURS against each other strategy}``."""
     by_strategy = {s: [r for r in records if r["strategy"] == s] for s in strategies}
-    cells = sorted({cell_of(r) for r in records}, key=lambda c: (MODES.index(c[0]), c[1], c[2]))
+    cells = sorted({cell_key(r) for r in records}, key=lambda c: (MODES.index(c[0]), c[1], c[2]))
     rows = []
     for s in strategies:
         for c in cells:
-            group = [r for r in by_strategy[s] if cell_of(r) == c]
+            group = [r for r in by_strategy[s] if cell_key(r) == c]
             if group:
-                row = {"strategy": s, "mode": c[0], "n_obstacles": c[1], "speed": c[2]}
-                rows.append(row | aggregate(group))
-    return {"strategies": {s: aggregate(by_strategy[s]) for s in strategies}, "rows": rows}
+                rows.append({"strategy": s, **_cell_fields(c)} | aggregate(group))
+    best, versus = compare(by_strategy, cells)
+    return {
+        "strategies": {s: aggregate(by_strategy[s]) for s in strategies},
+        "rows": rows,
+        "cells": best,
+        "paired": versus,
+    }
 
 
 def failure_analysis(records: Sequence[dict[str, Any]], strategy: str = OURS) -> dict[str, Any]:

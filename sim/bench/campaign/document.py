@@ -1,10 +1,15 @@
 """The campaign's report: the JSON document (:func:`build_report`) and its Markdown
 (:func:`markdown`), with the tables the command line prints.
 
-The JSON holds ``meta`` (the grid and settings), ``strategies`` and ``rows`` (metrics over all
-cells and per cell), ``targets``, ``failures``, ``episodes`` (one record per episode, without
-tick times), ``wall_targets`` and ``wall_clock`` (run time and provenance). Everything except
-the wall-clock keys (``wall*``, ``tick_ms*``) is a deterministic function of the seeds.
+The JSON holds ``latency``, ``meta`` (the grid and settings), ``strategies`` and ``rows``
+(metrics over all cells and per cell, each rate with its 95 % Wilson interval), ``cells`` (per
+cell the best strategy or a tie, with the leader's McNemar p against each other strategy),
+``paired`` (``elastic`` against each other strategy on the same episodes: the 2x2 table and
+McNemar's exact p, over all cells and per cell), ``targets``, ``failures``, ``episodes`` (one row
+per episode, so every number above can be recomputed), ``wall_targets`` and ``wall_clock`` (run
+time and provenance). The keys tools read, and what they mean: :mod:`sim.bench.campaign.schema`.
+Everything except the wall-clock keys (``wall*``, ``tick_ms*``) is a deterministic function of the
+seeds.
 """
 
 from __future__ import annotations
@@ -14,8 +19,10 @@ from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
-from sim.bench.campaign.aggregate import OURS, cell_of, failure_analysis, summarise
+from sim.bench.campaign.aggregate import OURS, failure_analysis, summarise
 from sim.bench.campaign.jobs import LEGS
+from sim.bench.campaign.schema import LATENCY_NONE, cell_key, episode_row
+from sim.bench.campaign.stats import ALPHA
 from sim.bench.campaign.targets import check_targets, wall_targets
 from sim.bench.report import TARGET_MARKS, machine_info, machine_line, verdict
 
@@ -28,16 +35,16 @@ def build_report(
 ) -> dict[str, Any]:
     """The JSON document (see the module docstring for what is deterministic)."""
     summary = summarise(records, strategies)
-    episodes = [
-        {k: v for k, v in r.items() if k not in ("tick_ms", "tick_ms_all")} for r in records
-    ]
     return {
+        "latency": meta.get("latency", LATENCY_NONE),
         "meta": meta,
         "strategies": summary["strategies"],
         "rows": summary["rows"],
+        "cells": summary["cells"],
+        "paired": summary["paired"],
         "targets": check_targets(summary, records),
         "failures": {s: failure_analysis(records, s) for s in strategies},
-        "episodes": episodes,
+        "episodes": [episode_row(r) for r in records],
         "wall_targets": wall_targets(summary),
         "wall_clock": {"seconds": wall_seconds, **machine_info()},
     }
@@ -51,16 +58,29 @@ def _pc(v: float | None) -> str:
     return "-" if v is None else f"{100 * v:.0f}%"
 
 
+def _rate(m: dict[str, Any]) -> str:
+    """``"65% [57-72]"``: a success rate and its 95 % Wilson interval."""
+    if m["success_rate"] is None:
+        return "-"
+    lo, hi = m["success_ci"]
+    return f"{_pc(m['success_rate'])} [{100 * lo:.0f}-{100 * hi:.0f}]"
+
+
+def _p(p: float) -> str:
+    return f"{p:.2g}" if p >= 1e-3 else f"{p:.0e}"
+
+
 def strategy_table(summary: dict[str, Any]) -> list[str]:
     """Markdown table of the per-strategy metrics over all cells."""
     head = (
-        "| strategy | episodes | success | contacts (episodes) | time to goal s | path rad | "
-        "min clear (median) | breaks | fallbacks (failed) | holds | tick ms p50 | tick ms p99 |"
+        "| strategy | episodes | success [95% CI] | contacts (episodes) | time to goal s | "
+        "path rad | min clear (median) | breaks | fallbacks (failed) | holds | tick ms p50 | "
+        "tick ms p99 |"
     )
     lines = [head, "|" + "---|" * 12]
     for name, m in summary["strategies"].items():
         lines.append(
-            f"| {name} | {m['episodes']} | {_pc(m['success_rate'])} | {m['contacts']} "
+            f"| {name} | {m['episodes']} | {_rate(m)} | {m['contacts']} "
             f"({m['contact_episodes']}) | {_f(m['time_to_goal'])} | {_f(m['path_length'])} | "
             f"{_f(m['min_clearance'])} ({_f(m['median_min_clearance'])}) | {m['strip_breaks']} | "
             f"{m['fallbacks']} ({m['fallback_failures']}) | {m['holds']} | "
@@ -69,39 +89,90 @@ def strategy_table(summary: dict[str, Any]) -> list[str]:
     return lines
 
 
+def _verdict(c: dict[str, Any]) -> str:
+    if c["best"] is not None:
+        return f"**{c['best']}**"
+    if len(c["tie"]) <= 1:
+        return "-"
+    need = c["episodes_needed"]
+    return "tie: " + ", ".join(c["tie"]) + ("" if need is None else f" (~{need} to separate)")
+
+
 def cell_table(summary: dict[str, Any]) -> list[str]:
-    """Markdown table: success rate (contact episodes) per cell and strategy, best in bold."""
+    """Markdown table: success rate [95% CI] (contact episodes) per cell and strategy, and the
+    best strategy (bold) or the tie, by the best-in-cell rule."""
     names = list(summary["strategies"])
-    cells: dict[tuple, dict[str, dict]] = {}
+    by: dict[tuple, dict[str, dict]] = {}
     for r in summary["rows"]:
-        cells.setdefault(cell_of(r), {})[r["strategy"]] = r
+        by.setdefault(cell_key(r), {})[r["strategy"]] = r
     lines = [
+        "| mode | n | speed | " + " | ".join(names) + " | best |",
+        "|" + "---|" * (4 + len(names)),
+    ]
+    for c in summary["cells"]:
+        rows = by[cell_key(c)]
+        vals = []
+        for s in names:
+            r = rows.get(s)
+            text = "-" if r is None else f"{_rate(r)} ({r['contact_episodes']})"
+            vals.append(f"**{text}**" if s == c["best"] else text)
+        lines.append(
+            f"| {c['mode']} | {c['count']} | {c['speed']:g} | " + " | ".join(vals)
+            + f" | {_verdict(c)} |"
+        )  # fmt: skip
+    return lines
+
+
+def paired_table(summary: dict[str, Any]) -> list[str]:
+    """Markdown tables: ``elastic`` against each strategy on the same episodes (McNemar exact),
+    over all cells, then the discordant pairs and p per cell."""
+    versus = summary["paired"]
+    if not versus:
+        return [f"(`{OURS}` and at least one other strategy must run.)"]
+    lines = [
+        f"| {OURS} vs | pairs | both succeed | only {OURS} | only the other | neither | "
+        "McNemar p |",
+        "|---|---:|---:|---:|---:|---:|---:|",
+    ]
+    for s, t in versus.items():
+        a = t["all"]
+        lines.append(
+            f"| {s} | {a['pairs']} | {a['both']} | {a['first_only']} | {a['second_only']} | "
+            f"{a['neither']} | {_p(a['p'])} |"
+        )
+    names = list(versus)
+    lines += [
+        "",
+        f"Per cell: episodes only {OURS} solved / only the other solved (p); * marks p < "
+        f"{ALPHA:g}.",
+        "",
         "| mode | n | speed | " + " | ".join(names) + " |",
         "|" + "---|" * (3 + len(names)),
     ]
-    for c, by in cells.items():
-        best = max((r["success_rate"] for r in by.values()), default=0.0)
+    per_cell: dict[tuple, dict[str, dict]] = {}
+    for s, t in versus.items():
+        for c in t["cells"]:
+            per_cell.setdefault(cell_key(c), {})[s] = c
+    for key, tables in per_cell.items():
         vals = []
         for s in names:
-            r = by.get(s)
-            if r is None:
-                vals.append("-")
-                continue
-            text = f"{_pc(r['success_rate'])} ({r['contact_episodes']})"
-            vals.append(f"**{text}**" if best > 0 and r["success_rate"] == best else text)
-        lines.append(f"| {c[0]} | {c[1]} | {c[2]:g} | " + " | ".join(vals) + " |")
+            c = tables.get(s)
+            star = "*" if c is not None and c["p"] < ALPHA else ""
+            vals.append("-" if c is None else f"{c['first_only']}/{c['second_only']} "
+                        f"({_p(c['p'])}){star}")  # fmt: skip
+        lines.append(f"| {key[0]} | {key[1]} | {key[2]:g} | " + " | ".join(vals) + " |")
     return lines
 
 
 def _miss_line(m: dict[str, Any]) -> str:
-    if "deficit" in m:
+    if "best_rate" in m:
         return (
-            f"    - {m['mode']} n={m['n_obstacles']} v={m['speed']:g}: elastic "
-            f"{_pc(m['elastic'])} < {m['best']} {_pc(m['best_rate'])}"
+            f"    - {m['mode']} n={m['count']} v={m['speed']:g}: elastic "
+            f"{_pc(m['elastic'])} < {m['best']} {_pc(m['best_rate'])} (p = {_p(m['p'])})"
         )
     fc = m["first_contact"] or {}
     return (
-        f"    - {m['mode']} n={m['n_obstacles']} v={m['speed']:g} seed={m['seed']}: "
+        f"    - {m['mode']} n={m['count']} v={m['speed']:g} seed={m['seed']}: "
         f"{m['contacts']} contacts, first at t={fc.get('time', math.nan):.2f} s "
         f"(link {fc.get('link')}, obstacle {fc.get('obstacle')}, controller "
         f"{fc.get('controller_mode')}), goals {m['goals_reached']}/{LEGS}"
@@ -123,7 +194,7 @@ def target_lines(targets: Iterable[dict]) -> list[str]:
 def reproduce(r: dict[str, Any], duration: float) -> str:
     """The ``sim.dynamic`` command line that replays the ``elastic`` episode of record ``r``."""
     return (
-        f"python -m sim.dynamic --obstacles {r['mode']} --n {r['n_obstacles']} "
+        f"python -m sim.dynamic --obstacles {r['mode']} --n {r['count']} "
         f"--speed {r['speed']:g} --seed {r['seed']} --legs {LEGS} --duration {duration:g}"
     )
 
@@ -140,6 +211,8 @@ def _header(report: dict[str, Any]) -> list[str]:
         "contact (pymunk). Replanning baselines plan every "
         + ", ".join(f"{k} {v * 1e3:g} ms" for k, v in meta["control_intervals"].items())
         + " (their tick times are the planning ticks).",
+        "",
+        f"Planning latency charged in simulated time: {report['latency']}.",
         "",
         f"Wall time {wall['seconds']:.0f} s, {meta['workers']} worker(s) ({meta['executor']}).",
         "",
@@ -186,10 +259,17 @@ def markdown(report: dict[str, Any]) -> str:
     lines += ["", "## Per strategy (all cells)", "", *strategy_table(report)]
     lines += [
         "",
-        "## Success rate per cell (episodes with a contact); best in bold",
+        "## Success rate per cell [95% CI] (episodes with a contact)",
+        "",
+        f"Best (bold): the leader beats every other strategy of the cell on the same seeds, "
+        f"McNemar's exact p < {ALPHA:g}; otherwise a tie between the leader and the strategies "
+        "it does not beat, with the episodes per cell that would separate the leader from its "
+        "closest rival with 80% power if the differences seen here were real (Connor 1987).",
         "",
         *cell_table(report),
     ]
+    lines += ["", f"## {OURS} against each strategy on the same episodes", ""]
+    lines += paired_table(report)
     lines += ["", "## Targets", "", *target_lines(report["targets"] + report["wall_targets"])]
     lines += _failures(report)
     if report.get("plots"):

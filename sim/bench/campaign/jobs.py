@@ -136,16 +136,17 @@ def _contact_modes(res: EpisodeResult, modes: list[str], dt: float) -> list[str]
 def _record(
     job: Job, res: EpisodeResult, log: dict[str, Any], tick_ms: list[float]
 ) -> dict[str, Any]:
-    """The JSON record of one finished episode."""
+    """The JSON record of one finished episode (its keys: :mod:`sim.bench.campaign.schema`)."""
     cfg = job.config
     modes: list[str] = log["modes"]
     contact_modes = _contact_modes(res, modes, cfg.dt)
     first = res.contact_events[0] if res.contact_events else None
+    arrived = len(res.time_to_goal) >= LEGS
     return {
         "index": job.index,
         "strategy": job.strategy,
         "mode": cfg.mode,
-        "n_obstacles": cfg.n_obstacles,
+        "count": cfg.n_obstacles,
         "speed": cfg.speed,
         "seed": cfg.seed,
         "success": bool(res.goals_reached >= LEGS and res.contacts == 0 and not res.interrupted),
@@ -160,7 +161,8 @@ def _record(
             "controller_mode": contact_modes[0],
         },
         "contact_modes": dict(Counter(contact_modes)),
-        "time_to_goal": [round(t, 9) for t in res.time_to_goal],
+        "time_to_goal": round(sum(res.time_to_goal), 9) if arrived else None,
+        "leg_times": [round(t, 9) for t in res.time_to_goal],
         "path_length": res.path_length,
         "min_clearance": res.min_clearance if math.isfinite(res.min_clearance) else None,
         "sim_seconds": res.sim_seconds,

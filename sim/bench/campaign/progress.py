@@ -12,7 +12,7 @@ class CampaignProgress:
     """``[#####     ]  52/100 episodes  elapsed 1m03s  eta 58s  failed 3`` on a stream.
 
     Call it with each finished episode's record (``success``, ``strategy``, ``mode``,
-    ``n_obstacles``, ``speed``, ``seed``); it redraws one line and ends it after ``total``.
+    ``count``, ``speed``, ``seed``); it redraws one line and ends it after ``total``.
     """
 
     def __init__(self, total: int, stream: TextIO | None = None, width: int = 30) -> None:
@@ -33,7 +33,7 @@ class CampaignProgress:
         line = (
             f"\r[{bar:<{self.width}}] {self.done:>4}/{self.total} episodes  elapsed "
             f"{_duration(elapsed)}  eta {_duration(eta)}  failed {self.failed}  "
-            f"(last: {record['strategy']} {record['mode']} n={record['n_obstacles']} "
+            f"(last: {record['strategy']} {record['mode']} n={record['count']} "
             f"v={record['speed']:g} seed={record['seed']})"
         )
         self.stream.write(line[: 150 + 1].ljust(120))

@@ -1,7 +1,10 @@
 """The campaign's targets, computed from its metrics (reported, not enforced).
 
-1. ``elastic`` has the highest success rate of all strategies at every cell where any strategy
-   succeeds (ties allowed).
+1. No strategy is better than ``elastic`` at any cell: better means more successes with McNemar's
+   exact p < :data:`~sim.bench.campaign.stats.ALPHA` on the cell's episodes (the best-in-cell
+   rule of :mod:`sim.bench.campaign.stats`). The detail counts the cells where ``elastic`` is the
+   best, tied (the leader or not significantly behind it) and behind, and how many of the ties
+   it trails on raw rate.
 2. ``elastic`` has zero contacts at speeds <= :data:`CONTACT_FREE_SPEED` with <=
    :data:`CONTACT_FREE_COUNT` obstacles.
 3. (wall clock, :func:`wall_targets`) ``elastic`` tick p99 <= replan-ompl tick p99 /
@@ -15,7 +18,9 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Any
 
-from sim.bench.campaign.aggregate import OURS, Cell, cell_of
+from sim.bench.campaign.aggregate import OURS
+from sim.bench.campaign.schema import cell_key
+from sim.bench.campaign.stats import ALPHA
 
 CONTACT_FREE_SPEED = 2.0  # target: no contact for elastic at speeds up to this ...
 CONTACT_FREE_COUNT = 6  # ... with up to this many obstacles
@@ -25,36 +30,47 @@ TICK_RATIO = 10.0  # target: elastic tick p99 <= replan-ompl tick p99 / TICK_RAT
 def check_targets(summary: dict[str, Any], records: Sequence[dict[str, Any]]) -> list[dict]:
     """Targets 1 and 2 (deterministic: they depend on the seeds only)."""
     rows = summary["rows"]
-    ours = {cell_of(r): r for r in rows if r["strategy"] == OURS}
-    if not ours:
+    if not any(r["strategy"] == OURS for r in rows):
         return [{"name": "elastic best and contact-free", "holds": None, "detail": "not run"}]
-    return [_best_everywhere(ours, rows), _contact_free(records)]
+    return [_never_beaten(summary["cells"], rows), _contact_free(records)]
 
 
-def _deficit(c: Cell, row: dict[str, Any], rows: Sequence[dict[str, Any]]) -> dict | None:
-    """How far ``elastic`` (``row``) trails the best other strategy in cell ``c``, or None."""
-    others = [r for r in rows if r["strategy"] != OURS and cell_of(r) == c]
-    best = max(others, key=lambda r: r["success_rate"], default=None)
-    if best is None or best["success_rate"] <= row["success_rate"]:
-        return None
+def _standing(cell: dict[str, Any]) -> str:
+    """Where ``elastic`` stands in a cell of ``summary["cells"]``: best, tie, behind, or absent."""
+    if cell["best"] == OURS:
+        return "best"
+    if OURS in cell["tie"]:
+        return "tie"
+    return "behind" if OURS in cell["p"] else "absent"
+
+
+def _never_beaten(cells: Sequence[dict[str, Any]], rows: Sequence[dict[str, Any]]) -> dict:
+    rate = {(r["strategy"], cell_key(r)): r["success_rate"] for r in rows}
+    standing = {cell_key(c): _standing(c) for c in cells}
+    compared = [c for c in cells if _standing(c) != "absent" and c["p"]]
+    misses = [
+        {
+            "mode": c["mode"],
+            "count": c["count"],
+            "speed": c["speed"],
+            "elastic": rate[(OURS, cell_key(c))],
+            "best": c["leader"],
+            "best_rate": rate[(c["leader"], cell_key(c))],
+            "p": c["p"][OURS],
+        }
+        for c in compared
+        if standing[cell_key(c)] == "behind"
+    ]
+    ties = [c for c in compared if standing[cell_key(c)] == "tie"]
+    trailing = sum(1 for c in ties if c["leader"] != OURS and rate[(OURS, cell_key(c))]
+                   < rate[(c["leader"], cell_key(c))])  # fmt: skip
+    best = sum(1 for c in compared if standing[cell_key(c)] == "best")
     return {
-        "mode": c[0],
-        "n_obstacles": c[1],
-        "speed": c[2],
-        "elastic": row["success_rate"],
-        "best": best["strategy"],
-        "best_rate": best["success_rate"],
-        "deficit": best["success_rate"] - row["success_rate"],
-    }
-
-
-def _best_everywhere(ours: dict[Cell, dict], rows: Sequence[dict[str, Any]]) -> dict:
-    misses = [m for c, row in ours.items() if (m := _deficit(c, row, rows)) is not None]
-    compared = sum(1 for c in ours if any(r["strategy"] != OURS and cell_of(r) == c for r in rows))
-    return {
-        "name": "elastic has the highest success rate at every difficulty",
+        "name": f"no strategy beats elastic in any cell (McNemar exact p < {ALPHA:g})",
         "holds": (not misses) if compared else None,
-        "detail": f"{len(ours) - len(misses)} of {len(ours)} cells"
+        "detail": f"of {len(compared)} cells: elastic best in {best}, tied in {len(ties)} "
+        f"({trailing} of them trailing the leader's rate, not significantly), behind in "
+        f"{len(misses)}"
         if compared
         else "no other strategy ran",
         "misses": misses,
@@ -67,7 +83,7 @@ def _contact_free(records: Sequence[dict[str, Any]]) -> dict:
         for r in records
         if r["strategy"] == OURS
         and r["speed"] <= CONTACT_FREE_SPEED
-        and r["n_obstacles"] <= CONTACT_FREE_COUNT
+        and r["count"] <= CONTACT_FREE_COUNT
     ]
     bad = [r for r in covered if r["contacts"]]
     return {
@@ -103,7 +119,7 @@ def episode_ref(r: dict[str, Any]) -> dict[str, Any]:
     """The keys of an episode record that identify it and say how it went."""
     return {
         "mode": r["mode"],
-        "n_obstacles": r["n_obstacles"],
+        "count": r["count"],
         "speed": r["speed"],
         "seed": r["seed"],
         "contacts": r["contacts"],

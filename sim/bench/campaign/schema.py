@@ -1,0 +1,117 @@
+"""The campaign JSON's contract with the tools that read it: the keys, what they mean, the seams.
+
+Top level (besides ``meta``, ``rows``, ``cells``, ``paired``, ``targets``, ``failures``,
+``wall_targets``, ``wall_clock``, described in :mod:`sim.bench.campaign.document`)::
+
+    latency: "measured" | "none" | seconds
+    strategies -> name -> {success_rate, success_ci: [lo, hi], success_vs_oracle, contacts,
+                           episodes, tick_ms_p50, tick_ms_p99, tick_ms_p999, tick_ms_max, ...}
+    episodes: [{seed, mode, count, speed, strategy, success, contacts, time_to_goal,
+                oracle_feasible, oracle_success, oracle_time, ...}]
+
+Episode rows (:data:`EPISODE_KEYS` first, then the diagnostics of
+:func:`sim.bench.campaign.jobs.run_job`, e.g. ``goals_reached``, ``leg_times``, ``first_contact``):
+
+- ``seed, mode, count, speed``: the episode's layout (``count`` obstacles of ``mode`` at
+  ``speed`` units/s, seeded ``seed``); every strategy runs the same layouts, so rows with equal
+  ``(mode, count, speed, seed)`` are matched pairs;
+- ``strategy``, ``success`` (every leg's goal reached and no contact), ``contacts`` (pymunk's
+  link-obstacle touches);
+- ``time_to_goal``: simulated s, the sum over the legs of the time from a leg's start to its
+  arrival; null unless every leg arrived (with or without contacts);
+- ``oracle_feasible``, ``oracle_success``, ``oracle_time``: the oracle of the episode's layout
+  (the optimistic bound, the replayed witness, its ``time_to_goal``); null until the oracle runs
+  (:func:`oracle_fields` is the seam).
+
+Per-strategy summaries (:data:`STRATEGY_KEYS`, the same keys per cell in ``rows``):
+``success_rate`` (successes / episodes) and ``success_ci``, its 95 % Wilson interval
+(:func:`sim.bench.campaign.stats.wilson_interval`); ``success_vs_oracle`` (null until the oracle
+fills it: :func:`sim.bench.campaign.aggregate.oracle_columns`); ``contacts`` (touches in all);
+``episodes``; ``tick_ms_p50``/``p99`` the control tick's wall time (ms; for the replanning
+baselines the ticks that planned), ``tick_ms_p999``/``max`` null until the latency work fills them
+(:func:`sim.bench.campaign.aggregate.tick_tails`). Every key starting with ``tick_ms`` or
+``wall`` depends on the wall clock; everything else is a function of the seeds.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+EPISODE_KEYS: tuple[str, ...] = (
+    "seed",
+    "mode",
+    "count",
+    "speed",
+    "strategy",
+    "success",
+    "contacts",
+    "time_to_goal",
+    "oracle_feasible",
+    "oracle_success",
+    "oracle_time",
+)
+"""The keys every episode row has, in this order (schema above)."""
+ORACLE_KEYS: tuple[str, ...] = ("oracle_feasible", "oracle_success", "oracle_time")
+STRATEGY_KEYS: tuple[str, ...] = (
+    "success_rate",
+    "success_ci",
+    "success_vs_oracle",
+    "contacts",
+    "episodes",
+    "tick_ms_p50",
+    "tick_ms_p99",
+    "tick_ms_p999",
+    "tick_ms_max",
+)
+"""The keys every per-strategy summary has (and every per-cell row)."""
+LATENCY_NONE = "none"
+"""The ``latency`` of a campaign whose controllers' thinking costs no simulated time."""
+TICK_LISTS: tuple[str, ...] = ("tick_ms", "tick_ms_all")
+"""A run's per-tick wall times: in the episode records, not in the JSON's rows."""
+
+
+def cell_key(r: Mapping[str, Any]) -> tuple[str, int, float]:
+    """The grid cell of an episode row or a per-cell row: ``(mode, count, speed)``."""
+    return (r["mode"], r["count"], r["speed"])
+
+
+def episode_key(r: Mapping[str, Any]) -> tuple[str, int, float, int]:
+    """What matches the rows of two strategies: ``(mode, count, speed, seed)``."""
+    return (r["mode"], r["count"], r["speed"], r["seed"])
+
+
+def oracle_fields(record: Mapping[str, Any]) -> dict[str, Any]:
+    """The oracle's columns of an episode: the record's when it carries them, else null.
+
+    The seam for the oracle: the episode records (or a merge into them by :func:`episode_key`)
+    supply ``oracle_feasible``, ``oracle_success`` and ``oracle_time``.
+    """
+    return {k: record.get(k) for k in ORACLE_KEYS}
+
+
+def episode_row(record: Mapping[str, Any]) -> dict[str, Any]:
+    """The JSON row of an episode record: :data:`EPISODE_KEYS` first, then its diagnostics
+    (without the per-tick lists :data:`TICK_LISTS`)."""
+    row = {k: record[k] for k in EPISODE_KEYS if k not in ORACLE_KEYS}
+    row |= oracle_fields(record)
+    ordered = {k: row[k] for k in EPISODE_KEYS}
+    rest = {k: v for k, v in record.items() if k not in ordered and k not in TICK_LISTS}
+    return ordered | rest
+
+
+def problems(doc: Mapping[str, Any]) -> list[str]:
+    """What in a campaign document breaks the schema (empty when it holds): missing keys,
+    rates outside [0, 1], intervals that do not contain their rate."""
+    out = []
+    latency = doc.get("latency")
+    if not (latency in ("measured", LATENCY_NONE) or isinstance(latency, (int, float))):
+        out.append(f"latency {latency!r} is not 'measured', 'none' or seconds")
+    for name, m in doc.get("strategies", {}).items():
+        out += [f"strategies.{name} lacks {k}" for k in STRATEGY_KEYS if k not in m]
+        rate, ci = m.get("success_rate"), m.get("success_ci")
+        if rate is not None and not (ci and 0 <= ci[0] <= rate <= ci[1] <= 1):
+            out.append(f"strategies.{name}: success_ci {ci} does not hold rate {rate}")
+    for i, row in enumerate(doc.get("episodes", [])):
+        out += [f"episodes[{i}] lacks {k}" for k in EPISODE_KEYS if k not in row]
+    return out
