@@ -135,3 +135,20 @@ def test_reason_class_elides_configurations_and_decimals_only() -> None:
     assert reason_class(a).startswith("goal configuration [...] is in collision: clearance x")
     grid = "no path at resolution 5 deg (72x72 grid, margin 0)"
     assert reason_class(grid) == grid  # integers are part of the reason
+
+
+def test_resolution_line_counts_best_cells_and_the_episodes_ties_need() -> None:
+    from sim.bench.campaign.document import resolution_line
+
+    cells = [
+        {"best": "a", "rival": "b", "episodes_needed": 9},
+        {"best": None, "rival": "b", "episodes_needed": 40},
+        {"best": None, "rival": "c", "episodes_needed": 20},
+        {"best": None, "rival": "b", "episodes_needed": None},
+        {"best": None, "rival": None, "episodes_needed": None},  # one strategy: not contested
+    ]
+    assert resolution_line(cells, 12) == (
+        "A best strategy in 1 of 4 cells at 12 episodes per cell; 2 of the ties show a "
+        "difference, which would take a median of 30 episodes per cell (20-40) to confirm with "
+        "80% power (1 ties show none)."
+    )

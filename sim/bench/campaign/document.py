@@ -15,6 +15,7 @@ seeds.
 from __future__ import annotations
 
 import math
+import statistics
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
@@ -121,6 +122,24 @@ def cell_table(summary: dict[str, Any]) -> list[str]:
             + f" | {_verdict(c)} |"
         )  # fmt: skip
     return lines
+
+
+def resolution_line(cells: Sequence[dict[str, Any]], episodes: int) -> str:
+    """One line: how many cells have a best strategy, and the episodes per cell the ties would
+    need at the differences seen (:func:`sim.bench.campaign.stats.best_of`)."""
+    contested = [c for c in cells if c["rival"] is not None]
+    best = sum(1 for c in contested if c["best"] is not None)
+    need = sorted(c["episodes_needed"] for c in contested if c["best"] is None
+                  and c["episodes_needed"] is not None)  # fmt: skip
+    line = f"A best strategy in {best} of {len(contested)} cells at {episodes} episodes per cell"
+    if not need:
+        return line + "."
+    mid = round(statistics.median(need))
+    return (
+        f"{line}; {len(need)} of the ties show a difference, which would take a median of "
+        f"{mid} episodes per cell ({need[0]}-{need[-1]}) to confirm with 80% power "
+        f"({len(contested) - best - len(need)} ties show none)."
+    )
 
 
 def paired_table(summary: dict[str, Any]) -> list[str]:
@@ -267,6 +286,8 @@ def markdown(report: dict[str, Any]) -> str:
         "closest rival with 80% power if the differences seen here were real (Connor 1987).",
         "",
         *cell_table(report),
+        "",
+        resolution_line(report["cells"], report["meta"]["episodes"]),
     ]
     lines += ["", f"## {OURS} against each strategy on the same episodes", ""]
     lines += paired_table(report)
