@@ -1,11 +1,12 @@
 """Strategy ``mppi``: sampling-based model-predictive control over joint velocities.
 
-Model predictive path integral control (Williams, Drews, Goldain, Rehg, Theodorou, "Information
-Theoretic MPC for Model-Based Reinforcement Learning", ICRA 2017, Algorithm 2), written with numpy
-for the planar arm. The model is the arm's kinematics, ``q_{j+1} = q_j + h v_j``, with joint
-velocities ``v`` clipped to the joint speed limit ``|v|_inf <= max_joint_speed``; the obstacles are
-predicted at constant velocity (the kernel's ``dt`` argument, as ``Scene.predict``), frozen after
-the strip's ``StripParams.prediction_horizon``, as the elastic strip predicts them.
+Model predictive path integral control (Williams, Wagener, Goldfain, Drews, Rehg, Boots,
+Theodorou, "Information Theoretic MPC for Model-Based Reinforcement Learning", ICRA 2017,
+Algorithm 2), written with numpy for the planar arm. The model is the arm's kinematics,
+``q_{j+1} = q_j + h v_j``, with joint velocities ``v`` clipped to the joint speed limit
+``|v|_inf <= max_joint_speed``; the obstacles are predicted at constant velocity (the kernel's
+``dt`` argument, as ``Scene.predict``), frozen after the strip's
+``StripParams.prediction_horizon``, as the elastic strip predicts them.
 
 Per tick, with the nominal sequence ``U (H, n)`` (knots ``h = horizon / steps`` s apart):
 
