@@ -13,11 +13,13 @@ is that of :func:`elastic.geometry.segment_circle` and :func:`elastic.geometry.s
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from collections.abc import Callable
+from typing import Any, Generic, NamedTuple, TypeVar
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from elastic import _jit, clearance_compiled
 from elastic.arm import PlanarArm
 from elastic.geometry import segment_polygon
 from elastic.packed import PackedScene
@@ -51,6 +53,25 @@ class LinkWitnesses(NamedTuple):
     origin: NDArray
 
 
+_T = TypeVar("_T")
+
+
+class _lazy(Generic[_T]):
+    """A property computed once per instance and kept in its ``__dict__`` (a non-data
+    descriptor, shadowed after the first get): ``cached_property`` without its lock, since a
+    kernel is built per snapshot and first accesses are the common case."""
+
+    def __init__(self, fn: Callable[[Any], _T]) -> None:
+        self._fn, self._name, self.__doc__ = fn, fn.__name__, fn.__doc__
+
+    def __get__(self, obj: Any, owner: Any = None) -> _T:
+        if obj is None:
+            raise AttributeError(self._name)
+        value = self._fn(obj)
+        obj.__dict__[self._name] = value
+        return value
+
+
 class ClearanceKernel:
     """Per-obstacle signed clearance of ``arm`` against the obstacles of a packed scene.
 
@@ -68,21 +89,54 @@ class ClearanceKernel:
         self.circle_index, self.polygon_index = packed.circle_index, packed.polygon_index
         self.radii, self.poly_vel = packed.circle_radius, packed.polygon_velocity
         self.bound_radii = packed.polygon_radius
-        self.lengths = np.asarray(arm.lengths, dtype=float)
-        self.inv_len2 = (1.0 / self.lengths**2)[:, None]  # (n, 1)
-        # Centres and velocities as complex numbers x + iy.
-        centers, circle_vel, bounds = (
-            packed.circle_center,
-            packed.circle_velocity,
-            packed.polygon_center,
-        )
-        self.cz = centers[:, 0] + 1j * centers[:, 1]
-        self.vz = circle_vel[:, 0] + 1j * circle_vel[:, 1]
-        self.bound_z = bounds[:, 0] + 1j * bounds[:, 1]
-        self.poly_vz = self.poly_vel[:, 0] + 1j * self.poly_vel[:, 1]
-        self.rr = self.radii + arm.link_radius
+        self.lengths = arm.lengths
         self._verts = packed.polygon_vertices
         self._prepared = False  # the polygons' separating-axis data, built on first need
+        self._packed = packed
+        self.compiled_args: tuple | None = None  # built by elastic.clearance_compiled
+        # Built on first use (a kernel is made per scene snapshot, every control tick): the
+        # reference's complex coordinates below, and whether the scene is finite.
+
+    @_lazy
+    def _finite(self) -> bool:
+        """Every obstacle number is finite (the compiled kernels take finite scenes only; NaN
+        handling stays the reference's)."""
+        pk = self._packed
+        parts = [a.ravel() for a in pk[:-1] if a.dtype.kind == "f"]
+        return bool(np.isfinite(np.concatenate(parts)).all()) if parts else True
+
+    @_lazy
+    def inv_len2(self) -> NDArray:
+        """``(n, 1)``: ``1 / l_k^2``."""
+        return (1.0 / self.lengths**2)[:, None]
+
+    @_lazy
+    def cz(self) -> NDArray:
+        """``(Mc,)`` circle centres as complex numbers ``x + iy``."""
+        c = self._packed.circle_center
+        return c[:, 0] + 1j * c[:, 1]
+
+    @_lazy
+    def vz(self) -> NDArray:
+        """``(Mc,)`` circle velocities, complex."""
+        v = self._packed.circle_velocity
+        return v[:, 0] + 1j * v[:, 1]
+
+    @_lazy
+    def bound_z(self) -> NDArray:
+        """``(Mp,)`` the centres of the polygons' bounding discs, complex."""
+        c = self._packed.polygon_center
+        return c[:, 0] + 1j * c[:, 1]
+
+    @_lazy
+    def poly_vz(self) -> NDArray:
+        """``(Mp,)`` polygon velocities, complex."""
+        return self.poly_vel[:, 0] + 1j * self.poly_vel[:, 1]
+
+    @_lazy
+    def rr(self) -> NDArray:
+        """``(Mc,)`` circle radii plus the link radius."""
+        return self.radii + self.arm.link_radius
 
     def _prepare_polygons(self) -> None:
         """Edges, edge normals and the vertices' projections on them (the separating axes)."""
@@ -205,6 +259,8 @@ class ClearanceKernel:
                 with x <= exact_below is exact.
         """
         q = np.asarray(q, dtype=float)
+        if self._finite and _jit.compiled():
+            return clearance_compiled.per_obstacle(self, q, dt, exact_below)
         out = np.empty((*q.shape[:-1], self.m))
         a, e = self._links(q)
         dt_arr = None
@@ -267,6 +323,8 @@ class ClearanceKernel:
         itself >= ``within``). ``dt`` (s) broadcastable to ``q.shape[:-1]`` predicts the
         obstacles (x + v dt).
         """
+        if self._finite and _jit.compiled():
+            return clearance_compiled.witnesses(self, q, dt, within)
         origin, link_e = self._links(q)
         if not self.polygon_index.size:
             return self._circle_witnesses(origin, link_e, dt)
@@ -315,6 +373,22 @@ class ClearanceKernel:
             sub_p[active], sub_n[active] = pt, nm
             point[..., self.polygon_index], normal[..., self.polygon_index] = sub_p, sub_n
         return LinkWitnesses(distance, point, normal, origin)
+
+    def repulsion(
+        self, q: NDArray, dt: NDArray | None, d0: float, k_r: float
+    ) -> tuple[NDArray, NDArray | None]:
+        """``(clearance (...), torques (..., n) or None)``: the least distance of
+        :meth:`witnesses` ``(q, dt, within=d0)`` per configuration, and
+        :func:`elastic.forces.external_torques_witnesses` of them (None when no pair is within
+        ``d0``). Compiled, it is one pass that keeps no witnesses.
+        """
+        if self._finite and _jit.compiled() and q.ndim == 2:
+            return clearance_compiled.repulsion(self, q, dt, d0, k_r)
+        from elastic.forces import external_torques_witnesses
+
+        w = self.witnesses(q, dt, d0)
+        clear = np.minimum.reduce(np.minimum.reduce(w.distance, axis=-1), axis=-1)
+        return clear, external_torques_witnesses(w, d0, k_r)
 
     @staticmethod
     def _polygon_witnesses(

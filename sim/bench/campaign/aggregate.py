@@ -4,10 +4,10 @@ Per group of episodes (:func:`aggregate`): success rate with its 95 % Wilson int
 (touches, and episodes with one), time to goal (median over the successful episodes of the
 episode's ``time_to_goal``, s), path length (mean executed joint-space length of the successful
 episodes, rad), minimum clearance (smallest over the episodes, and the median of the episodes'
-minima), strip breaks, fallbacks, holds, and the control tick's wall time p50/p99. For the
-replanning baselines the tick time is that of the ticks that planned (``tick_ms``), all ticks are
-in ``tick_ms_all``. Two seams leave keys of the schema (:mod:`sim.bench.campaign.schema`) null
-for the work that fills them: :func:`oracle_columns` and :func:`tick_tails`.
+minima), strip breaks, fallbacks, holds, and the control tick's wall time p50, p99, p99.9 and
+max. For the replanning baselines the tick time is that of the ticks that planned (``tick_ms``),
+all ticks are in ``tick_ms_all``. A seam leaves the oracle's keys of the schema
+(:mod:`sim.bench.campaign.schema`) null for the work that fills them: :func:`oracle_columns`.
 
 Comparisons (:func:`summarise`): per cell the best strategy or a tie
 (:func:`sim.bench.campaign.stats.best_of`), and :data:`OURS` against every other strategy on the
@@ -55,15 +55,6 @@ def oracle_columns(records: Sequence[dict[str, Any]]) -> dict[str, Any]:
     return {"success_vs_oracle": None}
 
 
-def tick_tails(ticks: Sequence[float]) -> dict[str, Any]:
-    """``{"tick_ms_p999": ..., "tick_ms_max": ...}`` of a group's tick times (ms): null here.
-
-    The seam for the tick's tail under latency (issue 11, "A fallback that runs beside the loop"),
-    which fills them.
-    """
-    return {"tick_ms_p999": None, "tick_ms_max": None}
-
-
 def aggregate(records: Sequence[dict[str, Any]]) -> dict[str, Any]:
     """Metrics of a group of episodes (one strategy, one cell or all cells)."""
     n = len(records)
@@ -90,7 +81,8 @@ def aggregate(records: Sequence[dict[str, Any]]) -> dict[str, Any]:
         "holds": _total(records, "holds"),
         "tick_ms_p50": _pct(ticks, 50),
         "tick_ms_p99": _pct(ticks, 99),
-        **tick_tails(ticks),
+        "tick_ms_p999": _pct(ticks, 99.9),
+        "tick_ms_max": max(ticks) if ticks else None,
         "tick_ms_all_p50": _pct(ticks_all, 50),
         "tick_ms_all_p99": _pct(ticks_all, 99),
     }

@@ -27,16 +27,18 @@ Per-strategy summaries (:data:`STRATEGY_KEYS`, the same keys per cell in ``rows`
 ``success_rate`` (successes / episodes) and ``success_ci``, its 95 % Wilson interval
 (:func:`sim.bench.campaign.stats.wilson_interval`); ``success_vs_oracle`` (null until the oracle
 fills it: :func:`sim.bench.campaign.aggregate.oracle_columns`); ``contacts`` (touches in all);
-``episodes``; ``tick_ms_p50``/``p99`` the control tick's wall time (ms; for the replanning
-baselines the ticks that planned), ``tick_ms_p999``/``max`` null until the latency work fills them
-(:func:`sim.bench.campaign.aggregate.tick_tails`). Every key starting with ``tick_ms`` or
-``wall`` depends on the wall clock; everything else is a function of the seeds.
+``episodes``; ``tick_ms_p50``/``p99``/``p999``/``max`` the control tick's wall time (ms; for the
+replanning baselines the ticks that planned). Every key starting with ``tick_ms`` or ``wall``
+depends on the wall clock; under latency "none" or a fixed charge everything else is a function of
+the seeds (under "measured" every result depends on the machine's speed, :mod:`sim.latency`).
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping
 from typing import Any
+
+from sim.latency import LATENCY_MODES
 
 EPISODE_KEYS: tuple[str, ...] = (
     "seed",
@@ -65,8 +67,6 @@ STRATEGY_KEYS: tuple[str, ...] = (
     "tick_ms_max",
 )
 """The keys every per-strategy summary has (and every per-cell row)."""
-LATENCY_NONE = "none"
-"""The ``latency`` of a campaign whose controllers' thinking costs no simulated time."""
 TICK_LISTS: tuple[str, ...] = ("tick_ms", "tick_ms_all")
 """A run's per-tick wall times: in the episode records, not in the JSON's rows."""
 
@@ -105,7 +105,7 @@ def problems(doc: Mapping[str, Any]) -> list[str]:
     rates outside [0, 1], intervals that do not contain their rate."""
     out = []
     latency = doc.get("latency")
-    if not (latency in ("measured", LATENCY_NONE) or isinstance(latency, (int, float))):
+    if not (latency in LATENCY_MODES or isinstance(latency, (int, float))):
         out.append(f"latency {latency!r} is not 'measured', 'none' or seconds")
     for name, m in doc.get("strategies", {}).items():
         out += [f"strategies.{name} lacks {k}" for k in STRATEGY_KEYS if k not in m]
