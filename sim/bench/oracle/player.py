@@ -1,0 +1,130 @@
+"""Strategy ``oracle``: the witness replayed in the real world by a player that computes nothing.
+
+:class:`OracleFactory` is the strategy's controller factory. At an episode's first leg it solves
+the episode (:func:`~sim.bench.oracle.solve.solve`: the obstacles' recorded future, the bound,
+the padded witness); every leg's :class:`WitnessPlayer` then commands, at tick ``k``, the
+witness's configuration of tick ``k + 1``, clipped to the joint speed limit (a no-op for a
+lattice witness, which moves at most ``v dt`` per joint). The players of one episode share one
+tick counter, so the replay does not depend on how :func:`sim.episode.run_episode` switches legs;
+it does assume each command takes effect at the next tick (no latency charged: the oracle is a
+replay, its thinking was done before the episode). Without a witness the player holds still.
+
+The replay is the proof: when it reaches both goals without a contact, the episode is solvable.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from elastic._validate import as_config, positive
+from elastic.arm import PlanarArm
+from elastic.events import Event
+from elastic.scene import Scene
+from sim.bench.oracle.solve import OracleParams, Solution, solve
+from sim.bench.strategies.baselines import GOAL_TOLERANCE, StrategyCommand
+from sim.episode import EpisodeConfig
+
+
+class WitnessPlayer:
+    """Plays one leg of a witness: one configuration per tick, on a clock shared by the legs.
+
+    Args:
+        arm: the arm.
+        goal: ``(n,)`` this leg's goal (rad): ``done`` while ``|q - goal|_inf < GOAL_TOLERANCE``.
+        configs: ``(T, n)`` the witness's configuration at every tick of the episode (empty:
+            hold still).
+        clock: a one-element list, the episode's tick counter (shared by the legs' players).
+        max_joint_speed: rad/s: every command is clipped to ``|q - q_now|_inf <= v dt``.
+    """
+
+    def __init__(
+        self,
+        arm: PlanarArm,
+        goal: ArrayLike,
+        configs: NDArray,
+        clock: list[int],
+        max_joint_speed: float,
+    ) -> None:
+        self.arm = arm
+        self.goal = as_config(goal, arm.n, "goal").copy()
+        self.configs = np.asarray(configs, dtype=float).reshape(-1, arm.n)
+        self.clock = clock
+        self.max_joint_speed = positive(max_joint_speed, "max_joint_speed")
+        self.breaks = self.fallbacks = self.fallback_failures = self.evasions = self.holds = 0
+        self.strip = None
+        self._done = False
+        self._time = 0.0
+
+    @property
+    def done(self) -> bool:
+        """True while the arm is within :data:`GOAL_TOLERANCE` of this leg's goal."""
+        return self._done
+
+    def step(self, q_now: ArrayLike, scene: Scene, dt: float) -> StrategyCommand:
+        """The witness's next configuration (``scene`` is not looked at)."""
+        q0 = as_config(q_now, self.arm.n, "q_now")
+        dt = positive(dt, "dt")
+        k = self.clock[0]
+        self.clock[0] = k + 1
+        self._time += dt
+        events: list[Event] = []
+        at_goal = bool(np.max(np.abs(self.goal - q0)) < GOAL_TOLERANCE)
+        if at_goal and not self._done:
+            events.append(Event("goal_reached", self._time, "arrived at the goal"))
+        self._done = at_goal
+        target = self.configs[min(k + 1, len(self.configs) - 1)] if len(self.configs) else q0
+        limit = self.max_joint_speed * dt
+        q = q0 + np.clip(target - q0, -limit, limit)
+        moving = bool(np.any(q != q0))
+        if not moving and not at_goal and self.holds == 0 and not len(self.configs):
+            self.holds = 1
+            events.append(Event("hold", self._time, "holding: no witness", reason="no witness"))
+        mode = "goal" if at_goal else ("follow" if moving else "hold")
+        return StrategyCommand(q, (q - q0) / dt, None, tuple(events), mode)
+
+
+@dataclass
+class OracleFactory:
+    """The ``oracle`` strategy's controller factory ``(arm, goal, config) -> WitnessPlayer``.
+
+    The episode is solved at its first leg (and again for another config); then
+    :meth:`record_fields` gives what the campaign adds to the oracle's episode record. One factory
+    serves one episode at a time: its players share the episode's tick counter.
+
+    Attributes:
+        params: the oracle's tunables.
+        solution: the last episode's :class:`~sim.bench.oracle.solve.Solution` (None before).
+    """
+
+    params: OracleParams | None = None
+    solution: Solution | None = None
+    _config: EpisodeConfig | None = None
+    _clock: list[int] | None = None
+
+    def __call__(self, arm: PlanarArm, goal: NDArray, config: EpisodeConfig) -> WitnessPlayer:
+        if self.solution is None or config != self._config:
+            self.solution = solve(config, self.params)
+            self._config, self._clock = config, [0]
+        assert self._clock is not None
+        witness = self.solution.witness
+        configs = witness.configs if witness is not None else np.zeros((0, arm.n))
+        return WitnessPlayer(arm, goal, configs, self._clock, float(config.max_joint_speed))
+
+    def record_fields(self) -> dict[str, Any]:
+        """``oracle_feasible``, ``oracle_witness`` (a witness was found), ``oracle_bound_ticks``
+        (the bound's earliest arrivals, when it ran), ``oracle_cells`` (lattice cells tested:
+        bound, witness) and ``wall_oracle_seconds`` (its cost; wall clock)."""
+        s = self.solution
+        if s is None:
+            return {}
+        return {
+            "oracle_feasible": s.feasible,
+            "oracle_witness": s.witness is not None,
+            "oracle_bound_ticks": None if s.bound_ticks is None else list(s.bound_ticks),
+            "oracle_cells": list(s.cells),
+            "wall_oracle_seconds": s.seconds,
+        }
