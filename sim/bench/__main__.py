@@ -46,6 +46,7 @@ from sim.bench.campaign.jobs import (
     QUICK_SPEEDS,
 )
 from sim.bench.cli import csv_type
+from sim.bench.oracle import campaign as oracle
 from sim.bench.report import write_json, write_text
 from sim.bench.strategies import STRATEGIES, available, control_interval
 from sim.episode import EpisodeConfig
@@ -209,6 +210,9 @@ def _print_tables(report: dict[str, Any], out: TextIO) -> None:
     print("\n".join(cell_table(report)), file=out)
     print("\n## Targets", file=out)
     print("\n".join(target_lines(report["targets"] + report["wall_targets"])), file=out)
+    if report["oracle"]["ran"]:
+        print("\n## Against the oracle (all cells)", file=out)
+        print("\n".join(oracle.strategy_lines(report["oracle"])), file=out)
 
 
 def main(argv: list[str] | None = None, stream: TextIO | None = None) -> int:
@@ -227,6 +231,12 @@ def main(argv: list[str] | None = None, stream: TextIO | None = None) -> int:
     with make_executor(args.executor, meta["workers"]) as ex:
         records = run_campaign(jobs, ex, CampaignProgress(len(jobs)))
     report = build_report(records, meta["strategies"], meta, time.perf_counter() - t0)
+    if not report["oracle"]["consistent"]:
+        print(
+            f"sim.bench: BOUND VIOLATED: {len(report['oracle']['violations'])} successes in "
+            "episodes the oracle's bound calls infeasible (see the report)",
+            file=sys.stderr,
+        )
     if not args.no_plots:
         _plots(report, records, args.out_dir)
     json_path = write_json(args.json or args.out_dir / "bench-campaign.json", report)

@@ -2,8 +2,10 @@
 (:func:`markdown`), with the tables the command line prints.
 
 The JSON holds ``meta`` (the grid and settings), ``strategies`` and ``rows`` (metrics over all
-cells and per cell), ``targets``, ``failures``, ``episodes`` (one record per episode, without
-tick times), ``wall_targets`` and ``wall_clock`` (run time and provenance). Everything except
+cells and per cell, with ``success_vs_oracle``), ``targets``, ``failures``, ``oracle`` (the
+ceiling's section, :mod:`sim.bench.oracle.campaign`), ``episodes`` (one record per episode,
+without tick times, with its layout's ``oracle_*`` fields), ``wall_targets`` and ``wall_clock``
+(run time and provenance). Everything except
 the wall-clock keys (``wall*``, ``tick_ms*``) is a deterministic function of the seeds.
 """
 
@@ -17,6 +19,7 @@ from typing import Any
 from sim.bench.campaign.aggregate import OURS, cell_of, failure_analysis, summarise
 from sim.bench.campaign.jobs import LEGS
 from sim.bench.campaign.targets import check_targets, wall_targets
+from sim.bench.oracle import campaign as oracle
 from sim.bench.report import TARGET_MARKS, machine_info, machine_line, verdict
 
 
@@ -27,7 +30,10 @@ def build_report(
     wall_seconds: float,
 ) -> dict[str, Any]:
     """The JSON document (see the module docstring for what is deterministic)."""
+    oracle.attach(records)
     summary = summarise(records, strategies)
+    ceiling = oracle.summarise(records, strategies)
+    oracle.add_success_vs_oracle(summary, ceiling)
     episodes = [
         {k: v for k, v in r.items() if k not in ("tick_ms", "tick_ms_all")} for r in records
     ]
@@ -35,8 +41,9 @@ def build_report(
         "meta": meta,
         "strategies": summary["strategies"],
         "rows": summary["rows"],
-        "targets": check_targets(summary, records),
+        "targets": check_targets(summary, records) + oracle.targets(ceiling, records),
         "failures": {s: failure_analysis(records, s) for s in strategies},
+        "oracle": ceiling,
         "episodes": episodes,
         "wall_targets": wall_targets(summary),
         "wall_clock": {"seconds": wall_seconds, **machine_info()},
@@ -80,7 +87,8 @@ def cell_table(summary: dict[str, Any]) -> list[str]:
         "|" + "---|" * (3 + len(names)),
     ]
     for c, by in cells.items():
-        best = max((r["success_rate"] for r in by.values()), default=0.0)
+        rates = [r["success_rate"] for s, r in by.items() if s != oracle.ORACLE]  # not a rival
+        best = max(rates, default=0.0)
         vals = []
         for s in names:
             r = by.get(s)
@@ -88,7 +96,8 @@ def cell_table(summary: dict[str, Any]) -> list[str]:
                 vals.append("-")
                 continue
             text = f"{_pc(r['success_rate'])} ({r['contact_episodes']})"
-            vals.append(f"**{text}**" if best > 0 and r["success_rate"] == best else text)
+            top = best > 0 and r["success_rate"] == best and s != oracle.ORACLE
+            vals.append(f"**{text}**" if top else text)
         lines.append(f"| {c[0]} | {c[1]} | {c[2]:g} | " + " | ".join(vals) + " |")
     return lines
 
@@ -186,11 +195,13 @@ def markdown(report: dict[str, Any]) -> str:
     lines += ["", "## Per strategy (all cells)", "", *strategy_table(report)]
     lines += [
         "",
-        "## Success rate per cell (episodes with a contact); best in bold",
+        "## Success rate per cell (episodes with a contact); best in bold (the oracle aside)",
         "",
         *cell_table(report),
     ]
     lines += ["", "## Targets", "", *target_lines(report["targets"] + report["wall_targets"])]
+    if "oracle" in report:
+        lines += oracle.markdown(report)
     lines += _failures(report)
     if report.get("plots"):
         lines += ["", "## Plots", ""] + [

@@ -122,7 +122,11 @@ def run_job(job: Job) -> dict[str, Any]:
     res = run_episode(replace(job.config, strategy=job.strategy), controller_factory=factory)
     plan_ms = [x for c in controllers for x in getattr(c, "plan_ms", [])]
     tick_ms = plan_ms if control_interval(job.strategy) is not None else res.tick_ms.tolist()
-    return _record(job, res, log, tick_ms)
+    record = _record(job, res, log, tick_ms)
+    extra = getattr(inner, "record_fields", None)  # a factory's own fields (the oracle's verdict)
+    if extra is not None:
+        record.update(extra())
+    return record
 
 
 def _contact_modes(res: EpisodeResult, modes: list[str], dt: float) -> list[str]:

@@ -1,7 +1,7 @@
 """The campaign's targets, computed from its metrics (reported, not enforced).
 
 1. ``elastic`` has the highest success rate of all strategies at every cell where any strategy
-   succeeds (ties allowed).
+   succeeds (ties allowed; the ``oracle``, the ceiling, is no rival).
 2. ``elastic`` has zero contacts at speeds <= :data:`CONTACT_FREE_SPEED` with <=
    :data:`CONTACT_FREE_COUNT` obstacles.
 3. (wall clock, :func:`wall_targets`) ``elastic`` tick p99 <= replan-ompl tick p99 /
@@ -16,6 +16,7 @@ from collections.abc import Sequence
 from typing import Any
 
 from sim.bench.campaign.aggregate import OURS, Cell, cell_of
+from sim.bench.oracle.campaign import ORACLE
 
 CONTACT_FREE_SPEED = 2.0  # target: no contact for elastic at speeds up to this ...
 CONTACT_FREE_COUNT = 6  # ... with up to this many obstacles
@@ -33,7 +34,7 @@ def check_targets(summary: dict[str, Any], records: Sequence[dict[str, Any]]) ->
 
 def _deficit(c: Cell, row: dict[str, Any], rows: Sequence[dict[str, Any]]) -> dict | None:
     """How far ``elastic`` (``row``) trails the best other strategy in cell ``c``, or None."""
-    others = [r for r in rows if r["strategy"] != OURS and cell_of(r) == c]
+    others = [r for r in rows if r["strategy"] not in (OURS, ORACLE) and cell_of(r) == c]
     best = max(others, key=lambda r: r["success_rate"], default=None)
     if best is None or best["success_rate"] <= row["success_rate"]:
         return None
@@ -50,7 +51,8 @@ def _deficit(c: Cell, row: dict[str, Any], rows: Sequence[dict[str, Any]]) -> di
 
 def _best_everywhere(ours: dict[Cell, dict], rows: Sequence[dict[str, Any]]) -> dict:
     misses = [m for c, row in ours.items() if (m := _deficit(c, row, rows)) is not None]
-    compared = sum(1 for c in ours if any(r["strategy"] != OURS and cell_of(r) == c for r in rows))
+    rivals = [r for r in rows if r["strategy"] not in (OURS, ORACLE)]  # the ceiling is no rival
+    compared = sum(1 for c in ours if any(cell_of(r) == c for r in rivals))
     return {
         "name": "elastic has the highest success rate at every difficulty",
         "holds": (not misses) if compared else None,

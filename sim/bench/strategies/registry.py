@@ -22,6 +22,10 @@ Strategies (:data:`STRATEGIES`):
   wander, and re-planned every 0.1 s with the same seed they led the arm the same wrong way
   every time: with simplification the plans are near-shortest and consecutive plans agree, as
   a user of OMPL would run it.
+- ``oracle``: the ceiling (:mod:`sim.bench.oracle`): it knows the obstacles' future and replays
+  the earliest padded witness of a reachability sweep over the joint lattice; its factory is a
+  :class:`~sim.bench.oracle.OracleFactory` (one per episode), whose ``record_fields`` add the
+  oracle's verdict to the episode's record.
 """
 
 from __future__ import annotations
@@ -45,10 +49,16 @@ STRATEGIES: tuple[str, ...] = (
     "open-loop",
     "replan-global",
     "replan-ompl",
+    "oracle",
 )
 OMPL_REPLAN_INTERVAL = 0.1  # s between OMPL plans of replan-ompl (10 Hz)
 OMPL_TIME_LIMIT = 0.1  # s, OMPL's solve budget per plan: the replanning period
-RELATIVE_COST: dict[str, float] = {"replan-ompl": 20.0, "replan-global": 3.0, "open-loop": 0.3}
+RELATIVE_COST: dict[str, float] = {
+    "replan-ompl": 20.0,
+    "replan-global": 3.0,
+    "open-loop": 0.3,
+    "oracle": 1.5,
+}
 """Wall cost of an episode relative to ``elastic`` (1), so the campaign starts the long ones first
 (results do not depend on it)."""
 
@@ -103,6 +113,10 @@ def make_factory(name: str) -> Factory:
         from elastic.ompl_planner import import_ompl
 
         import_ompl()
+    if name == "oracle":
+        from sim.bench.oracle import OracleFactory
+
+        return OracleFactory()
 
     def factory(arm: PlanarArm, goal: NDArray, config: Any) -> Any:
         res, speed = float(config.resolution_deg), float(config.max_joint_speed)
