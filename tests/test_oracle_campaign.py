@@ -31,7 +31,9 @@ def doc(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
         assert main([*TINY, "--out-dir", str(out), "--json", str(path)], stream=stream) == 0
     text = (out / "bench-campaign.md").read_text()
     assert "## The ceiling: the oracle" in text
-    return json.loads(path.read_text())
+    doc: dict[str, Any] = json.loads(path.read_text())
+    doc["markdown"] = text
+    return doc
 
 
 def test_every_episode_row_carries_its_layouts_oracle(doc: dict[str, Any]) -> None:
@@ -58,6 +60,10 @@ def test_the_campaign_is_consistent_with_the_bound(doc: dict[str, Any]) -> None:
     assert any(r["oracle_success"] for r in rows)
     assert not [r for r in rows if r["success"] and r["oracle_feasible"] is False]
     assert doc["oracle"]["consistent"] and doc["oracle"]["violations"] == []
+    for r in rows:  # each failed elastic episode says what the oracle made of it
+        if r["strategy"] == "elastic" and not r["success"]:
+            note = oc.verdict_note(r)
+            assert note and note in doc["markdown"]
 
 
 def test_no_strategy_arrives_before_the_bounds_earliest_arrival(doc: dict[str, Any]) -> None:
@@ -160,3 +166,26 @@ def test_oracle_params_are_checked() -> None:
         from sim.bench.oracle import record_future
 
         solve(replace(config, duration=3.0), None, record_future(config))
+
+
+def test_command_line_solves_one_episode_and_lists_a_campaigns_misses(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from sim.bench.oracle.__main__ import main as oracle_main
+
+    argv = ["--obstacles", "moving", "--n", "2", "--speed", "2", "--duration", "3"]
+    assert oracle_main([*argv, "--no-record"]) == 0
+    out = capsys.readouterr().out
+    assert "feasible" in out and "arrives at ticks 79 and 208" in out
+    assert "python -m sim.dynamic --obstacles moving --n 2 --speed 2 --seed 0" in out
+    records = _records()
+    oc.attach(records)
+    path = tmp_path / "c.json"
+    path.write_text(json.dumps({"episodes": records, "meta": {"duration": 10.0}}))
+    assert oracle_main(["--missed", str(path)]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[0].endswith("1 episodes the oracle solved and elastic did not")
+    assert lines[1].startswith("python -m sim.dynamic --obstacles moving --n 4 --speed 1 --seed 1")
+    with pytest.raises(SystemExit) as stop:
+        oracle_main(["--missed", str(tmp_path / "absent.json")])
+    assert stop.value.code == 2

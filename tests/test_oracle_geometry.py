@@ -139,3 +139,27 @@ def test_link2_from_inside_a_polygon_meets_every_direction(margin: float) -> Non
     for j in range(0, 640, 37):
         q = np.array([0.0, 0.01 * (j - 320)])
         assert config_meets(ARM0, shapes, pos[None], q)[0]
+
+
+@pytest.mark.parametrize("lengths", [(10.0, 7.0), (3.0, 2.0, 1.0)])
+def test_bubbles_bound_every_link_points_motion(lengths: tuple[float, ...]) -> None:
+    """No point of link k moves more than bubbles()[k] when every joint moves by at most dq,
+    and some point comes close (the bound is the far end's, along a straight joint motion)."""
+    from itertools import product
+
+    from elastic.arm import PlanarArm as Arm
+    from sim.bench.oracle import bubbles
+
+    arm, dq = Arm(lengths), 0.01
+    bound = bubbles(arm, dq)
+    rng = np.random.default_rng(0)
+    worst = np.zeros(arm.n)
+    for q in rng.uniform(-np.pi, np.pi, (50, arm.n)):
+        for signs in product((-1.0, 1.0), repeat=arm.n):
+            path = q + np.linspace(0.0, 1.0, 11)[:, None] * dq * np.array(signs)
+            a, b = arm.segments(path)  # (11, n, 2)
+            for s in np.linspace(0.0, 1.0, 5):
+                p = a + s * (b - a)
+                worst = np.maximum(worst, np.linalg.norm(p - p[0], axis=-1).max(axis=0))
+    assert np.all(worst <= bound + 1e-12)
+    assert np.all(worst >= 0.7 * bound)

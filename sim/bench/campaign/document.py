@@ -183,6 +183,7 @@ def _failures(report: dict[str, Any]) -> list[str]:
                 f"- `{reproduce(r, report['meta']['duration'])}`: {why}, goals "
                 f"{r['goals_reached']}/{LEGS}, min clearance {_f(r['min_clearance'])}, holds "
                 f"{r['holds']}, breaks {r['strip_breaks']}, fallbacks {r['fallbacks']}"
+                + oracle.verdict_note(r)
             )
         if len(bad) > 40:
             lines.append(f"- ... {len(bad) - 40} more in the JSON")

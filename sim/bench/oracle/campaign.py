@@ -288,6 +288,15 @@ def markdown(report: dict[str, Any], limit: int = 40) -> list[str]:
     return lines + missed_lines(report, limit=limit)
 
 
+def verdict_note(r: dict[str, Any]) -> str:
+    """``"; oracle: ..."``: what the oracle said of a record's layout (empty without it)."""
+    if r.get("oracle_feasible") is None:
+        return ""
+    if r["oracle_success"]:
+        return "; oracle: solved (" + " + ".join(f"{t:.2f}" for t in r["oracle_time"]) + " s)"
+    return "; oracle: infeasible" if not r["oracle_feasible"] else "; oracle: feasible, unsolved"
+
+
 def missed_lines(report: dict[str, Any], strategy: str = OURS, limit: int = 40) -> list[str]:
     """The episodes the oracle solved and ``strategy`` did not, each with the ``sim.dynamic``
     command that replays it."""

@@ -47,6 +47,7 @@ def meets(
     origin: NDArray,
     h: float,
     boxes: Sequence[tuple[int, int, int, int]],
+    link1: tuple[NDArray, NDArray] | None = None,
 ) -> list[NDArray]:
     """Per box ``(r0, r1, c0, c1)`` a ``(r1 - r0, c1 - c0)`` bool grid: at the configuration
     ``origin + h (i, j)`` of cell ``(i, j)`` link 1 meets a shape of ``shapes[0]`` or link 2
@@ -59,6 +60,8 @@ def meets(
         origin: ``(2,)`` the configuration of cell ``(0, 0)`` (rad); h: the cell size (rad).
         boxes: the cell ranges to fill (half-open); rows shared by several boxes are computed
             once.
+        link1: link 1's direction intervals ``(centre, half)`` each ``(S1,)`` for these
+            positions (:func:`link1_intervals`), when the caller has them.
     """
     if arm.n != 2:
         raise ValueError(f"the oracle's grid is for 2-link arms, got {arm.n} links")
@@ -73,7 +76,7 @@ def meets(
         reach = l2 + _bound(b2, verts)
         gap = np.linalg.norm(elbow[:, None, :] - verts.mean(axis=1)[None], axis=-1)
         pair_row, pair_shape = np.nonzero(gap <= reach)  # (row, shape) pairs that may meet
-        centre, half = direction_intervals(elbow[pair_row], l2, b2, verts, pair_shape)
+        centre, half = direction_intervals(elbow[pair_row], l2, b2, verts[pair_shape], pair_shape)
         cell_row = rows[pair_row]
         for out, b in zip(outs, boxes, strict=True):
             sel = (cell_row >= b[0]) & (cell_row < b[1])
@@ -83,14 +86,28 @@ def meets(
             )  # fmt: skip
     b1 = shapes[0]
     if len(b1) and len(rows):
-        verts = _world(b1, positions)
-        centre, half = direction_intervals(
-            np.zeros((len(b1), 2)), l1, b1, verts, np.arange(len(b1))
-        )
+        centre, half = link1 if link1 is not None else link1_intervals(arm, b1, positions[None])
+        centre, half = centre.reshape(-1), half.reshape(-1)
         hit = np.any(np.abs(wrap_angle(q1[:, None] - centre)) <= half, axis=1)  # half > pi: all
         for out, b in zip(outs, boxes, strict=True):
             out[hit[np.searchsorted(rows, np.arange(b[0], b[1]))]] = True
     return outs
+
+
+def link1_intervals(
+    arm: PlanarArm, batch: ShapeBatch, positions: NDArray
+) -> tuple[NDArray, NDArray]:
+    """Link 1's direction intervals ``(centre, half)``, each ``(T, S)``, for ``T`` obstacle
+    layouts ``positions (T, M, 2)`` at once: its hit directions are those of q1 itself."""
+    t, s = len(positions), len(batch)
+    if s == 0:
+        return np.zeros((t, 0)), np.zeros((t, 0))
+    verts = positions[:, batch.obstacle][:, :, None, :] + batch.vertices  # (T, S, V, 2)
+    shape = np.tile(np.arange(s), t)
+    centre, half = direction_intervals(
+        np.zeros((t * s, 2)), float(arm.lengths[0]), batch, verts.reshape(t * s, -1, 2), shape
+    )
+    return centre.reshape(t, s), half.reshape(t, s)
 
 
 def _rows(boxes: Sequence[tuple[int, int, int, int]]) -> NDArray:
@@ -117,7 +134,7 @@ def _bound(batch: ShapeBatch, verts: NDArray) -> NDArray:
 
 
 def direction_intervals(
-    origins: NDArray, length: float, batch: ShapeBatch, verts: NDArray, shape: NDArray
+    origins: NDArray, length: float, batch: ShapeBatch, w: NDArray, shape: NDArray
 ) -> tuple[NDArray, NDArray]:
     """The absolute directions in which a segment of ``length`` from ``origins[p]`` meets shape
     ``shape[p]`` (the module docstring's construction), for ``P`` (origin, shape) pairs.
@@ -125,8 +142,9 @@ def direction_intervals(
     Args:
         origins: ``(P, 2)`` segment origins.
         length: the segment's length.
-        batch: the shapes; verts ``(S, V, 2)`` their world vertices.
-        shape: ``(P,)`` index into the batch.
+        batch: the shapes.
+        w: ``(P, V, 2)`` each pair's shape's world vertices.
+        shape: ``(P,)`` each pair's index into the batch.
 
     Returns:
         ``(centre, half)`` each ``(P,)``: a segment at angle ``theta`` meets iff
@@ -137,21 +155,20 @@ def direction_intervals(
     disc = ~poly
     if disc.any():
         s = shape[disc]
-        a, hv = hit_intervals(origins[disc], verts[s, :1], batch.rounding[s, None], length)
+        a, hv = hit_intervals(origins[disc], w[disc, :1], batch.rounding[s, None], length)
         centre[disc], half[disc] = a[:, 0], hv[:, 0]
     if poly.any():
         centre[poly], half[poly] = _polygon_intervals(
-            origins[poly], length, batch, verts, shape[poly]
+            origins[poly], length, batch, w[poly], shape[poly]
         )
     return centre, half
 
 
 def _polygon_intervals(
-    origins: NDArray, length: float, batch: ShapeBatch, verts: NDArray, shape: NDArray
+    origins: NDArray, length: float, batch: ShapeBatch, w: NDArray, shape: NDArray
 ) -> tuple[NDArray, NDArray]:
     """:func:`direction_intervals` for polygon shapes: the angular hull of the vertex discs'
     intervals and the offset edges' crossings, about the direction to the centroid."""
-    w = verts[shape]  # (P, V, 2)
     alpha, half_v = hit_intervals(origins, w, batch.rounding[shape][:, None], length)  # (P, V)
     full = np.any(half_v > math.pi, axis=1) | _inside(origins, w, batch, shape)
     hit_v = half_v >= 0.0

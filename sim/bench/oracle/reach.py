@@ -25,6 +25,7 @@ legs at once: leg 1's arrivals whose dwell is free seed leg 2 ``J`` ticks later.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
@@ -229,6 +230,7 @@ class Sweep:
         self.forbid = [lattice.near(b, tol) for _, b in self.nodes]
         gap = float(np.max(np.abs(lattice.offset(task.park) - lattice.offset(task.goal))))
         self.one_tick = gap <= r  # a node reaches the other in one tick
+        self.goal_cell = tuple(float(x) for x in lattice.offset(task.goal))
         self.k = 0
         self.legs = [LegSets(node=bool(model.node_free["park"][0])), LegSets()]
         self.arrived = [np.zeros(n + 1, dtype=bool), np.zeros(n + 1, dtype=bool)]
@@ -319,17 +321,16 @@ class Sweep:
 
     def _time_box(self, leg: int, k: int) -> Box:
         """Cells from which the episode can still end by its last tick (a generous superset)."""
-        lat, task = self.lattice, self.task
-        r = self.model.node_radius
+        task, s, r = self.task, self.lattice.s, self.model.node_radius
         left = task.n_ticks - 1 - k
-        if leg == 0:
-            g = lat.offset(task.goal)
-            reach = lat.s * (left - task.dwell) - np.abs(g) + 3 * r + 1
-            lo, hi = np.floor(g - reach), np.ceil(g + reach) + 1
-        else:
-            reach = lat.s * left + r + 1
-            lo, hi = np.full(2, -np.ceil(reach)), np.full(2, np.ceil(reach) + 1)
-        return int(lo[0]), int(hi[0]), int(lo[1]), int(hi[1])
+        if leg == 1:
+            reach = math.ceil(s * left + r + 1)
+            return -reach, reach + 1, -reach, reach + 1
+        (g0, g1), d = self.goal_cell, s * (left - task.dwell) + 3 * r + 1
+        return (
+            math.floor(g0 - (d - abs(g0))), math.ceil(g0 + (d - abs(g0))) + 1,
+            math.floor(g1 - (d - abs(g1))), math.ceil(g1 + (d - abs(g1))) + 1,
+        )  # fmt: skip
 
 
 def _paste_false(grid: NDArray, box: Box, cells: Box) -> None:

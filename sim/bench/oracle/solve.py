@@ -40,7 +40,7 @@ from bezier.paper import GOAL, PARK
 from elastic.arm import PlanarArm
 from elastic.errors import InputError
 from sim.bench.oracle.future import ObstacleFuture, record_future
-from sim.bench.oracle.occupancy import config_meets, meets
+from sim.bench.oracle.occupancy import config_meets, link1_intervals, meets
 from sim.bench.oracle.reach import Box, Lattice, Model, Path, Sweep, Task, backtrack, dwell_ticks
 from sim.bench.oracle.shapes import ShapeBatch, batch
 from sim.bench.strategies.baselines import GOAL_TOLERANCE
@@ -98,10 +98,13 @@ class Solution:
 
 
 def bubbles(arm: PlanarArm, dq: float) -> NDArray:
-    """``(2,)``: the most a point of link 1 and of link 2 moves when each joint moves by at most
-    ``dq`` (rad): ``l1 dq`` and ``(l1 + 2 l2) dq`` (the lever arms of the link's far end)."""
-    l1, l2 = (float(x) for x in arm.lengths)
-    return np.array([l1, l1 + 2.0 * l2]) * dq
+    """``(n,)``: the most a point of each link moves when every joint moves by at most ``dq``
+    (rad): link k's far end is at most ``l_j + ... + l_k`` from joint ``j <= k``, so the bound is
+    ``dq sum_{j <= k} (l_j + ... + l_k)`` (the bubble bound of :mod:`elastic.certify`, per link):
+    ``l1 dq`` and ``(l1 + 2 l2) dq`` for two links."""
+    lengths = np.asarray(arm.lengths, dtype=float)
+    lever = [[float(lengths[j : k + 1].sum()) for j in range(k + 1)] for k in range(arm.n)]
+    return np.array([sum(row) for row in lever]) * dq
 
 
 def _shapes(future: ObstacleFuture, margins: NDArray) -> tuple[ShapeBatch, ShapeBatch]:
@@ -122,9 +125,11 @@ def _model(
 ) -> Model:
     cells, nodes = _shapes(future, cell_margins), _shapes(future, node_margins)
     o, h = lattice.origin, lattice.h
+    link1 = link1_intervals(arm, cells[0], future.positions)  # every tick at once
 
     def free(k: int, boxes: Sequence[Box]) -> list[NDArray]:
-        return [~m for m in meets(arm, cells, future.positions[k], o, h, boxes)]
+        at_k = (link1[0][k], link1[1][k])
+        return [~m for m in meets(arm, cells, future.positions[k], o, h, boxes, at_k)]
 
     node_free = {
         key: ~config_meets(arm, nodes, future.positions, q)
