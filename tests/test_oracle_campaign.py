@@ -59,6 +59,8 @@ def test_the_campaign_is_consistent_with_the_bound(doc: dict[str, Any]) -> None:
     assert any(r["oracle_feasible"] is False for r in rows)  # the check has something to check
     assert any(r["oracle_success"] for r in rows)
     assert not [r for r in rows if r["success"] and r["oracle_feasible"] is False]
+    # what the bound assumes of every controller: the joint speed limit (1 rad/s here)
+    assert all(r["joint_speed_max"] <= 1.0 + 1e-9 for r in rows)
     assert doc["oracle"]["consistent"] and doc["oracle"]["violations"] == []
     for r in rows:  # each failed elastic episode says what the oracle made of it
         if r["strategy"] == "elastic" and not r["success"]:

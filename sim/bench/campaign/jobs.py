@@ -16,6 +16,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from typing import Any
 
+import numpy as np
+
 from elastic.errors import InputError
 from sim.bench.strategies import control_interval, make_factory
 from sim.episode import EpisodeConfig, EpisodeResult, make_world, run_episode
@@ -95,6 +97,8 @@ class _Probe:
     def step(self, q_now: Any, scene: Any, dt: float) -> Any:
         cmd = self._inner.step(q_now, scene, dt)
         self._log["modes"].append(str(getattr(cmd, "mode", "?")))
+        speed = float(np.max(np.abs(np.asarray(cmd.q) - np.asarray(q_now)))) / dt
+        self._log["joint_speed_max"] = max(self._log["joint_speed_max"], speed)
         for e in cmd.events:
             self._log["events"][e.kind] += 1
             if e.kind in ("strip_broken", "fallback_failed") and e.reason:
@@ -111,7 +115,12 @@ def run_job(job: Job) -> dict[str, Any]:
     Runs in a worker process; it needs nothing but ``job``.
     """
     inner = make_factory(job.strategy)
-    log: dict[str, Any] = {"modes": [], "events": Counter(), "reasons": Counter()}
+    log: dict[str, Any] = {
+        "modes": [],
+        "events": Counter(),
+        "reasons": Counter(),
+        "joint_speed_max": 0.0,
+    }
     controllers: list[Any] = []
 
     def factory(arm: Any, goal: Any, config: EpisodeConfig) -> Any:
@@ -175,6 +184,7 @@ def _record(
         "evasions": res.evasions,
         "holds": res.holds,
         "mode_ticks": dict(sorted(Counter(modes).items())),
+        "joint_speed_max": log["joint_speed_max"],
         "events": dict(sorted(log["events"].items())),
         "reasons": dict(sorted(log["reasons"].items())),
         "tick_ms": tick_ms,

@@ -21,7 +21,10 @@ speed, seed``):
   padded: these say how conservative it is).
 
 The consistency check: no strategy succeeds in an episode the bound calls infeasible. A
-violation means the bound is wrong; the report says so first.
+violation means the bound is wrong (or the strategy broke what the bound assumes of every
+controller: joints within the speed limit, ``|q_cmd - q_now|_inf <= v dt`` each tick, whose
+largest value each record has as ``joint_speed_max``; and the goal test ``|q - goal|_inf <
+GOAL_TOLERANCE``); the report says so first.
 """
 
 from __future__ import annotations
@@ -133,13 +136,13 @@ def summarise(records: Sequence[dict[str, Any]], strategies: Sequence[str]) -> d
         for c in cells
         if any(cell_of(r) == c for r in by[s])
     ]
-    bad = violations(records)
+    bad = violations(records)  # with each one's fastest joint motion: the limit was assumed
     return {
         "ran": any(r["strategy"] == ORACLE for r in records),
         "oracle": _oracle_totals(records),
         "strategies": {s: metrics(by[s]) for s in strategies},
         "rows": rows,
-        "violations": [_ref(r) for r in bad],
+        "violations": [_ref(r) | {"joint_speed_max": r.get("joint_speed_max")} for r in bad],
         "consistent": not bad,
     }
 
@@ -257,10 +260,11 @@ def markdown(report: dict[str, Any], limit: int = 40) -> list[str]:
     if not oracle["consistent"]:
         lines += [
             f"**BOUND VIOLATED: {len(oracle['violations'])} successes in episodes the bound "
-            "calls infeasible; the bound is wrong.** "
+            "calls infeasible: the bound is wrong, or the strategy broke the joint speed limit "
+            "or the goal test the bound assumes.** "
             + "; ".join(
                 f"{v['strategy']} {v['mode']} n={v['n_obstacles']} v={v['speed']:g} "
-                f"seed={v['seed']}"
+                f"seed={v['seed']} (fastest joint {_f(v['joint_speed_max'])} rad/s)"
                 for v in oracle["violations"][:10]
             ),
             "",
