@@ -7,11 +7,11 @@ Per episode (:func:`solve`):
    with the arm taken out (bitwise the real world's until the arm first touches something);
 2. :mod:`~sim.bench.oracle.reach`: the sets of joint-lattice cells reachable at every tick under
    the speed limit (one cell per tick per joint: an exact dilation), through the episode's legs
-   and dwell as :func:`sim.episode.run_episode` sequences them;
+   and dwell as :func:`sim.episode.run_episode` sequences them; :mod:`~sim.bench.oracle.witness`
+   backtracks the earliest arrival into a path;
 3. :mod:`~sim.bench.oracle.solve`: two sweeps of it. The *bound* blocks a cell only when all of
    it is in collision: when it never arrives, no controller within the speed limit succeeds
-   (``oracle_feasible``). The *witness* keeps a cell only with the motion certificate's padding,
-   and its earliest arrival is backtracked into a path;
+   (``oracle_feasible``). The *witness* keeps a cell only with the motion certificate's padding;
 4. :mod:`~sim.bench.oracle.player`: that path replayed through ``run_episode`` in the real world
    (``oracle_success``: both goals, no contact, so the episode is proven solvable).
 
@@ -24,8 +24,9 @@ the oracle solved and a strategy did not.
 
 from sim.bench.oracle.future import ObstacleFuture, record, record_future, remove_arm
 from sim.bench.oracle.player import OracleFactory, WitnessPlayer
-from sim.bench.oracle.reach import Lattice, Path, dwell_ticks
+from sim.bench.oracle.reach import Lattice, dwell_ticks
 from sim.bench.oracle.solve import OracleParams, Solution, bubbles, solve
+from sim.bench.oracle.witness import Path, backtrack
 
 __all__ = [
     "Lattice",
@@ -35,6 +36,7 @@ __all__ = [
     "Path",
     "Solution",
     "WitnessPlayer",
+    "backtrack",
     "bubbles",
     "dwell_ticks",
     "record",

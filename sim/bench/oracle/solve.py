@@ -41,8 +41,9 @@ from elastic.arm import PlanarArm
 from elastic.errors import InputError
 from sim.bench.oracle.future import ObstacleFuture, record_future
 from sim.bench.oracle.occupancy import config_meets, link1_intervals, meets
-from sim.bench.oracle.reach import Box, Lattice, Model, Path, Sweep, Task, backtrack, dwell_ticks
+from sim.bench.oracle.reach import Box, Lattice, Model, Sweep, Task, dwell_ticks
 from sim.bench.oracle.shapes import ShapeBatch, batch
+from sim.bench.oracle.witness import Path, backtrack
 from sim.bench.strategies.baselines import GOAL_TOLERANCE
 from sim.episode import EpisodeConfig, make_arm
 
