@@ -139,3 +139,23 @@ def test_an_obstacle_across_the_only_way_makes_the_episode_infeasible() -> None:
     open_sol = solve(config, None, record(_world(config, far), config.n_ticks))
     assert open_sol.feasible and open_sol.witness is not None
     assert _replay(config, far, open_sol.witness.configs).contacts == []
+
+
+def test_two_cells_per_tick_halve_the_bounds_bubble() -> None:
+    """s = 2: the same straight runs for the witness (it moves up to 2 cells of v dt / 2 per
+    tick), and the gate's bound still within a tick of the ball's opening."""
+    config = replace(BASE, duration=2.5)
+    fine = OracleParams(cells_per_tick=2, always_bound=True)
+    sol = solve(config, fine)
+    assert sol.lattice.h == pytest.approx(config.max_joint_speed * config.dt / 2)
+    assert sol.witness is not None
+    steps = math.ceil(TURN / (config.max_joint_speed * config.dt) - 1e-9)
+    j = dwell_ticks(config.dt, config.dwell)
+    assert sol.witness.arrivals == (steps, 2 * steps + j)
+    assert np.all(np.abs(np.diff(sol.witness.configs, axis=0)) <= config.dt * (1 + 1e-9))
+    assert sol.bound_ticks is not None and sol.bound_ticks[0] in (steps - 1, steps)
+
+
+def test_the_oracle_solves_two_legs_only() -> None:
+    with pytest.raises(ValueError, match="two legs"):
+        solve(replace(BASE, legs=1))

@@ -150,13 +150,15 @@ def solve(
     """The oracle of ``config``'s episode (module docstring): record, bound, witness.
 
     Args:
-        config: the episode (its arm, speed limit, ticks, dwell).
+        config: the episode (its arm, speed limit, ticks, dwell; two legs, as the campaign's).
         params: the oracle's tunables.
         future: the obstacles' recorded motion (default: :func:`record_future` of ``config``;
             give one recorded from a hand-made world to solve that world). Its ``dt`` must be
             the config's.
     """
     p = OracleParams() if params is None else params
+    if config.legs != 2:
+        raise InputError(f"the oracle solves the campaign's two legs, got legs={config.legs}")
     t0 = time.perf_counter()
     arm = make_arm(config)
     future = record_future(config) if future is None else future
