@@ -15,14 +15,22 @@ and the bubble bound of :mod:`elastic.certify` per link (a point of link 1 moves
   this sweep keeps: when the sweep never arrives, no controller within the speed limit succeeds.
   No time step, resolution or padding enters this argument; the resolution only decides how
   often the bound is loose (it calls feasible what no controller can do: an obstacle that blocks
-  a cell only together with another, and everything after the last arrival, are ignored). The
-  goal and PARK are balls of radius ``goal_tolerance``.
+  a cell only together with another, what happens between ticks, and everything after the last
+  arrival, are ignored). The goal and PARK are balls of radius ``goal_tolerance``. What the
+  argument assumes, and "up to the resolution" leaves: every controller moves each joint at most
+  ``v dt`` per tick and is done exactly when ``|q - goal|_inf < GOAL_TOLERANCE`` (the campaign
+  records ``joint_speed_max``); a contact is an overlap deeper than ``slack`` at a substep; the
+  obstacles of a run without contact move as recorded (bitwise in every episode tested, not
+  proven for pymunk's broad phase in general).
 - **witness** (``oracle_success`` after the replay): a cell (or node) is free when each link's
   clearance exceeds half the certificate of one tick's step, ``(D_k + v_max dt) / 2`` (``D_k`` the
   bubble of a step of ``v dt`` per joint, ``v_max`` the fastest obstacle), plus the elbow's chord
   deviation for link 2: every step between two free states then passes
   :func:`elastic.certify.certify_path`'s test ``D + v_max dt < rho_a + rho_b``. The sweep keeps
-  its sets, and :func:`~sim.bench.oracle.reach.backtrack` extracts the earliest-arrival path.
+  its sets, and :func:`~sim.bench.oracle.witness.backtrack` extracts the earliest-arrival path.
+  The padding does not cover an obstacle that moves faster than its nominal speed within a tick
+  (an elastic collision between obstacles, before the world restores the speeds): the replay in
+  the real world, not the padding, is the proof.
 
 Both tests get ``slack`` (length units) in their own favourable direction, for rounding.
 """
