@@ -55,6 +55,10 @@ from sim.bench.oracle.witness import Path, backtrack
 from sim.bench.strategies.baselines import GOAL_TOLERANCE
 from sim.episode import EpisodeConfig, make_arm
 
+PROBE = 0.25
+"""Fraction of the episode's ticks after which a witness sweep without a leg-1 arrival lets the
+bound's sweep run first (cost only: the verdicts do not depend on it)."""
+
 
 @dataclass(frozen=True)
 class OracleParams:
@@ -147,6 +151,31 @@ def _model(
     return Model(name, free, node_free, **kw)  # type: ignore[arg-type]
 
 
+def _sweeps(
+    lattice: Lattice, task: Task, witness: Model, bound: Model, always: bool
+) -> tuple[Sweep, Sweep | None]:
+    """The witness's sweep, and the bound's when it is needed (or ``always``).
+
+    Every state of the witness's sweep is one of the bound's, so a witness makes the bound's
+    verdict feasible: the bound runs only without one. When leg 1 has no witness arrival after
+    :data:`PROBE` of the episode, the bound runs first, and the witness goes on only if the
+    bound arrives (an infeasible episode's witness sweep would otherwise run to the end).
+    """
+    w = Sweep(lattice, task, witness, final_dwell=True)
+    probe = PROBE * task.n_ticks
+    while not w.done and (w.k < probe or w.arrived[0].any()):
+        w.step()
+    b = None
+    if not w.done:
+        b = Sweep(lattice, task, bound, final_dwell=False)
+        if b.run() is not None:
+            w.run()
+    if b is None and (w.final is None or always):
+        b = Sweep(lattice, task, bound, final_dwell=False)
+        b.run()
+    return w, b
+
+
 def _first(flags: NDArray) -> int | None:
     hits = np.flatnonzero(flags)
     return int(hits[0]) if len(hits) else None
@@ -194,12 +223,8 @@ def solve(
         "witness", arm, future, lattice, pad, pad,
         node_radius=float(s), forbid_targets=True, keep=True,
     )  # fmt: skip
-    w = Sweep(lattice, task, witness, final_dwell=True)
-    path = backtrack(w) if w.run() is not None else None
-    b = None
-    if path is None or p.always_bound:  # a witness is a motion the bound's sweep keeps too
-        b = Sweep(lattice, task, bound, final_dwell=False)
-        b.run()
+    w, b = _sweeps(lattice, task, witness, bound, p.always_bound)
+    path = backtrack(w) if w.final is not None else None
     return Solution(
         feasible=path is not None or (b is not None and b.final is not None),
         bound_ticks=None if b is None else (_first(b.arrived[0]), b.final),
