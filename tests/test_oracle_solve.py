@@ -159,3 +159,45 @@ def test_two_cells_per_tick_halve_the_bounds_bubble() -> None:
 def test_the_oracle_solves_two_legs_only() -> None:
     with pytest.raises(ValueError, match="two legs"):
         solve(replace(BASE, legs=1))
+
+
+def _lattice_search(config: EpisodeConfig) -> int | None:
+    """Leg 1's earliest arrival over lattice motions only (cells ``PARK + v dt Z^2``, one per
+    tick), each tick's configuration clear by ``Scene.clearance`` (no bubble, no padding): an
+    independent search, whose motions are real ones."""
+    arm, future = make_arm(config), record_future(config)
+    h = config.max_joint_speed * config.dt
+    park, goal = np.asarray(PARK), np.asarray(GOAL)
+    g = (goal - park) / h
+    cells = {(0, 0)}
+    for k in range(1, config.n_ticks):
+        scene = Scene(
+            [
+                Circle(p, r) if v is None else Polygon(p + v)
+                for p, r, v in zip(
+                    future.positions[k], future.radii, future.local_vertices, strict=True
+                )
+            ]
+        )
+        near = any(max(abs(i - g[0]), abs(j - g[1])) <= 1 for i, j in cells)
+        if near and scene.clearance(arm, goal) > 0:
+            return k
+        grown = sorted({(i + a, j + b) for i, j in cells for a in (-1, 0, 1) for b in (-1, 0, 1)})
+        clear = scene.clearance(arm, park + h * np.array(grown, dtype=float)) > 0
+        cells = {c for c, ok in zip(grown, clear, strict=True) if ok}
+    return None
+
+
+def test_bound_and_witness_bracket_a_lattice_search() -> None:
+    """bound <= any real motion's arrival <= the witness's, on a world where obstacles delay
+    leg 1 (25 Hz: cells of 0.04 rad keep the search small)."""
+    config = EpisodeConfig(
+        mode="moving", n_obstacles=6, speed=2.0, seed=1, duration=3.0, legs=2, rate=25.0
+    )
+    found = _lattice_search(config)
+    sol = solve(config, ALWAYS)
+    assert found is not None and sol.witness is not None and sol.bound_ticks is not None
+    bound, witness = sol.bound_ticks[0], sol.witness.arrivals[0]
+    assert bound is not None
+    assert bound <= found <= witness
+    assert bound < witness and found > math.ceil(TURN / 0.04)  # the obstacles do delay it
