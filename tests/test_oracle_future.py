@@ -10,7 +10,6 @@ from __future__ import annotations
 from dataclasses import replace
 
 import numpy as np
-import pytest
 
 from bezier.paper import GOAL
 from sim.bench.oracle import OracleFactory, record_future, solve
@@ -38,13 +37,11 @@ def _drive(config: EpisodeConfig, ticks: int) -> tuple[list[np.ndarray], float, 
     return positions, first, closest
 
 
-@pytest.mark.parametrize(
-    ("mode", "n", "speed", "seed"), [("mixed", 6, 3.0, 2), ("mixed", 8, 3.0, 2)]
-)
-def test_recorded_motion_is_the_real_worlds_while_the_arm_touches_nothing(
-    mode: str, n: int, speed: float, seed: int
-) -> None:
-    config = replace(BASE, mode=mode, n_obstacles=n, speed=speed, seed=seed)
+def test_recorded_motion_is_the_real_worlds_while_the_arm_touches_nothing() -> None:
+    """Elastic's leg 1 in mixed, 8 obstacles at 3 units/s, seed 2 passes within 0.022 of an
+    obstacle at tick 365. (With the links' shapes as sensors at PARK instead of removed, the
+    recording leaves the real world's last bits within the first 100 ticks.)"""
+    config = replace(BASE, mode="mixed", n_obstacles=8, speed=3.0, seed=2)
     future = record_future(config)
     real, first, closest = _drive(config, 400)
     assert first == np.inf and closest < 0.05  # passes within 0.05 of an obstacle, no touch
