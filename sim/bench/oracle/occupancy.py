@@ -1,23 +1,26 @@
 """Which grid configurations of the paper's 2-link arm meet a set of grown obstacles (closed form).
 
-The oracle's only arm-specific code: :func:`meets` answers, for every configuration
-``(q1[i], q2_0 + j h)`` of a grid, whether link 1's centreline meets a shape of one
+The oracle's arm-specific code: :func:`meets` answers, for every cell ``origin + h (i, j)`` of
+lattice boxes, whether link 1's centreline meets a shape of one
 :class:`~sim.bench.oracle.shapes.ShapeBatch` or link 2's meets one of another (each link has its
-own margin). A planar arm with more links replaces this function (issue 12).
+own margin); :func:`config_meets` answers it for one configuration over time. A planar arm with
+more links replaces these two functions (issue 12); the sweeps' lattice is 2-D as well.
 
-- Link 1 runs from the base to the elbow ``e = l1 u(q1)``; per row it is one segment, tested
-  against every shape (:func:`elastic.geometry.point_segment` for discs,
-  :func:`elastic.geometry.segment_polygon` for polygons).
-- Link 2 runs from ``e`` in the absolute direction ``theta = q1 + q2``. For a convex set ``K`` not
-  containing ``e``, the directions in which a segment of length ``l2`` from ``e`` meets ``K`` are
-  the directions from ``e`` to the convex set ``K`` cap ``B(e, l2)``: one interval, narrower than
-  pi. Its ends are directions to extreme points of that set, which lie on the boundary of ``K``:
-  tangent points of a vertex disc, points where a vertex disc or an offset edge crosses the circle
-  ``|x - e| = l2``. :func:`elastic.cspace_grid.hit_intervals` gives each vertex disc's interval
-  (tangent or tip), the offset edges' crossings are a quadratic; the interval is their angular
-  hull about the direction to the shape's centroid. When ``e`` is in ``K`` every direction meets.
-  The intervals in ``theta`` become intervals in ``q2 = theta - q1`` per row, repeated every
-  ``2 pi``, and are rasterised with a running sum.
+Both links are segments from a joint. For a convex set ``K`` not containing a point ``e``, the
+directions in which a segment of length ``l`` from ``e`` meets ``K`` are the directions from
+``e`` to the convex set ``K`` cap ``B(e, l)``: one interval, narrower than pi
+(:func:`direction_intervals`). Its ends are directions to extreme points of that set, which lie
+on the boundary of ``K``: tangent points of a vertex disc, points where a vertex disc or an offset
+edge crosses the circle ``|x - e| = l``. :func:`elastic.cspace_grid.hit_intervals` gives each
+vertex disc's interval (tangent or tip), the offset edges' crossings are a quadratic; the
+interval is their angular hull about the direction to the shape's centroid. When ``e`` is in
+``K`` every direction meets.
+
+- Link 1 runs from the base in direction ``q1``: its intervals are computed once per tick for
+  every shape (:func:`link1_intervals`), and a row is hit when ``q1`` lies in one.
+- Link 2 runs from the elbow ``e = l1 u(q1)`` in direction ``theta = q1 + q2``: its intervals,
+  per row and nearby shape, become intervals in ``q2 = theta - q1`` repeated every ``2 pi``,
+  whose cells are enumerated (:func:`rasterise`).
 
 A grid point counts as meeting when its centre lies in an interval; soundness margins are the
 caller's (the shapes' growth).
@@ -34,6 +37,7 @@ from numpy.typing import NDArray
 from elastic.angles import TWO_PI, wrap_angle
 from elastic.arm import PlanarArm
 from elastic.cspace_grid import hit_intervals
+from elastic.errors import InputError
 from elastic.geometry import point_segment, segment_polygon
 from sim.bench.oracle.shapes import ShapeBatch
 
@@ -64,7 +68,7 @@ def meets(
             positions (:func:`link1_intervals`), when the caller has them.
     """
     if arm.n != 2:
-        raise ValueError(f"the oracle's grid is for 2-link arms, got {arm.n} links")
+        raise InputError(f"the oracle's grid is for 2-link arms, got {arm.n} links")
     l1, l2 = (float(x) for x in arm.lengths)
     rows = _rows(boxes)
     q1 = origin[0] + h * rows
