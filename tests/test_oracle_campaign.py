@@ -140,7 +140,7 @@ def test_a_success_the_bound_calls_infeasible_is_reported_loudly(tmp_path: Path)
     meta = {
         "modes": ["moving"], "counts": [4], "speeds": [1.0], "episodes": 4, "seed": 0,
         "duration": 4.0, "rate": 100.0, "control_intervals": {}, "workers": 1,
-        "executor": "serial", "infeasible": {}, "skipped": {},
+        "executor": "serial", "infeasible": {}, "skipped": {}, "latency": "none",
     }  # fmt: skip
     report = build_report(records, ["elastic", "oracle"], meta, 1.0)
     assert not report["oracle"]["consistent"]
@@ -191,3 +191,28 @@ def test_command_line_solves_one_episode_and_lists_a_campaigns_misses(
     with pytest.raises(SystemExit) as stop:
         oracle_main(["--missed", str(tmp_path / "absent.json")])
     assert stop.value.code == 2
+
+
+def test_the_oracle_replays_its_witness_under_any_campaign_latency() -> None:
+    """The oracle computes nothing during its episode, so the campaign runs it with latency "none"
+    whatever its own: a fixed charge of 5 ticks (which would leave the player's tick counter five
+    times behind the world) and "measured" give the record of "none"; the factory itself refuses
+    any other latency rather than replay a witness out of step with the world."""
+    import numpy as np
+
+    from sim.bench.campaign.jobs import Job, run_job
+    from sim.bench.oracle import OracleFactory
+    from sim.episode import make_arm
+
+    base = EpisodeConfig(mode="moving", n_obstacles=2, speed=2.0, duration=3.0, legs=2)
+    keys = ("success", "goals_reached", "contacts", "time_to_goal", "ticks", "oracle_feasible")
+    records = [
+        run_job(Job(0, "oracle", replace(base, latency=latency)))
+        for latency in ("none", 5 * base.dt, "measured")
+    ]
+    assert records[0]["success"] and records[0]["goals_reached"] == 2
+    for r in records[1:]:
+        assert {k: r[k] for k in keys} == {k: records[0][k] for k in keys}
+    config = replace(base, latency=5 * base.dt)
+    with pytest.raises(ValueError, match="latency 'none'"):
+        OracleFactory()(make_arm(config), np.zeros(2), config)

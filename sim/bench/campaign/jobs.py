@@ -128,7 +128,11 @@ def run_job(job: Job) -> dict[str, Any]:
         controllers.append(ctrl)
         return _Probe(ctrl, log)
 
-    res = run_episode(replace(job.config, strategy=job.strategy), controller_factory=factory)
+    config = replace(job.config, strategy=job.strategy)
+    own = getattr(inner, "latency", None)  # a strategy that computes nothing in the episode
+    if own is not None:
+        config = replace(config, latency=own)
+    res = run_episode(config, controller_factory=factory)
     plan_ms = [x for c in controllers for x in getattr(c, "plan_ms", [])]
     tick_ms = plan_ms if control_interval(job.strategy) is not None else res.tick_ms.tolist()
     record = _record(job, res, log, tick_ms)

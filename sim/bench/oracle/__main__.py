@@ -33,6 +33,7 @@ from sim.bench.oracle.player import OracleFactory
 from sim.bench.oracle.solve import OracleParams
 from sim.cli import EXIT_OK, Output, Parser
 from sim.episode import EpisodeConfig, make_arm, make_world, run_episode
+from sim.latency import PROGRAM_LATENCY, check_latency
 from sim.scenarios import MODES
 from sim.sinks import add_recording_args, open_sinks
 
@@ -67,16 +68,17 @@ def _missed(args: argparse.Namespace, parser: argparse.ArgumentParser, say: Outp
     try:
         doc: dict[str, Any] = json.loads(args.missed.read_text())
         rows, duration = doc["episodes"], float(doc["meta"]["duration"])
+        latency = check_latency(doc.get("latency", PROGRAM_LATENCY))
         if rows and "oracle_success" not in rows[0]:
             raise KeyError("oracle_success")
-    except (OSError, ValueError, KeyError, TypeError) as exc:
+    except (OSError, ValueError, KeyError, TypeError, InputError) as exc:
         parser.error(f"--missed {args.missed}: not a campaign JSON with oracle fields ({exc})")
     bad = missed(rows, args.strategy)
     say(f"{PROG}: {len(bad)} episodes the oracle solved and {args.strategy} did not")
     for r in bad:
         why = f"{r['contacts']} contacts" if r["contacts"] else "timeout"
         oracle = "+".join(f"{t:.2f}" for t in r["oracle_time"])
-        say(f"{reproduce(r, duration)}  # {why}; oracle {oracle} s")
+        say(f"{reproduce(r, duration, latency)}  # {why}; oracle {oracle} s")
     return EXIT_OK
 
 

@@ -35,6 +35,7 @@ from typing import Any
 import numpy as np
 
 from sim.bench.campaign.aggregate import OURS, Cell, cell_of
+from sim.latency import PROGRAM_LATENCY
 
 ORACLE = "oracle"
 """The strategy name of the ceiling."""
@@ -309,11 +310,13 @@ def missed_lines(report: dict[str, Any], strategy: str = OURS, limit: int = 40) 
     bad = missed(report["episodes"], strategy)
     if not bad:
         return []
+    latency = report.get("latency", PROGRAM_LATENCY)
     lines = ["", f"### Solved by the oracle, not by `{strategy}` (replay with sim.dynamic)", ""]
     for r in bad[:limit]:
         why = f"{r['contacts']} contacts" if r["contacts"] else "timeout"
         lines.append(
-            f"- `{reproduce(r, report['meta']['duration'])}`: {why}, goals {r['goals_reached']}, "
+            f"- `{reproduce(r, report['meta']['duration'], latency)}`: {why}, goals "
+            f"{r['goals_reached']}, "
             f"oracle time {'+'.join(f'{t:.2f}' for t in r['oracle_time'])} s"
         )
     if len(bad) > limit:

@@ -6,8 +6,19 @@ the padded witness); every leg's :class:`WitnessPlayer` then commands, at tick `
 witness's configuration of tick ``k + 1``, clipped to the joint speed limit (a no-op for a
 lattice witness, which moves at most ``v dt`` per joint). The players of one episode share one
 tick counter, so the replay does not depend on how :func:`sim.episode.run_episode` switches legs;
-it does assume each command takes effect at the next tick (no latency charged: the oracle is a
-replay, its thinking was done before the episode). Without a witness the player holds still.
+it does assume each command takes effect at the next tick. Without a witness the player holds
+still.
+
+Latency (:mod:`sim.latency`): the oracle plans nothing during the episode. Its thinking (the
+solve) is done in the factory, before the first step, and is charged nothing; each step is a
+table look-up. So it runs with latency "none" whatever the campaign's
+(:attr:`OracleFactory.latency`, which the campaign's job applies): under "measured" a look-up
+would cost the one free tick anyway, but an OS pause longer than a tick (a loaded machine) or a
+fixed charge would make the world run ahead of the player's tick counter and the replay would no
+longer be the witness; the factory refuses any other latency. Its verdict is therefore a
+function of the seeds alone: the ceiling of a controller that computes in no time, and still one
+for the strategies charged latency (a tick held while computing is a motion within the speed
+limit, which the bound already allows).
 
 The replay is the proof: when it reaches both goals without a contact, the episode is solvable.
 """
@@ -15,18 +26,20 @@ The replay is the proof: when it reaches both goals without a contact, the episo
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from elastic._validate import as_config, positive
 from elastic.arm import PlanarArm
+from elastic.errors import InputError
 from elastic.events import Event
 from elastic.scene import Scene
 from sim.bench.oracle.solve import OracleParams, Solution, solve
 from sim.bench.strategies.baselines import GOAL_TOLERANCE, StrategyCommand
 from sim.episode import EpisodeConfig
+from sim.latency import Latency
 
 
 class WitnessPlayer:
@@ -91,6 +104,9 @@ class WitnessPlayer:
 class OracleFactory:
     """The ``oracle`` strategy's controller factory ``(arm, goal, config) -> WitnessPlayer``.
 
+    Run its episodes with ``config.latency = OracleFactory.latency`` ("none": see the module
+    docstring); the players assume it.
+
     The episode is solved at its first leg (and again for another config); then
     :meth:`record_fields` gives what the campaign adds to the oracle's episode record. One factory
     serves one episode at a time: its players share the episode's tick counter.
@@ -100,12 +116,20 @@ class OracleFactory:
         solution: the last episode's :class:`~sim.bench.oracle.solve.Solution` (None before).
     """
 
+    latency: ClassVar[Latency] = "none"
+    """The latency the oracle's episode runs under, whatever the campaign's (module docstring)."""
+
     params: OracleParams | None = None
     solution: Solution | None = None
     _config: EpisodeConfig | None = None
     _clock: list[int] | None = None
 
     def __call__(self, arm: PlanarArm, goal: NDArray, config: EpisodeConfig) -> WitnessPlayer:
+        if config.latency != self.latency:
+            raise InputError(
+                f"the oracle replays its witness tick by tick: run it with latency "
+                f"{self.latency!r}, got {config.latency!r}"
+            )
         if self.solution is None or config != self._config:
             self.solution = solve(config, self.params)
             self._config, self._clock = config, [0]
