@@ -6,13 +6,15 @@ episode's ``time_to_goal``, s), path length (mean executed joint-space length of
 episodes, rad), minimum clearance (smallest over the episodes, and the median of the episodes'
 minima), strip breaks, fallbacks, holds, and the control tick's wall time p50, p99, p99.9 and
 max. For the replanning baselines the tick time is that of the ticks that planned (``tick_ms``),
-all ticks are in ``tick_ms_all``. A seam leaves the oracle's keys of the schema
-(:mod:`sim.bench.campaign.schema`) null for the work that fills them: :func:`oracle_columns`.
+all ticks are in ``tick_ms_all``. :func:`oracle_columns` gives the group's ``success_vs_oracle``
+from the records' oracle fields (:func:`sim.bench.campaign.schema.oracle_fields`, set by
+:func:`sim.bench.oracle.campaign.attach`; null when the oracle did not run).
 
 Comparisons (:func:`summarise`): per cell the best strategy or a tie
 (:func:`sim.bench.campaign.stats.best_of`), and :data:`OURS` against every other strategy on the
 same episodes, over all cells and per cell, with McNemar's exact test
-(:func:`sim.bench.campaign.stats.paired`).
+(:func:`sim.bench.campaign.stats.paired`). :data:`ORACLE`, the ceiling, is in neither: it is no
+rival (the oracle's own section compares every strategy with it).
 """
 
 from __future__ import annotations
@@ -23,12 +25,14 @@ from typing import Any
 
 import numpy as np
 
-from sim.bench.campaign.schema import cell_key, episode_key
+from sim.bench.campaign.schema import cell_key, episode_key, oracle_fields
 from sim.bench.campaign.stats import best_of, paired, rate_with_interval
 from sim.scenarios import MODES
 
 OURS = "elastic"
 """The strategy the campaign is about (the targets and failure listings are its)."""
+ORACLE = "oracle"
+"""The ceiling (:mod:`sim.bench.oracle`): never a rival, so left out of :func:`compare`."""
 
 Cell = tuple[str, int, float]
 """A cell of the grid: ``(mode, count, speed)``."""
@@ -47,12 +51,13 @@ def _total(records: Sequence[dict[str, Any]], key: str) -> int:
 
 
 def oracle_columns(records: Sequence[dict[str, Any]]) -> dict[str, Any]:
-    """``{"success_vs_oracle": ...}`` of a group of episodes: null here.
-
-    The seam for the oracle (issue 10, "The ceiling"): it computes the group's success as a
-    fraction of the oracle's from the rows' oracle columns (:func:`schema.oracle_fields`).
-    """
-    return {"success_vs_oracle": None}
+    """``{"success_vs_oracle": ...}`` of a group of episodes: its successes over the oracle's
+    (``oracle_success``) on the episodes the oracle judged; null when it judged none or solved
+    none."""
+    judged = [r for r in records if oracle_fields(r)["oracle_success"] is not None]
+    solved = sum(1 for r in judged if r["oracle_success"])
+    wins = sum(1 for r in judged if r["success"])
+    return {"success_vs_oracle": wins / solved if solved else None}
 
 
 def aggregate(records: Sequence[dict[str, Any]]) -> dict[str, Any]:
@@ -100,7 +105,9 @@ def compare(
     by_strategy: dict[str, list[dict[str, Any]]], cells: Sequence[Cell]
 ) -> tuple[list[dict], dict[str, dict]]:
     """``(cells, paired)``: per cell the best strategy or a tie, and :data:`OURS` against every
-    other strategy on the same episodes (``{"all": table, "cells": [table per cell]}``)."""
+    other strategy on the same episodes (``{"all": table, "cells": [table per cell]}``);
+    :data:`ORACLE`, the ceiling, is in neither."""
+    by_strategy = {s: rs for s, rs in by_strategy.items() if s != ORACLE}
     best = []
     for c in cells:
         outcomes = {

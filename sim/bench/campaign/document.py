@@ -3,15 +3,19 @@
 
 The JSON holds ``latency`` (the latency model the episodes ran under, :mod:`sim.latency`:
 "measured", "none" or seconds), ``meta`` (the grid and settings), ``strategies`` and ``rows``
-(metrics over all cells and per cell, each rate with its 95 % Wilson interval), ``cells`` (per
-cell the best strategy or a tie, with the leader's McNemar p against each other strategy),
-``paired`` (``elastic`` against each other strategy on the same episodes: the 2x2 table and
-McNemar's exact p, over all cells and per cell), ``targets``, ``failures``, ``episodes`` (one row
-per episode, so every number above can be recomputed), ``wall_targets`` and ``wall_clock`` (run
-time and provenance). The keys tools read, and what they mean: :mod:`sim.bench.campaign.schema`.
-Under latency "none" or a fixed charge, everything except the wall-clock keys (``wall*``,
-``tick_ms*``) is a deterministic function of the seeds; under "measured" the machine's speed
-decides when each command takes effect, so every result depends on it.
+(metrics over all cells and per cell, each rate with its 95 % Wilson interval and its
+``success_vs_oracle``), ``cells`` (per cell the best strategy or a tie, with the leader's McNemar
+p against each other strategy), ``paired`` (``elastic`` against each other strategy on the same
+episodes: the 2x2 table and McNemar's exact p, over all cells and per cell), ``targets``,
+``failures``, ``oracle`` (the ceiling's section, :mod:`sim.bench.oracle.campaign`), ``episodes``
+(one row per episode with its layout's ``oracle_*`` fields, so every number above can be
+recomputed), ``wall_targets`` and ``wall_clock`` (run time and provenance). The keys tools read,
+and what they mean: :mod:`sim.bench.campaign.schema`. The oracle is the ceiling, never a rival:
+it is left out of the best-in-cell rule, the targets' comparisons and the paired tables, and is
+reported in its own section. Under latency "none" or a fixed charge, everything except the
+wall-clock keys (``wall*``, ``tick_ms*``) is a deterministic function of the seeds; under
+"measured" the machine's speed decides when each command takes effect, so every result depends
+on it (the oracle's verdicts do not: they are computed from the seeds alone).
 """
 
 from __future__ import annotations
@@ -22,11 +26,12 @@ from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
-from sim.bench.campaign.aggregate import OURS, failure_analysis, summarise
+from sim.bench.campaign.aggregate import ORACLE, OURS, failure_analysis, summarise
 from sim.bench.campaign.jobs import LEGS
 from sim.bench.campaign.schema import cell_key, episode_row
 from sim.bench.campaign.stats import ALPHA
 from sim.bench.campaign.targets import check_targets, wall_targets
+from sim.bench.oracle import campaign as oracle
 from sim.bench.report import TARGET_MARKS, machine_info, machine_line, verdict
 from sim.latency import PROGRAM_LATENCY, Latency, latency_label
 
@@ -38,7 +43,9 @@ def build_report(
     wall_seconds: float,
 ) -> dict[str, Any]:
     """The JSON document (see the module docstring for what is deterministic)."""
+    oracle.attach(records)
     summary = summarise(records, strategies)
+    ceiling = oracle.summarise(records, strategies)
     return {
         "latency": meta["latency"],
         "meta": meta,
@@ -46,8 +53,9 @@ def build_report(
         "rows": summary["rows"],
         "cells": summary["cells"],
         "paired": summary["paired"],
-        "targets": check_targets(summary, records),
+        "targets": check_targets(summary, records) + oracle.targets(ceiling, records),
         "failures": {s: failure_analysis(records, s) for s in strategies},
+        "oracle": ceiling,
         "episodes": [episode_row(r) for r in records],
         "wall_targets": wall_targets(summary),
         "wall_clock": {"seconds": wall_seconds, **machine_info()},
@@ -110,8 +118,9 @@ def cell_table(summary: dict[str, Any]) -> list[str]:
     by: dict[tuple, dict[str, dict]] = {}
     for r in summary["rows"]:
         by.setdefault(cell_key(r), {})[r["strategy"]] = r
+    head = [f"{s} (ceiling)" if s == ORACLE else s for s in names]
     lines = [
-        "| mode | n | speed | " + " | ".join(names) + " | best |",
+        "| mode | n | speed | " + " | ".join(head) + " | best |",
         "|" + "---|" * (4 + len(names)),
     ]
     for c in summary["cells"]:
@@ -151,7 +160,7 @@ def paired_table(summary: dict[str, Any]) -> list[str]:
     over all cells, then the discordant pairs and p per cell."""
     versus = summary["paired"]
     if not versus:
-        return [f"(`{OURS}` and at least one other strategy must run.)"]
+        return [f"(`{OURS}` and at least one other strategy, besides `{ORACLE}`, must run.)"]
     lines = [
         f"| {OURS} vs | pairs | both succeed | only {OURS} | only the other | neither | "
         "McNemar p |",
@@ -277,6 +286,7 @@ def _failures(report: dict[str, Any]) -> list[str]:
                 f"- `{reproduce(r, report['meta']['duration'], report['latency'])}`: {why}, goals "
                 f"{r['goals_reached']}/{LEGS}, min clearance {_f(r['min_clearance'])}, holds "
                 f"{r['holds']}, breaks {r['strip_breaks']}, fallbacks {r['fallbacks']}"
+                + oracle.verdict_note(r)
             )
         if len(bad) > 40:
             lines.append(f"- ... {len(bad) - 40} more in the JSON")
@@ -294,7 +304,8 @@ def markdown(report: dict[str, Any]) -> str:
         f"Best (bold): the leader beats every other strategy of the cell on the same seeds, "
         f"McNemar's exact p < {ALPHA:g}; otherwise a tie between the leader and the strategies "
         "it does not beat, with the episodes per cell that would separate the leader from its "
-        "closest rival with 80% power if the differences seen here were real (Connor 1987).",
+        "closest rival with 80% power if the differences seen here were real (Connor 1987). "
+        f"The `{ORACLE}` column is the ceiling, never a rival: it is left out of the rule.",
         "",
         *cell_table(report),
         "",
@@ -303,6 +314,8 @@ def markdown(report: dict[str, Any]) -> str:
     lines += ["", f"## {OURS} against each strategy on the same episodes", ""]
     lines += paired_table(report)
     lines += ["", "## Targets", "", *target_lines(report["targets"] + report["wall_targets"])]
+    if "oracle" in report:
+        lines += oracle.markdown(report)
     lines += _failures(report)
     if report.get("plots"):
         lines += ["", "## Plots", ""] + [

@@ -16,6 +16,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from typing import Any
 
+import numpy as np
+
 from elastic.errors import InputError
 from sim.bench.strategies import control_interval, make_factory
 from sim.episode import EpisodeConfig, EpisodeResult, make_world, run_episode
@@ -95,6 +97,8 @@ class _Probe:
     def step(self, q_now: Any, scene: Any, dt: float) -> Any:
         cmd = self._inner.step(q_now, scene, dt)
         self._log["modes"].append(str(getattr(cmd, "mode", "?")))
+        speed = float(np.max(np.abs(np.asarray(cmd.q) - np.asarray(q_now)))) / dt
+        self._log["joint_speed_max"] = max(self._log["joint_speed_max"], speed)
         for e in cmd.events:
             self._log["events"][e.kind] += 1
             if e.kind in ("strip_broken", "fallback_failed") and e.reason:
@@ -111,7 +115,12 @@ def run_job(job: Job) -> dict[str, Any]:
     Runs in a worker process; it needs nothing but ``job``.
     """
     inner = make_factory(job.strategy)
-    log: dict[str, Any] = {"modes": [], "events": Counter(), "reasons": Counter()}
+    log: dict[str, Any] = {
+        "modes": [],
+        "events": Counter(),
+        "reasons": Counter(),
+        "joint_speed_max": 0.0,
+    }
     controllers: list[Any] = []
 
     def factory(arm: Any, goal: Any, config: EpisodeConfig) -> Any:
@@ -119,10 +128,18 @@ def run_job(job: Job) -> dict[str, Any]:
         controllers.append(ctrl)
         return _Probe(ctrl, log)
 
-    res = run_episode(replace(job.config, strategy=job.strategy), controller_factory=factory)
+    config = replace(job.config, strategy=job.strategy)
+    own = getattr(inner, "latency", None)  # a strategy that computes nothing in the episode
+    if own is not None:
+        config = replace(config, latency=own)
+    res = run_episode(config, controller_factory=factory)
     plan_ms = [x for c in controllers for x in getattr(c, "plan_ms", [])]
     tick_ms = plan_ms if control_interval(job.strategy) is not None else res.tick_ms.tolist()
-    return _record(job, res, log, tick_ms)
+    record = _record(job, res, log, tick_ms)
+    extra = getattr(inner, "record_fields", None)  # a factory's own fields (the oracle's verdict)
+    if extra is not None:
+        record.update(extra())
+    return record
 
 
 def _contact_modes(res: EpisodeResult, modes: list[str], dt: float) -> list[str]:
@@ -173,6 +190,7 @@ def _record(
         "evasions": res.evasions,
         "holds": res.holds,
         "mode_ticks": dict(sorted(Counter(modes).items())),
+        "joint_speed_max": log["joint_speed_max"],
         "events": dict(sorted(log["events"].items())),
         "reasons": dict(sorted(log["reasons"].items())),
         "tick_ms": tick_ms,

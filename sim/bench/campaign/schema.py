@@ -20,14 +20,16 @@ Episode rows (:data:`EPISODE_KEYS` first, then the diagnostics of
 - ``time_to_goal``: simulated s, the sum over the legs of the time from a leg's start to its
   arrival; null unless every leg arrived (with or without contacts);
 - ``oracle_feasible``, ``oracle_success``, ``oracle_time``: the oracle of the episode's layout
-  (the optimistic bound, the replayed witness, its ``time_to_goal``); null until the oracle runs
-  (:func:`oracle_fields` is the seam).
+  (the optimistic bound, the replayed witness, its ``time_to_goal``), copied onto every row of
+  the layout by :func:`sim.bench.oracle.campaign.attach`; null when strategy ``oracle`` did not
+  run (:func:`oracle_fields` is the seam).
 
 Per-strategy summaries (:data:`STRATEGY_KEYS`, the same keys per cell in ``rows``):
 ``success_rate`` (successes / episodes) and ``success_ci``, its 95 % Wilson interval
-(:func:`sim.bench.campaign.stats.wilson_interval`); ``success_vs_oracle`` (null until the oracle
-fills it: :func:`sim.bench.campaign.aggregate.oracle_columns`); ``contacts`` (touches in all);
-``episodes``; ``tick_ms_p50``/``p99``/``p999``/``max`` the control tick's wall time (ms; for the
+(:func:`sim.bench.campaign.stats.wilson_interval`); ``success_vs_oracle`` (successes over the
+oracle's on the same layouts, null without the oracle:
+:func:`sim.bench.campaign.aggregate.oracle_columns`); ``contacts`` (touches in all); ``episodes``;
+``tick_ms_p50``/``p99``/``p999``/``max`` the control tick's wall time (ms; for the
 replanning baselines the ticks that planned). Every key starting with ``tick_ms`` or ``wall``
 depends on the wall clock; under latency "none" or a fixed charge everything else is a function of
 the seeds (under "measured" every result depends on the machine's speed, :mod:`sim.latency`).
@@ -84,8 +86,9 @@ def episode_key(r: Mapping[str, Any]) -> tuple[str, int, float, int]:
 def oracle_fields(record: Mapping[str, Any]) -> dict[str, Any]:
     """The oracle's columns of an episode: the record's when it carries them, else null.
 
-    The seam for the oracle: the episode records (or a merge into them by :func:`episode_key`)
-    supply ``oracle_feasible``, ``oracle_success`` and ``oracle_time``.
+    The seam for the oracle: :func:`sim.bench.oracle.campaign.attach` sets ``oracle_feasible``,
+    ``oracle_success`` and ``oracle_time`` on every record from its layout's (by
+    :func:`episode_key`) ``oracle`` record.
     """
     return {k: record.get(k) for k in ORACLE_KEYS}
 

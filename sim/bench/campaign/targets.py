@@ -4,7 +4,8 @@
    exact p < :data:`~sim.bench.campaign.stats.ALPHA` on the cell's episodes (the best-in-cell
    rule of :mod:`sim.bench.campaign.stats`). The detail counts the cells where ``elastic`` is the
    best, tied (the leader or not significantly behind it) and behind, and how many of the ties
-   it trails on raw rate.
+   it trails on raw rate. The ``oracle``, the ceiling, is no rival: it is left out of the
+   best-in-cell rule (:func:`sim.bench.campaign.aggregate.compare`).
 2. ``elastic`` has zero contacts at speeds <= :data:`CONTACT_FREE_SPEED` with <=
    :data:`CONTACT_FREE_COUNT` obstacles.
 3. (wall clock, :func:`wall_targets`) ``elastic`` tick p99 <= replan-ompl tick p99 /
