@@ -23,6 +23,13 @@ Strategies (:data:`STRATEGIES`):
   wander, and re-planned every 0.1 s with the same seed they led the arm the same wrong way
   every time: with simplification the plans are near-shortest and consecutive plans agree, as
   a user of OMPL would run it.
+- ``mppi``: :class:`~sim.bench.strategies.mppi.Mppi`, sampling-based model-predictive control
+  over joint velocities with the strip's obstacle prediction, default
+  :class:`~sim.bench.strategies.mppi.MppiParams`, its noise seeded with the episode seed.
+- ``oracle``: the ceiling (:mod:`sim.bench.oracle`): it knows the obstacles' future and replays
+  the earliest padded witness of a reachability sweep over the joint lattice; its factory is a
+  :class:`~sim.bench.oracle.OracleFactory` (one per episode), whose ``record_fields`` add the
+  oracle's verdict to the episode's record.
 """
 
 from __future__ import annotations
@@ -37,6 +44,7 @@ from elastic.arm import PlanarArm
 from elastic.cspace import GlobalPlanner
 from elastic.errors import UnknownOptionError
 from sim.bench.strategies.baselines import REPLAN_INTERVAL, OpenLoop, ReplanFromScratch
+from sim.bench.strategies.mppi import Mppi, MppiParams
 from sim.episode import elastic_controller
 
 STRATEGIES: tuple[str, ...] = (
@@ -46,10 +54,17 @@ STRATEGIES: tuple[str, ...] = (
     "open-loop",
     "replan-global",
     "replan-ompl",
+    "mppi",
+    "oracle",
 )
 OMPL_REPLAN_INTERVAL = 0.1  # s between OMPL plans of replan-ompl (10 Hz)
 OMPL_TIME_LIMIT = 0.1  # s, OMPL's solve budget per plan: the replanning period
-RELATIVE_COST: dict[str, float] = {"replan-ompl": 20.0, "replan-global": 3.0, "open-loop": 0.3}
+RELATIVE_COST: dict[str, float] = {
+    "replan-ompl": 20.0,
+    "replan-global": 3.0,
+    "open-loop": 0.3,
+    "oracle": 1.5,
+}
 """Wall cost of an episode relative to ``elastic`` (1), so the campaign starts the long ones first
 (results do not depend on it)."""
 
@@ -104,6 +119,10 @@ def make_factory(name: str) -> Factory:
         from elastic.ompl_planner import import_ompl
 
         import_ompl()
+    if name == "oracle":
+        from sim.bench.oracle import OracleFactory
+
+        return OracleFactory()
 
     def factory(arm: PlanarArm, goal: NDArray, config: Any) -> Any:
         res, speed = float(config.resolution_deg), float(config.max_joint_speed)
@@ -117,6 +136,8 @@ def make_factory(name: str) -> Factory:
             )
         if name == "open-loop":
             return OpenLoop(arm, goal, BezierPlanner(arm, res), speed)
+        if name == "mppi":
+            return Mppi(arm, goal, MppiParams(max_joint_speed=speed), seed=int(config.seed))
         if name == "replan-global":
             return ReplanFromScratch(arm, goal, GlobalPlanner(arm, res), speed, REPLAN_INTERVAL)
         return _replan_ompl(arm, goal, res, speed, int(config.seed))
