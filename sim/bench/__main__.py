@@ -10,6 +10,7 @@ Example::
 
     python -m sim.bench --quick
     python -m sim.bench --episodes 4 --strategies elastic,open-loop --workers 2
+    python -m sim.bench --dask local:2 --out-dir logs/run1 --resume
 """
 
 from __future__ import annotations
@@ -27,16 +28,15 @@ from sim.bench.campaign import (
     DURATION,
     EXECUTORS,
     LEGS,
-    CampaignProgress,
     Job,
     build_report,
     episode_configs,
     feasible,
-    make_executor,
     markdown,
-    run_campaign,
 )
+from sim.bench.campaign.aggregate import split_errors
 from sim.bench.campaign.document import cell_table, strategy_table, target_lines
+from sim.bench.campaign.execution import add_execution_arguments, execute
 from sim.bench.campaign.jobs import (
     DEFAULT_COUNTS,
     DEFAULT_MODES,
@@ -107,6 +107,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--workers", type=int, default=None, help="processes (default: the CPU count)")
     p.add_argument("--no-plots", action="store_true", help="skip the matplotlib plots")
+    add_execution_arguments(p)
     return p
 
 
@@ -217,18 +218,11 @@ def main(argv: list[str] | None = None, stream: TextIO | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     jobs, meta = _jobs(args, parser, _grid(args, parser))
-    print(
-        f"sim.bench: {len(jobs)} episodes ({len(meta['strategies'])} strategies x "
-        f"{len(jobs) // len(meta['strategies'])} configs), {args.executor} executor, "
-        f"{meta['workers']} worker(s)",
-        file=sys.stderr,
-    )
     t0 = time.perf_counter()
-    with make_executor(args.executor, meta["workers"]) as ex:
-        records = run_campaign(jobs, ex, CampaignProgress(len(jobs)))
+    records = execute(args, jobs, meta, parser.prog)
     report = build_report(records, meta["strategies"], meta, time.perf_counter() - t0)
     if not args.no_plots:
-        _plots(report, records, args.out_dir)
+        _plots(report, split_errors(records)[0], args.out_dir)
     json_path = write_json(args.json or args.out_dir / "bench-campaign.json", report)
     md_path = write_text(args.out_dir / "bench-campaign.md", markdown(report))
     _print_tables(report, out)

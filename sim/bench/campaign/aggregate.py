@@ -66,6 +66,14 @@ def aggregate(records: Sequence[dict[str, Any]]) -> dict[str, Any]:
     }
 
 
+def split_errors(
+    records: Sequence[dict[str, Any]],
+) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
+    """``(finished, errors)``: the episodes with a result, and the error records of those whose
+    worker died on every attempt (``"error"`` key; no metrics, counted apart)."""
+    return [r for r in records if "error" not in r], [r for r in records if "error" in r]
+
+
 def cell_of(r: dict[str, Any]) -> Cell:
     """The grid cell of a record or a row."""
     return (r["mode"], r["n_obstacles"], r["speed"])

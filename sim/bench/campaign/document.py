@@ -14,7 +14,13 @@ from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
-from sim.bench.campaign.aggregate import OURS, cell_of, failure_analysis, summarise
+from sim.bench.campaign.aggregate import (
+    OURS,
+    cell_of,
+    failure_analysis,
+    split_errors,
+    summarise,
+)
 from sim.bench.campaign.jobs import LEGS
 from sim.bench.campaign.targets import check_targets, wall_targets
 from sim.bench.report import TARGET_MARKS, machine_info, machine_line, verdict
@@ -26,8 +32,13 @@ def build_report(
     meta: dict[str, Any],
     wall_seconds: float,
 ) -> dict[str, Any]:
-    """The JSON document (see the module docstring for what is deterministic)."""
+    """The JSON document (see the module docstring for what is deterministic). Error records
+    (the worker died on every attempt) are left out of the metrics and listed in ``errors``,
+    counted per strategy in ``strategies -> name -> errors``."""
+    records, errors = split_errors(records)
     summary = summarise(records, strategies)
+    for s, m in summary["strategies"].items():
+        m["errors"] = sum(1 for e in errors if e["strategy"] == s)
     episodes = [
         {k: v for k, v in r.items() if k not in ("tick_ms", "tick_ms_all")} for r in records
     ]
@@ -38,6 +49,7 @@ def build_report(
         "targets": check_targets(summary, records),
         "failures": {s: failure_analysis(records, s) for s in strategies},
         "episodes": episodes,
+        "errors": errors,
         "wall_targets": wall_targets(summary),
         "wall_clock": {"seconds": wall_seconds, **machine_info()},
     }
@@ -154,7 +166,21 @@ def _header(report: dict[str, Any]) -> list[str]:
         ]
     if meta["skipped"]:
         lines += ["", "Skipped: " + "; ".join(f"{k} ({v})" for k, v in meta["skipped"].items())]
+    if report.get("errors"):
+        lines += ["", _errors_line(report["errors"])]
     return lines
+
+
+def _errors_line(errors: Sequence[dict[str, Any]]) -> str:
+    listed = ", ".join(
+        f"{e['strategy']} {e['mode']} n={e['n_obstacles']} v={e['speed']:g} seed={e['seed']}"
+        for e in errors[:12]
+    )
+    more = f" and {len(errors) - 12} more in the JSON" if len(errors) > 12 else ""
+    return (
+        f"Errors: {len(errors)} episode(s) have no result (their worker died on every "
+        f"attempt) and are left out of every metric: {listed}{more}"
+    )
 
 
 def _failures(report: dict[str, Any]) -> list[str]:

@@ -5,26 +5,42 @@
 records in job order; the episode code does not know about the executor. Results are identical
 for the same seeds whatever the executor, except the wall-clock keys (every key named ``wall*``
 or ``tick_ms*``, see :func:`~sim.bench.campaign.aggregate.strip_wall`). :func:`make_executor`
-builds the executors the command line offers (:data:`EXECUTORS`).
+builds the executors the command line offers (:data:`EXECUTORS`): a process pool, in-process
+serial execution, and a Dask cluster (:mod:`sim.bench.campaign.dask_executor`).
+
+An executor may say more through attributes (all optional):
+
+- ``window``: how many jobs to keep submitted at once (default: all of them);
+- ``lost_worker_errors``: exception types that mean the worker running the job died (the job
+  is submitted again, up to ``retries`` times, then recorded as an error: :func:`error_record`);
+- ``scheduler_retries``: how often the executor itself already re-runs a job whose worker died
+  (counted against ``retries``).
 """
 
 from __future__ import annotations
 
 import os
 from collections.abc import Callable, Sequence
-from concurrent.futures import Executor, Future, ProcessPoolExecutor, as_completed
+from concurrent.futures import FIRST_COMPLETED, Executor, Future, ProcessPoolExecutor, wait
 from typing import Any
 
 from elastic.errors import UnknownOptionError
 from sim.bench.campaign.jobs import Job, run_job
 from sim.bench.strategies import RELATIVE_COST
 
-EXECUTORS: tuple[str, ...] = ("process", "serial")
+EXECUTORS: tuple[str, ...] = ("process", "serial", "dask")
+RETRIES = 1
+"""Times an episode whose worker died is run again (elsewhere) before it is an error."""
+
+Persist = Callable[[list[tuple[Job, dict[str, Any]]]], None]
+"""Called with each batch of finished ``(job, record)`` before they are reported."""
 
 
 class SerialExecutor(Executor):
     """An :class:`~concurrent.futures.Executor` that runs each call in ``submit`` (for tests and
     debugging: no processes, tracebacks point at the episode)."""
+
+    window = 1  # run_campaign submits the next job only when this one is collected
 
     def submit(self, fn: Callable[..., Any], /, *args: Any, **kwargs: Any) -> Future:
         fut: Future = Future()
@@ -35,43 +51,99 @@ class SerialExecutor(Executor):
         return fut
 
 
-def make_executor(kind: str, workers: int | None = None) -> Executor:
+def make_executor(kind: str, workers: int | None = None, address: str | None = None) -> Executor:
     """``"process"``: a :class:`ProcessPoolExecutor` (``workers`` processes, default the CPU
-    count); ``"serial"``: :class:`SerialExecutor`.
+    count); ``"serial"``: :class:`SerialExecutor`; ``"dask"``:
+    :class:`~sim.bench.campaign.dask_executor.DaskExecutor` on ``address`` (``"local[:N]"``,
+    default ``"local"`` with ``workers`` workers, or a scheduler's ``tcp://HOST:PORT``).
 
     Raises:
         UnknownOptionError: ``kind`` is not one of :data:`EXECUTORS`.
+        DaskUnavailableError: ``"dask"`` without ``dask.distributed`` installed.
     """
     if kind == "serial":
         return SerialExecutor()
     if kind == "process":
         return ProcessPoolExecutor(max_workers=workers or os.cpu_count() or 1)
+    if kind == "dask":
+        from sim.bench.campaign.dask_executor import DaskExecutor
+
+        return DaskExecutor(address or "local", workers=workers)
     raise UnknownOptionError("executor", kind, EXECUTORS)
+
+
+def error_record(job: Job, error: BaseException, attempts: int) -> dict[str, Any]:
+    """The record of an episode that has no result: which episode, the error, the attempts."""
+    cfg = job.config
+    return {
+        "index": job.index,
+        "strategy": job.strategy,
+        "mode": cfg.mode,
+        "n_obstacles": cfg.n_obstacles,
+        "speed": cfg.speed,
+        "seed": cfg.seed,
+        "error": f"{type(error).__name__}: {error}",
+        "attempts": attempts,
+    }
 
 
 def run_campaign(
     jobs: Sequence[Job],
     executor: Executor,
     progress: Callable[[dict[str, Any]], None] | None = None,
+    *,
+    persist: Persist | None = None,
+    on_retry: Callable[[Job, BaseException], None] | None = None,
+    retries: int = RETRIES,
+    run: Callable[[Job], dict[str, Any]] = run_job,
 ) -> list[dict[str, Any]]:
-    """Run ``jobs`` on ``executor`` (longest first); the records in job order.
+    """Run ``run(job)`` for ``jobs`` on ``executor`` (longest first); the records in job order.
 
-    ``progress`` is called with each record as it finishes. On an error (or Ctrl-C) the jobs not
-    yet started are cancelled and the error is raised.
+    Each batch of finished records goes to ``persist`` (e.g. the store), then each record to
+    ``progress``. A job whose worker died (``executor.lost_worker_errors``) is submitted again
+    (``on_retry`` is told) until it has had ``retries`` retries, then gets an
+    :func:`error_record`. Any other error (or Ctrl-C) cancels the jobs not yet finished and is
+    raised, after the records finished with it have been persisted.
     """
-    order = sorted(
+    lost: tuple[type[BaseException], ...] = tuple(getattr(executor, "lost_worker_errors", ()))
+    ours = max(0, retries - int(getattr(executor, "scheduler_retries", 0)))
+    per_submit = 1 + int(getattr(executor, "scheduler_retries", 0))
+    pending = sorted(
         jobs, key=lambda j: (-RELATIVE_COST.get(j.strategy, 1.0) * j.config.n_obstacles, j.index)
-    )
-    futures = [executor.submit(run_job, job) for job in order]
+    )[::-1]  # popped from the end: longest first
+    window = getattr(executor, "window", None) or max(1, len(pending))
+    running: dict[Future, tuple[Job, int]] = {}
     records: dict[int, dict[str, Any]] = {}
     try:
-        for fut in as_completed(futures):
-            rec = fut.result()
-            records[rec["index"]] = rec
-            if progress is not None:
-                progress(rec)
+        while pending or running:
+            while pending and len(running) < window:
+                job = pending.pop()
+                running[executor.submit(run, job)] = (job, 0)
+            done, _ = wait(running, return_when=FIRST_COMPLETED)
+            batch, failure = [], None
+            for fut in done:
+                job, tries = running.pop(fut)
+                exc = fut.exception()
+                if exc is None:
+                    batch.append((job, fut.result()))
+                elif isinstance(exc, lost) and tries < ours:
+                    if on_retry is not None:
+                        on_retry(job, exc)
+                    running[executor.submit(run, job)] = (job, tries + 1)
+                elif isinstance(exc, lost):
+                    batch.append((job, error_record(job, exc, (tries + 1) * per_submit)))
+                else:
+                    failure = failure or exc
+            if persist is not None:
+                persist(batch)
+            for job, rec in batch:
+                records[job.index] = rec
+                if progress is not None:
+                    progress(rec)
+            if failure is not None:
+                raise failure
     except BaseException:
-        for fut in futures:  # do not run the rest of the campaign before reporting the error
+        for fut in running:  # do not run the rest of the campaign before reporting the error
             fut.cancel()
         raise
     return [records[j.index] for j in jobs]

@@ -109,6 +109,9 @@ def run_job(job: Job) -> dict[str, Any]:
     """Run one episode; a picklable record (wall-clock keys: ``wall_seconds``, ``tick_ms*``).
 
     Runs in a worker process; it needs nothing but ``job``.
+
+    Raises:
+        KeyboardInterrupt: Ctrl-C stopped the episode early (a partial episode is no result).
     """
     inner = make_factory(job.strategy)
     log: dict[str, Any] = {"modes": [], "events": Counter(), "reasons": Counter()}
@@ -120,6 +123,8 @@ def run_job(job: Job) -> dict[str, Any]:
         return _Probe(ctrl, log)
 
     res = run_episode(replace(job.config, strategy=job.strategy), controller_factory=factory)
+    if res.interrupted:
+        raise KeyboardInterrupt(f"episode {job.index} interrupted at t = {res.sim_seconds:g} s")
     plan_ms = [x for c in controllers for x in getattr(c, "plan_ms", [])]
     tick_ms = plan_ms if control_interval(job.strategy) is not None else res.tick_ms.tolist()
     return _record(job, res, log, tick_ms)
