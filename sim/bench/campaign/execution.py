@@ -91,25 +91,10 @@ def execute(
         todo = [j for j in jobs if keys[j.index] not in store.finished]
         if store.torn:
             print(f"{store.path}: torn last line cut off, its episode runs again", file=sys.stderr)
-
-        def persist(batch: list[tuple[Job, dict[str, Any]]]) -> None:
-            store.append((keys[job.index], rec) for job, rec in batch)
-
-        try:
-            with _executor(args, meta, prog) as ex:
-                _banner(jobs, todo, meta, store, args.resume)
-                dashboard = getattr(ex, "dashboard", None)
-                bar = CampaignProgress(len(jobs), done=len(jobs) - len(todo), dashboard=dashboard)
-                run_campaign(todo, ex, bar, persist=persist, on_retry=bar.retried)
-        except KeyboardInterrupt:
-            print(
-                f"\ninterrupted: {len(store.finished)} of {len(jobs)} episodes are in "
-                f"{store.path}; the same command with --resume continues",
-                file=sys.stderr,
-            )
-            raise SystemExit(130) from None
-        except ElasticError as exc:  # e.g. a worker with other code
-            _fail(prog, str(exc))
+        if todo:
+            _run(args, jobs, todo, meta, store, keys, prog)
+        else:
+            print(f"sim.bench: all {len(jobs)} episodes are in {store.path}", file=sys.stderr)
         records = store.records([keys[j.index] for j in jobs])
     errors = sum(1 for r in records if "error" in r)
     if errors:
@@ -121,8 +106,44 @@ def execute(
     return [r | {"index": j.index} for j, r in zip(jobs, records, strict=True)]
 
 
+def _run(
+    args: argparse.Namespace,
+    jobs: Sequence[Job],
+    todo: Sequence[Job],
+    meta: dict[str, Any],
+    store: EpisodeStore,
+    keys: dict[int, str],
+    prog: str,
+) -> None:
+    """Run ``todo`` on the executor ``args`` ask for, each finished batch appended to
+    ``store`` before the progress bar counts it."""
+
+    def persist(batch: list[tuple[Job, dict[str, Any]]]) -> None:
+        store.append((keys[job.index], rec) for job, rec in batch)
+
+    try:
+        with _executor(args, meta, prog) as ex:
+            _banner(jobs, todo, meta, store, args.resume)
+            dashboard = getattr(ex, "dashboard", None)
+            bar = CampaignProgress(len(jobs), done=len(jobs) - len(todo), dashboard=dashboard)
+            run_campaign(todo, ex, bar, persist=persist, on_retry=bar.retried)
+    except KeyboardInterrupt:
+        print(
+            f"\ninterrupted: {len(store.finished)} of {len(jobs)} episodes are in "
+            f"{store.path}; the same command with --resume continues",
+            file=sys.stderr,
+        )
+        raise SystemExit(130) from None
+    except ElasticError as exc:  # e.g. a worker with other code
+        _fail(prog, str(exc))
+
+
 def _banner(
-    jobs: Sequence[Job], todo: Sequence[Job], meta: dict[str, Any], store: Any, resume: bool
+    jobs: Sequence[Job],
+    todo: Sequence[Job],
+    meta: dict[str, Any],
+    store: EpisodeStore,
+    resume: bool,
 ) -> None:
     n_strategies = len(meta["strategies"])
     where = meta["executor"] + (f" {meta['dask']}" if meta.get("dask") else "")
