@@ -20,8 +20,9 @@ An executor may say more through attributes (all optional):
 from __future__ import annotations
 
 import os
+import queue
 from collections.abc import Callable, Sequence
-from concurrent.futures import FIRST_COMPLETED, Executor, Future, ProcessPoolExecutor, wait
+from concurrent.futures import Executor, Future, ProcessPoolExecutor
 from typing import Any
 
 from elastic.errors import UnknownOptionError
@@ -87,6 +88,24 @@ def error_record(job: Job, error: BaseException, attempts: int) -> dict[str, Any
     }
 
 
+def _longest_first(jobs: Sequence[Job]) -> list[Job]:
+    """``jobs`` in the order to pop them from the end: the longest (by RELATIVE_COST) first."""
+    order = sorted(
+        jobs, key=lambda j: (-RELATIVE_COST.get(j.strategy, 1.0) * j.config.n_obstacles, j.index)
+    )
+    return order[::-1]
+
+
+def _drain(finished: queue.SimpleQueue[Future]) -> list[Future]:
+    """The futures done so far: waits for the first (Ctrl-C interrupts the wait)."""
+    batch = [finished.get()]
+    while True:
+        try:
+            batch.append(finished.get_nowait())
+        except queue.Empty:
+            return batch
+
+
 def run_campaign(
     jobs: Sequence[Job],
     executor: Executor,
@@ -106,34 +125,38 @@ def run_campaign(
     raised, after the records finished with it have been persisted.
     """
     lost: tuple[type[BaseException], ...] = tuple(getattr(executor, "lost_worker_errors", ()))
-    ours = max(0, retries - int(getattr(executor, "scheduler_retries", 0)))
-    per_submit = 1 + int(getattr(executor, "scheduler_retries", 0))
-    pending = sorted(
-        jobs, key=lambda j: (-RELATIVE_COST.get(j.strategy, 1.0) * j.config.n_obstacles, j.index)
-    )[::-1]  # popped from the end: longest first
+    scheduler_retries = int(getattr(executor, "scheduler_retries", 0))
+    ours = max(0, retries - scheduler_retries)  # the scheduler's own retries count as ours
+    pending = _longest_first(jobs)
     window = getattr(executor, "window", None) or max(1, len(pending))
-    running: dict[Future, tuple[Job, int]] = {}
+    running: dict[Future, tuple[Job, int]] = {}  # -> (job, retries so far)
+    finished: queue.SimpleQueue[Future] = queue.SimpleQueue()  # O(1) per episode, any size
     records: dict[int, dict[str, Any]] = {}
+
+    def submit(job: Job, tries: int) -> None:
+        fut = executor.submit(run, job)
+        running[fut] = (job, tries)
+        fut.add_done_callback(finished.put)
+
     try:
         while pending or running:
             while pending and len(running) < window:
-                job = pending.pop()
-                running[executor.submit(run, job)] = (job, 0)
-            done, _ = wait(running, return_when=FIRST_COMPLETED)
+                submit(pending.pop(), 0)
             batch, failure = [], None
-            for fut in done:
+            for fut in _drain(finished):
                 job, tries = running.pop(fut)
                 exc = fut.exception()
                 if exc is None:
                     batch.append((job, fut.result()))
-                elif isinstance(exc, lost) and tries < ours:
+                elif not isinstance(exc, lost):
+                    failure = failure or exc
+                elif tries < ours:
                     if on_retry is not None:
                         on_retry(job, exc)
-                    running[executor.submit(run, job)] = (job, tries + 1)
-                elif isinstance(exc, lost):
-                    batch.append((job, error_record(job, exc, (tries + 1) * per_submit)))
+                    submit(job, tries + 1)
                 else:
-                    failure = failure or exc
+                    attempts = (tries + 1) * (1 + scheduler_retries)
+                    batch.append((job, error_record(job, exc, attempts)))
             if persist is not None:
                 persist(batch)
             for job, rec in batch:
