@@ -26,6 +26,7 @@ import argparse
 import importlib.util
 import os
 import statistics
+import sys
 import tempfile
 import time
 from collections.abc import Sequence
@@ -97,6 +98,11 @@ def measure(jobs: Sequence[Job], repeats: int, workers: Sequence[int]) -> dict[s
             identical = identical and records == reference
             run["load_1min"] = os.getloadavg()[0]
             runs[f"{k}:{w}"].append(run)
+            print(
+                f"repeat {r + 1}/{repeats} {k}:{w}: start {run['start']:.2f} s, campaign "
+                f"{run['campaign']:.2f} s, load {run['load_1min']:.2f}",
+                file=sys.stderr,
+            )
     return {"runs": runs, "identical": identical}
 
 

@@ -34,6 +34,15 @@ from sim.bench.campaign.fingerprint import code_version
 
 INSTALL_HINT = 'pip install -e ".[cluster]"'
 CONNECT_TIMEOUT = 10.0  # s to reach a remote scheduler
+QUIET_WORKER: dict[str, Any] = {
+    "distributed.worker.profile.enabled": False,
+    "distributed.admin.tick.interval": "1s",
+}
+"""Dask settings of a local cluster's workers, which run one CPU-bound episode at a time: no
+statistical profiler (it takes the GIL from the episode's thread every 10 ms) and an event-loop
+tick every second instead of every 20 ms. With them, and without Dask's pre-spawn
+``MALLOC_TRIM_THRESHOLD_=65536`` (:func:`_local_cluster`), a worker spends the process pool's
+CPU time per episode."""
 
 
 class DaskUnavailableError(ElasticError, ImportError):
@@ -143,14 +152,7 @@ class DaskExecutor(Executor):
         self.lost_worker_errors: tuple[type[BaseException], ...] = (KilledWorker,)
         self._cluster = None
         if kind == "local":
-            self._cluster = distributed.LocalCluster(
-                n_workers=n,
-                threads_per_worker=1,
-                processes=True,
-                host="127.0.0.1",
-                dashboard_address="127.0.0.1:8787",
-                scheduler_kwargs={"allowed_failures": 0},
-            )
+            self._cluster = _local_cluster(distributed, int(n or 1))
             self.client = distributed.Client(self._cluster, set_as_default=False)
         else:
             try:
@@ -195,6 +197,27 @@ class DaskExecutor(Executor):
         self.client.close()
         if self._cluster is not None:
             self._cluster.close()
+
+
+def _local_cluster(distributed: Any, n: int) -> Any:
+    """A LocalCluster of ``n`` single-threaded worker processes on 127.0.0.1 whose scheduler
+    re-runs nothing itself, with :data:`QUIET_WORKER` and without Dask's pre-spawn
+    ``MALLOC_TRIM_THRESHOLD_``: glibc then trims the heap on nearly every free, which cost the
+    same episodes 10 to 14% more CPU time here, on the process pool as on Dask. The nannies read
+    these settings when they are made, and keep them when they restart a worker."""
+    import dask.config
+
+    environ = dask.config.get("distributed.nanny.pre-spawn-environ")
+    environ = {k: v for k, v in environ.items() if k != "MALLOC_TRIM_THRESHOLD_"}
+    with dask.config.set(QUIET_WORKER | {"distributed.nanny.pre-spawn-environ": environ}):
+        return distributed.LocalCluster(
+            n_workers=n,
+            threads_per_worker=1,
+            processes=True,
+            host="127.0.0.1",
+            dashboard_address="127.0.0.1:8787",
+            scheduler_kwargs={"allowed_failures": 0},
+        )
 
 
 def _ignore_sigint_plugin() -> Any:
