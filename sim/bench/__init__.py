@@ -9,7 +9,9 @@ Programs (each prints its tables and writes a report, Markdown, JSON and plots, 
 - ``python -m sim.bench.success``: the planners' success rates on random scenes
   (:mod:`sim.bench.success`);
 - ``python -m sim.bench.tick``: the strip's and the replanner's tick cost
-  (:mod:`sim.bench.tick`).
+  (:mod:`sim.bench.tick`);
+- ``python -m sim.bench.scaling``: the campaign on a Dask local cluster against the process
+  pool, 1 and 2 workers (:mod:`sim.bench.scaling`).
 
 They share :mod:`sim.bench.report` (tables, provenance, files, plots) and :mod:`sim.bench.cli`.
 """

@@ -37,10 +37,14 @@ CONNECT_TIMEOUT = 10.0  # s to reach a remote scheduler
 QUIET_WORKER: dict[str, Any] = {
     "distributed.worker.profile.enabled": False,
     "distributed.admin.tick.interval": "1s",
+    "distributed.worker.memory.monitor-interval": "1s",
+    "distributed.admin.system-monitor.interval": "2s",
 }
-"""Dask settings of a local cluster's workers, which run one CPU-bound episode at a time: no
-statistical profiler (it takes the GIL from the episode's thread every 10 ms) and an event-loop
-tick every second instead of every 20 ms. With them, and without Dask's pre-spawn
+"""Dask settings of a local cluster's workers, which run one CPU-bound episode at a time: their
+event loop takes the GIL from the episode's thread at every wake-up, and on a loaded machine
+the episode then waits to be scheduled again. So no statistical profiler (every 10 ms), and the
+event-loop tick, the memory and the system monitors every 1, 1 and 2 s instead of 20, 100 and
+500 ms (heartbeats are unchanged). With them, and without Dask's pre-spawn
 ``MALLOC_TRIM_THRESHOLD_=65536`` (:func:`_local_cluster`), a worker spends the process pool's
 CPU time per episode."""
 
