@@ -24,6 +24,8 @@ TINY = [
     "2",
     "--duration",
     "4",
+    "--latency",
+    "none",
     "--no-plots",
 ]
 
@@ -50,7 +52,8 @@ def test_tiny_campaign_json_has_the_keys(campaigns: tuple[dict, dict]) -> None:
             assert key in m, (name, key)
         assert m["episodes"] == 2
         assert 0.0 <= m["success_rate"] <= 1.0
-        assert m["tick_ms_p50"] <= m["tick_ms_p99"]
+        assert m["tick_ms_p50"] <= m["tick_ms_p99"] <= m["tick_ms_p999"] <= m["tick_ms_max"]
+    assert doc["latency"] == "none" and doc["meta"]["episode_config"]["latency"] == "none"
     rows = doc["rows"]
     assert {(r["strategy"], r["mode"], r["n_obstacles"], r["speed"]) for r in rows} == {
         ("elastic", "moving", 2, 1.5),
@@ -79,9 +82,27 @@ def test_serial_and_process_executors_give_the_same_results(
 
 
 def test_bad_usage_exits_2(tmp_path: Path) -> None:
-    with pytest.raises(SystemExit) as exc:
-        main(["--strategies", "nope", "--out-dir", str(tmp_path)])
-    assert exc.value.code == 2
+    for argv in (["--strategies", "nope"], ["--latency", "soon"], ["--latency", "-0.1"]):
+        with pytest.raises(SystemExit) as exc:
+            main([*argv, "--out-dir", str(tmp_path)])
+        assert exc.value.code == 2
+
+
+def test_the_campaign_charges_measured_latency_by_default_and_says_so(tmp_path: Path) -> None:
+    """The default latency is "measured": the JSON and the Markdown say which model ran, and the
+    tick budget is reported from every tick of elastic."""
+    from sim.bench.__main__ import build_parser
+
+    assert build_parser().parse_args([]).latency == "measured"
+    argv = [*TINY[: TINY.index("--latency")], "--episodes", "1", "--no-plots"]
+    argv += ["--executor", "serial", "--out-dir", str(tmp_path), "--strategies", "elastic"]
+    with open(tmp_path / "out.txt", "w") as stream:
+        assert main(argv, stream=stream) == 0
+    doc = json.loads((tmp_path / "bench-campaign.json").read_text())
+    assert doc["latency"] == "measured"
+    assert "Latency: measured" in (tmp_path / "bench-campaign.md").read_text()
+    budget = [t for t in doc["wall_targets"] if "p99.9" in t["name"]]
+    assert len(budget) == 1 and budget[0]["holds"] in (True, False)
 
 
 def test_reason_class_elides_configurations_and_decimals_only() -> None:
@@ -91,3 +112,52 @@ def test_reason_class_elides_configurations_and_decimals_only() -> None:
     assert reason_class(a).startswith("goal configuration [...] is in collision: clearance x")
     grid = "no path at resolution 5 deg (72x72 grid, margin 0)"
     assert reason_class(grid) == grid  # integers are part of the reason
+
+
+def test_ctrl_c_stops_the_campaign_and_leaves_no_process(tmp_path: Path) -> None:
+    """A terminal's Ctrl-C (SIGINT to the whole process group) in the middle of a campaign: exit
+    130 with one line, no traceback, and no process of the group left (the pool's workers and
+    the planner processes of their replanners)."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    root = Path(__file__).resolve().parents[1]
+    cmd = [sys.executable, "-m", "sim.bench", "--quick", "--episodes", "1", "--strategies",
+           "elastic", "--workers", "2", "--out-dir", str(tmp_path), "--no-plots"]  # fmt: skip
+
+    def default_sigint() -> None:  # a child of a background job would inherit SIGINT ignored
+        signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+    proc = subprocess.Popen(
+        cmd, cwd=root, start_new_session=True, preexec_fn=default_sigint,
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    try:
+        time.sleep(4.0)  # episodes running in both workers
+        assert len(group(proc.pid)) >= 3  # the campaign, its workers (and planner processes)
+        os.killpg(proc.pid, signal.SIGINT)
+        _, err = proc.communicate(timeout=120)
+    finally:
+        proc.kill()
+    assert proc.returncode == 130, err
+    assert "Traceback" not in err and "interrupted, no report written" in err.splitlines()[-1]
+    time.sleep(0.5)
+    assert group(proc.pid) == []
+
+
+def group(pgid: int) -> list[int]:
+    """Pids of the live processes in process group ``pgid``."""
+    import os
+
+    pids = []
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                if os.getpgid(int(entry.name)) == pgid:
+                    pids.append(int(entry.name))
+            except OSError:
+                pass
+    return pids

@@ -12,6 +12,7 @@ import json
 import os
 import signal
 from collections.abc import Iterator
+from dataclasses import replace
 from pathlib import Path
 
 import pytest
@@ -45,6 +46,8 @@ TINY = [
     "--duration",
     "3",
     "--no-plots",
+    "--latency",
+    "none",  # deterministic: the results do not depend on the machine's speed
 ]
 
 
@@ -144,7 +147,7 @@ def test_an_episode_whose_worker_always_dies_is_retried_once_then_counted_as_an_
     assert err["attempts"] == 2 and err["error"].startswith("KilledWorker")
     assert (err["strategy"], err["seed"]) == ("elastic", 0)
     grid = {"modes": ["moving"], "counts": [2], "speeds": [1.5], "episodes": 1, "seed": 0}
-    settings = {"duration": 3.0, "rate": 100.0, "control_intervals": {}}
+    settings = {"duration": 3.0, "rate": 100.0, "control_intervals": {}, "latency": "none"}
     where = {"infeasible": {}, "skipped": {}, "workers": 2, "executor": "dask"}
     meta = grid | settings | where
     report = build_report(records, ["elastic"], meta, 1.0)
@@ -152,6 +155,18 @@ def test_an_episode_whose_worker_always_dies_is_retried_once_then_counted_as_an_
     assert report["strategies"]["elastic"]["episodes"] == 0  # no metric counts it
     assert report["errors"] == records
     assert "Errors: 1 episode(s) have no result" in markdown(report)
+
+
+def test_measured_latency_runs_on_the_workers_also_once_restarted(
+    cluster: DaskExecutor, jobs: list[Job]
+) -> None:
+    """Under measured latency the elastic controller plans in a process of its own: the local
+    cluster's workers, those restarted by the tests above included, may start one."""
+    cluster.client.wait_for_workers(2, timeout=120)
+    measured = [replace(j, config=replace(j.config, latency="measured")) for j in jobs[:4]]
+    records = run_campaign(measured, cluster)
+    assert [r["strategy"] for r in records] == ["elastic"] * 4
+    assert not any("error" in r for r in records)
 
 
 def test_a_worker_with_other_code_is_refused(

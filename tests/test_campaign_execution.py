@@ -35,6 +35,8 @@ TINY = [
     "--duration",
     "3",
     "--no-plots",
+    "--latency",
+    "none",  # deterministic: the results do not depend on the machine's speed
     "--executor",
     "serial",
 ]
@@ -72,10 +74,18 @@ def uninterrupted(whole: tuple[Path, dict]) -> dict:
 
 
 def _assert_stored_as_uninterrupted(out: Path, uninterrupted: dict) -> None:
-    """Each stored episode is the uninterrupted run's (none was stopped part way)."""
+    """Each stored episode is the uninterrupted run's (none was stopped part way); the last line
+    may be torn (a SIGKILL during its write), and the resume cuts it off."""
     whole = {(e["strategy"], e["seed"]): e for e in uninterrupted["episodes"]}
-    for line in (out / STORE_NAME).read_text().splitlines()[1:]:
-        rec = strip_wall(json.loads(line)["record"])
+    lines = (out / STORE_NAME).read_bytes().split(b"\n")[1:]
+    if lines and lines[-1] == b"":
+        lines.pop()
+    for i, line in enumerate(lines):
+        try:
+            rec = strip_wall(json.loads(line)["record"])
+        except ValueError:
+            assert i == len(lines) - 1, f"line {i + 2} is damaged"
+            continue
         assert rec == whole[rec["strategy"], rec["seed"]]
 
 

@@ -7,7 +7,8 @@
   worker processes (default: the CPU count) of one thread each, scheduler and dashboard on
   127.0.0.1; its scheduler re-runs nothing itself (``allowed_failures=0``), so the campaign's
   one retry of an episode whose worker died (:func:`~sim.bench.campaign.executors.run_campaign`)
-  is the only one;
+  is the only one; its workers are not daemonic processes (``distributed.worker.daemon``, set
+  while the executor lives), so an episode may start a process (the asynchronous planner);
 - ``"tcp://HOST:PORT"``: a running scheduler (``dask scheduler``, with ``dask worker
   tcp://HOST:PORT`` on each machine), which it only connects to. Such a scheduler re-runs a
   task whose worker died ``distributed.scheduler.allowed-failures`` times (default 3): those
@@ -155,7 +156,13 @@ class DaskExecutor(Executor):
         self.address = kind
         self.lost_worker_errors: tuple[type[BaseException], ...] = (KilledWorker,)
         self._cluster = None
+        self._non_daemon: Any = None
         if kind == "local":
+            import dask.config
+
+            # Read by the nannies at every worker (re)start: workers may then start processes
+            # (the elastic controller plans in one under measured latency).
+            self._non_daemon = dask.config.set({"distributed.worker.daemon": False})
             self._cluster = _local_cluster(distributed, int(n or 1))
             self.client = distributed.Client(self._cluster, set_as_default=False)
         else:
@@ -201,6 +208,9 @@ class DaskExecutor(Executor):
         self.client.close()
         if self._cluster is not None:
             self._cluster.close()
+        if self._non_daemon is not None:
+            self._non_daemon.__exit__(None, None, None)
+            self._non_daemon = None
 
 
 def _local_cluster(distributed: Any, n: int) -> Any:

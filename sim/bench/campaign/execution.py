@@ -27,6 +27,7 @@ from sim.bench.campaign.fingerprint import campaign_identity, episode_key
 from sim.bench.campaign.jobs import Job
 from sim.bench.campaign.progress import CampaignProgress
 from sim.bench.campaign.store import STORE_NAME, EpisodeStore
+from sim.cli import EXIT_INTERRUPTED
 
 
 def add_execution_arguments(p: argparse.ArgumentParser) -> None:
@@ -129,11 +130,11 @@ def _run(
             run_campaign(todo, ex, bar, persist=persist, on_retry=bar.retried)
     except KeyboardInterrupt:
         print(
-            f"\ninterrupted: {len(store.finished)} of {len(jobs)} episodes are in "
-            f"{store.path}; the same command with --resume continues",
+            f"\n{prog}: interrupted, no report written; {len(store.finished)} of {len(jobs)} "
+            f"episodes are in {store.path}, the same command with --resume continues",
             file=sys.stderr,
         )
-        raise SystemExit(130) from None
+        raise SystemExit(EXIT_INTERRUPTED) from None
     except ElasticError as exc:  # e.g. a worker with other code
         _fail(prog, str(exc))
 
