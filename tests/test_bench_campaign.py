@@ -136,8 +136,11 @@ def test_ctrl_c_stops_the_campaign_and_leaves_no_process(tmp_path: Path) -> None
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
     )  # fmt: skip
     try:
-        time.sleep(4.0)  # episodes running in both workers
+        deadline = time.monotonic() + 60.0  # imports and kernel compilation come first
+        while len(group(proc.pid)) < 3 and time.monotonic() < deadline and proc.poll() is None:
+            time.sleep(0.2)
         assert len(group(proc.pid)) >= 3  # the campaign, its workers (and planner processes)
+        time.sleep(1.0)  # episodes running in both workers
         os.killpg(proc.pid, signal.SIGINT)
         _, err = proc.communicate(timeout=120)
     finally:
