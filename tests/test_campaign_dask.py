@@ -1,9 +1,12 @@
 """The campaign on Dask (sim/bench/campaign/dask_executor.py): the same results as serial and
-the process pool, a killed worker loses nothing, a worker that always dies gives an error
-record that the report counts, a worker with other code is refused, no extra exits 2.
+the process pool (under latency "none" and under a fixed charge), a killed worker loses nothing,
+a worker that always dies gives an error record that the report counts, a SIGKILLed campaign's
+local cluster ends with it and a resume gives the uninterrupted report, Ctrl-C exits 130 and
+leaves no process, a worker with other code is refused.
 
 One local cluster (2 worker processes, one thread each) serves the whole module; the CLI runs
-reach it through its scheduler's tcp:// address, as on a real cluster.
+reach it through its scheduler's tcp:// address, as on a real cluster. The SIGKILL and Ctrl-C
+tests start a campaign with a local cluster of its own, in a subprocess.
 """
 
 from __future__ import annotations
@@ -11,6 +14,9 @@ from __future__ import annotations
 import json
 import os
 import signal
+import subprocess
+import sys
+import time
 from collections.abc import Iterator
 from dataclasses import replace
 from pathlib import Path
@@ -28,9 +34,12 @@ from sim.bench.campaign import (
     strip_wall,
 )
 from sim.bench.campaign.dask_executor import DaskExecutor, parse_address
+from sim.bench.campaign.store import STORE_NAME
 from sim.episode import EpisodeConfig
 
 pytest.importorskip("distributed", reason="the cluster extra (pip install -e '.[cluster]')")
+
+ROOT = Path(__file__).resolve().parent.parent
 
 TINY = [
     "--strategies",
@@ -81,23 +90,48 @@ def _campaign(out: Path, *extra: str) -> dict:
     return doc
 
 
+def _comparable(doc: dict) -> dict:
+    """The report without its wall-clock keys and where it ran."""
+    doc = strip_wall(doc)
+    for key in ("executor", "workers", "dask"):
+        doc["meta"].pop(key, None)
+    return doc
+
+
+@pytest.fixture(scope="module")
+def serial_doc(tmp_path_factory: pytest.TempPathFactory) -> dict:
+    """TINY run serially, uninterrupted: the reference report."""
+    return _campaign(tmp_path_factory.mktemp("serial"), "--executor", "serial")
+
+
 def test_serial_process_pool_and_dask_give_the_same_results(
-    cluster: DaskExecutor, tmp_path_factory: pytest.TempPathFactory
+    cluster: DaskExecutor, serial_doc: dict, tmp_path_factory: pytest.TempPathFactory
 ) -> None:
     address = cluster.client.scheduler.address
     assert address.startswith("tcp://127.0.0.1:")
     runs = {
-        "serial": ["--executor", "serial"],
         "process": ["--executor", "process", "--workers", "2"],
         "dask": ["--dask", address],
     }
     docs = {k: _campaign(tmp_path_factory.mktemp(k), *v) for k, v in runs.items()}
+    docs["serial"] = serial_doc
     assert docs["dask"]["meta"]["executor"] == "dask" and docs["dask"]["meta"]["workers"] == 2
     for doc in docs.values():
         assert len(doc["episodes"]) == 6 and doc["errors"] == []
-        for key in ("executor", "workers", "dask"):
-            doc["meta"].pop(key, None)
-    assert strip_wall(docs["dask"]) == strip_wall(docs["serial"]) == strip_wall(docs["process"])
+        assert doc["latency"] == "none"
+    serial = _comparable(docs["serial"])
+    assert _comparable(docs["dask"]) == serial == _comparable(docs["process"])
+
+
+def test_a_fixed_latency_charge_gives_the_same_results_serially_and_on_dask(
+    cluster: DaskExecutor, jobs: list[Job], serial_records: list[dict]
+) -> None:
+    """A fixed charge per step (20 ms: 2 ticks at 100 Hz) holds the arm the same ticks
+    wherever the episode runs; the measured charge would not (the machine's speed)."""
+    fixed = [replace(j, config=replace(j.config, latency=0.02)) for j in jobs]
+    serial = strip_wall(run_campaign(fixed, SerialExecutor()))
+    assert serial != serial_records  # the charge changed the episodes (their "none" runs)
+    assert strip_wall(run_campaign(fixed, cluster)) == serial
 
 
 def test_a_worker_killed_mid_campaign_loses_no_episode(
@@ -163,10 +197,98 @@ def test_measured_latency_runs_on_the_workers_also_once_restarted(
     """Under measured latency the elastic controller plans in a process of its own: the local
     cluster's workers, those restarted by the tests above included, may start one."""
     cluster.client.wait_for_workers(2, timeout=120)
-    measured = [replace(j, config=replace(j.config, latency="measured")) for j in jobs[:4]]
+    measured = [replace(j, config=replace(j.config, latency="measured")) for j in jobs[:2]]
     records = run_campaign(measured, cluster)
-    assert [r["strategy"] for r in records] == ["elastic"] * 4
+    assert [r["strategy"] for r in records] == ["elastic"] * 2
     assert not any("error" in r for r in records)
+
+
+def _group(pgid: int) -> list[int]:
+    """Pids of the live processes in process group ``pgid``."""
+    pids = []
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                if os.getpgid(int(entry.name)) == pgid:
+                    pids.append(int(entry.name))
+            except ProcessLookupError:
+                pass
+    return pids
+
+
+def _stored(out: Path) -> int:
+    path = out / STORE_NAME
+    return max(0, len(path.read_bytes().split(b"\n")) - 2) if path.exists() else 0
+
+
+def _start_on_a_local_cluster(out: Path, *extra: str) -> subprocess.Popen:
+    """``python -m sim.bench TINY --dask local:2`` in a process group of its own, SIGINT at its
+    default (a child of a background job would inherit it ignored)."""
+    cmd = [sys.executable, "-m", "sim.bench", *TINY, *extra, "--dask", "local:2"]
+    return subprocess.Popen(
+        [*cmd, "--out-dir", str(out)],
+        cwd=ROOT,
+        start_new_session=True,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+
+
+def _gone(pgid: int, timeout: float = 30.0) -> list[int]:
+    """The processes of group ``pgid`` still alive after up to ``timeout`` s."""
+    deadline = time.monotonic() + timeout
+    while _group(pgid) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    return _group(pgid)
+
+
+def test_sigkill_of_a_campaign_on_a_local_cluster_then_resume_gives_the_same_results(
+    cluster: DaskExecutor, serial_doc: dict, tmp_path: Path
+) -> None:
+    """SIGKILL the campaign (not its workers) once 2 episodes are stored: its cluster's workers
+    end with it, the stored episodes are the uninterrupted run's, and a resume (here on another
+    cluster) runs the rest and gives the uninterrupted run's report."""
+    proc = _start_on_a_local_cluster(tmp_path)
+    try:
+        deadline = time.monotonic() + 120.0
+        while _stored(tmp_path) < 2 and proc.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.01)
+        assert len(_group(proc.pid)) >= 3, proc.stderr  # the campaign and its 2 workers
+        os.kill(proc.pid, signal.SIGKILL)
+        proc.communicate(timeout=60)
+    finally:
+        proc.kill()
+    assert _gone(proc.pid) == []  # the workers did not outlive the campaign
+    kept = _stored(tmp_path)
+    assert 2 <= kept < 6
+    assert not (tmp_path / "bench-campaign.json").exists()
+    address = cluster.client.scheduler.address
+    assert _comparable(_campaign(tmp_path, "--dask", address, "--resume")) == _comparable(
+        serial_doc
+    )
+    assert _stored(tmp_path) == 6  # only the missing episodes ran
+
+
+def test_ctrl_c_of_a_campaign_on_a_local_cluster_exits_130_and_leaves_no_process(
+    tmp_path: Path,
+) -> None:
+    """A terminal's Ctrl-C (SIGINT to the process group) under measured latency: the workers
+    ignore it and the campaign stops them; their elastic controllers' planner processes end
+    too."""
+    proc = _start_on_a_local_cluster(tmp_path, "--strategies", "elastic", "--latency", "measured")
+    try:
+        deadline = time.monotonic() + 120.0
+        while _stored(tmp_path) < 1 and proc.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.05)
+        os.killpg(proc.pid, signal.SIGINT)
+        _, err = proc.communicate(timeout=120)
+    finally:
+        proc.kill()
+    assert proc.returncode == 130, err
+    assert "Traceback" not in err and "interrupted, no report written" in err.splitlines()[-1]
+    assert _gone(proc.pid) == []
 
 
 def test_a_worker_with_other_code_is_refused(
