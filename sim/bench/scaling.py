@@ -7,13 +7,17 @@ on a Dask local cluster (:mod:`sim.bench.campaign.dask_executor`), each with 1 a
 through the campaign's real path: :func:`~sim.bench.campaign.executors.run_campaign` appending
 to a JSON-lines store (:mod:`sim.bench.campaign.store`).
 
-Per run it measures the executor's start (the cluster, its workers, their imports; a process
-pool starts its workers on the first episode), the campaign itself and the stop. The ratios are
+Per run it measures the executor's start, the campaign itself and the stop. The start ends
+when every worker is ready in the same state on both executors (:func:`ready_executor`: the
+process started, the episode code imported, the compiled kernels loaded, :func:`warm_worker`),
+so the campaign's time is the episodes' alone; ``total`` is the three together. The ratios are
 medians over the repeats of ratios within one repeat: Dask's overhead per episode is
 ``campaign(dask, k) / campaign(process pool, k) - 1`` (target: at most 5%), the speed-up
-``campaign(1 worker) / campaign(2 workers)``. Every run's records must be identical, wall-clock
-keys aside. Writes ``<out-dir>/bench-scaling.md`` and ``.json``; exit status 0 after a run, 2
-for bad usage (or without ``dask.distributed``: ``pip install -e ".[cluster]"``).
+``campaign(1 worker) / campaign(2 workers)``. The episodes run under latency "none"
+(:class:`~sim.episode.EpisodeConfig`'s default), so every run's records must be identical,
+wall-clock keys aside. Writes ``<out-dir>/bench-scaling.md`` and ``.json``; exit status 0
+after a run, 2 for bad usage (or without ``dask.distributed``: ``pip install -e
+".[cluster]"``).
 
 Example::
 
@@ -30,6 +34,7 @@ import sys
 import tempfile
 import time
 from collections.abc import Sequence
+from concurrent.futures import Executor, ProcessPoolExecutor
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
@@ -53,6 +58,7 @@ from sim.episode import EpisodeConfig
 PROG = "python -m sim.bench.scaling"
 OVERHEAD_TARGET = 0.05  # Dask's extra time per episode over the process pool's, at most
 KINDS: tuple[str, ...] = ("process", "dask")
+TIMES: tuple[str, ...] = ("start", "campaign", "stop", "total")  # s, per run
 
 
 def fixed_jobs(strategies: Sequence[str], episodes: int, duration: float) -> list[Job]:
@@ -64,11 +70,39 @@ def fixed_jobs(strategies: Sequence[str], episodes: int, duration: float) -> lis
     return [Job(i, s, replace(c, strategy=s)) for i, (s, c) in enumerate(pairs)]
 
 
+def warm_worker() -> None:
+    """Import the episode code and load the compiled kernels (once in each worker process)."""
+    import sim.bench.campaign.jobs  # noqa: F401
+    from elastic._jit import warm_up
+
+    warm_up()
+
+
+def _pid_after_a_while(_: int) -> int:
+    time.sleep(0.05)  # so that one worker does not take every call
+    return os.getpid()
+
+
+def ready_executor(kind: str, workers: int) -> Executor:
+    """A process pool or a Dask local cluster of ``workers`` workers, each of which has run
+    :func:`warm_worker`: a process pool starts its processes on the first call and runs its
+    initializer there before any call, so this waits until ``workers`` processes answered."""
+    if kind == "dask":
+        ex = make_executor("dask", workers, address=f"local:{workers}")
+        ex.client.run(warm_worker)  # type: ignore[attr-defined]
+        return ex
+    pool = ProcessPoolExecutor(max_workers=workers, initializer=warm_worker)
+    pids: set[int] = set()
+    while len(pids) < workers:
+        pids.update(pool.map(_pid_after_a_while, range(workers)))
+    return pool
+
+
 def timed_run(kind: str, workers: int, jobs: Sequence[Job]) -> dict[str, Any]:
     """One campaign of ``jobs`` on ``kind`` with ``workers``: start, campaign and stop times
     (s) and its records (through a store in a temporary directory, as the campaign runs)."""
     t0 = time.perf_counter()
-    ex = make_executor(kind, workers, address=f"local:{workers}" if kind == "dask" else None)
+    ex = ready_executor(kind, workers)
     t1 = time.perf_counter()
     with tempfile.TemporaryDirectory() as tmp:
         store = EpisodeStore.open(Path(tmp) / "episodes.jsonl", {"scaling": kind}, resume=False)
@@ -81,7 +115,8 @@ def timed_run(kind: str, workers: int, jobs: Sequence[Job]) -> dict[str, Any]:
             t2 = time.perf_counter()
     ex.shutdown()
     t3 = time.perf_counter()
-    return {"start": t1 - t0, "campaign": t2 - t1, "stop": t3 - t2, "records": records}
+    times = {"start": t1 - t0, "campaign": t2 - t1, "stop": t3 - t2, "total": t3 - t0}
+    return times | {"records": records}
 
 
 def measure(jobs: Sequence[Job], repeats: int, workers: Sequence[int]) -> dict[str, Any]:
@@ -117,7 +152,7 @@ def summarise(res: dict[str, Any], n_jobs: int, workers: Sequence[int]) -> dict[
     """Medians per cell, Dask's overhead per episode, the 1 -> 2 worker speed-ups, the target."""
     runs = res["runs"]
     cells = {
-        name: {key: statistics.median(x[key] for x in rs) for key in ("start", "campaign", "stop")}
+        name: {key: statistics.median(x[key] for x in rs) for key in TIMES}
         | {"ms_per_episode": 1e3 * statistics.median(x["campaign"] for x in rs) / n_jobs}
         for name, rs in runs.items()
     }
@@ -140,20 +175,21 @@ def summarise(res: dict[str, Any], n_jobs: int, workers: Sequence[int]) -> dict[
 def report(doc: dict[str, Any]) -> str:
     """The Markdown report (also printed)."""
     s = doc["summary"]
-    head = ["executor", "workers", "start s", "campaign s", "ms per episode", "stop s"]
+    head = ["executor", "workers", "start s", "campaign s", "ms per episode", "stop s", "total s"]
     rows = []
     for name, c in s["cells"].items():
         kind, w = name.split(":")
         label = "Dask LocalCluster" if kind == "dask" else "process pool"
         times = [f"{c['start']:.2f}", f"{c['campaign']:.2f}", f"{c['ms_per_episode']:.0f}"]
-        rows.append([label, w, *times, f"{c['stop']:.2f}"])
+        rows.append([label, w, *times, f"{c['stop']:.2f}", f"{c['total']:.2f}"])
     loads = [x["load_1min"] for rs in doc["runs"].values() for x in rs]
     lines = [
         f"# Campaign scaling (`{doc['command']}`)",
         "",
         f"{doc['episodes']} episodes ({', '.join(doc['strategies'])}; moving and crossing, 2 and "
         f"4 obstacles, 1 and 2 units/s, {doc['seeds']} seeds, {doc['duration']:g} s each), "
-        f"{doc['repeats']} repeats in rotating order; medians.",
+        f"{doc['repeats']} repeats in rotating order, latency none; medians. Start: until every "
+        "worker has imported the episode code and loaded the compiled kernels.",
         "",
         format_markdown(head, rows),
         "",
