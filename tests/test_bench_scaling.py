@@ -30,8 +30,8 @@ def test_the_fixed_campaign_is_every_strategy_on_every_cell() -> None:
     }
 
 
-def _run(campaign: float) -> dict:
-    return {"start": 1.0, "campaign": campaign, "stop": 0.5, "total": campaign + 1.5}
+def _run(campaign: float, cpu: float = 8.0) -> dict:
+    return {"start": 1.0, "campaign": campaign, "stop": 0.5, "total": campaign + 1.5, "cpu": cpu}
 
 
 def test_overhead_and_speed_up_are_medians_of_paired_ratios() -> None:
@@ -39,7 +39,7 @@ def test_overhead_and_speed_up_are_medians_of_paired_ratios() -> None:
     1 -> 2 speed-ups 2.0 and 2.0, Dask's 10.3 / 5.1 and 12.9 / 6.0."""
     runs = {
         "process:1": [_run(10.0), _run(12.0)],
-        "dask:1": [_run(10.3), _run(12.9)],
+        "dask:1": [_run(10.3, cpu=8.4), _run(12.9, cpu=8.0)],
         "process:2": [_run(5.0), _run(6.0)],
         "dask:2": [_run(5.1), _run(6.0)],
     }
@@ -50,6 +50,8 @@ def test_overhead_and_speed_up_are_medians_of_paired_ratios() -> None:
     assert s["speedup"]["dask"] == pytest.approx((10.3 / 5.1 + 12.9 / 6.0) / 2)
     assert s["cells"]["dask:1"]["ms_per_episode"] == pytest.approx(1e3 * 11.6 / 10)
     assert s["cells"]["process:2"]["total"] == pytest.approx(7.0)
+    assert s["cpu_overhead"][1] == pytest.approx(0.025) and s["cpu_overhead"][2] == 0.0
+    assert s["cells"]["dask:1"]["cpu_ms_per_episode"] == pytest.approx(1e3 * 8.2 / 10)
     assert not s["target"]["holds"] and OVERHEAD_TARGET == 0.05  # 5.25% > 5%
     runs["dask:1"] = [_run(10.4), _run(12.0)]  # 1.04 and 1.0: median 1.02
     assert summarise({"runs": runs, "identical": True}, 10, [1, 2])["target"]["holds"]
@@ -90,5 +92,6 @@ def test_a_tiny_run_reports_both_executors_with_identical_records(tmp_path: Path
     for runs in doc["runs"].values():
         (run,) = runs
         assert run["total"] == pytest.approx(run["start"] + run["campaign"] + run["stop"])
+        assert 0 < run["cpu"]
     text = (tmp_path / "bench-scaling.md").read_text()
     assert text == report(doc) and "| Dask LocalCluster | 1 |" in text

@@ -13,7 +13,10 @@ process started, the episode code imported, the compiled kernels loaded, :func:`
 so the campaign's time is the episodes' alone; ``total`` is the three together. The ratios are
 medians over the repeats of ratios within one repeat: Dask's overhead per episode is
 ``campaign(dask, k) / campaign(process pool, k) - 1`` (target: at most 5%), the speed-up
-``campaign(1 worker) / campaign(2 workers)``. The episodes run under latency "none"
+``campaign(1 worker) / campaign(2 workers)``. Beside the wall-clock time it sums the CPU time
+each worker process spent during its episodes (every thread: a Dask worker's event loop too,
+:func:`cpu_timed_job`), which a loaded machine distorts less. The episodes run under latency
+"none"
 (:class:`~sim.episode.EpisodeConfig`'s default), so every run's records must be identical,
 wall-clock keys aside. Writes ``<out-dir>/bench-scaling.md`` and ``.json``; exit status 0
 after a run, 2 for bad usage (or without ``dask.distributed``: ``pip install -e
@@ -42,6 +45,7 @@ from typing import Any
 from sim.bench.campaign import Job, episode_configs, make_executor, run_campaign, strip_wall
 from sim.bench.campaign.dask_executor import INSTALL_HINT
 from sim.bench.campaign.fingerprint import episode_key
+from sim.bench.campaign.jobs import run_job
 from sim.bench.campaign.store import EpisodeStore
 from sim.bench.cli import command_line, csv_type
 from sim.bench.report import (
@@ -58,7 +62,8 @@ from sim.episode import EpisodeConfig
 PROG = "python -m sim.bench.scaling"
 OVERHEAD_TARGET = 0.05  # Dask's extra time per episode over the process pool's, at most
 KINDS: tuple[str, ...] = ("process", "dask")
-TIMES: tuple[str, ...] = ("start", "campaign", "stop", "total")  # s, per run
+TIMES: tuple[str, ...] = ("start", "campaign", "stop", "total", "cpu")  # s, per run
+CPU_KEY = "worker_cpu_seconds"
 
 
 def fixed_jobs(strategies: Sequence[str], episodes: int, duration: float) -> list[Job]:
@@ -98,9 +103,18 @@ def ready_executor(kind: str, workers: int) -> Executor:
     return pool
 
 
+def cpu_timed_job(job: Job) -> dict[str, Any]:
+    """:func:`~sim.bench.campaign.jobs.run_job`, plus the CPU time (s) its worker process spent
+    meanwhile, every thread counted (a Dask worker's event loop too): :data:`CPU_KEY`."""
+    c0 = time.process_time()
+    record = run_job(job)
+    return record | {CPU_KEY: time.process_time() - c0}
+
+
 def timed_run(kind: str, workers: int, jobs: Sequence[Job]) -> dict[str, Any]:
     """One campaign of ``jobs`` on ``kind`` with ``workers``: start, campaign and stop times
-    (s) and its records (through a store in a temporary directory, as the campaign runs)."""
+    (s), the workers' CPU time over the episodes (s, ``cpu``) and the records (through a store
+    in a temporary directory, as the campaign runs)."""
     t0 = time.perf_counter()
     ex = ready_executor(kind, workers)
     t1 = time.perf_counter()
@@ -111,12 +125,13 @@ def timed_run(kind: str, workers: int, jobs: Sequence[Job]) -> dict[str, Any]:
             def persist(batch: list[tuple[Job, dict[str, Any]]]) -> None:
                 store.append((episode_key(j), r) for j, r in batch)
 
-            records = run_campaign(jobs, ex, persist=persist)
+            records = run_campaign(jobs, ex, persist=persist, run=cpu_timed_job)
             t2 = time.perf_counter()
     ex.shutdown()
     t3 = time.perf_counter()
     times = {"start": t1 - t0, "campaign": t2 - t1, "stop": t3 - t2, "total": t3 - t0}
-    return times | {"records": records}
+    cpu = sum(r.pop(CPU_KEY) for r in records)
+    return times | {"cpu": cpu, "records": records}
 
 
 def measure(jobs: Sequence[Job], repeats: int, workers: Sequence[int]) -> dict[str, Any]:
@@ -141,11 +156,9 @@ def measure(jobs: Sequence[Job], repeats: int, workers: Sequence[int]) -> dict[s
     return {"runs": runs, "identical": identical}
 
 
-def _paired(runs: dict[str, list[dict]], a: str, b: str) -> float:
-    """Median over repeats of ``campaign(a) / campaign(b)`` within each repeat."""
-    return statistics.median(
-        x["campaign"] / y["campaign"] for x, y in zip(runs[a], runs[b], strict=True)
-    )
+def _paired(runs: dict[str, list[dict]], a: str, b: str, key: str = "campaign") -> float:
+    """Median over repeats of ``key(a) / key(b)`` within each repeat."""
+    return statistics.median(x[key] / y[key] for x, y in zip(runs[a], runs[b], strict=True))
 
 
 def summarise(res: dict[str, Any], n_jobs: int, workers: Sequence[int]) -> dict[str, Any]:
@@ -153,10 +166,14 @@ def summarise(res: dict[str, Any], n_jobs: int, workers: Sequence[int]) -> dict[
     runs = res["runs"]
     cells = {
         name: {key: statistics.median(x[key] for x in rs) for key in TIMES}
-        | {"ms_per_episode": 1e3 * statistics.median(x["campaign"] for x in rs) / n_jobs}
+        | {
+            "ms_per_episode": 1e3 * statistics.median(x["campaign"] for x in rs) / n_jobs,
+            "cpu_ms_per_episode": 1e3 * statistics.median(x["cpu"] for x in rs) / n_jobs,
+        }
         for name, rs in runs.items()
     }
     overhead = {w: _paired(runs, f"dask:{w}", f"process:{w}") - 1 for w in workers}
+    cpu_overhead = {w: _paired(runs, f"dask:{w}", f"process:{w}", "cpu") - 1 for w in workers}
     speedup = (
         {k: _paired(runs, f"{k}:{workers[0]}", f"{k}:{workers[-1]}") for k in KINDS}
         if len(workers) > 1
@@ -169,18 +186,26 @@ def summarise(res: dict[str, Any], n_jobs: int, workers: Sequence[int]) -> dict[
         "holds": worst <= OVERHEAD_TARGET,
         "detail": ", ".join(f"{w} worker(s) {100 * o:+.1f}%" for w, o in overhead.items()),
     }
-    return {"cells": cells, "overhead": overhead, "speedup": speedup, "target": target}
+    return {
+        "cells": cells,
+        "overhead": overhead,
+        "cpu_overhead": cpu_overhead,
+        "speedup": speedup,
+        "target": target,
+    }
 
 
 def report(doc: dict[str, Any]) -> str:
     """The Markdown report (also printed)."""
     s = doc["summary"]
-    head = ["executor", "workers", "start s", "campaign s", "ms per episode", "stop s", "total s"]
+    head = ["executor", "workers", "start s", "campaign s", "ms per episode", "worker CPU ms "
+            "per episode", "stop s", "total s"]  # fmt: skip
     rows = []
     for name, c in s["cells"].items():
         kind, w = name.split(":")
         label = "Dask LocalCluster" if kind == "dask" else "process pool"
         times = [f"{c['start']:.2f}", f"{c['campaign']:.2f}", f"{c['ms_per_episode']:.0f}"]
+        times.append(f"{c['cpu_ms_per_episode']:.0f}")
         rows.append([label, w, *times, f"{c['stop']:.2f}", f"{c['total']:.2f}"])
     loads = [x["load_1min"] for rs in doc["runs"].values() for x in rs]
     lines = [
@@ -197,7 +222,10 @@ def report(doc: dict[str, Any]) -> str:
         + "; ".join(
             f"Dask / process pool at {w} worker(s) {1 + o:.3f}" for w, o in s["overhead"].items()
         )
-        + "".join(f"; {k} 1 -> 2 workers speed-up {v:.2f}x" for k, v in s["speedup"].items()),
+        + "".join(f"; {k} 1 -> 2 workers speed-up {v:.2f}x" for k, v in s["speedup"].items())
+        + ". Worker CPU time per episode, Dask / process pool: "
+        + "; ".join(f"{1 + o:.3f} at {w} worker(s)" for w, o in s["cpu_overhead"].items())
+        + " (on a loaded machine the CPU time says more than the wall-clock time).",
         "",
         "- " + verdict(s["target"]["holds"], s["target"]["name"], s["target"]["detail"]),
         f"- records identical on every executor, wall-clock keys aside: "
