@@ -16,10 +16,9 @@ medians over the repeats of ratios within one repeat: Dask's overhead per episod
 ``campaign(1 worker) / campaign(2 workers)``. Beside the wall-clock time it sums the CPU time
 each worker process spent during its episodes (every thread: a Dask worker's event loop too,
 :func:`cpu_timed_job`), which a loaded machine distorts less. The episodes run under latency
-"none"
-(:class:`~sim.episode.EpisodeConfig`'s default), so every run's records must be identical,
-wall-clock keys aside. Writes ``<out-dir>/bench-scaling.md`` and ``.json``; exit status 0
-after a run, 2 for bad usage (or without ``dask.distributed``: ``pip install -e
+"none" (:class:`~sim.episode.EpisodeConfig`'s default), so every run's records must be
+identical, wall-clock keys aside. Writes ``<out-dir>/bench-scaling.md`` and ``.json``; exit
+status 0 after a run, 2 for bad usage (or without ``dask.distributed``: ``pip install -e
 ".[cluster]"``).
 
 Example::
