@@ -16,7 +16,9 @@
 
 Every task checks, in its worker, that the worker computes with the same code as this process
 (:func:`~sim.bench.campaign.fingerprint.code_version`), and raises :class:`CodeMismatchError`
-otherwise; the workers present at the start are checked (and their imports warmed) at once.
+otherwise, and that the worker is not a daemonic process (:class:`DaemonicWorkerError`: Dask's
+default, under which an episode could not start its planner process); the workers present at
+the start are checked (and their imports warmed) at once.
 ``distributed`` is imported only here, and only when an executor is made
 (:class:`DaskUnavailableError` without the ``cluster`` extra).
 """
@@ -58,6 +60,14 @@ class CodeMismatchError(ElasticError):
     """A worker computes with other code than the campaign (another project version)."""
 
 
+class DaemonicWorkerError(ElasticError):
+    """A worker is a daemonic process, which may not start one: the elastic controller plans in
+    a process of its own under measured latency."""
+
+
+NON_DAEMON_HINT = "start `dask worker` with DASK_DISTRIBUTED__WORKER__DAEMON=False"
+
+
 def parse_address(address: str, workers: int | None = None) -> tuple[str, int | None]:
     """``("local", N)`` for ``"local"`` / ``"local:N"`` (``N`` default ``workers``, else the
     CPU count), ``(address, None)`` for a scheduler address ``"tcp://HOST:PORT"``.
@@ -94,22 +104,39 @@ def _import_distributed() -> Any:
 
 
 def worker_code_version() -> str:
-    """This process's :func:`code_version`, after importing the episode code (run on workers)."""
+    """This process's :func:`code_version`, after importing the episode code (run on workers).
+
+    Raises:
+        DaemonicWorkerError: this process is daemonic.
+    """
     import sim.bench.campaign.jobs  # noqa: F401  (warm the imports the episodes need)
 
+    _check_not_daemonic()
     return code_version()
 
 
 def run_checked(expected: str, fn: Callable[..., Any], *args: Any) -> Any:
-    """``fn(*args)`` in a worker whose code version is ``expected``.
+    """``fn(*args)`` in a worker whose code version is ``expected``, not a daemonic process.
 
     Raises:
         CodeMismatchError: the worker runs other code.
+        DaemonicWorkerError: the worker is a daemonic process.
     """
     found = code_version()
     if found != expected:
         raise CodeMismatchError(_mismatch(_worker_name(), found, expected))
+    _check_not_daemonic()
     return fn(*args)
+
+
+def _check_not_daemonic() -> None:
+    import multiprocessing
+
+    if multiprocessing.current_process().daemon:
+        raise DaemonicWorkerError(
+            f"worker {_worker_name()} is a daemonic process, which cannot start the elastic "
+            f"controller's planner process: {NON_DAEMON_HINT}"
+        )
 
 
 def _worker_name() -> str:
@@ -146,6 +173,7 @@ class DaskExecutor(Executor):
         DaskUnavailableError: ``distributed`` is not installed.
         InputError: a bad address, or a scheduler that cannot be reached.
         CodeMismatchError: a worker runs other code.
+        DaemonicWorkerError: a worker is a daemonic process.
     """
 
     def __init__(self, address: str = "local", workers: int | None = None) -> None:
