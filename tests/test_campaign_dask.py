@@ -310,13 +310,18 @@ def test_a_worker_with_other_code_is_refused(
 def test_daemonic_workers_are_refused_saying_how_to_start_them() -> None:
     """Dask's default (``dask worker`` without DASK_DISTRIBUTED__WORKER__DAEMON=False): its
     worker processes could not start the elastic controller's planner process."""
+    import dask.config
     import distributed
 
     from sim.bench.campaign.dask_executor import NON_DAEMON_HINT, DaemonicWorkerError
 
-    with distributed.LocalCluster(
-        n_workers=1, threads_per_worker=1, host="127.0.0.1", dashboard_address=None
-    ) as daemonic:
+    # Dask's default, set here because the module's cluster unsets it while it lives.
+    with (
+        dask.config.set({"distributed.worker.daemon": True}),
+        distributed.LocalCluster(
+            n_workers=1, threads_per_worker=1, host="127.0.0.1", dashboard_address=None
+        ) as daemonic,
+    ):
         with pytest.raises(DaemonicWorkerError, match="is a daemonic process") as exc:
             DaskExecutor(daemonic.scheduler_address)
     assert NON_DAEMON_HINT in str(exc.value)
