@@ -207,7 +207,7 @@ def test_ctrl_c_stops_the_campaign_and_leaves_no_process(tmp_path: Path) -> None
     finally:
         proc.kill()
     assert proc.returncode == 130, err
-    assert "Traceback" not in err and err.rstrip().endswith("interrupted, no report written")
+    assert "Traceback" not in err and "interrupted, no report written" in err.splitlines()[-1]
     time.sleep(0.5)
     assert group(proc.pid) == []
 

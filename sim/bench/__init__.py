@@ -11,7 +11,9 @@ Programs (each prints its tables and writes a report, Markdown, JSON and plots, 
 - ``python -m sim.bench.ompl``: OMPL's validity checks and planners beside Bezier
   (:mod:`sim.bench.ompl`);
 - ``python -m sim.bench.tick``: the strip's and the replanner's tick cost
-  (:mod:`sim.bench.tick`).
+  (:mod:`sim.bench.tick`);
+- ``python -m sim.bench.scaling``: the campaign on a Dask local cluster against the process
+  pool, 1 and 2 workers (:mod:`sim.bench.scaling`).
 
 They share :mod:`sim.bench.report` (tables, provenance, files, plots) and :mod:`sim.bench.cli`.
 """

@@ -129,6 +129,14 @@ def compare(
     return best, versus
 
 
+def split_errors(
+    records: Sequence[dict[str, Any]],
+) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
+    """``(finished, errors)``: the episodes with a result, and the error records of those whose
+    worker died on every attempt (``"error"`` key; no metrics, counted apart)."""
+    return [r for r in records if "error" not in r], [r for r in records if "error" in r]
+
+
 def summarise(records: Sequence[dict[str, Any]], strategies: Sequence[str]) -> dict[str, Any]:
     """``{"strategies": name -> metrics over all cells, "rows": per (strategy, cell) metrics,
     "cells": best or tie per cell, "paired": OURS against each other strategy}``."""

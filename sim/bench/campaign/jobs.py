@@ -113,6 +113,9 @@ def run_job(job: Job) -> dict[str, Any]:
     """Run one episode; a picklable record (wall-clock keys: ``wall_seconds``, ``tick_ms*``).
 
     Runs in a worker process; it needs nothing but ``job``.
+
+    Raises:
+        KeyboardInterrupt: Ctrl-C stopped the episode early (a partial episode is no result).
     """
     inner = make_factory(job.strategy)
     log: dict[str, Any] = {
@@ -133,6 +136,8 @@ def run_job(job: Job) -> dict[str, Any]:
     if own is not None:
         config = replace(config, latency=own)
     res = run_episode(config, controller_factory=factory)
+    if res.interrupted:
+        raise KeyboardInterrupt(f"episode {job.index} interrupted at t = {res.sim_seconds:g} s")
     plan_ms = [x for c in controllers for x in getattr(c, "plan_ms", [])]
     tick_ms = plan_ms if control_interval(job.strategy) is not None else res.tick_ms.tolist()
     record = _record(job, res, log, tick_ms)
