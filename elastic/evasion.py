@@ -22,6 +22,9 @@ the clearance at ``q0``, ``v_max`` the fastest obstacle's speed, ``H = evade_hor
   ``escape_horizon``: the best of ``min_t c`` when the velocity is kept throughout or the arm
   stops after each of ``escape_stops`` seconds (a fast obstacle takes about a second to pass; over
   ``H`` alone, holding still and the dodge that gets out of its way score alike).
+- Leaving evasion (:func:`losing`): right after an evading tick, the preferred motion is taken
+  without ranking only if it passes the danger test itself: its score is at least
+  ``evade_distance`` or at least ``rho_0``.
 - Order (:func:`ranking`): the preferred motion first while its score is at least the threshold;
   otherwise by escape value, and while evading the last evasion step first unless another
   candidate ranks more than ``keep_tolerance`` better.
@@ -118,6 +121,27 @@ def in_danger(
         return False
     still = float(scores(arm, scene, q0, q0[None], dt, params)[0])
     return still < limit and still < rho0
+
+
+def losing(
+    arm: PlanarArm,
+    scene: Scene,
+    q0: NDArray,
+    target: NDArray,
+    dt: float,
+    rho0: float,
+    params: ReplannerParams,
+) -> bool:
+    """The motion toward ``target (n,)``, kept for the horizon, is predicted to fall below
+    ``evade_distance`` and below ``rho0`` (its :func:`scores`): the test of :func:`in_danger`
+    applied to the moving arm. Right after evading, the replanner takes its preferred motion
+    without ranking only when this is False (hysteresis: a strip's step back toward the disc just
+    dodged, while holding still is safe, made the arm alternate follow and evade every tick or
+    two, losing clearance)."""
+    if len(scene) == 0:
+        return False
+    score = float(scores(arm, scene, q0, target[None], dt, params)[0])
+    return score < threshold(params, False) and score < rho0
 
 
 def escape_scores(

@@ -11,9 +11,10 @@ state (the strip, whether it is evading and its last step).
   (:func:`~elastic.certify.certify_motion`: free for any obstacle motion at speed <= v_max) or
   "predicted" (:func:`~elastic.certify.certify_path` over ``[0, dt]``: free if the obstacles keep
   their velocities).
-- :func:`choose_motion`: the preferred motion when it certifies and the arm is not in danger;
-  otherwise the evasion's candidates (:mod:`elastic.evasion`) in their order, robust first, then
-  predicted; else hold (certificate "none").
+- :func:`choose_motion`: the preferred motion when it certifies and the arm is not in danger
+  (right after evading, also only when the preferred motion is not itself losing clearance,
+  :func:`elastic.evasion.losing`); otherwise the evasion's candidates (:mod:`elastic.evasion`) in
+  their order, robust first, then predicted; else hold (certificate "none").
 """
 
 from __future__ import annotations
@@ -112,14 +113,18 @@ def choose_motion(
         rho0: clearance at ``q0`` (length units).
         preferred_q: ``(n,)`` the motion of the ``preferred`` mode ("follow", "goal", or "hold",
             where ``preferred_q`` is ``q0``).
-        keep: while evading, the last step ``q - q0`` (it stays a candidate and raises the
-            danger threshold); None otherwise.
+        keep: while evading, the last step ``q - q0`` (it stays a candidate, raises the
+            danger threshold, and the preferred motion is taken at once only if it is not
+            :func:`~elastic.evasion.losing`); None otherwise.
 
     The mode is the preferred one, "evade" or "hold"; the certificate one of
     :data:`CERTIFICATES`.
     """
     evading = keep is not None
-    if not evasion.in_danger(arm, scene, q0, dt, rho0, params, evading):
+    safe = not evasion.in_danger(arm, scene, q0, dt, rho0, params, evading)
+    if safe and evading:
+        safe = not evasion.losing(arm, scene, q0, preferred_q, dt, rho0, params)
+    if safe:
         q = certified_step(arm, scene, q0, preferred_q, dt, rho0, "robust", params)
         if q is not None:
             return q, preferred, "robust"

@@ -35,7 +35,11 @@ Per tick, in order:
    below ``evade_distance``), the candidate is not simply certified: the candidates of
    :mod:`elastic.evasion` (the strip's step, the repulsive direction, joint motions, holding, the
    last dodge) are ranked by their predicted clearance, and the first that certifies is taken.
-   The mode is ``evade`` when the motion taken is not the strip's step or holding.
+   The mode is ``evade`` when the motion taken is not the strip's step or holding. Right after
+   an evading tick the strip's step is taken outright only if, kept for ``evade_horizon``, it is
+   predicted to stay above ``evade_distance`` or above the clearance at ``q_now``
+   (:func:`elastic.evasion.losing`): a step back toward the disc just dodged is ranked with the
+   other candidates instead (no follow/evade alternation).
 5. Certification (:mod:`elastic.motion`): the chosen motion ``q_now -> q`` must pass
    :func:`~elastic.certify.certify_motion`; if not it is halved (``max_halvings`` times), then
    the other candidates are tried. If none passes, the same candidates are tried against the
