@@ -127,6 +127,29 @@ def test_danger_only_when_obstacles_close_in() -> None:
     assert not evasion.in_danger(ARM, receding, PARK, DT, rho, P, evading=False)
 
 
+def test_a_step_is_losing_when_kept_it_falls_below_the_threshold_and_the_clearance_now() -> None:
+    """A still disc 0.6 from the forearm at PARK: holding keeps 0.6 (not losing), the elbow step
+    toward it loses (its kept clearance, evaluated at every sample time, falls below 0.75 and
+    0.6), the step away gains; an empty scene loses nothing."""
+    elbow, tip = ARM.fk(PARK)[1:]
+    mid = 0.5 * (elbow + tip)
+    normal = np.array([-(tip - elbow)[1], (tip - elbow)[0]]) / 7.0
+    scene = Scene([Circle(mid + 1.6 * normal, 1.0)])
+    rho0 = float(scene.clearance(ARM, PARK))
+    assert rho0 == pytest.approx(0.6)
+    limit = P.max_joint_speed * DT
+    kept = {}
+    for sign in (-1.0, 1.0):
+        q = PARK + np.array([0.0, sign * limit])
+        v = (q - PARK) / DT
+        kept[sign] = min(_clearance_at(scene, PARK + v * t, t) for t in _short_times(DT, P))
+        want = kept[sign] < P.evade_distance and kept[sign] < rho0
+        assert evasion.losing(ARM, scene, PARK, q, DT, rho0, P) == want
+    assert sorted(k < rho0 for k in kept.values()) == [False, True]  # one toward, one away
+    assert not evasion.losing(ARM, scene, PARK, PARK.copy(), DT, rho0, P)
+    assert not evasion.losing(ARM, Scene(), PARK, PARK + limit, DT, rho0, P)
+
+
 # ----------------------------------------------------------------------------- candidates, order
 def test_candidates_respect_the_speed_limit_and_their_layout() -> None:
     scene = _closing_scene()

@@ -12,6 +12,7 @@ import math
 from typing import Any
 
 import numpy as np
+import pytest
 from numpy.typing import NDArray
 
 from elastic.params import ReplannerParams
@@ -55,20 +56,31 @@ def _kept_clearance(arm: Any, scene: Scene, q0: NDArray, q: NDArray, dt: float) 
     return min(float(scene.predict(t).clearance(arm, q0 + v * t)) for t in times)
 
 
-def test_the_arm_leaves_evasion_only_for_a_strip_step_that_keeps_its_clearance() -> None:
+CROSSING_5 = EpisodeConfig(
+    mode="crossing", n_obstacles=5, speed=1.5, seed=101, duration=4.7, legs=2, latency="none"
+)
+"""Solved by the oracle's witness (time to goal 8.28 s + 0.84 s); elastic times out in it."""
+
+
+@pytest.fixture(scope="module")
+def crossing_5() -> _Trace:
+    trace = _Trace()
+    run_episode(CROSSING_5, controller_factory=trace.factory)
+    return trace
+
+
+def test_the_arm_leaves_evasion_only_for_a_strip_step_that_keeps_its_clearance(
+    crossing_5: _Trace,
+) -> None:
     """crossing, 5 discs at 1.5 units/s, seed 101: between 4.5 and 4.7 s the old replanner left
     evasion for the strip's step every other tick, a step that, kept for the horizon, was
     predicted to come within 0.17 of a disc (or through it: -0.12), while holding still was
     safe; the next tick it evaded again, and the clearance fell 0.46 -> 0.35 in 15 ticks. Now a
     tick that follows the strip right after evading takes a step predicted to stay above
     ``evade_distance`` or above the clearance it starts from."""
-    config = EpisodeConfig(
-        mode="crossing", n_obstacles=5, speed=1.5, seed=101, duration=4.7, legs=2, latency="none"
-    )
-    trace = _Trace()
-    run_episode(config, controller_factory=trace.factory)
+    config = CROSSING_5
     arm, p = make_arm(config), ReplannerParams()
-    rows = trace.rows
+    rows = crossing_5.rows
     exits = [k for k in range(1, len(rows)) if rows[k - 1][0] == "evade" and rows[k][0] == "follow"]
     for k in exits:
         _, q0, q, scene, rho0 = rows[k]
