@@ -23,6 +23,7 @@ from elastic.events import EVENT_KINDS, Event
 from elastic.ompl_planner import OmplPlanner, OmplUnavailableError
 from elastic.packed import PackedScene
 from elastic.params import ReplannerParams, StripParams
+from elastic.paths import ObstaclePath
 from elastic.replanner import Replanner
 from elastic.scene import Circle, Polygon, Scene
 from elastic.status import (
@@ -58,6 +59,7 @@ __all__ = [
     "GlobalPlanner",
     "InCollisionError",
     "InputError",
+    "ObstaclePath",
     "OmplPlanner",
     "OmplUnavailableError",
     "PackedScene",

@@ -35,6 +35,20 @@ def _links(q, lengths, ar, ai, er, ei):
         ai[k] = si - ei[k]
 
 
+@numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def path_shift(times, offsets, rates, j, t):
+    """Obstacle ``j``'s displacement ``t`` s after the snapshot, ``d_k + w_k (t - t_k)`` of its
+    path table (:func:`elastic.paths.displacement`; ``t v`` for a one-knot table)."""
+    if times.shape[1] == 1:
+        return t * rates[j, 0, 0], t * rates[j, 0, 1]
+    k = 0
+    for i in range(1, times.shape[1]):
+        if times[j, i] <= t:
+            k = i
+    h = t - times[j, k]
+    return offsets[j, k, 0] + rates[j, k, 0] * h, offsets[j, k, 1] + rates[j, k, 1] * h
+
+
 @_njit
 def _disc(cr, ci, radius, ar, ai, er, ei, inv_len2):
     """``min_k |c - a_k - s e_k| - r`` (``ClearanceKernel._circles``)."""
@@ -110,8 +124,10 @@ def per_obstacle(q, dt, lengths, link_radius, exact_below, circles, polygons, sa
     """``out (K, M)``: the signed clearance of each configuration ``q (K, n)`` at time offset
     ``dt (K,)`` (s) to each obstacle, as ``ClearanceKernel.per_obstacle``.
 
-    ``circles = (index, centre, velocity, radius)``, ``polygons = (index, bound centre,
-    velocity, bound radius)`` (``(M_f,)``, ``(M_f, 2)``, ``(M_f, 2)``, ``(M_f,)``), ``sat`` the
+    ``circles = (index, centre, velocity, radius, path times, path offsets, path rates)``,
+    ``polygons = (index, bound centre, velocity, bound radius, path tables)`` (``(M_f,)``,
+    ``(M_f, 2)``, ``(M_f, 2)``, ``(M_f,)``, ``(M_f, K)``, ``(M_f, K, 2)``, ``(M_f, K, 2)``:
+    :class:`elastic.packed.PackedScene`; prediction by :func:`path_shift`), ``sat`` the
     polygons' separating-axis data ``(vx, vy, ex, ey, inv_elen2, nx, ny, pmin, pmax)`` each
     ``(Mp, V)``.
     """
@@ -122,25 +138,29 @@ def per_obstacle(q, dt, lengths, link_radius, exact_below, circles, polygons, sa
     for k in range(n):
         inv_len2[k] = 1.0 / (lengths[k] * lengths[k])
         sqrt_inv[k] = math.sqrt(inv_len2[k])
-    c_idx, c_xy, c_v, c_r = circles
-    p_idx, p_xy, p_v, p_r = polygons
+    c_idx, c_xy, c_pt, c_po, c_pw = circles[0], circles[1], circles[4], circles[5], circles[6]
+    p_idx, p_xy, p_r = polygons[0], polygons[1], polygons[3]
+    p_pt, p_po, p_pw = polygons[4], polygons[5], polygons[6]
+    c_r = circles[3]
     for row in range(q.shape[0]):
         _links(q[row], lengths, ar, ai, er, ei)
         t = dt[row]
         for j in range(c_idx.shape[0]):
-            cr, ci = c_xy[j, 0] + t * c_v[j, 0], c_xy[j, 1] + t * c_v[j, 1]
+            sx, sy = path_shift(c_pt, c_po, c_pw, j, t)
+            cr, ci = c_xy[j, 0] + sx, c_xy[j, 1] + sy
             out[row, c_idx[j]] = _disc(cr, ci, c_r[j], ar, ai, er, ei, inv_len2) - link_radius
         if p_idx.shape[0] == 0:
             continue
         near = False
         for j in range(p_idx.shape[0]):
-            cr, ci = p_xy[j, 0] + t * p_v[j, 0], p_xy[j, 1] + t * p_v[j, 1]
+            sx, sy = path_shift(p_pt, p_po, p_pw, j, t)
+            cr, ci = p_xy[j, 0] + sx, p_xy[j, 1] + sy
             d = _disc(cr, ci, p_r[j], ar, ai, er, ei, inv_len2)
             out[row, p_idx[j]] = d
             near = near or d - link_radius <= exact_below
         for j in range(p_idx.shape[0]):
             if near:
-                sx, sy = t * p_v[j, 0], t * p_v[j, 1]
+                sx, sy = path_shift(p_pt, p_po, p_pw, j, t)
                 d = _polygon(j, sx, sy, ar, ai, er, ei, inv_len2, sqrt_inv, sat)
                 out[row, p_idx[j]] = d - link_radius
             else:
@@ -200,8 +220,9 @@ def witnesses(q, dt, lengths, link_radius, within, circles, polygons, sat, rr, o
     for k in range(n):
         inv_len2[k] = 1.0 / (lengths[k] * lengths[k])
         sqrt_inv[k] = math.sqrt(inv_len2[k])
-    c_idx, c_xy, c_v = circles[0], circles[1], circles[2]
-    p_idx, p_xy, p_v, p_r = polygons
+    c_idx, c_xy, c_pt, c_po, c_pw = circles[0], circles[1], circles[4], circles[5], circles[6]
+    p_idx, p_xy, p_r = polygons[0], polygons[1], polygons[3]
+    p_pt, p_po, p_pw = polygons[4], polygons[5], polygons[6]
     on_line = False
     for row in range(q.shape[0]):
         _links(q[row], lengths, ar, ai, er, ei)
@@ -209,7 +230,8 @@ def witnesses(q, dt, lengths, link_radius, within, circles, polygons, sat, rr, o
         for k in range(n):
             origin[row, k] = complex(ar[k], ai[k])
         for j in range(c_idx.shape[0]):
-            cr, ci = c_xy[j, 0] + t * c_v[j, 0], c_xy[j, 1] + t * c_v[j, 1]
+            sx, sy = path_shift(c_pt, c_po, c_pw, j, t)
+            cr, ci = c_xy[j, 0] + sx, c_xy[j, 1] + sy
             col = c_idx[j]
             for k in range(n):
                 acr, aci = cr - ar[k], ci - ai[k]
@@ -224,7 +246,8 @@ def witnesses(q, dt, lengths, link_radius, within, circles, polygons, sat, rr, o
             continue
         near = False
         for j in range(p_idx.shape[0]):
-            cr, ci = p_xy[j, 0] + t * p_v[j, 0], p_xy[j, 1] + t * p_v[j, 1]
+            sx, sy = path_shift(p_pt, p_po, p_pw, j, t)
+            cr, ci = p_xy[j, 0] + sx, p_xy[j, 1] + sy
             col = p_idx[j]
             for k in range(n):
                 d = _disc(cr, ci, p_r[j], ar[k : k + 1], ai[k : k + 1], er[k : k + 1],
@@ -233,7 +256,7 @@ def witnesses(q, dt, lengths, link_radius, within, circles, polygons, sat, rr, o
                 near = near or d - link_radius < within
         for j in range(p_idx.shape[0]):
             col = p_idx[j]
-            sx, sy = t * p_v[j, 0], t * p_v[j, 1]
+            sx, sy = path_shift(p_pt, p_po, p_pw, j, t)
             for k in range(n):
                 raw = dist[row, k, col]
                 if near:
@@ -276,8 +299,9 @@ def repulsion(q, dt, lengths, link_radius, d0, k_r, circles, polygons, sat, rr, 
     for k in range(n):
         inv_len2[k] = 1.0 / (lengths[k] * lengths[k])
         sqrt_inv[k] = math.sqrt(inv_len2[k])
-    c_idx, c_xy, c_v = circles[0], circles[1], circles[2]
-    p_idx, p_xy, p_v, p_r = polygons
+    c_idx, c_xy, c_pt, c_po, c_pw = circles[0], circles[1], circles[4], circles[5], circles[6]
+    p_idx, p_xy, p_r = polygons[0], polygons[1], polygons[3]
+    p_pt, p_po, p_pw = polygons[4], polygons[5], polygons[6]
     mp = p_idx.shape[0]
     bound = np.empty((n, mp))
     close = False
@@ -289,7 +313,8 @@ def repulsion(q, dt, lengths, link_radius, d0, k_r, circles, polygons, sat, rr, 
         for k in range(n):
             tq[k] = fr[k] = fi[k] = 0.0
         for j in range(c_idx.shape[0]):
-            cr, ci = c_xy[j, 0] + t * c_v[j, 0], c_xy[j, 1] + t * c_v[j, 1]
+            sx, sy = path_shift(c_pt, c_po, c_pw, j, t)
+            cr, ci = c_xy[j, 0] + sx, c_xy[j, 1] + sy
             for k in range(n):
                 acr, aci = cr - ar[k], ci - ai[k]
                 s = min(max((acr * er[k] + aci * ei[k]) * inv_len2[k], 0.0), 1.0)
@@ -306,14 +331,15 @@ def repulsion(q, dt, lengths, link_radius, d0, k_r, circles, polygons, sat, rr, 
         if mp:
             near = False
             for j in range(mp):
-                cr, ci = p_xy[j, 0] + t * p_v[j, 0], p_xy[j, 1] + t * p_v[j, 1]
+                sx, sy = path_shift(p_pt, p_po, p_pw, j, t)
+                cr, ci = p_xy[j, 0] + sx, p_xy[j, 1] + sy
                 for k in range(n):
                     d = _disc(cr, ci, p_r[j], ar[k : k + 1], ai[k : k + 1], er[k : k + 1],
                               ei[k : k + 1], inv_len2[k : k + 1])  # fmt: skip
                     bound[k, j] = d
                     near = near or d - link_radius < d0
             for j in range(mp):
-                sx, sy = t * p_v[j, 0], t * p_v[j, 1]
+                sx, sy = path_shift(p_pt, p_po, p_pw, j, t)
                 for k in range(n):
                     raw = bound[k, j]
                     if near:

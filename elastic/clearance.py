@@ -138,6 +138,24 @@ class ClearanceKernel:
         """``(Mc,)`` circle radii plus the link radius."""
         return self.radii + self.arm.link_radius
 
+    def shift_z(self, polygons: bool, dt: NDArray) -> NDArray:
+        """``(..., M_f)`` complex: the circles' (or the polygons') displacements ``dt`` (s,
+        broadcastable to ``(M_f,)``) after the snapshot: ``dt v`` at constant velocity, the
+        path tables' otherwise (:meth:`elastic.packed.PackedScene.circle_shift`)."""
+        pk = self._packed
+        if not pk.has_paths:
+            return dt * (self.poly_vz if polygons else self.vz)
+        d = pk.polygon_shift(dt) if polygons else pk.circle_shift(dt)
+        return d[..., 0] + 1j * d[..., 1]
+
+    def polygon_shift_z(self, poly: NDArray, dt: ArrayLike) -> NDArray:
+        """``(K,)`` complex: the translation of polygon ``poly[i]`` (family index) at ``dt[i]``
+        (s; or one ``dt`` for all)."""
+        if not self._packed.has_paths:
+            return self.poly_vz[poly] * dt
+        d = self._packed.polygon_shift(np.broadcast_to(dt, poly.shape), poly)
+        return d[..., 0] + 1j * d[..., 1]
+
     def _prepare_polygons(self) -> None:
         """Edges, edge normals and the vertices' projections on them (the separating axes)."""
         self._prepared = True
@@ -182,11 +200,11 @@ class ClearanceKernel:
         centres by their velocities; ``per_link`` keeps the links apart, ``(..., n, Mc)``.
         """
         if bound:
-            c, v, r = self.bound_z, self.poly_vz, self.bound_radii
+            c, r = self.bound_z, self.bound_radii
         else:
-            c, v, r = self.cz, self.vz, self.radii
+            c, r = self.cz, self.radii
         if dt is not None:
-            c = c + dt * v  # (..., 1, Mc)
+            c = c + self.shift_z(bound, dt)  # (..., 1, Mc)
         ac = c - a[..., None]  # (..., n, Mc)
         ez = e[..., None]
         s = (ac * ez.conj()).real
@@ -219,8 +237,12 @@ class ClearanceKernel:
         inv_l2 = self.inv_len2[:, :, None]  # (n, 1, 1)
         vx, vy, pmin, pmax = self.vx, self.vy, self.pmin, self.pmax
         if dt is not None:
-            sx = dt[..., None] * self.poly_vel[:, 0, None]  # (..., 1, Mp, 1)
-            sy = dt[..., None] * self.poly_vel[:, 1, None]
+            if self._packed.has_paths:
+                shift = self._packed.polygon_shift(dt)[..., None, :]  # (..., 1, Mp, 1, 2)
+                sx, sy = shift[..., 0], shift[..., 1]
+            else:
+                sx = dt[..., None] * self.poly_vel[:, 0, None]  # (..., 1, Mp, 1)
+                sy = dt[..., None] * self.poly_vel[:, 1, None]
             vx, vy = vx + sx, vy + sy
             shift = self.nx * sx + self.ny * sy  # projections move with the translation
             pmin, pmax = pmin + shift, pmax + shift
@@ -252,7 +274,8 @@ class ClearanceKernel:
 
         Args:
             q: configurations ``(..., n)``.
-            dt: optional time offsets (s) broadcastable to ``q.shape[:-1]`` (prediction c + v dt).
+            dt: optional time offsets (s) broadcastable to ``q.shape[:-1]`` (the obstacles
+                predicted then: ``c + v dt``, or along their paths).
             exact_below: polygons are measured only at configurations where the clearance to some
                 polygon's bounding disc (a lower bound of the clearance to the polygon) is <= this
                 (length units); elsewhere the bound is reported, so any decision "clearance <= x"
@@ -292,7 +315,9 @@ class ClearanceKernel:
         ``p = a + s e``. ``dt`` (s) broadcastable to the batch shape predicts the centres
         (c + v dt).
         """
-        c = self.cz if dt is None else self.cz + np.asarray(dt)[..., None, None] * self.vz
+        c = self.cz
+        if dt is not None:
+            c = c + self.shift_z(False, np.asarray(dt)[..., None, None])
         ac = c - a[..., None]  # (..., n, Mc)
         ez = e[..., None]
         s = (ac * ez.conj()).real
@@ -355,7 +380,7 @@ class ClearanceKernel:
             where = np.nonzero(active)
             link, poly = where[:-1], where[-1]
             a, e = origin[link], link_e[link]  # (K,)
-            shift = self.poly_vz[poly] * (0.0 if dt_b is None else dt_b[where[:-2]])
+            shift = self.polygon_shift_z(poly, 0.0 if dt_b is None else dt_b[where[:-2]])
             v = self.poly_z[poly] + shift[:, None]  # (K, V)
             pt, nm = self._polygon_witnesses(a, e, v, self.edge_z[poly], self.inv_elen2[poly])
             inside = raw[active] <= 1e-12  # the centreline touches the polygon: SAT witnesses

@@ -74,9 +74,10 @@ def _args(kern: ClearanceKernel) -> tuple:
             np.ascontiguousarray(kern.lengths, dtype=float),
             float(kern.arm.link_radius),
             (np.asarray(pk.circle_index, dtype=index), pk.circle_center, pk.circle_velocity,
-             pk.circle_radius),
+             pk.circle_radius, pk.circle_path_time, pk.circle_path_offset, pk.circle_path_rate),
             (np.asarray(pk.polygon_index, dtype=index), pk.polygon_center,
-             pk.polygon_velocity, pk.polygon_radius),
+             pk.polygon_velocity, pk.polygon_radius, pk.polygon_path_time,
+             pk.polygon_path_offset, pk.polygon_path_rate),
             tuple(sat),
             np.ascontiguousarray(kern.rr, dtype=float),
         )  # fmt: skip
@@ -131,7 +132,7 @@ def _rare_witnesses(
     if inside.any():
         where = np.nonzero(inside)
         row, link, poly = where
-        v = kern.poly_z[poly] + (kern.poly_vz[poly] * dt[row])[:, None]
+        v = kern.poly_z[poly] + kern.polygon_shift_z(poly, dt[row])[:, None]
         a2, b2 = a[row, link], a[row, link] + e[row, link]
         res = segment_polygon(
             np.stack((a2.real, a2.imag), -1),

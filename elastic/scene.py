@@ -1,7 +1,9 @@
 """Obstacles and the scene snapshot the planners and the strip perceive.
 
-A :class:`Scene` is immutable plain numpy: circles and convex polygons with constant velocities.
-Everything is validated on construction, so code downstream can trust it.
+A :class:`Scene` is immutable plain numpy: circles and convex polygons, each moving at a constant
+velocity or along a predicted path (:mod:`elastic.paths`: piecewise linear, timed in seconds from
+the snapshot, its last velocity kept past its end). Everything is validated on construction, so
+code downstream can trust it.
 """
 
 from __future__ import annotations
@@ -25,6 +27,7 @@ from elastic.geometry import (
     segment_polygon,
 )
 from elastic.packed import PackedScene, read_only
+from elastic.paths import ObstaclePath, as_path, constant_table, pack_tables
 
 
 def _vec2(value: Any, name: str) -> NDArray:
@@ -57,33 +60,92 @@ def _moved(points: NDArray, velocity: NDArray, dt: float) -> NDArray:
     """``points + dt velocity``, refusing a non-finite ``dt`` (s) or result."""
     with np.errstate(over="ignore", invalid="ignore"):
         out = points + _seconds(dt) * velocity
+    return _finite_moved(out, dt)
+
+
+def _finite_moved(out: NDArray, dt: float) -> NDArray:
     if not np.isfinite(out).all():
         raise InputError(f"moving by dt={dt!r} s leaves the finite range: {out.tolist()}")
     return out
+
+
+def _motion(reference: NDArray, velocity: Any, path: Any) -> tuple[NDArray, ObstaclePath | None]:
+    """An obstacle's ``(velocity, path)`` from its arguments: one of them, not both."""
+    if path is None:
+        return _vec2((0.0, 0.0) if velocity is None else velocity, "velocity"), None
+    if velocity is not None:
+        raise InputError(
+            "give an obstacle a velocity or a path, not both (a path's velocity is its slope)"
+        )
+    p = as_path(path, reference)
+    return p.velocity, p
+
+
+def _follow(
+    points: NDArray, velocity: NDArray, path: ObstaclePath | None, dt: float
+) -> tuple[NDArray, NDArray, ObstaclePath | None]:
+    """``(points, velocity, path)`` ``dt`` seconds later: along the path (the rest of it kept,
+    timed from then; its last velocity past its end) or at constant velocity."""
+    if path is None:
+        return _moved(points, velocity, dt), velocity, None
+    t = _seconds(dt)
+    with np.errstate(over="ignore", invalid="ignore"):
+        shift, rest = path.after(t)
+        out = _finite_moved(points + shift, dt)
+    return out, (path.rates[-1] if rest is None else rest.velocity), rest
+
+
+def _speed(velocity: NDArray, path: ObstaclePath | None) -> float:
+    """The obstacle's speed bound: its constant speed or its path's fastest segment."""
+    return float(np.hypot(*velocity)) if path is None else path.speed
 
 
 @dataclass(frozen=True, eq=False)
 class Circle:
     """A disc obstacle.
 
-    Attributes:
-        center: ``(2,)`` position (length units).
+    Args:
+        center: ``(2,)`` position now (length units).
         radius: > 0 (length units).
-        velocity: ``(2,)`` constant velocity (length units / s) used for prediction.
+        velocity: ``(2,)`` constant velocity (length units / s); default at rest.
+        path: instead of a velocity, the predicted path ``(times (K,), centers (K, 2))``: times
+            (s from now) >= 0 and strictly increasing, the centre's positions then
+            (:mod:`elastic.paths`; a knot at t = 0 must be ``center``).
+
+    Attributes:
+        center, radius: as given.
+        velocity: ``(2,)`` the velocity now (a path's first segment's).
+        path: the :class:`~elastic.paths.ObstaclePath` or None (constant velocity).
+
+    Raises:
+        InputError: invalid values, or both a velocity and a path.
     """
 
     center: NDArray
     radius: float
     velocity: NDArray = field(default_factory=lambda: np.zeros(2))
+    path: ObstaclePath | None = None
 
-    def __init__(self, center: ArrayLike, radius: float, velocity: ArrayLike = (0.0, 0.0)) -> None:
-        object.__setattr__(self, "center", _vec2(center, "center"))
+    def __init__(
+        self,
+        center: ArrayLike,
+        radius: float,
+        velocity: ArrayLike | None = None,
+        path: Any = None,
+    ) -> None:
+        c = _vec2(center, "center")
+        object.__setattr__(self, "center", c)
         object.__setattr__(self, "radius", positive(radius, "radius"))
-        object.__setattr__(self, "velocity", _vec2(velocity, "velocity"))
+        v, p = _motion(c, velocity, path)
+        object.__setattr__(self, "velocity", v)
+        object.__setattr__(self, "path", p)
 
     @classmethod
-    def trusted(cls, center: NDArray, radius: float, velocity: NDArray) -> Circle:
-        """A circle from values known to be valid (finite ``(2,)`` arrays, radius > 0), unchecked.
+    def trusted(
+        cls, center: NDArray, radius: float, velocity: NDArray, path: ObstaclePath | None = None
+    ) -> Circle:
+        """A circle from values known to be valid (finite ``(2,)`` arrays, radius > 0, ``velocity``
+        the path's first velocity when there is a path), unchecked.
 
         For per-tick snapshots built from geometry that was validated once (a world's own
         obstacles); the arrays are copied and made read-only.
@@ -92,19 +154,33 @@ class Circle:
         object.__setattr__(circle, "center", read_only(center))
         object.__setattr__(circle, "radius", float(radius))
         object.__setattr__(circle, "velocity", read_only(velocity))
+        object.__setattr__(circle, "path", path)
         return circle
 
+    @property
+    def speed(self) -> float:
+        """The speed bound (length units / s): ``|velocity|``, or a path's fastest segment."""
+        return _speed(self.velocity, self.path)
+
     def moved(self, dt: float) -> Circle:
-        """This circle after ``dt`` seconds at constant velocity (``c + v dt``).
+        """This circle ``dt`` seconds later: ``c + v dt``, or along its path (the rest of the
+        path kept, timed from then).
 
         Raises:
             InputError: ``dt`` or the moved centre is not finite.
         """
-        center = _moved(self.center, self.velocity, dt)
-        return Circle.trusted(center, self.radius, self.velocity)
+        if self.path is None:
+            center = _moved(self.center, self.velocity, dt)
+            return Circle.trusted(center, self.radius, self.velocity)
+        center, velocity, rest = _follow(self.center, self.velocity, self.path, dt)
+        return Circle.trusted(center, self.radius, velocity, rest)
 
     def __repr__(self) -> str:
         c, v = self.center.tolist(), self.velocity.tolist()
+        if self.path is not None:
+            t, knots = self.path.centers(self.center)
+            path = f"({t.tolist()}, {knots.tolist()})"
+            return f"Circle(center={c}, radius={self.radius}, path={path})"
         return f"Circle(center={c}, radius={self.radius}, velocity={v})"
 
 
@@ -112,15 +188,29 @@ class Circle:
 class Polygon:
     """A convex polygon obstacle; vertices are stored counter-clockwise.
 
-    Attributes:
+    Args:
         vertices: ``(V, 2)``, V >= 3 distinct points forming a strictly convex polygon.
-        velocity: ``(2,)`` constant velocity (length units / s).
+        velocity: ``(2,)`` constant velocity (length units / s); default at rest.
+        path: instead of a velocity, the predicted path ``(times (K,), centers (K, 2))`` of the
+            polygon's :attr:`center` (its vertex centroid; the polygon translates with it), as
+            for :class:`Circle`.
+
+    Attributes:
+        vertices: ``(V, 2)`` counter-clockwise.
+        velocity: ``(2,)`` the velocity now (a path's first segment's).
+        path: the :class:`~elastic.paths.ObstaclePath` or None (constant velocity).
+
+    Raises:
+        InputError: invalid values, or both a velocity and a path.
     """
 
     vertices: NDArray
     velocity: NDArray = field(default_factory=lambda: np.zeros(2))
+    path: ObstaclePath | None = None
 
-    def __init__(self, vertices: ArrayLike, velocity: ArrayLike = (0.0, 0.0)) -> None:
+    def __init__(
+        self, vertices: ArrayLike, velocity: ArrayLike | None = None, path: Any = None
+    ) -> None:
         v = as_float_array(vertices, "vertices", (None, 2))
         gaps = np.abs(v[:, None, :] - v[None, :, :]).max(axis=-1) + np.eye(len(v))
         if v.shape[0] < 3 or np.any(gaps == 0):
@@ -130,10 +220,14 @@ class Polygon:
         if polygon_area(v) < 0:
             v = v[::-1]
         object.__setattr__(self, "vertices", read_only(v))
-        object.__setattr__(self, "velocity", _vec2(velocity, "velocity"))
+        vel, p = _motion(self.center, velocity, path)
+        object.__setattr__(self, "velocity", vel)
+        object.__setattr__(self, "path", p)
 
     @classmethod
-    def trusted(cls, vertices: NDArray, velocity: NDArray) -> Polygon:
+    def trusted(
+        cls, vertices: NDArray, velocity: NDArray, path: ObstaclePath | None = None
+    ) -> Polygon:
         """A polygon from vertices known to be strictly convex and counter-clockwise, unchecked.
 
         For per-tick snapshots of validated geometry (a rigid motion of a checked polygon keeps it
@@ -142,7 +236,13 @@ class Polygon:
         polygon = object.__new__(cls)
         object.__setattr__(polygon, "vertices", read_only(vertices))
         object.__setattr__(polygon, "velocity", read_only(velocity))
+        object.__setattr__(polygon, "path", path)
         return polygon
+
+    @property
+    def speed(self) -> float:
+        """The speed bound (length units / s): ``|velocity|``, or a path's fastest segment."""
+        return _speed(self.velocity, self.path)
 
     @property
     def center(self) -> NDArray:
@@ -166,15 +266,23 @@ class Polygon:
         return bounds
 
     def moved(self, dt: float) -> Polygon:
-        """This polygon after ``dt`` seconds at constant velocity (a translation stays valid).
+        """This polygon ``dt`` seconds later, translated at constant velocity or along its path
+        (the rest of the path kept, timed from then; a translation stays valid).
 
         Raises:
             InputError: ``dt`` or a moved vertex is not finite.
         """
-        return Polygon.trusted(_moved(self.vertices, self.velocity, dt), self.velocity)
+        if self.path is None:
+            return Polygon.trusted(_moved(self.vertices, self.velocity, dt), self.velocity)
+        vertices, velocity, rest = _follow(self.vertices, self.velocity, self.path, dt)
+        return Polygon.trusted(vertices, velocity, rest)
 
     def __repr__(self) -> str:
-        return f"Polygon(vertices={self.vertices.tolist()}, velocity={self.velocity.tolist()})"
+        v = self.vertices.tolist()
+        if self.path is not None:
+            t, knots = self.path.centers(self.center)
+            return f"Polygon(vertices={v}, path=({t.tolist()}, {knots.tolist()}))"
+        return f"Polygon(vertices={v}, velocity={self.velocity.tolist()})"
 
 
 Obstacle = Circle | Polygon
@@ -249,7 +357,9 @@ def _pack(obs: tuple[Obstacle, ...]) -> PackedScene:
     p_idx: list[int] = []
     verts: list[NDArray] = []
     p_v: list[NDArray] = []
+    paths = False
     for i, o in enumerate(obs):
+        paths = paths or o.path is not None
         if isinstance(o, Circle):
             c_idx.append(i)
             c_xy.append(o.center)
@@ -273,6 +383,8 @@ def _pack(obs: tuple[Obstacle, ...]) -> PackedScene:
     center = (padded.sum(axis=1) - extra * padded[:, 0]) / np.maximum(counts, 1)[:, None]
     gap = padded - center[:, None, :]
     radius = np.sqrt(np.max(gap[..., 0] ** 2 + gap[..., 1] ** 2, axis=1, initial=0.0))
+    c_path = _path_tables([obs[i] for i in c_idx], c_v, paths)
+    p_path = _path_tables([obs[i] for i in p_idx], p_v, paths)
     return PackedScene(
         circle_index=_frozen(np.array(c_idx, dtype=int)),
         circle_center=_frozen(np.array(c_xy, dtype=float).reshape(-1, 2)),
@@ -283,8 +395,29 @@ def _pack(obs: tuple[Obstacle, ...]) -> PackedScene:
         polygon_velocity=_frozen(np.array(p_v, dtype=float).reshape(-1, 2)),
         polygon_center=_frozen(center.reshape(-1, 2)),
         polygon_radius=_frozen(radius),
+        circle_path_time=c_path[0],
+        circle_path_offset=c_path[1],
+        circle_path_rate=c_path[2],
+        polygon_path_time=p_path[0],
+        polygon_path_offset=p_path[1],
+        polygon_path_rate=p_path[2],
         size=len(obs),
     )
+
+
+def _path_tables(
+    family: list[Obstacle], velocities: list[NDArray], paths: bool
+) -> tuple[NDArray, NDArray, NDArray]:
+    """One family's packed path tables (:func:`elastic.paths.pack_tables`), read-only; without
+    any path in the scene, the one-knot tables of the constant velocities."""
+    if not paths:
+        rates = np.array(velocities, dtype=float).reshape(-1, 1, 2)
+        tables = (np.zeros((len(family), 1)), np.zeros((len(family), 1, 2)), rates)
+    else:
+        tables = pack_tables(
+            [o.path.table() if o.path is not None else constant_table(o.velocity) for o in family]
+        )
+    return _frozen(tables[0]), _frozen(tables[1]), _frozen(tables[2])
 
 
 class Scene:
@@ -303,8 +436,11 @@ class Scene:
                 )
         self._obstacles = obs
         self._packed = _pack(obs)
-        vel = np.array([o.velocity for o in obs]).reshape(-1, 2)
-        self._speeds = read_only(np.hypot(vel[:, 0], vel[:, 1]))
+        if self._packed.has_paths:
+            self._speeds = read_only([o.speed for o in obs])
+        else:
+            vel = np.array([o.velocity for o in obs]).reshape(-1, 2)
+            self._speeds = read_only(np.hypot(vel[:, 0], vel[:, 1]))
         self._kernels: dict[tuple[bytes, float], ClearanceKernel] = {}
 
     @property
@@ -330,7 +466,8 @@ class Scene:
 
     @property
     def speeds(self) -> NDArray:
-        """``(M,)`` obstacle speeds (length units / s)."""
+        """``(M,)`` obstacle speed bounds (length units / s): ``|velocity|``, or for an obstacle
+        with a path its fastest segment (the bound every certificate assumes)."""
         return self._speeds
 
     @property
@@ -339,7 +476,8 @@ class Scene:
         return float(self._speeds.max()) if len(self._speeds) else 0.0
 
     def predict(self, dt: float) -> Scene:
-        """The scene ``dt`` seconds later, every obstacle moved at its constant velocity.
+        """The scene ``dt`` seconds later, every obstacle moved at its constant velocity or along
+        its path (past the path's end, at its last velocity); the rest of each path is kept.
 
         Raises:
             InputError: ``dt`` (s) or a moved obstacle is not finite.
@@ -354,7 +492,7 @@ class Scene:
             arm: the arm.
             q: configurations ``(..., n)``.
             dt: optional time offsets (s) broadcastable to ``q.shape[:-1]``: each configuration is
-                checked against the obstacles predicted ``dt`` later (c + v dt).
+                checked against the obstacles predicted ``dt`` later (:meth:`predict`).
 
         Returns:
             :class:`LinkDistances` with shapes ``(..., n, M)`` (and ``(..., n, M, 2)``).
@@ -377,8 +515,8 @@ class Scene:
             idx, radius = pk.circle_index, pk.circle_radius
             cx, cy = pk.circle_center[:, 0], pk.circle_center[:, 1]
             if dt_arr is not None:  # (..., 1, Mc)
-                cx = cx + dt_arr * pk.circle_velocity[:, 0]
-                cy = cy + dt_arr * pk.circle_velocity[:, 1]
+                shift = pk.circle_shift(dt_arr)
+                cx, cy = cx + shift[..., 0], cy + shift[..., 1]
             r = segment_circle_xy(ax, ay, bx, by, cx, cy, witnesses=True)
             dist[..., idx] = r[0] - radius
             s[..., idx] = r[1]
@@ -392,7 +530,7 @@ class Scene:
             b = np.stack((bx, by), axis=-1)[..., None, :]
             v = pk.polygon_vertices  # (Mp, V, 2)
             if dt_arr is not None:  # (..., 1, Mp, V, 2)
-                v = v + dt_arr[..., None, None] * pk.polygon_velocity[:, None, :]
+                v = v + pk.polygon_shift(dt_arr)[..., None, :]
             res = segment_polygon(a, b, v)
             self._scatter((dist, s, p_link, p_obs, normal), res, pk.polygon_index)
         dist -= arm.link_radius

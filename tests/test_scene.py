@@ -429,6 +429,13 @@ def test_kernel_needs_only_the_packed_form() -> None:
         polygon_velocity=np.array([p.velocity for p in polygons]),
         polygon_center=np.array([p.center for p in polygons]),
         polygon_radius=np.array([p.radius for p in polygons]),
+        # Constant velocities: one-knot path tables (t 0, offset 0, rate v).
+        circle_path_time=np.zeros((2, 1)),
+        circle_path_offset=np.zeros((2, 1, 2)),
+        circle_path_rate=np.array([c.velocity for c in circles])[:, None],
+        polygon_path_time=np.zeros((3, 1)),
+        polygon_path_offset=np.zeros((3, 1, 2)),
+        polygon_path_rate=np.array([p.velocity for p in polygons])[:, None],
         size=5,
     )
     arm = PlanarArm((10.0, 7.0), 0.2)
