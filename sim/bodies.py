@@ -53,13 +53,17 @@ def add_box(space: pymunk.Space, box: float, pedestal_radius: float) -> None:
 
 
 def add_obstacle(space: pymunk.Space, s: ObstacleSpec) -> tuple[pymunk.Body, pymunk.Shape]:
-    """A dynamic body of unit density and infinite moment of inertia (it only translates)."""
+    """A dynamic body of unit density and infinite moment of inertia (it only translates), or
+    a kinematic one for a scripted obstacle (the world drives it along its script)."""
     if s.local_vertices is None:
         area = np.pi * s.radius**2
     else:
         x, y = s.local_vertices[:, 0], s.local_vertices[:, 1]
         area = 0.5 * abs(float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1))))
-    body = pymunk.Body(float(area), float("inf"))
+    if s.script is None:
+        body = pymunk.Body(float(area), float("inf"))
+    else:
+        body = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
     body.position = (float(s.center[0]), float(s.center[1]))
     body.velocity = (float(s.velocity[0]), float(s.velocity[1]))
     if s.local_vertices is None:

@@ -13,6 +13,10 @@ Modes:
       the straight joint path ``q0 -> goal`` and reaches it after 1-3 s, so it crosses the arm's
       nominal path.
     - ``"mixed"``: the first ``n // 2`` obstacles static, the rest moving.
+    - ``"scripted"``: every obstacle patrols a closed route of 2-4 waypoints (:class:`Script`,
+      repeated forever) at a speed that changes from leg to leg (the fastest leg at ``speed``),
+      pausing at some waypoints; the world moves it exactly along the route and the snapshot
+      gives the planner its remaining route, so the prediction is exact (:mod:`elastic.paths`).
 """
 
 from __future__ import annotations
@@ -27,12 +31,71 @@ from bezier.paper import GOAL, PARK
 from elastic.arm import PlanarArm
 from elastic.errors import InputError, UnknownOptionError
 from elastic.geometry import point_segment
+from elastic.paths import ObstaclePath
 from elastic.scene import Circle, Polygon, Scene
 
-MODES: tuple[str, ...] = ("static", "moving", "crossing", "mixed")
+MODES: tuple[str, ...] = ("static", "moving", "crossing", "mixed", "scripted")
 
 CROSSING_TIME: tuple[float, float] = (1.0, 3.0)  # s until a crossing obstacle reaches the path
 MAX_TRIES = 2000  # rejection-sampling attempts per obstacle
+SCRIPT_WAYPOINTS: tuple[int, int] = (2, 4)  # waypoints of a scripted route besides its start
+SCRIPT_LEG_SPEED: tuple[float, float] = (0.4, 1.0)  # a leg's speed, in units of ``speed``
+SCRIPT_PAUSE: tuple[float, float] = (0.3, 1.2)  # s of a pause at a waypoint (half of them)
+
+
+@dataclass(frozen=True, eq=False)
+class Script:
+    """A scripted obstacle's route in world time: piecewise linear through ``centers`` at
+    ``times``, its last velocity kept past the end, or repeated with period ``times[-1]`` when
+    ``loop`` (then ``centers[-1] == centers[0]``).
+
+    Attributes:
+        times: ``(K,)`` s, ``times[0] == 0``, strictly increasing, K >= 2.
+        centers: ``(K, 2)`` positions of the obstacle's reference point (the disc centre or the
+            polygon's vertex centroid).
+        loop: repeat the route.
+    """
+
+    times: NDArray
+    centers: NDArray
+    loop: bool = False
+
+    def __post_init__(self) -> None:
+        t, c = np.asarray(self.times, dtype=float), np.asarray(self.centers, dtype=float)
+        if t.ndim != 1 or len(t) < 2 or c.shape != (len(t), 2) or t[0] != 0:
+            raise InputError(f"a script needs times (K >= 2,) from 0 and centers (K, 2): {t}, {c}")
+        if self.loop and not np.array_equal(c[0], c[-1]):
+            raise InputError("a looped script must end where it starts")
+        lap = ObstaclePath.from_knots(t[1:], c[1:], c[0])  # validates the knots
+        if self.loop:  # two laps: a snapshot's remaining route covers at least one
+            ahead = ObstaclePath.trusted(
+                np.concatenate((t, t[1:] + t[-1])), np.vstack((lap.offsets, lap.offsets[1:]))
+            )
+        else:
+            ahead = lap
+        object.__setattr__(self, "_lap", lap)
+        object.__setattr__(self, "_ahead", ahead)
+
+    @property
+    def speed(self) -> float:
+        """The fastest leg's speed (length units / s)."""
+        lap: ObstaclePath = self.__dict__["_lap"]
+        return lap.speed
+
+    def _phase(self, t: float) -> float:
+        return t % float(self.times[-1]) if self.loop else t
+
+    def position(self, t: float) -> NDArray:
+        """``(2,)`` where the obstacle is at world time ``t`` (s, >= 0)."""
+        lap: ObstaclePath = self.__dict__["_lap"]
+        return self.centers[0] + lap.at(self._phase(t))
+
+    def remaining(self, t: float) -> tuple[NDArray, ObstaclePath | None]:
+        """``(velocity (2,), path)`` at world time ``t``: the route from there as an obstacle's
+        path (at least one lap of a looped route; None past the end of a finite one)."""
+        ahead: ObstaclePath = self.__dict__["_ahead"]
+        _, rest = ahead.after(self._phase(t))
+        return (ahead.rates[-1] if rest is None else rest.velocity), rest
 
 
 @dataclass(frozen=True, eq=False)
@@ -45,12 +108,15 @@ class ObstacleSpec:
         radius: bounding radius about ``center`` (the disc radius for a circle).
         local_vertices: ``(V, 2)`` CCW polygon vertices relative to ``center``; ``None`` for a
             circle.
+        script: the route of a scripted obstacle (``center`` its start, ``velocity`` its first
+            velocity), or None for a free (bouncing) one.
     """
 
     center: NDArray
     velocity: NDArray
     radius: float
     local_vertices: NDArray | None = None
+    script: Script | None = None
 
     @property
     def is_circle(self) -> bool:
@@ -114,8 +180,8 @@ def generate(
     """
     if mode not in MODES:
         raise UnknownOptionError("obstacle mode", mode, MODES)
-    if mode == "crossing" and speed <= 0:
-        raise InputError(f"mode 'crossing' needs speed > 0, got {speed}")
+    if mode in ("crossing", "scripted") and speed <= 0:
+        raise InputError(f"mode {mode!r} needs speed > 0, got {speed}")
     q0_arr = np.asarray(q0, dtype=float)
     goal_arr = np.asarray(goal, dtype=float)
     r_lo, r_hi = float(radius_range[0]), float(radius_range[1])
@@ -132,12 +198,16 @@ def generate(
         for _ in range(MAX_TRIES):
             radius = float(rng.uniform(r_lo, r_hi))
             verts = random_polygon(rng, radius) if rng.random() < polygon_fraction else None
+            script = None
             if kind == "crossing":
                 motion = _crossing_motion(rng, site, radius, speed)
+            elif kind == "scripted":
+                script = _scripted_route(rng, site, radius, speed)
+                motion = None if script is None else (script.centers[0], script.remaining(0.0)[0])
             else:
                 motion = _free_motion(rng, site, radius, speed if kind == "moving" else 0.0)
             if motion is not None and site.fits(motion[0], radius, specs):
-                specs.append(ObstacleSpec(motion[0], motion[1], radius, verts))
+                specs.append(ObstacleSpec(motion[0], motion[1], radius, verts, script))
                 break
         else:
             raise InputError(
@@ -202,6 +272,36 @@ def _crossing_motion(
     return center, speed * direction
 
 
+def _scripted_route(
+    rng: np.random.Generator, site: _Site, radius: float, speed: float
+) -> Script | None:
+    """A closed route from a start through 2-4 waypoints within the arm's reach (plus the
+    obstacle's radius) and back, each leg at a
+    random fraction of ``speed`` (the fastest at ``speed``), pausing at half the waypoints; None
+    when a leg passes within ``gap`` of the pedestal (no arm motion could avoid it there)."""
+    keep_off = site.pedestal_radius + radius + site.gap
+    outer = min(float(site.arm.reach[0]) + radius, site.box_half - radius - site.gap)
+    count = int(rng.integers(SCRIPT_WAYPOINTS[0], SCRIPT_WAYPOINTS[1] + 1))
+    ang = rng.uniform(0, 2 * np.pi, count + 1)
+    dist = rng.uniform(keep_off, outer, count + 1)
+    points = np.stack((dist * np.cos(ang), dist * np.sin(ang)), axis=-1)
+    points = np.vstack((points, points[:1]))
+    if float(point_segment(np.zeros(2), points[:-1], points[1:])[0].min()) < keep_off:
+        return None
+    fractions = rng.uniform(*SCRIPT_LEG_SPEED, count + 1)
+    fractions /= fractions.max()
+    pauses = np.where(rng.random(count + 1) < 0.5, rng.uniform(*SCRIPT_PAUSE, count + 1), 0.0)
+    times, centers = [0.0], [points[0]]
+    for k in range(count + 1):
+        length = float(np.hypot(*(points[k + 1] - points[k])))
+        times.append(times[-1] + length / (speed * fractions[k]))
+        centers.append(points[k + 1])
+        if pauses[k] > 0 and k < count:  # wait at the waypoint (not at the start: it loops)
+            times.append(times[-1] + float(pauses[k]))
+            centers.append(points[k + 1])
+    return Script(np.array(times), np.array(centers), loop=True)
+
+
 def polygon_fraction(polygons: bool | float) -> float:
     """The fraction of polygons: ``polygons`` in [0, 1], or 0.5 for True and 0 for False."""
     if isinstance(polygons, bool):
@@ -213,18 +313,18 @@ def polygon_fraction(polygons: bool | float) -> float:
 
 
 def specs_of(obstacles: Scene | Sequence[Circle | Polygon], box_half: float) -> list[ObstacleSpec]:
-    """The specs of given obstacles (their speeds are their nominal ones); each must lie inside
-    the box ``[-box_half, box_half]^2`` (:class:`InputError` otherwise)."""
+    """The specs of given obstacles (their speeds are their nominal ones; an obstacle with a path
+    is scripted along it); each must lie inside the box ``[-box_half, box_half]^2``
+    (:class:`InputError` otherwise)."""
     obs = obstacles.obstacles if isinstance(obstacles, Scene) else tuple(obstacles)
     specs = []
     for i, o in enumerate(obs):
-        if isinstance(o, Circle):
-            specs.append(ObstacleSpec(o.center.copy(), o.velocity.copy(), o.radius))
-        elif isinstance(o, Polygon):
-            c = o.center
-            specs.append(ObstacleSpec(c.copy(), o.velocity.copy(), o.radius, o.vertices - c))
-        else:
+        if not isinstance(o, (Circle, Polygon)):
             raise InputError(f"obstacle {i} must be a Circle or Polygon, got {type(o).__name__}")
+        c = o.center
+        script = None if o.path is None else Script(o.path.times, c + o.path.offsets)
+        local = o.vertices - c if isinstance(o, Polygon) else None
+        specs.append(ObstacleSpec(c.copy(), o.velocity.copy(), o.radius, local, script))
     for i, s in enumerate(specs):
         if np.any(np.abs(s.center) > box_half - s.radius):
             raise InputError(f"obstacle {i} at {s.center.tolist()} is not inside the box")

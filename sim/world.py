@@ -12,12 +12,18 @@ Layout (length units of the paper, time in s, no gravity):
 - obstacles as DYNAMIC bodies (discs and convex polygons, elasticity 1, friction 0, infinite
   moment of inertia so polygons only translate, as the planner's constant-velocity model assumes);
 - the arm's links as KINEMATIC bodies (one ``Segment`` per link, radius
-  ``max(arm.link_radius, min_link_radius)``) driven with pose and velocity every step.
+  ``max(arm.link_radius, min_link_radius)``) driven with pose and velocity every step;
+- scripted obstacles (:class:`sim.scenarios.Script`: the ``"scripted"`` mode, or given obstacles
+  with a path) as KINEMATIC bodies too: before every step their velocity is set to carry them to
+  the script's position at the step's end, where they are put exactly after it. Nothing deflects
+  them (they push free obstacles away), and :meth:`World.snapshot` gives each its remaining route
+  as its path, so the planner's prediction of it is exact at every step time.
 
 Obstacle speeds are kept constant: elastic collisions between two bodies exchange speed, and a
 moving link adds momentum, so after every :meth:`World.step` each obstacle's velocity is rescaled
 to its own nominal speed (direction kept; a static obstacle's velocity is reset to zero). This
-keeps ``Scene.max_speed`` a true bound for the planner. An obstacle squeezed more than
+keeps ``Scene.max_speed`` a true bound for the planner (a scripted obstacle's speed is its
+script's fastest leg). An obstacle squeezed more than
 ``GUARD_TOL`` through a wall by a link is put back inside the box with its velocity pointing
 inward (a guard; pymunk cannot resolve a kinematic body pushing a dynamic one into a static one).
 
@@ -145,7 +151,11 @@ class World:
         else:
             specs = specs_of(obstacles, self._box)
         self._specs = tuple(specs)
-        self._speeds = np.array([float(np.linalg.norm(s.velocity)) for s in specs])
+        self._scripted = [i for i, s in enumerate(specs) if s.script is not None]
+        self._speeds = np.array(
+            [float(np.linalg.norm(s.velocity)) if s.script is None else s.script.speed
+             for s in specs]
+        )  # fmt: skip
         self._extent = [extent(s) for s in specs]
         self._dirs = [  # each obstacle's direction of motion, kept when it stops in a squeeze
             (float(v[0]) / n, float(v[1]) / n) if n > 0 else (1.0, 0.0)
@@ -273,14 +283,30 @@ class World:
         h = self._dt if dt is None else positive(dt, "dt")
         dq = wrap_angle(q_arr - self._q)
         self._pose(self._q, self._q + dq, h)
+        ends = self._drive_scripts(h)
         sub = h / self._substeps
         for k in range(self._substeps):
             self._t_sub = self._time + (k + 1) * sub
             self.space.step(sub)
         self._time += h
+        for i, p in ends:  # exactly on the script (the integration rounds)
+            self._bodies[i].position = p
         self._q = q_arr.copy()
         self._qdot = dq / h if qdot is None else as_config(qdot, self.arm.n, "qdot").copy()
         self._restore_obstacles()
+
+    def _drive_scripts(self, h: float) -> list[tuple[int, tuple[float, float]]]:
+        """Set each scripted body's velocity to reach its script's position ``h`` s from now;
+        ``(index, that position)`` per scripted obstacle."""
+        ends = []
+        for i in self._scripted:
+            script = self._specs[i].script
+            assert script is not None
+            x, y = script.position(self._time + h)
+            x0, y0 = self._bodies[i].position
+            self._bodies[i].velocity = ((x - x0) / h, (y - y0) / h)
+            ends.append((i, (float(x), float(y))))
+        return ends
 
     def _restore_obstacles(self) -> None:
         """Restore nominal speeds and the box of every obstacle touched during the last step.
@@ -291,6 +317,8 @@ class World:
         check = self._dirty.union(i for i, c in enumerate(self._touching) if c > 0)
         self._dirty.clear()
         for i in sorted(check):
+            if self._specs[i].script is not None:
+                continue  # kinematic: nothing deflects it
             self._dirs[i] = restore_obstacle(
                 self.space, self._bodies[i], float(self._speeds[i]), self._dirs[i],
                 self._extent[i], self._box, GUARD_TOL,
@@ -379,7 +407,8 @@ class World:
         return tuple(out)
 
     def snapshot(self) -> Scene:
-        """The obstacles as the planner perceives them: Circles and Polygons with velocities.
+        """The obstacles as the planner perceives them: Circles and Polygons with velocities, a
+        scripted obstacle with the rest of its route as its path (its script's velocity now).
 
         The obstacles are built without re-validation (``Circle.trusted``, ``Polygon.trusted``):
         their shapes were validated once at construction and only translate, and the pymunk state
@@ -391,10 +420,13 @@ class World:
         obs: list[Circle | Polygon] = []
         for i, spec in enumerate(self._specs):
             p, v = pv[i, :2], pv[i, 2:]
+            path = None
+            if spec.script is not None:
+                v, path = spec.script.remaining(self._time)
             if spec.local_vertices is None:
-                obs.append(Circle.trusted(p, spec.radius, v))
+                obs.append(Circle.trusted(p, spec.radius, v, path))
             else:
-                obs.append(Polygon.trusted(p + spec.local_vertices, v))
+                obs.append(Polygon.trusted(p + spec.local_vertices, v, path))
         return Scene(obs)
 
     # ----------------------------------------------------------------- static geometry
