@@ -28,6 +28,7 @@ from numpy.typing import ArrayLike, NDArray
 from elastic._validate import positive
 from elastic.arm import PlanarArm
 from elastic.errors import InputError
+from elastic.scene import Scene
 from sim import schema
 from sim.columns import Columns
 from sim.controller import EventRecord, StripView
@@ -36,6 +37,22 @@ if TYPE_CHECKING:
     from sim.world import Contact, World
 
 CONTACT_LOG_INTERVAL = 0.25  # s of sim time between two contact messages of one link/obstacle
+
+
+def predicted_paths(scene: Scene) -> list[NDArray]:
+    """Each obstacle's predicted displacement from where it is now, ``(P, 2)`` at
+    :data:`~sim.schema.PREDICTION_SAMPLES` times over :data:`~sim.schema.PREDICTION_HORIZON`
+    (``Scene.predict``'s motion: along a path, else at constant velocity), or ``(0, 2)`` (nothing
+    drawn) for an obstacle at rest. One call per obstacle family (the packed path tables)."""
+    pk = scene.packed
+    times = np.linspace(0.0, schema.PREDICTION_HORIZON, schema.PREDICTION_SAMPLES)[:, None]
+    shift = np.zeros((len(times), pk.size, 2))
+    if pk.circle_index.size:
+        shift[:, pk.circle_index] = pk.circle_shift(times)
+    if pk.polygon_index.size:
+        shift[:, pk.polygon_index] = pk.polygon_shift(times)
+    still = np.zeros((0, 2))
+    return [shift[:, i] if scene.speeds[i] > 0 else still for i in range(pk.size)]
 
 
 def _positive_int(v: int, name: str) -> int:
@@ -145,6 +162,8 @@ class Recorder:
             rec.log(f"{path}/shape", shape, static=True)
             arrow = rr.Arrows2D.from_fields(origins=[[0.0, 0.0]], colors=color, radii=0.06)
             rec.log(f"{path}/velocity", arrow, static=True)
+            style = rr.LineStrips2D.from_fields(colors=schema.PREDICTION_COLOR, radii=0.05)
+            rec.log(schema.prediction_path(s.index), style, static=True)
 
     def _log_styles(self) -> None:
         """Colours and radii of the per-tick geometry, and the names of the metrics' series."""
@@ -252,9 +271,11 @@ class Recorder:
         out = []
         for i in range(pos.shape[1]):
             path = schema.obstacle_path(i)
+            predicted = [r[2][i] for r in c.rows]  # (P, 2) or (0, 2) each
             for entity, kind, data in (
                 (path, "translation", pos[:, i]),
                 (f"{path}/velocity", "vector", vel[:, i]),
+                (schema.prediction_path(i), "strip", predicted),
             ):
                 col = Columns(entity, kind)
                 col.rows, col.ticks, col.times = list(data), c.ticks, c.times
@@ -277,8 +298,9 @@ class Recorder:
         self._column(g, schema.ARM_LINKS, "strip").add(tick, t, joints)
         self._column(g, schema.ARM_JOINTS, "points").add(tick, t, joints)
         if self.world is not None:
-            obstacles = self.world.obstacle_arrays()  # positions (M, 2), velocities (M, 2)
-            self._column(g, schema.OBSTACLES, "obstacles").add(tick, t, obstacles)
+            pos, vel = self.world.obstacle_arrays()  # positions (M, 2), velocities (M, 2)
+            predicted = predicted_paths(self.world.snapshot())
+            self._column(g, schema.OBSTACLES, "obstacles").add(tick, t, (pos, vel, predicted))
         path_xy, arms = strip_arms[:, -1], strip_arms  # (N, 2), (N, n+1, 2)
         if len(arms) > self._max_strip_arms:  # evenly spaced faint arms, both ends kept
             arms = arms[np.linspace(0, len(arms) - 1, self._max_strip_arms).round().astype(int)]

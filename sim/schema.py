@@ -11,7 +11,10 @@ views are y-down; the default blueprint's 2D view has its origin at ``/``, above
 ``world/arm/links``, ``.../joints``   the arm (LineStrips2D) and its joints (Points2D)
 ``world/obstacles/<i>``               Transform3D translation (obstacles only translate); static
                                       child ``shape`` (disc or outline), child ``velocity``
-                                      (Arrows2D: one second of motion)
+                                      (Arrows2D: one second of motion), child ``predicted``
+                                      (LineStrips2D in the obstacle's frame: where the planner
+                                      predicts it over :data:`PREDICTION_HORIZON`, along its
+                                      path or at constant velocity; empty when at rest)
 ``world/strip/configs``, ``.../path`` the strip as faint arms; its end-effector path
 ``world/forces``                      Arrows2D: the strip's repulsive forces (``workspace_forces``)
 ``world/contacts``                    Points2D where a link touched an obstacle
@@ -59,8 +62,15 @@ FORCE_COLOR: RGB = (230, 50, 50)
 CONTACT_COLOR: RGB = (220, 0, 200)
 MOVING_COLOR: RGB = (240, 130, 40)
 STATIC_COLOR: RGB = (140, 140, 140)
+PREDICTION_COLOR: RGB = (40, 170, 160)
 WALL_COLOR: RGB = (60, 60, 60)
 PEDESTAL_COLOR: RGB = (90, 90, 90)
+
+PREDICTION_HORIZON = 3.0
+"""s of each obstacle's predicted path drawn (``world/obstacles/<i>/predicted``)."""
+
+PREDICTION_SAMPLES = 31
+"""Points of a drawn predicted path, evenly spaced in time (0.1 s apart over the horizon)."""
 
 CONTACT_GRAZE = 0.02
 """Contacts at most this deep (length units) are logged WARN, deeper ones ERROR."""
@@ -109,6 +119,11 @@ def event_kind(text: str) -> str:
 def obstacle_path(i: int) -> str:
     """The entity of obstacle ``i`` (its translation; children ``shape`` and ``velocity``)."""
     return f"{OBSTACLES}/{int(i)}"
+
+
+def prediction_path(i: int) -> str:
+    """The entity of obstacle ``i``'s predicted path (in the obstacle's frame)."""
+    return f"{obstacle_path(i)}/predicted"
 
 
 def metric_path(name: str) -> str:

@@ -264,3 +264,35 @@ def test_event_levels_waiting_for_an_occupied_goal_is_calm():
     assert schema.event_kind(schema.event_text("goal_occupied", "goal occupied, waiting")) == (
         "goal_occupied"
     )
+
+
+def test_each_obstacle_s_predicted_path_is_drawn(tmp_path):
+    """``world/obstacles/<i>/predicted``: the snapshot's prediction in the obstacle's frame, along
+    a path, at constant velocity, nothing for an obstacle at rest."""
+    path = tmp_path / "predicted.rrd"
+    scripted = Circle((-12.0, 10.0), 1.0, path=([1.0, 2.0], [(-10.0, 10.0), (-10.0, 12.0)]))
+    square = Polygon([[12, -14], [14, -14], [14, -12], [12, -12]])
+    world = World(ARM, obstacles=[scripted, Circle((-12, -12), 1.0, velocity=(1.0, 0.5)), square])
+    scenes = {}
+    with Recorder(stream("predicted", path), ARM, world, geometry_hz=25.0) as recorder:
+        for k in range(60):
+            world.step(PARK_A)
+            scenes[k] = world.snapshot()
+            recorder.log_tick(k, world.time, PARK_A)
+    data = read(path)
+    times = np.linspace(0.0, schema.PREDICTION_HORIZON, schema.PREDICTION_SAMPLES)
+    for i in range(3):
+        rows = [r for r in data[f"/{schema.prediction_path(i)}"] if not r["static"]]
+        assert len(rows) == 15  # 0.6 s at 25 Hz
+        for r in rows:
+            strips = r["LineStrips2D:strips"]
+            o = scenes[r["tick"]].obstacles[i]
+            if i == 2:
+                assert not strips  # at rest: nothing drawn
+                continue
+            want = [o.moved(t).center - o.center for t in times]
+            np.testing.assert_allclose(np.array(strips[0]), want, atol=1e-4)
+    # Known answer, first frame (t = 0.01 s): at 0.01 + 3 s the scripted disc is 1.01 s past its
+    # last knot (-10, 12) at 2 units/s upward, seen from (-11.98, 10).
+    first = next(r for r in data[f"/{schema.prediction_path(0)}"] if not r["static"])
+    np.testing.assert_allclose(first["LineStrips2D:strips"][0][-1], (1.98, 4.02), atol=1e-4)
