@@ -140,8 +140,11 @@ def arm_and_obstacles(pixels: np.ndarray) -> tuple[int, int, int]:
 @pytest.fixture(scope="module")
 def moving_run(tmp_path_factory) -> Path:
     path = tmp_path_factory.mktemp("review") / "moving.rrd"
+    # --latency none: the run, hence the picture at 1.5 s, does not depend on the machine's load
+    # (measured latency under load can leave the arm dwelling at the goal under its strip's faint
+    # arms at 1.5 s, where no pixel has the arm's exact colour).
     cmd = [sys.executable, "-m", "sim.dynamic", "--obstacles", "moving", "--duration", "2",
-           "--save", str(path)]  # fmt: skip
+           "--latency", "none", "--save", str(path)]  # fmt: skip
     done = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=120)
     assert path.is_file(), done.stderr
     return path
