@@ -1,7 +1,8 @@
 """An independent, dense collision oracle for planar arms among circles and convex polygons.
 
 Nothing here uses ``elastic.geometry``, ``Scene.distances`` or ``Scene.clearance``; it only reads
-the obstacles' public attributes (``center``, ``radius``, ``vertices``, ``velocity``) and the arm's
+the obstacles' public attributes (``center``, ``radius``, ``vertices``, ``velocity``, and a
+path's knots ``path.times``, ``path.offsets``, interpolated here by ``np.interp``) and the arm's
 ``lengths`` and ``link_radius``. The check is brute force:
 
 1. the piecewise-linear joint-space path is interpolated so no joint moves more than
@@ -158,7 +159,6 @@ class _Obstacles:
         self.poly_idx = np.array([i for i, o in enumerate(obs) if hasattr(o, "vertices")], int)
         self.centers = np.array([obs[i].center for i in self.disc_idx], float).reshape(-1, 2)
         self.radii = np.array([obs[i].radius for i in self.disc_idx], float)
-        self.disc_vel = np.array([obs[i].velocity for i in self.disc_idx], float).reshape(-1, 2)
         vmax = max((len(obs[i].vertices) for i in self.poly_idx), default=3)
         self.verts = np.zeros((len(self.poly_idx), vmax, 2))
         self.valid = np.zeros((len(self.poly_idx), vmax), bool)
@@ -169,7 +169,8 @@ class _Obstacles:
             self.verts[j, : len(v)] = v
             self.verts[j, len(v) :] = v[0]
             self.valid[j, : len(v)] = True
-        self.poly_vel = np.array([obs[i].velocity for i in self.poly_idx], float).reshape(-1, 2)
+        self.disc_obs = [obs[i] for i in self.disc_idx]
+        self.poly_obs = [obs[i] for i in self.poly_idx]
         ex = np.roll(self.verts[..., 0], -1, axis=-1) - self.verts[..., 0]
         ey = np.roll(self.verts[..., 1], -1, axis=-1) - self.verts[..., 1]
         elen = np.maximum(np.hypot(ex, ey), 1e-150)
@@ -186,12 +187,12 @@ class _Obstacles:
         if self.disc_idx.size:
             c = self.centers[None]
             if t is not None:
-                c = c + t[:, None, None] * self.disc_vel[None]
+                c = c + _displacements(self.disc_obs, t)
             out[..., self.disc_idx] = _point_disc(points, c, self.radii)
         if self.poly_idx.size:
             v = self.verts[None]
             if t is not None:
-                v = v + t[:, None, None, None] * self.poly_vel[None, :, None, :]
+                v = v + _displacements(self.poly_obs, t)[:, :, None, :]
             out[..., self.poly_idx] = self._polygon_min_candidates(points, v, below)
         return out
 
@@ -260,9 +261,37 @@ def _sample_clearances(
     return clear, arg_p, arg_o
 
 
+def _displacements(obs: list[Any], t: NDArray) -> NDArray:
+    """``(S, M, 2)``: each obstacle's displacement at times ``t (S,)``: ``v t``, or along its
+    path's knots (``np.interp``), straight on with the end segments' slopes outside them."""
+    out = np.empty((len(t), len(obs), 2))
+    for j, o in enumerate(obs):
+        path = getattr(o, "path", None)
+        if path is None:
+            out[:, j] = t[:, None] * np.asarray(o.velocity, dtype=float)
+            continue
+        knots, off = np.asarray(path.times, float), np.asarray(path.offsets, float)
+        for k in range(2):
+            first = (off[1, k] - off[0, k]) / (knots[1] - knots[0])
+            last = (off[-1, k] - off[-2, k]) / (knots[-1] - knots[-2])
+            inner = np.interp(t, knots, off[:, k])
+            inner = np.where(t < knots[0], off[0, k] + first * (t - knots[0]), inner)
+            out[:, j, k] = np.where(t > knots[-1], off[-1, k] + last * (t - knots[-1]), inner)
+    return out
+
+
+def _speed(o: Any) -> float:
+    """An obstacle's largest speed: ``|v|``, or its path's fastest segment."""
+    path = getattr(o, "path", None)
+    if path is None:
+        return float(np.hypot(*o.velocity))
+    step = np.diff(np.asarray(path.offsets, float), axis=0)
+    return float((np.hypot(step[:, 0], step[:, 1]) / np.diff(path.times)).max())
+
+
 def _time_step(scene: Any, point_step: float) -> float | None:
     """The time in which the fastest obstacle moves ``point_step`` (None for a static scene)."""
-    vmax = max((float(np.hypot(*o.velocity)) for o in scene.obstacles), default=0.0)
+    vmax = max((_speed(o) for o in scene.obstacles), default=0.0)
     return point_step / vmax if vmax > 0 else None
 
 

@@ -16,12 +16,14 @@ import pytest
 from bezier.paper import ARM
 from elastic import _jit
 from elastic.arm import PlanarArm
+from elastic.certify import certify_path
 from elastic.errors import InputError
 from elastic.params import StripParams
 from elastic.paths import ObstaclePath, displacement, pack_tables
 from elastic.scene import Circle, Polygon, Scene
 from elastic.strip import ElasticStrip
 from elastic.trajectory import Trajectory
+from tests import oracle
 
 TRI = np.array([(0.0, 0.0), (3.0, 0.0), (0.0, 3.0)])  # vertex centroid (1, 1)
 
@@ -260,3 +262,44 @@ def test_the_strip_checks_each_node_against_the_path() -> None:
     straight = Scene([Circle((14.0, 8.0), 1.0, path_obstacle.velocity)])
     other = straight.clearance(ARM, strip.configs, strip.prediction_times)
     assert np.abs(other - want).max() > 0.5
+
+
+# ----------------------------------------------------------------------------- the oracle
+@pytest.mark.parametrize("seed", range(3))
+def test_clearance_with_paths_matches_the_independent_oracle(seed: int) -> None:
+    """``Scene.clearance(q, dt)`` against the brute-force oracle, which interpolates the knots
+    itself (``np.interp``): equal where apart (the samples never read below), both in contact
+    where the scene says so."""
+    scene = _path_scene(seed)
+    arm = PlanarArm((6.0, 5.0, 4.0), 0.2)
+    rng = np.random.default_rng(seed + 11)
+    q = rng.uniform(-np.pi, np.pi, (40, 3))
+    dt = rng.uniform(-0.5, 5.0, 40)
+    got = scene.clearance(arm, q, dt)
+    dense = oracle.clearance_dense(arm, scene, q, dt, point_step=0.01)
+    apart = got > 0  # penetration depths are measured differently (samples vs separating axes)
+    assert 5 <= apart.sum() <= 39  # both kinds occur
+    np.testing.assert_allclose(dense[apart], got[apart], atol=2e-3)
+    assert np.all(dense[apart] >= got[apart] - 1e-9)
+    assert np.all(dense[~apart] <= 2e-3)
+
+
+def test_certified_motions_among_paths_are_free_for_the_oracle() -> None:
+    """``certify_path`` with times among obstacles on paths: what it certifies the dense oracle
+    finds free (the speed bound is the paths' fastest segment), and it refuses what collides."""
+    certified = refused = 0
+    for seed in range(6):
+        scene = _path_scene(seed + 20)
+        rng = np.random.default_rng(seed)
+        for _ in range(6):
+            q = np.linspace(rng.uniform(-np.pi, np.pi, 2), rng.uniform(-np.pi, np.pi, 2), 6)
+            t = np.linspace(0.0, rng.uniform(0.5, 4.0), 6)
+            cert = certify_path(ARM, scene, q, t)
+            hit = oracle.first_collision(ARM, scene, q, t)
+            if cert.ok:
+                certified += 1
+                assert hit is None
+            if hit is not None:
+                refused += 1
+                assert not cert.ok
+    assert certified >= 3 and refused >= 3  # both outcomes were checked
