@@ -8,12 +8,17 @@ kinematic driving, snapshot paths, the scene's prediction).
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
+from rerun.chunk import RrdReader
 
 from bezier.paper import ARM, GOAL, PARK
 from elastic.errors import InputError
 from elastic.scene import Circle, Polygon, Scene
+from sim import schema
+from sim.dynamic import main
 from sim.scenarios import Script
 from sim.world import World
 
@@ -128,3 +133,15 @@ def test_invalid_scripts_raise_input_error(times: list, centers: list, loop: boo
 def test_scripted_mode_needs_a_speed() -> None:
     with pytest.raises(InputError, match="speed > 0"):
         World(ARM, mode="scripted", speed=0.0)
+
+
+def test_the_demo_runs_the_scripted_mode(tmp_path, monkeypatch, capsys) -> None:
+    """``python -m sim.dynamic --obstacles scripted``, recorded: the predicted paths are in it."""
+    monkeypatch.chdir(tmp_path)
+    rrd, summary = tmp_path / "s.rrd", tmp_path / "s.json"
+    argv = ["--obstacles", "scripted", "--duration", "0.5", "--latency", "none"]
+    assert main([*argv, "--save", str(rrd), "--summary", str(summary)]) in (0, 1)
+    assert "scripted, 4 obstacles" in capsys.readouterr().out
+    assert json.loads(summary.read_text())["ticks"] == 50
+    entities = {c.entity_path for c in RrdReader(rrd).store().schema().component_columns()}
+    assert {f"/{schema.prediction_path(i)}" for i in range(4)} <= entities
