@@ -15,6 +15,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from bezier.curve import bernstein
+from bezier.ik import limits_of, within
 from elastic.angles import TWO_PI
 from elastic.arm import PlanarArm
 from elastic.certify import certify_path
@@ -70,11 +71,16 @@ class PlanContext:
         self.start, self.goal, self.scene = start, goal, scene
         self.obs = scene.kernel(self.arm)
         self.exact_below = self.margin + 1.0
-        self.l1, self.l2 = (float(x) for x in self.arm.lengths)
-        self.r_in, self.r_out = abs(self.l1 - self.l2), self.l1 + self.l2
+        lengths = self.arm.lengths
+        # The reachable annulus of the end effector about the base (any n, no joint limits).
+        self.r_out = float(lengths.sum())
+        self.r_in = max(0.0, 2.0 * float(lengths.max()) - self.r_out)
+        self.base = np.asarray(getattr(self.arm, "base", np.zeros(2)), dtype=float)
+        self.limits = limits_of(self.arm)
         self.t_dense = np.linspace(0.0, 1.0, DENSE)
         self._basis: dict[int, NDArray] = {}  # degree -> Bernstein matrix at t_dense
         self.reasons: list[str] = []
+        self.hits: set[int] = set()  # obstacles tracked curves collided with (n != 2)
 
     def dense(self, control: NDArray) -> NDArray:
         """``(K, D, 2)`` curve points at ``t_dense`` (the Bernstein matrix cached per degree)."""
@@ -102,16 +108,17 @@ class PlanContext:
         ``q2 = atan2(s2, c2)`` and ``q1 = arg((x + i y) conj(l1 + l2 c2 + i l2 s2))``: the angle of
         the point minus that of the elbow-to-tip offset, wrapped by ``arg`` itself.
         """
-        x, y = pts[..., 0], pts[..., 1]
+        l1, l2 = (float(x) for x in self.arm.lengths)
+        x, y = pts[..., 0] - self.base[0], pts[..., 1] - self.base[1]
         r2 = x * x + y * y
         tol = 1e-9 * self.r_out
         ok = (r2 >= (max(self.r_in - tol, 0.0)) ** 2) & (r2 <= (self.r_out + tol) ** 2)
-        c2 = np.clip((r2 - self.l1 * self.l1 - self.l2 * self.l2) / (2 * self.l1 * self.l2), -1, 1)
+        c2 = np.clip((r2 - l1 * l1 - l2 * l2) / (2 * l1 * l2), -1, 1)
         s2 = np.sqrt(1.0 - c2 * c2)
         if elbow == "down":
             s2 = -s2
         q2 = np.arctan2(s2, c2)
-        q1 = np.angle((x + 1j * y) * ((self.l1 + self.l2 * c2) - 1j * (self.l2 * s2)))
+        q1 = np.angle((x + 1j * y) * ((l1 + l2 * c2) - 1j * (l2 * s2)))
         return np.stack((q1, q2), axis=-1), ok
 
     def workspace_dense(self, control: NDArray, elbow: str) -> tuple[NDArray, NDArray]:
@@ -166,6 +173,8 @@ class PlanContext:
         q[0], q[-1] = self.start, self.goal
         if np.abs(np.diff(q, axis=0)).max(initial=0.0) > self.res:
             return None
+        if self.limits.limited.any() and not np.all(within(self.limits, q)):
+            return None
         return t, q
 
     def certify(
@@ -175,6 +184,8 @@ class PlanContext:
         for _ in range(_MAX_REFINE + 1):
             cert = certify_path(self.arm, self.scene, q, margin=self.margin)
             if cert.ok:
+                if self.limits.limited.any() and not np.all(within(self.limits, q)):
+                    return None
                 return t, q
             j = cert.bad_segment
             if not np.min(cert.clearance[j : j + 2]) > self.margin:  # NaN counts as collision
@@ -202,6 +213,8 @@ class PlanContext:
         else:
             q_dense = self.dense(control)
             reach = np.ones(len(control), bool)
+        if self.limits.limited.any():  # a configuration beyond a joint limit is unreachable
+            reach &= np.all(within(self.limits, q_dense), axis=-1)
         # Coarse to fine: every 4th sample first, all samples only for the survivors.
         clear = np.full(q_dense.shape[:2], np.inf)
         clear[:, ::4] = self.obs.clearance(q_dense[:, ::4], exact_below=self.exact_below)

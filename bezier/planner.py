@@ -58,10 +58,14 @@ vectorised, in batches.
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from bezier import tracked
 from bezier.candidates import DENSE, BezierPlan, PlanContext, batches
+from bezier.ik import IKParams
 from bezier.reduction import (
     MAX_PAPER_OBSTACLES,
     anchor,
@@ -102,12 +106,16 @@ class BezierPlanner:
     """The paper's Bezier-curve planner (see the module docstring for the method).
 
     Args:
-        arm: a 2-link :class:`~elastic.arm.PlanarArm` (closed-form IK).
+        arm: a :class:`~elastic.arm.PlanarArm`. Two links: the closed-form IK (the paper's
+            method); any other number: curves tracked by the IK of :mod:`bezier.ik`
+            (:mod:`bezier.tracked`).
         resolution_deg: the largest change of any joint between consecutive rows (degrees, in
             ``elastic.RESOLUTION_DEG_RANGE``, [0.5, 90]).
         variant: "paper" (the method as published, k found by search) or "improved" (a superset
             that succeeds more often; the default).
         margin: clearance every point of the path must keep (length units, >= 0).
+        ik: the tracking IK's tunables (n != 2; default :class:`~bezier.ik.IKParams`); its
+            ``max_step`` is capped at ``resolution / iterations``.
     """
 
     def __init__(
@@ -116,9 +124,12 @@ class BezierPlanner:
         resolution_deg: float = 5.0,
         variant: str = "improved",
         margin: float = 0.0,
+        ik: IKParams | None = None,
     ) -> None:
-        if not isinstance(arm, PlanarArm) or arm.n != 2:
-            raise InputError(f"BezierPlanner needs a 2-link PlanarArm, got {arm!r}")
+        if not isinstance(arm, PlanarArm):
+            raise InputError(f"BezierPlanner needs a PlanarArm, got {arm!r}")
+        if ik is not None and not isinstance(ik, IKParams):
+            raise InputError(f"ik must be an IKParams, got {type(ik).__name__}")
         if variant not in VARIANTS:
             raise UnknownOptionError("variant", variant, VARIANTS)
         res = check_resolution_deg(resolution_deg)
@@ -127,6 +138,11 @@ class BezierPlanner:
         self.resolution = float(np.radians(res))
         self.variant = variant
         self.margin = positive(margin, "margin", allow_zero=True)
+        base = IKParams() if ik is None else ik
+        # Each tracked point moves no joint more than the resolution: every iteration at most
+        # resolution / iterations.
+        step = min(base.max_step, self.resolution / base.iterations)
+        self.ik = dataclasses.replace(base, max_step=step)
 
     def __repr__(self) -> str:
         return (
@@ -150,7 +166,7 @@ class BezierPlanner:
 
     def plan_detailed(self, start: ArrayLike, goal: ArrayLike, scene: Scene) -> BezierPlan:
         """As :meth:`plan`, returning the curve and the candidate that produced it."""
-        q0, q1 = planner_endpoints(start, goal, 2)
+        q0, q1 = planner_endpoints(start, goal, self.arm.n)
         if not isinstance(scene, Scene):
             raise InputError(f"scene must be a Scene, got {type(scene).__name__}")
         ctx = PlanContext(self.arm, self.resolution, self.margin, q0, q1, scene)
@@ -175,21 +191,29 @@ class BezierPlanner:
 
     def _workspace(self, ctx: PlanContext) -> BezierPlan | None:
         arm, q0, q1 = self.arm, ctx.start, ctx.goal
-        elbow = arm.elbow_of(q1)
         a, b = arm.end_effector(np.stack((q0, q1)))
-        q_a, _ = ctx.ik(a, elbow)
-        if np.abs(wrap_angle(q_a - q0)).max() > 1e-6:
-            ctx.reasons.append(
-                f"start is not on the goal's elbow branch ({elbow!r}); "
-                "a workspace curve cannot join them"
-            )
-            return None
+        elbow = ""  # n != 2: the curve is tracked from the start, no branch to choose
+        if arm.n == 2:
+            elbow = arm.elbow_of(q1)
+            q_a, _ = ctx.ik(a, elbow)
+            if np.abs(wrap_angle(q_a - q0)).max() > 1e-6:
+                ctx.reasons.append(
+                    f"start is not on the goal's elbow branch ({elbow!r}); "
+                    "a workspace curve cannot join them"
+                )
+                return None
         try:
-            u, v = frame(a, b)
+            u, v = frame(a - ctx.base, b - ctx.base)
         except InputError:
             ctx.reasons.append("start and goal end effectors coincide")
             return None
         lr = arm.link_radius + self.margin
+
+        if arm.n != 2 and self.variant == "improved":  # the chord first: the null space may do
+            chord_meta = [((), np.zeros(0))]
+            plan = tracked.try_tracked(ctx, self.ik, np.stack((a, b))[None], chord_meta, "chord")
+            if plan is not None:
+                return plan
 
         # The paper: at most four obstacles, one shared k along u + v.
         depth = straight_depth(ctx.obs, ctx.scene, q0, q1, self.margin)
@@ -205,15 +229,20 @@ class BezierPlanner:
 
         # Improved: all colliding obstacles, those the chord hits, the inner disc if crossed.
         chord = np.linspace(0.0, 1.0, DENSE)[:, None] * (b - a) + a
-        q_chord, reach = ctx.ik(chord, elbow)
         everything = set(reduce_by_depth(ctx.scene, depth, u, None, self.margin))
-        if ctx.obs.m:
-            hit = (
-                ctx.obs.per_obstacle(q_chord, exact_below=ctx.exact_below).min(axis=0)
-                <= self.margin
-            )
-            everything |= {int(i) for i in np.flatnonzero(hit)}
-        base = [-1] if not reach.all() else []
+        if arm.n == 2:
+            q_chord, reach = ctx.ik(chord, elbow)
+            reachable = bool(reach.all())
+            if ctx.obs.m:
+                hit = (
+                    ctx.obs.per_obstacle(q_chord, exact_below=ctx.exact_below).min(axis=0)
+                    <= self.margin
+                )
+                everything |= {int(i) for i in np.flatnonzero(hit)}
+        else:
+            reachable = tracked.chord_reachable(ctx, chord)
+            everything |= tracked.chord_hits(ctx.scene, chord, lr)
+        base = [] if reachable else [-1]
         for stage in ("all-obstacles", "added-obstacles"):
             idx = order_along(ctx.scene, tuple(sorted(everything)), u) + tuple(base)
             if not idx:
@@ -228,7 +257,10 @@ class BezierPlanner:
         return None
 
     def _hit_by_best(self, ctx: PlanContext) -> set[int]:
-        """Obstacles hit by the least-colliding reachable curve of the last batch."""
+        """Obstacles hit by the least-colliding reachable curve of the last batch (n = 2), or
+        by any tracked curve that collided (n != 2)."""
+        if self.arm.n != 2:
+            return set(ctx.hits)
         _, q_dense, reach, clear = ctx.last
         if not reach.any() or ctx.obs.m == 0:
             return set()
@@ -289,24 +321,26 @@ class BezierPlanner:
         ends = np.broadcast_to(np.stack((a, b)), (len(batch), 2, 2))
         control = np.concatenate((ends[:, :1], inner, ends[:, 1:]), axis=1)
         meta = [(idx, k[j]) for j in range(len(batch))]
+        if self.arm.n != 2:
+            return tracked.try_tracked(ctx, self.ik, control, meta, stage)
         return ctx.try_candidates(control, meta, "workspace", elbow, stage)
 
     def _joint(self, ctx: PlanContext) -> BezierPlan | None:
         """Cubic joint-space curves from the start to the goal, bent sideways."""
         q0, e = ctx.start, ctx.goal
         dq = e - q0
-        w = np.array([-dq[1], dq[0]]) / np.linalg.norm(dq)
         cands = []
-        for level in _JOINT_LEVELS:
-            pairs = {
-                (x, y)
-                for x in (-level, 0.0, level)
-                for y in (-level, 0.0, level)
-                if max(abs(x), abs(y)) == level
-            }
-            for x, y in sorted(pairs):
-                ctrl = np.stack((q0, q0 + dq / 3 + x * w, q0 + 2 * dq / 3 + y * w, e))
-                cands.append((ctrl, np.array([x, y])))
+        for w in _perpendiculars(dq):
+            for level in _JOINT_LEVELS:
+                pairs = {
+                    (x, y)
+                    for x in (-level, 0.0, level)
+                    for y in (-level, 0.0, level)
+                    if max(abs(x), abs(y)) == level
+                }
+                for x, y in sorted(pairs):
+                    ctrl = np.stack((q0, q0 + dq / 3 + x * w, q0 + 2 * dq / 3 + y * w, e))
+                    cands.append((ctrl, np.array([x, y])))
         for batch in batches(cands):
             control = np.array([c for c, _ in batch])
             meta = [((), kk) for _, kk in batch]
@@ -314,3 +348,12 @@ class BezierPlanner:
             if plan is not None:
                 return plan
         return None
+
+
+def _perpendiculars(dq: NDArray) -> list[NDArray]:
+    """Unit joint-space directions perpendicular to ``dq (n,)``: for n = 2 the +90 degree
+    rotation (the paper's arm, unchanged); otherwise an orthonormal basis of the complement."""
+    if dq.size == 2:
+        return [np.array([-dq[1], dq[0]]) / np.linalg.norm(dq)]
+    basis = np.linalg.svd(dq[None] / np.linalg.norm(dq))[2]  # (n, n), row 0 along dq
+    return list(basis[1:])

@@ -100,7 +100,7 @@ def test_bad_input() -> None:
     with pytest.raises(InputError):
         BezierPlanner(ARM, margin=-0.1)
     with pytest.raises(InputError):
-        BezierPlanner(type(ARM)((5.0, 4.0, 3.0)))
+        BezierPlanner((10.0, 7.0))  # type: ignore[arg-type]
 
 
 def test_curve_leaving_the_workspace_is_a_planning_error() -> None:

@@ -1,0 +1,213 @@
+"""Compiled tracking of one end-effector curve (numba; see :mod:`elastic._jit`).
+
+:func:`track` is :func:`bezier.ik.track` for one curve, the iterations of
+:func:`bezier.ik.iterate` in loops: the same operations, and the obstacle term and clearance
+from the strip's compiled repulsion (:func:`elastic._kernels_clearance.repulsion`, unit gain,
+one configuration per call). Unlike the numpy reference it stops at the curve's first failure.
+
+One difference: a (link, obstacle) pair whose centreline touches the obstacle (a polygon
+overlapping the link, a disc's centre on it) exerts no push here (the compiled repulsion leaves
+such pairs to the reference, which this kernel cannot call). Such an iterate is in collision; the
+curve stops at the row it leads to, which may differ from the reference's.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from elastic._kernels_clearance import repulsion
+
+_njit = numba.njit(cache=True, nogil=True, error_model="numpy")  # IEEE division
+
+TRACKED, UNREACHED, COLLIDED, UNHOMED = 0, 1, 2, 3  # bezier.ik's statuses
+_HOMED = 1e-9  # bezier.ik._HOMED
+
+
+@_njit
+def _ee_jac(q, lengths, base, jac):
+    """End effector ``(x, y)`` of ``q (n,)``; fills ``jac (2, n)``."""
+    n = q.shape[0]
+    ox = np.empty(n)
+    oy = np.empty(n)
+    theta = 0.0
+    x, y = base[0], base[1]
+    for k in range(n):
+        ox[k], oy[k] = x, y
+        theta += q[k]
+        x += lengths[k] * math.cos(theta)
+        y += lengths[k] * math.sin(theta)
+    for k in range(n):
+        jac[0, k] = -(y - oy[k])
+        jac[1, k] = x - ox[k]
+    return x, y
+
+
+@_njit
+def _solve2(p, r, s, bx, by):
+    det = p * s - r * r
+    return (s * bx - r * by) / det, (p * by - r * bx) / det
+
+
+@_njit
+def _iterate(q, tx, ty, ref, z_obs, k_o, k_p, null, lengths, base, lim, gains, jac, dq, z):
+    """One :func:`bezier.ik.iterate` in place on ``q (n,)``; returns ``|e|`` before it.
+
+    ``z_obs (n,)`` is the obstacle push at ``q`` (used when ``k_o``);
+    ``lim = (lower, upper, band_lo, band_hi)`` with ``gains[5]`` (limit gain) and ``gains[6]``
+    (1.0 when some joint is limited).
+    """
+    damping, max_step, k_l, limited = gains[0], gains[1], gains[5], gains[6]
+    n = q.shape[0]
+    x, y = _ee_jac(q, lengths, base, jac)
+    ex, ey = tx - x, ty - y
+    a = b = c = 0.0
+    for k in range(n):
+        a += jac[0, k] * jac[0, k]
+        b += jac[0, k] * jac[1, k]
+        c += jac[1, k] * jac[1, k]
+    lam2 = damping * damping
+    sx, sy = _solve2(a + lam2, b, c + lam2, ex, ey)
+    big = 0.0
+    for k in range(n):
+        dq[k] = jac[0, k] * sx + jac[1, k] * sy
+        big = max(big, abs(dq[k]))
+    scale = min(1.0, max_step / max(big, 1e-300))
+    big = 0.0
+    for k in range(n):
+        dq[k] = dq[k] * scale
+        big = max(big, abs(dq[k]))
+    if null:
+        for k in range(n):
+            zk = k_p * (ref[k] - q[k])
+            if k_o:
+                zk = zk + k_o * z_obs[k]
+            if limited:
+                zk = zk + k_l * (min(max(q[k], lim[2][k]), lim[3][k]) - q[k])
+            z[k] = zk
+        det = a * c - b * b
+        scale2 = (a + c) * (a + c)
+        pa, pc = a, c
+        if not det > 1e-10 * scale2:
+            pa, pc = a + lam2, c + lam2
+        jzx = jzy = 0.0
+        for k in range(n):
+            jzx += jac[0, k] * z[k]
+            jzy += jac[1, k] * z[k]
+        ux, uy = _solve2(pa, b, pc, jzx, jzy)
+        nbig = 0.0
+        for k in range(n):
+            z[k] = z[k] - (jac[0, k] * ux + jac[1, k] * uy)
+            nbig = max(nbig, abs(z[k]))
+        room = max_step - big
+        f = min(max(room / max(nbig, 1e-300), 0.0), 1.0)
+    for k in range(n):
+        v = q[k] + dq[k]
+        if null:
+            v = v + z[k] * f
+        if limited:
+            v = min(max(v, lim[0][k]), lim[1][k])
+        q[k] = v
+    return math.hypot(ex, ey)
+
+
+@_njit
+def track(points, start, goal, lengths, base, lim, gains, iterations, home_iterations, scene,
+          out, err):  # fmt: skip
+    """Follow ``points (D, 2)`` from ``start (n,)``; fill ``out (D + H, n)``, ``err (D + H,)``.
+
+    ``gains = (damping, max_step, k_o, d0, k_p, k_l, limited, home_gain, tolerance, margin,
+    home_gap_max)``; ``scene`` the arguments of the compiled repulsion after ``d0, k_r``
+    (``lengths, link_radius`` before them come from the scene tuple too: ``(lengths,
+    link_radius, circles, polygons, sat, rr)``). Returns ``(rows, status)``.
+    """
+    k_o, d0, k_p, home_gain = gains[2], gains[3], gains[4], gains[7]
+    tol, margin, gap_max = gains[8], gains[9], gains[10]
+    kl, link_radius, circles, polygons, sat, rr = scene
+    has_obstacles = circles[0].shape[0] + polygons[0].shape[0] > 0
+    d, n = points.shape[0], start.shape[0]
+    q = start.copy()
+    ref = np.empty(n)
+    jac = np.empty((2, n))
+    dq = np.empty(n)
+    z = np.empty(n)
+    z_obs = np.zeros(n)
+    q1 = np.empty((1, n))
+    t1 = np.zeros(1)
+    c1 = np.empty(1)
+    e1 = np.empty((1, n))
+    r1 = np.empty(1, dtype=np.bool_)
+    total = out.shape[0]
+    for r in range(total):
+        for k in range(n):
+            out[r, k] = np.nan
+        err[r] = np.nan
+
+    def clearance_and_push(q):  # the repulsion at q, unit gain
+        if not has_obstacles:
+            return np.inf
+        for k in range(n):
+            q1[0, k] = q[k]
+        repulsion(q1, t1, kl, link_radius, d0, 1.0, circles, polygons, sat, rr, c1, e1, r1)
+        for k in range(n):
+            z_obs[k] = e1[0, k]
+        return c1[0]
+
+    rows = 0
+    last_x, last_y = points[d - 1, 0], points[d - 1, 1]
+    for r in range(total):
+        # Row r - 1 was written; check it (its clearance comes with the push at it).
+        if r > 0:
+            clear = clearance_and_push(q)
+            e_prev = err[r - 1]
+            if not e_prev <= tol:
+                return r, UNREACHED
+            if not clear > margin:
+                return r, COLLIDED
+        if r == 0:
+            for k in range(n):
+                out[0, k] = q[k]
+            x, y = _ee_jac(q, lengths, base, jac)
+            err[0] = math.hypot(points[0, 0] - x, points[0, 1] - y)
+            rows = 1
+            continue
+        if r < d:
+            s = r / (d - 1)
+            for k in range(n):
+                ref[k] = start[k] + s * (goal[k] - start[k])
+            for i in range(iterations):
+                last_one = i == iterations - 1 and iterations > 1
+                if i > 0 and not last_one:
+                    clearance_and_push(q)
+                _iterate(q, points[r, 0], points[r, 1], ref, z_obs, k_o, k_p, not last_one,
+                         lengths, base, lim, gains, jac, dq, z)  # fmt: skip
+            tx, ty = points[r, 0], points[r, 1]
+        else:
+            gap = 0.0
+            for k in range(n):
+                gap = max(gap, abs(q[k] - goal[k]))
+            if gap <= _HOMED:
+                break
+            _iterate(q, last_x, last_y, goal, z_obs, 0.0, home_gain, True,
+                     lengths, base, lim, gains, jac, dq, z)  # fmt: skip
+            _iterate(q, last_x, last_y, goal, z_obs, 0.0, 0.0, False,
+                     lengths, base, lim, gains, jac, dq, z)  # fmt: skip
+            tx, ty = last_x, last_y
+        for k in range(n):
+            out[r, k] = q[k]
+        x, y = _ee_jac(q, lengths, base, jac)
+        err[r] = math.hypot(tx - x, ty - y)
+        rows = r + 1
+    clear = clearance_and_push(q)  # the last row
+    if not err[rows - 1] <= tol:
+        return rows, UNREACHED
+    if not clear > margin:
+        return rows, COLLIDED
+    gap = 0.0
+    for k in range(n):
+        gap = max(gap, abs(q[k] - goal[k]))
+    if not gap <= gap_max:
+        return rows, UNHOMED
+    return rows, TRACKED

@@ -1,0 +1,365 @@
+"""Differential inverse kinematics for redundant planar arms: damped least squares, null space.
+
+The task is the end effector's position ``x(q)`` (``(2,)``, length units) with Jacobian ``J(q)``
+(``(2, n)``, :meth:`elastic.arm.PlanarArm.jacobian`). One iteration toward a target ``x*``
+(Wampler, "Manipulator inverse kinematic solutions based on vector formulations and damped
+least-squares methods", IEEE SMC 1986; the secondary task by gradient projection, Liegeois 1977,
+as the posture and collision-avoidance tasks of mink and pyroki are weighted below the frame
+task):
+
+    dq = J^T (J J^T + lambda^2 I)^{-1} e  +  N z,        e = x* - x(q),   N = I - J^+ J,
+    z  = k_o sum_p J_p^T (d0 - d_p)^+ n_p  +  k_p (q_ref - q)  +  k_l (clip(q, lo + m, hi - m) - q)
+
+with ``J^+ = J^T (J J^T)^{-1}`` (the exact pseudo-inverse, so ``J N = 0``: the secondary terms do
+not move the end effector to first order). The obstacle term is minus the gradient of the
+potential ``U = 1/2 sum_p max(d0 - d_p, 0)^2`` over the (link, obstacle) witness pairs ``p``
+within the influence distance ``d0`` (``grad_q d_p = J_p^T n_p``, :mod:`elastic.forces`): it
+pushes the links away from the obstacles. The posture term pulls toward a reference
+configuration, the limit term away from the joint limits (``m`` = :data:`LIMIT_BAND` of each
+range), and the iterate is clipped to the limits. The step is clamped to ``max_step`` rad
+(max-norm). Everything is batched over leading dimensions: ``K`` curves tracked at once.
+
+Near a singularity (``det(J J^T)`` below :data:`_SINGULAR` times its scale) the projector uses
+``(J J^T + lambda^2 I)^{-1}``: the secondary terms then move the end effector a little, which the
+next iterations' task term corrects.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+from numpy.typing import NDArray
+
+from elastic.arm import PlanarArm
+from elastic.clearance import ClearanceKernel
+from elastic.errors import InputError
+
+LIMIT_BAND = 0.05
+"""Fraction of a limited joint's range, at each end, in which the limit term pushes inward."""
+_SINGULAR = 1e-10
+_HOMED = 1e-9  # rad: homing stops once every tracked posture is this close to the goal
+
+
+@dataclass(frozen=True)
+class IKParams:
+    """Tunables of the redundancy-resolving IK (module docstring for the equation).
+
+    Attributes:
+        damping: ``lambda`` (length units, > 0) of the damped least-squares task step.
+        obstacle_gain: ``k_o`` (rad per length^2 per iteration, >= 0).
+        influence_distance: ``d0`` (length units, > 0): farther pairs exert nothing.
+        posture_gain: ``k_p`` (per iteration, in [0, 1]).
+        limit_gain: ``k_l`` (per iteration, in [0, 1]).
+        max_step: rad (> 0), the largest change of any joint per iteration.
+        iterations: iterations per tracked point (integer >= 1).
+        tolerance: length units (> 0): a point is reached when ``|e| <= tolerance``.
+        home_iterations: iterations (integer >= 0) at the last point pulling the posture onto
+            the goal configuration (posture gain ``home_gain``, no obstacle term).
+        home_gain: in (0, 1], the posture gain while homing.
+    """
+
+    damping: float = 0.05
+    obstacle_gain: float = 2e-3
+    influence_distance: float = 3.0
+    posture_gain: float = 0.05
+    limit_gain: float = 0.5
+    max_step: float = 0.1
+    iterations: int = 3
+    tolerance: float = 1e-4
+    home_iterations: int = 150
+    home_gain: float = 0.5
+
+    def __post_init__(self) -> None:
+        for name in ("damping", "influence_distance", "max_step", "tolerance"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and np.isfinite(v) and v > 0):
+                raise InputError(f"{name} must be finite and > 0, got {v!r}")
+        if not (np.isfinite(self.obstacle_gain) and self.obstacle_gain >= 0):
+            raise InputError(f"obstacle_gain must be finite and >= 0, got {self.obstacle_gain!r}")
+        for name in ("posture_gain", "limit_gain"):
+            v = getattr(self, name)
+            if not 0 <= v <= 1:
+                raise InputError(f"{name} must be in [0, 1], got {v!r}")
+        if not 0 < self.home_gain <= 1:
+            raise InputError(f"home_gain must be in (0, 1], got {self.home_gain!r}")
+        for name, low in (("iterations", 1), ("home_iterations", 0)):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < low:
+                raise InputError(f"{name} must be an integer >= {low}, got {v!r}")
+
+
+class Limits(NamedTuple):
+    """Joint limits ``lower, upper (n,)`` (rad, +-inf where unlimited) and ``limited (n,)``."""
+
+    lower: NDArray
+    upper: NDArray
+    limited: NDArray
+
+
+def limits_of(arm: PlanarArm) -> Limits:
+    """The arm's joint limits; all unlimited for an arm without them.
+
+    Temporary accessor: ``PlanarArm.lower/upper/limited`` arrive with the joint-limits branch
+    (issue 12's shared API); until then an arm has no limits.
+    """
+    lower = getattr(arm, "lower", None)
+    upper = getattr(arm, "upper", None)
+    if lower is None or upper is None:
+        inf = np.full(arm.n, np.inf)
+        return Limits(-inf, inf, np.zeros(arm.n, bool))
+    lo, hi = np.asarray(lower, dtype=float), np.asarray(upper, dtype=float)
+    return Limits(lo, hi, np.isfinite(lo) | np.isfinite(hi))
+
+
+def within(limits: Limits, q: NDArray) -> NDArray:
+    """``(...)`` bool: every joint of ``q (..., n)`` inside its limits (NaN is outside)."""
+    return np.all((q >= limits.lower) & (q <= limits.upper), axis=-1)
+
+
+def _solve2(a: NDArray, b: NDArray) -> NDArray:
+    """``(..., 2)``: ``a^{-1} b`` for symmetric ``a (..., 2, 2)`` by the closed form."""
+    p, r, s = a[..., 0, 0], a[..., 0, 1], a[..., 1, 1]
+    det = p * s - r * r
+    x = (s * b[..., 0] - r * b[..., 1]) / det
+    y = (p * b[..., 1] - r * b[..., 0]) / det
+    return np.stack((x, y), axis=-1)
+
+
+def task_step(jac: NDArray, e: NDArray, damping: float) -> NDArray:
+    """``(..., n)``: the damped least-squares step ``J^T (J J^T + lambda^2 I)^{-1} e``."""
+    jjt = jac @ np.swapaxes(jac, -1, -2)
+    jjt[..., 0, 0] += damping * damping
+    jjt[..., 1, 1] += damping * damping
+    return np.einsum("...xk,...x->...k", jac, _solve2(jjt, e))
+
+
+def project_null(jac: NDArray, z: NDArray, damping: float) -> NDArray:
+    """``(..., n)``: ``N z = z - J^T (J J^T)^{-1} J z``, the part of ``z`` that keeps ``x``.
+
+    ``J (..., 2, n)``, ``z (..., n)``. Where ``J J^T`` is singular the damped inverse is used
+    (module docstring).
+    """
+    jjt = jac @ np.swapaxes(jac, -1, -2)
+    det = jjt[..., 0, 0] * jjt[..., 1, 1] - jjt[..., 0, 1] ** 2
+    scale = (jjt[..., 0, 0] + jjt[..., 1, 1]) ** 2
+    singular = ~(det > _SINGULAR * scale)
+    if np.any(singular):
+        jjt[..., 0, 0] += np.where(singular, damping * damping, 0.0)
+        jjt[..., 1, 1] += np.where(singular, damping * damping, 0.0)
+    jz = np.einsum("...xk,...k->...x", jac, z)
+    return z - np.einsum("...xk,...x->...k", jac, _solve2(jjt, jz))
+
+
+def obstacle_push(kernel: ClearanceKernel | None, q: NDArray, d0: float) -> NDArray:
+    """``(..., n)``: ``sum_p J_p^T (d0 - d_p)^+ n_p``, minus the gradient of the potential.
+
+    Zeros without obstacles or with none within ``d0``
+    (:meth:`~elastic.clearance.ClearanceKernel.repulsion` with unit gain).
+    """
+    if kernel is None or kernel.m == 0:
+        return np.zeros_like(q)
+    flat = q.reshape(-1, q.shape[-1])
+    _, ext = kernel.repulsion(flat, None, d0, 1.0)
+    return np.zeros_like(q) if ext is None else ext.reshape(q.shape)
+
+
+def iterate(
+    arm: PlanarArm,
+    kernel: ClearanceKernel | None,
+    q: NDArray,
+    target: NDArray,
+    q_ref: NDArray,
+    params: IKParams,
+    limits: Limits,
+    *,
+    obstacle_gain: float | None = None,
+    posture_gain: float | None = None,
+    null: bool = True,
+) -> tuple[NDArray, NDArray]:
+    """One iteration from ``q (..., n)`` toward ``target (..., 2)``: ``(q_new, |e| before)``.
+
+    ``q_ref (..., n)`` is the posture reference; the gains default to ``params``'. With
+    ``null=False`` only the task step is taken (a correction: the null-space step's second-order
+    motion of the end effector is removed by the next task step).
+    """
+    k_o = params.obstacle_gain if obstacle_gain is None else obstacle_gain
+    k_p = params.posture_gain if posture_gain is None else posture_gain
+    jac = arm.jacobian(q)
+    e = target - arm.end_effector(q)
+    if not null:
+        dq = task_step(jac, e, params.damping)
+        big = np.max(np.abs(dq), axis=-1, keepdims=True)
+        q_new = q + dq * np.minimum(1.0, params.max_step / np.maximum(big, 1e-300))
+        if limits.limited.any():
+            q_new = np.clip(q_new, limits.lower, limits.upper)
+        return q_new, np.hypot(e[..., 0], e[..., 1])
+    z = k_p * (q_ref - q)
+    if k_o:
+        z = z + k_o * obstacle_push(kernel, q, params.influence_distance)
+    if limits.limited.any():
+        band = LIMIT_BAND * np.where(limits.limited, limits.upper - limits.lower, 0.0)
+        lo, hi = limits.lower + band, limits.upper - band
+        z = z + params.limit_gain * (np.clip(q, lo, hi) - q)
+    dq = task_step(jac, e, params.damping)
+    big = np.max(np.abs(dq), axis=-1, keepdims=True)
+    dq *= np.minimum(1.0, params.max_step / np.maximum(big, 1e-300))
+    nz = project_null(jac, z, params.damping)
+    room = params.max_step - np.max(np.abs(dq), axis=-1, keepdims=True)
+    big = np.max(np.abs(nz), axis=-1, keepdims=True)
+    q_new = q + dq + nz * np.clip(room / np.maximum(big, 1e-300), 0.0, 1.0)
+    if limits.limited.any():
+        q_new = np.clip(q_new, limits.lower, limits.upper)
+    return q_new, np.hypot(e[..., 0], e[..., 1])
+
+
+TRACKED = 0
+UNREACHED = 1
+COLLIDED = 2
+UNHOMED = 3
+STATUSES = ("tracked", "unreached", "collided", "unhomed")
+"""What :func:`track` reports per curve: followed to the goal; a point not reached within the
+tolerance; a configuration with clearance at most the margin; homing ended farther than
+``home_gap_max`` from the goal."""
+
+
+class Tracked(NamedTuple):
+    """Configurations that follow target points, and how closely.
+
+    Attributes:
+        q: ``(K, D + H, n)`` the configuration at each of the D points, then the homing
+            iterates at the last point; rows after a curve's ``rows`` are NaN.
+        error: ``(K, D + H)`` the end effector's distance to its point (length units; NaN
+            after ``rows``).
+        rows: ``(K,)`` how many rows of each curve are valid: up to and including the first
+            failing one, or to the end of its homing (stopped once its posture is within 1e-9
+            rad of the goal, at most ``home_iterations`` iterations).
+        status: ``(K,)`` one of :data:`TRACKED`, :data:`UNREACHED`, :data:`COLLIDED`,
+            :data:`UNHOMED` (the first failure along the curve).
+    """
+
+    q: NDArray
+    error: NDArray
+    rows: NDArray
+    status: NDArray
+
+
+def track(
+    arm: PlanarArm,
+    kernel: ClearanceKernel | None,
+    points: NDArray,
+    start: NDArray,
+    goal: NDArray,
+    params: IKParams,
+    limits: Limits,
+    margin: float = 0.0,
+    home_gap_max: float = np.inf,
+) -> Tracked:
+    """Follow ``points (K, D, 2)`` from ``start (n,)`` (whose end effector is ``points[:, 0]``).
+
+    Every point is reached by ``params.iterations`` iterations warm-started at the previous
+    point's configuration (the last a task-only correction), the posture reference moving on the
+    straight joint line ``start + s (goal - start)``, ``s = d / (D - 1)``. At the last point
+    homing pulls the posture onto ``goal`` inside the self-motion manifold: up to
+    ``params.home_iterations`` iterations with posture gain ``home_gain`` and no obstacle term,
+    each followed by a correction, stopping once within 1e-9 rad of the goal. A curve stops at
+    its first row with error above ``params.tolerance`` or clearance at most ``margin`` (exact
+    below ``influence_distance``; ``margin`` should be below it), or fails homing when it ends
+    more than ``home_gap_max`` rad from the goal. The compiled kernel
+    (:mod:`bezier._kernels_ik`) follows each curve alone and stops at its failure; this numpy
+    reference follows all together and masks what follows a failure: the same answer.
+    """
+    from elastic import _jit
+
+    if _jit.compiled() and (kernel is None or kernel._finite):
+        from bezier import ik_compiled
+
+        return ik_compiled.track(arm, kernel, points, start, goal, params, limits, margin,
+                                 home_gap_max)  # fmt: skip
+    k, d = points.shape[:2]
+    n = arm.n
+    h_max = params.home_iterations
+    q = np.broadcast_to(start, (k, n)).astype(float)
+    out = np.full((k, d + h_max, n), np.nan)
+    out[:, 0] = q
+    for j in range(1, d):
+        ref = start + (j / (d - 1)) * (goal - start)
+        for i in range(params.iterations):  # the last one a task-only correction
+            last_one = i == params.iterations - 1 and params.iterations > 1
+            q, _e = iterate(arm, kernel, q, points[:, j], ref, params, limits, null=not last_one)
+        out[:, j] = q
+    last = points[:, -1]
+    homing = np.ones(k, bool)
+    rows = np.full(k, d)
+    for h in range(h_max):
+        homing &= ~(np.max(np.abs(q - goal), axis=-1) <= _HOMED)
+        if not homing.any():
+            break
+        q, _e = iterate(
+            arm, kernel, q, last, goal, params, limits,
+            obstacle_gain=0.0, posture_gain=params.home_gain,
+        )  # fmt: skip
+        q, _e = iterate(arm, kernel, q, last, goal, params, limits, null=False)
+        out[homing, d + h] = q[homing]
+        rows[homing] = d + h + 1
+    target = np.concatenate((points, np.repeat(last[:, None], h_max, axis=1)), axis=1)
+    error = np.hypot(*np.moveaxis(target - arm.end_effector(out), -1, 0))
+    return _stop_at_failure(kernel, out, error, rows, goal, params, margin, home_gap_max)
+
+
+def _stop_at_failure(
+    kernel: ClearanceKernel | None,
+    q: NDArray,
+    error: NDArray,
+    rows: NDArray,
+    goal: NDArray,
+    params: IKParams,
+    margin: float,
+    home_gap_max: float,
+) -> Tracked:
+    """Each curve cut after its first failing row (the reference's copy of the kernel's stop)."""
+    k, total = error.shape
+    valid = np.arange(total) < rows[:, None]
+    clear = np.full((k, total), np.inf)
+    if kernel is not None and kernel.m:
+        clear[valid] = kernel.clearance(q[valid])
+    unreached = valid & ~(error <= params.tolerance)
+    collided = valid & ~(clear > margin)
+    fail = unreached | collided
+    status = np.full(k, TRACKED)
+    for c in np.flatnonzero(fail.any(axis=1)):
+        r = int(np.argmax(fail[c]))
+        status[c] = UNREACHED if unreached[c, r] else COLLIDED
+        rows[c] = r + 1
+    ok = status == TRACKED
+    end = q[np.arange(k), rows - 1]
+    status[ok & ~(np.max(np.abs(end - goal), axis=-1) <= home_gap_max)] = UNHOMED
+    valid = np.arange(total) < rows[:, None]
+    q[~valid] = np.nan
+    error[~valid] = np.nan
+    return Tracked(q, error, rows, status)
+
+
+def solve(
+    arm: PlanarArm,
+    target: NDArray,
+    q0: NDArray,
+    params: IKParams | None = None,
+    kernel: ClearanceKernel | None = None,
+    max_iterations: int = 200,
+) -> tuple[NDArray, float]:
+    """``(q, |e|)``: iterate from ``q0 (n,)`` toward ``target (2,)`` until ``|e| <= tolerance``.
+
+    The posture reference is ``q0``; obstacles push when ``kernel`` is given. Returns the last
+    iterate and its task error (the caller decides whether it is reached).
+    """
+    p = IKParams() if params is None else params
+    lim = limits_of(arm)
+    q = np.asarray(q0, dtype=float)
+    for _ in range(max_iterations):
+        e = float(np.hypot(*(target - arm.end_effector(q))))
+        if e <= p.tolerance:
+            return q, e
+        q, _e = iterate(arm, kernel, q, target, np.asarray(q0, float), p, lim)
+    return q, float(np.hypot(*(target - arm.end_effector(q))))
