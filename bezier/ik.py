@@ -19,7 +19,8 @@ configuration, the limit term away from the joint limits (``m`` = :data:`LIMIT_B
 range), and the iterate is clipped to the limits. The step is clamped to ``max_step`` rad
 (max-norm). Everything is batched over leading dimensions: ``K`` curves tracked at once.
 
-Near a singularity (``det(J J^T)`` below :data:`_SINGULAR` times its scale) the projector uses
+Near a singularity (``det(J J^T)`` below 1e-10 times its scale) the projector
+(:func:`elastic.strip_task.project_null`, shared with the strip's task-consistent option) uses
 ``(J J^T + lambda^2 I)^{-1}``: the secondary terms then move the end effector a little, which the
 next iterations' task term corrects.
 """
@@ -35,10 +36,10 @@ from numpy.typing import NDArray
 from elastic.arm import PlanarArm
 from elastic.clearance import ClearanceKernel
 from elastic.errors import InputError
+from elastic.strip_task import project_null, solve2
 
 LIMIT_BAND = 0.05
 """Fraction of a limited joint's range, at each end, in which the limit term pushes inward."""
-_SINGULAR = 1e-10
 _HOMED = 1e-9  # rad: homing stops once every tracked posture is this close to the goal
 
 
@@ -118,38 +119,12 @@ def within(limits: Limits, q: NDArray) -> NDArray:
     return np.all((q >= limits.lower) & (q <= limits.upper), axis=-1)
 
 
-def _solve2(a: NDArray, b: NDArray) -> NDArray:
-    """``(..., 2)``: ``a^{-1} b`` for symmetric ``a (..., 2, 2)`` by the closed form."""
-    p, r, s = a[..., 0, 0], a[..., 0, 1], a[..., 1, 1]
-    det = p * s - r * r
-    x = (s * b[..., 0] - r * b[..., 1]) / det
-    y = (p * b[..., 1] - r * b[..., 0]) / det
-    return np.stack((x, y), axis=-1)
-
-
 def task_step(jac: NDArray, e: NDArray, damping: float) -> NDArray:
     """``(..., n)``: the damped least-squares step ``J^T (J J^T + lambda^2 I)^{-1} e``."""
     jjt = jac @ np.swapaxes(jac, -1, -2)
     jjt[..., 0, 0] += damping * damping
     jjt[..., 1, 1] += damping * damping
-    return np.einsum("...xk,...x->...k", jac, _solve2(jjt, e))
-
-
-def project_null(jac: NDArray, z: NDArray, damping: float) -> NDArray:
-    """``(..., n)``: ``N z = z - J^T (J J^T)^{-1} J z``, the part of ``z`` that keeps ``x``.
-
-    ``J (..., 2, n)``, ``z (..., n)``. Where ``J J^T`` is singular the damped inverse is used
-    (module docstring).
-    """
-    jjt = jac @ np.swapaxes(jac, -1, -2)
-    det = jjt[..., 0, 0] * jjt[..., 1, 1] - jjt[..., 0, 1] ** 2
-    scale = (jjt[..., 0, 0] + jjt[..., 1, 1]) ** 2
-    singular = ~(det > _SINGULAR * scale)
-    if np.any(singular):
-        jjt[..., 0, 0] += np.where(singular, damping * damping, 0.0)
-        jjt[..., 1, 1] += np.where(singular, damping * damping, 0.0)
-    jz = np.einsum("...xk,...k->...x", jac, z)
-    return z - np.einsum("...xk,...x->...k", jac, _solve2(jjt, jz))
+    return np.einsum("...xk,...x->...k", jac, solve2(jjt, e))
 
 
 def obstacle_push(kernel: ClearanceKernel | None, q: NDArray, d0: float) -> NDArray:

@@ -114,6 +114,10 @@ class StripParams:
         stall_updates: consecutive updates (integer >= 0; 0 disables) in which the strip's minimum
             clearance is below ``safety_margin`` and decreasing before the strip is reported as
             not converging.
+        task_consistent: Brock & Khatib's task-consistent strip (:mod:`elastic.strip_task`): the
+            forces act in the null space of the end effector's Jacobian and each node is pulled
+            back onto its reference's end effector, so the end-effector path is kept while the
+            posture deforms. Off by default.
     """
 
     influence_distance: float = 3.0
@@ -135,6 +139,7 @@ class StripParams:
     max_insert_depth: int = 6
     min_split: float = 3e-3
     stall_updates: int = 50
+    task_consistent: bool = False
 
     def __post_init__(self) -> None:
         for name in ("influence_distance", "max_step", "neighbour_step", "max_joint_speed"):
@@ -153,6 +158,9 @@ class StripParams:
         if not isinstance(self.predict, (bool, np.bool_)):
             raise InputError(f"predict must be a bool, got {self.predict!r}")
         _set(self, "predict", bool(self.predict))
+        if not isinstance(self.task_consistent, (bool, np.bool_)):
+            raise InputError(f"task_consistent must be a bool, got {self.task_consistent!r}")
+        _set(self, "task_consistent", bool(self.task_consistent))
 
     def replace(self, **overrides: Any) -> StripParams:
         """A copy with ``overrides`` (field names) replaced, validated.

@@ -10,7 +10,9 @@ Control", ICRA 1993; ``docs/ARCHITECTURE.md`` places it among the layers. One
    ``params.predict`` every node is checked against the obstacles predicted at its own time
    clamped to the prediction horizon, ``tau_j = min(t_j, H)`` (``c + v tau_j``);
 3. close gaps: insert midpoints where neighbours fail the bubble test (:mod:`elastic.bubbles`);
-4. ``sweeps`` deformation sweeps on the interior nodes (forces in :mod:`elastic.forces`): the
+4. ``sweeps`` deformation sweeps on the interior nodes (forces in :mod:`elastic.forces`; with
+   ``params.task_consistent`` projected into the end effector's null space and pulled back onto
+   the path, :mod:`elastic.strip_task`): the
    force is clamped to ``max_step`` and then scaled by the node's anti-oscillation factor (halved
    when the force reverses between sweeps), and no step exceeds ``neighbour_step`` times the
    distance to the nearer neighbour; a move is kept only if the node's clearance stays above
@@ -64,6 +66,7 @@ from elastic.status import (
     BROKEN_GOAL,
     StripStatus,
 )
+from elastic.strip_task import task_consistent_force
 from elastic.trajectory import Trajectory
 
 _RELAXED = 1e-9  # rad: a sweep whose largest step is below this is skipped
@@ -343,7 +346,10 @@ class ElasticStrip:
             total += external[1:-1]
         if p.posture_gain:
             total -= p.posture_gain * (q[1:-1] - self._ref[1:-1])
-        return suppress_tangential(total, q)
+        total = suppress_tangential(total, q)
+        if p.task_consistent:  # the end-effector path kept (elastic.strip_task)
+            return task_consistent_force(self.arm, q[1:-1], total, self._ref[1:-1])
+        return total
 
     def _steps(self, external: NDArray | None) -> tuple[NDArray, NDArray] | None:
         """``(step (N-2, n), alpha (N-2,))`` of the interior nodes, or None when all negligible.
@@ -356,7 +362,7 @@ class ElasticStrip:
         """
         p = self.params
         q = self._q
-        if _jit.compiled():
+        if _jit.compiled() and not p.task_consistent:  # the option has no compiled form
             return self._steps_compiled(external)
         gamma = self._interior_force(external)
         alpha = self._alpha[1:-1]

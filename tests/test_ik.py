@@ -12,7 +12,6 @@ from bezier.ik import (
     IKParams,
     limits_of,
     obstacle_push,
-    project_null,
     solve,
     task_step,
     track,
@@ -21,6 +20,7 @@ from elastic import _jit
 from elastic.arm import PlanarArm
 from elastic.errors import InputError
 from elastic.scene import Circle, Polygon, Scene
+from elastic.strip_task import project_null
 
 ARMS = [PlanarArm((7.0, 6.0, 4.0)), PlanarArm((5.0, 4.0, 3.0, 3.0, 2.0))]
 

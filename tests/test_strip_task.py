@@ -1,0 +1,79 @@
+"""The strip's task-consistent option (elastic.strip_task, StripParams.task_consistent)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from elastic.arm import PlanarArm
+from elastic.errors import InputError
+from elastic.params import StripParams
+from elastic.scene import Circle, Scene
+from elastic.strip import ElasticStrip
+from elastic.strip_task import project_null, pseudo_inverse_apply, task_consistent_force
+from elastic.trajectory import Trajectory
+
+ARM = PlanarArm((7.0, 6.0, 4.0))
+Q0, Q1 = np.array([0.2, 1.4, 1.2]), np.array([1.4, 1.0, 1.4])
+
+
+def _distance_to_polyline(points: np.ndarray, line: np.ndarray) -> np.ndarray:
+    """``(K,)`` each point's distance to the polyline ``line (L, 2)`` (brute force)."""
+    a, b = line[:-1], line[1:]
+    ab = b - a
+    t = np.einsum("kld,ld->kl", points[:, None] - a, ab) / np.einsum("ld,ld->l", ab, ab)
+    near = a + np.clip(t, 0, 1)[..., None] * ab
+    return np.min(np.linalg.norm(points[:, None] - near, axis=-1), axis=1)
+
+
+def _run(task: bool, updates: int = 40) -> tuple[ElasticStrip, np.ndarray, list[float]]:
+    rows = Q0 + np.linspace(0, 1, 25)[:, None] * (Q1 - Q0)
+    path = ARM.end_effector(rows)
+    # A disc 0.19 from the straight joint path, beside its second joint halfway.
+    scene = Scene([Circle(ARM.fk(0.5 * (Q0 + Q1))[2] + np.array([-1.0, 1.0]), 0.5)])
+    strip = ElasticStrip(ARM, Trajectory(rows), StripParams(predict=False, task_consistent=task))
+    clear = []
+    for _ in range(updates):
+        strip.update(scene, Q0, 0.0)
+        clear.append(float(strip.clearance.min()))
+    return strip, path, clear
+
+
+def test_task_consistent_strip_keeps_the_end_effector_path_while_clearance_grows() -> None:
+    strip, path, clear = _run(True)
+    assert clear[-1] > clear[0] + 0.5  # the posture moved away from the obstacle
+    assert strip.status.ok
+    tips = ARM.end_effector(strip.configs)
+    assert np.max(_distance_to_polyline(tips, path)) < 0.02
+    # The default strip, same scene: the end effector leaves the path (the test can fail).
+    free_strip, _, free_clear = _run(False)
+    assert free_clear[-1] > free_clear[0]
+    assert np.max(_distance_to_polyline(ARM.end_effector(free_strip.configs), path)) > 0.1
+
+
+def test_task_force_is_null_space_force_plus_the_task_correction() -> None:
+    rng = np.random.default_rng(0)
+    q = rng.uniform(-2, 2, (8, 3))
+    ref = q + rng.normal(0, 0.05, q.shape)
+    force = rng.normal(size=q.shape)
+    got = task_consistent_force(ARM, q, force, ref)
+    jac = ARM.jacobian(q)
+    # J Gamma_task = J J^+ e = e: the end effector moves exactly toward its reference (first order).
+    e = ARM.end_effector(ref) - ARM.end_effector(q)
+    np.testing.assert_allclose(np.einsum("nxk,nk->nx", jac, got), e, atol=1e-10)
+    # The null-space part, by finite differences: the end effector does not move to first order.
+    nz = project_null(jac, force)
+    for k in range(len(q)):
+        eps = 1e-4
+        moved = np.linalg.norm(ARM.end_effector(q[k] + eps * nz[k]) - ARM.end_effector(q[k]))
+        assert moved / eps < 1e-2 * max(1.0, np.linalg.norm(nz[k]))
+    # J^+ is the minimum-norm right inverse: J J^+ e = e and J^+ e in the row space of J.
+    pe = pseudo_inverse_apply(jac, e)
+    np.testing.assert_allclose(np.einsum("nxk,nk->nx", jac, pe), e, atol=1e-10)
+    np.testing.assert_allclose(project_null(jac, pe), 0.0, atol=1e-10)
+
+
+def test_task_consistent_is_off_by_default_and_validated() -> None:
+    assert StripParams().task_consistent is False
+    with pytest.raises(InputError):
+        StripParams(task_consistent="yes")  # type: ignore[arg-type]
