@@ -27,11 +27,9 @@ _HOMED = 1e-9  # bezier.ik._HOMED
 
 
 @_njit
-def _ee_jac(q, lengths, base, jac):
-    """End effector ``(x, y)`` of ``q (n,)``; fills ``jac (2, n)``."""
+def _ee_jac(q, lengths, base, jac, ox, oy):
+    """End effector ``(x, y)`` of ``q (n,)``; fills ``jac (2, n)`` (``ox, oy (n,)`` scratch)."""
     n = q.shape[0]
-    ox = np.empty(n)
-    oy = np.empty(n)
     theta = 0.0
     x, y = base[0], base[1]
     for k in range(n):
@@ -52,16 +50,16 @@ def _solve2(p, r, s, bx, by):
 
 
 @_njit
-def _iterate(q, tx, ty, ref, z_obs, k_o, k_p, null, lengths, base, lim, gains, jac, dq, z):
+def _iterate(q, tx, ty, ref, z_obs, k_o, k_p, null, lengths, base, lim, gains, w):
     """One :func:`bezier.ik.iterate` in place on ``q (n,)``; returns ``|e|`` before it.
 
-    ``z_obs (n,)`` is the obstacle push at ``q`` (used when ``k_o``);
-    ``lim = (lower, upper, band_lo, band_hi)`` with ``gains[5]`` (limit gain) and ``gains[6]``
-    (1.0 when some joint is limited).
+    ``z_obs (n,)`` is the obstacle push at ``q`` (used when ``k_o``); ``lim (4, n)`` the rows
+    lower, upper, lower band, upper band; ``w`` the scratch ``(jac, dq, z, ox, oy)``.
     """
     damping, max_step, k_l, limited = gains[0], gains[1], gains[5], gains[6]
+    jac, dq, z, ox, oy = w
     n = q.shape[0]
-    x, y = _ee_jac(q, lengths, base, jac)
+    x, y = _ee_jac(q, lengths, base, jac, ox, oy)
     ex, ey = tx - x, ty - y
     a = b = c = 0.0
     for k in range(n):
@@ -79,13 +77,14 @@ def _iterate(q, tx, ty, ref, z_obs, k_o, k_p, null, lengths, base, lim, gains, j
     for k in range(n):
         dq[k] = dq[k] * scale
         big = max(big, abs(dq[k]))
+    f = 0.0
     if null:
         for k in range(n):
             zk = k_p * (ref[k] - q[k])
             if k_o:
                 zk = zk + k_o * z_obs[k]
             if limited:
-                zk = zk + k_l * (min(max(q[k], lim[2][k]), lim[3][k]) - q[k])
+                zk = zk + k_l * (min(max(q[k], lim[2, k]), lim[3, k]) - q[k])
             z[k] = zk
         det = a * c - b * b
         scale2 = (a + c) * (a + c)
@@ -108,81 +107,106 @@ def _iterate(q, tx, ty, ref, z_obs, k_o, k_p, null, lengths, base, lim, gains, j
         if null:
             v = v + z[k] * f
         if limited:
-            v = min(max(v, lim[0][k]), lim[1][k])
+            v = min(max(v, lim[0, k]), lim[1, k])
         q[k] = v
     return math.hypot(ex, ey)
 
 
 @_njit
-def track(points, start, goal, lengths, base, lim, gains, iterations, home_iterations, scene,
-          out, err):  # fmt: skip
-    """Follow ``points (D, 2)`` from ``start (n,)``; fill ``out (D + H, n)``, ``err (D + H,)``.
+def _push(q, d0, scene, buf, z_obs):
+    """The clearance at ``q (n,)``; ``z_obs`` gets the unit-gain repulsion there."""
+    kl, link_radius, circles, polygons, sat, rr = scene
+    q1, t1, c1, e1, r1 = buf
+    n = q.shape[0]
+    if circles[0].shape[0] + polygons[0].shape[0] == 0:
+        for k in range(n):
+            z_obs[k] = 0.0
+        return np.inf
+    for k in range(n):
+        q1[0, k] = q[k]
+    repulsion(q1, t1, kl, link_radius, d0, 1.0, circles, polygons, sat, rr, c1, e1, r1)
+    for k in range(n):
+        z_obs[k] = e1[0, k]
+    return c1[0]
 
-    ``gains = (damping, max_step, k_o, d0, k_p, k_l, limited, home_gain, tolerance, margin,
-    home_gap_max)``; ``scene`` the arguments of the compiled repulsion after ``d0, k_r``
-    (``lengths, link_radius`` before them come from the scene tuple too: ``(lengths,
-    link_radius, circles, polygons, sat, rr)``). Returns ``(rows, status)``.
+
+@_njit
+def track(points, start, goal, lengths, base, lim, gains, iterations, home_iterations, scene,
+          first, res, out, err, rows, status, steps):  # fmt: skip
+    """Follow the curves ``points (K, D, 2)`` from ``start (n,)``, candidates ``first..K-1`` in
+    order, stopping after the first that tracks with no joint step above ``res`` (rad).
+
+    Fills ``out (K, D + H, n)``, ``err (K, D + H)``, ``rows (K,)``, ``status (K,)`` (-1 for
+    curves not tried) and ``steps (K,)`` (the largest joint step). ``gains = (damping,
+    max_step, k_o, d0, k_p, k_l, limited, home_gain, tolerance, margin, home_gap_max)``,
+    ``scene`` the compiled repulsion's scene arguments ``(lengths, link_radius, circles,
+    polygons, sat, rr)``. Returns the index of that curve, or K.
     """
+    k_count = points.shape[0]
+    n = start.shape[0]
+    w = (np.empty((2, n)), np.empty(n), np.empty(n), np.empty(n), np.empty(n))
+    buf = (np.empty((1, n)), np.zeros(1), np.empty(1), np.empty((1, n)),
+           np.empty(1, dtype=np.bool_))  # fmt: skip
+    ref = np.empty(n)
+    z_obs = np.zeros(n)
+    q = np.empty(n)
+    for c in range(k_count):
+        status[c] = -1
+        rows[c] = 0
+        steps[c] = np.nan
+    for c in range(first, k_count):
+        rows[c], status[c] = _track_one(points[c], start, goal, lengths, base, lim, gains,
+                                        iterations, home_iterations, scene, out[c], err[c], w,
+                                        buf, ref, z_obs, q)  # fmt: skip
+        big = 0.0
+        for r in range(1, rows[c]):
+            for k in range(n):
+                big = max(big, abs(out[c, r, k] - out[c, r - 1, k]))
+        steps[c] = big
+        if status[c] == TRACKED and big <= res:
+            return c
+    return k_count
+
+
+@_njit
+def _track_one(points, start, goal, lengths, base, lim, gains, iterations, home_iterations,
+               scene, out, err, w, buf, ref, z_obs, q):  # fmt: skip
+    """One curve (see :func:`track`); returns ``(rows, status)``."""
     k_o, d0, k_p, home_gain = gains[2], gains[3], gains[4], gains[7]
     tol, margin, gap_max = gains[8], gains[9], gains[10]
-    kl, link_radius, circles, polygons, sat, rr = scene
-    has_obstacles = circles[0].shape[0] + polygons[0].shape[0] > 0
     d, n = points.shape[0], start.shape[0]
-    q = start.copy()
-    ref = np.empty(n)
-    jac = np.empty((2, n))
-    dq = np.empty(n)
-    z = np.empty(n)
-    z_obs = np.zeros(n)
-    q1 = np.empty((1, n))
-    t1 = np.zeros(1)
-    c1 = np.empty(1)
-    e1 = np.empty((1, n))
-    r1 = np.empty(1, dtype=np.bool_)
+    jac, ox, oy = w[0], w[3], w[4]
+    for k in range(n):
+        q[k] = start[k]
     total = out.shape[0]
     for r in range(total):
         for k in range(n):
             out[r, k] = np.nan
         err[r] = np.nan
-
-    def clearance_and_push(q):  # the repulsion at q, unit gain
-        if not has_obstacles:
-            return np.inf
-        for k in range(n):
-            q1[0, k] = q[k]
-        repulsion(q1, t1, kl, link_radius, d0, 1.0, circles, polygons, sat, rr, c1, e1, r1)
-        for k in range(n):
-            z_obs[k] = e1[0, k]
-        return c1[0]
-
     rows = 0
     last_x, last_y = points[d - 1, 0], points[d - 1, 1]
     for r in range(total):
-        # Row r - 1 was written; check it (its clearance comes with the push at it).
-        if r > 0:
-            clear = clearance_and_push(q)
-            e_prev = err[r - 1]
-            if not e_prev <= tol:
-                return r, UNREACHED
-            if not clear > margin:
-                return r, COLLIDED
         if r == 0:
             for k in range(n):
                 out[0, k] = q[k]
-            x, y = _ee_jac(q, lengths, base, jac)
+            x, y = _ee_jac(q, lengths, base, jac, ox, oy)
             err[0] = math.hypot(points[0, 0] - x, points[0, 1] - y)
             rows = 1
             continue
+        # Row r - 1 was written: check it (its clearance comes with the push at it).
+        clear = _push(q, d0, scene, buf, z_obs)
+        if not err[r - 1] <= tol:
+            return r, UNREACHED
+        if not clear > margin:
+            return r, COLLIDED
         if r < d:
             s = r / (d - 1)
             for k in range(n):
                 ref[k] = start[k] + s * (goal[k] - start[k])
-            for i in range(iterations):
+            for i in range(iterations):  # the push measured once per point, at row r - 1
                 last_one = i == iterations - 1 and iterations > 1
-                if i > 0 and not last_one:
-                    clearance_and_push(q)
                 _iterate(q, points[r, 0], points[r, 1], ref, z_obs, k_o, k_p, not last_one,
-                         lengths, base, lim, gains, jac, dq, z)  # fmt: skip
+                         lengths, base, lim, gains, w)  # fmt: skip
             tx, ty = points[r, 0], points[r, 1]
         else:
             gap = 0.0
@@ -191,16 +215,16 @@ def track(points, start, goal, lengths, base, lim, gains, iterations, home_itera
             if gap <= _HOMED:
                 break
             _iterate(q, last_x, last_y, goal, z_obs, 0.0, home_gain, True,
-                     lengths, base, lim, gains, jac, dq, z)  # fmt: skip
+                     lengths, base, lim, gains, w)  # fmt: skip
             _iterate(q, last_x, last_y, goal, z_obs, 0.0, 0.0, False,
-                     lengths, base, lim, gains, jac, dq, z)  # fmt: skip
+                     lengths, base, lim, gains, w)  # fmt: skip
             tx, ty = last_x, last_y
         for k in range(n):
             out[r, k] = q[k]
-        x, y = _ee_jac(q, lengths, base, jac)
+        x, y = _ee_jac(q, lengths, base, jac, ox, oy)
         err[r] = math.hypot(tx - x, ty - y)
         rows = r + 1
-    clear = clearance_and_push(q)  # the last row
+    clear = _push(q, d0, scene, buf, z_obs)  # the last row
     if not err[rows - 1] <= tol:
         return rows, UNREACHED
     if not clear > margin:

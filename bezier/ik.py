@@ -152,12 +152,14 @@ def iterate(
     obstacle_gain: float | None = None,
     posture_gain: float | None = None,
     null: bool = True,
+    push: NDArray | None = None,
 ) -> tuple[NDArray, NDArray]:
     """One iteration from ``q (..., n)`` toward ``target (..., 2)``: ``(q_new, |e| before)``.
 
     ``q_ref (..., n)`` is the posture reference; the gains default to ``params``'. With
     ``null=False`` only the task step is taken (a correction: the null-space step's second-order
-    motion of the end effector is removed by the next task step).
+    motion of the end effector is removed by the next task step). ``push`` is
+    :func:`obstacle_push` when the caller has it (measured here otherwise).
     """
     k_o = params.obstacle_gain if obstacle_gain is None else obstacle_gain
     k_p = params.posture_gain if posture_gain is None else posture_gain
@@ -172,7 +174,9 @@ def iterate(
         return q_new, np.hypot(e[..., 0], e[..., 1])
     z = k_p * (q_ref - q)
     if k_o:
-        z = z + k_o * obstacle_push(kernel, q, params.influence_distance)
+        if push is None:
+            push = obstacle_push(kernel, q, params.influence_distance)
+        z = z + k_o * push
     if limits.limited.any():
         band = LIMIT_BAND * np.where(limits.limited, limits.upper - limits.lower, 0.0)
         lo, hi = limits.lower + band, limits.upper - band
@@ -211,13 +215,17 @@ class Tracked(NamedTuple):
             failing one, or to the end of its homing (stopped once its posture is within 1e-9
             rad of the goal, at most ``home_iterations`` iterations).
         status: ``(K,)`` one of :data:`TRACKED`, :data:`UNREACHED`, :data:`COLLIDED`,
-            :data:`UNHOMED` (the first failure along the curve).
+            :data:`UNHOMED` (the first failure along the curve), or -1 for a curve not tried.
+        steps: ``(K,)`` the largest joint change between consecutive valid rows (rad).
+        winner: the first curve from ``first`` on that was tracked with ``steps <= res``, or K.
     """
 
     q: NDArray
     error: NDArray
     rows: NDArray
     status: NDArray
+    steps: NDArray
+    winner: int
 
 
 def track(
@@ -230,20 +238,25 @@ def track(
     limits: Limits,
     margin: float = 0.0,
     home_gap_max: float = np.inf,
+    first: int = 0,
+    res: float = np.inf,
 ) -> Tracked:
     """Follow ``points (K, D, 2)`` from ``start (n,)`` (whose end effector is ``points[:, 0]``).
 
     Every point is reached by ``params.iterations`` iterations warm-started at the previous
-    point's configuration (the last a task-only correction), the posture reference moving on the
+    point's configuration (the last a task-only correction; the obstacle push measured once, at
+    that configuration), the posture reference moving on the
     straight joint line ``start + s (goal - start)``, ``s = d / (D - 1)``. At the last point
     homing pulls the posture onto ``goal`` inside the self-motion manifold: up to
     ``params.home_iterations`` iterations with posture gain ``home_gain`` and no obstacle term,
     each followed by a correction, stopping once within 1e-9 rad of the goal. A curve stops at
     its first row with error above ``params.tolerance`` or clearance at most ``margin`` (exact
     below ``influence_distance``; ``margin`` should be below it), or fails homing when it ends
-    more than ``home_gap_max`` rad from the goal. The compiled kernel
-    (:mod:`bezier._kernels_ik`) follows each curve alone and stops at its failure; this numpy
-    reference follows all together and masks what follows a failure: the same answer.
+    more than ``home_gap_max`` rad from the goal. The winner is the first curve from index
+    ``first`` on that is tracked with no joint step above ``res``. The compiled kernel
+    (:mod:`bezier._kernels_ik`) follows the curves one by one from ``first``, each to its
+    failure, and stops after the winner (the others: status -1); this numpy reference follows all
+    together and masks what follows a failure: the same answer for the curves both tried.
     """
     from elastic import _jit
 
@@ -251,7 +264,7 @@ def track(
         from bezier import ik_compiled
 
         return ik_compiled.track(arm, kernel, points, start, goal, params, limits, margin,
-                                 home_gap_max)  # fmt: skip
+                                 home_gap_max, first, res)  # fmt: skip
     k, d = points.shape[:2]
     n = arm.n
     h_max = params.home_iterations
@@ -260,9 +273,12 @@ def track(
     out[:, 0] = q
     for j in range(1, d):
         ref = start + (j / (d - 1)) * (goal - start)
+        push = obstacle_push(kernel, q, params.influence_distance)  # once per point
         for i in range(params.iterations):  # the last one a task-only correction
             last_one = i == params.iterations - 1 and params.iterations > 1
-            q, _e = iterate(arm, kernel, q, points[:, j], ref, params, limits, null=not last_one)
+            q, _e = iterate(
+                arm, kernel, q, points[:, j], ref, params, limits, null=not last_one, push=push
+            )
         out[:, j] = q
     last = points[:, -1]
     homing = np.ones(k, bool)
@@ -280,7 +296,9 @@ def track(
         rows[homing] = d + h + 1
     target = np.concatenate((points, np.repeat(last[:, None], h_max, axis=1)), axis=1)
     error = np.hypot(*np.moveaxis(target - arm.end_effector(out), -1, 0))
-    return _stop_at_failure(kernel, out, error, rows, goal, params, margin, home_gap_max)
+    tr = _stop_at_failure(kernel, out, error, rows, goal, params, margin, home_gap_max)
+    won = np.flatnonzero((tr.status == TRACKED) & (tr.steps <= res) & (np.arange(k) >= first))
+    return tr._replace(winner=int(won[0]) if won.size else k)
 
 
 def _stop_at_failure(
@@ -313,7 +331,8 @@ def _stop_at_failure(
     valid = np.arange(total) < rows[:, None]
     q[~valid] = np.nan
     error[~valid] = np.nan
-    return Tracked(q, error, rows, status)
+    steps = np.nanmax(np.abs(np.diff(q, axis=1)), axis=(-2, -1), initial=0.0)
+    return Tracked(q, error, rows, status, steps, k)
 
 
 def solve(

@@ -17,20 +17,17 @@ if TYPE_CHECKING:
     from elastic.arm import PlanarArm
     from elastic.clearance import ClearanceKernel
 
-_EMPTY: list[Any] = []
+_EMPTY: dict[tuple[float, ...], tuple] = {}
 
 
 def _empty_scene(arm: PlanarArm) -> tuple:
-    """The compiled repulsion's scene arguments for a scene without obstacles."""
+    """The compiled repulsion's scene arguments for a scene without obstacles (cached)."""
     from elastic.scene import Scene
 
-    if not _EMPTY:
-        _EMPTY.append({})
     key = tuple(arm.lengths.tolist())
-    cache = _EMPTY[0]
-    if key not in cache:
-        cache[key] = clearance_compiled._args(Scene([]).kernel(arm))
-    return cache[key]
+    if key not in _EMPTY:
+        _EMPTY[key] = clearance_compiled._args(Scene([]).kernel(arm))
+    return _EMPTY[key]
 
 
 def track(
@@ -43,8 +40,11 @@ def track(
     limits: Limits,
     margin: float,
     home_gap_max: float,
+    first: int,
+    res: float,
 ) -> Tracked:
-    """:func:`bezier.ik.track` by the compiled kernel."""
+    """:func:`bezier.ik.track` by the compiled kernel: curves ``first..`` in order, up to the
+    first that tracks with steps at most ``res``; the others get status -1."""
     from bezier import _kernels_ik
     from bezier.ik import LIMIT_BAND, Tracked
 
@@ -53,30 +53,26 @@ def track(
     total = d + params.home_iterations
     scene = _empty_scene(arm) if kernel is None else clearance_compiled._args(kernel)
     band = LIMIT_BAND * np.where(limits.limited, limits.upper - limits.lower, 0.0)
-    lim = (
-        np.ascontiguousarray(limits.lower, dtype=float),
-        np.ascontiguousarray(limits.upper, dtype=float),
-        np.ascontiguousarray(limits.lower + band, dtype=float),
-        np.ascontiguousarray(limits.upper - band, dtype=float),
+    lim = np.ascontiguousarray(
+        np.stack((limits.lower, limits.upper, limits.lower + band, limits.upper - band)),
+        dtype=float,
     )
-    gains = (
-        float(params.damping), float(params.max_step), float(params.obstacle_gain),
-        float(params.influence_distance), float(params.posture_gain), float(params.limit_gain),
-        1.0 if limits.limited.any() else 0.0, float(params.home_gain), float(params.tolerance),
-        float(margin), float(home_gap_max),
-    )  # fmt: skip
+    gains = np.array([
+        params.damping, params.max_step, params.obstacle_gain, params.influence_distance,
+        params.posture_gain, params.limit_gain, 1.0 if limits.limited.any() else 0.0,
+        params.home_gain, params.tolerance, margin, home_gap_max,
+    ], dtype=float)  # fmt: skip
     base = np.asarray(getattr(arm, "base", np.zeros(2)), dtype=float)
-    lengths = np.ascontiguousarray(arm.lengths, dtype=float)
     q = np.empty((k, total, n))
     err = np.empty((k, total))
-    rows = np.empty(k, dtype=int)
-    status = np.empty(k, dtype=int)
-    start_c = np.ascontiguousarray(start, dtype=float)
-    goal_c = np.ascontiguousarray(goal, dtype=float)
+    rows = np.empty(k, dtype=np.int64)
+    status = np.empty(k, dtype=np.int64)
+    steps = np.empty(k)
     fn: Any = _kernels_ik.track  # a numba dispatcher
-    for c in range(k):
-        rows[c], status[c] = fn(
-            np.ascontiguousarray(points[c], dtype=float), start_c, goal_c, lengths, base, lim,
-            gains, int(params.iterations), int(params.home_iterations), scene, q[c], err[c],
-        )  # fmt: skip
-    return Tracked(q, err, rows, status)
+    winner = fn(
+        np.ascontiguousarray(points, dtype=float), np.ascontiguousarray(start, dtype=float),
+        np.ascontiguousarray(goal, dtype=float), np.ascontiguousarray(arm.lengths, dtype=float),
+        base, lim, gains, int(params.iterations), int(params.home_iterations), scene, int(first),
+        float(res), q, err, rows, status, steps,
+    )  # fmt: skip
+    return Tracked(q, err, rows, status, steps, int(winner))

@@ -179,9 +179,15 @@ class BezierPlanner:
         if np.array_equal(q0, q1):
             traj = Trajectory(q0[None])
             return BezierPlan(traj, "joint", np.stack((q0, q0)), np.zeros(1), (), np.zeros(0), "")
-        plan = self._workspace(ctx)
-        if plan is None and self.variant == "improved":
-            plan = self._joint(ctx)
+        improved = self.variant == "improved"
+        if self.arm.n == 2:
+            plan = self._workspace(ctx, paper=True, improved=improved)
+            if plan is None and improved:
+                plan = self._joint(ctx)
+        else:  # tracking is costly: the cheap joint-space curves before the improved families
+            plan = self._workspace(ctx, paper=True, improved=False)
+            if plan is None and improved:
+                plan = self._joint(ctx) or self._workspace(ctx, paper=False, improved=True)
         if plan is None:
             reasons = "; ".join(dict.fromkeys(ctx.reasons)) or "no candidate curve was found"
             raise PlanningError(f"Bezier planner ({self.variant}) failed: {reasons}")
@@ -189,7 +195,9 @@ class BezierPlanner:
 
     # --- candidate families -----------------------------------------------------------------
 
-    def _workspace(self, ctx: PlanContext) -> BezierPlan | None:
+    def _workspace(self, ctx: PlanContext, paper: bool, improved: bool) -> BezierPlan | None:
+        """The workspace families: the chord (n != 2, improved variant) and the paper's curves
+        when ``paper``, the improved families when ``improved``."""
         arm, q0, q1 = self.arm, ctx.start, ctx.goal
         a, b = arm.end_effector(np.stack((q0, q1)))
         elbow = ""  # n != 2: the curve is tracked from the start, no branch to choose
@@ -209,7 +217,7 @@ class BezierPlanner:
             return None
         lr = arm.link_radius + self.margin
 
-        if arm.n != 2 and self.variant == "improved":  # the chord first: the null space may do
+        if paper and arm.n != 2 and self.variant == "improved":  # the null space may do
             chord_meta = [((), np.zeros(0))]
             plan = tracked.try_tracked(ctx, self.ik, np.stack((a, b))[None], chord_meta, "chord")
             if plan is not None:
@@ -223,9 +231,10 @@ class BezierPlanner:
         gains = GAINS if kept else (0.0,)
         dirs = np.array([[1.0, 1.0]] * len(kept)).reshape(-1, 2)
         ks = [np.full(len(kept), g * scale) for g in gains]
-        plan = self._try_workspace(ctx, kept, a, b, u, v, dirs, ks, elbow, "paper")
-        if plan is not None or self.variant == "paper":
-            return plan
+        if paper:
+            plan = self._try_workspace(ctx, kept, a, b, u, v, dirs, ks, elbow, "paper")
+            if plan is not None or not improved:
+                return plan
 
         # Improved: all colliding obstacles, those the chord hits, the inner disc if crossed.
         chord = np.linspace(0.0, 1.0, DENSE)[:, None] * (b - a) + a

@@ -17,7 +17,9 @@ goal exactly; the path through them must pass :func:`elastic.certify.certify_pat
 collision-free between rows too), a failing segment getting the tracked configuration halfway
 between its rows, until it passes or the segment joins neighbouring tracked configurations.
 
-Unlike the 2-link planner, which ranks a whole batch by its least clearance, candidates are taken
+The families run in the order chord, paper, the joint-space curves of the improved variant
+(cheap: no tracking), then the improved workspace families. Unlike the 2-link planner, which ranks
+a whole batch by its least clearance, candidates are taken
 in their order (the chord first, then the families' least deformation first) and the first that
 certifies wins: tracking is the expensive part, and the compiled kernel stops a curve at its first
 failure, so most candidates cost a fraction of a curve.
@@ -35,7 +37,7 @@ from bezier.curve import bernstein
 from bezier.ik import COLLIDED, STATUSES, TRACKED, IKParams, Tracked, track
 from elastic import _jit
 from elastic.certify import certify_path
-from elastic.scene import Scene
+from elastic.scene import Circle, Scene
 from elastic.trajectory import Trajectory
 
 _MAX_DOUBLINGS = 2
@@ -61,18 +63,26 @@ def chord_reachable(ctx: PlanContext, chord: NDArray) -> bool:
 
 
 def _points_for(ctx: PlanContext, control: NDArray) -> int:
-    """How many points to track: the longest curve over ``res * l_last / 2`` per point."""
+    """How many points to track: the longest curve over ``res sigma / 2`` per point, ``sigma``
+    the smaller least singular value of the end effector's Jacobian at start and goal (at
+    least the last link's length): a joint step of about half the resolution per point."""
     pts = ctx.dense(control)  # (K, DENSE, 2)
     length = float(np.max(np.sum(np.hypot(*np.moveaxis(np.diff(pts, axis=1), -1, 0)), axis=-1)))
-    step = 0.5 * ctx.res * float(ctx.arm.lengths[-1])
+    sigma = np.linalg.svd(ctx.arm.jacobian(np.stack((ctx.start, ctx.goal))), compute_uv=False)
+    scale = max(float(ctx.arm.lengths[-1]), float(sigma[:, -1].min()))
+    step = 0.5 * ctx.res * scale
     return int(np.clip(np.ceil(length / step), _MIN_POINTS, _MAX_POINTS)) + 1
 
 
-def _track(ctx: PlanContext, control: NDArray, count: int, ik: IKParams) -> Tracked:
-    """The curves ``control (K, m+2, 2)`` tracked at ``count`` evenly spaced parameters."""
+def _track(ctx: PlanContext, control: NDArray, count: int, ik: IKParams, first: int) -> Tracked:
+    """The curves ``control (K, m+2, 2)`` tracked at ``count`` evenly spaced parameters, from
+    candidate ``first`` on, up to the first smooth one (:func:`bezier.ik.track`)."""
     t = np.linspace(0.0, 1.0, count)
     points = bernstein(control.shape[-2] - 1, t) @ control  # (K, count, 2)
-    return track(ctx.arm, ctx.obs, points, ctx.start, ctx.goal, ik, ctx.limits, ctx.margin, ctx.res)
+    return track(
+        ctx.arm, ctx.obs, points, ctx.start, ctx.goal, ik, ctx.limits, ctx.margin, ctx.res,
+        first, ctx.res,
+    )  # fmt: skip
 
 
 def _rows(ctx: PlanContext, q: NDArray) -> NDArray:
@@ -117,21 +127,41 @@ def try_tracked(
 ) -> BezierPlan | None:
     """Track a batch of control polygons ``(K, m+2, 2)``; the first certified one wins.
 
-    Candidates are taken in order (least deformation first): one at a time with the compiled
-    kernel, which stops each curve at its failure, all together on the numpy path (the same
-    winner).
+    Candidates are taken in order (least deformation first), the curves whose end effector
+    leaves the reachable annulus or enters an obstacle skipped untracked. The compiled kernel
+    tracks them one by one up to the first smooth one; the numpy path tracks them all at once
+    (the same winner). Curves tracked but with a joint step above the resolution are tracked
+    again with twice the points, up to :data:`_MAX_DOUBLINGS` times.
     """
-    count = _points_for(ctx, control)
-    chunk = 1 if _jit.compiled() else len(control)
     tally = np.zeros(len(STATUSES), int)
-    for lo in range(0, len(control), chunk):
-        idx = np.arange(lo, min(lo + chunk, len(control)))
-        plan = _first_certified(ctx, ik, control, meta, idx, count, stage, tally)
+    idx = np.flatnonzero(_plausible(ctx, control))
+    tally[STATUSES.index("unreached")] += len(control) - idx.size
+    count = _points_for(ctx, control)
+    for _ in range(_MAX_DOUBLINGS + 1):
+        if idx.size == 0:
+            break
+        plan, rough = _first_certified(ctx, ik, control, meta, idx, count, stage, tally)
         if plan is not None:
             return plan
+        idx, count = rough, 2 * count - 1
     told = ", ".join(f"{c} {s}" for s, c in zip(STATUSES, tally, strict=True) if c)
     ctx.reasons.append(f"{stage}: no tracked curve was certified ({told})")
     return None
+
+
+def _plausible(ctx: PlanContext, control: NDArray) -> NDArray:
+    """``(K,)``: the curve's end effector stays in the reachable annulus and out of the circles
+    inflated by the margin, at the dense parameters: necessary for a curve to be tracked."""
+    pts = ctx.dense(control)  # (K, DENSE, 2)
+    r = np.hypot(*np.moveaxis(pts - ctx.base, -1, 0))
+    ok = np.all((r <= ctx.r_out * (1 + 1e-9)) & (r >= ctx.r_in * (1 - 1e-9)), axis=-1)
+    circles = [o for o in ctx.scene.obstacles if isinstance(o, Circle)]
+    if circles:
+        c = np.array([o.center for o in circles])
+        rad = np.array([o.radius for o in circles]) + ctx.margin
+        d = np.hypot(*np.moveaxis(pts[:, :, None] - c, -1, 0)) - rad  # (K, DENSE, M)
+        ok &= np.all(d > 0, axis=(-2, -1))
+    return ok
 
 
 def _first_certified(
@@ -143,36 +173,38 @@ def _first_certified(
     count: int,
     stage: str,
     tally: NDArray,
-) -> BezierPlan | None:
-    """The first of the candidates ``idx`` that tracks smoothly and certifies, else None."""
-    for doubling in range(_MAX_DOUBLINGS + 1):
-        tr = _track(ctx, control[idx], count, ik)
-        ok = tr.status == TRACKED
-        steps = np.nanmax(np.abs(np.diff(tr.q, axis=1)), axis=(-2, -1), initial=0.0)
-        smooth = ok & (steps <= ctx.res)
-        if doubling == 0:
-            np.add.at(tally, tr.status, 1)
-            _note_hits(ctx, tr)
-        for c in np.flatnonzero(smooth):
-            done = _certified(ctx, tr.q[c, : tr.rows[c]])
-            if done is not None:
-                rows_idx, rows = done
-                t = np.minimum(rows_idx / (count - 1), 1.0)
-                objs, kk = meta[int(idx[c])]
-                plan = BezierPlan(
-                    Trajectory(rows), "workspace", control[idx[c]], t, objs, kk, stage
-                )
-                return plan
-        rough = ok & ~smooth
-        if not rough.any():
-            return None
-        idx, count = idx[rough], 2 * count - 1
-    return None
+) -> tuple[BezierPlan | None, NDArray]:
+    """The first of the candidates ``idx`` that tracks smoothly and certifies (else None), and
+    the candidates tracked with too large a step."""
+    first, tr = 0, None
+    rough = np.zeros(idx.size, bool)
+    while first < idx.size:
+        if tr is None or _jit.compiled():  # the numpy path has tracked them all already
+            tr = _track(ctx, control[idx], count, ik, first)
+        won = np.flatnonzero(
+            (tr.status == TRACKED) & (tr.steps <= ctx.res) & (np.arange(idx.size) >= first)
+        )
+        c = int(won[0]) if won.size else idx.size
+        tried = slice(first, c + 1)
+        np.add.at(tally, tr.status[tried][tr.status[tried] >= 0], 1)
+        rough[tried] = (tr.status[tried] == TRACKED) & ~(tr.steps[tried] <= ctx.res)
+        _note_hits(ctx, tr, tried)
+        if c == idx.size:
+            break
+        done = _certified(ctx, tr.q[c, : tr.rows[c]])
+        if done is not None:
+            rows_idx, rows = done
+            t = np.minimum(rows_idx / (count - 1), 1.0)
+            objs, kk = meta[int(idx[c])]
+            plan = BezierPlan(Trajectory(rows), "workspace", control[idx[c]], t, objs, kk, stage)
+            return plan, idx[:0]
+        first = c + 1
+    return None, idx[rough]
 
 
-def _note_hits(ctx: PlanContext, tr: Tracked) -> None:
+def _note_hits(ctx: PlanContext, tr: Tracked, tried: slice) -> None:
     """Remember the obstacles the collided curves hit (for the planner's added-obstacles stage)."""
-    hit = np.flatnonzero(tr.status == COLLIDED)
+    hit = np.arange(len(tr.status))[tried][tr.status[tried] == COLLIDED]
     if hit.size == 0 or ctx.obs.m == 0:
         return
     q = tr.q[hit, tr.rows[hit] - 1]  # each curve's failing row
