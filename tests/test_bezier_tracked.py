@@ -123,3 +123,39 @@ def test_compiled_and_numpy_paths_give_the_same_plan() -> None:
         if fast is not None and ref is not None:
             assert fast.stage == ref.stage
             np.testing.assert_allclose(fast.trajectory.configs, ref.trajectory.configs, atol=1e-8)
+
+
+class LimitedArmDouble(PlanarArm):
+    """A test double: a PlanarArm with the joint-limit accessors of issue 12's shared API
+    (``lower``, ``upper``, ``limited``) before the arm model has them."""
+
+    def __init__(self, lengths, lower, upper) -> None:
+        super().__init__(lengths)
+        self._lo, self._hi = np.asarray(lower, float), np.asarray(upper, float)
+
+    @property
+    def lower(self) -> np.ndarray:
+        return self._lo
+
+    @property
+    def upper(self) -> np.ndarray:
+        return self._hi
+
+    @property
+    def limited(self) -> np.ndarray:
+        return np.isfinite(self._lo) | np.isfinite(self._hi)
+
+
+def test_plans_respect_joint_limits() -> None:
+    """Every row within the limits (so every straight segment between rows too), where the
+    unlimited plan leaves them."""
+    lo, hi = np.array([-np.inf, 0.9, 1.1]), np.array([np.inf, 1.5, 1.45])
+    arm = LimitedArmDouble((7.0, 6.0, 4.0), lo, hi)
+    q0, q1 = np.array([0.2, 1.4, 1.2]), np.array([1.4, 1.0, 1.4])
+    scene = Scene([Circle(arm.fk(0.5 * (q0 + q1))[2], 1.2)])
+    free = BezierPlanner(ARMS["3link"], 5.0).plan(q0, q1, scene).configs
+    assert not np.all((free >= lo) & (free <= hi))  # without limits the plan leaves them
+    plan = BezierPlanner(arm, 5.0).plan_detailed(q0, q1, scene)
+    q = plan.trajectory.configs
+    assert np.all((q >= lo) & (q <= hi))
+    assert not path_collides(arm, scene, q)
