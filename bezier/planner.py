@@ -215,7 +215,7 @@ class BezierPlanner:
         except InputError:
             ctx.reasons.append("start and goal end effectors coincide")
             return None
-        lr = arm.link_radius + self.margin
+        lr = _widest_link(arm) + self.margin
 
         if paper and arm.n != 2 and self.variant == "improved":  # the null space may do
             chord_meta = [((), np.zeros(0))]
@@ -288,7 +288,7 @@ class BezierPlanner:
         elbow: str,
         stage: str,
     ) -> BezierPlan | None:
-        lr = self.arm.link_radius + self.margin
+        lr = _widest_link(self.arm) + self.margin
         anchors = [anchor(ctx.scene, i, ctx.r_in) for i in idx]
         scale = np.array([r for _, r in anchors]) + lr
         side = np.array([-np.sign(float((c - a) @ v)) or 1.0 for c, _ in anchors])
@@ -366,3 +366,10 @@ def _perpendiculars(dq: NDArray) -> list[NDArray]:
         return [np.array([-dq[1], dq[0]]) / np.linalg.norm(dq)]
     basis = np.linalg.svd(dq[None] / np.linalg.norm(dq))[2]  # (n, n), row 0 along dq
     return list(basis[1:])
+
+
+def _widest_link(arm: PlanarArm) -> float:
+    """The largest link radius (length units): ``link_radii`` where the arm has one per link
+    (issue 12's arm model), else its single ``link_radius``."""
+    radii = getattr(arm, "link_radii", None)
+    return float(np.max(radii)) if radii is not None else float(arm.link_radius)

@@ -43,6 +43,7 @@ from elastic.trajectory import Trajectory
 _MAX_DOUBLINGS = 2
 _MIN_POINTS = 16
 _MAX_POINTS = 512
+_WINDOW = 64  # tracked configurations a row may skip
 
 
 def chord_hits(scene: Scene, chord: NDArray, clearance: float) -> set[int]:
@@ -86,14 +87,15 @@ def _track(ctx: PlanContext, control: NDArray, count: int, ik: IKParams, first: 
 
 
 def _rows(ctx: PlanContext, q: NDArray) -> NDArray:
-    """Indices into the tracked configurations ``q (D, n)``: greedy, each within the resolution."""
+    """Indices into the tracked configurations ``q (D, n)``: greedy, each the farthest within
+    the resolution of the previous one among the next :data:`_WINDOW`."""
     idx = [0]
     i = 0
     last = len(q) - 1
     while i < last:
-        gap = np.max(np.abs(q[i + 1 :] - q[i]), axis=-1)
-        ok = np.flatnonzero(gap > ctx.res)
-        j = i + 1 + (int(ok[0]) - 1 if ok.size else len(gap) - 1)
+        gap = np.max(np.abs(q[i + 1 : i + 1 + _WINDOW] - q[i]), axis=-1)
+        over = np.flatnonzero(gap > ctx.res)
+        j = i + (int(over[0]) if over.size else len(gap))
         j = max(j, i + 1)
         idx.append(j)
         i = j
