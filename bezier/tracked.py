@@ -27,6 +27,7 @@ failure, so most candidates cost a fraction of a curve.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Sequence
 
 import numpy as np
@@ -43,7 +44,6 @@ from elastic.trajectory import Trajectory
 _MAX_DOUBLINGS = 2
 _MIN_POINTS = 16
 _MAX_POINTS = 512
-_WINDOW = 64  # tracked configurations a row may skip
 
 
 def chord_hits(scene: Scene, chord: NDArray, clearance: float) -> set[int]:
@@ -69,36 +69,51 @@ def _points_for(ctx: PlanContext, control: NDArray) -> int:
     least the last link's length): a joint step of about half the resolution per point."""
     pts = ctx.dense(control)  # (K, DENSE, 2)
     length = float(np.max(np.sum(np.hypot(*np.moveaxis(np.diff(pts, axis=1), -1, 0)), axis=-1)))
-    sigma = np.linalg.svd(ctx.arm.jacobian(np.stack((ctx.start, ctx.goal))), compute_uv=False)
-    scale = max(float(ctx.arm.lengths[-1]), float(sigma[:, -1].min()))
-    step = 0.5 * ctx.res * scale
+    step = 0.5 * ctx.res * _sigma(ctx)
     return int(np.clip(np.ceil(length / step), _MIN_POINTS, _MAX_POINTS)) + 1
+
+
+def _sigma(ctx: PlanContext) -> float:
+    """``max(l_last, min(sigma_min(J(start)), sigma_min(J(goal))))``, once per plan."""
+    cached = getattr(ctx, "_sigma", None)
+    if cached is None:
+        jac = ctx.arm.jacobian(np.stack((ctx.start, ctx.goal)))
+        sigma = np.linalg.svd(jac, compute_uv=False)[:, -1].min()
+        cached = max(float(ctx.arm.lengths[-1]), float(sigma))
+        ctx._sigma = cached  # type: ignore[attr-defined]
+    return cached
 
 
 def _track(ctx: PlanContext, control: NDArray, count: int, ik: IKParams, first: int) -> Tracked:
     """The curves ``control (K, m+2, 2)`` tracked at ``count`` evenly spaced parameters, from
     candidate ``first`` on, up to the first smooth one (:func:`bezier.ik.track`)."""
-    t = np.linspace(0.0, 1.0, count)
-    points = bernstein(control.shape[-2] - 1, t) @ control  # (K, count, 2)
+    points = _basis(control.shape[-2] - 1, count) @ control  # (K, count, 2)
     return track(
         ctx.arm, ctx.obs, points, ctx.start, ctx.goal, ik, ctx.limits, ctx.margin, ctx.res,
         first, ctx.res,
     )  # fmt: skip
 
 
+@functools.lru_cache(maxsize=64)
+def _basis(degree: int, count: int) -> NDArray:
+    """The Bernstein matrix ``(count, degree + 1)`` at ``count`` evenly spaced parameters."""
+    out = bernstein(degree, np.linspace(0.0, 1.0, count))
+    out.setflags(write=False)
+    return out
+
+
 def _rows(ctx: PlanContext, q: NDArray) -> NDArray:
-    """Indices into the tracked configurations ``q (D, n)``: greedy, each the farthest within
-    the resolution of the previous one among the next :data:`_WINDOW`."""
+    """Indices into the tracked configurations ``q (D, n)``: greedy on the cumulative max-norm
+    travel ``s``, each row the last within ``res`` of travel of the previous one (so within
+    ``res`` of it in every joint)."""
+    steps = np.max(np.abs(np.diff(q, axis=0)), axis=-1)
+    travel = np.concatenate(([0.0], np.cumsum(steps)))
     idx = [0]
-    i = 0
-    last = len(q) - 1
+    i, last = 0, len(q) - 1
     while i < last:
-        gap = np.max(np.abs(q[i + 1 : i + 1 + _WINDOW] - q[i]), axis=-1)
-        over = np.flatnonzero(gap > ctx.res)
-        j = i + (int(over[0]) if over.size else len(gap))
-        j = max(j, i + 1)
-        idx.append(j)
-        i = j
+        j = int(np.searchsorted(travel, travel[i] + ctx.res, side="right")) - 1
+        i = max(min(j, last), i + 1)
+        idx.append(i)
     return np.array(idx)
 
 
