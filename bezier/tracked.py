@@ -44,6 +44,7 @@ from elastic.trajectory import Trajectory
 _MAX_DOUBLINGS = 2
 _MIN_POINTS = 16
 _MAX_POINTS = 512
+_STEP_FRACTION = 0.5  # of res * sigma per point; 0.8 lost 2 of 10 benchmark queries (3-link)
 
 
 def chord_hits(scene: Scene, chord: NDArray, clearance: float) -> set[int]:
@@ -69,7 +70,7 @@ def _points_for(ctx: PlanContext, control: NDArray) -> int:
     least the last link's length): a joint step of about half the resolution per point."""
     pts = ctx.dense(control)  # (K, DENSE, 2)
     length = float(np.max(np.sum(np.hypot(*np.moveaxis(np.diff(pts, axis=1), -1, 0)), axis=-1)))
-    step = 0.5 * ctx.res * _sigma(ctx)
+    step = _STEP_FRACTION * ctx.res * _sigma(ctx)
     return int(np.clip(np.ceil(length / step), _MIN_POINTS, _MAX_POINTS)) + 1
 
 
