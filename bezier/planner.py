@@ -340,7 +340,7 @@ class BezierPlanner:
         dq = e - q0
         cands = []
         for w in _perpendiculars(dq):
-            for level in _JOINT_LEVELS:
+            for level in _JOINT_LEVELS if w.any() else (0.0,):
                 pairs = {
                     (x, y)
                     for x in (-level, 0.0, level)
@@ -361,7 +361,10 @@ class BezierPlanner:
 
 def _perpendiculars(dq: NDArray) -> list[NDArray]:
     """Unit joint-space directions perpendicular to ``dq (n,)``: for n = 2 the +90 degree
-    rotation (the paper's arm, unchanged); otherwise an orthonormal basis of the complement."""
+    rotation (the paper's arm, unchanged); otherwise an orthonormal basis of the complement (for
+    n = 1 none: a zero direction, the straight line alone)."""
+    if dq.size == 1:  # no room to bend: the straight line only
+        return [np.zeros(1)]
     if dq.size == 2:
         return [np.array([-dq[1], dq[0]]) / np.linalg.norm(dq)]
     basis = np.linalg.svd(dq[None] / np.linalg.norm(dq))[2]  # (n, n), row 0 along dq

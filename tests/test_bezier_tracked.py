@@ -159,3 +159,13 @@ def test_plans_respect_joint_limits() -> None:
     q = plan.trajectory.configs
     assert np.all((q >= lo) & (q <= hi))
     assert not path_collides(arm, scene, q)
+
+
+def test_one_link_arm_plans_its_free_straight_line_and_fails_typed_when_blocked() -> None:
+    arm = PlanarArm((5.0,))
+    planner = BezierPlanner(arm, 5.0)
+    traj = planner.plan([0.1], [1.2], Scene([Circle((0.0, -4.0), 1.0)]))
+    assert traj.configs[0, 0] == 0.1 and traj.configs[-1, 0] == 1.2
+    assert traj.max_step <= planner.resolution + 1e-12
+    with pytest.raises(PlanningError):  # a disc on the only way round
+        planner.plan([0.1], [1.2], Scene([Circle((5 * np.cos(0.6), 5 * np.sin(0.6)), 0.5)]))
