@@ -1,8 +1,10 @@
-"""The global planner of a planar arm: the paper's straight lines and a grid search.
+"""The global planner of a planar arm: the paper's straight lines, a grid search, sampling.
 
 :class:`GlobalPlanner` offers the paper's simplistic straight-line planner (Fixter's "four ways
 around the torus", checked directly or against the C-space grid of :mod:`elastic.cspace_grid` as
-the paper did) and a grid search complete at the resolution (:mod:`elastic.grid_search`).
+the paper did), a grid search complete at the resolution for arms of up to 3 links
+(:mod:`elastic.grid_search` for the paper's kind of 2-link arm, :mod:`elastic.grid_nd` for the
+others) and RRT-Connect with certified motions for any arm (:mod:`elastic.rrt`).
 """
 
 from __future__ import annotations
@@ -10,7 +12,8 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from elastic import grid_astar
+from elastic import _arm_features as feat
+from elastic import grid_astar, grid_nd
 from elastic._validate import (
     as_float_array,
     check_resolution_deg,
@@ -21,13 +24,14 @@ from elastic._validate import (
 from elastic.angles import TWO_PI, wrap_angle
 from elastic.arm import ELBOWS, PlanarArm
 from elastic.certify import certify_path
-from elastic.cspace_grid import cspace_grid
+from elastic.cspace_grid import cspace_grid, grid_size
 from elastic.errors import InCollisionError, InputError, PlanningError, UnknownOptionError
 from elastic.grid_search import grid_search, shortcut
+from elastic.rrt import RRTConnect
 from elastic.scene import Scene
 from elastic.trajectory import Trajectory
 
-METHODS: tuple[str, ...] = ("auto", "straight", "paper", "grid")
+METHODS: tuple[str, ...] = ("auto", "straight", "paper", "grid", "sampling")
 
 
 def four_ways(start: NDArray, goal: NDArray) -> NDArray:
@@ -59,12 +63,21 @@ class GlobalPlanner:
           the shortest certified one wins. Any number of joints.
         - ``"paper"``: the same candidates checked against the grid cells of :func:`cspace_grid`
           (computed first, as the paper did), then certified. 2-link arms.
-        - ``"grid"``: Dijkstra on the 8-connected grid with certified edges
-          (:mod:`elastic.grid_search`), complete at the resolution, then greedy shortcutting.
-        - ``"auto"``: straight first, then grid (grid only for 2-link arms).
+        - ``"grid"``: a search of the grid with certified edges, complete at the resolution, then
+          greedy shortcutting; arms of 1 to 3 links. For a 2-link arm without limits, base or
+          per-link radii: Dijkstra (compiled A*) on the 8-connected grid
+          (:mod:`elastic.grid_search`, :mod:`elastic.grid_astar`); otherwise a breadth-first
+          search of the ``3^n - 1``-connected grid (:mod:`elastic.grid_nd`).
+        - ``"sampling"``: RRT-Connect with certified motions (:mod:`elastic.rrt`), seeded,
+          ``max_rounds`` rounds; any number of joints.
+        - ``"auto"``: straight first, then grid for up to 3 links (where the grid fits in
+          ``elastic.cspace_chain.MAX_CELLS`` cells and ``elastic.grid_nd.MAX_VERTICES``
+          vertices), else sampling: every arm has a fallback.
 
     straight and paper are incomplete: they fail when every candidate line collides (for
-    :meth:`plan`, the one line to the goal as given).
+    :meth:`plan`, the one line to the goal as given); sampling is probabilistically complete
+    (it fails when ``max_rounds`` rounds find no path). A limited joint is an interval, never
+    wrapped: every method keeps its rows within the limits.
 
     Args:
         arm: the robot.
@@ -75,7 +88,10 @@ class GlobalPlanner:
         wrap: treat the joints as continuous (angles modulo 2 pi, the paper's torus): a plan may
             end at ``goal + 2 pi k``, the first of :func:`four_ways` (shortest first) the method
             reaches; ``Trajectory.end`` then equals ``goal`` only modulo 2 pi. For reproducing
-            the paper; off by default, so a plan ends at the goal as given.
+            the paper; off by default, so a plan ends at the goal as given. Limited joints
+            never wrap.
+        seed: the sampling planner's seed (an integer >= 0): plans are deterministic.
+        max_rounds: the sampling planner's budget of extend-and-connect rounds (>= 1).
 
     The scene is treated as static (obstacle velocities are ignored).
     """
@@ -87,13 +103,22 @@ class GlobalPlanner:
         method: str = "auto",
         margin: float = 0.0,
         wrap: bool = False,
+        seed: int = 0,
+        max_rounds: int = 5000,
     ) -> None:
         if not isinstance(arm, PlanarArm):
             raise InputError(f"arm must be a PlanarArm, got {type(arm).__name__}")
         if method not in METHODS:
             raise UnknownOptionError("method", method, METHODS)
-        if method in ("paper", "grid") and arm.n != 2:
-            raise InputError(f"method {method!r} needs a 2-link arm; this arm has {arm.n} links")
+        if method == "paper" and not (arm.n == 2 and feat.plain(arm)):
+            raise InputError(
+                f"method 'paper' needs a 2-link arm without limits, base or per-link radii: {arm!r}"
+            )
+        if method == "grid" and arm.n > grid_nd.MAX_LINKS:
+            raise InputError(
+                f"method 'grid' plans for up to {grid_nd.MAX_LINKS} links; this arm has {arm.n} "
+                "(use 'sampling' or 'auto')"
+            )
         self.arm = arm
         self.resolution_deg = check_resolution_deg(resolution_deg)
         self.step = float(np.radians(self.resolution_deg))
@@ -102,13 +127,15 @@ class GlobalPlanner:
         if not isinstance(wrap, bool):
             raise InputError(f"wrap must be a bool, got {wrap!r}")
         self.wrap = wrap
-        if method in ("auto", "grid") and arm.n == 2:
+        self.sampler = RRTConnect(arm, self.resolution_deg, self.margin, seed, max_rounds)
+        if method in ("auto", "grid") and arm.n == 2 and feat.plain(arm):
             grid_astar.warm_up()  # compile before a control loop needs the grid search
 
     def __repr__(self) -> str:
         return (
             f"GlobalPlanner({self.arm!r}, resolution_deg={self.resolution_deg}, "
-            f"method={self.method!r}, margin={self.margin}, wrap={self.wrap})"
+            f"method={self.method!r}, margin={self.margin}, wrap={self.wrap}, "
+            f"seed={self.sampler.seed}, max_rounds={self.sampler.max_rounds})"
         )
 
     def plan(self, start: ArrayLike, goal: ArrayLike, scene: Scene) -> Trajectory:
@@ -120,15 +147,27 @@ class GlobalPlanner:
             by more than ``resolution_deg``.
 
         Raises:
-            InputError: bad shapes, non-finite values, or joint values beyond
-                ``elastic.MAX_JOINT_ANGLE`` / ``elastic.MAX_JOINT_TRAVEL``.
+            InputError: bad shapes, non-finite values, joint values beyond
+                ``elastic.MAX_JOINT_ANGLE`` / ``elastic.MAX_JOINT_TRAVEL``, or outside the
+                arm's joint limits.
             InCollisionError: start or goal collides.
             PlanningError: no path found by the method.
         """
         q0, qg = self._check(start, goal, scene)
         self._require_free(q0, scene, "start")
         self._require_free(qg, scene, "goal")
-        return self._plan(q0, list(four_ways(q0, qg)) if self.wrap else [qg], scene)
+        return self._plan(q0, self._images(q0, qg) if self.wrap else [qg], scene)
+
+    def _images(self, start: NDArray, goal: NDArray) -> list[NDArray]:
+        """:func:`four_ways` with every limited joint at its goal value (it never wraps),
+        shortest first."""
+        ways = four_ways(start, goal)
+        lim = feat.limited(self.arm)
+        ways[:, lim] = goal[lim]
+        _, keep = np.unique(ways, axis=0, return_index=True)
+        ways = ways[np.sort(keep)]
+        order = np.argsort(np.linalg.norm(ways - start, axis=1), kind="stable")
+        return list(ways[order])
 
     def plan_to_point(self, start: ArrayLike, xy: ArrayLike, scene: Scene) -> Trajectory:
         """A trajectory from ``start`` to either elbow solution reaching the end-effector ``xy``.
@@ -156,7 +195,7 @@ class GlobalPlanner:
                 f"every goal configuration for point {p.tolist()} is in collision: "
                 f"clearances {np.round(rho, 6).tolist()} <= margin {self.margin}"
             )
-        ends = [w for g in free for w in four_ways(q0, g)]
+        ends = [w for g in free for w in self._images(q0, g)]
         return self._plan(q0, sorted(ends, key=lambda e: float(np.linalg.norm(e - q0))), scene)
 
     def _check(
@@ -167,8 +206,17 @@ class GlobalPlanner:
             raise InputError(f"scene must be a Scene, got {type(scene).__name__}")
         if goal is None:
             q0 = planner_start(start, self.arm.n, "start")
-            return q0, q0
-        return planner_endpoints(start, goal, self.arm.n)
+            qg = q0
+        else:
+            q0, qg = planner_endpoints(start, goal, self.arm.n)
+        lower, upper = feat.joint_bounds(self.arm)
+        for name, q in (("start", q0), ("goal", qg)):
+            if np.any(q < lower) or np.any(q > upper):
+                raise InputError(
+                    f"{name} {q.tolist()} is outside the joint limits [{lower.tolist()}, "
+                    f"{upper.tolist()}]"
+                )
+        return q0, qg
 
     def _require_free(self, q: NDArray, scene: Scene, name: str) -> None:
         rho = float(scene.clearance(self.arm, q))
@@ -183,14 +231,21 @@ class GlobalPlanner:
             rows = self._straight(start, goals, scene, use_grid=self.method == "paper")
             if rows is not None:
                 return Trajectory(rows)
-            if self.method != "auto" or self.arm.n != 2:
-                hint = "try method='grid'" if self.arm.n == 2 else "the grid search needs 2 links"
+            if self.method != "auto":
                 raise PlanningError(
                     f"no certified straight joint-space line from {start.tolist()} to the goal "
                     f"at resolution {self.resolution_deg:g} deg (method {self.method!r} is "
-                    f"incomplete; {hint})"
+                    "incomplete; try method='grid' or 'sampling')"
                 )
-        return Trajectory(self._grid(start, goals, scene)).resample(self.step)
+        n_cells = grid_size(self.resolution_deg)
+        use_grid = self.method == "grid" or (
+            self.method == "auto" and grid_nd.fits(self.arm, start, goals, n_cells)
+        )
+        if use_grid:
+            rows = self._grid(start, goals, scene)
+        else:
+            rows = self.sampler.plan(start, goals[0], scene)
+        return Trajectory(rows).resample(self.step)
 
     def _straight(
         self, start: NDArray, goals: list[NDArray], scene: Scene, *, use_grid: bool
@@ -221,7 +276,17 @@ class GlobalPlanner:
 
     def _grid(self, start: NDArray, goals: list[NDArray], scene: Scene) -> NDArray:
         res = self.resolution_deg
-        if grid_astar.applies(self.arm, scene):  # compiled A*, lazily evaluated: the same graph
+        if self.arm.n != 2 or not feat.plain(self.arm):
+            n_cells = grid_size(res)
+            if not grid_nd.fits(self.arm, start, goals, n_cells):
+                raise InputError(
+                    f"the grid at {res:g} deg over this query's window exceeds "
+                    f"{grid_nd.MAX_VERTICES} vertices or {n_cells}^{self.arm.n} cells exceed "
+                    "elastic.cspace_chain.MAX_CELLS: use a coarser resolution or 'sampling'"
+                )
+            rows, _ = grid_nd.grid_search_nd(self.arm, scene, start, goals, self.margin, res)
+            rows = grid_nd.shortcut_nd(self.arm, scene, rows, self.margin)
+        elif grid_astar.applies(self.arm, scene):  # compiled A*, lazily evaluated: the same graph
             rows, _ = grid_astar.astar_search(self.arm, scene, start, goals, self.margin, res)
             rows = grid_astar.shortcut(self.arm, scene, rows, self.margin)
         else:

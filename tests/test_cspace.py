@@ -195,8 +195,10 @@ def test_straight_any_number_of_joints() -> None:
     start, goal = np.array([0.1, 0.2, 0.3]), np.array([1.0, -0.5, 2.0])
     planner = GlobalPlanner(arm, 5.0, "straight")
     _check_contract(planner, scene, planner.plan(start, goal, scene), start, goal)
-    with pytest.raises(InputError):
-        GlobalPlanner(arm, 5.0, "grid")
+    with pytest.raises(InputError, match="paper"):
+        GlobalPlanner(arm, 5.0, "paper")
+    with pytest.raises(InputError, match="up to 3 links"):
+        GlobalPlanner(PlanarArm((5.0, 4.0, 3.0, 2.0)), 5.0, "grid")
 
 
 def test_start_equal_goal() -> None:

@@ -1,0 +1,190 @@
+"""Our RRT-Connect (Kuffner & LaValle 2000) in joint space, with certified motions.
+
+Two trees grow from start and goal. Each round one tree extends toward a uniform sample by at most
+``range`` (rad, Euclidean in joint space) and the other tries to connect to the new node along the
+straight segment; the trees swap roles. A motion is accepted up to the end of its certified
+prefix: the segment is cut into pieces no joint of which changes by more than the resolution, the
+clearance is computed at every cut in one batched call, and piece ``j`` is certified by the
+static bubble bound of :func:`elastic.certify.certify_motion` (duration 0, Quinlan & Khatib 1993)
+
+    sum_k R_k |dq_k| < rho_j + rho_{j+1}          (rho = clearance - margin),
+
+with failing pieces bisected (:func:`elastic.grid_nd.segments_free`); the prefix ends before the
+first piece not certified. So every tree edge is collision-free between its ends.
+
+The sampling box is the window of :mod:`elastic.grid_search` (start and goal's span with
+``WINDOW_MARGIN`` to spare per joint), cut to the limits of limited joints: a limited joint is an
+interval, never wrapped, and a plan ends at the goal as given. The generator is seeded, so a plan
+is deterministic; the budget is a number of rounds, not a time. The path is shortcut, resampled
+to the resolution and certified with :func:`elastic.certify.certify_path` before it is returned.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+import numpy as np
+from numpy.typing import NDArray
+
+from elastic import _arm_features as feat
+from elastic.arm import PlanarArm
+from elastic.certify import certify_path
+from elastic.errors import InputError, PlanningError
+from elastic.grid_nd import segments_free, shortcut_nd
+from elastic.grid_search import EDGE_DEPTH, WINDOW_MARGIN
+from elastic.scene import Scene
+
+RANGE_FRACTION = 0.2
+"""``range`` is this fraction of the sampling box's diagonal (OMPL's default for RRT-Connect)."""
+
+
+class _Tree:
+    """Nodes ``(K, n)``, their parents and clearances (less the margin), in growing arrays."""
+
+    def __init__(self, root: NDArray, rho: float, capacity: int) -> None:
+        self.q = np.empty((capacity, len(root)))
+        self.parent = np.empty(capacity, dtype=np.int64)
+        self.rho = np.empty(capacity)
+        self.q[0], self.parent[0], self.rho[0], self.size = root, -1, rho, 1
+
+    def nearest(self, q: NDArray) -> int:
+        d = self.q[: self.size] - q
+        return int(np.argmin(np.einsum("ij,ij->i", d, d)))
+
+    def add(self, q: NDArray, parent: int, rho: float) -> int:
+        k = self.size
+        self.q[k], self.parent[k], self.rho[k] = q, parent, rho
+        self.size += 1
+        return k
+
+    def branch(self, k: int) -> NDArray:
+        """``(m, n)`` the nodes from ``k`` back to the root."""
+        out = []
+        while k >= 0:
+            out.append(self.q[k])
+            k = int(self.parent[k])
+        return np.array(out)
+
+
+class RRTConnect:
+    """RRT-Connect with certified motions (module docstring), the planner contract.
+
+    Args:
+        arm: the robot.
+        resolution_deg: the largest joint change between certified cuts and between output rows
+            (degrees, > 0).
+        margin: required clearance (length units, >= 0).
+        seed: the generator's seed (an integer >= 0).
+        max_rounds: extend-and-connect rounds before giving up (>= 1).
+    """
+
+    def __init__(
+        self,
+        arm: PlanarArm,
+        resolution_deg: float = 5.0,
+        margin: float = 0.0,
+        seed: int = 0,
+        max_rounds: int = 5000,
+    ) -> None:
+        if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+            raise InputError(f"seed must be an integer >= 0, got {seed!r}")
+        if isinstance(max_rounds, bool) or not isinstance(max_rounds, (int, np.integer)):
+            raise InputError(f"max_rounds must be an integer >= 1, got {max_rounds!r}")
+        if max_rounds < 1:
+            raise InputError(f"max_rounds must be an integer >= 1, got {max_rounds!r}")
+        self.arm, self.margin, self.seed = arm, float(margin), int(seed)
+        self.step = math.radians(float(resolution_deg))
+        self.max_rounds = int(max_rounds)
+
+    def box(self, start: NDArray, goal: NDArray) -> tuple[NDArray, NDArray]:
+        """``(lo, hi)`` the sampling box (rad): the window, cut to the joint limits."""
+        lower, upper = feat.joint_bounds(self.arm)
+        lo = np.maximum(np.minimum(start, goal) - WINDOW_MARGIN, lower)
+        hi = np.minimum(np.maximum(start, goal) + WINDOW_MARGIN, upper)
+        return lo, hi
+
+    def plan(self, start: NDArray, goal: NDArray, scene: Scene) -> NDArray:
+        """Rows ``(K, n)`` of a certified path from ``start`` exactly to ``goal`` exactly.
+
+        ``start`` and ``goal`` are validated, collision-free and within the limits (the caller's
+        checks). Raises :class:`PlanningError` when no path is found within ``max_rounds``.
+        """
+        arm, margin = self.arm, self.margin
+        ends = scene.clearance(arm, np.vstack((start, goal))) - margin
+        rows = self._connect(start, goal, ends, scene)
+        if rows is None:
+            rows = self._search(start, goal, ends, scene)
+        rows = shortcut_nd(arm, scene, rows, margin)
+        rows[0], rows[-1] = start, goal
+        cert = certify_path(arm, scene, rows, margin=margin)
+        if not cert.ok:  # every edge was certified; this would be a bug, never return it
+            raise PlanningError(f"internal: RRT-Connect path failed certification at {cert}")
+        return rows
+
+    def _connect(self, qa: NDArray, qb: NDArray, ends: NDArray, scene: Scene) -> NDArray | None:
+        """``[qa, qb]`` when the direct segment is certified, else None."""
+        pair = (qa[None], qb[None], ends[:1], ends[1:2])
+        ok = segments_free(self._clearance(scene), self.arm.reach, *pair, self.margin, EDGE_DEPTH)
+        return np.vstack((qa, qb)) if ok[0] else None
+
+    def _clearance(self, scene: Scene) -> Callable[[NDArray], NDArray]:
+        arm = self.arm
+
+        def clearance(q: NDArray) -> NDArray:
+            return scene.clearance(arm, q)
+
+        return clearance
+
+    def _prefix(
+        self, scene: Scene, qa: NDArray, rho_a: float, qb: NDArray
+    ) -> tuple[NDArray, float, bool]:
+        """The certified prefix of ``qa -> qb``: ``(its end, rho there, reached qb)``."""
+        span = float(np.max(np.abs(qb - qa)))
+        cuts = max(1, math.ceil(span / self.step - 1e-12))
+        frac = np.arange(1, cuts + 1) / cuts
+        pts = qa + frac[:, None] * (qb - qa)
+        pts[-1] = qb
+        rho = scene.clearance(self.arm, pts) - self.margin
+        starts = np.vstack((qa, pts[:-1]))
+        rho_starts = np.concatenate(([rho_a], rho[:-1]))
+        ok = segments_free(
+            self._clearance(scene), self.arm.reach, starts, pts, rho_starts, rho, self.margin,
+            EDGE_DEPTH,
+        )  # fmt: skip
+        bad = np.flatnonzero(~ok)
+        if not bad.size:
+            return qb, float(rho[-1]), True
+        j = int(bad[0])
+        if j == 0:
+            return qa, rho_a, False
+        return pts[j - 1], float(rho[j - 1]), False
+
+    def _search(self, start: NDArray, goal: NDArray, ends: NDArray, scene: Scene) -> NDArray:
+        rng = np.random.default_rng(self.seed)
+        lo, hi = self.box(start, goal)
+        reach = RANGE_FRACTION * float(np.linalg.norm(hi - lo))
+        cap = 2 * self.max_rounds + 2
+        trees = [_Tree(start, float(ends[0]), cap), _Tree(goal, float(ends[1]), cap)]
+        for r in range(self.max_rounds):
+            a, b = trees[r % 2], trees[1 - r % 2]
+            q_rand = rng.uniform(lo, hi)
+            i = a.nearest(q_rand)
+            d = q_rand - a.q[i]
+            dist = float(np.linalg.norm(d))
+            target = q_rand if dist <= reach else a.q[i] + d * (reach / dist)
+            q_new, rho_new, _ = self._prefix(scene, a.q[i], float(a.rho[i]), target)
+            if q_new is a.q[i] or np.array_equal(q_new, a.q[i]):
+                continue
+            k = a.add(q_new, i, rho_new)
+            j = b.nearest(q_new)
+            q_b, rho_b, reached = self._prefix(scene, b.q[j], float(b.rho[j]), q_new)
+            if reached:
+                path = np.vstack((a.branch(k)[::-1], b.branch(j)))
+                return path if r % 2 == 0 else path[::-1]
+            if not np.array_equal(q_b, b.q[j]):
+                b.add(q_b, j, rho_b)
+        raise PlanningError(
+            f"RRT-Connect found no certified path in {self.max_rounds} rounds (seed {self.seed}, "
+            f"resolution {math.degrees(self.step):g} deg, margin {self.margin:g})"
+        )
