@@ -28,6 +28,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from elastic import _arm_features as feat
+from elastic._validate import check_resolution_deg, positive
 from elastic.arm import PlanarArm
 from elastic.certify import certify_path
 from elastic.errors import InputError, PlanningError
@@ -73,7 +74,7 @@ class RRTConnect:
     Args:
         arm: the robot.
         resolution_deg: the largest joint change between certified cuts and between output rows
-            (degrees, > 0).
+            (degrees, in ``elastic.RESOLUTION_DEG_RANGE``).
         margin: required clearance (length units, >= 0).
         seed: the generator's seed (an integer >= 0).
         max_rounds: extend-and-connect rounds before giving up (>= 1).
@@ -93,8 +94,11 @@ class RRTConnect:
             raise InputError(f"max_rounds must be an integer >= 1, got {max_rounds!r}")
         if max_rounds < 1:
             raise InputError(f"max_rounds must be an integer >= 1, got {max_rounds!r}")
-        self.arm, self.margin, self.seed = arm, float(margin), int(seed)
-        self.step = math.radians(float(resolution_deg))
+        if not isinstance(arm, PlanarArm):
+            raise InputError(f"arm must be a PlanarArm, got {type(arm).__name__}")
+        self.arm, self.seed = arm, int(seed)
+        self.margin = positive(margin, "margin", allow_zero=True)
+        self.step = math.radians(check_resolution_deg(resolution_deg))
         self.max_rounds = int(max_rounds)
 
     def box(self, start: NDArray, goal: NDArray) -> tuple[NDArray, NDArray]:
