@@ -13,7 +13,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from elastic import _arm_features as feat
-from elastic import grid_astar, grid_nd
+from elastic import grid_astar, grid_nd, grid_nd_astar
 from elastic._validate import (
     as_float_array,
     check_resolution_deg,
@@ -66,8 +66,9 @@ class GlobalPlanner:
         - ``"grid"``: a search of the grid with certified edges, complete at the resolution, then
           greedy shortcutting; arms of 1 to 3 links. For a 2-link arm without limits, base or
           per-link radii: Dijkstra (compiled A*) on the 8-connected grid
-          (:mod:`elastic.grid_search`, :mod:`elastic.grid_astar`); otherwise a breadth-first
-          search of the ``3^n - 1``-connected grid (:mod:`elastic.grid_nd`).
+          (:mod:`elastic.grid_search`, :mod:`elastic.grid_astar`); otherwise the
+          ``3^n - 1``-connected grid of :mod:`elastic.grid_nd` (compiled A*,
+          :mod:`elastic.grid_nd_astar`; the numpy reference searches breadth first).
         - ``"sampling"``: RRT-Connect with certified motions (:mod:`elastic.rrt`), seeded,
           ``max_rounds`` rounds; any number of joints.
         - ``"auto"``: straight first, then grid for up to 3 links (where the grid fits in
@@ -130,6 +131,8 @@ class GlobalPlanner:
         self.sampler = RRTConnect(arm, self.resolution_deg, self.margin, seed, max_rounds)
         if method in ("auto", "grid") and arm.n == 2 and feat.plain(arm):
             grid_astar.warm_up()  # compile before a control loop needs the grid search
+        elif method in ("auto", "grid") and arm.n <= grid_nd.MAX_LINKS:
+            grid_nd_astar.warm_up()
 
     def __repr__(self) -> str:
         return (
@@ -284,7 +287,11 @@ class GlobalPlanner:
                     f"{grid_nd.MAX_VERTICES} vertices or {n_cells}^{self.arm.n} cells exceed "
                     "elastic.cspace_chain.MAX_CELLS: use a coarser resolution or 'sampling'"
                 )
-            rows, _ = grid_nd.grid_search_nd(self.arm, scene, start, goals, self.margin, res)
+            if grid_nd_astar.applies(self.arm, scene):  # compiled A*: the same graph, lazily
+                search = grid_nd_astar.astar_search
+            else:
+                search = grid_nd.grid_search_nd
+            rows, _ = search(self.arm, scene, start, goals, self.margin, res)
             rows = grid_nd.shortcut_nd(self.arm, scene, rows, self.margin)
         elif grid_astar.applies(self.arm, scene):  # compiled A*, lazily evaluated: the same graph
             rows, _ = grid_astar.astar_search(self.arm, scene, start, goals, self.margin, res)

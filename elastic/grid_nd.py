@@ -78,7 +78,8 @@ class Window(NamedTuple):
 
     def multi(self, ids: NDArray) -> NDArray:
         """``(n, K)`` multi-indices of vertices ``ids``."""
-        return np.array(np.unravel_index(ids, self.shape), dtype=np.int64).reshape(-1, len(ids))
+        idx = np.unravel_index(np.asarray(ids, dtype=np.int64), self.shape)
+        return np.array(idx, dtype=np.int64).reshape(len(self.shape), len(ids))
 
     def configs(self, ids: NDArray) -> NDArray:
         """``(K, n)`` the configurations (rad) of vertices ``ids``."""

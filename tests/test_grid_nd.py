@@ -3,19 +3,21 @@ GlobalPlanner's grid method for 1 and 3 links, its paths checked by the independ
 
 from __future__ import annotations
 
+import contextlib
 import itertools
 from collections import deque
 
 import numpy as np
 import pytest
 
+from elastic import _jit, grid_nd_astar
 from elastic.arm import PlanarArm
 from elastic.certify import certify_path
 from elastic.cspace import GlobalPlanner
 from elastic.errors import InputError, PlanningError
-from elastic.grid_nd import offsets, window
+from elastic.grid_nd import grid_search_nd, offsets, window
 from elastic.grid_search import EDGE_DEPTH
-from elastic.scene import Circle, Scene
+from elastic.scene import Circle, Polygon, Scene
 from tests.limited_arm import limited_arm
 from tests.oracle import path_collides
 
@@ -79,22 +81,24 @@ def test_offsets_are_each_undirected_edge_once() -> None:
         assert len({tuple(d) for d in both}) == 3**n - 1
 
 
+@pytest.mark.parametrize("kernels", ["compiled", "numpy"])
 @pytest.mark.parametrize("seed", range(6))
-def test_finds_a_path_exactly_when_brute_force_does(seed: int) -> None:
+def test_finds_a_path_exactly_when_brute_force_does(seed: int, kernels: str) -> None:
     rng = np.random.default_rng(seed)
     scene = Scene([Circle(rng.uniform(-9, 9, 2), rng.uniform(1.0, 2.5)) for _ in range(4)])
     start, goal = _query(rng, ARM3, scene)
     res = 45.0
     expected = _brute_force_reachable(ARM3, scene, start, goal, 8)
     planner = GlobalPlanner(ARM3, res, "grid")
-    if expected:
-        traj = planner.plan(start, goal, scene)
-        np.testing.assert_array_equal(traj.configs[[0, -1]], [start, goal])
-        assert certify_path(ARM3, scene, traj.configs).ok
-        assert not path_collides(ARM3, scene, traj.configs)
-    else:
-        with pytest.raises(PlanningError, match="no path"):
-            planner.plan(start, goal, scene)
+    with _jit.reference_only() if kernels == "numpy" else contextlib.nullcontext():
+        if expected:
+            traj = planner.plan(start, goal, scene)
+            np.testing.assert_array_equal(traj.configs[[0, -1]], [start, goal])
+            assert certify_path(ARM3, scene, traj.configs).ok
+            assert not path_collides(ARM3, scene, traj.configs)
+        else:
+            with pytest.raises(PlanningError, match="no path"):
+                planner.plan(start, goal, scene)
 
 
 def test_both_outcomes_occur_among_the_brute_force_cases() -> None:
@@ -164,3 +168,37 @@ def test_limited_rows_stay_within_the_limits() -> None:
         assert not path_collides(arm, scene, q)
     with pytest.raises(InputError, match="limits"):
         GlobalPlanner(arm, 5.0).plan(np.array([1.5, 0.0, 0.0]), goal, scene)
+
+
+def _length(rows: np.ndarray) -> float:
+    return float(np.sum(np.linalg.norm(np.diff(rows, axis=0), axis=1)))
+
+
+@pytest.mark.skipif(not _jit.available(), reason="numba (the fast extra) is not installed")
+@pytest.mark.parametrize("res", [30.0, 15.0])
+@pytest.mark.parametrize("seed", range(5))
+def test_compiled_astar_agrees_with_the_numpy_reference(res: float, seed: int) -> None:
+    # The same graph: a path exactly when the reference finds one, and A*'s is no longer than
+    # the reference's breadth-first one (both raw, before shortcutting).
+    rng = np.random.default_rng(seed)
+    arm = limited_arm((6.0, 4.0, 3.0), [None, (-2.5, 2.5), None], link_radius=0.2)
+    obs: list = [Circle(rng.uniform(-9, 9, 2), rng.uniform(1.0, 2.5)) for _ in range(3)]
+    obs.append(Polygon([(7.0, -2.0), (9.0, -2.0), (9.0, 1.0), (7.0, 1.0)]))
+    scene = Scene(obs)
+    start, goal = _query(rng, arm, scene)
+    start[1], goal[1] = np.clip([start[1], goal[1]], -2.4, 2.4)
+    if not np.all(scene.clearance(arm, np.vstack((start, goal))) > 0):
+        pytest.skip("the clipped query collides")
+    assert grid_nd_astar.applies(arm, scene)
+    try:
+        with _jit.reference_only():
+            ref, _ = grid_search_nd(arm, scene, start, [goal], 0.0, res)
+    except PlanningError:
+        with pytest.raises(PlanningError, match="no path"):
+            grid_nd_astar.astar_search(arm, scene, start, [goal], 0.0, res)
+        return
+    rows, _ = grid_nd_astar.astar_search(arm, scene, start, [goal], 0.0, res)
+    np.testing.assert_array_equal(rows[[0, -1]], [start, goal])
+    assert certify_path(arm, scene, rows).ok and certify_path(arm, scene, ref).ok
+    assert _length(rows) <= _length(ref) + 1e-9
+    assert not path_collides(arm, scene, rows)
