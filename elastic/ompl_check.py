@@ -28,6 +28,10 @@ Khatib 1993) a piece ``[f_a, f_b]`` of the motion is free when ``D (f_b - f_a) <
 pieces that fail are bisected, breadth first, to ``max_depth`` levels. So an accepted motion is
 collision-free between its samples too.
 
+The obstacles are measured relative to the arm's base, each link with its own radius. An arm that
+checks self-collision is measured by ``Scene.clearance`` per state instead (the closed form has
+no self-distance).
+
 Every test keeps ``TIE_MARGIN`` (length units) to spare: the closed form and the numpy kernel
 round differently, so a state this module calls free has positive clearance for
 :meth:`elastic.scene.Scene.clearance` as well.
@@ -37,7 +41,11 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
+from typing import NamedTuple
 
+import numpy as np
+
+from elastic import _arm_features as feat
 from elastic.arm import PlanarArm
 from elastic.errors import InputError
 from elastic.scene import Circle, Scene
@@ -121,27 +129,41 @@ class ScalarClearance:
     """
 
     def __init__(self, arm: PlanarArm, scene: Scene) -> None:
-        lr = float(arm.link_radius)
+        radii = [float(r) for r in feat.link_radii(arm)]
+        bx, by = (float(v) for v in feat.base(arm))  # obstacles relative to the base
         self.n = arm.n
         self.reach = tuple(float(r) for r in arm.reach)
-        links = tuple((float(length), 1.0 / float(length) ** 2) for length in arm.lengths)
-        circles, polygons, numbers = [], [], [lr]
+        numbers = [*radii]
+        discs, polys = [], []
         for o in scene.obstacles:
-            cx, cy = (float(v) for v in o.center)
-            bound = float(o.radius) + lr  # the disc itself, or the polygon's bounding disc
-            numbers += [cx, cy, bound]
+            cx, cy = float(o.center[0]) - bx, float(o.center[1]) - by
+            r = float(o.radius)  # the disc itself, or the polygon's bounding disc
+            numbers += [cx, cy, r]
             if isinstance(o, Circle):
-                circles.append((cx, cy, bound, bound * bound))
+                discs.append((cx, cy, r))
             else:
-                numbers += [float(v) for v in o.vertices.ravel()]
-                polygons.append((cx, cy, bound, _polygon_edges(o.vertices.tolist())))
+                verts = (o.vertices - (bx, by)).tolist()
+                numbers += [v for xy in verts for v in xy]
+                polys.append((cx, cy, r, _polygon_edges(verts)))
+        links = tuple(
+            _Link(
+                float(length), 1.0 / float(length) ** 2, lr,
+                tuple((cx, cy, r + lr) for cx, cy, r in discs),
+                tuple((cx, cy, r + lr, edges) for cx, cy, r, edges in polys),
+            )
+            for length, lr in zip(arm.lengths, radii, strict=True)
+        )  # fmt: skip
         self._memo: dict[tuple[float, ...], float] = {}
         self.clearance: Callable[[Sequence[float]], float] = _nowhere_clear
         self.free: Callable[[Sequence[float]], bool] = _nowhere_free
         if not all(math.isfinite(v) for v in numbers):  # nan counts as collision: everywhere
             return
-        self.clearance = _clearance_fn(links, tuple(circles), tuple(polygons), lr)
-        self.free = _free_fn(links, tuple(circles), tuple(polygons), lr)
+        if feat.self_collision(arm):  # not in the closed form: the scene's own clearance
+            self.clearance = _scene_clearance(arm, scene)
+            self.free = _scene_free(self.clearance)
+            return
+        self.clearance = _clearance_fn(links)
+        self.free = _free_fn(links)
 
     def certify(self, q_a: Sequence[float], q_b: Sequence[float], max_depth: int = 10) -> bool:
         """True when the straight motion ``q_a -> q_b`` is certified free (module docstring).
@@ -202,14 +224,35 @@ def _nowhere_free(q: Sequence[float]) -> bool:
     return False
 
 
-_Link = tuple[float, float]  # (l_k, 1 / l_k^2)
-_Disc = tuple[float, float, float, float]  # (cx, cy, r + r_l, (r + r_l)^2)
-_Poly = tuple[float, float, float, tuple[_Edge, ...]]  # bounding disc (cx, cy, R + r_l), edges
+class _Link(NamedTuple):
+    """One link and the obstacles as it sees them (each grown by its radius ``lr``)."""
+
+    length: float
+    inv_l2: float  # 1 / length^2
+    lr: float
+    discs: tuple[tuple[float, float, float], ...]  # (cx, cy, r + lr)
+    polys: tuple[tuple[float, float, float, tuple[_Edge, ...]], ...]  # bounding disc, edges
 
 
-def _clearance_fn(
-    links: tuple[_Link, ...], circles: tuple[_Disc, ...], polygons: tuple[_Poly, ...], lr: float
-) -> Callable[[Sequence[float]], float]:
+def _scene_clearance(arm: PlanarArm, scene: Scene) -> Callable[[Sequence[float]], float]:
+    """``q -> Scene.clearance`` (nan for a malformed or non-finite ``q``)."""
+
+    def clearance(q: Sequence[float]) -> float:
+        _check_length(q, arm.n)
+        qa = np.asarray(q, dtype=float)
+        return float(scene.kernel(arm).clearance(qa)) if np.all(np.isfinite(qa)) else math.nan
+
+    return clearance
+
+
+def _scene_free(clearance: Callable[[Sequence[float]], float]) -> Callable[[Sequence[float]], bool]:
+    def free(q: Sequence[float]) -> bool:
+        return clearance(q) > TIE_MARGIN
+
+    return free
+
+
+def _clearance_fn(links: tuple[_Link, ...]) -> Callable[[Sequence[float]], float]:
     """The closure ``q -> clearance`` for the given links and obstacles (module docstring)."""
     cos, sin, sqrt, inf, nan = math.cos, math.sin, math.sqrt, math.inf, math.nan
 
@@ -217,10 +260,10 @@ def _clearance_fn(
         x = y = theta = 0.0
         best = inf
         try:
-            for (length, inv_l2), q_k in zip(links, q, strict=True):
+            for (length, inv_l2, lr, circles, polygons), q_k in zip(links, q, strict=True):
                 theta += q_k
                 ex, ey = length * cos(theta), length * sin(theta)
-                for cx, cy, rr, _ in circles:
+                for cx, cy, rr in circles:
                     wx, wy = cx - x, cy - y
                     s = (wx * ex + wy * ey) * inv_l2
                     s = 1.0 if s > 1.0 else (0.0 if s < 0.0 else s)
@@ -247,20 +290,25 @@ def _clearance_fn(
     return clearance
 
 
-def _free_fn(
-    links: tuple[_Link, ...], circles: tuple[_Disc, ...], polygons: tuple[_Poly, ...], lr: float
-) -> Callable[[Sequence[float]], bool]:
+def _free_fn(links: tuple[_Link, ...]) -> Callable[[Sequence[float]], bool]:
     """The closure ``q -> clearance(q) > TIE_MARGIN``, in squared distances for the circles."""
     cos, sin = math.cos, math.sin
     margin = TIE_MARGIN
-    discs = tuple((cx, cy, (rr + margin) ** 2) for cx, cy, rr, _ in circles)
-    bounds = tuple((cx, cy, (rr + margin) ** 2, edges) for cx, cy, rr, edges in polygons)
-    need = lr + margin
+    grown = tuple(
+        (
+            link.length,
+            link.inv_l2,
+            link.lr + margin,
+            tuple((cx, cy, (rr + margin) ** 2) for cx, cy, rr in link.discs),
+            tuple((cx, cy, (rr + margin) ** 2, edges) for cx, cy, rr, edges in link.polys),
+        )
+        for link in links
+    )
 
     def free(q: Sequence[float]) -> bool:
         x = y = theta = 0.0
         try:
-            for (length, inv_l2), q_k in zip(links, q, strict=True):
+            for (length, inv_l2, need, discs, bounds), q_k in zip(grown, q, strict=True):
                 theta += q_k
                 ex, ey = length * cos(theta), length * sin(theta)
                 for cx, cy, rr2 in discs:

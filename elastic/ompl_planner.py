@@ -12,7 +12,8 @@ numpy and scipy only: ``ompl`` is imported lazily, when a planner is constructed
 A plan must end at the goal as given, not at the goal plus whole turns, so joint values are real
 numbers: the state space is OMPL's ``RealVectorStateSpace`` bounded per joint by the span of start
 and goal with ``WINDOW_MARGIN`` to spare on each side (the window of :mod:`elastic.grid_search`),
-not the torus (S^1)^n, on which a solution may end a turn from the goal.
+not the torus (S^1)^n, on which a solution may end a turn from the goal; a limited joint's bounds
+are cut to its limits (an interval, never wrapped).
 
 Validity is OMPL's fastest honest check we found for this arm (``python -m sim.bench.ompl``
 measures the options): a scalar closed-form clearance in plain Python
@@ -49,6 +50,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from elastic import _arm_features as feat
 from elastic._validate import check_resolution_deg, planner_endpoints, positive
 from elastic.arm import PlanarArm
 from elastic.certify import certify_path
@@ -199,6 +201,10 @@ class OmplPlanner:
         q0, q1 = planner_endpoints(start, goal, n)
         if not isinstance(scene, Scene):
             raise InputError(f"scene must be a Scene, got {type(scene).__name__}")
+        lower, upper = feat.joint_bounds(self.arm)
+        for name, q in (("start", q0), ("goal", q1)):
+            if np.any(q < lower) or np.any(q > upper):
+                raise InputError(f"{name} {q.tolist()} is outside the joint limits")
         rho = scene.clearance(self.arm, np.vstack((q0, q1)))
         for name, q, r in (("start", q0, rho[0]), ("goal", q1, rho[1])):
             if not r > 0:  # NaN counts as collision
@@ -224,8 +230,9 @@ class OmplPlanner:
             ou.RNG.setSeed(self.seed + 1)
         space = ob.RealVectorStateSpace(n)
         bounds = ob.RealVectorBounds(n)
-        lo = np.minimum(q0, q1) - WINDOW_MARGIN
-        hi = np.maximum(q0, q1) + WINDOW_MARGIN
+        lower, upper = feat.joint_bounds(self.arm)  # a limited joint is its interval
+        lo = np.maximum(np.minimum(q0, q1) - WINDOW_MARGIN, lower)
+        hi = np.minimum(np.maximum(q0, q1) + WINDOW_MARGIN, upper)
         for i in range(n):
             bounds.setLow(i, float(lo[i]))
             bounds.setHigh(i, float(hi[i]))

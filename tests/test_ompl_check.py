@@ -170,3 +170,39 @@ def test_memo_starts_over_without_changing_verdicts(monkeypatch: pytest.MonkeyPa
     check = ScalarClearance(arm, scene)
     assert [check.certify(a, b) for a, b in pairs] == expected
     assert len(check._memo) <= 5
+
+
+class _FeatureArmDouble(PlanarArm):
+    """Test double: a PlanarArm carrying issue 12's ``base`` and ``link_radii`` attributes (read by
+    ScalarClearance), its own kinematics those of the plain arm at the origin."""
+
+    def __init__(self, lengths, base, radii) -> None:
+        super().__init__(lengths)
+        self._base, self._radii = np.asarray(base, float), np.asarray(radii, float)
+
+    @property  # type: ignore[override]
+    def base(self) -> np.ndarray:
+        return self._base
+
+    @property  # type: ignore[override]
+    def link_radii(self) -> np.ndarray:
+        return self._radii
+
+
+def test_base_and_per_link_radii() -> None:
+    # A base at b is the plain arm among obstacles moved by -b; each link's radius is its own.
+    lengths, base, radii = (6.0, 4.0, 3.0), (1.5, -2.0), (0.6, 0.3, 0.1)
+    arm = _FeatureArmDouble(lengths, base, radii)
+    obs = [Circle((7.0, 3.0), 1.0), Polygon([(-6.0, -8.0), (-3.0, -8.0), (-4.0, -5.0)])]
+    moved = Scene([Circle((5.5, 5.0), 1.0), Polygon([(-7.5, -6.0), (-4.5, -6.0), (-5.5, -3.0)])])
+    check = ScalarClearance(arm, Scene(obs))
+    plain = PlanarArm(lengths)
+    rng = np.random.default_rng(4)
+    for q in rng.uniform(-np.pi, np.pi, (300, 3)):
+        expected = float((moved.distances(plain, q).distance.min(axis=-1) - radii).min())
+        got = check.clearance(tuple(q))
+        if expected > 0:  # exact where positive (an overlapping polygon reports -radius)
+            assert got == pytest.approx(expected, abs=1e-9)
+        else:
+            assert got <= 0
+        assert check.free(tuple(q)) == (expected > TIE_MARGIN)

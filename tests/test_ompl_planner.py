@@ -155,3 +155,21 @@ def test_missing_ompl_raises_import_error_naming_the_extra(monkeypatch):
     with pytest.raises(ImportError, match=r"pip install \.\[bench\]") as info:
         OmplPlanner(ARM)
     assert isinstance(info.value, OmplUnavailableError)
+
+
+def test_n_links_with_limits_stay_in_the_interval() -> None:
+    from tests.limited_arm import limited_arm
+
+    limits = [(-1.0, 1.5), None, (-2.0, 0.5), None, (0.0, 2.0)]
+    arm = limited_arm((5.0, 4.0, 4.0, 3.0, 2.0), limits, link_radius=0.3)
+    scene = Scene([Circle((9.0, 6.0), 2.0), Circle((-4.0, 10.0), 2.0)])
+    start = np.array([-0.9, 0.5, -1.9, 0.2, 0.1])
+    goal = np.array([1.4, -0.5, 0.4, -0.2, 1.9])
+    q = OmplPlanner(arm, 5.0, seed=2, time_limit=5.0).plan(start, goal, scene).configs
+    np.testing.assert_array_equal(q[[0, -1]], [start, goal])
+    for k, lim in enumerate(limits):
+        if lim is not None:
+            assert np.all(q[:, k] >= lim[0]) and np.all(q[:, k] <= lim[1])
+    assert not path_collides(arm, scene, q)
+    with pytest.raises(InputError, match="limits"):
+        OmplPlanner(arm, 5.0).plan(np.array([2.0, 0, 0, 0, 0.5]), goal, scene)
