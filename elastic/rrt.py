@@ -2,7 +2,8 @@
 
 Two trees grow from start and goal. Each round one tree extends toward a uniform sample by at most
 ``range`` (rad, Euclidean in joint space) and the other tries to connect to the new node along the
-straight segment; the trees swap roles. A motion is accepted up to the end of its certified
+straight segment from its nearest node, keeping the certified part as one new node (a greedy
+connect); the trees swap roles. A motion is accepted up to the end of its certified
 prefix: the segment is cut into pieces no joint of which changes by more than the resolution, the
 clearance is computed at every cut in one batched call, and piece ``j`` is certified by the
 static bubble bound of :func:`elastic.certify.certify_motion` (duration 0, Quinlan & Khatib 1993)
@@ -178,7 +179,7 @@ class RRTConnect:
             dist = float(np.linalg.norm(d))
             target = q_rand if dist <= reach else a.q[i] + d * (reach / dist)
             q_new, rho_new, _ = self._prefix(scene, a.q[i], float(a.rho[i]), target)
-            if q_new is a.q[i] or np.array_equal(q_new, a.q[i]):
+            if np.array_equal(q_new, a.q[i]):
                 continue
             k = a.add(q_new, i, rho_new)
             j = b.nearest(q_new)

@@ -43,3 +43,17 @@ def test_an_unknown_obstacle_makes_every_cell_nan() -> None:
 
 def test_an_empty_scene_is_clear_everywhere() -> None:
     assert np.all(chain_clearance(PlanarArm((8.0, 6.0, 4.0)), Scene(), 8) == np.inf)
+
+
+def test_the_compiled_cell_clearance_agrees_with_the_chain_grid() -> None:
+    pytest.importorskip("numba")
+    from elastic import _kernels_grid_nd, grid_nd_astar
+
+    rng = np.random.default_rng(7)
+    arm = PlanarArm((8.0, 6.0, 4.0), link_radius=0.25)
+    scene = _scene(rng, polygons=True)
+    n_cells = 12
+    angles = np.arange(n_cells) * (2 * np.pi / n_cells)
+    q = np.stack(np.meshgrid(*([angles] * 3), indexing="ij"), axis=-1).reshape(-1, 3)
+    got = _kernels_grid_nd.configs_rho(q, grid_nd_astar._geometry(arm, scene), 0.0)
+    np.testing.assert_allclose(got, chain_clearance(arm, scene, n_cells).ravel(), atol=1e-9)
