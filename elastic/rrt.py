@@ -42,31 +42,35 @@ RANGE_FRACTION = 0.2
 
 
 class _Tree:
-    """Nodes ``(K, n)``, their parents and clearances (less the margin), in growing arrays."""
+    """Nodes ``(K, n)``, their parents and clearances (less the margin), and per node the cuts
+    strictly between its parent and it (``(m, n)``, parent first): the ends of the pieces its
+    edge was certified in, kept so the path can be certified in the same pieces."""
 
     def __init__(self, root: NDArray, rho: float, capacity: int) -> None:
         self.q = np.empty((capacity, len(root)))
         self.parent = np.empty(capacity, dtype=np.int64)
         self.rho = np.empty(capacity)
+        self.via: list[NDArray] = [np.zeros((0, len(root)))]
         self.q[0], self.parent[0], self.rho[0], self.size = root, -1, rho, 1
 
     def nearest(self, q: NDArray) -> int:
         d = self.q[: self.size] - q
         return int(np.argmin(np.einsum("ij,ij->i", d, d)))
 
-    def add(self, q: NDArray, parent: int, rho: float) -> int:
+    def add(self, q: NDArray, parent: int, rho: float, via: NDArray) -> int:
         k = self.size
         self.q[k], self.parent[k], self.rho[k] = q, parent, rho
+        self.via.append(via)
         self.size += 1
         return k
 
     def branch(self, k: int) -> NDArray:
-        """``(m, n)`` the nodes from ``k`` back to the root."""
+        """``(m, n)`` the nodes and cuts from ``k`` back to the root."""
         out = []
         while k >= 0:
-            out.append(self.q[k])
+            out += [self.q[k][None], self.via[k][::-1]]
             k = int(self.parent[k])
-        return np.array(out)
+        return np.vstack(out)
 
 
 class RRTConnect:
@@ -143,8 +147,9 @@ class RRTConnect:
 
     def _prefix(
         self, scene: Scene, qa: NDArray, rho_a: float, qb: NDArray
-    ) -> tuple[NDArray, float, bool]:
-        """The certified prefix of ``qa -> qb``: ``(its end, rho there, reached qb)``."""
+    ) -> tuple[NDArray, float, bool, NDArray]:
+        """The certified prefix of ``qa -> qb``: ``(its end, rho there, reached qb, the cuts
+        strictly between qa and the end)``."""
         span = float(np.max(np.abs(qb - qa)))
         cuts = max(1, math.ceil(span / self.step - 1e-12))
         frac = np.arange(1, cuts + 1) / cuts
@@ -159,11 +164,11 @@ class RRTConnect:
         )  # fmt: skip
         bad = np.flatnonzero(~ok)
         if not bad.size:
-            return qb, float(rho[-1]), True
+            return qb, float(rho[-1]), True, pts[:-1]
         j = int(bad[0])
         if j == 0:
-            return qa, rho_a, False
-        return pts[j - 1], float(rho[j - 1]), False
+            return qa, rho_a, False, pts[:0]
+        return pts[j - 1], float(rho[j - 1]), False, pts[: j - 1]
 
     def _search(self, start: NDArray, goal: NDArray, ends: NDArray, scene: Scene) -> NDArray:
         rng = np.random.default_rng(self.seed)
@@ -178,17 +183,17 @@ class RRTConnect:
             d = q_rand - a.q[i]
             dist = float(np.linalg.norm(d))
             target = q_rand if dist <= reach else a.q[i] + d * (reach / dist)
-            q_new, rho_new, _ = self._prefix(scene, a.q[i], float(a.rho[i]), target)
+            q_new, rho_new, _, via = self._prefix(scene, a.q[i], float(a.rho[i]), target)
             if np.array_equal(q_new, a.q[i]):
                 continue
-            k = a.add(q_new, i, rho_new)
+            k = a.add(q_new, i, rho_new, via)
             j = b.nearest(q_new)
-            q_b, rho_b, reached = self._prefix(scene, b.q[j], float(b.rho[j]), q_new)
+            q_b, rho_b, reached, via = self._prefix(scene, b.q[j], float(b.rho[j]), q_new)
             if reached:
-                path = np.vstack((a.branch(k)[::-1], b.branch(j)))
+                path = np.vstack((a.branch(k)[::-1], via[::-1], b.branch(j)))
                 return path if r % 2 == 0 else path[::-1]
             if not np.array_equal(q_b, b.q[j]):
-                b.add(q_b, j, rho_b)
+                b.add(q_b, j, rho_b, via)
         raise PlanningError(
             f"RRT-Connect found no certified path in {self.max_rounds} rounds (seed {self.seed}, "
             f"resolution {math.degrees(self.step):g} deg, margin {self.margin:g})"

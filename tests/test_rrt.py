@@ -104,3 +104,15 @@ def test_bad_options() -> None:
     for kw in ({"seed": -1}, {"seed": 1.5}, {"max_rounds": 0}, {"max_rounds": True}):
         with pytest.raises(InputError):
             GlobalPlanner(ARM5, 5.0, "sampling", **kw)
+
+
+def test_a_long_connect_is_certified_in_its_own_pieces() -> None:
+    # A connect certified piece by piece (each at most the resolution) was stored as one long
+    # edge, which certify_path could not re-certify within its depth: the plan failed as
+    # "internal". The path now keeps the pieces' cuts.
+    from sim.bench.global_n.measure import DEFAULT_ARMS, queries
+
+    arm = DEFAULT_ARMS["5link"]
+    scene, start, goal = queries(arm, 2)[1]
+    rows = RRTConnect(arm, 5.0, seed=1).plan(start, goal, scene)
+    assert certify_path(arm, scene, rows).ok and not path_collides(arm, scene, rows)
