@@ -43,7 +43,7 @@ def test_sampling_paths_are_certified_and_oracle_free(lengths: tuple, seed: int)
     try:
         traj = planner.plan(start, goal, scene)
     except PlanningError as exc:
-        assert "RRT-Connect" in str(exc)
+        assert "RRT-Connect found no certified path" in str(exc)
         return
     q = traj.configs
     np.testing.assert_array_equal(q[[0, -1]], [start, goal])
