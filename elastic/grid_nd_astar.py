@@ -38,6 +38,16 @@ def applies(arm: PlanarArm, scene: Scene) -> bool:
     return bool(all(np.isfinite(a).all() for a in scene.packed[:-1]))
 
 
+def geometry(arm: PlanarArm, scene: Scene) -> tuple | None:
+    """The compiled kernels' arguments for ``arm`` (any number of links) in ``scene``, or None
+    where they do not apply (kernels off, a self-collision check, a non-finite scene)."""
+    if not _jit.compiled() or feat.self_collision(arm):
+        return None
+    if not all(np.isfinite(a).all() for a in scene.packed[:-1]):
+        return None
+    return _geometry(arm, scene)
+
+
 def warm_up() -> None:
     """Compile (or load from numba's disk cache) the kernels now, once per process."""
     if _WARM.is_set() or not _jit.compiled():

@@ -10,8 +10,9 @@ static bubble bound of :func:`elastic.certify.certify_motion` (duration 0, Quinl
 
     sum_k R_k |dq_k| < rho_j + rho_{j+1}          (rho = clearance - margin),
 
-with failing pieces bisected (:func:`elastic.grid_nd.segments_free`); the prefix ends before the
-first piece not certified. So every tree edge is collision-free between its ends.
+with failing pieces bisected (:func:`elastic.grid_nd.segments_free`, compiled where the kernels
+apply); the prefix ends before the first piece not certified. So every tree edge is
+collision-free between its ends.
 
 The sampling box is the window of :mod:`elastic.grid_search` (start and goal's span with
 ``WINDOW_MARGIN`` to spare per joint), cut to the limits of limited joints: a limited joint is an
@@ -23,12 +24,12 @@ to the resolution and certified with :func:`elastic.certify.certify_path` before
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 
 import numpy as np
 from numpy.typing import NDArray
 
 from elastic import _arm_features as feat
+from elastic import grid_nd_astar
 from elastic._validate import check_resolution_deg, positive
 from elastic.arm import PlanarArm
 from elastic.certify import certify_path
@@ -71,6 +72,37 @@ class _Tree:
             out += [self.q[k][None], self.via[k][::-1]]
             k = int(self.parent[k])
         return np.vstack(out)
+
+
+class _Checker:
+    """Clearances (less the margin) and segment certificates in one scene: the compiled kernels
+    of :mod:`elastic._kernels_grid_nd` where they apply (:func:`elastic.grid_nd_astar.geometry`),
+    else ``Scene.clearance`` and :func:`elastic.grid_nd.segments_free` (the reference)."""
+
+    def __init__(self, arm: PlanarArm, scene: Scene, margin: float) -> None:
+        self.arm, self.scene, self.margin = arm, scene, margin
+        self.geo = grid_nd_astar.geometry(arm, scene)
+        self.reach = np.ascontiguousarray(arm.reach, dtype=float)
+
+    def rho(self, q: NDArray) -> NDArray:
+        if self.geo is None:
+            return self.scene.clearance(self.arm, q) - self.margin
+        from elastic import _kernels_grid_nd as k
+
+        return k.configs_rho(np.ascontiguousarray(q, dtype=float), self.geo, self.margin)
+
+    def free(self, qa: NDArray, qb: NDArray, ra: NDArray, rb: NDArray) -> NDArray:
+        if self.geo is None:
+            return segments_free(
+                self.clearance, self.reach, qa, qb, ra, rb, self.margin, EDGE_DEPTH
+            )
+        from elastic import _kernels_grid_nd as k
+
+        qa, qb = (np.ascontiguousarray(x, dtype=float) for x in (qa, qb))
+        return k.segments_free(qa, qb, ra, rb, self.reach, self.geo, self.margin, EDGE_DEPTH)
+
+    def clearance(self, q: NDArray) -> NDArray:
+        return self.scene.clearance(self.arm, q)
 
 
 class RRTConnect:
@@ -120,10 +152,11 @@ class RRTConnect:
         checks). Raises :class:`PlanningError` when no path is found within ``max_rounds``.
         """
         arm, margin = self.arm, self.margin
-        ends = scene.clearance(arm, np.vstack((start, goal))) - margin
-        rows = self._connect(start, goal, ends, scene)
+        check = _Checker(arm, scene, margin)
+        ends = check.rho(np.vstack((start, goal)))
+        rows = self._connect(start, goal, ends, check)
         if rows is None:
-            rows = self._search(start, goal, ends, scene)
+            rows = self._search(start, goal, ends, check)
         rows = shortcut_nd(arm, scene, rows, margin)
         rows[0], rows[-1] = start, goal
         cert = certify_path(arm, scene, rows, margin=margin)
@@ -131,22 +164,13 @@ class RRTConnect:
             raise PlanningError(f"internal: RRT-Connect path failed certification at {cert}")
         return rows
 
-    def _connect(self, qa: NDArray, qb: NDArray, ends: NDArray, scene: Scene) -> NDArray | None:
+    def _connect(self, qa: NDArray, qb: NDArray, ends: NDArray, check: _Checker) -> NDArray | None:
         """``[qa, qb]`` when the direct segment is certified, else None."""
-        pair = (qa[None], qb[None], ends[:1], ends[1:2])
-        ok = segments_free(self._clearance(scene), self.arm.reach, *pair, self.margin, EDGE_DEPTH)
+        ok = check.free(qa[None], qb[None], ends[:1], ends[1:2])
         return np.vstack((qa, qb)) if ok[0] else None
 
-    def _clearance(self, scene: Scene) -> Callable[[NDArray], NDArray]:
-        arm = self.arm
-
-        def clearance(q: NDArray) -> NDArray:
-            return scene.clearance(arm, q)
-
-        return clearance
-
     def _prefix(
-        self, scene: Scene, qa: NDArray, rho_a: float, qb: NDArray
+        self, check: _Checker, qa: NDArray, rho_a: float, qb: NDArray
     ) -> tuple[NDArray, float, bool, NDArray]:
         """The certified prefix of ``qa -> qb``: ``(its end, rho there, reached qb, the cuts
         strictly between qa and the end)``."""
@@ -155,13 +179,9 @@ class RRTConnect:
         frac = np.arange(1, cuts + 1) / cuts
         pts = qa + frac[:, None] * (qb - qa)
         pts[-1] = qb
-        rho = scene.clearance(self.arm, pts) - self.margin
+        rho = check.rho(pts)
         starts = np.vstack((qa, pts[:-1]))
-        rho_starts = np.concatenate(([rho_a], rho[:-1]))
-        ok = segments_free(
-            self._clearance(scene), self.arm.reach, starts, pts, rho_starts, rho, self.margin,
-            EDGE_DEPTH,
-        )  # fmt: skip
+        ok = check.free(starts, pts, np.concatenate(([rho_a], rho[:-1])), rho)
         bad = np.flatnonzero(~ok)
         if not bad.size:
             return qb, float(rho[-1]), True, pts[:-1]
@@ -170,7 +190,7 @@ class RRTConnect:
             return qa, rho_a, False, pts[:0]
         return pts[j - 1], float(rho[j - 1]), False, pts[: j - 1]
 
-    def _search(self, start: NDArray, goal: NDArray, ends: NDArray, scene: Scene) -> NDArray:
+    def _search(self, start: NDArray, goal: NDArray, ends: NDArray, check: _Checker) -> NDArray:
         rng = np.random.default_rng(self.seed)
         lo, hi = self.box(start, goal)
         reach = RANGE_FRACTION * float(np.linalg.norm(hi - lo))
@@ -183,12 +203,12 @@ class RRTConnect:
             d = q_rand - a.q[i]
             dist = float(np.linalg.norm(d))
             target = q_rand if dist <= reach else a.q[i] + d * (reach / dist)
-            q_new, rho_new, _, via = self._prefix(scene, a.q[i], float(a.rho[i]), target)
+            q_new, rho_new, _, via = self._prefix(check, a.q[i], float(a.rho[i]), target)
             if np.array_equal(q_new, a.q[i]):
                 continue
             k = a.add(q_new, i, rho_new, via)
             j = b.nearest(q_new)
-            q_b, rho_b, reached, via = self._prefix(scene, b.q[j], float(b.rho[j]), q_new)
+            q_b, rho_b, reached, via = self._prefix(check, b.q[j], float(b.rho[j]), q_new)
             if reached:
                 path = np.vstack((a.branch(k)[::-1], via[::-1], b.branch(j)))
                 return path if r % 2 == 0 else path[::-1]

@@ -7,6 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from elastic import _jit
 from elastic.arm import PlanarArm
 from elastic.certify import certify_path
 from elastic.cspace import GlobalPlanner
@@ -116,3 +117,18 @@ def test_a_long_connect_is_certified_in_its_own_pieces() -> None:
     scene, start, goal = queries(arm, 2)[1]
     rows = RRTConnect(arm, 5.0, seed=1).plan(start, goal, scene)
     assert certify_path(arm, scene, rows).ok and not path_collides(arm, scene, rows)
+
+
+@pytest.mark.skipif(not _jit.available(), reason="numba (the fast extra) is not installed")
+def test_compiled_and_reference_checks_make_the_same_plans() -> None:
+    for seed in range(3):
+        scene, start, goal = _blocked_query(ARM5, seed)
+        try:
+            rows = RRTConnect(ARM5, 5.0, seed=seed).plan(start, goal, scene)
+        except PlanningError:
+            with _jit.reference_only(), pytest.raises(PlanningError, match="no certified path"):
+                RRTConnect(ARM5, 5.0, seed=seed).plan(start, goal, scene)
+            continue
+        with _jit.reference_only():
+            ref = RRTConnect(ARM5, 5.0, seed=seed).plan(start, goal, scene)
+        np.testing.assert_allclose(rows, ref, rtol=0, atol=1e-12)
