@@ -131,8 +131,8 @@ class GlobalPlanner:
         self.sampler = RRTConnect(arm, self.resolution_deg, self.margin, seed, max_rounds)
         if method in ("auto", "grid") and arm.n == 2 and feat.plain(arm):
             grid_astar.warm_up()  # compile before a control loop needs the grid search
-        elif method in ("auto", "grid") and arm.n <= grid_nd.MAX_LINKS:
-            grid_nd_astar.warm_up()
+        elif method in ("auto", "grid", "sampling"):
+            grid_nd_astar.warm_up()  # the n-link grid's and the sampler's kernels
 
     def __repr__(self) -> str:
         return (
