@@ -49,7 +49,7 @@ def _table(results: dict[str, Any]) -> tuple[list[str], list[list[str]]]:
     rows = []
     for name, r in results.items():
         t = np.array(r["times"]) * 1e3
-        lengths = np.array(r["length"])[both]
+        lengths = np.array([x for x, b in zip(r["length"], both, strict=True) if b], dtype=float)
         ratio = np.median(t) / (ompl * 1e3) if np.isfinite(ompl) else float("nan")
         rows.append([
             name,

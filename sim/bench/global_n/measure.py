@@ -90,7 +90,8 @@ def run(
     time_limit: float,
     progress: Callable[[str], None] | None = None,
 ) -> dict[str, Any]:
-    """Every planner on every query: ``{name: {"times": [...], "ok": [...], "length": [...]}}``."""
+    """Every planner on every query: ``{name: {"times": [...], "ok": [...], "length": [...]}}``
+    (times in s, lengths in rad, None for a failure)."""
     results: dict[str, Any] = {n: {"times": [], "ok": [], "length": []} for n in names}
     for i, (scene, start, goal) in enumerate(queries(arm, count)):
         for name in names:
@@ -100,7 +101,7 @@ def run(
                 traj = p.plan(start, goal, scene)
                 ok, length = True, traj.length
             except PlanningError:
-                ok, length = False, float("nan")
+                ok, length = False, None
             results[name]["times"].append(time.perf_counter() - t0)
             results[name]["ok"].append(ok)
             results[name]["length"].append(length)
