@@ -240,7 +240,7 @@ def _scene_clearance(arm: PlanarArm, scene: Scene) -> Callable[[Sequence[float]]
     def clearance(q: Sequence[float]) -> float:
         _check_length(q, arm.n)
         qa = np.asarray(q, dtype=float)
-        return float(scene.kernel(arm).clearance(qa)) if np.all(np.isfinite(qa)) else math.nan
+        return float(scene.clearance(arm, qa)) if np.all(np.isfinite(qa)) else math.nan
 
     return clearance
 
