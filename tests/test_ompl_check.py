@@ -206,3 +206,23 @@ def test_base_and_per_link_radii() -> None:
         else:
             assert got <= 0
         assert check.free(tuple(q)) == (expected > TIE_MARGIN)
+
+
+class _SelfCheckingArmDouble(PlanarArm):
+    """Test double: a PlanarArm with issue 12's ``self_collision = True`` (Scene.clearance holds
+    the self-distance once the arm branch lands; here it is the plain arm's)."""
+
+    self_collision = True
+
+
+def test_an_arm_checking_self_collision_is_measured_by_the_scene() -> None:
+    arm = _SelfCheckingArmDouble((6.0, 4.0, 3.0), link_radius=0.2)
+    scene = Scene([Circle((7.0, 3.0), 1.0), Circle((-5.0, -6.0), 2.0)])
+    check = ScalarClearance(arm, scene)
+    for q in np.random.default_rng(5).uniform(-np.pi, np.pi, (50, 3)):
+        expected = float(scene.clearance(arm, q))
+        assert check.clearance(tuple(q)) == expected
+        assert check.free(tuple(q)) == (expected > TIE_MARGIN)
+    assert math.isnan(check.clearance((0.0, math.nan, 0.0)))
+    with pytest.raises(InputError):
+        check.clearance((0.0, 1.0))
