@@ -166,8 +166,20 @@ def astar(n_cells, step, first, shape, fwd, bounds, reach, geo, margin, max_dept
     dist = np.empty(size + 2)
     pred = np.empty(size + 2, dtype=np.int64)
     seen = np.zeros(size + 2, dtype=np.uint8)  # 0 new, 1 queued, 2 done
-    conn_best = np.full(size, np.inf)
-    conn_g = np.full(size, -1, dtype=np.int64)
+    # each connector vertex's best connector, sorted by vertex id (binary search when expanded)
+    order = np.argsort(conn_ids)
+    c_ids = np.empty(order.shape[0], dtype=np.int64)
+    c_best = np.empty(order.shape[0])
+    c_goal = np.empty(order.shape[0], dtype=np.int64)
+    m = 0
+    for c in order:
+        if m > 0 and c_ids[m - 1] == conn_ids[c]:
+            if conn_len[c] < c_best[m - 1]:
+                c_best[m - 1], c_goal[m - 1] = conn_len[c], conn_goal[c]
+            continue
+        c_ids[m], c_best[m], c_goal[m] = conn_ids[c], conn_len[c], conn_goal[c]
+        m += 1
+    c_ids, c_best, c_goal = c_ids[:m], c_best[:m], c_goal[:m]
     stack = np.empty((_STACK, 2 * n + 3))
     lengths, radii, base, centers, cradii, sat = geo
     slack = np.zeros(goals.shape[0])
@@ -182,8 +194,6 @@ def astar(n_cells, step, first, shape, fwd, bounds, reach, geo, margin, max_dept
             q[k] = (first[k] + rem % shape[k]) * step
             rem //= shape[k]
         slack[g] = max(slack[g], _grid_distance(q, goals[g]) - conn_len[c])
-        if conn_len[c] < conn_best[v]:
-            conn_best[v], conn_g[v] = conn_len[c], g
     keys = np.empty(1024)
     ids = np.empty(1024, dtype=np.int64)
     dist[src], seen[src], pred[src] = 0.0, 1, -1
@@ -213,10 +223,11 @@ def astar(n_cells, step, first, shape, fwd, bounds, reach, geo, margin, max_dept
         for k in range(n - 1, -1, -1):
             u[k] = rem % shape[k]
             rem //= shape[k]
-        if conn_g[v] >= 0:
-            nd = dv + conn_best[v]
+        at = np.searchsorted(c_ids, v)
+        if at < m and c_ids[at] == v:
+            nd = dv + c_best[at]
             if seen[dst] == 0 or nd < dist[dst]:
-                dist[dst], pred[dst], seen[dst], target_goal = nd, v, 1, conn_g[v]
+                dist[dst], pred[dst], seen[dst], target_goal = nd, v, 1, c_goal[at]
                 keys, ids, count = _push(keys, ids, count, nd, dst)
         for s in range(2 * n_fwd):
             o = s % n_fwd
