@@ -252,8 +252,11 @@ def test_ctrl_c_exits_130_with_recording_and_summary_marked_interrupted(tmp_path
                             text=True)  # fmt: skip
     try:
         read_until(proc, "recording to")
-        time.sleep(2.0)  # well inside the loop
+        deadline = time.monotonic() + 60.0  # the loop starts after the kernels are warmed
+        while len(processes_with(str(summary))) < 2 and time.monotonic() < deadline:
+            time.sleep(0.2)
         assert len(processes_with(str(summary))) >= 2  # the run and its planner process
+        time.sleep(1.0)  # well inside the loop
         proc.send_signal(signal.SIGINT)
         out, err = proc.communicate(timeout=60)
     finally:
