@@ -18,6 +18,7 @@ from sim.bench.campaign.aggregate import OURS, cell_of, failure_analysis, summar
 from sim.bench.campaign.jobs import LEGS
 from sim.bench.campaign.targets import check_targets, wall_targets
 from sim.bench.report import TARGET_MARKS, machine_info, machine_line, verdict
+from sim.bench.strategies import fabrics_report
 
 
 def build_report(
@@ -31,7 +32,10 @@ def build_report(
     episodes = [
         {k: v for k, v in r.items() if k not in ("tick_ms", "tick_ms_all")} for r in records
     ]
-    return {
+    for e in episodes:
+        if "diagnostics" in e:  # without the per-tick lists
+            e["diagnostics"] = fabrics_report.compact(e["diagnostics"])
+    report = {
         "meta": meta,
         "strategies": summary["strategies"],
         "rows": summary["rows"],
@@ -41,6 +45,10 @@ def build_report(
         "wall_targets": wall_targets(summary),
         "wall_clock": {"seconds": wall_seconds, **machine_info()},
     }
+    fabrics = fabrics_report.section(records)
+    if fabrics is not None:
+        report[fabrics_report.NAME] = fabrics
+    return report
 
 
 def _f(v: float | None, fmt: str = ".2f") -> str:
@@ -191,6 +199,7 @@ def markdown(report: dict[str, Any]) -> str:
         *cell_table(report),
     ]
     lines += ["", "## Targets", "", *target_lines(report["targets"] + report["wall_targets"])]
+    lines += fabrics_report.markdown(report)
     lines += _failures(report)
     if report.get("plots"):
         lines += ["", "## Plots", ""] + [

@@ -17,7 +17,7 @@ from dataclasses import dataclass, replace
 from typing import Any
 
 from elastic.errors import InputError
-from sim.bench.strategies import control_interval, make_factory
+from sim.bench.strategies import Factory, control_interval, make_factory
 from sim.episode import EpisodeConfig, EpisodeResult, make_world, run_episode
 
 DEFAULT_COUNTS: tuple[int, ...] = (2, 4, 6, 8)
@@ -105,24 +105,50 @@ class _Probe:
         return getattr(self._inner, name)
 
 
-def run_job(job: Job) -> dict[str, Any]:
+def run_job(job: Job, factory: Factory | None = None) -> dict[str, Any]:
     """Run one episode; a picklable record (wall-clock keys: ``wall_seconds``, ``tick_ms*``).
 
-    Runs in a worker process; it needs nothing but ``job``.
+    Runs in a worker process; it needs nothing but ``job`` (and ``factory``, the controller
+    factory, when it is not the registry's for ``job.strategy``, e.g. a strategy being tuned).
+    Controllers with a ``close()`` are closed when the episode ends, and those with
+    ``diagnostics()`` fill ``record["diagnostics"]`` (:func:`merge_diagnostics`).
     """
-    inner = make_factory(job.strategy)
+    inner = make_factory(job.strategy) if factory is None else factory
     log: dict[str, Any] = {"modes": [], "events": Counter(), "reasons": Counter()}
     controllers: list[Any] = []
 
-    def factory(arm: Any, goal: Any, config: EpisodeConfig) -> Any:
+    def probed(arm: Any, goal: Any, config: EpisodeConfig) -> Any:
         ctrl = inner(arm, goal, config)
         controllers.append(ctrl)
         return _Probe(ctrl, log)
 
-    res = run_episode(replace(job.config, strategy=job.strategy), controller_factory=factory)
+    try:
+        res = run_episode(replace(job.config, strategy=job.strategy), controller_factory=probed)
+    finally:
+        for ctrl in controllers:  # ends the fabrics workers (a Controller may have close())
+            getattr(ctrl, "close", lambda: None)()
     plan_ms = [x for c in controllers for x in getattr(c, "plan_ms", [])]
     tick_ms = plan_ms if control_interval(job.strategy) is not None else res.tick_ms.tolist()
-    return _record(job, res, log, tick_ms)
+    record = _record(job, res, log, tick_ms)
+    diagnostics = [c.diagnostics() for c in controllers if hasattr(c, "diagnostics")]
+    if diagnostics:
+        record["diagnostics"] = merge_diagnostics(diagnostics)
+    return record
+
+
+def merge_diagnostics(per_leg: Sequence[dict[str, Any]]) -> dict[str, Any]:
+    """One episode's diagnostics from its controllers' (one per leg): numbers summed (those named
+    ``max_*`` maximised), lists concatenated."""
+    out: dict[str, Any] = {}
+    for d in per_leg:
+        for k, v in d.items():
+            if k not in out:
+                out[k] = list(v) if isinstance(v, list) else v
+            elif isinstance(v, list):
+                out[k] += v
+            else:
+                out[k] = max(out[k], v) if k.startswith("max_") else out[k] + v
+    return out
 
 
 def _contact_modes(res: EpisodeResult, modes: list[str], dt: float) -> list[str]:

@@ -22,6 +22,9 @@ Strategies (:data:`STRATEGIES`):
   wander, and re-planned every 0.1 s with the same seed they led the arm the same wrong way
   every time: with simplification the plans are near-shortest and consecutive plans agree, as
   a user of OMPL would run it.
+- ``fabrics``: optimization fabrics, the ``fabrics`` package from PyPI
+  (:mod:`~sim.bench.strategies.fabrics_peer`), in a worker process in its own venv; only when
+  that venv exists (:func:`available`; ``python -m sim.bench.strategies.fabrics_setup`` makes it).
 """
 
 from __future__ import annotations
@@ -45,10 +48,16 @@ STRATEGIES: tuple[str, ...] = (
     "open-loop",
     "replan-global",
     "replan-ompl",
+    "fabrics",
 )
 OMPL_REPLAN_INTERVAL = 0.1  # s between OMPL plans of replan-ompl (10 Hz)
 OMPL_TIME_LIMIT = 0.1  # s, OMPL's solve budget per plan: the replanning period
-RELATIVE_COST: dict[str, float] = {"replan-ompl": 20.0, "replan-global": 3.0, "open-loop": 0.3}
+RELATIVE_COST: dict[str, float] = {
+    "replan-ompl": 20.0,
+    "replan-global": 3.0,
+    "open-loop": 0.3,
+    "fabrics": 3.0,
+}
 """Wall cost of an episode relative to ``elastic`` (1), so the campaign starts the long ones first
 (results do not depend on it)."""
 
@@ -74,6 +83,10 @@ def available(name: str) -> str | None:
             import_ompl()
         except ImportError as exc:
             return str(exc)
+    if name == "fabrics":
+        from sim.bench.strategies.fabrics_client import unavailable
+
+        return unavailable()
     return None
 
 
@@ -103,6 +116,12 @@ def make_factory(name: str) -> Factory:
         from elastic.ompl_planner import import_ompl
 
         import_ompl()
+    if name == "fabrics":
+        from sim.bench.strategies.fabrics_peer import fabrics_factory
+
+        fabrics = fabrics_factory()
+        fabrics.__name__ = "factory_fabrics"
+        return fabrics
 
     def factory(arm: PlanarArm, goal: NDArray, config: Any) -> Any:
         res, speed = float(config.resolution_deg), float(config.max_joint_speed)
