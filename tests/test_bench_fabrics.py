@@ -25,7 +25,7 @@ import pytest
 from elastic.arm import PlanarArm
 from elastic.errors import InputError
 from elastic.scene import Circle, Polygon, Scene
-from sim.bench.campaign import Job, build_report, markdown, run_job
+from sim.bench.campaign import Job, build_report, markdown, run_job, strip_wall
 from sim.bench.campaign.jobs import LEGS, merge_diagnostics
 from sim.bench.strategies import available
 from sim.bench.strategies import fabrics_wire as wire
@@ -380,3 +380,12 @@ def test_fabrics_zeroes_a_huge_action_and_the_controller_counts_it() -> None:
         assert cmd.mode == "coast" and np.array_equal(cmd.q, q)
         assert c.stats["zeroed_large"] == c.stats["zero_actions"] == 1
         assert c.stats["max_action"] > 1e6
+
+
+@needs_venv
+def test_fabrics_episodes_are_a_function_of_their_seed() -> None:
+    """Two runs of one campaign episode agree on everything but the wall-clock keys."""
+    config = EpisodeConfig(mode="crossing", n_obstacles=2, speed=2.0, seed=1000, duration=2.0)
+    a, b = (run_job(Job(0, "fabrics", config)) for _ in range(2))
+    assert a["ticks"] == 200 and a["diagnostics"]["ticks"] == 200
+    assert strip_wall(a) == strip_wall(b)

@@ -3,7 +3,8 @@
 
 The JSON holds ``meta`` (the grid and settings), ``strategies`` and ``rows`` (metrics over all
 cells and per cell), ``targets``, ``failures``, ``episodes`` (one record per episode, without
-tick times), ``wall_targets`` and ``wall_clock`` (run time and provenance). Everything except
+tick times), ``wall_targets``, ``wall_clock`` (run time and provenance) and, when the fabrics
+strategy ran, ``fabrics`` (:func:`sim.bench.strategies.fabrics_report.section`). Everything except
 the wall-clock keys (``wall*``, ``tick_ms*``) is a deterministic function of the seeds.
 """
 

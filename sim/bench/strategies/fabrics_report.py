@@ -10,8 +10,8 @@ diagnostics>` of an episode's controllers (one per leg), merged by the campaign
 - over the campaign (:func:`section`): the same counts summed, how many contact and
   contact-free episodes had actions zeroed for being too large, and the costs: ``compute_action``
   in the worker per tick, the round trip seen by the controller (request, compute, answer), the
-  round trip's overhead (round trip minus compute, per tick), the start (process, imports and
-  build) and the build alone, per obstacle count.
+  round trip's overhead (round trip minus compute, per tick), overall and per obstacle count,
+  and the start (process, imports and build) and the build alone (per obstacle count).
 
 Keys starting with ``wall`` or ``tick_ms`` are wall-clock (the campaign strips them when it
 compares runs); everything else is a deterministic function of the seeds.
@@ -49,25 +49,35 @@ def compact(d: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
-def _costs(records: Sequence[dict[str, Any]]) -> dict[str, Any]:
+def _tick_costs(records: Sequence[dict[str, Any]]) -> dict[str, Any]:
+    """p50/p99 of :data:`COSTS` over the ticks of ``records``."""
     lists: dict[str, list[float]] = {k: [] for k in COSTS}
-    builds: dict[int, list[float]] = {}
-    starts: list[float] = []
     for r in records:
         d = r["diagnostics"]
         lists["tick_ms_compute"] += d.get("tick_ms_compute", [])
         lists["tick_ms_round_trip"] += d.get("tick_ms_round_trip", [])
         lists["tick_ms_overhead"] += _overhead(d)
-        builds.setdefault(int(r["n_obstacles"]), []).extend(d.get("wall_build_seconds", []))
-        starts += d.get("wall_start_seconds", [])
     out: dict[str, Any] = {}
     for key, values in lists.items():
         out[f"{key}_p50"], out[f"{key}_p99"] = _pct(values, 50), _pct(values, 99)
-    out["wall_build_seconds"] = {
-        str(n): {"median": _pct(v, 50), "max": max(v)} for n, v in sorted(builds.items()) if v
-    }
-    out["wall_start_seconds_median"] = _pct(starts, 50)
     return out
+
+
+def _costs(records: Sequence[dict[str, Any]]) -> dict[str, Any]:
+    """The tick costs overall and per obstacle count, the build and start times."""
+    counts = sorted({int(r["n_obstacles"]) for r in records})
+    by_count = {n: [r for r in records if r["n_obstacles"] == n] for n in counts}
+    builds = {n: [b for r in g for b in r["diagnostics"].get("wall_build_seconds", [])]
+              for n, g in by_count.items()}  # fmt: skip
+    starts = [t for r in records for t in r["diagnostics"].get("wall_start_seconds", [])]
+    return {
+        **_tick_costs(records),
+        "tick_ms_by_obstacles": {str(n): _tick_costs(g) for n, g in by_count.items()},
+        "wall_build_seconds": {
+            str(n): {"median": _pct(v, 50), "max": max(v)} for n, v in builds.items() if v
+        },
+        "wall_start_seconds_median": _pct(starts, 50),
+    }
 
 
 def section(records: Sequence[dict[str, Any]]) -> dict[str, Any] | None:
@@ -118,10 +128,6 @@ def markdown(report: dict[str, Any]) -> list[str]:
     s = report.get(NAME)
     if not s:
         return []
-    builds = ", ".join(
-        f"{n} obstacles {b['median']:.2f} s (max {b['max']:.2f})"
-        for n, b in s["wall_build_seconds"].items()
-    )
     lines = [
         "",
         "## fabrics: pathologies and cost",
@@ -138,10 +144,19 @@ def markdown(report: dict[str, Any]) -> list[str]:
         f"{_f(s['tick_ms_round_trip_p50'])} ms, p99 {_f(s['tick_ms_round_trip_p99'])} ms; its "
         f"overhead (round trip minus compute) p50 {_f(s['tick_ms_overhead_p50'])} ms, p99 "
         f"{_f(s['tick_ms_overhead_p99'])} ms. The strategy table's tick times are the whole "
-        "step, round trip included: what the world waits for. Build per leg: "
-        f"{builds}; start (process, imports, build) median "
-        f"{_f(s['wall_start_seconds_median'], '.2f')} s.",
+        "step, round trip included: what the world waits for. A worker starts (process, "
+        f"imports, build) in {_f(s['wall_start_seconds_median'], '.2f')} s (median), once per "
+        "leg, before the leg's first tick.",
     ]
+    lines += ["", "| obstacles | compute_action p50 / p99 ms | round trip p50 / p99 ms | "
+              "build s (median, max) |", "|---|---|---|---|"]  # fmt: skip
+    for n, c in s["tick_ms_by_obstacles"].items():
+        b = s["wall_build_seconds"].get(n, {})
+        lines.append(
+            f"| {n} | {_f(c['tick_ms_compute_p50'])} / {_f(c['tick_ms_compute_p99'])} | "
+            f"{_f(c['tick_ms_round_trip_p50'])} / {_f(c['tick_ms_round_trip_p99'])} | "
+            f"{_f(b.get('median'), '.2f')}, {_f(b.get('max'), '.2f')} |"
+        )
     rows = _episode_rows(report["episodes"])
     if rows:
         lines += [
