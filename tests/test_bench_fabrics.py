@@ -299,6 +299,7 @@ def test_the_campaign_reports_fabrics_pathologies_per_episode() -> None:
     made: list[FabricsController] = []
 
     def factory(arm: PlanarArm, goal: np.ndarray, cfg: EpisodeConfig) -> FabricsController:
+        assert not any(c.worker.alive for c in made)  # the last leg's worker has ended
         made.append(double(goal, cfg.n_obstacles, zero_at=[5, 6], zero_magnitude=2e6))
         return made[-1]
 

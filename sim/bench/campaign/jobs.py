@@ -110,7 +110,7 @@ def run_job(job: Job, factory: Factory | None = None) -> dict[str, Any]:
 
     Runs in a worker process; it needs nothing but ``job`` (and ``factory``, the controller
     factory, when it is not the registry's for ``job.strategy``, e.g. a strategy being tuned).
-    Controllers with a ``close()`` are closed when the episode ends, and those with
+    Controllers with a ``close()`` are closed when their leg or the episode ends, and those with
     ``diagnostics()`` fill ``record["diagnostics"]`` (:func:`merge_diagnostics`).
     """
     inner = make_factory(job.strategy) if factory is None else factory
@@ -118,6 +118,8 @@ def run_job(job: Job, factory: Factory | None = None) -> dict[str, Any]:
     controllers: list[Any] = []
 
     def probed(arm: Any, goal: Any, config: EpisodeConfig) -> Any:
+        if controllers:  # run_episode builds one per leg, in turn: the last leg is over
+            getattr(controllers[-1], "close", lambda: None)()
         ctrl = inner(arm, goal, config)
         controllers.append(ctrl)
         return _Probe(ctrl, log)
