@@ -11,6 +11,8 @@ Two kinds of tests:
 
 from __future__ import annotations
 
+import dataclasses
+import io
 import json
 import math
 import os
@@ -390,3 +392,30 @@ def test_fabrics_episodes_are_a_function_of_their_seed() -> None:
     a, b = (run_job(Job(0, "fabrics", config)) for _ in range(2))
     assert a["ticks"] == 200 and a["diagnostics"]["ticks"] == 200
     assert strip_wall(a) == strip_wall(b)
+
+
+def test_the_tuning_sweep_keeps_the_best_of_each_stage_and_reuses_known_results(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """A fake evaluation (not fabrics) whose successes peak at goal weight 4 and margin 1.4;
+    ties on successes go to fewer contact episodes."""
+    from sim.bench.strategies import fabrics_tune
+
+    runs: list[str] = []
+
+    def fake(params: FabricsParams, configs: Any, pool: Any) -> dict[str, Any]:
+        runs.append(fabrics_tune.label(params))
+        ok = 100 - 10 * abs(params.goal_weight - 4.0) - 10 * abs(params.body_margin - 1.4)
+        contacts = 0 if params.planner == fabrics_tune.STRONG else 1
+        return {"setting": fabrics_tune.label(params), "params": dataclasses.asdict(params),
+                "episodes": 10, "successes": round(ok), "contact_episodes": contacts,
+                "timeouts": 0, "median_time_to_goal": 1.0, "zeroed_large_episodes": 0,
+                "clamp_ticks": 0, "tick_ms_compute_p50": 0.1}  # fmt: skip
+
+    monkeypatch.setattr(fabrics_tune, "evaluate", fake)
+    out = fabrics_tune.sweep([], 1, out=io.StringIO())
+    chosen = FabricsParams(goal_weight=4.0, body_margin=1.4, planner=fabrics_tune.STRONG)
+    assert out["chosen"] == fabrics_tune.label(chosen)
+    assert len(runs) == len(set(runs)) == sum(len(v) for _, v in fabrics_tune.STAGES) - 2
+    again = fabrics_tune.sweep([], 1, out=io.StringIO(), known=out["results"])
+    assert again["chosen"] == out["chosen"] and len(runs) == len(set(runs))  # nothing rerun

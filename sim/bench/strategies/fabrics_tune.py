@@ -7,7 +7,9 @@ coordinate sweep from fabrics' defaults (:data:`STAGES`): each stage varies one 
 :class:`~sim.bench.strategies.fabrics_peer.FabricsParams` from the best so far and keeps the
 best; *best* is the most successful episodes (both legs, no contact), then the fewest contact
 episodes, then the shortest median time to goal. Prints a table per stage and writes
-``<out-dir>/fabrics-tune.md`` and ``.json``. Needs the fabrics venv (exit 2 without it).
+``<out-dir>/fabrics-tune.md`` and ``.json``; ``--resume`` takes an earlier run's JSON and runs
+only the settings it lacks (e.g. after :data:`STAGES` grew). Needs the fabrics venv (exit 2
+without it).
 
 Example::
 
@@ -17,6 +19,7 @@ Example::
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 import time
 from collections.abc import Sequence
@@ -116,11 +119,17 @@ def _brief(r: dict[str, Any]) -> dict[str, Any]:
     }  # fmt: skip
 
 
-def sweep(configs: Sequence[EpisodeConfig], workers: int, out: Any = sys.stdout) -> dict[str, Any]:
+def sweep(
+    configs: Sequence[EpisodeConfig],
+    workers: int,
+    out: Any = sys.stdout,
+    known: dict[str, dict[str, Any]] | None = None,
+) -> dict[str, Any]:
     """The coordinate sweep of :data:`STAGES` from fabrics' defaults; every result and the
-    chosen setting."""
+    chosen setting. Settings in ``known`` (results of an earlier sweep on the same episodes, by
+    :func:`label`) are not run again."""
     best = FabricsParams()
-    results: dict[str, dict[str, Any]] = {}
+    results: dict[str, dict[str, Any]] = dict(known or {})
     stages = []
     with ProcessPoolExecutor(max_workers=workers) as pool:
         for name, values in STAGES:
@@ -195,7 +204,28 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--duration", type=float, default=DURATION, help="simulated s per episode")
     p.add_argument("--workers", type=int, default=2, help="processes (default 2)")
     p.add_argument("--out-dir", type=Path, default=Path("logs"), help="report directory")
+    p.add_argument(
+        "--resume",
+        type=Path,
+        default=None,
+        help="an earlier fabrics-tune.json on the same episodes: its settings are not run again",
+    )
     return p
+
+
+def _known(path: Path | None, meta: dict[str, Any], parser: argparse.ArgumentParser) -> dict:
+    """The results of the earlier sweep at ``path`` (exits 2 if its episodes differ)."""
+    if path is None:
+        return {}
+    try:
+        doc = json.loads(path.read_text())
+        same = all(doc["meta"][k] == v for k, v in meta.items() if k != "command")
+        results = dict(doc["sweep"]["results"])
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        parser.error(f"--resume {path}: not a fabrics-tune.json ({exc})")
+    if not same:
+        parser.error(f"--resume {path}: its episodes are not these ({doc['meta']})")
+    return results
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -220,7 +250,8 @@ def main(argv: list[str] | None = None) -> int:
     print(f"fabrics_tune: {len(configs)} episodes per setting", file=sys.stderr)
     print(HEAD + "\n|" + "---|" * 8)
     t0 = time.perf_counter()
-    doc = {"meta": meta, "sweep": sweep(configs, args.workers)}
+    known = _known(args.resume, meta, parser)
+    doc = {"meta": meta, "sweep": sweep(configs, args.workers, known=known)}
     doc["wall_clock"] = {"seconds": time.perf_counter() - t0, **machine_info()}
     json_path = write_json(args.out_dir / "fabrics-tune.json", doc)
     md_path = write_text(args.out_dir / "fabrics-tune.md", _markdown(doc))
