@@ -310,7 +310,9 @@ def test_the_campaign_reports_fabrics_pathologies_per_episode() -> None:
     d = record["diagnostics"]
     assert d["zeroed_large"] == 2 * LEGS and d["ticks"] == record["ticks"]
     assert len(d["tick_ms_compute"]) == record["ticks"]
-    report = build_report([record], ["fabrics"], {"strategies": ["fabrics"]}, 1.0)
+    report = build_report(
+        [record], ["fabrics"], {"strategies": ["fabrics"], "latency": "none"}, 1.0
+    )
     episode = report["episodes"][0]["diagnostics"]
     assert not any(isinstance(v, list) and not k.startswith("wall") for k, v in episode.items())
     assert episode["tick_ms_round_trip_p50"] >= episode["tick_ms_compute_p50"]

@@ -36,7 +36,7 @@ from sim.bench.campaign import (
     markdown,
     run_campaign,
 )
-from sim.bench.campaign.document import cell_table, strategy_table, target_lines
+from sim.bench.campaign.document import cell_table, paired_table, strategy_table, target_lines
 from sim.bench.campaign.jobs import (
     DEFAULT_COUNTS,
     DEFAULT_MODES,
@@ -48,7 +48,9 @@ from sim.bench.campaign.jobs import (
 from sim.bench.cli import csv_type
 from sim.bench.report import write_json, write_text
 from sim.bench.strategies import STRATEGIES, available, control_interval
+from sim.cli import EXIT_INTERRUPTED
 from sim.episode import EpisodeConfig
+from sim.latency import PROGRAM_LATENCY, parse_latency
 from sim.scenarios import MODES
 
 
@@ -92,6 +94,13 @@ def build_parser() -> argparse.ArgumentParser:
         type=float,
         default=DURATION,
         help=f"simulated s per episode (default {DURATION:g})",
+    )
+    p.add_argument(
+        "--latency",
+        default=PROGRAM_LATENCY,
+        help="what a controller's computation costs in simulated time: 'measured' (its wall "
+        "time), 'none' (the world waits; deterministic) or a fixed number of seconds per tick "
+        f"(default {PROGRAM_LATENCY})",
     )
     p.add_argument(
         "--json", type=Path, default=None, help="JSON path (default <out-dir>/bench-campaign.json)"
@@ -151,7 +160,11 @@ def _jobs(
     strategies = [s for s in args.strategies if s not in skipped]
     if not strategies:
         parser.error("no strategy can run here: " + "; ".join(skipped.values()))
-    base = EpisodeConfig(duration=float(args.duration), legs=LEGS)
+    try:
+        latency = parse_latency(args.latency)
+    except InputError as exc:
+        parser.error(f"--{exc}")
+    base = EpisodeConfig(duration=float(args.duration), legs=LEGS, latency=latency)
     try:
         configs = episode_configs(
             grid.modes, grid.counts, grid.speeds, grid.episodes, args.seed, base
@@ -170,6 +183,7 @@ def _jobs(
         "seed": args.seed,
         "duration": float(args.duration),
         "legs": LEGS,
+        "latency": latency,
         "rate": base.rate,
         "episode_config": asdict(base),
         "strategies": strategies,
@@ -205,8 +219,10 @@ def _plots(report: dict[str, Any], records: list[dict[str, Any]], out_dir: Path)
 def _print_tables(report: dict[str, Any], out: TextIO) -> None:
     print("## Per strategy (all cells)", file=out)
     print("\n".join(strategy_table(report)), file=out)
-    print("\n## Success rate per cell (episodes with a contact)", file=out)
+    print("\n## Success rate per cell [95% CI] (episodes with a contact)", file=out)
     print("\n".join(cell_table(report)), file=out)
+    print("\n## elastic against each strategy on the same episodes (McNemar exact)", file=out)
+    print("\n".join(paired_table(report)), file=out)
     print("\n## Targets", file=out)
     print("\n".join(target_lines(report["targets"] + report["wall_targets"])), file=out)
 
@@ -240,4 +256,8 @@ def main(argv: list[str] | None = None, stream: TextIO | None = None) -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    try:
+        raise SystemExit(main())
+    except KeyboardInterrupt:  # the workers' episodes stop and close their controllers too
+        print("python -m sim.bench: interrupted, no report written", file=sys.stderr)
+        raise SystemExit(EXIT_INTERRUPTED) from None

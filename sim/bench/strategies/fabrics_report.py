@@ -65,8 +65,8 @@ def _tick_costs(records: Sequence[dict[str, Any]]) -> dict[str, Any]:
 
 def _costs(records: Sequence[dict[str, Any]]) -> dict[str, Any]:
     """The tick costs overall and per obstacle count, the build and start times."""
-    counts = sorted({int(r["n_obstacles"]) for r in records})
-    by_count = {n: [r for r in records if r["n_obstacles"] == n] for n in counts}
+    counts = sorted({int(r["count"]) for r in records})
+    by_count = {n: [r for r in records if r["count"] == n] for n in counts}
     builds = {n: [b for r in g for b in r["diagnostics"].get("wall_build_seconds", [])]
               for n, g in by_count.items()}  # fmt: skip
     starts = [t for r in records for t in r["diagnostics"].get("wall_start_seconds", [])]
@@ -116,7 +116,7 @@ def _episode_rows(episodes: Sequence[dict[str, Any]]) -> list[str]:
         if not (r["contacts"] or d["zeroed_large"] or d["nonfinite"]):
             continue
         rows.append(
-            f"| {r['mode']} | {r['n_obstacles']} | {r['speed']:g} | {r['seed']} | {r['contacts']} "
+            f"| {r['mode']} | {r['count']} | {r['speed']:g} | {r['seed']} | {r['contacts']} "
             f"| {r['goals_reached']} | {d['zeroed_large']} | {d['zeroed_small']} | "
             f"{d['nonfinite']} | {d['max_action']:.3g} | {d['clamp_ticks']} | {d['ticks']} |"
         )

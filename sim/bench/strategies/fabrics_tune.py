@@ -75,7 +75,7 @@ def _run(job: Job, params: FabricsParams) -> dict[str, Any]:
 def score(records: Sequence[dict[str, Any]]) -> dict[str, Any]:
     """Successes, contact episodes, timeouts, median time to goal (s, over completed legs),
     episodes with actions zeroed for being too large, compute_action p50 (ms)."""
-    ttg = [t for r in records for t in r["time_to_goal"]]
+    ttg = [t for r in records for t in r["leg_times"]]
     compute = [x for r in records for x in r["diagnostics"]["tick_ms_compute"]]
     return {
         "episodes": len(records),
@@ -113,7 +113,7 @@ def evaluate(
 def _brief(r: dict[str, Any]) -> dict[str, Any]:
     d = r["diagnostics"]
     return {
-        "mode": r["mode"], "n_obstacles": r["n_obstacles"], "speed": r["speed"], "seed": r["seed"],
+        "mode": r["mode"], "count": r["count"], "speed": r["speed"], "seed": r["seed"],
         "success": r["success"], "contacts": r["contacts"], "goals_reached": r["goals_reached"],
         "zeroed_large": d["zeroed_large"], "max_action": d["max_action"],
     }  # fmt: skip

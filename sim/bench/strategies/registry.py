@@ -15,13 +15,17 @@ Strategies (:data:`STRATEGIES`):
 - ``open-loop``: :class:`~sim.bench.strategies.baselines.OpenLoop` with the Bezier planner.
 - ``replan-global``: :class:`~sim.bench.strategies.baselines.ReplanFromScratch` with the
   GlobalPlanner every :data:`REPLAN_INTERVAL` s (20 Hz).
-- ``replan-ompl``: the same with OMPL RRT-Connect (:class:`~elastic.ompl_planner.OmplPlanner`,
-  ``motion_check="certified"``, OMPL's path simplification, ``time_limit``
+- ``replan-ompl``: the same with OMPL RRT-Connect (:class:`~elastic.ompl_planner.OmplPlanner`
+  with its fastest honest check, ``motion_check="certified"``: the closed-form clearance and the
+  bubble certificate of :mod:`elastic.ompl_check`), OMPL's path simplification, ``time_limit``
   :data:`OMPL_TIME_LIMIT`, seeded with the episode seed) every :data:`OMPL_REPLAN_INTERVAL` s
   (10 Hz). Only when ``ompl`` imports (:func:`available`). Unsimplified RRT-Connect paths
   wander, and re-planned every 0.1 s with the same seed they led the arm the same wrong way
   every time: with simplification the plans are near-shortest and consecutive plans agree, as
   a user of OMPL would run it.
+- ``mppi``: :class:`~sim.bench.strategies.mppi.Mppi`, sampling-based model-predictive control
+  over joint velocities with the strip's obstacle prediction, default
+  :class:`~sim.bench.strategies.mppi.MppiParams`, its noise seeded with the episode seed.
 - ``fabrics``: optimization fabrics, the ``fabrics`` package from PyPI
   (:mod:`~sim.bench.strategies.fabrics_peer`), in a worker process in its own venv; only when
   that venv exists (:func:`available`; ``python -m sim.bench.strategies.fabrics_setup`` makes it).
@@ -39,6 +43,7 @@ from elastic.arm import PlanarArm
 from elastic.cspace import GlobalPlanner
 from elastic.errors import UnknownOptionError
 from sim.bench.strategies.baselines import REPLAN_INTERVAL, OpenLoop, ReplanFromScratch
+from sim.bench.strategies.mppi import Mppi, MppiParams
 from sim.episode import elastic_controller
 
 STRATEGIES: tuple[str, ...] = (
@@ -48,6 +53,7 @@ STRATEGIES: tuple[str, ...] = (
     "open-loop",
     "replan-global",
     "replan-ompl",
+    "mppi",
     "fabrics",
 )
 OMPL_REPLAN_INTERVAL = 0.1  # s between OMPL plans of replan-ompl (10 Hz)
@@ -135,6 +141,8 @@ def make_factory(name: str) -> Factory:
             )
         if name == "open-loop":
             return OpenLoop(arm, goal, BezierPlanner(arm, res), speed)
+        if name == "mppi":
+            return Mppi(arm, goal, MppiParams(max_joint_speed=speed), seed=int(config.seed))
         if name == "replan-global":
             return ReplanFromScratch(arm, goal, GlobalPlanner(arm, res), speed, REPLAN_INTERVAL)
         return _replan_ompl(arm, goal, res, speed, int(config.seed))
