@@ -110,25 +110,20 @@ def run_job(job: Job, factory: Factory | None = None) -> dict[str, Any]:
 
     Runs in a worker process; it needs nothing but ``job`` (and ``factory``, the controller
     factory, when it is not the registry's for ``job.strategy``, e.g. a strategy being tuned).
-    Controllers with a ``close()`` are closed when their leg or the episode ends, and those with
-    ``diagnostics()`` fill ``record["diagnostics"]`` (:func:`merge_diagnostics`).
+    Controllers with a ``close()`` are closed by :func:`~sim.episode.run_episode` when their leg
+    or the episode ends (through :class:`_Probe`), and those with ``diagnostics()`` fill
+    ``record["diagnostics"]`` (:func:`merge_diagnostics`).
     """
     inner = make_factory(job.strategy) if factory is None else factory
     log: dict[str, Any] = {"modes": [], "events": Counter(), "reasons": Counter()}
     controllers: list[Any] = []
 
     def probed(arm: Any, goal: Any, config: EpisodeConfig) -> Any:
-        if controllers:  # run_episode builds one per leg, in turn: the last leg is over
-            getattr(controllers[-1], "close", lambda: None)()
         ctrl = inner(arm, goal, config)
         controllers.append(ctrl)
         return _Probe(ctrl, log)
 
-    try:
-        res = run_episode(replace(job.config, strategy=job.strategy), controller_factory=probed)
-    finally:
-        for ctrl in controllers:  # ends the fabrics workers (a Controller may have close())
-            getattr(ctrl, "close", lambda: None)()
+    res = run_episode(replace(job.config, strategy=job.strategy), controller_factory=probed)
     plan_ms = [x for c in controllers for x in getattr(c, "plan_ms", [])]
     tick_ms = plan_ms if control_interval(job.strategy) is not None else res.tick_ms.tolist()
     record = _record(job, res, log, tick_ms)
