@@ -225,3 +225,23 @@ def group(pgid: int) -> list[int]:
             except OSError:
                 pass
     return pids
+
+
+def test_schema_problems_names_each_break_and_accepts_every_latency() -> None:
+    """A hand-made document: valid under each latency model, then broken one key at a time."""
+    row = dict.fromkeys(EPISODE_KEYS)
+    good = dict.fromkeys(STRATEGY_KEYS) | {"success_rate": 0.5, "success_ci": [0.2, 0.8]}
+    for latency in ("measured", "none", 0.02):
+        assert problems({"latency": latency, "strategies": {"a": good}, "episodes": [row]}) == []
+    assert problems({"latency": "fast", "strategies": {}, "episodes": []}) == [
+        "latency 'fast' is not 'measured', 'none' or seconds"
+    ]
+    lacking = {k: v for k, v in good.items() if k != "success_vs_oracle"}
+    outside = good | {"success_ci": [0.6, 0.8]}
+    doc = {"latency": "none", "strategies": {"a": lacking, "b": outside},
+           "episodes": [{k: v for k, v in row.items() if k != "oracle_time"}]}  # fmt: skip
+    assert problems(doc) == [
+        "strategies.a lacks success_vs_oracle",
+        "strategies.b: success_ci [0.6, 0.8] does not hold rate 0.5",
+        "episodes[0] lacks oracle_time",
+    ]
