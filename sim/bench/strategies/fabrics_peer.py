@@ -89,8 +89,10 @@ class FabricsParams:
             raise InputError(f"planner overrides must be (str, str) pairs, got {self.planner!r}")
 
 
-TUNED = FabricsParams(goal_weight=1.0, body_margin=0.9, point_spacing=2.0)
-"""The campaign's setting, chosen on held-out seeds: the sweep is in ``docs/FABRICS.md``."""
+TUNED = FabricsParams(goal_weight=16.0, body_margin=0.4, point_spacing=2.0)
+"""The campaign's setting, chosen on held-out seeds (1000+) by
+:mod:`~sim.bench.strategies.fabrics_tune`'s goal-weight and body-margin stages (its
+collision-term stage not yet run): the sweep is in ``docs/FABRICS.md``."""
 
 
 def collision_points(lengths: Sequence[float], spacing: float) -> list[tuple[int, float]]:
