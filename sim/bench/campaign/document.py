@@ -16,6 +16,8 @@ reported in its own section. Under latency "none" or a fixed charge, everything 
 wall-clock keys (``wall*``, ``tick_ms*``) is a deterministic function of the seeds; under
 "measured" the machine's speed decides when each command takes effect, so every result depends
 on it (the oracle's verdicts do not: they are computed from the seeds alone).
+When the fabrics strategy ran, ``fabrics`` holds its section
+(:func:`sim.bench.strategies.fabrics_report.section`).
 """
 
 from __future__ import annotations
@@ -33,6 +35,7 @@ from sim.bench.campaign.stats import ALPHA
 from sim.bench.campaign.targets import check_targets, wall_targets
 from sim.bench.oracle import campaign as oracle
 from sim.bench.report import TARGET_MARKS, machine_info, machine_line, verdict
+from sim.bench.strategies import fabrics_report
 from sim.latency import PROGRAM_LATENCY, Latency, latency_label
 
 
@@ -51,7 +54,11 @@ def build_report(
     for s, m in summary["strategies"].items():
         m["errors"] = sum(1 for e in errors if e["strategy"] == s)
     ceiling = oracle.summarise(records, strategies)
-    return {
+    episodes = [episode_row(r) for r in records]
+    for e in episodes:
+        if "diagnostics" in e:  # without the per-tick lists
+            e["diagnostics"] = fabrics_report.compact(e["diagnostics"])
+    report = {
         "latency": meta["latency"],
         "meta": meta,
         "strategies": summary["strategies"],
@@ -61,11 +68,15 @@ def build_report(
         "targets": check_targets(summary, records) + oracle.targets(ceiling, records),
         "failures": {s: failure_analysis(records, s) for s in strategies},
         "oracle": ceiling,
-        "episodes": [episode_row(r) for r in records],
+        "episodes": episodes,
         "errors": errors,
         "wall_targets": wall_targets(summary),
         "wall_clock": {"seconds": wall_seconds, **machine_info()},
     }
+    fabrics = fabrics_report.section(records)
+    if fabrics is not None:
+        report[fabrics_report.NAME] = fabrics
+    return report
 
 
 def _f(v: float | None, fmt: str = ".2f") -> str:
@@ -336,6 +347,7 @@ def markdown(report: dict[str, Any]) -> str:
     lines += ["", "## Targets", "", *target_lines(report["targets"] + report["wall_targets"])]
     if "oracle" in report:
         lines += oracle.markdown(report)
+    lines += fabrics_report.markdown(report)
     lines += _failures(report)
     if report.get("plots"):
         lines += ["", "## Plots", ""] + [
