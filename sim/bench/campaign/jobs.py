@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 
 from elastic.errors import InputError
-from sim.bench.strategies import control_interval, make_factory
+from sim.bench.strategies import Factory, control_interval, make_factory
 from sim.episode import EpisodeConfig, EpisodeResult, make_world, run_episode
 
 DEFAULT_COUNTS: tuple[int, ...] = (2, 4, 6, 8)
@@ -109,15 +109,19 @@ class _Probe:
         return getattr(self._inner, name)
 
 
-def run_job(job: Job) -> dict[str, Any]:
+def run_job(job: Job, factory: Factory | None = None) -> dict[str, Any]:
     """Run one episode; a picklable record (wall-clock keys: ``wall_seconds``, ``tick_ms*``).
 
-    Runs in a worker process; it needs nothing but ``job``.
+    Runs in a worker process; it needs nothing but ``job`` (and ``factory``, the controller
+    factory, when it is not the registry's for ``job.strategy``, e.g. a strategy being tuned).
+    Controllers with a ``close()`` are closed by :func:`~sim.episode.run_episode` when their leg
+    or the episode ends (through :class:`_Probe`), and those with ``diagnostics()`` fill
+    ``record["diagnostics"]`` (:func:`merge_diagnostics`).
 
     Raises:
         KeyboardInterrupt: Ctrl-C stopped the episode early (a partial episode is no result).
     """
-    inner = make_factory(job.strategy)
+    inner = make_factory(job.strategy) if factory is None else factory
     log: dict[str, Any] = {
         "modes": [],
         "events": Counter(),
@@ -126,7 +130,7 @@ def run_job(job: Job) -> dict[str, Any]:
     }
     controllers: list[Any] = []
 
-    def factory(arm: Any, goal: Any, config: EpisodeConfig) -> Any:
+    def probed(arm: Any, goal: Any, config: EpisodeConfig) -> Any:
         ctrl = inner(arm, goal, config)
         controllers.append(ctrl)
         return _Probe(ctrl, log)
@@ -135,7 +139,7 @@ def run_job(job: Job) -> dict[str, Any]:
     own = getattr(inner, "latency", None)  # a strategy that computes nothing in the episode
     if own is not None:
         config = replace(config, latency=own)
-    res = run_episode(config, controller_factory=factory)
+    res = run_episode(config, controller_factory=probed)
     if res.interrupted:
         raise KeyboardInterrupt(f"episode {job.index} interrupted at t = {res.sim_seconds:g} s")
     plan_ms = [x for c in controllers for x in getattr(c, "plan_ms", [])]
@@ -144,7 +148,25 @@ def run_job(job: Job) -> dict[str, Any]:
     extra = getattr(inner, "record_fields", None)  # a factory's own fields (the oracle's verdict)
     if extra is not None:
         record.update(extra())
+    diagnostics = [c.diagnostics() for c in controllers if hasattr(c, "diagnostics")]
+    if diagnostics:
+        record["diagnostics"] = merge_diagnostics(diagnostics)
     return record
+
+
+def merge_diagnostics(per_leg: Sequence[dict[str, Any]]) -> dict[str, Any]:
+    """One episode's diagnostics from its controllers' (one per leg): numbers summed (those named
+    ``max_*`` maximised), lists concatenated."""
+    out: dict[str, Any] = {}
+    for d in per_leg:
+        for k, v in d.items():
+            if k not in out:
+                out[k] = list(v) if isinstance(v, list) else v
+            elif isinstance(v, list):
+                out[k] += v
+            else:
+                out[k] = max(out[k], v) if k.startswith("max_") else out[k] + v
+    return out
 
 
 def _contact_modes(res: EpisodeResult, modes: list[str], dt: float) -> list[str]:

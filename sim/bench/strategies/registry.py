@@ -30,6 +30,9 @@ Strategies (:data:`STRATEGIES`):
   the earliest padded witness of a reachability sweep over the joint lattice; its factory is a
   :class:`~sim.bench.oracle.OracleFactory` (one per episode), whose ``record_fields`` add the
   oracle's verdict to the episode's record.
+- ``fabrics``: optimization fabrics, the ``fabrics`` package from PyPI
+  (:mod:`~sim.bench.strategies.fabrics_peer`), in a worker process in its own venv; only when
+  that venv exists (:func:`available`; ``python -m sim.bench.strategies.fabrics_setup`` makes it).
 """
 
 from __future__ import annotations
@@ -56,6 +59,7 @@ STRATEGIES: tuple[str, ...] = (
     "replan-ompl",
     "mppi",
     "oracle",
+    "fabrics",
 )
 OMPL_REPLAN_INTERVAL = 0.1  # s between OMPL plans of replan-ompl (10 Hz)
 OMPL_TIME_LIMIT = 0.1  # s, OMPL's solve budget per plan: the replanning period
@@ -64,6 +68,7 @@ RELATIVE_COST: dict[str, float] = {
     "replan-global": 3.0,
     "open-loop": 0.3,
     "oracle": 1.5,
+    "fabrics": 3.0,
 }
 """Wall cost of an episode relative to ``elastic`` (1), so the campaign starts the long ones first
 (results do not depend on it)."""
@@ -90,6 +95,10 @@ def available(name: str) -> str | None:
             import_ompl()
         except ImportError as exc:
             return str(exc)
+    if name == "fabrics":
+        from sim.bench.strategies.fabrics_client import unavailable
+
+        return unavailable()
     return None
 
 
@@ -123,6 +132,12 @@ def make_factory(name: str) -> Factory:
         from sim.bench.oracle import OracleFactory
 
         return OracleFactory()
+    if name == "fabrics":
+        from sim.bench.strategies.fabrics_peer import fabrics_factory
+
+        fabrics = fabrics_factory()
+        fabrics.__name__ = "factory_fabrics"
+        return fabrics
 
     def factory(arm: PlanarArm, goal: NDArray, config: Any) -> Any:
         res, speed = float(config.resolution_deg), float(config.max_joint_speed)
