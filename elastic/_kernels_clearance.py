@@ -20,8 +20,9 @@ _njit = numba.njit(cache=True, nogil=True, error_model="numpy")  # IEEE division
 
 
 @_njit
-def _links(q, lengths, ar, ai, er, ei):
-    """Fill ``a_k`` and ``e_k`` (real and imaginary parts) of configuration ``q (n,)``."""
+def _links(q, lengths, base, ar, ai, er, ei):
+    """Fill ``a_k`` and ``e_k`` (real and imaginary parts) of configuration ``q (n,)``; ``a_0``
+    is ``base (2,)``."""
     theta = 0.0
     sr = 0.0
     si = 0.0
@@ -33,17 +34,21 @@ def _links(q, lengths, ar, ai, er, ei):
         si = ei[k] if k == 0 else si + ei[k]
         ar[k] = sr - er[k]
         ai[k] = si - ei[k]
+        if base[0] != 0.0 or base[1] != 0.0:
+            ar[k] += base[0]
+            ai[k] += base[1]
 
 
 @_njit
-def _disc(cr, ci, radius, ar, ai, er, ei, inv_len2):
-    """``min_k |c - a_k - s e_k| - r`` (``ClearanceKernel._circles``)."""
+def _disc(cr, ci, radius, ar, ai, er, ei, inv_len2, radii):
+    """``min_k |c - a_k - s e_k| - r - r_k`` (``ClearanceKernel._circles``), ``radii`` the
+    links' radii."""
     best = np.inf
     for k in range(ar.shape[0]):
         acr, aci = cr - ar[k], ci - ai[k]
         s = min(max((acr * er[k] + aci * ei[k]) * inv_len2[k], 0.0), 1.0)
-        best = min(best, math.hypot(acr - s * er[k], aci - s * ei[k]))
-    return best - radius
+        best = min(best, (math.hypot(acr - s * er[k], aci - s * ei[k]) - radius) - radii[k])
+    return best
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
@@ -95,25 +100,25 @@ def polygon_edges(j, ax, ay, dx, dy, inv_l2, sqrt_inv_l2, sx, sy, vxs, vys, exs,
 
 
 @_njit
-def _polygon(j, sx, sy, ar, ai, er, ei, inv_len2, sqrt_inv, sat):
-    """Least signed distance from the links to polygon ``j`` moved by ``(sx, sy)``
-    (``ClearanceKernel._polygons``, link radius not subtracted)."""
+def _polygon(j, sx, sy, ar, ai, er, ei, inv_len2, sqrt_inv, sat, radii):
+    """Least signed distance from the link capsules (radii ``radii``) to polygon ``j`` moved
+    by ``(sx, sy)`` (``ClearanceKernel._polygons``)."""
     best = np.inf
     for k in range(ar.shape[0]):
         d = polygon_link(j, ar[k], ai[k], er[k], ei[k], inv_len2[k], sqrt_inv[k], sx, sy, sat)
-        best = min(best, d)
+        best = min(best, d - radii[k])
     return best
 
 
 @_njit
-def per_obstacle(q, dt, lengths, link_radius, exact_below, circles, polygons, sat, out):
+def per_obstacle(q, dt, lengths, base, radii, exact_below, circles, polygons, sat, out):
     """``out (K, M)``: the signed clearance of each configuration ``q (K, n)`` at time offset
     ``dt (K,)`` (s) to each obstacle, as ``ClearanceKernel.per_obstacle``.
 
     ``circles = (index, centre, velocity, radius)``, ``polygons = (index, bound centre,
     velocity, bound radius)`` (``(M_f,)``, ``(M_f, 2)``, ``(M_f, 2)``, ``(M_f,)``), ``sat`` the
     polygons' separating-axis data ``(vx, vy, ex, ey, inv_elen2, nx, ny, pmin, pmax)`` each
-    ``(Mp, V)``.
+    ``(Mp, V)``; ``base (2,)`` joint 0's position, ``radii (n,)`` the links' radii.
     """
     n = q.shape[1]
     ar, ai, er, ei = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
@@ -125,26 +130,24 @@ def per_obstacle(q, dt, lengths, link_radius, exact_below, circles, polygons, sa
     c_idx, c_xy, c_v, c_r = circles
     p_idx, p_xy, p_v, p_r = polygons
     for row in range(q.shape[0]):
-        _links(q[row], lengths, ar, ai, er, ei)
+        _links(q[row], lengths, base, ar, ai, er, ei)
         t = dt[row]
         for j in range(c_idx.shape[0]):
             cr, ci = c_xy[j, 0] + t * c_v[j, 0], c_xy[j, 1] + t * c_v[j, 1]
-            out[row, c_idx[j]] = _disc(cr, ci, c_r[j], ar, ai, er, ei, inv_len2) - link_radius
+            out[row, c_idx[j]] = _disc(cr, ci, c_r[j], ar, ai, er, ei, inv_len2, radii)
         if p_idx.shape[0] == 0:
             continue
         near = False
         for j in range(p_idx.shape[0]):
             cr, ci = p_xy[j, 0] + t * p_v[j, 0], p_xy[j, 1] + t * p_v[j, 1]
-            d = _disc(cr, ci, p_r[j], ar, ai, er, ei, inv_len2)
+            d = _disc(cr, ci, p_r[j], ar, ai, er, ei, inv_len2, radii)
             out[row, p_idx[j]] = d
-            near = near or d - link_radius <= exact_below
-        for j in range(p_idx.shape[0]):
-            if near:
+            near = near or d <= exact_below
+        if near:
+            for j in range(p_idx.shape[0]):
                 sx, sy = t * p_v[j, 0], t * p_v[j, 1]
-                d = _polygon(j, sx, sy, ar, ai, er, ei, inv_len2, sqrt_inv, sat)
-                out[row, p_idx[j]] = d - link_radius
-            else:
-                out[row, p_idx[j]] -= link_radius
+                d = _polygon(j, sx, sy, ar, ai, er, ei, inv_len2, sqrt_inv, sat, radii)
+                out[row, p_idx[j]] = d
 
 
 @_njit
@@ -181,14 +184,14 @@ def _polygon_witness(j, sx, sy, ar, ai, er, ei, sat):
 
 
 @_njit
-def witnesses(q, dt, lengths, link_radius, within, circles, polygons, sat, rr, out):
+def witnesses(q, dt, lengths, base, radii, within, circles, polygons, sat, rr, out):
     """Distances and witnesses of every link of ``q (K, n)`` to every obstacle at ``dt (K,)``,
     as ``ClearanceKernel.witnesses``: ``out = (distance, px, py, nx, ny)`` each ``(K, n, M)``
     as ``out = (distance, point, normal, origin, inside)``: ``(K, n, M)`` float, complex,
     complex, ``(K, n)`` complex, and ``inside (K, n, Mp)`` marking the polygon pairs whose
     centreline touches the polygon (their witnesses are left to the caller).
 
-    ``rr`` is the circles' radius plus the link radius; the other arguments as
+    ``rr (n, Mc)`` is the circles' radii plus each link's radius; the other arguments as
     :func:`per_obstacle`. Returns whether some circle centre lies on a centreline (the caller
     then redoes the circles' normals as the reference does).
     """
@@ -204,7 +207,7 @@ def witnesses(q, dt, lengths, link_radius, within, circles, polygons, sat, rr, o
     p_idx, p_xy, p_v, p_r = polygons
     on_line = False
     for row in range(q.shape[0]):
-        _links(q[row], lengths, ar, ai, er, ei)
+        _links(q[row], lengths, base, ar, ai, er, ei)
         t = dt[row]
         for k in range(n):
             origin[row, k] = complex(ar[k], ai[k])
@@ -217,7 +220,7 @@ def witnesses(q, dt, lengths, link_radius, within, circles, polygons, sat, rr, o
                 gx, gy = s * er[k] - acr, s * ei[k] - aci
                 d = math.hypot(gx, gy)
                 on_line = on_line or d < 1e-12
-                dist[row, k, col] = d - rr[j]
+                dist[row, k, col] = d - rr[k, j]
                 point[row, k, col] = complex(cr + gx, ci + gy)
                 normal[row, k, col] = complex(gx / d, gy / d)
         if p_idx.shape[0] == 0:
@@ -228,23 +231,23 @@ def witnesses(q, dt, lengths, link_radius, within, circles, polygons, sat, rr, o
             col = p_idx[j]
             for k in range(n):
                 d = _disc(cr, ci, p_r[j], ar[k : k + 1], ai[k : k + 1], er[k : k + 1],
-                          ei[k : k + 1], inv_len2[k : k + 1])  # fmt: skip
+                          ei[k : k + 1], inv_len2[k : k + 1], radii[k : k + 1])  # fmt: skip
                 dist[row, k, col] = d
-                near = near or d - link_radius < within
+                near = near or d < within
         for j in range(p_idx.shape[0]):
             col = p_idx[j]
             sx, sy = t * p_v[j, 0], t * p_v[j, 1]
             for k in range(n):
-                raw = dist[row, k, col]
+                cap = dist[row, k, col]  # the capsule's distance (its bounding disc's if far)
                 if near:
-                    raw = _polygon(j, sx, sy, ar[k : k + 1], ai[k : k + 1], er[k : k + 1],
+                    cap = _polygon(j, sx, sy, ar[k : k + 1], ai[k : k + 1], er[k : k + 1],
                                    ei[k : k + 1], inv_len2[k : k + 1], sqrt_inv[k : k + 1],
-                                   sat)  # fmt: skip
-                dist[row, k, col] = raw - link_radius
+                                   sat, radii[k : k + 1])  # fmt: skip
+                dist[row, k, col] = cap
                 point[row, k, col] = normal[row, k, col] = 0.0
                 inside[row, k, j] = False
-                if raw - link_radius < within:
-                    if raw <= 1e-12:
+                if cap < within:
+                    if cap + radii[k] <= 1e-12:
                         inside[row, k, j] = True
                     else:
                         px, py, nx, ny = _polygon_witness(j, sx, sy, ar[k], ai[k], er[k], ei[k],
@@ -255,7 +258,7 @@ def witnesses(q, dt, lengths, link_radius, within, circles, polygons, sat, rr, o
 
 
 @_njit
-def repulsion(q, dt, lengths, link_radius, d0, k_r, circles, polygons, sat, rr, clear, ext, rare):
+def repulsion(q, dt, lengths, base, radii, d0, k_r, circles, polygons, sat, rr, clear, ext, rare):
     """Each configuration's clearance and the strip's repulsion, witnesses not kept.
 
     For ``q (K, n)`` at ``dt (K,)``: ``clear (K,)`` the least distance of
@@ -282,7 +285,7 @@ def repulsion(q, dt, lengths, link_radius, d0, k_r, circles, polygons, sat, rr, 
     bound = np.empty((n, mp))
     close = False
     for row in range(q.shape[0]):
-        _links(q[row], lengths, ar, ai, er, ei)
+        _links(q[row], lengths, base, ar, ai, er, ei)
         t = dt[row]
         best = np.inf
         rare[row] = False
@@ -295,7 +298,7 @@ def repulsion(q, dt, lengths, link_radius, d0, k_r, circles, polygons, sat, rr, 
                 s = min(max((acr * er[k] + aci * ei[k]) * inv_len2[k], 0.0), 1.0)
                 gx, gy = s * er[k] - acr, s * ei[k] - aci
                 d = math.hypot(gx, gy)
-                dist = d - rr[j]
+                dist = d - rr[k, j]
                 best = min(best, dist)
                 if dist < d0:
                     if d < 1e-12:
@@ -309,21 +312,20 @@ def repulsion(q, dt, lengths, link_radius, d0, k_r, circles, polygons, sat, rr, 
                 cr, ci = p_xy[j, 0] + t * p_v[j, 0], p_xy[j, 1] + t * p_v[j, 1]
                 for k in range(n):
                     d = _disc(cr, ci, p_r[j], ar[k : k + 1], ai[k : k + 1], er[k : k + 1],
-                              ei[k : k + 1], inv_len2[k : k + 1])  # fmt: skip
+                              ei[k : k + 1], inv_len2[k : k + 1], radii[k : k + 1])  # fmt: skip
                     bound[k, j] = d
-                    near = near or d - link_radius < d0
+                    near = near or d < d0
             for j in range(mp):
                 sx, sy = t * p_v[j, 0], t * p_v[j, 1]
                 for k in range(n):
-                    raw = bound[k, j]
+                    dist = bound[k, j]
                     if near:
-                        raw = _polygon(j, sx, sy, ar[k : k + 1], ai[k : k + 1], er[k : k + 1],
-                                       ei[k : k + 1], inv_len2[k : k + 1], sqrt_inv[k : k + 1],
-                                       sat)  # fmt: skip
-                    dist = raw - link_radius
+                        dist = _polygon(j, sx, sy, ar[k : k + 1], ai[k : k + 1], er[k : k + 1],
+                                        ei[k : k + 1], inv_len2[k : k + 1], sqrt_inv[k : k + 1],
+                                        sat, radii[k : k + 1])  # fmt: skip
                     best = min(best, dist)
                     if dist < d0:
-                        if raw <= 1e-12:
+                        if dist + radii[k] <= 1e-12:
                             rare[row] = True
                             continue
                         px, py, nx, ny = _polygon_witness(j, sx, sy, ar[k], ai[k], er[k], ei[k],

@@ -1,15 +1,22 @@
-"""Kinematics of an n-link planar arm with revolute joints and its base at the origin.
+"""Kinematics of an n-link planar arm with revolute joints: links, radii, joint limits, base.
 
 Joint i's angle is relative to link i-1 (the paper's convention), so the absolute angle of link i
 is ``theta_i = q_0 + ... + q_i`` and joint positions are
 
-    o_0 = 0,   o_{i+1} = o_i + l_i (cos theta_i, sin theta_i).
+    o_0 = base,   o_{i+1} = o_i + l_i (cos theta_i, sin theta_i).
+
+Link i is the capsule of radius ``r_i`` around the segment ``o_i -> o_{i+1}``. A limited joint k
+lives in the interval ``[lower_k, upper_k]`` and never wraps (its values are real numbers, and a
+motion between two values inside the interval stays inside it, the interval being convex); an
+unlimited joint is a circle, as in the paper. :data:`PRESETS` are the arms the demo and the
+campaign name.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -21,24 +28,86 @@ Elbow = Literal["up", "down"]
 ELBOWS: tuple[str, ...] = ("up", "down")
 
 
+def _frozen(arr: NDArray) -> NDArray:
+    arr.setflags(write=False)
+    return arr
+
+
+def _radii(link_radius: Any, n: int) -> NDArray:
+    """``(n,)`` link radii from one number or one per link, each finite and >= 0."""
+    if np.ndim(link_radius) == 0:
+        return np.full(n, positive(link_radius, "link_radius", allow_zero=True))
+    radii = as_float_array(link_radius, "link_radius", (n,))
+    if np.any(radii < 0):
+        raise InputError(f"link_radius must be >= 0 for every link, got {radii.tolist()}")
+    return radii.copy()
+
+
+def _limits(joint_limits: Any, n: int) -> tuple[NDArray, NDArray]:
+    """``(lower (n,), upper (n,))`` from None or one ``(lo, hi)`` or None per joint.
+
+    Raises:
+        InputError: not one entry per joint, an entry not a pair of finite numbers, or lo >= hi.
+    """
+    lower, upper = np.full(n, -np.inf), np.full(n, np.inf)
+    if joint_limits is None:
+        return lower, upper
+    if isinstance(joint_limits, (str, bytes)) or not isinstance(joint_limits, Sequence):
+        raise InputError(f"joint_limits must be None or a (lo, hi) per joint, got {joint_limits!r}")
+    if len(joint_limits) != n:
+        raise InputError(f"joint_limits needs one entry per joint ({n}), got {len(joint_limits)}")
+    for k, pair in enumerate(joint_limits):
+        if pair is None:
+            continue
+        lo, hi = as_float_array(pair, f"joint_limits[{k}]", (2,))
+        if not lo < hi:
+            raise InputError(f"joint_limits[{k}] must have lo < hi, got ({lo:g}, {hi:g})")
+        lower[k], upper[k] = lo, hi
+    return lower, upper
+
+
 class PlanarArm:
-    """An n-link planar arm; links are capsules of radius ``link_radius`` around their centrelines.
+    """An n-link planar arm of capsule links, with optional joint limits and self-collision.
 
     Args:
         lengths: link lengths, base first (length units). The paper's arm is ``(10.0, 7.0)``.
-        link_radius: half-width of every link (length units, >= 0); 0 makes links segments.
+        link_radius: half-width of the links (length units, >= 0): one value for every link or
+            one per link; 0 makes a link a segment.
+        joint_limits: None (no limits) or one entry per joint: ``(lo, hi)`` in radians, finite,
+            ``lo < hi`` (both ends allowed), or None for an unlimited joint.
+        base: ``(2,)`` world position of joint 0 (length units).
+        self_collision: check non-adjacent link capsules against each other (the self-distance,
+            :mod:`elastic.self_collision`, is one more term of every clearance).
+
+    Raises:
+        InputError: any argument malformed, non-finite or out of range.
     """
 
-    def __init__(self, lengths: Sequence[float] = (10.0, 7.0), link_radius: float = 0.0) -> None:
+    def __init__(
+        self,
+        lengths: Sequence[float] = (10.0, 7.0),
+        link_radius: float | Sequence[float] = 0.0,
+        joint_limits: Sequence[tuple[float, float] | None] | None = None,
+        base: Sequence[float] = (0.0, 0.0),
+        self_collision: bool = False,
+    ) -> None:
         lengths_arr = as_float_array(lengths, "lengths", (None,))
         if lengths_arr.size == 0 or np.any(lengths_arr <= 0):
             raise InputError(f"lengths must be a non-empty sequence of positive numbers: {lengths}")
-        self._lengths = lengths_arr
-        self._lengths.setflags(write=False)
-        self.link_radius = positive(link_radius, "link_radius", allow_zero=True)
+        n = int(lengths_arr.size)
+        self._lengths = _frozen(lengths_arr.copy())
+        self._radii = _frozen(_radii(link_radius, n))
+        lower, upper = _limits(joint_limits, n)
+        self._lower, self._upper = _frozen(lower), _frozen(upper)
+        self._limited = _frozen(np.isfinite(lower))
+        self._base = _frozen(as_float_array(base, "base", (2,)).copy())
+        if not isinstance(self_collision, (bool, np.bool_)):
+            raise InputError(f"self_collision must be True or False, got {self_collision!r}")
+        self._self_collision = bool(self_collision)
         # reach[k] = l_k + ... + l_{n-1}: how far any arm point moves per radian of joint k.
-        self._reach = np.cumsum(lengths_arr[::-1])[::-1].copy()
-        self._reach.setflags(write=False)
+        self._reach = _frozen(np.cumsum(lengths_arr[::-1])[::-1].copy())
+        pairs = [(i, j) for i in range(n) for j in range(i + 2, n)] if self._self_collision else []
+        self._pairs = _frozen(np.array(pairs, dtype=np.int64).reshape(-1, 2))
 
     @property
     def lengths(self) -> NDArray:
@@ -51,16 +120,126 @@ class PlanarArm:
         return int(self._lengths.size)
 
     @property
+    def link_radii(self) -> NDArray:
+        """``(n,)`` read-only: each link's half-width (length units)."""
+        return self._radii
+
+    @property
+    def link_radius(self) -> float:
+        """The thickest link's half-width: a conservative single value for code that treats every
+        link alike (it overestimates the thinner links, so a clearance computed with it is a lower
+        bound). Equal to every radius when the links are alike, as the paper's."""
+        return float(self._radii.max())
+
+    @property
+    def uniform_radius(self) -> bool:
+        """True when every link has the same radius."""
+        return bool(np.all(self._radii == self._radii[0]))
+
+    @property
+    def base(self) -> NDArray:
+        """``(2,)`` read-only: the world position of joint 0."""
+        return self._base
+
+    @property
+    def lower(self) -> NDArray:
+        """``(n,)`` read-only lower joint limits (rad), ``-inf`` for an unlimited joint."""
+        return self._lower
+
+    @property
+    def upper(self) -> NDArray:
+        """``(n,)`` read-only upper joint limits (rad), ``+inf`` for an unlimited joint."""
+        return self._upper
+
+    @property
+    def limited(self) -> NDArray:
+        """``(n,)`` read-only bool: which joints have limits (and so never wrap)."""
+        return self._limited
+
+    @property
+    def has_limits(self) -> bool:
+        """True when some joint is limited."""
+        return bool(self._limited.any())
+
+    @property
+    def joint_limits(self) -> tuple[tuple[float, float] | None, ...]:
+        """The limits as given to the constructor: ``(lo, hi)`` or None per joint."""
+        return tuple(
+            (float(lo), float(hi)) if lim else None
+            for lo, hi, lim in zip(self._lower, self._upper, self._limited, strict=True)
+        )
+
+    @property
+    def self_collision(self) -> bool:
+        """True when non-adjacent links are checked against each other."""
+        return self._self_collision
+
+    @property
+    def self_pairs(self) -> NDArray:
+        """``(P, 2)`` int: the link pairs ``(i, j)``, ``j >= i + 2``, checked for self-collision
+        (empty without ``self_collision``, or for fewer than three links)."""
+        return self._pairs
+
+    def within_limits(self, q: ArrayLike) -> NDArray:
+        """``(...)`` bool: ``lower <= q <= upper`` in every joint of ``q (..., n)`` (NaN is
+        outside)."""
+        q_arr = self._check_q(q)
+        return np.all((q_arr >= self._lower) & (q_arr <= self._upper), axis=-1)
+
+    def clip(self, q: ArrayLike) -> NDArray:
+        """``q (..., n)`` projected onto the limits' box (unlimited joints unchanged); a new
+        array. The projection is the nearest point of the box in every norm (it acts per joint).
+        """
+        return np.clip(self._check_q(q), self._lower, self._upper)
+
+    def check_within_limits(self, q: ArrayLike, name: str = "q") -> NDArray:
+        """``q (n,)`` as a finite float array inside the limits.
+
+        Raises:
+            InputError: malformed, not finite, or outside the limits (the message names the
+                joint).
+        """
+        q_arr = as_float_array(q, name, (self.n,))
+        out = (q_arr < self._lower) | (q_arr > self._upper)
+        if out.any():
+            k = int(np.argmax(out))
+            raise InputError(
+                f"{name} joint {k} is {q_arr[k]:.6g} rad, outside its limits "
+                f"[{self._lower[k]:.6g}, {self._upper[k]:.6g}]"
+            )
+        return q_arr
+
+    @property
+    def cache_key(self) -> tuple:
+        """Everything that determines this arm's geometry, hashable: arms with equal keys have
+        equal clearances everywhere (kernels are cached by it)."""
+        return (
+            self._lengths.tobytes(), self._radii.tobytes(), self._base.tobytes(),
+            self._lower.tobytes(), self._upper.tobytes(), self._self_collision,
+        )  # fmt: skip
+
+    @property
     def reach(self) -> NDArray:
         """``(n,)``: R_k = sum of the lengths of links k..n-1, the lever arm of joint k.
 
         No point of the arm moves more than ``sum_k R_k |dq_k|`` when the joints change by ``dq``
-        (along the straight joint-space segment), the bound behind the elastic tunnel.
+        (along the straight joint-space segment), the bound behind the elastic tunnel. The same
+        bound holds for the motion of link j relative to link i (only joints ``i+1..j`` move it,
+        with lever arms at most ``R_k``), so the self-distance obeys it too.
         """
         return self._reach
 
     def __repr__(self) -> str:
-        return f"PlanarArm(lengths={tuple(self._lengths.tolist())}, link_radius={self.link_radius})"
+        parts = [f"lengths={tuple(self._lengths.tolist())}"]
+        radius: Any = self.link_radius if self.uniform_radius else tuple(self._radii.tolist())
+        parts.append(f"link_radius={radius}")
+        if self.has_limits:
+            parts.append(f"joint_limits={self.joint_limits}")
+        if np.any(self._base != 0):
+            parts.append(f"base={tuple(self._base.tolist())}")
+        if self._self_collision:
+            parts.append("self_collision=True")
+        return f"PlanarArm({', '.join(parts)})"
 
     def _check_q(self, q: ArrayLike) -> NDArray:
         q_arr = np.asarray(q, dtype=float)
@@ -73,8 +252,11 @@ class PlanarArm:
         q_arr = self._check_q(q)
         theta = np.cumsum(q_arr, axis=-1)  # (..., n) absolute link angles
         steps = self._lengths[:, None] * np.stack((np.cos(theta), np.sin(theta)), axis=-1)
-        out = np.zeros((*q_arr.shape[:-1], self.n + 1, 2))
+        out = np.empty((*q_arr.shape[:-1], self.n + 1, 2))
+        out[..., 0, :] = self._base
         np.cumsum(steps, axis=-2, out=out[..., 1:, :])
+        if np.any(self._base != 0):
+            out[..., 1:, :] += self._base
         return out
 
     def end_effector(self, q: ArrayLike) -> NDArray:
@@ -90,8 +272,11 @@ class PlanarArm:
         theta = np.add.accumulate(q_arr, axis=-1)
         bx = np.add.accumulate(self._lengths * np.cos(theta), axis=-1)
         by = np.add.accumulate(self._lengths * np.sin(theta), axis=-1)
-        ax = np.zeros_like(bx)
-        ay = np.zeros_like(by)
+        bx += self._base[0]
+        by += self._base[1]
+        ax = np.empty_like(bx)
+        ay = np.empty_like(by)
+        ax[..., 0], ay[..., 0] = self._base
         ax[..., 1:] = bx[..., :-1]
         ay[..., 1:] = by[..., :-1]
         return ax, ay, bx, by
@@ -146,7 +331,9 @@ class PlanarArm:
 
         With r^2 = x^2 + y^2, cos q2 = (r^2 - l1^2 - l2^2) / (2 l1 l2); ``elbow="up"`` takes
         q2 in [0, pi] (the paper's convention), ``"down"`` q2 in [-pi, 0]; then
-        q1 = atan2(y, x) - atan2(l2 sin q2, l1 + l2 cos q2). q1 is returned in (-pi, pi].
+        q1 = atan2(y, x) - atan2(l2 sin q2, l1 + l2 cos q2), with ``(x, y)`` relative to the base.
+        q1 is returned in (-pi, pi], or for a limited joint 0 the turn of it inside the limits
+        when one exists (the result is not checked against the limits: :meth:`within_limits`).
 
         Raises:
             UnreachableError: a point outside |l1 - l2| <= r <= l1 + l2 (beyond 1e-9 relative).
@@ -159,6 +346,7 @@ class PlanarArm:
         p = as_float_array(xy, "xy")
         if p.ndim == 0 or p.shape[-1] != 2:
             raise InputError(f"xy must have shape (..., 2), got {p.shape}")
+        p = p - self._base
         l1, l2 = self._lengths
         r2 = np.sum(p * p, axis=-1)
         c2 = (r2 - l1 * l1 - l2 * l2) / (2 * l1 * l2)
@@ -175,6 +363,10 @@ class PlanarArm:
             q2 = -q2
         q1 = np.arctan2(p[..., 1], p[..., 0]) - np.arctan2(l2 * np.sin(q2), l1 + l2 * np.cos(q2))
         q1 = np.mod(q1 + np.pi, 2 * np.pi) - np.pi
+        if self._limited[0]:  # the turn of q1 inside its limits, where there is one
+            lo, hi = self._lower[0], self._upper[0]
+            shifted = q1 + 2 * np.pi * np.ceil((lo - q1) / (2 * np.pi))
+            q1 = np.where((q1 >= lo) & (q1 <= hi), q1, np.where(shifted <= hi, shifted, q1))
         return np.stack((q1, q2), axis=-1)
 
     @staticmethod
@@ -182,3 +374,28 @@ class PlanarArm:
         """The elbow branch of a 2-link configuration: "up" when q2 mod 2 pi is in [0, pi]."""
         q2 = float(np.mod(np.asarray(q, dtype=float)[..., 1], 2 * np.pi))
         return "up" if q2 <= np.pi else "down"
+
+
+_ELBOW_LIMIT = 2.6  # rad (149 deg): a typical revolute joint's range, short of folding flat
+
+
+PRESETS: dict[str, PlanarArm] = {
+    "paper": PlanarArm((10.0, 7.0)),
+    "3link": PlanarArm(
+        (8.0, 6.0, 3.0),
+        link_radius=(0.2, 0.15, 0.1),
+        joint_limits=((-math.pi, math.pi),) + ((-_ELBOW_LIMIT, _ELBOW_LIMIT),) * 2,
+        self_collision=True,
+    ),
+    "5link": PlanarArm(
+        (5.0, 4.0, 3.5, 2.5, 2.0),
+        link_radius=(0.2, 0.17, 0.14, 0.12, 0.1),
+        joint_limits=((-math.pi, math.pi),) + ((-_ELBOW_LIMIT, _ELBOW_LIMIT),) * 4,
+        self_collision=True,
+    ),
+}
+"""The named arms. ``"paper"`` is the paper's 2-link arm (segments, no limits). ``"3link"`` and
+``"5link"`` have the paper's reach (17 length units, so the paper's scenes and the campaign's
+layouts fit them), links tapering from 0.2 to 0.1 in radius, the base joint limited to
+``[-pi, pi]`` (a base that does not turn past its cable), the other joints to +-2.6 rad (149
+degrees), and self-collision on: with these ranges link 2 can fold back onto link 0."""

@@ -19,7 +19,7 @@ from typing import Any, Generic, NamedTuple, TypeVar
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from elastic import _jit, clearance_compiled
+from elastic import _jit, clearance_compiled, self_collision
 from elastic.arm import PlanarArm
 from elastic.geometry import segment_polygon
 from elastic.packed import PackedScene
@@ -90,6 +90,8 @@ class ClearanceKernel:
         self.radii, self.poly_vel = packed.circle_radius, packed.polygon_velocity
         self.bound_radii = packed.polygon_radius
         self.lengths = arm.lengths
+        self.lr = arm.link_radii[:, None]  # (n, 1): each link's radius
+        self._base = complex(arm.base[0], arm.base[1])
         self._verts = packed.polygon_vertices
         self._prepared = False  # the polygons' separating-axis data, built on first need
         self._packed = packed
@@ -135,8 +137,8 @@ class ClearanceKernel:
 
     @_lazy
     def rr(self) -> NDArray:
-        """``(Mc,)`` circle radii plus the link radius."""
-        return self.radii + self.arm.link_radius
+        """``(n, Mc)`` circle radii plus each link's radius."""
+        return self.radii + self.lr
 
     def _prepare_polygons(self) -> None:
         """Edges, edge normals and the vertices' projections on them (the separating axes)."""
@@ -160,12 +162,15 @@ class ClearanceKernel:
     def _links(self, q: NDArray) -> tuple[NDArray, NDArray]:
         """Link start points ``a`` and vectors ``e_k = l_k exp(i theta_k)``, complex, ``(..., n)``.
 
-        ``theta_k`` is the absolute angle of link k (the sum of the joint angles up to k).
+        ``theta_k`` is the absolute angle of link k (the sum of the joint angles up to k); ``a_0``
+        is the base.
         """
         e = np.exp(1j * np.add.accumulate(q, axis=-1))
         e *= self.lengths
         a = np.add.accumulate(e, axis=-1)
         a -= e
+        if self._base:
+            a += self._base
         return a, e
 
     def _circles(
@@ -176,7 +181,8 @@ class ClearanceKernel:
         bound: bool = False,
         per_link: bool = False,
     ) -> NDArray:
-        """``(..., Mc)``: ``min_k |c - a_k - s e_k| - r``, ``s = clip(Re((c-a) e*) / l^2, 0, 1)``.
+        """``(..., Mc)``: ``min_k |c - a_k - s e_k| - r - r_k``, ``s = clip(Re((c-a) e*) / l^2,
+        0, 1)``, the capsules' distances (``r_k`` the link radii).
 
         ``bound=True`` measures the polygons' bounding discs instead; ``dt (..., 1, 1)`` moves the
         centres by their velocities; ``per_link`` keeps the links apart, ``(..., n, Mc)``.
@@ -193,7 +199,9 @@ class ClearanceKernel:
         s *= self.inv_len2
         ac -= _unit_clip(s) * ez
         d = np.abs(ac)
-        return (d if per_link else np.minimum.reduce(d, axis=-2)) - r
+        d -= r
+        d -= self.lr
+        return d if per_link else np.minimum.reduce(d, axis=-2)
 
     def _polygons(
         self,
@@ -209,7 +217,7 @@ class ClearanceKernel:
         Apart: the least of end points to edges and vertices to the segment. Overlapping (the
         projections overlap on every edge normal and on the segment's normal): minus the least
         overlap. ``dt (..., 1, 1)`` translates the polygons by their velocities. The least over
-        the links, or ``(..., n, Mp)`` per link with ``per_link``. Link radius not subtracted.
+        the links, or ``(..., n, Mp)`` per link with ``per_link``; each link's radius subtracted.
         """
         if not self._prepared:
             self._prepare_polygons()
@@ -243,6 +251,7 @@ class ClearanceKernel:
         over_s = np.minimum(side.max(axis=-1), -side.min(axis=-1))
         over = np.minimum(over_e, over_s)
         raw = np.where(over > 0, -over, apart)
+        raw -= self.lr
         return raw if per_link else raw.min(axis=-2)
 
     def per_obstacle(
@@ -273,7 +282,7 @@ class ClearanceKernel:
             out[..., self.circle_index] = self._circles(a, e, dt_arr)
         if self.polygon_index.size:
             disc = self._circles(a, e, dt_arr, bound=True)  # (..., Mp)
-            near = np.any(disc - self.arm.link_radius <= exact_below, axis=-1)
+            near = np.any(disc <= exact_below, axis=-1)
             if np.all(near):
                 disc = self._polygons(a.real, a.imag, e.real, e.imag, dt_arr)
             elif np.any(near):
@@ -281,7 +290,7 @@ class ClearanceKernel:
                 an, en = a[near], e[near]
                 disc[near] = self._polygons(an.real, an.imag, en.real, en.imag, sub_dt)
             out[..., self.polygon_index] = disc
-        return out - self.arm.link_radius
+        return out
 
     def _circle_witnesses(self, a: NDArray, e: NDArray, dt: NDArray | None) -> LinkWitnesses:
         """Distances and witnesses of the links ``a + s e`` (:meth:`_links`) to the circles.
@@ -342,15 +351,15 @@ class ClearanceKernel:
             dt_b = np.broadcast_to(np.asarray(dt, dtype=float), q.shape[:-1])
         dt_p = None if dt_b is None else dt_b[..., None, None]
         raw = self._circles(origin, link_e, dt_p, bound=True, per_link=True)  # (..., n, Mp)
-        near = np.any(raw - self.arm.link_radius < within, axis=(-2, -1))  # (...,)
+        near = np.any(raw < within, axis=(-2, -1))  # (...,)
         if np.all(near):
             raw = self._polygons(origin.real, origin.imag, link_e.real, link_e.imag, dt_p, True)
         elif np.any(near):
             a_n, e_n = origin[near], link_e[near]
             dt_n = None if dt_p is None else dt_p[near]
             raw[near] = self._polygons(a_n.real, a_n.imag, e_n.real, e_n.imag, dt_n, True)
-        distance[..., self.polygon_index] = raw - self.arm.link_radius
-        active = raw - self.arm.link_radius < within  # (..., n, Mp)
+        distance[..., self.polygon_index] = raw
+        active = raw < within  # (..., n, Mp)
         if np.any(active):
             where = np.nonzero(active)
             link, poly = where[:-1], where[-1]
@@ -358,7 +367,8 @@ class ClearanceKernel:
             shift = self.poly_vz[poly] * (0.0 if dt_b is None else dt_b[where[:-2]])
             v = self.poly_z[poly] + shift[:, None]  # (K, V)
             pt, nm = self._polygon_witnesses(a, e, v, self.edge_z[poly], self.inv_elen2[poly])
-            inside = raw[active] <= 1e-12  # the centreline touches the polygon: SAT witnesses
+            # The centreline touches the polygon: SAT witnesses.
+            inside = raw[active] + self.lr[link[-1], 0] <= 1e-12
             if np.any(inside):
                 a2, b2 = a[inside], a[inside] + e[inside]
                 res = segment_polygon(
@@ -380,15 +390,34 @@ class ClearanceKernel:
         """``(clearance (...), torques (..., n) or None)``: the least distance of
         :meth:`witnesses` ``(q, dt, within=d0)`` per configuration, and
         :func:`elastic.forces.external_torques_witnesses` of them (None when no pair is within
-        ``d0``). Compiled, it is one pass that keeps no witnesses.
+        ``d0``). Compiled, it is one pass that keeps no witnesses. The self-terms as
+        :meth:`clearance`: the self-distance's minimum and its repulsion
+        (:func:`elastic.self_collision.self_repulsion`) added, ``-inf`` outside the limits.
         """
-        if self._finite and _jit.compiled() and q.ndim == 2:
-            return clearance_compiled.repulsion(self, q, dt, d0, k_r)
-        from elastic.forces import external_torques_witnesses
+        if self.m == 0:
+            clear, ext = np.full(q.shape[:-1], np.inf), None
+        elif self._finite and _jit.compiled() and q.ndim == 2:
+            clear, ext = clearance_compiled.repulsion(self, q, dt, d0, k_r)
+        else:
+            from elastic.forces import external_torques_witnesses
 
-        w = self.witnesses(q, dt, d0)
-        clear = np.minimum.reduce(np.minimum.reduce(w.distance, axis=-1), axis=-1)
-        return clear, external_torques_witnesses(w, d0, k_r)
+            w = self.witnesses(q, dt, d0)
+            clear = np.minimum.reduce(np.minimum.reduce(w.distance, axis=-1), axis=-1)
+            ext = external_torques_witnesses(w, d0, k_r)
+        if self.arm.self_pairs.size:
+            own, own_ext = self_collision.self_repulsion(self.arm, q, d0, k_r)
+            clear = np.minimum(clear, own)
+            if own_ext is not None:
+                ext = own_ext if ext is None else ext + own_ext
+        return self._limited(q, clear), ext
+
+    def _limited(self, q: NDArray, clear: NDArray) -> NDArray:
+        """``clear`` with ``-inf`` at the configurations outside the arm's joint limits."""
+        if not self.arm.has_limits:
+            return clear
+        arm = self.arm
+        inside = np.logical_and.reduce((q >= arm.lower) & (q <= arm.upper), axis=-1)
+        return np.where(inside, clear, -np.inf)
 
     @staticmethod
     def _polygon_witnesses(
@@ -427,8 +456,18 @@ class ClearanceKernel:
     def clearance(
         self, q: ArrayLike, dt: ArrayLike | None = None, exact_below: float = np.inf
     ) -> NDArray:
-        """``(...)`` minimum signed clearance (+inf without obstacles); arguments as above."""
+        """``(...)`` minimum signed clearance (+inf without obstacles); arguments as above.
+
+        The arm's own terms are part of the minimum: with ``self_collision`` the self-distance
+        (:func:`elastic.self_collision.self_clearance`), and a configuration outside the joint
+        limits has clearance ``-inf`` (it fails closed, as NaN does). :meth:`per_obstacle` and
+        :meth:`witnesses` are the obstacles' alone.
+        """
         q = np.asarray(q, dtype=float)
         if self.m == 0:
-            return np.full(q.shape[:-1], np.inf)
-        return np.minimum.reduce(self.per_obstacle(q, dt, exact_below), axis=-1)
+            out = np.full(q.shape[:-1], np.inf)
+        else:
+            out = np.minimum.reduce(self.per_obstacle(q, dt, exact_below), axis=-1)
+        if self.arm.self_pairs.size:
+            out = np.minimum(out, self_collision.self_clearance(self.arm, q))
+        return self._limited(q, out)

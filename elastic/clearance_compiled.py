@@ -40,12 +40,12 @@ def per_obstacle(
 ) -> NDArray:
     """``kern.per_obstacle`` by the compiled kernel."""
     k = _kernels()
-    lengths, link_radius, circles, polygons, sat, _ = _args(kern)
+    lengths, base, radii, circles, polygons, sat, _ = _args(kern)
     batch = q.shape[:-1]
     flat, times = _flat(q, dt)
     out = np.empty((len(flat), kern.m))
     kernel: Any = k.per_obstacle  # a numba dispatcher
-    kernel(flat, times, lengths, link_radius, float(exact_below), circles, polygons, sat, out)
+    kernel(flat, times, lengths, base, radii, float(exact_below), circles, polygons, sat, out)
     return out.reshape(*batch, kern.m)
 
 
@@ -72,7 +72,8 @@ def _args(kern: ClearanceKernel) -> tuple:
         index = np.int64
         kern.compiled_args = (
             np.ascontiguousarray(kern.lengths, dtype=float),
-            float(kern.arm.link_radius),
+            np.ascontiguousarray(kern.arm.base, dtype=float),
+            np.ascontiguousarray(kern.arm.link_radii, dtype=float),
             (np.asarray(pk.circle_index, dtype=index), pk.circle_center, pk.circle_velocity,
              pk.circle_radius),
             (np.asarray(pk.polygon_index, dtype=index), pk.polygon_center,
@@ -91,7 +92,7 @@ def witnesses(
     k = _kernels()
     from elastic.clearance import LinkWitnesses
 
-    lengths, link_radius, circles, polygons, sat, rr = _args(kern)
+    lengths, base, radii, circles, polygons, sat, rr = _args(kern)
     batch, n = q.shape[:-1], q.shape[-1]
     flat, times = _flat(q, dt)
     rows = len(flat)
@@ -103,7 +104,7 @@ def witnesses(
         np.empty((rows, n, len(kern.polygon_index)), dtype=bool),
     )
     kernel: Any = k.witnesses  # a numba dispatcher
-    on_line = kernel(flat, times, lengths, link_radius, float(within), circles, polygons,
+    on_line = kernel(flat, times, lengths, base, radii, float(within), circles, polygons,
                      sat, rr, out)  # fmt: skip
     distance, point, normal, origin, inside = out
     if on_line or inside.any():
@@ -153,12 +154,12 @@ def repulsion(
     k = _kernels()
     from elastic.forces import external_torques_witnesses
 
-    lengths, link_radius, circles, polygons, sat, rr = _args(kern)
+    lengths, base, radii, circles, polygons, sat, rr = _args(kern)
     flat, times = _flat(q, dt)
     rows, n = flat.shape
     clear, ext, rare = np.empty(rows), np.empty((rows, n)), np.empty(rows, dtype=bool)
     kernel: Any = k.repulsion  # a numba dispatcher
-    close = kernel(flat, times, lengths, link_radius, float(d0), float(k_r), circles, polygons,
+    close = kernel(flat, times, lengths, base, radii, float(d0), float(k_r), circles, polygons,
                    sat, rr, clear, ext, rare)  # fmt: skip
     if rare.any():
         sub = np.flatnonzero(rare)
@@ -187,3 +188,5 @@ def warm_up() -> None:
     kern.per_obstacle(q, np.zeros(2), 1.0)
     kern.witnesses(q, None, 2.0)
     kern.repulsion(q, np.zeros(2), 2.0, 1.0)
+    own = PlanarArm((6.0, 5.0, 4.0), link_radius=0.1, self_collision=True)
+    scene.kernel(own).repulsion(np.array([[0.3, 2.0, 2.0]]), None, 2.0, 1.0)

@@ -180,6 +180,8 @@ def candidates(
             (mode "keep", clipped to the speed limit) when non-zero.
 
     Modes: the preferred one, "evade" for the repulsive direction and the joint motions, "hold".
+    On an arm with joint limits every target is projected onto the limits' box (per joint), so
+    with ``q0`` inside the box the whole motion ``q0 -> target`` is (the box is convex).
     """
     limit = params.max_joint_speed * dt
     rows = [preferred_q]
@@ -198,7 +200,10 @@ def candidates(
     if keep is not None and np.any(keep):
         rows.append(q0 + np.clip(keep, -limit, limit))
         kinds.append("keep")
-    return np.array(rows), kinds
+    targets = np.array(rows)
+    if arm.has_limits:  # projected onto the joint limits' box: no candidate leaves it
+        np.clip(targets, arm.lower, arm.upper, out=targets)
+    return targets, kinds
 
 
 def ranking(

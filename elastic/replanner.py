@@ -46,6 +46,14 @@ Per tick, in order:
    motion is certified outright when ``D + v_max dt + margin < rho_0``. A nan clearance anywhere
    counts as collision.
 
+Joint limits: the goal must be inside them (``InputError``). Every certificate measures a
+configuration outside them at clearance ``-inf``
+(:meth:`elastic.clearance.ClearanceKernel.clearance`), and the candidates are projected onto the
+limits' box, so from a ``q_now`` inside the limits no command leaves them (the box is convex:
+the motion between two configurations in it stays in it); from a ``q_now`` outside them nothing
+certifies and the arm holds. With ``self_collision`` the self-distance is a term of the same
+clearance, so every command is certified against it too.
+
 Plans (the first, and each fallback) are requests (:mod:`elastic.planning`). With
 ``fallback_mode="sync"`` (the default) the tick that asks makes the plan and waits for it. With
 ``"async"`` a worker beside the loop makes it (:mod:`elastic.plan_worker`; a forked process by
@@ -124,7 +132,7 @@ class Replanner:
         if not isinstance(arm, PlanarArm):
             raise InputError(f"arm must be a PlanarArm, got {type(arm).__name__}")
         self.arm = arm
-        self.goal = as_config(goal, arm.n, "goal").copy()
+        self.goal = arm.check_within_limits(goal, "goal").copy()
         self.goal.setflags(write=False)
         for name, p in (("planner", planner), ("fallback", fallback)):
             if p is None and name == "fallback":

@@ -305,7 +305,7 @@ class Scene:
         self._packed = _pack(obs)
         vel = np.array([o.velocity for o in obs]).reshape(-1, 2)
         self._speeds = read_only(np.hypot(vel[:, 0], vel[:, 1]))
-        self._kernels: dict[tuple[bytes, float], ClearanceKernel] = {}
+        self._kernels: dict[tuple, ClearanceKernel] = {}
 
     @property
     def obstacles(self) -> tuple[Obstacle, ...]:
@@ -395,7 +395,7 @@ class Scene:
                 v = v + dt_arr[..., None, None] * pk.polygon_velocity[:, None, :]
             res = segment_polygon(a, b, v)
             self._scatter((dist, s, p_link, p_obs, normal), res, pk.polygon_index)
-        dist -= arm.link_radius
+        dist -= arm.link_radii[:, None]
         return LinkDistances(dist, s, p_link, p_obs, normal)
 
     @staticmethod
@@ -415,7 +415,7 @@ class Scene:
         """
         if not isinstance(arm, PlanarArm):
             raise InputError(f"arm must be a PlanarArm, got {type(arm).__name__}")
-        key = (arm.lengths.tobytes(), arm.link_radius)
+        key = arm.cache_key
         kernel = self._kernels.get(key)
         if kernel is None:
             kernel = self._kernels[key] = ClearanceKernel(arm, self._packed)

@@ -13,7 +13,9 @@ Control", ICRA 1993; ``docs/ARCHITECTURE.md`` places it among the layers. One
 4. ``sweeps`` deformation sweeps on the interior nodes (forces in :mod:`elastic.forces`): the
    force is clamped to ``max_step`` and then scaled by the node's anti-oscillation factor (halved
    when the force reverses between sweeps), and no step exceeds ``neighbour_step`` times the
-   distance to the nearer neighbour; a move is kept only if the node's clearance stays above
+   distance to the nearer neighbour; on an arm with joint limits the moved node is projected onto
+   the limits' box (clipped joint by joint), so no node leaves it; a move is kept only if the
+   node's clearance stays above
    ``safety_margin`` or does not decrease; redundant nodes are removed (eband's overlap test). A
    sweep whose steps are all negligible (no obstacle within the influence distance and the strip
    relaxed) is skipped, and so are the remaining ones;
@@ -30,6 +32,13 @@ everything before it is certified. The strip keeps deforming and the robot may f
 certified prefix (:attr:`ElasticStrip.certified_nodes`): replanning from scratch would likely be
 blocked by the same forecast. Blocked for longer than ``blocked_timeout`` it reports no
 convergence. A nan clearance counts as collision.
+
+The arm's own constraints are in the clearance
+(:meth:`elastic.clearance.ClearanceKernel.clearance`): with ``self_collision`` the self-distance
+is a term of the minimum and its repulsion is added to the obstacles'
+(:mod:`elastic.self_collision`); a node outside the joint limits has clearance ``-inf``, so a
+strip that leaves them cannot be ok. The projection keeps the sweeps inside, and a midpoint of
+two nodes inside the box is inside it (the box is convex).
 
 Cost: at most one witness evaluation (distances with witness points, for the forces) per sweep
 that still needs forces, and distance-only clearances for the last sweep, the final
@@ -102,6 +111,8 @@ class ElasticStrip:
             raise InputError(f"params must be a StripParams, got {type(base).__name__}")
         self.params = base.replace(**overrides)
         self.arm = arm
+        # Without obstacles every configuration is free (no joint limits, no self-pairs).
+        self._alone_free = not (arm.has_limits or arm.self_pairs.size)
         clearance_compiled.warm_up()  # the compiled kernels, before a control loop needs them
         q = np.array(trajectory.configs, dtype=float)
         if q.shape[1] != arm.n:
@@ -185,9 +196,13 @@ class ElasticStrip:
 
     def _external(self) -> NDArray | None:
         """The repulsion at the current nodes (measured on demand), None without obstacles."""
-        if self._ext is None and self._scene is not None and len(self._scene):
+        if self._ext is None and self._scene is not None and not self._empty(self._scene):
             self._ext = self._measure(self._scene, self._q, self._tau, True)[1]
         return self._ext
+
+    def _empty(self, scene: Scene) -> bool:
+        """No obstacle, and nothing else that makes forces (self-pairs)."""
+        return len(scene) == 0 and not self.arm.self_pairs.size
 
     @property
     def external_forces(self) -> NDArray:
@@ -291,7 +306,7 @@ class ElasticStrip:
         (polygon witnesses only for pairs within the influence distance; the others exert no
         force) and ``(N, n)`` the torques ``sum_p J_p^T F_p``, zeros when none is in reach.
         """
-        if len(scene) == 0:
+        if len(scene) == 0 and self._alone_free:
             return np.full(len(q), np.inf), None
         dt = tau if self.params.predict else None
         kernel = scene.kernel(self.arm)
@@ -403,7 +418,7 @@ class ElasticStrip:
         q = self._q
         if len(q) < 3:
             return None
-        if self._ext is None and self._scene is not None and len(self._scene):
+        if self._ext is None and self._scene is not None and not self._empty(self._scene):
             self._ext = self._measure(scene, q, self._tau, True)[1]
         steps = self._steps(self._ext)
         if steps is None:
@@ -411,6 +426,8 @@ class ElasticStrip:
         step, alpha = steps
         cand = q.copy()
         cand[1:-1] += step
+        if self.arm.has_limits:  # the step projected onto the joint limits' box
+            cand[1:-1] = np.clip(cand[1:-1], self.arm.lower, self.arm.upper)
         t_c = node_times(cand, p.max_joint_speed)
         tau_c = np.minimum(t_c, self._horizon)
         clear_c, ext_c = self._measure(scene, cand, tau_c, not last)

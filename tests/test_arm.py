@@ -269,3 +269,145 @@ def test_elbow_of() -> None:
     assert PlanarArm.elbow_of((0.0, -0.5)) == "down"
     assert PlanarArm.elbow_of((0.0, 2 * np.pi - 0.5)) == "down"
     assert PlanarArm.elbow_of((0.0, -2 * np.pi + 0.5)) == "up"
+
+
+# ----------------------------------------------------------------- n links: base, radii, limits
+
+
+def _random_arm(rng: np.random.Generator, n: int, **kw) -> PlanarArm:
+    return PlanarArm(rng.uniform(0.5, 6.0, n), base=rng.uniform(-5, 5, 2), **kw)
+
+
+@given(n=st.integers(2, 6), seed=st.integers(0, 2**31 - 1), s=st.floats(0.0, 1.0))
+@SETTINGS
+def test_jacobian_of_any_point_of_an_n_link_arm_with_a_base(n: int, seed: int, s: float) -> None:
+    rng = np.random.default_rng(seed)
+    arm = _random_arm(rng, n)
+    q = rng.uniform(-np.pi, np.pi, n)
+    link = int(rng.integers(0, n))
+
+    def point(qq: np.ndarray) -> np.ndarray:
+        j = arm.fk(qq)
+        return j[link] + s * (j[link + 1] - j[link])
+
+    np.testing.assert_allclose(arm.jacobian(q, link, s), central_difference(point, q), atol=1e-6)
+    # a world point attached to the link off its centreline moves with it rigidly too
+    offset = rng.normal(0, 1, 2)
+    theta = np.cumsum(q)[link]
+    rot = np.array([[np.cos(theta), -np.sin(theta)], [np.sin(theta), np.cos(theta)]])
+
+    def attached(qq: np.ndarray) -> np.ndarray:
+        th = np.cumsum(qq)[link]
+        r = np.array([[np.cos(th), -np.sin(th)], [np.sin(th), np.cos(th)]])
+        return point(qq) + r @ rot.T @ offset
+
+    p = point(q) + offset
+    numeric = central_difference(attached, q)
+    np.testing.assert_allclose(arm.jacobian_at(q, link, p), numeric, atol=1e-6)
+
+
+def test_base_translates_every_joint_and_segment() -> None:
+    rng = np.random.default_rng(4)
+    q = rng.uniform(-3, 3, (7, 4))
+    lengths = (3.0, 2.0, 1.5, 1.0)
+    moved, plain = PlanarArm(lengths, base=(2.5, -1.0)), PlanarArm(lengths)
+    np.testing.assert_allclose(moved.fk(q), plain.fk(q) + np.array([2.5, -1.0]), atol=1e-12)
+    ax, ay, bx, by = moved.segment_xy(q)
+    a, b = moved.segments(q)
+    np.testing.assert_allclose(np.stack((ax, ay), -1), a, atol=1e-12)
+    np.testing.assert_allclose(np.stack((bx, by), -1), b, atol=1e-12)
+    np.testing.assert_allclose(a[..., 0, :], np.broadcast_to([2.5, -1.0], (7, 2)))
+
+
+def test_ik_with_a_base_and_a_limited_base_joint() -> None:
+    arm = PlanarArm((10.0, 7.0), base=(1.0, 2.0), joint_limits=((0.0, 2 * np.pi), None))
+    q = np.array([4.0, 1.2])  # joint 0 beyond pi: only its limits' turn reads it back
+    back = arm.ik(arm.end_effector(q), elbow="up")
+    np.testing.assert_allclose(back, q, atol=1e-9)
+    assert arm.within_limits(back)
+
+
+def test_link_radii_one_or_per_link() -> None:
+    arm = PlanarArm((3.0, 2.0, 1.0), link_radius=(0.3, 0.2, 0.1))
+    np.testing.assert_array_equal(arm.link_radii, [0.3, 0.2, 0.1])
+    assert arm.link_radius == 0.3 and not arm.uniform_radius
+    uniform = PlanarArm((3.0, 2.0), link_radius=0.25)
+    np.testing.assert_array_equal(uniform.link_radii, [0.25, 0.25])
+    assert uniform.uniform_radius
+    with pytest.raises(ValueError):
+        arm.link_radii[0] = 1.0  # read-only
+
+
+def test_limits_properties_within_and_clip() -> None:
+    arm = PlanarArm((3.0, 2.0, 1.0), joint_limits=((-1.0, 1.0), None, (0.0, 2.0)))
+    np.testing.assert_array_equal(arm.lower, [-1.0, -np.inf, 0.0])
+    np.testing.assert_array_equal(arm.upper, [1.0, np.inf, 2.0])
+    np.testing.assert_array_equal(arm.limited, [True, False, True])
+    assert arm.joint_limits == ((-1.0, 1.0), None, (0.0, 2.0))
+    q = np.array([[0.0, 50.0, 1.0], [1.0, -9.0, 2.0], [1.0001, 0.0, 1.0], [0.0, 0.0, -1e-12]])
+    np.testing.assert_array_equal(arm.within_limits(q), [True, True, False, False])
+    np.testing.assert_array_equal(arm.clip(q)[2:], [[1.0, 0.0, 1.0], [0.0, 0.0, 0.0]])
+    assert not arm.within_limits([np.nan, 0.0, 1.0])
+    assert PlanarArm((1.0, 1.0)).within_limits([1e5, -1e5]) and not PlanarArm().has_limits
+    with pytest.raises(InputError, match="joint 2 is -1"):
+        arm.check_within_limits([0.0, 0.0, -1.0], "goal")
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"link_radius": -0.1}, "link_radius"),
+        ({"link_radius": (0.1, -0.1)}, "link_radius"),
+        ({"link_radius": (0.1, 0.1, 0.1)}, "link_radius must have shape"),
+        ({"link_radius": float("nan")}, "link_radius"),
+        ({"joint_limits": ((0.0, 1.0),)}, "one entry per joint"),
+        ({"joint_limits": ((1.0, 0.0), None)}, "lo < hi"),
+        ({"joint_limits": ((1.0, 1.0), None)}, "lo < hi"),
+        ({"joint_limits": ((0.0, np.inf), None)}, "finite"),
+        ({"joint_limits": ((0.0, 1.0, 2.0), None)}, "shape"),
+        ({"joint_limits": "wide"}, "joint_limits"),
+        ({"joint_limits": (("a", 1.0), None)}, "numeric"),
+        ({"base": (0.0,)}, "base"),
+        ({"base": (0.0, np.nan)}, "base"),
+        ({"self_collision": "yes"}, "self_collision"),
+    ],
+)
+def test_arm_validation_errors(kwargs: dict, match: str) -> None:
+    with pytest.raises(InputError, match=match):
+        PlanarArm((10.0, 7.0), **kwargs)
+
+
+def test_self_pairs_are_the_non_adjacent_links() -> None:
+    arm = PlanarArm((1.0,) * 5, self_collision=True)
+    expected = [(i, j) for i in range(5) for j in range(5) if j >= i + 2]
+    assert [tuple(p) for p in arm.self_pairs.tolist()] == expected
+    assert PlanarArm((1.0, 1.0), self_collision=True).self_pairs.shape == (0, 2)
+    assert PlanarArm((1.0,) * 4).self_pairs.shape == (0, 2)
+
+
+def test_cache_key_tells_arms_apart() -> None:
+    base = PlanarArm((3.0, 2.0, 1.0))
+    variants = [
+        PlanarArm((3.0, 2.0, 1.0), link_radius=0.1),
+        PlanarArm((3.0, 2.0, 1.0), link_radius=(0.0, 0.0, 0.1)),
+        PlanarArm((3.0, 2.0, 1.0), base=(0.0, 1.0)),
+        PlanarArm((3.0, 2.0, 1.0), joint_limits=(None, (-1.0, 1.0), None)),
+        PlanarArm((3.0, 2.0, 1.0), self_collision=True),
+    ]
+    keys = {base.cache_key, *(v.cache_key for v in variants)}
+    assert len(keys) == 6
+    assert PlanarArm((3.0, 2.0, 1.0)).cache_key == base.cache_key
+
+
+def test_presets_are_reach_comparable_and_valid() -> None:
+    from elastic.arm import PRESETS
+
+    assert set(PRESETS) >= {"paper", "3link", "5link"}
+    paper = PRESETS["paper"]
+    np.testing.assert_array_equal(paper.lengths, [10.0, 7.0])
+    assert paper.link_radius == 0.0 and not paper.has_limits and not paper.self_collision
+    for name, n in (("3link", 3), ("5link", 5)):
+        arm = PRESETS[name]
+        assert arm.n == n and arm.reach[0] == pytest.approx(17.0)
+        assert arm.has_limits and arm.self_collision and arm.self_pairs.size
+        assert np.all(arm.upper - arm.lower > np.pi)  # every joint has room to move

@@ -97,3 +97,65 @@ def test_non_finite_scene_stays_on_the_reference():
     q = np.array([[0.3, 0.2]])
     fast, ref = _both(lambda: kernel.clearance(q))
     assert np.isnan(fast).all() and np.isnan(ref).all()
+
+
+def _n_link_arm(seed: int) -> PlanarArm:
+    """An arm with a base, per-link radii, some joint limits and self-collision."""
+    rng = np.random.default_rng(seed)
+    n = 2 + seed % 5
+    limits = [None if rng.random() < 0.3 else (-lim, lim) for lim in rng.uniform(1.0, 3.0, n)]
+    return PlanarArm(
+        rng.uniform(1.0, 6.0, n),
+        link_radius=rng.uniform(0.0, 0.5, n),
+        joint_limits=limits,
+        base=rng.uniform(-4, 4, 2),
+        self_collision=bool(seed % 2),
+    )
+
+
+@pytest.mark.parametrize("seed", range(10))
+def test_n_link_arms_with_base_radii_limits_agree(seed):
+    arm = _n_link_arm(seed)
+    scene = _scene(seed, polygons=seed % 3 != 0)
+    kernel = scene.kernel(arm)
+    rng = np.random.default_rng(seed + 7)
+    q = rng.uniform(-np.pi, np.pi, (60, arm.n))
+    dt = rng.uniform(0, 2, 60)
+    for times in (None, dt):
+        fast, ref = _both(lambda: kernel.per_obstacle(q, times))  # noqa: B023
+        np.testing.assert_allclose(fast, ref, rtol=0, atol=TOL)
+        fast, ref = _both(lambda: kernel.clearance(q, times, 1.0))  # noqa: B023
+        np.testing.assert_array_equal(np.isfinite(fast), np.isfinite(ref))
+        np.testing.assert_array_equal(fast == -np.inf, ~arm.within_limits(q))
+        ok = np.isfinite(ref)
+        np.testing.assert_allclose(fast[ok], ref[ok], rtol=0, atol=TOL)
+        fw, rw = _both(lambda: kernel.witnesses(q, times, 2.0))  # noqa: B023
+        for a, b in zip(fw, rw, strict=True):
+            np.testing.assert_allclose(a, b, rtol=0, atol=1e-9)
+        (fc, fe), (rc, re) = _both(lambda: kernel.repulsion(q, times, 2.0, 0.8))  # noqa: B023
+        np.testing.assert_array_equal(fc == -np.inf, rc == -np.inf)
+        np.testing.assert_allclose(fc[ok], rc[ok], rtol=0, atol=TOL)
+        assert (fe is None) == (re is None)
+        if fe is not None:
+            np.testing.assert_allclose(fe, re, rtol=0, atol=1e-9)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_per_link_radii_and_base_against_the_segment_geometry(seed):
+    """The kernel's capsules: each link's segment distance (``Scene.distances`` of the same arm
+    with zero radii, the geometry module's arithmetic) minus that link's radius."""
+    arm = _n_link_arm(seed)
+    bare = PlanarArm(arm.lengths, base=arm.base)
+    scene = _scene(seed + 30, polygons=True)
+    q = np.random.default_rng(seed).uniform(-np.pi, np.pi, (40, arm.n))
+    expected = (scene.distances(bare, q).distance - arm.link_radii[:, None]).min(axis=-2)
+    for fast in (True, False):
+        if fast:
+            got = scene.kernel(arm).per_obstacle(q)
+        else:
+            with _jit.reference_only():
+                got = Scene(scene.obstacles).kernel(arm).per_obstacle(q)
+        np.testing.assert_allclose(got, expected, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(
+        scene.distances(arm, q).distance.min(axis=-2), expected, rtol=0, atol=1e-12
+    )
