@@ -43,7 +43,8 @@ def connected(
 ) -> NDArray:
     """``(N-1,)`` bool: segment j passes ``D_j + v_max |dt_j| < rho_j + rho_{j+1}``."""
     bound = segment_bounds(arm, configs[:-1], configs[1:], np.diff(times), v_max)
-    return bound < rho[:-1] + rho[1:]
+    with np.errstate(invalid="ignore"):  # inf + -inf (beside a node outside the limits) fails
+        return bound < rho[:-1] + rho[1:]
 
 
 def removable(
@@ -66,7 +67,8 @@ def removable(
     if len(configs) < 3:
         return out
     bound = segment_bounds(arm, configs[:-2], configs[2:], times[2:] - times[:-2], v_max)
-    cand = bound < overlap * (rho[:-2] + rho[2:])
+    with np.errstate(invalid="ignore"):  # inf + -inf: not removable
+        cand = bound < overlap * (rho[:-2] + rho[2:])
     # Position within each run of True: index minus the index of the run's first element.
     idx = np.arange(cand.size)
     start = cand & ~np.concatenate(([False], cand[:-1]))
