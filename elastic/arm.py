@@ -100,6 +100,7 @@ class PlanarArm:
         lower, upper = _limits(joint_limits, n)
         self._lower, self._upper = _frozen(lower), _frozen(upper)
         self._limited = _frozen(np.isfinite(lower))
+        self._has_limits = bool(self._limited.any())
         self._base = _frozen(as_float_array(base, "base", (2,)).copy())
         if not isinstance(self_collision, (bool, np.bool_)):
             raise InputError(f"self_collision must be True or False, got {self_collision!r}")
@@ -159,7 +160,7 @@ class PlanarArm:
     @property
     def has_limits(self) -> bool:
         """True when some joint is limited."""
-        return bool(self._limited.any())
+        return self._has_limits
 
     @property
     def joint_limits(self) -> tuple[tuple[float, float] | None, ...]:

@@ -1,4 +1,4 @@
-"""``python -m sim.dynamic``: the paper's arm shuttles between PARK and GOAL among moving obstacles.
+"""``python -m sim.dynamic``: the arm shuttles between PARK and GOAL among moving obstacles.
 
 Each leg is planned by the Bezier planner, deformed by the elastic strip as obstacles move, and
 rescued by the global C-space planner when the strip breaks; pymunk is the ground truth for
@@ -16,9 +16,15 @@ run ends early: the recording is closed and the summary printed and written, bot
 interrupted), 143 after SIGTERM (the recording is closed and a web viewer stopped, no summary).
 Output into a pipe that closes early (``| head``) ends quietly.
 
+The arm is the paper's 2-link arm by default; ``--arm 3link`` or ``--arm 5link`` take the other
+presets (joint limits, tapering links, self-collision; :data:`elastic.arm.PRESETS`), ``--arm
+8,6,4`` any lengths, with ``--link-radius`` and ``--limits`` overriding the arm's own
+(:mod:`sim.arms`). The summary counts the ticks the arm spent outside its limits.
+
 Example::
 
     python -m sim.dynamic --obstacles moving --n 6 --speed 2 --duration 20
+    python -m sim.dynamic --arm 3link --limits=-3.1:3.1,-2:2,-2:2
     python -m sim.review logs/dynamic-moving.rrd
 """
 
@@ -35,7 +41,9 @@ from typing import Any
 
 from elastic import _jit
 from elastic._validate import RESOLUTION_DEG_RANGE
+from elastic.arm import PRESETS
 from elastic.errors import ElasticError, InputError
+from sim.arms import DEFAULT_RADIUS, parse_limits, parse_radius
 from sim.cli import EXIT_CONTACT, EXIT_INTERRUPTED, EXIT_OK, Output, Parser
 from sim.episode import (
     MAX_RATE,
@@ -83,7 +91,24 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--max-joint-speed", type=float, default=d.max_joint_speed, help="joint speed limit (rad/s)"
     )
-    p.add_argument("--link-radius", type=float, default=d.link_radius, help="link half-width")
+    p.add_argument(
+        "--arm",
+        default=d.arm,
+        help=f"the robot: a preset ({', '.join(PRESETS)}) or link lengths L1,L2,... (default "
+        f"{d.arm})",
+    )
+    p.add_argument(
+        "--link-radius",
+        metavar="R[,R2,...]",
+        help=f"link half-width, one or one per link (default: the preset's; {DEFAULT_RADIUS:g} "
+        "for paper and for lengths)",
+    )
+    p.add_argument(
+        "--limits",
+        metavar="LO:HI,...",
+        help="joint limits in rad, one lo:hi per joint (':' for an unlimited one; default: the "
+        "preset's, none for paper and for lengths)",
+    )
     lo, hi = RESOLUTION_DEG_RANGE
     p.add_argument(
         "--resolution",
@@ -126,7 +151,9 @@ def config_from_args(args: argparse.Namespace) -> EpisodeConfig:
         duration=args.duration,
         rate=args.rate,
         max_joint_speed=args.max_joint_speed,
-        link_radius=args.link_radius,
+        link_radius=None if args.link_radius is None else parse_radius(args.link_radius),
+        arm=args.arm,
+        joint_limits=None if args.limits is None else parse_limits(args.limits),
         resolution_deg=args.resolution,
         legs=args.legs,
         dwell=args.dwell,
@@ -139,6 +166,8 @@ _FLAGS = {  # EpisodeConfig field -> command-line flag, for error messages
     "resolution_deg": "--resolution",
     "max_joint_speed": "--max-joint-speed",
     "link_radius": "--link-radius",
+    "joint_limits": "--limits",
+    "arm": "--arm",
     "mode": "--obstacles",
     "duration * rate": "--duration * --rate",
 }
@@ -168,6 +197,8 @@ def summary_lines(result: EpisodeResult, sinks: Sinks | None = None) -> list[str
         ("fallbacks", f"{r.fallbacks} planned, {r.fallback_failures} failed"),
         ("evasions / holds", f"{r.evasions} / {r.holds}"),
     ]
+    if make_arm(c).has_limits:
+        rows.append(("joint-limit violations", f"{r.limit_violations} ticks"))
     waits = r.event_counts.get("goal_occupied", 0)
     if waits:
         times = "once" if waits == 1 else f"{waits} times"
@@ -189,8 +220,9 @@ def summary_lines(result: EpisodeResult, sinks: Sinks | None = None) -> list[str
         rows.append(("recording", "streamed to the viewer only (add --save PATH to keep it)"))
     if sinks is not None and sinks.web_url is not None:
         rows.append(("web viewer", sinks.web_url))
+    arm = "" if c.arm == "paper" else f"arm {c.arm}, "
     head = (
-        f"{PROG}: {c.mode}, {c.n_obstacles} obstacles at {c.speed:g} units/s, seed {c.seed}, "
+        f"{PROG}: {arm}{c.mode}, {c.n_obstacles} obstacles at {c.speed:g} units/s, seed {c.seed}, "
         f"{c.rate:g} Hz, {r.ticks} ticks" + ("  [interrupted by Ctrl-C]" if r.interrupted else "")
     )
     width = max(len(k) for k, _ in rows)

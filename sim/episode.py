@@ -43,7 +43,6 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
-from bezier.paper import ARM, GOAL, PARK
 from bezier.planner import BezierPlanner
 from elastic._validate import RESOLUTION_DEG_RANGE
 from elastic.arm import PlanarArm
@@ -51,6 +50,8 @@ from elastic.cspace import GlobalPlanner
 from elastic.errors import InputError, UnknownOptionError
 from elastic.params import StripParams
 from elastic.replanner import Replanner
+from sim import arms
+from sim.arms import shuttle_ends
 from sim.controller import Controller
 from sim.interrupt import deferred_sigint
 from sim.latency import Latency, check_latency
@@ -100,7 +101,8 @@ class EpisodeConfig:
             at least 1 and at most :data:`MAX_TICKS`.
         rate: control rate (Hz, in (0, :data:`MAX_RATE`]).
         max_joint_speed: joint speed limit (rad/s, > 0).
-        link_radius: half-width of the links (units, >= 0).
+        link_radius: half-width of the links (units, >= 0), one value or one per link; None
+            keeps the arm's own (:func:`sim.arms.make_arm`: a preset's radii, 0.1 for "paper").
         resolution_deg: planner resolution (degrees, in ``elastic.RESOLUTION_DEG_RANGE``).
         legs: legs to run (integer >= 0; 0 = until ``duration``).
         dwell: rest at a goal before the next leg (s, >= 0).
@@ -109,6 +111,9 @@ class EpisodeConfig:
         latency: what a controller's computation costs in simulated time (:mod:`sim.latency`):
             "none" (nothing: the world waits), "measured" (the wall time of each step) or a
             fixed number of seconds per step (>= 0). The programs run "measured".
+        arm: the robot, a preset of :data:`elastic.arm.PRESETS` or lengths ``"L1,L2,..."``
+            (:mod:`sim.arms`); it shuttles between :func:`sim.arms.shuttle_ends`.
+        joint_limits: ``(lo, hi)`` or None per joint (rad); None keeps the arm's own.
 
     Raises:
         InputError: a bad value (the message says what is valid); UnknownOptionError for
@@ -123,12 +128,14 @@ class EpisodeConfig:
     duration: float = 20.0
     rate: float = 100.0
     max_joint_speed: float = 1.0
-    link_radius: float = 0.1
+    link_radius: float | tuple[float, ...] | None = None
     resolution_deg: float = 5.0
     legs: int = 0
     dwell: float = 0.5
     strategy: str = "elastic"
     latency: Latency = "none"
+    arm: str = "paper"
+    joint_limits: tuple[tuple[float, float] | None, ...] | None = None
 
     def __post_init__(self) -> None:
         if self.mode not in MODES:
@@ -146,7 +153,6 @@ class EpisodeConfig:
         _number(self.duration, "duration", "> 0 (simulated s)", lambda v: v > 0)
         _number(self.rate, "rate", f"in (0, {MAX_RATE:g}] (Hz)", lambda v: 0 < v <= MAX_RATE)
         _number(self.max_joint_speed, "max_joint_speed", "> 0 (rad/s)", lambda v: v > 0)
-        _number(self.link_radius, "link_radius", ">= 0", lambda v: v >= 0)
         lo, hi = RESOLUTION_DEG_RANGE
         _number(self.resolution_deg, "resolution_deg", f"in [{lo:g}, {hi:g}] degrees",
                 lambda v: lo <= v <= hi)  # fmt: skip
@@ -160,6 +166,11 @@ class EpisodeConfig:
         if not isinstance(self.strategy, str) or not self.strategy:
             raise InputError(f"strategy must be a non-empty str, got {self.strategy!r}")
         object.__setattr__(self, "latency", check_latency(self.latency))
+        for name in ("link_radius", "joint_limits"):  # hashable and JSON-ready: tuples
+            value = getattr(self, name)
+            if isinstance(value, list):
+                object.__setattr__(self, name, tuple(value))
+        shuttle_ends(self.arm, make_arm(self))  # the arm, its overrides and its ends are valid
 
     @property
     def dt(self) -> float:
@@ -173,22 +184,24 @@ class EpisodeConfig:
 
 
 def make_arm(config: EpisodeConfig) -> PlanarArm:
-    """The paper's arm with the configured link radius."""
-    return PlanarArm(ARM.lengths.tolist(), link_radius=float(config.link_radius))
+    """The configured arm (:func:`sim.arms.make_arm`)."""
+    return arms.make_arm(config.arm, config.link_radius, config.joint_limits)
 
 
 def make_world(config: EpisodeConfig, arm: PlanarArm | None = None) -> World:
-    """The episode's world (starts with the arm at PARK)."""
+    """The episode's world (starts with the arm at the shuttle's PARK end)."""
+    arm = make_arm(config) if arm is None else arm
+    park, goal = shuttle_ends(config.arm, arm)
     return World(
-        make_arm(config) if arm is None else arm,
+        arm,
         mode=config.mode,
         n_obstacles=int(config.n_obstacles),
         speed=float(config.speed),
         seed=int(config.seed),
         dt=config.dt,
         polygons=float(config.polygons),
-        q0=PARK,
-        goal=GOAL,
+        q0=park,
+        goal=goal,
     )
 
 
@@ -209,10 +222,15 @@ def elastic_controller(
     fixed charge inside the tick (``"sync"``: deterministic).
     """
     res = float(config.resolution_deg)
+    # The Bezier planner is the paper's 2-link method; other arms start from the global planner.
+    if arm.n == 2:
+        first: Any = BezierPlanner(arm, resolution_deg=res)
+    else:
+        first = GlobalPlanner(arm, resolution_deg=res)
     return Replanner(
         arm,
         goal,
-        BezierPlanner(arm, resolution_deg=res),
+        first,
         GlobalPlanner(arm, resolution_deg=res) if fallback else None,
         max_joint_speed=float(config.max_joint_speed),
         strip=StripParams(predict=predict),

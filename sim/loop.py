@@ -17,9 +17,9 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
-from bezier.paper import GOAL, PARK
 from elastic.angles import wrap_angle
 from elastic.arm import PlanarArm
+from sim.arms import shuttle_ends
 from sim.controller import ControlCommand, Controller, EpisodeEvent, EventRecord
 from sim.latency import compute_seconds, ticks_charged
 from sim.results import EpisodeResult, Progress
@@ -66,7 +66,8 @@ class EpisodeLoop:
         self.arm, self.world = arm, world
         if recorder is not None and recorder.world is None:
             recorder.attach(self.world)
-        self.ends = (np.array(GOAL, dtype=float), np.array(PARK, dtype=float))
+        park, goal = shuttle_ends(config.arm, arm)
+        self.ends = (goal, park)
         self.report_every = max(1, round(config.rate / PROGRESS_HZ))
         self.result = EpisodeResult(config, legs=1)
         self.leg, self.leg_start, self.arrived, self.rested = 0, 0.0, False, 0.0
@@ -78,6 +79,7 @@ class EpisodeLoop:
         self.kinds: Counter[str] = Counter()  # events by kind
         self.min_clear = math.inf
         self.path_length = 0.0
+        self.limit_violations = 0  # ticks that ended outside the joint limits
         self.scene = self.world.snapshot()
         self.q_now = self.world.q
         self.start = time.perf_counter()
@@ -133,6 +135,8 @@ class EpisodeLoop:
         """Step the world once toward ``q``; the new configuration and snapshot."""
         self.world.step(q, qdot)
         q_next = self.world.q
+        if self.arm.has_limits and not self.arm.within_limits(q_next):
+            self.limit_violations += 1
         dq = wrap_angle(q_next - self.q_now)
         self.path_length += math.sqrt(float(dq @ dq))
         self.q_now = q_next
@@ -225,6 +229,7 @@ class EpisodeLoop:
         r.tick_ms = np.array(self.tick_ms)
         r.latency_ticks = self.latency_ticks
         r.min_clearance, r.path_length = self.min_clear, self.path_length
+        r.limit_violations = self.limit_violations
         r.contact_events = list(self.world.contacts)
         r.contacts = len(self.world.contacts)
         c = self.counts

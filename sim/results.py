@@ -56,6 +56,8 @@ class EpisodeResult:
             still being computed (:mod:`sim.latency`; 0 with ``latency="none"``).
         time_to_goal: simulated seconds from the start of each completed leg to its arrival.
         path_length: executed joint-space path length ``sum |wrap_angle(q_{k+1} - q_k)|_2`` (rad).
+        limit_violations: ticks at whose end the arm's configuration was outside its joint
+            limits (0 for an arm without limits).
         interrupted: the loop was stopped by Ctrl-C.
         event_counts: events of the controllers and of the episode, by kind (e.g.
             ``goal_occupied``, ``leg``, ``interrupted``).
@@ -79,6 +81,7 @@ class EpisodeResult:
     latency_ticks: int = 0
     time_to_goal: list[float] = field(default_factory=list)
     path_length: float = 0.0
+    limit_violations: int = 0
     interrupted: bool = False
     event_counts: dict[str, int] = field(default_factory=dict)
 
@@ -120,6 +123,7 @@ class EpisodeResult:
             "realtime_factor": _finite(self.realtime_factor),
             "time_to_goal": list(self.time_to_goal),
             "path_length": self.path_length,
+            "limit_violations": self.limit_violations,
             "interrupted": self.interrupted,
             "event_counts": dict(self.event_counts),
             "contact_events": [

@@ -320,3 +320,35 @@ def test_spawn_without_a_display_exits_2_with_one_line(tmp_path):
     assert proc.returncode == 2 and proc.stdout == ""
     (line,) = proc.stderr.splitlines()
     assert "display" in line and "--serve" in line and "sim.review" in line
+
+
+# --------------------------------------------------------------------------------- issue 12
+@pytest.mark.parametrize(
+    "argv, flag",
+    [
+        (["--arm", "4link"], "--arm"),
+        (["--arm", "8,x,4"], "--arm"),
+        (["--arm", "8,0"], "--arm"),
+        (["--link-radius", "-0.1"], "--link-radius"),
+        (["--link-radius", "0.1,0.1,0.1"], "--link-radius"),
+        (["--link-radius", "thin"], "--link-radius"),
+        (["--limits=-1:1"], "--limits"),
+        (["--limits=1:-1,:"], "--limits"),
+        (["--limits=a:b,:"], "--limits"),
+        (["--limits=0:0.5,:"], "--limits"),  # PARK's first joint (pi/2) is outside
+        (["--arm", "3link", "--limits=-3:3,-2:2"], "--limits"),
+    ],
+)
+def test_bad_arm_options_exit_2_with_one_line(argv, flag, capsys):
+    assert flag in usage_error(["--duration", "0.5", *argv, "--no-record"], capsys)
+
+
+def test_a_preset_arm_runs_and_reports_its_limit_violations(tmp_path, capsys):
+    summary = tmp_path / "s.json"
+    argv = ["--arm", "3link", "--obstacles", "static", "--n", "2", "--duration", "1",
+            "--latency", "none", "--no-record", "--summary", str(summary)]  # fmt: skip
+    assert main(argv) == 0
+    out = capsys.readouterr().out
+    assert "arm 3link" in out and "joint-limit violations  0 ticks" in out
+    data = json.loads(summary.read_text())
+    assert data["limit_violations"] == 0 and data["config"]["arm"] == "3link"
