@@ -40,6 +40,7 @@ from elastic.arm import PlanarArm
 from elastic.forces import evasion_direction
 from elastic.params import ReplannerParams
 from elastic.scene import Scene
+from elastic.self_collision import self_evasion_direction
 
 _INFLUENCE_PAD = 1e-9  # length: the repulsion's influence distance is never exactly a clearance
 
@@ -69,13 +70,18 @@ def repulsion(
     """``(n,)`` the repulsive direction ``sum_p w_p J_p^T n_p`` against the obstacles at ``+dt``.
 
     The influence distance is ``evade_distance + v_max evade_horizon``: how close an obstacle may
-    come over the horizon (:func:`elastic.forces.evasion_direction`).
+    come over the horizon (:func:`elastic.forces.evasion_direction`). With ``self_collision``
+    the arm's own pairs within ``evade_distance`` add theirs
+    (:func:`elastic.self_collision.self_evasion_direction`).
     """
+    own = np.zeros(arm.n)
+    if arm.self_pairs.size:  # the arm itself, within evade_distance (it does not move toward q0)
+        own = self_evasion_direction(arm, q0, params.evade_distance + _INFLUENCE_PAD)
     if len(scene) == 0:
-        return np.zeros(arm.n)
+        return own
     dist = scene.distances(arm, q0, dt)
     d_infl = params.evade_distance + scene.max_speed * params.evade_horizon + _INFLUENCE_PAD
-    return evasion_direction(arm, q0, dist, d_infl)
+    return evasion_direction(arm, q0, dist, d_infl) + own
 
 
 def _short_times(dt: float, params: ReplannerParams) -> NDArray:

@@ -19,8 +19,10 @@ j, ``p'`` on link i and ``n = (p - p') / |p - p'|`` gives the force ``F = k_r (d
 ``p`` and ``-F`` on ``p'``, so ``Gamma = J_p^T F - J_p'^T F``: joints ``k <= i`` move both points
 alike and get ``(p - p') x F = 0``, joints ``i < k <= j`` get ``(p - o_k) x F``. Crossing
 centrelines have no normal and exert no force (the certificate still refuses them).
-The evasion (:mod:`elastic.evasion`) does not push away from the arm itself: its candidates are
-certified, and the certificate refuses a self-collision.
+The evasion's repulsive direction (:mod:`elastic.evasion`) adds the same pairs with Khatib's
+weight ``w = 1/s - 1/d0`` (:func:`self_evasion_direction`, as
+:func:`elastic.forces.evasion_direction` for obstacles); its candidates are certified, and the
+certificate refuses a self-collision whatever the direction.
 """
 
 from __future__ import annotations
@@ -127,6 +129,28 @@ def self_repulsion(
     k = np.arange(arm.n)[:, None]
     acts = (k > arm.self_pairs[:, 0]) & (k <= arm.self_pairs[:, 1])  # (n, P): i < k <= j
     return clear, np.sum(moment * acts, axis=-1)
+
+
+def self_evasion_direction(arm: PlanarArm, q: NDArray, d0: float) -> NDArray:
+    """``(n,)``: ``sum_pairs w J^T n`` over the self-pairs within ``d0`` of ``q (n,)``, with
+    ``w = 1 / max(s, 1e-3) - 1 / d0`` (:func:`elastic.forces.evasion_weight`) and ``J^T n`` the
+    torques ``(p - o_k) x n`` on joints ``i < k <= j`` (module docstring); zero when none is
+    within ``d0`` (numpy: one configuration per tick)."""
+    from elastic.forces import evasion_weight
+
+    out = np.zeros(arm.n)
+    if not arm.self_pairs.size:
+        return out
+    dist, p, p_other = pair_distances(arm, np.asarray(q, dtype=float))  # (P,), (P, 2)
+    g = p - p_other
+    norm = np.hypot(g[:, 0], g[:, 1])
+    w = np.where(norm > 0, evasion_weight(dist, d0), 0.0) / np.where(norm > 0, norm, 1.0)
+    joints = arm.fk(q)[:-1]  # (n, 2)
+    for (i, j), wp, gp, pp in zip(arm.self_pairs.tolist(), w, g, p, strict=True):
+        if wp:
+            r = pp - joints[i + 1 : j + 1]
+            out[i + 1 : j + 1] += wp * (r[:, 0] * gp[1] - r[:, 1] * gp[0])
+    return out
 
 
 _MODULE: list[Any] = []

@@ -156,3 +156,25 @@ def test_the_clearance_carries_the_self_distance() -> None:
         assert own[0] < 0  # in collision with itself, whatever the obstacles
         assert own[1] == pytest.approx(min(2.0 - 0.2, float(scene.clearance(plain, folded[1]))))
         assert scene.clearance(plain, folded)[0] > 0
+
+
+def test_the_evasion_direction_moves_the_arm_away_from_itself() -> None:
+    """Along the self-evasion direction the self-distance grows (a directional difference)."""
+    from elastic.self_collision import self_evasion_direction
+
+    arm = PlanarArm((4.0, 2.0, 4.0, 2.0), link_radius=0.1, self_collision=True)
+    rng = np.random.default_rng(5)
+    checked = 0
+    for q in rng.uniform(-2.8, 2.8, (60, 4)):
+        with _jit.reference_only():
+            d = pair_distances(arm, q)[0]
+        if not (0.01 < d.min() < 1.5) or np.sort(d)[1] - d.min() < 0.05:
+            continue  # no close pair, or two pairs competing for the minimum
+        g = self_evasion_direction(arm, q, 1.5)
+        assert np.any(g)
+        h = 1e-5 / np.abs(g).max()
+        assert self_clearance(arm, q + h * g) > self_clearance(arm, q)
+        checked += 1
+    assert checked >= 3
+    far = PlanarArm((4.0, 2.0, 4.0), self_collision=True)
+    np.testing.assert_array_equal(self_evasion_direction(far, np.zeros(3), 1.5), 0.0)
