@@ -115,7 +115,7 @@ def _iterate(q, tx, ty, ref, z_obs, k_o, k_p, null, lengths, base, lim, gains, w
 @_njit
 def _push(q, d0, scene, buf, z_obs):
     """The clearance at ``q (n,)``; ``z_obs`` gets the unit-gain repulsion there."""
-    kl, link_radius, circles, polygons, sat, rr = scene
+    kl, kbase, radii, circles, polygons, sat, rr = scene
     q1, t1, c1, e1, r1 = buf
     n = q.shape[0]
     if circles[0].shape[0] + polygons[0].shape[0] == 0:
@@ -124,7 +124,7 @@ def _push(q, d0, scene, buf, z_obs):
         return np.inf
     for k in range(n):
         q1[0, k] = q[k]
-    repulsion(q1, t1, kl, link_radius, d0, 1.0, circles, polygons, sat, rr, c1, e1, r1)
+    repulsion(q1, t1, kl, kbase, radii, d0, 1.0, circles, polygons, sat, rr, c1, e1, r1)
     for k in range(n):
         z_obs[k] = e1[0, k]
     return c1[0]
@@ -139,7 +139,7 @@ def track(points, start, goal, lengths, base, lim, gains, iterations, home_itera
     Fills ``out (K, D + H, n)``, ``err (K, D + H)``, ``rows (K,)``, ``status (K,)`` (-1 for
     curves not tried) and ``steps (K,)`` (the largest joint step). ``gains = (damping,
     max_step, k_o, d0, k_p, k_l, limited, home_gain, tolerance, margin, home_gap_max)``,
-    ``scene`` the compiled repulsion's scene arguments ``(lengths, link_radius, circles,
+    ``scene`` the compiled repulsion's scene arguments ``(lengths, base, radii, circles,
     polygons, sat, rr)``. Returns the index of that curve, or K.
     """
     k_count = points.shape[0]

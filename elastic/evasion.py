@@ -43,6 +43,7 @@ from elastic.arm import PlanarArm
 from elastic.forces import evasion_direction
 from elastic.params import ReplannerParams
 from elastic.scene import Scene
+from elastic.self_collision import self_evasion_direction
 
 _INFLUENCE_PAD = 1e-9  # length: the repulsion's influence distance is never exactly a clearance
 
@@ -72,13 +73,18 @@ def repulsion(
     """``(n,)`` the repulsive direction ``sum_p w_p J_p^T n_p`` against the obstacles at ``+dt``.
 
     The influence distance is ``evade_distance + v_max evade_horizon``: how close an obstacle may
-    come over the horizon (:func:`elastic.forces.evasion_direction`).
+    come over the horizon (:func:`elastic.forces.evasion_direction`). With ``self_collision``
+    the arm's own pairs within ``evade_distance`` add theirs
+    (:func:`elastic.self_collision.self_evasion_direction`).
     """
+    own = np.zeros(arm.n)
+    if arm.self_pairs.size:  # the arm itself, within evade_distance (it does not move toward q0)
+        own = self_evasion_direction(arm, q0, params.evade_distance + _INFLUENCE_PAD)
     if len(scene) == 0:
-        return np.zeros(arm.n)
+        return own
     dist = scene.distances(arm, q0, dt)
     d_infl = params.evade_distance + scene.max_speed * params.evade_horizon + _INFLUENCE_PAD
-    return evasion_direction(arm, q0, dist, d_infl)
+    return evasion_direction(arm, q0, dist, d_infl) + own
 
 
 def _short_times(dt: float, params: ReplannerParams) -> NDArray:
@@ -204,6 +210,8 @@ def candidates(
             (mode "keep", clipped to the speed limit) when non-zero.
 
     Modes: the preferred one, "evade" for the repulsive direction and the joint motions, "hold".
+    On an arm with joint limits every target is projected onto the limits' box (per joint), so
+    with ``q0`` inside the box the whole motion ``q0 -> target`` is (the box is convex).
     """
     limit = params.max_joint_speed * dt
     rows = [preferred_q]
@@ -222,7 +230,10 @@ def candidates(
     if keep is not None and np.any(keep):
         rows.append(q0 + np.clip(keep, -limit, limit))
         kinds.append("keep")
-    return np.array(rows), kinds
+    targets = np.array(rows)
+    if arm.has_limits:  # projected onto the joint limits' box: no candidate leaves it
+        np.clip(targets, arm.lower, arm.upper, out=targets)
+    return targets, kinds
 
 
 def ranking(
