@@ -100,18 +100,8 @@ class Limits(NamedTuple):
 
 
 def limits_of(arm: PlanarArm) -> Limits:
-    """The arm's joint limits; all unlimited for an arm without them.
-
-    Temporary accessor: ``PlanarArm.lower/upper/limited`` arrive with the joint-limits branch
-    (issue 12's shared API); until then an arm has no limits.
-    """
-    lower = getattr(arm, "lower", None)
-    upper = getattr(arm, "upper", None)
-    if lower is None or upper is None:
-        inf = np.full(arm.n, np.inf)
-        return Limits(-inf, inf, np.zeros(arm.n, bool))
-    lo, hi = np.asarray(lower, dtype=float), np.asarray(upper, dtype=float)
-    return Limits(lo, hi, np.isfinite(lo) | np.isfinite(hi))
+    """The arm's joint limits (``PlanarArm.lower/upper/limited``: -inf/+inf when unlimited)."""
+    return Limits(arm.lower, arm.upper, arm.limited)
 
 
 def within(limits: Limits, q: NDArray) -> NDArray:

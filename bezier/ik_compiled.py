@@ -62,7 +62,7 @@ def track(
         params.posture_gain, params.limit_gain, 1.0 if limits.limited.any() else 0.0,
         params.home_gain, params.tolerance, margin, home_gap_max,
     ], dtype=float)  # fmt: skip
-    base = np.asarray(getattr(arm, "base", np.zeros(2)), dtype=float)
+    base = np.array(arm.base, dtype=float)
     q = np.empty((k, total, n))
     err = np.empty((k, total))
     rows = np.empty(k, dtype=np.int64)

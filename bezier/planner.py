@@ -372,7 +372,5 @@ def _perpendiculars(dq: NDArray) -> list[NDArray]:
 
 
 def _widest_link(arm: PlanarArm) -> float:
-    """The largest link radius (length units): ``link_radii`` where the arm has one per link
-    (issue 12's arm model), else its single ``link_radius``."""
-    radii = getattr(arm, "link_radii", None)
-    return float(np.max(radii)) if radii is not None else float(arm.link_radius)
+    """The largest link radius (length units)."""
+    return float(np.max(arm.link_radii))

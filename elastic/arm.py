@@ -163,6 +163,18 @@ class PlanarArm:
         return self._has_limits
 
     @property
+    def plain(self) -> bool:
+        """True for an arm of the paper's model: no limits, one radius for every link, the base
+        at the origin and no self-collision (what the 2-link grid search and its compiled kernels
+        assume)."""
+        return (
+            not self._has_limits
+            and self.uniform_radius
+            and not self._base.any()
+            and not self._self_collision
+        )
+
+    @property
     def joint_limits(self) -> tuple[tuple[float, float] | None, ...]:
         """The limits as given to the constructor: ``(lo, hi)`` or None per joint."""
         return tuple(

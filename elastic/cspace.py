@@ -12,7 +12,6 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from elastic import _arm_features as feat
 from elastic import grid_astar, grid_nd, grid_nd_astar
 from elastic._validate import (
     as_float_array,
@@ -111,7 +110,7 @@ class GlobalPlanner:
             raise InputError(f"arm must be a PlanarArm, got {type(arm).__name__}")
         if method not in METHODS:
             raise UnknownOptionError("method", method, METHODS)
-        if method == "paper" and not (arm.n == 2 and feat.plain(arm)):
+        if method == "paper" and not (arm.n == 2 and arm.plain):
             raise InputError(
                 f"method 'paper' needs a 2-link arm without limits, base or per-link radii: {arm!r}"
             )
@@ -129,7 +128,7 @@ class GlobalPlanner:
             raise InputError(f"wrap must be a bool, got {wrap!r}")
         self.wrap = wrap
         self.sampler = RRTConnect(arm, self.resolution_deg, self.margin, seed, max_rounds)
-        if method in ("auto", "grid") and arm.n == 2 and feat.plain(arm):
+        if method in ("auto", "grid") and arm.n == 2 and arm.plain:
             grid_astar.warm_up()  # compile before a control loop needs the grid search
         elif method in ("auto", "grid", "sampling"):
             grid_nd_astar.warm_up()  # the n-link grid's and the sampler's kernels
@@ -165,7 +164,7 @@ class GlobalPlanner:
         """:func:`four_ways` with every limited joint at its goal value (it never wraps),
         shortest first."""
         ways = four_ways(start, goal)
-        lim = feat.limited(self.arm)
+        lim = self.arm.limited
         ways[:, lim] = goal[lim]
         _, keep = np.unique(ways, axis=0, return_index=True)
         ways = ways[np.sort(keep)]
@@ -212,7 +211,7 @@ class GlobalPlanner:
             qg = q0
         else:
             q0, qg = planner_endpoints(start, goal, self.arm.n)
-        lower, upper = feat.joint_bounds(self.arm)
+        lower, upper = (self.arm.lower, self.arm.upper)
         for name, q in (("start", q0), ("goal", qg)):
             if np.any(q < lower) or np.any(q > upper):
                 raise InputError(
@@ -279,7 +278,7 @@ class GlobalPlanner:
 
     def _grid(self, start: NDArray, goals: list[NDArray], scene: Scene) -> NDArray:
         res = self.resolution_deg
-        if self.arm.n != 2 or not feat.plain(self.arm):
+        if self.arm.n != 2 or not self.arm.plain:
             n_cells = grid_size(res)
             if not grid_nd.fits(self.arm, start, goals, n_cells):
                 raise InputError(

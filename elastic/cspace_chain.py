@@ -22,7 +22,6 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from elastic import _arm_features as feat
 from elastic.angles import TWO_PI
 from elastic.arm import PlanarArm
 from elastic.clearance import ClearanceKernel
@@ -90,9 +89,9 @@ def chain_clearance(arm: PlanarArm, scene: Scene, n_cells: int) -> NDArray:
         return np.full(shape, np.nan)
     angles = np.arange(n_cells) * (TWO_PI / n_cells)
     table = np.stack((np.cos(angles), np.sin(angles)), axis=-1)  # (N, 2)
-    radii = feat.link_radii(arm)
+    radii = arm.link_radii
     out = np.full(shape, np.inf)
-    start = feat.base(arm).reshape((1,) * n + (2,))
+    start = arm.base.reshape((1,) * n + (2,))
     index = np.zeros((1,) * n, dtype=np.int64)
     links = []
     for k, length in enumerate(arm.lengths):
@@ -118,7 +117,7 @@ def chain_clearance(arm: PlanarArm, scene: Scene, n_cells: int) -> NDArray:
             exact = np.full(near.shape, np.inf)
             exact[where] = _link_polygons(a_n, e_n, packed) - radii[k]
             np.minimum(out, exact, out=out)
-    if feat.self_collision(arm) and n > 2:
+    if arm.self_collision and n > 2:
         out = np.minimum(out, _self_distance(arm, n_cells, angles))
     return out
 
@@ -130,7 +129,7 @@ def _self_distance(arm: PlanarArm, n_cells: int, angles: NDArray) -> NDArray:
     depend on joint 0 (a rotation of the whole arm), which is held at a value within its limits.
     """
     n = arm.n
-    lower, upper = feat.joint_bounds(arm)
+    lower, upper = (arm.lower, arm.upper)
     q0 = float(np.clip(0.0, lower[0], upper[0]))
     rest = np.stack(np.meshgrid(*([angles] * (n - 1)), indexing="ij"), axis=-1).reshape(-1, n - 1)
     q = np.column_stack((np.full(len(rest), q0), rest))

@@ -28,7 +28,6 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-from elastic import _arm_features as feat
 from elastic.arm import PlanarArm
 from elastic.certify import bubble_bound
 from elastic.cspace_chain import MAX_CELLS, chain_clearance
@@ -106,7 +105,7 @@ def window(arm: PlanarArm, start: NDArray, goals: list[NDArray], n_cells: int) -
     spare = WINDOW_MARGIN + 2 * step
     first = np.floor((pts.min(axis=0) - spare) / step).astype(np.int64)
     last = np.ceil((pts.max(axis=0) + spare) / step).astype(np.int64)
-    lower, upper = feat.joint_bounds(arm)
+    lower, upper = (arm.lower, arm.upper)
     with np.errstate(invalid="ignore"):
         lo_idx = np.ceil(lower / step - 1e-9)
         hi_idx = np.floor(upper / step + 1e-9)

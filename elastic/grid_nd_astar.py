@@ -18,7 +18,6 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from elastic import _arm_features as feat
 from elastic import _jit
 from elastic.arm import PlanarArm
 from elastic.certify import bubble_bound
@@ -33,7 +32,7 @@ _WARM = threading.Event()
 def applies(arm: PlanarArm, scene: Scene) -> bool:
     """The compiled search covers this query: kernels on, 1-3 links, no self-collision check,
     a finite scene."""
-    if not _jit.compiled() or arm.n > MAX_LINKS or feat.self_collision(arm):
+    if not _jit.compiled() or arm.n > MAX_LINKS or arm.self_collision:
         return False
     return bool(all(np.isfinite(a).all() for a in scene.packed[:-1]))
 
@@ -41,7 +40,7 @@ def applies(arm: PlanarArm, scene: Scene) -> bool:
 def geometry(arm: PlanarArm, scene: Scene) -> tuple | None:
     """The compiled kernels' arguments for ``arm`` (any number of links) in ``scene``, or None
     where they do not apply (kernels off, a self-collision check, a non-finite scene)."""
-    if not _jit.compiled() or feat.self_collision(arm):
+    if not _jit.compiled() or arm.self_collision:
         return None
     if not all(np.isfinite(a).all() for a in scene.packed[:-1]):
         return None
@@ -68,8 +67,8 @@ def _geometry(arm: PlanarArm, scene: Scene) -> tuple:
         sat = (np.zeros((0, 0)),) * 9
     return (
         np.ascontiguousarray(arm.lengths, dtype=float),
-        np.ascontiguousarray(feat.link_radii(arm)),
-        np.ascontiguousarray(feat.base(arm)),
+        np.ascontiguousarray(arm.link_radii),
+        np.ascontiguousarray(arm.base),
         np.ascontiguousarray(pk.circle_center, dtype=float).reshape(-1, 2),
         np.ascontiguousarray(pk.circle_radius, dtype=float),
         tuple(sat),

@@ -45,7 +45,6 @@ from typing import NamedTuple
 
 import numpy as np
 
-from elastic import _arm_features as feat
 from elastic.arm import PlanarArm
 from elastic.errors import InputError
 from elastic.scene import Circle, Scene
@@ -129,8 +128,8 @@ class ScalarClearance:
     """
 
     def __init__(self, arm: PlanarArm, scene: Scene) -> None:
-        radii = [float(r) for r in feat.link_radii(arm)]
-        bx, by = (float(v) for v in feat.base(arm))  # obstacles relative to the base
+        radii = [float(r) for r in arm.link_radii]
+        bx, by = (float(v) for v in arm.base)  # obstacles relative to the base
         self.n = arm.n
         self.reach = tuple(float(r) for r in arm.reach)
         numbers = [*radii]
@@ -158,7 +157,7 @@ class ScalarClearance:
         self.free: Callable[[Sequence[float]], bool] = _nowhere_free
         if not all(math.isfinite(v) for v in numbers):  # nan counts as collision: everywhere
             return
-        if feat.self_collision(arm):  # not in the closed form: the scene's own clearance
+        if arm.self_collision:  # not in the closed form: the scene's own clearance
             self.clearance = _scene_clearance(arm, scene)
             self.free = _scene_free(self.clearance)
             return

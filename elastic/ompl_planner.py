@@ -50,7 +50,6 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from elastic import _arm_features as feat
 from elastic._validate import check_resolution_deg, planner_endpoints, positive
 from elastic.arm import PlanarArm
 from elastic.certify import certify_path
@@ -201,7 +200,7 @@ class OmplPlanner:
         q0, q1 = planner_endpoints(start, goal, n)
         if not isinstance(scene, Scene):
             raise InputError(f"scene must be a Scene, got {type(scene).__name__}")
-        lower, upper = feat.joint_bounds(self.arm)
+        lower, upper = (self.arm.lower, self.arm.upper)
         for name, q in (("start", q0), ("goal", q1)):
             if np.any(q < lower) or np.any(q > upper):
                 raise InputError(f"{name} {q.tolist()} is outside the joint limits")
@@ -230,7 +229,7 @@ class OmplPlanner:
             ou.RNG.setSeed(self.seed + 1)
         space = ob.RealVectorStateSpace(n)
         bounds = ob.RealVectorBounds(n)
-        lower, upper = feat.joint_bounds(self.arm)  # a limited joint is its interval
+        lower, upper = (self.arm.lower, self.arm.upper)  # a limited joint is its interval
         lo = np.maximum(np.minimum(q0, q1) - WINDOW_MARGIN, lower)
         hi = np.minimum(np.maximum(q0, q1) + WINDOW_MARGIN, upper)
         for i in range(n):

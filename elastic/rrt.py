@@ -28,7 +28,6 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-from elastic import _arm_features as feat
 from elastic import grid_nd_astar
 from elastic._validate import check_resolution_deg, positive
 from elastic.arm import PlanarArm
@@ -140,7 +139,7 @@ class RRTConnect:
 
     def box(self, start: NDArray, goal: NDArray) -> tuple[NDArray, NDArray]:
         """``(lo, hi)`` the sampling box (rad): the window, cut to the joint limits."""
-        lower, upper = feat.joint_bounds(self.arm)
+        lower, upper = (self.arm.lower, self.arm.upper)
         lo = np.maximum(np.minimum(start, goal) - WINDOW_MARGIN, lower)
         hi = np.minimum(np.maximum(start, goal) + WINDOW_MARGIN, upper)
         return lo, hi

@@ -1,8 +1,7 @@
 """The n-link Bezier benchmark's measurement: Bezier and OMPL RRT-Connect on the same queries.
 
 Arms (:func:`arm_for`): issue 12's presets ``"3link"`` and ``"5link"`` from
-``elastic.arm.PRESETS`` when the arm model has them, else the stand-ins :data:`ARMS` (links
-7, 6, 4 and 5, 4, 3, 3, 2: the paper's reach of 17, segments, no limits).
+``elastic.arm.PRESETS``.
 
 Queries (:func:`queries`): seeded, per arm; four discs with centres at 0.45 to 0.95 of the reach
 from the base and radii 0.03 to 0.1 of it; a start and a goal uniform in ``(-pi, pi]^n``, both
@@ -29,16 +28,15 @@ from typing import Any
 import numpy as np
 
 from bezier.planner import BezierPlanner
-from elastic import arm as arm_module
-from elastic.arm import PlanarArm
+from elastic.arm import PRESETS, PlanarArm
 from elastic.certify import certify_path
 from elastic.errors import PlanningError
 from elastic.ompl_planner import OmplPlanner
 from elastic.scene import Circle, Scene
 from sim.bench.report import machine_info
 
-ARMS: dict[str, tuple[float, ...]] = {"3link": (7.0, 6.0, 4.0), "5link": (5.0, 4.0, 3.0, 3.0, 2.0)}
-"""Stand-in link lengths, used while ``elastic.arm.PRESETS`` does not exist."""
+ARMS: tuple[str, ...] = ("3link", "5link")
+"""The preset arms measured (``elastic.arm.PRESETS``)."""
 METHODS: tuple[str, ...] = ("bezier", "ompl")
 OBSTACLES = 4
 
@@ -46,11 +44,8 @@ Query = tuple[np.ndarray, np.ndarray, Scene]
 
 
 def arm_for(name: str) -> PlanarArm:
-    """The preset arm ``name`` (``elastic.arm.PRESETS``), else the stand-in of :data:`ARMS`."""
-    presets = getattr(arm_module, "PRESETS", None)
-    if presets is not None and name in presets:
-        return presets[name]
-    return PlanarArm(ARMS[name])
+    """The preset arm ``name`` (``elastic.arm.PRESETS``)."""
+    return PRESETS[name]
 
 
 def _scene(rng: np.random.Generator, reach: float) -> Scene:

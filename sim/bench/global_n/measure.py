@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from elastic.arm import PlanarArm
+from elastic.arm import PRESETS, PlanarArm
 from elastic.certify import certify_path
 from elastic.cspace import GlobalPlanner
 from elastic.errors import PlanningError
@@ -33,20 +33,15 @@ DEFAULT_ARMS: dict[str, PlanarArm] = {
     "4link": PlanarArm((6.0, 5.0, 4.0, 3.0), link_radius=0.3),
     "5link": PlanarArm((5.0, 4.0, 4.0, 3.0, 2.0), link_radius=0.3),
 }
-"""The arms measured (reach 17-18, the paper arm's 17), when ``elastic.arm.PRESETS`` has none of
+"""The arms measured (reach 17-18, the paper arm's 17) where ``elastic.arm.PRESETS`` has none of
 that name."""
 
 PLANNERS: tuple[str, ...] = ("global", "rrt", "ompl")
 
 
 def arm_named(name: str) -> PlanarArm:
-    """Issue 12's preset (``elastic.arm.PRESETS``) when it exists, else :data:`DEFAULT_ARMS`."""
-    import elastic.arm
-
-    presets = getattr(elastic.arm, "PRESETS", {})
-    if name in presets:
-        return presets[name]
-    return DEFAULT_ARMS[name]
+    """Issue 12's preset (``elastic.arm.PRESETS``) of that name, else :data:`DEFAULT_ARMS`'s."""
+    return PRESETS[name] if name in PRESETS else DEFAULT_ARMS[name]
 
 
 Query = tuple[Scene, np.ndarray, np.ndarray]
