@@ -421,3 +421,20 @@ def test_the_tuning_sweep_keeps_the_best_of_each_stage_and_reuses_known_results(
     assert len(runs) == len(set(runs)) == sum(len(v) for _, v in fabrics_tune.STAGES) - 2
     again = fabrics_tune.sweep([], 1, out=io.StringIO(), known=out["results"])
     assert again["chosen"] == out["chosen"] and len(runs) == len(set(runs))  # nothing rerun
+
+
+def test_factory_builds_with_the_episode_arms_radius(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The factory takes the link radius from the arm (an EpisodeConfig's ``link_radius`` is None
+    for "the arm's own"): it raised TypeError on float(None) before."""
+    from sim.bench.strategies import fabrics_peer
+
+    seen: dict[str, Any] = {}
+
+    def recording_controller(arm: PlanarArm, goal: Any, **kwargs: Any) -> dict[str, Any]:
+        seen.update(kwargs)  # a TEST DOUBLE of FabricsController: records its arguments
+        return seen
+
+    monkeypatch.setattr(fabrics_peer, "FabricsController", recording_controller)
+    arm = PlanarArm((10.0, 7.0), link_radius=0.25)
+    fabrics_peer.fabrics_factory()(arm, GOAL, EpisodeConfig(n_obstacles=3))
+    assert seen["link_radius"] == 0.25 and seen["n_obstacles"] == 3

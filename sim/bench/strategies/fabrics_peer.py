@@ -291,7 +291,7 @@ def fabrics_factory(params: FabricsParams = TUNED) -> Any:
     def factory(arm: PlanarArm, goal: NDArray, config: Any) -> FabricsController:
         return FabricsController(
             arm, goal, max_joint_speed=float(config.max_joint_speed),
-            link_radius=float(config.link_radius), n_obstacles=int(config.n_obstacles),
+            link_radius=arm.link_radius, n_obstacles=int(config.n_obstacles),
             params=params,
         )  # fmt: skip
 
