@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import os
 import signal
+import sys
 import threading
 from collections.abc import Callable
 from concurrent.futures import Executor, Future
@@ -65,6 +66,12 @@ class DaemonicWorkerError(ElasticError):
     a process of its own under measured latency."""
 
 
+SWITCH_INTERVAL = 0.05
+"""s, the Python thread switch interval of a local cluster's workers (default 0.005): how long
+the episode's thread may keep the GIL when the worker's event loop asks for it. Measured with
+``python -m sim.bench.scaling --repeats 3 --episodes 1`` on the quiet machine: the local
+cluster's overhead per episode over the process pool +2.4 to +6.3 % in three runs with it, +5.6
+to +12.1 % in two runs without."""
 NON_DAEMON_HINT = "start `dask worker` with DASK_DISTRIBUTED__WORKER__DAEMON=False"
 
 
@@ -265,7 +272,8 @@ def _local_cluster(distributed: Any, n: int) -> Any:
 def _ignore_sigint_plugin() -> Any:
     """A worker plugin that makes a local cluster's workers ignore SIGINT: Ctrl-C in the
     terminal reaches every process of the group, and the campaign, not each worker, handles it
-    (it cancels the tasks and stops the cluster)."""
+    (it cancels the tasks and stops the cluster). It also sets their thread switch interval
+    (:data:`SWITCH_INTERVAL`)."""
     from distributed.diagnostics.plugin import WorkerPlugin
 
     class IgnoreSigint(WorkerPlugin):
@@ -274,6 +282,7 @@ def _ignore_sigint_plugin() -> Any:
         def setup(self, worker: Any) -> None:
             if threading.current_thread() is threading.main_thread():
                 signal.signal(signal.SIGINT, signal.SIG_IGN)
+            sys.setswitchinterval(SWITCH_INTERVAL)
 
     return IgnoreSigint()
 
