@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import itertools
 import math
-from collections.abc import Callable
 from typing import NamedTuple
 
 import numpy as np
@@ -32,7 +31,14 @@ from elastic.arm import PlanarArm
 from elastic.certify import bubble_bound
 from elastic.cspace_chain import MAX_CELLS, chain_clearance
 from elastic.errors import PlanningError
-from elastic.grid_search import EDGE_DEPTH, SHORTCUT_CANDIDATES, SHORTCUT_DEPTH, WINDOW_MARGIN
+from elastic.grid_search import (
+    EDGE_DEPTH,
+    SHORTCUT_CANDIDATES,
+    SHORTCUT_DEPTH,
+    WINDOW_MARGIN,
+    Clearance,
+)
+from elastic.grid_search import segments_free_by as segments_free
 from elastic.scene import Scene
 
 MAX_LINKS = 3
@@ -41,9 +47,6 @@ MAX_LINKS = 3
 MAX_VERTICES = 20_000_000
 """The most window vertices a search allocates (80 MB of predecessors): a 3-link arm at 5 deg over
 two turns of travel has 10.8 million."""
-
-Clearance = Callable[[NDArray], NDArray]
-"""``q (K, n) -> (K,)`` signed clearance, the scene's (``Scene.clearance``)."""
 
 
 def offsets(n: int) -> NDArray:
@@ -126,48 +129,6 @@ def fits(arm: PlanarArm, start: NDArray, goals: list[NDArray], n_cells: int) -> 
     if arm.n > MAX_LINKS or n_cells**arm.n > MAX_CELLS:
         return False
     return window(arm, start, goals, n_cells).size <= MAX_VERTICES
-
-
-def segments_free(
-    clearance: Clearance,
-    reach: NDArray,
-    qa: NDArray,
-    qb: NDArray,
-    rho_a: NDArray,
-    rho_b: NDArray,
-    margin: float,
-    max_depth: int,
-) -> NDArray:
-    """``(E,)`` bool: each segment ``qa[e] -> qb[e]`` proven free by the bubble bound.
-
-    :func:`elastic.grid_search.segments_free` with the clearance given as a function: rho are the
-    clearances minus ``margin`` at the ends (> 0 to pass); pieces failing ``sum_k R_k |dq_k| < rho_a
-    + rho_b`` are halved up to ``max_depth`` times, a midpoint with rho <= 0 (or NaN) fails.
-    """
-    n_seg = len(qa)
-    ok = (rho_a > 0) & (rho_b > 0)
-    owner = np.flatnonzero(ok)
-    qa, qb, ra, rb = qa[owner], qb[owner], rho_a[owner], rho_b[owner]
-    unresolved = np.zeros(n_seg, dtype=bool)
-    for depth in range(max_depth + 1):
-        need = np.abs(qb - qa) @ reach >= ra + rb
-        owner, qa, qb, ra, rb = (x[need] for x in (owner, qa, qb, ra, rb))
-        if owner.size == 0:
-            break
-        if depth == max_depth:
-            unresolved[owner] = True
-            break
-        qm = 0.5 * (qa + qb)
-        rm = clearance(qm) - margin
-        bad = np.zeros(n_seg, dtype=bool)
-        bad[owner[~(rm > 0)]] = True  # NaN counts as collision
-        ok &= ~bad
-        keep = ~bad[owner]
-        owner, qa, qb, ra, rb, qm, rm = (x[keep] for x in (owner, qa, qb, ra, rb, qm, rm))
-        owner = np.concatenate((owner, owner))
-        qa, qb = np.concatenate((qa, qm)), np.concatenate((qm, qb))
-        ra, rb = np.concatenate((ra, rm)), np.concatenate((rm, rb))
-    return ok & ~unresolved
 
 
 class _Edges:

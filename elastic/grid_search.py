@@ -25,6 +25,7 @@ returns the shortest one.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
@@ -44,6 +45,8 @@ EDGE_DEPTH = 6  # bisection depth for grid and connection edges (2^6 pieces at m
 SHORTCUT_CANDIDATES = 24  # rows tried per shortcut jump
 SHORTCUT_DEPTH = 8
 WINDOW_MARGIN = math.pi  # rad the search may go beyond start and goals in each joint
+Clearance = Callable[[NDArray], NDArray]
+"""A batched clearance: configurations ``(K, n)`` -> ``(K,)`` (length units)."""
 _NEIGHBOURS = np.array([(0, 1), (1, 0), (1, 1), (1, -1)])  # each undirected edge once
 _SLOTS = np.concatenate((_NEIGHBOURS, -_NEIGHBOURS))  # forward then backward neighbours
 
@@ -65,14 +68,35 @@ def segments_free(
     segment to pass). A segment fails if a midpoint has ``rho <= 0`` or if it is not proven within
     ``max_depth`` halvings.
     """
+    # the rows are the planner's own: no validation per round
+    clearance = scene.kernel(arm).clearance
+    return segments_free_by(clearance, arm.reach, qa, qb, rho_a, rho_b, margin, max_depth)
+
+
+def segments_free_by(
+    clearance: Clearance,
+    reach: NDArray,
+    qa: NDArray,
+    qb: NDArray,
+    rho_a: NDArray,
+    rho_b: NDArray,
+    margin: float,
+    max_depth: int,
+) -> NDArray:
+    """``(E,)`` bool: each segment ``qa[e] -> qb[e]`` proven free by the bubble bound.
+
+    :func:`segments_free` with the clearance given as a function ``(K, n) -> (K,)`` and ``reach``
+    the arm's (:attr:`PlanarArm.reach`), for any arm (the n-link grid uses it): rho are the
+    clearances minus ``margin`` at the ends (> 0 to pass); pieces failing ``sum_k R_k |dq_k| < rho_a
+    + rho_b`` are halved up to ``max_depth`` times, a midpoint with rho <= 0 (or NaN) fails.
+    """
     n_seg = len(qa)
-    kernel = scene.kernel(arm)  # the rows are the planner's own: no validation per round
     ok = (rho_a > 0) & (rho_b > 0)
     owner = np.flatnonzero(ok)
     qa, qb, ra, rb = qa[owner], qb[owner], rho_a[owner], rho_b[owner]
     unresolved = np.zeros(n_seg, dtype=bool)
     for depth in range(max_depth + 1):
-        need = bubble_bound(arm, qb - qa) >= ra + rb
+        need = np.abs(qb - qa) @ reach >= ra + rb
         owner, qa, qb, ra, rb = (x[need] for x in (owner, qa, qb, ra, rb))
         if owner.size == 0:
             break
@@ -80,7 +104,7 @@ def segments_free(
             unresolved[owner] = True
             break
         qm = 0.5 * (qa + qb)
-        rm = kernel.clearance(qm) - margin
+        rm = clearance(qm) - margin
         bad = np.zeros(n_seg, dtype=bool)
         bad[owner[~(rm > 0)]] = True  # NaN counts as collision
         ok &= ~bad
