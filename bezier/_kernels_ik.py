@@ -1,8 +1,9 @@
-"""Compiled tracking of one end-effector curve (numba; see :mod:`elastic._jit`).
+"""Compiled tracking of one end-effector curve (numba; see :mod:`elastic.jit`).
 
 :func:`track` is :func:`bezier.ik.track` for one curve, the iterations of
 :func:`bezier.ik.iterate` in loops: the same operations, and the obstacle term and clearance
-from the strip's compiled repulsion (:func:`elastic._kernels_clearance.repulsion`, unit gain,
+from the strip's compiled repulsion (:func:`elastic.geometry.clearance_kernels.repulsion`, unit
+gain,
 one configuration per call). Unlike the numpy reference it stops at the curve's first failure.
 
 One difference: a (link, obstacle) pair whose centreline touches the obstacle (a polygon
@@ -18,7 +19,7 @@ import math
 import numba
 import numpy as np
 
-from elastic._kernels_clearance import repulsion
+from elastic.geometry.clearance_kernels import repulsion
 
 _njit = numba.njit(cache=True, nogil=True, error_model="numpy")  # IEEE division
 

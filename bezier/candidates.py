@@ -16,11 +16,11 @@ from numpy.typing import NDArray
 
 from bezier.curve import bernstein
 from bezier.ik import limits_of, within
-from elastic.angles import TWO_PI
-from elastic.arm import PlanarArm
-from elastic.certify import certify_path
-from elastic.scene import Scene
-from elastic.trajectory import Trajectory
+from elastic.geometry.angles import TWO_PI
+from elastic.geometry.arm import PlanarArm
+from elastic.geometry.scene import Scene
+from elastic.planners.certify import certify_path
+from elastic.planners.trajectory import Trajectory
 
 DENSE = 129  # curve parameters per candidate for the reachability / collision pre-check
 _MAX_BISECT = 40  # rounds of halving over-long row intervals

@@ -17,8 +17,8 @@ from math import comb
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from elastic._validate import as_float_array
 from elastic.errors import InputError
+from elastic.validate import as_float_array
 
 
 def bernstein(degree: int, t: ArrayLike) -> NDArray:

@@ -1,7 +1,7 @@
 """Differential inverse kinematics for redundant planar arms: damped least squares, null space.
 
 The task is the end effector's position ``x(q)`` (``(2,)``, length units) with Jacobian ``J(q)``
-(``(2, n)``, :meth:`elastic.arm.PlanarArm.jacobian`). One iteration toward a target ``x*``
+(``(2, n)``, :meth:`elastic.geometry.arm.PlanarArm.jacobian`). One iteration toward a target ``x*``
 (Wampler, "Manipulator inverse kinematic solutions based on vector formulations and damped
 least-squares methods", IEEE SMC 1986; the secondary task by gradient projection, Liegeois 1977,
 as the posture and collision-avoidance tasks of mink and pyroki are weighted below the frame
@@ -13,14 +13,15 @@ task):
 with ``J^+ = J^T (J J^T)^{-1}`` (the exact pseudo-inverse, so ``J N = 0``: the secondary terms do
 not move the end effector to first order). The obstacle term is minus the gradient of the
 potential ``U = 1/2 sum_p max(d0 - d_p, 0)^2`` over the (link, obstacle) witness pairs ``p``
-within the influence distance ``d0`` (``grad_q d_p = J_p^T n_p``, :mod:`elastic.forces`): it
+within the influence distance ``d0`` (``grad_q d_p = J_p^T n_p``, :mod:`elastic.strip.forces`): it
 pushes the links away from the obstacles. The posture term pulls toward a reference
 configuration, the limit term away from the joint limits (``m`` = :data:`LIMIT_BAND` of each
 range), and the iterate is clipped to the limits. The step is clamped to ``max_step`` rad
 (max-norm). Everything is batched over leading dimensions: ``K`` curves tracked at once.
 
 Near a singularity (``det(J J^T)`` below 1e-10 times its scale) the projector
-(:func:`elastic.strip_task.project_null`, shared with the strip's task-consistent option) uses
+(:func:`elastic.strip.task_consistent.project_null`, shared with the strip's task-consistent
+option) uses
 ``(J J^T + lambda^2 I)^{-1}``: the secondary terms then move the end effector a little, which the
 next iterations' task term corrects.
 """
@@ -33,10 +34,10 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-from elastic.arm import PlanarArm
-from elastic.clearance import ClearanceKernel
 from elastic.errors import InputError
-from elastic.strip_task import project_null, solve2
+from elastic.geometry.arm import PlanarArm
+from elastic.geometry.clearance import ClearanceKernel
+from elastic.strip.task_consistent import project_null, solve2
 
 LIMIT_BAND = 0.05
 """Fraction of a limited joint's range, at each end, in which the limit term pushes inward."""
@@ -121,7 +122,7 @@ def obstacle_push(kernel: ClearanceKernel | None, q: NDArray, d0: float) -> NDAr
     """``(..., n)``: ``sum_p J_p^T (d0 - d_p)^+ n_p``, minus the gradient of the potential.
 
     Zeros without obstacles or with none within ``d0``
-    (:meth:`~elastic.clearance.ClearanceKernel.repulsion` with unit gain).
+    (:meth:`~elastic.geometry.clearance.ClearanceKernel.repulsion` with unit gain).
     """
     if kernel is None or kernel.m == 0:
         return np.zeros_like(q)
@@ -248,9 +249,9 @@ def track(
     failure, and stops after the winner (the others: status -1); this numpy reference follows all
     together and masks what follows a failure: the same answer for the curves both tried.
     """
-    from elastic import _jit
+    from elastic import jit
 
-    if _jit.compiled() and (kernel is None or kernel._finite):
+    if jit.compiled() and (kernel is None or kernel._finite):
         from bezier import ik_compiled
 
         return ik_compiled.track(arm, kernel, points, start, goal, params, limits, margin,

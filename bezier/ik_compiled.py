@@ -10,19 +10,19 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
-from elastic import clearance_compiled
+from elastic.geometry import clearance_compiled
 
 if TYPE_CHECKING:
     from bezier.ik import IKParams, Limits, Tracked
-    from elastic.arm import PlanarArm
-    from elastic.clearance import ClearanceKernel
+    from elastic.geometry.arm import PlanarArm
+    from elastic.geometry.clearance import ClearanceKernel
 
 _EMPTY: dict[tuple[float, ...], tuple] = {}
 
 
 def _empty_scene(arm: PlanarArm) -> tuple:
     """The compiled repulsion's scene arguments for a scene without obstacles (cached)."""
-    from elastic.scene import Scene
+    from elastic.geometry.scene import Scene
 
     key = tuple(arm.lengths.tolist())
     if key not in _EMPTY:

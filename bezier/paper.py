@@ -13,8 +13,8 @@ from types import MappingProxyType
 
 import numpy as np
 
-from elastic.arm import PlanarArm
-from elastic.scene import Circle, Scene
+from elastic.geometry.arm import PlanarArm
+from elastic.geometry.scene import Circle, Scene
 
 ARM = PlanarArm((10.0, 7.0))
 """The paper's manipulator: links of 10 and 7 units, base at the origin, segment links."""

@@ -42,7 +42,8 @@ What the paper leaves open, and the choices made here:
   away) is rejected, and so is one with a point outside the reachable annulus
   ``|l1 - l2| <= r <= l1 + l2``.
 * **Verification.** The piecewise-linear joint-space path through the rows must pass
-  :func:`elastic.certify.certify_path`; a failing segment is bisected on the curve (up to eight
+  :func:`elastic.planners.certify.certify_path`; a failing segment is bisected on the curve (up to
+  eight
   times) before the candidate is abandoned.
 
 ``variant="improved"`` (the default) tries the paper's candidates first and then, in order:
@@ -74,12 +75,12 @@ from bezier.reduction import (
     reduce_by_depth,
     straight_depth,
 )
-from elastic._validate import check_resolution_deg, planner_endpoints, positive
-from elastic.angles import wrap_angle
-from elastic.arm import PlanarArm
 from elastic.errors import InCollisionError, InputError, PlanningError, UnknownOptionError
-from elastic.scene import Scene
-from elastic.trajectory import Trajectory
+from elastic.geometry.angles import wrap_angle
+from elastic.geometry.arm import PlanarArm
+from elastic.geometry.scene import Scene
+from elastic.planners.trajectory import Trajectory
+from elastic.validate import check_resolution_deg, planner_endpoints, positive
 
 VARIANTS: tuple[str, ...] = ("paper", "improved")
 GAINS: tuple[float, ...] = (
@@ -106,7 +107,7 @@ class BezierPlanner:
     """The paper's Bezier-curve planner (see the module docstring for the method).
 
     Args:
-        arm: a :class:`~elastic.arm.PlanarArm`. Two links: the closed-form IK (the paper's
+        arm: a :class:`~elastic.geometry.arm.PlanarArm`. Two links: the closed-form IK (the paper's
             method); any other number: curves tracked by the IK of :mod:`bezier.ik`
             (:mod:`bezier.tracked`).
         resolution_deg: the largest change of any joint between consecutive rows (degrees, in

@@ -9,12 +9,12 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from elastic._validate import as_config, as_float_array
-from elastic.arm import PlanarArm
-from elastic.certify import bubble_bound, certify_path
-from elastic.clearance import ClearanceKernel
 from elastic.errors import InputError
-from elastic.scene import Scene
+from elastic.geometry.arm import PlanarArm
+from elastic.geometry.clearance import ClearanceKernel
+from elastic.geometry.scene import Scene
+from elastic.planners.certify import bubble_bound, certify_path
+from elastic.validate import as_config, as_float_array
 
 MAX_PAPER_OBSTACLES = 4
 _REDUCE_STEP = 0.25  # length units the arm moves between samples of the straight path

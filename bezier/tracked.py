@@ -13,7 +13,8 @@ every configuration is within the joint limits and clear of the obstacles by mor
 resolution between consecutive tracked configurations (else the curve is tracked again with twice
 the points, up to :data:`_MAX_DOUBLINGS` times). The rows are tracked configurations chosen
 greedily, each the farthest one within the resolution (max-norm) of the previous row, then the
-goal exactly; the path through them must pass :func:`elastic.certify.certify_path` (so it is
+goal exactly; the path through them must pass :func:`elastic.planners.certify.certify_path` (so it
+is
 collision-free between rows too), a failing segment getting the tracked configuration halfway
 between its rows, until it passes or the segment joins neighbouring tracked configurations.
 
@@ -36,10 +37,10 @@ from numpy.typing import NDArray
 from bezier.candidates import BezierPlan, PlanContext
 from bezier.curve import bernstein
 from bezier.ik import COLLIDED, STATUSES, TRACKED, IKParams, Tracked, track
-from elastic import _jit
-from elastic.certify import certify_path
-from elastic.scene import Circle, Scene
-from elastic.trajectory import Trajectory
+from elastic import jit
+from elastic.geometry.scene import Circle, Scene
+from elastic.planners.certify import certify_path
+from elastic.planners.trajectory import Trajectory
 
 _MAX_DOUBLINGS = 2
 _MIN_POINTS = 16
@@ -197,7 +198,7 @@ def _first_certified(
     first, tr = 0, None
     rough = np.zeros(idx.size, bool)
     while first < idx.size:
-        if tr is None or _jit.compiled():  # the numpy path has tracked them all already
+        if tr is None or jit.compiled():  # the numpy path has tracked them all already
             tr = _track(ctx, control[idx], count, ik, first)
         won = np.flatnonzero(
             (tr.status == TRACKED) & (tr.steps <= ctx.res) & (np.arange(idx.size) >= first)

@@ -3,14 +3,18 @@
 The core layer: kinematics, scene geometry, trajectories, the global planner, the elastic strip and
 the replanning loop. It depends on numpy and scipy only (the optional OMPL planner backend imports
 ``ompl`` lazily, from the ``ompl`` extra). It measures nothing: the benchmarks are in ``sim.bench``.
+
+Layers, each importing only those before it: :mod:`elastic.geometry` (the arm, obstacles, scenes,
+distances), :mod:`elastic.planners` (the :class:`Planner` protocol, trajectories, certificates,
+the global planner), :mod:`elastic.strip` (the elastic strip and its forces),
+:mod:`elastic.control` (the replanning loop). :mod:`elastic.params`, :mod:`elastic.validate`,
+:mod:`elastic.errors` and :mod:`elastic.jit` serve them all.
 """
 
-from elastic._validate import MAX_JOINT_ANGLE, MAX_JOINT_TRAVEL, RESOLUTION_DEG_RANGE
-from elastic.arm import PlanarArm
-from elastic.certify import Certificate, certify_motion, certify_path
-from elastic.command import Command
-from elastic.cspace import GlobalPlanner
-from elastic.cspace_grid import CSpace, cspace_grid
+from elastic import _compat
+from elastic.control.command import Command
+from elastic.control.events import EVENT_KINDS, Event
+from elastic.control.replanner import Replanner
 from elastic.errors import (
     ElasticError,
     InCollisionError,
@@ -19,14 +23,19 @@ from elastic.errors import (
     UnknownOptionError,
     UnreachableError,
 )
-from elastic.events import EVENT_KINDS, Event
-from elastic.ompl_planner import OmplPlanner, OmplUnavailableError
-from elastic.packed import PackedScene
+from elastic.geometry.arm import PlanarArm
+from elastic.geometry.packed import PackedScene
+from elastic.geometry.paths import ObstaclePath
+from elastic.geometry.scene import Circle, Polygon, Scene
 from elastic.params import ReplannerParams, StripParams
-from elastic.paths import ObstaclePath
-from elastic.replanner import Replanner
-from elastic.scene import Circle, Polygon, Scene
-from elastic.status import (
+from elastic.planners.certify import Certificate, certify_motion, certify_path
+from elastic.planners.cspace_grid import CSpace, cspace_grid
+from elastic.planners.global_planner import GlobalPlanner
+from elastic.planners.ompl_planner import OmplPlanner, OmplUnavailableError
+from elastic.planners.protocol import Planner
+from elastic.planners.trajectory import Trajectory
+from elastic.strip.elastic_strip import ElasticStrip
+from elastic.strip.status import (
     BLOCKED_AHEAD,
     BROKEN_ATTACH,
     BROKEN_COLLISION,
@@ -35,8 +44,7 @@ from elastic.status import (
     BROKEN_GOAL,
     StripStatus,
 )
-from elastic.strip import ElasticStrip
-from elastic.trajectory import Trajectory
+from elastic.validate import MAX_JOINT_ANGLE, MAX_JOINT_TRAVEL, RESOLUTION_DEG_RANGE
 
 __all__ = [
     "BLOCKED_AHEAD",
@@ -64,6 +72,7 @@ __all__ = [
     "OmplUnavailableError",
     "PackedScene",
     "PlanarArm",
+    "Planner",
     "PlanningError",
     "Polygon",
     "Replanner",
@@ -78,3 +87,5 @@ __all__ = [
     "certify_path",
     "cspace_grid",
 ]
+
+_compat.install()

@@ -71,14 +71,14 @@ def _replace(params: _P, overrides: dict[str, Any], what: str) -> _P:
 
 @dataclass(frozen=True)
 class StripParams:
-    """Tunables of the elastic strip (:class:`~elastic.strip.ElasticStrip`).
+    """Tunables of the elastic strip (:class:`~elastic.strip.elastic_strip.ElasticStrip`).
 
     Raises :class:`~elastic.errors.InputError` on construction for a value out of its range.
 
     Attributes:
         influence_distance: ``d0`` (length, > 0): obstacles farther than this exert no force.
         repulsion_gain: ``k_r`` (rad per length^2 per sweep, >= 0) of the repulsion
-            ``Gamma = k_r J^T (d0 - d) n`` (:func:`elastic.forces.repulsion_magnitude`).
+            ``Gamma = k_r J^T (d0 - d) n`` (:func:`elastic.strip.forces.repulsion_magnitude`).
         contraction_gain: ``k_c`` (dimensionless, >= 0) of ``k_c (q_{j-1} + q_{j+1} - 2 q_j)``.
             All nodes move at once (a Jacobi sweep), which damps a zig-zag by ``1 - 4 k_c`` per
             sweep: 0.25 removes it in one sweep, values above 0.5 amplify it.
@@ -114,7 +114,8 @@ class StripParams:
         stall_updates: consecutive updates (integer >= 0; 0 disables) in which the strip's minimum
             clearance is below ``safety_margin`` and decreasing before the strip is reported as
             not converging.
-        task_consistent: Brock & Khatib's task-consistent strip (:mod:`elastic.strip_task`): the
+        task_consistent: Brock & Khatib's task-consistent strip
+        (:mod:`elastic.strip.task_consistent`): the
             forces act in the null space of the end effector's Jacobian and each node is pulled
             back onto its reference's end effector, so the end-effector path is kept while the
             posture deforms. Off by default.
@@ -174,7 +175,8 @@ class StripParams:
 
 @dataclass(frozen=True)
 class ReplannerParams:
-    """Tunables of the replanning loop (:class:`~elastic.replanner.Replanner`), with its strip's.
+    """Tunables of the replanning loop (:class:`~elastic.control.replanner.Replanner`), with its
+    strip's.
 
     Raises :class:`~elastic.errors.InputError` on construction for a value out of its range.
 
@@ -206,17 +208,19 @@ class ReplannerParams:
         retry_interval: s (>= 0) between fallback attempts after a failure.
         margin: length (>= 0), extra clearance every commanded motion must keep.
         max_halvings: times a rejected step is halved before the next candidate (integer >= 0).
-        motion_depth: bisection levels of :func:`~elastic.certify.certify_motion` per motion
+        motion_depth: bisection levels of :func:`~elastic.planners.certify.certify_motion` per
+        motion
             (integer in [0, 16]; at most ``2^depth`` pieces).
         fallback_mode: one of :data:`FALLBACK_MODES`. "sync": a plan (the first, or the
             fallback's) is made inside the tick that needs it, which waits for it
             (deterministic). "async": the plan is made beside the loop
-            (:mod:`elastic.planning`, in a ``fallback_worker``) and the tick never waits for it;
+            (:mod:`elastic.control.planning`, in a ``fallback_worker``) and the tick never waits
+            for it;
             the arm holds or evades with certified motions meanwhile, and the plan is used only
             once re-certified from the configuration it is then at (close the replanner:
-            :meth:`~elastic.replanner.Replanner.close`).
+            :meth:`~elastic.control.replanner.Replanner.close`).
         fallback_worker: one of :data:`FALLBACK_WORKERS`, where "async" plans run: "process" (a
-            forked process per replanner) or "thread" (:mod:`elastic.plan_worker`).
+            forked process per replanner) or "thread" (:mod:`elastic.control.plan_worker`).
         strip: the strip's tunables (:class:`StripParams`).
     """
 

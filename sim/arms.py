@@ -1,6 +1,6 @@
 """The arms an episode can run: presets or custom lengths, their radii, limits and end points.
 
-An episode names its arm by ``EpisodeConfig.arm``: a preset of :data:`elastic.arm.PRESETS`
+An episode names its arm by ``EpisodeConfig.arm``: a preset of :data:`elastic.geometry.arm.PRESETS`
 ("paper", "3link", "5link") or link lengths ``"8,6,4"``. ``link_radius`` and ``joint_limits``
 override the arm's own (None keeps them: a preset's radii and limits; :data:`DEFAULT_RADIUS` and
 no limits for "paper", as the demo always had, and for custom lengths, whose non-adjacent links are
@@ -21,9 +21,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from bezier.paper import GOAL, PARK
-from elastic.arm import PRESETS, PlanarArm
 from elastic.errors import InputError
-from elastic.self_collision import self_clearance
+from elastic.geometry.arm import PRESETS, PlanarArm
+from elastic.geometry.self_collision import self_clearance
 
 DEFAULT_RADIUS = 0.1
 """Link half-width (units) of the paper's arm and of custom lengths when none is given."""

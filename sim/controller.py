@@ -2,15 +2,17 @@
 
 :func:`sim.episode.run_episode` builds one controller per leg with a factory
 ``(arm, goal (n,), config) -> Controller`` and calls :meth:`Controller.step` once per control
-tick. :class:`elastic.replanner.Replanner` is one (its :class:`~elastic.replanner.Command` is a
-:class:`ControlCommand`, its :class:`~elastic.events.Event` an :class:`EventRecord`, its
-:class:`~elastic.strip.ElasticStrip` a :class:`StripView`); the benchmark's baselines are
+tick. :class:`elastic.control.replanner.Replanner` is one (its
+:class:`~elastic.control.replanner.Command` is a
+:class:`ControlCommand`, its :class:`~elastic.control.events.Event` an :class:`EventRecord`, its
+:class:`~elastic.strip.elastic_strip.ElasticStrip` a :class:`StripView`); the benchmark's baselines
+are
 others. The protocols are structural: a controller does not inherit from them.
 
 Two methods are optional, looked up by name: ``close()`` (called when the controller's leg ends,
 and on an exception or Ctrl-C: it may own a planner process) and ``catch_up()`` (called between
 steps under measured latency by a controller that plans beside the loop, to wait on the wall
-clock for its background plan; :meth:`elastic.replanner.Replanner.catch_up`).
+clock for its background plan; :meth:`elastic.control.replanner.Replanner.catch_up`).
 """
 
 from __future__ import annotations
@@ -21,7 +23,7 @@ from typing import Protocol
 
 from numpy.typing import NDArray
 
-from elastic.scene import Scene
+from elastic.geometry.scene import Scene
 
 
 class EventRecord(Protocol):

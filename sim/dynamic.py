@@ -17,7 +17,8 @@ interrupted), 143 after SIGTERM (the recording is closed and a web viewer stoppe
 Output into a pipe that closes early (``| head``) ends quietly.
 
 The arm is the paper's 2-link arm by default; ``--arm 3link`` or ``--arm 5link`` take the other
-presets (joint limits, tapering links, self-collision; :data:`elastic.arm.PRESETS`), ``--arm
+presets (joint limits, tapering links, self-collision; :data:`elastic.geometry.arm.PRESETS`),
+``--arm
 8,6,4`` any lengths, with ``--link-radius`` and ``--limits`` overriding the arm's own
 (:mod:`sim.arms`). The summary counts the ticks the arm spent outside its limits.
 
@@ -39,10 +40,10 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from elastic import _jit
-from elastic._validate import RESOLUTION_DEG_RANGE
-from elastic.arm import PRESETS
+from elastic import jit
 from elastic.errors import ElasticError, InputError
+from elastic.geometry.arm import PRESETS
+from elastic.validate import RESOLUTION_DEG_RANGE
 from sim.arms import DEFAULT_RADIUS, parse_limits, parse_radius
 from sim.cli import EXIT_CONTACT, EXIT_INTERRUPTED, EXIT_OK, Output, Parser
 from sim.episode import (
@@ -254,7 +255,7 @@ def _prepare(
     try:
         config = config_from_args(args)
         make_world(config)  # the layout can be impossible (too many obstacles): fail before I/O
-        _jit.warm_up()  # the compiled kernels, before the run starts (once per process)
+        jit.warm_up()  # the compiled kernels, before the run starts (once per process)
         if args.summary:
             check_writable(args.summary, "--summary")
     except InputError as exc:

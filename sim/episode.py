@@ -44,12 +44,12 @@ import numpy as np
 from numpy.typing import NDArray
 
 from bezier.planner import BezierPlanner
-from elastic._validate import RESOLUTION_DEG_RANGE
-from elastic.arm import PlanarArm
-from elastic.cspace import GlobalPlanner
+from elastic.control.replanner import Replanner
 from elastic.errors import InputError, UnknownOptionError
+from elastic.geometry.arm import PlanarArm
 from elastic.params import StripParams
-from elastic.replanner import Replanner
+from elastic.planners.global_planner import GlobalPlanner
+from elastic.validate import RESOLUTION_DEG_RANGE
 from sim import arms
 from sim.arms import shuttle_ends
 from sim.controller import Controller
@@ -111,7 +111,7 @@ class EpisodeConfig:
         latency: what a controller's computation costs in simulated time (:mod:`sim.latency`):
             "none" (nothing: the world waits), "measured" (the wall time of each step) or a
             fixed number of seconds per step (>= 0). The programs run "measured".
-        arm: the robot, a preset of :data:`elastic.arm.PRESETS` or lengths ``"L1,L2,..."``
+        arm: the robot, a preset of :data:`elastic.geometry.arm.PRESETS` or lengths ``"L1,L2,..."``
             (:mod:`sim.arms`); it shuttles between :func:`sim.arms.shuttle_ends`.
         joint_limits: ``(lo, hi)`` or None per joint (rad); None keeps the arm's own.
 
@@ -261,7 +261,8 @@ def run_episode(
     (a position-controlled arm whose last command "be at ``q_now`` after ``dt``" is done holds
     that set-point), for every strategy alike; a step that fits in one tick costs nothing extra.
     Under "measured", a controller that plans beside the loop (``catch_up()``, e.g. an
-    asynchronous :class:`~elastic.replanner.Replanner`) is given the wall time its background
+    asynchronous :class:`~elastic.control.replanner.Replanner`) is given the wall time its
+    background
     plan needs between steps, so that the plan becomes usable its wall-clock duration after its
     request in simulated time, however fast the simulation runs.
 

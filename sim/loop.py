@@ -17,8 +17,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
-from elastic.angles import wrap_angle
-from elastic.arm import PlanarArm
+from elastic.geometry.angles import wrap_angle
+from elastic.geometry.arm import PlanarArm
 from sim.arms import shuttle_ends
 from sim.controller import ControlCommand, Controller, EpisodeEvent, EventRecord
 from sim.latency import compute_seconds, ticks_charged
@@ -36,7 +36,7 @@ PROGRESS_HZ = 20.0  # progress callbacks per second of simulated time
 
 def close_controller(ctrl: Any) -> None:
     """Call ``ctrl.close()`` when the controller has one (it may own a planner thread or
-    process: :meth:`elastic.replanner.Replanner.close`)."""
+    process: :meth:`elastic.control.replanner.Replanner.close`)."""
     close = getattr(ctrl, "close", None)
     if callable(close):
         close()
@@ -185,7 +185,8 @@ class EpisodeLoop:
     # ------------------------------------------------------------------ between steps
     def catch_up(self) -> None:
         """Under measured latency: let a controller that plans beside the loop catch up with
-        simulated time (``ctrl.catch_up()``, :meth:`elastic.replanner.Replanner.catch_up`)."""
+        simulated time (``ctrl.catch_up()``,
+        :meth:`elastic.control.replanner.Replanner.catch_up`)."""
         wait = getattr(self.ctrl, "catch_up", None)
         if callable(wait):
             wait()

@@ -25,10 +25,10 @@ import numpy as np
 import rerun as rr
 from numpy.typing import ArrayLike, NDArray
 
-from elastic._validate import positive
-from elastic.arm import PlanarArm
 from elastic.errors import InputError
-from elastic.scene import Scene
+from elastic.geometry.arm import PlanarArm
+from elastic.geometry.scene import Scene
+from elastic.validate import positive
 from sim import schema
 from sim.columns import Columns
 from sim.controller import EventRecord, StripView

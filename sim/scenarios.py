@@ -16,7 +16,8 @@ Modes:
     - ``"scripted"``: every obstacle patrols a closed route of 2-4 waypoints (:class:`Script`,
       repeated forever) at a speed that changes from leg to leg (the fastest leg at ``speed``),
       pausing at some waypoints; the world moves it exactly along the route and the snapshot
-      gives the planner its remaining route, so the prediction is exact (:mod:`elastic.paths`).
+      gives the planner its remaining route, so the prediction is exact
+      (:mod:`elastic.geometry.paths`).
 """
 
 from __future__ import annotations
@@ -28,11 +29,11 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from bezier.paper import GOAL, PARK
-from elastic.arm import PlanarArm
 from elastic.errors import InputError, UnknownOptionError
-from elastic.geometry import point_segment
-from elastic.paths import ObstaclePath
-from elastic.scene import Circle, Polygon, Scene
+from elastic.geometry.arm import PlanarArm
+from elastic.geometry.paths import ObstaclePath
+from elastic.geometry.primitives import point_segment
+from elastic.geometry.scene import Circle, Polygon, Scene
 
 MODES: tuple[str, ...] = ("static", "moving", "crossing", "mixed", "scripted")
 

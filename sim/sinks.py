@@ -17,8 +17,8 @@ from urllib.parse import urlsplit
 
 import rerun as rr
 
-from elastic.arm import PlanarArm
 from elastic.errors import InputError
+from elastic.geometry.arm import PlanarArm
 from sim.record import Recorder
 from sim.schema import default_blueprint
 from sim.viewer import (

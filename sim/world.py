@@ -7,7 +7,7 @@ Layout (length units of the paper, time in s, no gravity):
   inner faces are the box edges);
 - a static pedestal disc of ``pedestal_radius`` (default 2) around the base: obstacles bounce off
   it, so nothing parks on the base where no motion of the arm could avoid it. The pedestal and
-  the walls are not obstacles of the :class:`~elastic.scene.Scene` the planner sees (link 0
+  the walls are not obstacles of the :class:`~elastic.geometry.scene.Scene` the planner sees (link 0
   always starts inside the pedestal);
 - obstacles as DYNAMIC bodies (discs and convex polygons, elasticity 1, friction 0, infinite
   moment of inertia so polygons only translate, as the planner's constant-velocity model assumes);
@@ -44,11 +44,11 @@ import pymunk
 from numpy.typing import ArrayLike, NDArray
 
 from bezier.paper import GOAL, PARK
-from elastic._validate import as_config, positive
-from elastic.angles import wrap_angle
-from elastic.arm import PlanarArm
 from elastic.errors import InputError, UnknownOptionError
-from elastic.scene import Circle, Polygon, Scene
+from elastic.geometry.angles import wrap_angle
+from elastic.geometry.arm import PlanarArm
+from elastic.geometry.scene import Circle, Polygon, Scene
+from elastic.validate import as_config, positive
 from sim.bodies import (
     LINK,
     OBSTACLE,

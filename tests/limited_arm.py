@@ -13,7 +13,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from elastic.arm import PlanarArm
+from elastic.geometry.arm import PlanarArm
 
 Limits = Sequence[tuple[float, float] | None]
 

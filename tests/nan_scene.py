@@ -14,9 +14,10 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from elastic.arm import PlanarArm
-from elastic.clearance import ClearanceKernel, LinkWitnesses
-from elastic.scene import LinkDistances, Obstacle, Scene
+from elastic.geometry.arm import PlanarArm
+from elastic.geometry.clearance import ClearanceKernel
+from elastic.geometry.scene import LinkDistances, Obstacle, Scene
+from elastic.geometry.witnesses import LinkWitnesses
 
 NanWhere = Callable[[NDArray], NDArray]
 
@@ -27,7 +28,8 @@ def everywhere(q: NDArray) -> NDArray:
 
 
 class NaNKernelDouble:
-    """Test double of :class:`~elastic.clearance.ClearanceKernel`: the real kernel's answers with
+    """Test double of :class:`~elastic.geometry.clearance.ClearanceKernel`: the real kernel's
+    answers with
     nan wherever ``nan_where(q)`` is True (other attributes delegate to the real kernel)."""
 
     def __init__(self, real: ClearanceKernel, nan_where: NanWhere) -> None:
@@ -62,7 +64,8 @@ class NaNKernelDouble:
 
 
 class NaNClearanceSceneDouble(Scene):
-    """Test double of :class:`~elastic.scene.Scene`: real obstacles, but every clearance and
+    """Test double of :class:`~elastic.geometry.scene.Scene`: real obstacles, but every clearance
+    and
     distance at a configuration where ``nan_where(q)`` is True (default: everywhere) is nan."""
 
     def __init__(self, obstacles: Iterable[Obstacle], nan_where: NanWhere = everywhere) -> None:

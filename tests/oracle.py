@@ -1,6 +1,7 @@
 """An independent, dense collision oracle for planar arms among circles and convex polygons.
 
-Nothing here uses ``elastic.geometry``, ``Scene.distances`` or ``Scene.clearance``; it only reads
+Nothing here uses ``elastic.geometry.primitives``, ``Scene.distances`` or ``Scene.clearance``; it
+only reads
 the obstacles' public attributes (``center``, ``radius``, ``vertices``, ``velocity``, and a
 path's knots ``path.times``, ``path.offsets``, interpolated here by ``np.interp``) and the arm's
 ``lengths`` and ``link_radius``. The check is brute force:

@@ -6,7 +6,7 @@ import numpy as np
 from hypothesis import given
 from hypothesis import strategies as st
 
-from elastic.angles import wrap_angle
+from elastic.geometry.angles import wrap_angle
 
 
 def test_half_turns_map_to_plus_pi() -> None:

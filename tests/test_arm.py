@@ -1,4 +1,5 @@
-"""Tests of elastic.arm: known answers, finite-difference Jacobians, ik/fk round trips, errors."""
+"""Tests of elastic.geometry.arm: known answers, finite-difference Jacobians, ik/fk round trips,
+errors."""
 
 from __future__ import annotations
 
@@ -8,8 +9,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from bezier.paper import PARK
-from elastic.arm import PlanarArm
 from elastic.errors import InputError, UnknownOptionError, UnreachableError
+from elastic.geometry.arm import PlanarArm
 
 SETTINGS = settings(max_examples=60, derandomize=True, deadline=None)
 
@@ -400,7 +401,7 @@ def test_cache_key_tells_arms_apart() -> None:
 
 
 def test_presets_are_reach_comparable_and_valid() -> None:
-    from elastic.arm import PRESETS
+    from elastic.geometry.arm import PRESETS
 
     assert set(PRESETS) >= {"paper", "3link", "5link"}
     paper = PRESETS["paper"]

@@ -13,8 +13,8 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from elastic.arm import PRESETS
 from elastic.errors import InputError
+from elastic.geometry.arm import PRESETS
 from sim.arms import make_arm, parse_limits, parse_radius, shuttle_ends
 from sim.episode import EpisodeConfig, make_world, run_episode
 from sim.scenarios import MODES

@@ -10,7 +10,7 @@ import pytest
 
 pytest.importorskip("ompl")
 
-from elastic.certify import certify_path
+from elastic.planners.certify import certify_path
 from sim.bench.bezier_n import arm_for, queries
 from sim.bench.bezier_n.__main__ import main
 

@@ -6,7 +6,7 @@ Two kinds of tests:
   TEST DOUBLE ``tests/fabrics_double.py`` (the real worker loop with a PD attractor that is not
   fabrics), the geometry of the collision points and obstacles, the campaign's skip and report;
 - with it (skipped, with the reason, when ``python -m sim.bench.strategies.fabrics_setup`` has
-  not made it): the real fabrics, its kinematics against :class:`elastic.arm.PlanarArm`.
+  not made it): the real fabrics, its kinematics against :class:`elastic.geometry.arm.PlanarArm`.
 """
 
 from __future__ import annotations
@@ -24,9 +24,9 @@ from typing import Any
 import numpy as np
 import pytest
 
-from elastic.arm import PlanarArm
 from elastic.errors import InputError
-from elastic.scene import Circle, Polygon, Scene
+from elastic.geometry.arm import PlanarArm
+from elastic.geometry.scene import Circle, Polygon, Scene
 from sim.bench.campaign import Job, build_report, markdown, run_job, strip_wall
 from sim.bench.campaign.jobs import LEGS, merge_diagnostics
 from sim.bench.strategies import available

@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 
 from bezier.paper import GOAL, PARK
-from elastic.arm import PlanarArm
-from elastic.certify import certify_motion
 from elastic.errors import InputError, UnknownOptionError
-from elastic.scene import Circle, Scene
+from elastic.geometry.arm import PlanarArm
+from elastic.geometry.scene import Circle, Scene
+from elastic.planners.certify import certify_motion
 from sim.bench.strategies import GOAL_TOLERANCE, make_factory
 from sim.bench.strategies.mppi import Mppi, MppiParams, shifted, via_lines
 from sim.episode import EpisodeConfig

@@ -11,9 +11,9 @@ import pytest
 pytest.importorskip("ompl")
 
 from bezier.paper import ARM, GOAL, PARK
-from elastic.certify import certify_path
-from elastic.clearance import ClearanceKernel
-from elastic.ompl_check import ScalarClearance
+from elastic.geometry.clearance import ClearanceKernel
+from elastic.planners.certify import certify_path
+from elastic.planners.ompl_check import ScalarClearance
 from sim.bench.ompl import CHECKS, planner_with_check
 from sim.bench.ompl.__main__ import main
 from tests.oracle import path_collides

@@ -11,8 +11,8 @@ import pytest
 
 from bezier import paper
 from elastic.errors import InputError
-from elastic.scene import Circle, Scene
-from elastic.trajectory import Trajectory
+from elastic.geometry.scene import Circle, Scene
+from elastic.planners.trajectory import Trajectory
 from sim.bench import paper as bench
 from sim.bench.paper.__main__ import main
 from tests.oracle import path_collides

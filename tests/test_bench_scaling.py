@@ -60,7 +60,7 @@ def test_overhead_and_speed_up_are_medians_of_paired_ratios() -> None:
 def _warmed_in(_: int) -> tuple[int, bool]:
     import os
 
-    from elastic import grid_astar
+    from elastic.planners import grid_astar
 
     return os.getpid(), grid_astar._WARM.is_set()
 
@@ -72,9 +72,10 @@ def test_every_worker_of_a_ready_process_pool_has_warmed_up(
     import os
     import threading
 
-    from elastic import _jit, grid_astar
+    from elastic import jit
+    from elastic.planners import grid_astar
 
-    if not _jit.compiled():
+    if not jit.compiled():
         pytest.skip("the numpy path: no compiled kernels to load")
     monkeypatch.setattr(grid_astar, "_WARM", threading.Event())  # as in a fresh process
     with ready_executor("process", 2) as pool:

@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 
 from bezier.paper import GOAL, PARK
-from elastic.arm import PlanarArm
 from elastic.errors import UnknownOptionError
-from elastic.scene import Scene
+from elastic.geometry.arm import PlanarArm
+from elastic.geometry.scene import Scene
 from sim.bench.strategies import (
     STRATEGIES,
     OpenLoop,

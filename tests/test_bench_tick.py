@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 from bezier.paper import ARM, GOAL, PARK
-from elastic.certify import certify_path
-from elastic.trajectory import Trajectory
+from elastic.planners.certify import certify_path
+from elastic.planners.trajectory import Trajectory
 from sim.bench import tick as bench
 from sim.bench.tick.__main__ import main
 from sim.bench.tick.scenes import drifting_circles, path_configs, resample_to, straight_strip

@@ -9,10 +9,10 @@ from bezier.curve import evaluate
 from bezier.paper import ARM, GOAL, PARK, SCENARIOS
 from bezier.planner import VARIANTS, BezierPlanner
 from bezier.reduction import frame, reduce_obstacles
-from elastic.certify import certify_path
 from elastic.errors import InCollisionError, InputError, PlanningError, UnknownOptionError
-from elastic.scene import Circle, Scene
-from elastic.trajectory import Trajectory
+from elastic.geometry.scene import Circle, Scene
+from elastic.planners.certify import certify_path
+from elastic.planners.trajectory import Trajectory
 from sim.bench.success import random_query
 from tests.oracle import path_collides
 

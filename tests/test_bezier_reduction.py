@@ -8,7 +8,7 @@ import pytest
 from bezier.paper import ARM, GOAL, PARK
 from bezier.reduction import frame, reduce_obstacles, straight_path
 from elastic.errors import InputError
-from elastic.scene import Circle, Polygon, Scene
+from elastic.geometry.scene import Circle, Polygon, Scene
 from tests.oracle import path_collides
 
 

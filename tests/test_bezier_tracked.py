@@ -7,11 +7,11 @@ import pytest
 
 from bezier.curve import evaluate
 from bezier.planner import BezierPlanner
-from elastic import _jit
-from elastic.arm import PlanarArm
-from elastic.certify import certify_path
+from elastic import jit
 from elastic.errors import InCollisionError, InputError, PlanningError
-from elastic.scene import Circle, Scene
+from elastic.geometry.arm import PlanarArm
+from elastic.geometry.scene import Circle, Scene
+from elastic.planners.certify import certify_path
 from tests.oracle import path_collides
 
 ARMS = {"3link": PlanarArm((7.0, 6.0, 4.0)), "5link": PlanarArm((5.0, 4.0, 3.0, 3.0, 2.0))}
@@ -105,7 +105,7 @@ def test_blocked_and_bad_queries_raise_typed_errors() -> None:
         planner.plan(q0, q1, wall)
 
 
-@pytest.mark.skipif(not _jit.available(), reason="numba is not installed")
+@pytest.mark.skipif(not jit.available(), reason="numba is not installed")
 def test_compiled_and_numpy_paths_give_the_same_plan() -> None:
     arm = ARMS["3link"]
     planner = BezierPlanner(arm, 5.0)
@@ -114,7 +114,7 @@ def test_compiled_and_numpy_paths_give_the_same_plan() -> None:
             fast = planner.plan_detailed(q0, q1, scene)
         except PlanningError:
             fast = None
-        with _jit.reference_only():
+        with jit.reference_only():
             try:
                 ref = planner.plan_detailed(q0, q1, scene)
             except PlanningError:

@@ -1,4 +1,5 @@
-"""Tests of elastic.certify: soundness against the dense oracle, rejection, margin, motion, nan."""
+"""Tests of elastic.planners.certify: soundness against the dense oracle, rejection, margin, motion,
+nan."""
 
 from __future__ import annotations
 
@@ -6,11 +7,11 @@ import numpy as np
 import pytest
 from scipy.spatial import ConvexHull
 
-from elastic.arm import PlanarArm
-from elastic.bubbles import segment_bounds
-from elastic.certify import bubble_bound, certify_motion, certify_path
-from elastic.geometry import polygon_is_convex
-from elastic.scene import Circle, Polygon, Scene
+from elastic.geometry.arm import PlanarArm
+from elastic.geometry.primitives import polygon_is_convex
+from elastic.geometry.scene import Circle, Polygon, Scene
+from elastic.planners.certify import bubble_bound, certify_motion, certify_path
+from elastic.strip.bubbles import segment_bounds
 from tests.nan_scene import NaNClearanceSceneDouble
 from tests.oracle import first_collision, min_clearance_dense, path_collides
 

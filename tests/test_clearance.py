@@ -5,9 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from elastic.arm import PlanarArm
-from elastic.forces import external_torques, external_torques_witnesses
-from elastic.scene import Circle, Polygon, Scene
+from elastic.geometry.arm import PlanarArm
+from elastic.geometry.scene import Circle, Polygon, Scene
+from elastic.geometry.witnesses import external_torques_witnesses
+from elastic.strip.forces import external_torques
 
 
 def crowded_scene(rng: np.random.Generator) -> Scene:

@@ -1,6 +1,6 @@
 """The compiled clearance kernels against the numpy reference of ClearanceKernel.
 
-Both paths run here (the reference by :func:`elastic._jit.reference_only`): distances, witness
+Both paths run here (the reference by :func:`elastic.jit.reference_only`): distances, witness
 points, normals and origins must agree to rounding, on discs, polygons, any number of links,
 with and without prediction, and in the rare cases the compiled witnesses hand back to the
 reference (a circle centre on a link's centreline, a polygon crossing one). A scene with a
@@ -13,11 +13,11 @@ import numpy as np
 import pytest
 
 from bezier.paper import ARM
-from elastic import _jit
-from elastic.arm import PlanarArm
-from elastic.scene import Circle, Polygon, Scene
+from elastic import jit
+from elastic.geometry.arm import PlanarArm
+from elastic.geometry.scene import Circle, Polygon, Scene
 
-pytestmark = pytest.mark.skipif(not _jit.available(), reason="numba is not installed")
+pytestmark = pytest.mark.skipif(not jit.available(), reason="numba is not installed")
 
 TOL = 1e-11  # both compute the same operations; only rounding may differ
 
@@ -39,7 +39,7 @@ def _scene(seed: int, polygons: bool) -> Scene:
 
 def _both(fn):
     fast = fn()
-    with _jit.reference_only():
+    with jit.reference_only():
         ref = fn()
     return fast, ref
 
@@ -153,7 +153,7 @@ def test_per_link_radii_and_base_against_the_segment_geometry(seed):
         if fast:
             got = scene.kernel(arm).per_obstacle(q)
         else:
-            with _jit.reference_only():
+            with jit.reference_only():
                 got = Scene(scene.obstacles).kernel(arm).per_obstacle(q)
         np.testing.assert_allclose(got, expected, rtol=0, atol=1e-9)
     np.testing.assert_allclose(

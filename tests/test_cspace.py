@@ -1,4 +1,5 @@
-"""Tests of the global planner (elastic.cspace, elastic.grid_search), checked by the oracle."""
+"""Tests of the global planner (elastic.planners.global_planner, elastic.planners.grid_search),
+checked by the oracle."""
 
 from __future__ import annotations
 
@@ -7,10 +8,6 @@ import pytest
 
 from bezier.paper import ARM, GOAL, PARK
 from bezier.paper import SCENARIOS as PAPER_SCENES
-from elastic.angles import wrap_angle
-from elastic.arm import PlanarArm
-from elastic.certify import certify_path
-from elastic.cspace import METHODS, GlobalPlanner, four_ways
 from elastic.errors import (
     InCollisionError,
     InputError,
@@ -18,8 +15,12 @@ from elastic.errors import (
     UnknownOptionError,
     UnreachableError,
 )
-from elastic.scene import Circle, Polygon, Scene
-from elastic.trajectory import Trajectory
+from elastic.geometry.angles import wrap_angle
+from elastic.geometry.arm import PlanarArm
+from elastic.geometry.scene import Circle, Polygon, Scene
+from elastic.planners.certify import certify_path
+from elastic.planners.global_planner import METHODS, GlobalPlanner, four_ways
+from elastic.planners.trajectory import Trajectory
 from tests.oracle import path_collides
 
 

@@ -1,13 +1,14 @@
-"""The chain-vectorised C-space grid (elastic.cspace_chain) against Scene.clearance, per cell."""
+"""The chain-vectorised C-space grid (elastic.planners.cspace_chain) against Scene.clearance,
+per cell."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from elastic.arm import PlanarArm
-from elastic.cspace_chain import chain_clearance
-from elastic.scene import Circle, Polygon, Scene
+from elastic.geometry.arm import PlanarArm
+from elastic.geometry.scene import Circle, Polygon, Scene
+from elastic.planners.cspace_chain import chain_clearance
 
 
 def _scene(rng: np.random.Generator, polygons: bool) -> Scene:
@@ -47,7 +48,8 @@ def test_an_empty_scene_is_clear_everywhere() -> None:
 
 def test_the_compiled_cell_clearance_agrees_with_the_chain_grid() -> None:
     pytest.importorskip("numba")
-    from elastic import _kernels_grid_nd, grid_nd_astar
+    from elastic.planners import grid_nd_astar
+    from elastic.planners import grid_nd_kernels as _kernels_grid_nd
 
     rng = np.random.default_rng(7)
     arm = PlanarArm((8.0, 6.0, 4.0), link_radius=0.25)

@@ -1,4 +1,5 @@
-"""Tests of the sampled C-space grid (elastic.cspace_grid) against brute-force clearances."""
+"""Tests of the sampled C-space grid (elastic.planners.cspace_grid) against brute-force
+clearances."""
 
 from __future__ import annotations
 
@@ -7,10 +8,10 @@ import pytest
 
 from bezier.paper import ARM
 from bezier.paper import SCENARIOS as PAPER_SCENES
-from elastic.arm import PlanarArm
-from elastic.cspace_grid import cspace_grid
 from elastic.errors import InputError
-from elastic.scene import Circle, Polygon, Scene
+from elastic.geometry.arm import PlanarArm
+from elastic.geometry.scene import Circle, Polygon, Scene
+from elastic.planners.cspace_grid import cspace_grid
 
 
 def _brute_grid(arm: PlanarArm, scene: Scene, n: int) -> np.ndarray:

@@ -14,8 +14,8 @@ import numpy as np
 import pytest
 
 from bezier.paper import GOAL, PARK
-from elastic.angles import wrap_angle
 from elastic.errors import InputError, UnknownOptionError
+from elastic.geometry.angles import wrap_angle
 from sim.controller import EpisodeEvent
 from sim.episode import EpisodeConfig, make_arm, make_world, run_episode
 from sim.results import EpisodeResult, Progress

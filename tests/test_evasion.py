@@ -1,4 +1,5 @@
-"""The evasion search (elastic.evasion): directions, repulsion, scores over the horizons, ranking.
+"""The evasion search (elastic.control.evasion): directions, repulsion, scores over the horizons,
+ranking.
 
 Scores are checked against an independent evaluation: each sample time through
 ``Scene.predict(t)`` and ``Scene.clearance`` one configuration at a time.
@@ -11,11 +12,11 @@ import math
 import numpy as np
 import pytest
 
-from elastic import evasion
-from elastic.arm import PlanarArm
-from elastic.forces import evasion_direction
+from elastic.control import evasion
+from elastic.geometry.arm import PlanarArm
+from elastic.geometry.scene import Circle, Polygon, Scene
 from elastic.params import ReplannerParams
-from elastic.scene import Circle, Polygon, Scene
+from elastic.strip.forces import evasion_direction
 
 ARM = PlanarArm((10.0, 7.0))
 PARK = np.array([np.pi / 2, np.pi / 4])

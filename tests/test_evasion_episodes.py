@@ -15,8 +15,8 @@ import numpy as np
 import pytest
 from numpy.typing import NDArray
 
+from elastic.geometry.scene import Scene
 from elastic.params import ReplannerParams
-from elastic.scene import Scene
 from sim.episode import EpisodeConfig, elastic_controller, make_arm, run_episode
 
 

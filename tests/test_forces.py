@@ -5,10 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from elastic.arm import PlanarArm
-from elastic.bubbles import connected, node_times, removable
-from elastic.certify import certify_path
-from elastic.forces import (
+from elastic.geometry.arm import PlanarArm
+from elastic.geometry.scene import Circle, Polygon, Scene
+from elastic.planners.certify import certify_path
+from elastic.strip.bubbles import connected, node_times, removable
+from elastic.strip.forces import (
     contraction,
     evasion_direction,
     evasion_weight,
@@ -18,7 +19,6 @@ from elastic.forces import (
     repulsion_workspace,
     suppress_tangential,
 )
-from elastic.scene import Circle, Polygon, Scene
 
 ARM = PlanarArm((10.0, 7.0))
 D0, KR = 3.0, 0.7

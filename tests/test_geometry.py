@@ -1,4 +1,4 @@
-"""Tests of elastic.geometry against brute force: dense sampling and exact clipping."""
+"""Tests of elastic.geometry.primitives against brute force: dense sampling and exact clipping."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 from scipy.spatial import ConvexHull
 
-from elastic.geometry import (
+from elastic.geometry.primitives import (
     point_segment,
     polygon_area,
     polygon_is_convex,

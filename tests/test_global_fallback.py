@@ -7,11 +7,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from elastic.arm import PlanarArm
-from elastic.cspace import GlobalPlanner
+from elastic.control.replanner import Replanner
 from elastic.errors import PlanningError
-from elastic.replanner import Replanner
-from elastic.scene import Circle, Scene
+from elastic.geometry.arm import PlanarArm
+from elastic.geometry.scene import Circle, Scene
+from elastic.planners.global_planner import GlobalPlanner
 from tests.oracle import path_collides
 
 

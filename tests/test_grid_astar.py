@@ -1,7 +1,7 @@
 """The compiled A* grid search against the numpy reference (cspace_grid + Dijkstra).
 
 Both paths run in every test run that has numba (the ``fast`` extra, which ``test`` includes):
-the reference by :func:`elastic._jit.reference_only`. The A* path must search the same graph:
+the reference by :func:`elastic.jit.reference_only`. The A* path must search the same graph:
 the same vertex clearances and edge verdicts, and a grid path of the same length.
 """
 
@@ -12,16 +12,17 @@ import pytest
 
 from bezier.paper import ARM, GOAL, PARK
 from bezier.paper import SCENARIOS as PAPER_SCENES
-from elastic import _jit, grid_astar
-from elastic.arm import PlanarArm
-from elastic.cspace import GlobalPlanner
-from elastic.cspace_grid import cspace_grid
+from elastic import jit
 from elastic.errors import PlanningError
-from elastic.grid_search import grid_search, segments_free, shortcut
-from elastic.scene import Circle, Polygon, Scene
+from elastic.geometry.arm import PlanarArm
+from elastic.geometry.scene import Circle, Polygon, Scene
+from elastic.planners import grid_astar
+from elastic.planners.cspace_grid import cspace_grid
+from elastic.planners.global_planner import GlobalPlanner
+from elastic.planners.grid_search import grid_search, segments_free, shortcut
 from tests.oracle import path_collides
 
-pytestmark = pytest.mark.skipif(not _jit.available(), reason="numba is not installed")
+pytestmark = pytest.mark.skipif(not jit.available(), reason="numba is not installed")
 
 
 def _length(rows: np.ndarray) -> float:
@@ -84,7 +85,7 @@ def test_astar_finds_a_path_as_short_as_dijkstra(name, scene, res, margin, start
 def test_astar_vertex_clearance_is_the_grids(polygons):
     """The kernel's lazily computed cell clearance equals cspace_grid's, cell for cell (discs:
     the same operations; polygons: the same distance by separating axes, to rounding)."""
-    from elastic import _kernels_grid as k
+    from elastic.planners import grid_astar_kernels as k
 
     scene = _random_scene(3, 4, polygons)
     assert scene.has_polygons == bool(polygons)
@@ -129,8 +130,8 @@ def test_global_planner_on_1b_is_certified_on_both_paths(res):
     path, ends exactly at the goal, and the compiled one is no longer."""
     scene = PAPER_SCENES["1b"]
     fast = GlobalPlanner(ARM, res).plan(PARK, GOAL, scene)
-    with _jit.reference_only():
-        assert not _jit.compiled()
+    with jit.reference_only():
+        assert not jit.compiled()
         ref = GlobalPlanner(ARM, res).plan(PARK, GOAL, scene)
     for traj in (fast, ref):
         assert np.array_equal(traj.end, GOAL)
@@ -143,7 +144,7 @@ def test_wrap_goals_reach_the_same_length():
     scene = PAPER_SCENES["1b"]
     planner = GlobalPlanner(ARM, 5.0, method="grid", wrap=True)
     fast = planner.plan(PARK, GOAL, scene)
-    with _jit.reference_only():
+    with jit.reference_only():
         ref = planner.plan(PARK, GOAL, scene)
     assert np.allclose(fast.end, ref.end)
     assert not path_collides(ARM, scene, fast.configs)
@@ -160,7 +161,7 @@ def test_enclosed_goal_fails_on_both_paths(res):
     assert grid_astar.applies(ARM, scene)
     with pytest.raises(PlanningError, match="no path at resolution"):
         GlobalPlanner(ARM, res, "grid").plan(PARK, GOAL, scene)
-    with _jit.reference_only(), pytest.raises(PlanningError, match="no path at resolution"):
+    with jit.reference_only(), pytest.raises(PlanningError, match="no path at resolution"):
         GlobalPlanner(ARM, res, "grid").plan(PARK, GOAL, scene)
 
 
@@ -170,4 +171,4 @@ def test_non_finite_scenes_and_other_arms_take_the_reference_path():
     assert not grid_astar.applies(PlanarArm((5.0, 4.0, 3.0)), PAPER_SCENES["1b"])
     polygon = Scene([Polygon([(-9, 7), (-7, 7), (-7, 9), (-9, 9)])])
     assert grid_astar.applies(ARM, polygon) == grid_astar.applies(ARM, PAPER_SCENES["1b"])
-    assert grid_astar.applies(ARM, PAPER_SCENES["1b"]) == _jit.compiled()
+    assert grid_astar.applies(ARM, PAPER_SCENES["1b"]) == jit.compiled()

@@ -1,4 +1,5 @@
-"""The n-link grid search (elastic.grid_nd) against a brute-force search of the same grid, and the
+"""The n-link grid search (elastic.planners.grid_nd) against a brute-force search of the same grid,
+and the
 GlobalPlanner's grid method for 1 and 3 links, its paths checked by the independent oracle."""
 
 from __future__ import annotations
@@ -10,14 +11,15 @@ from collections import deque
 import numpy as np
 import pytest
 
-from elastic import _jit, grid_nd_astar
-from elastic.arm import PlanarArm
-from elastic.certify import certify_path
-from elastic.cspace import GlobalPlanner
+from elastic import jit
 from elastic.errors import InputError, PlanningError
-from elastic.grid_nd import grid_search_nd, offsets, window
-from elastic.grid_search import EDGE_DEPTH
-from elastic.scene import Circle, Polygon, Scene
+from elastic.geometry.arm import PlanarArm
+from elastic.geometry.scene import Circle, Polygon, Scene
+from elastic.planners import grid_nd_astar
+from elastic.planners.certify import certify_path
+from elastic.planners.global_planner import GlobalPlanner
+from elastic.planners.grid_nd import grid_search_nd, offsets, window
+from elastic.planners.grid_search import EDGE_DEPTH
 from tests.limited_arm import limited_arm
 from tests.oracle import path_collides
 
@@ -90,7 +92,7 @@ def test_finds_a_path_exactly_when_brute_force_does(seed: int, kernels: str) -> 
     res = 45.0
     expected = _brute_force_reachable(ARM3, scene, start, goal, 8)
     planner = GlobalPlanner(ARM3, res, "grid")
-    with _jit.reference_only() if kernels == "numpy" else contextlib.nullcontext():
+    with jit.reference_only() if kernels == "numpy" else contextlib.nullcontext():
         if expected:
             traj = planner.plan(start, goal, scene)
             np.testing.assert_array_equal(traj.configs[[0, -1]], [start, goal])
@@ -174,7 +176,7 @@ def _length(rows: np.ndarray) -> float:
     return float(np.sum(np.linalg.norm(np.diff(rows, axis=0), axis=1)))
 
 
-@pytest.mark.skipif(not _jit.available(), reason="numba (the fast extra) is not installed")
+@pytest.mark.skipif(not jit.available(), reason="numba (the fast extra) is not installed")
 @pytest.mark.parametrize("res", [30.0, 15.0])
 @pytest.mark.parametrize("seed", range(5))
 def test_compiled_astar_agrees_with_the_numpy_reference(res: float, seed: int) -> None:
@@ -191,7 +193,7 @@ def test_compiled_astar_agrees_with_the_numpy_reference(res: float, seed: int) -
         pytest.skip("the clipped query collides")
     assert grid_nd_astar.applies(arm, scene)
     try:
-        with _jit.reference_only():
+        with jit.reference_only():
             ref, _ = grid_search_nd(arm, scene, start, [goal], 0.0, res)
     except PlanningError:
         with pytest.raises(PlanningError, match="no path"):

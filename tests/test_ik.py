@@ -1,5 +1,5 @@
 """The redundancy-resolving IK (bezier.ik): convergence, the null space, the obstacle gradient,
-and the compiled tracker against the numpy reference (elastic._jit.reference_only)."""
+and the compiled tracker against the numpy reference (elastic.jit.reference_only)."""
 
 from __future__ import annotations
 
@@ -16,11 +16,11 @@ from bezier.ik import (
     task_step,
     track,
 )
-from elastic import _jit
-from elastic.arm import PlanarArm
+from elastic import jit
 from elastic.errors import InputError
-from elastic.scene import Circle, Polygon, Scene
-from elastic.strip_task import project_null
+from elastic.geometry.arm import PlanarArm
+from elastic.geometry.scene import Circle, Polygon, Scene
+from elastic.strip.task_consistent import project_null
 
 ARMS = [PlanarArm((7.0, 6.0, 4.0)), PlanarArm((5.0, 4.0, 3.0, 3.0, 2.0))]
 
@@ -112,7 +112,7 @@ def _curve(arm: PlanarArm, q0: np.ndarray, q1: np.ndarray, count: int) -> np.nda
     return ((1 - t) ** 2 * a + 2 * t * (1 - t) * mid + t**2 * b)[None]
 
 
-@pytest.mark.skipif(not _jit.available(), reason="numba is not installed")
+@pytest.mark.skipif(not jit.available(), reason="numba is not installed")
 @pytest.mark.parametrize("arm", ARMS, ids=["3link", "5link"])
 def test_compiled_tracker_agrees_with_the_numpy_reference(arm: PlanarArm) -> None:
     rng = np.random.default_rng(5)
@@ -126,7 +126,7 @@ def test_compiled_tracker_agrees_with_the_numpy_reference(arm: PlanarArm) -> Non
         pts = _curve(arm, q0, q1, 60)
         kern = scene.kernel(arm)
         fast = track(arm, kern, pts, q0, q1, params, limits_of(arm), 0.0, 0.1)
-        with _jit.reference_only():
+        with jit.reference_only():
             ref = track(arm, scene.kernel(arm), pts, q0, q1, params, limits_of(arm), 0.0, 0.1)
         np.testing.assert_array_equal(fast.status, ref.status)
         np.testing.assert_array_equal(fast.rows, ref.rows)

@@ -1,4 +1,4 @@
-"""The compiled kernels' warm-up covers what a control loop calls: after ``_jit.warm_up()`` an
+"""The compiled kernels' warm-up covers what a control loop calls: after ``jit.warm_up()`` an
 episode compiles nothing more (a kernel first specialised mid-episode stops that tick for the
 compiler, 1-4 s uncached, and under measured latency the arm holds still meanwhile)."""
 
@@ -11,26 +11,28 @@ from pathlib import Path
 
 import pytest
 
-from elastic import _jit
+from elastic import jit
 
-pytestmark = pytest.mark.skipif(not _jit.available(), reason="numba (the fast extra) is absent")
+pytestmark = pytest.mark.skipif(not jit.available(), reason="numba (the fast extra) is absent")
 
 _SCRIPT = """
 import json
 import numba
-from elastic import _jit
-from elastic import _kernels_clearance, _kernels_grid, _kernels_strip
+from elastic import jit
+from elastic.geometry import clearance_kernels
+from elastic.planners import grid_astar_kernels
+from elastic.strip import strip_kernels
 from sim.episode import EpisodeConfig, run_episode
 
 def signatures():
     out = {}
-    for module in (_kernels_clearance, _kernels_grid, _kernels_strip):
+    for module in (clearance_kernels, grid_astar_kernels, strip_kernels):
         for name, f in vars(module).items():
             if isinstance(f, numba.core.registry.CPUDispatcher):
                 out[module.__name__ + "." + name] = [str(s) for s in f.signatures]
     return out
 
-_jit.warm_up()
+jit.warm_up()
 before = signatures()
 for mode in ("moving", "crossing", "mixed"):
     for seed in (0, 1):

@@ -1,4 +1,5 @@
-"""Joint limits through the strip, the evasion and the Replanner (elastic.strip, .replanner).
+"""Joint limits through the strip, the evasion and the Replanner (elastic.strip.elastic_strip,
+.replanner).
 
 Hypothesis draws random arms (2 to 6 links, random limits, some joints unlimited) and random
 scenes of moving discs; every node the strip keeps and every configuration the Replanner commands
@@ -13,16 +14,16 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from elastic import evasion
-from elastic.angles import joint_motion, wrap_joints
-from elastic.arm import PRESETS, PlanarArm
-from elastic.certify import certify_motion, certify_path
+from elastic.control import evasion
+from elastic.control.replanner import Replanner
 from elastic.errors import InputError, PlanningError
+from elastic.geometry.angles import joint_motion, wrap_joints
+from elastic.geometry.arm import PRESETS, PlanarArm
+from elastic.geometry.scene import Circle, Scene
 from elastic.params import ReplannerParams
-from elastic.replanner import Replanner
-from elastic.scene import Circle, Scene
-from elastic.strip import ElasticStrip
-from elastic.trajectory import Trajectory
+from elastic.planners.certify import certify_motion, certify_path
+from elastic.planners.trajectory import Trajectory
+from elastic.strip.elastic_strip import ElasticStrip
 
 SETTINGS = settings(max_examples=25, derandomize=True, deadline=None)
 

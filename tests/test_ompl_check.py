@@ -1,4 +1,5 @@
-"""Tests of elastic.ompl_check: the closed form against Scene.clearance, the dense oracle and
+"""Tests of elastic.planners.ompl_check: the closed form against Scene.clearance, the dense oracle
+and
 certify_path, on random arms, scenes (circles, convex polygons, link radius) and configurations."""
 
 from __future__ import annotations
@@ -10,11 +11,11 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from elastic.arm import PlanarArm
-from elastic.certify import certify_path
 from elastic.errors import InputError
-from elastic.ompl_check import TIE_MARGIN, ScalarClearance
-from elastic.scene import Circle, Polygon, Scene
+from elastic.geometry.arm import PlanarArm
+from elastic.geometry.scene import Circle, Polygon, Scene
+from elastic.planners.certify import certify_path
+from elastic.planners.ompl_check import TIE_MARGIN, ScalarClearance
 from tests.oracle import clearance_dense, path_collides
 
 SETTINGS = settings(max_examples=60, derandomize=True, deadline=None)
@@ -161,7 +162,7 @@ def test_empty_scene_is_free_everywhere() -> None:
 
 
 def test_memo_starts_over_without_changing_verdicts(monkeypatch: pytest.MonkeyPatch) -> None:
-    import elastic.ompl_check as module
+    import elastic.planners.ompl_check as module
 
     arm, scene, q = world(3)
     pairs = [(q[i].tolist(), (q[i] + 0.3).tolist()) for i in range(60)]

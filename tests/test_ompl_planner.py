@@ -1,4 +1,5 @@
-"""Tests of elastic.ompl_planner: the planner contract, checked against the dense oracle."""
+"""Tests of elastic.planners.ompl_planner: the planner contract, checked against the dense
+oracle."""
 
 from __future__ import annotations
 
@@ -11,17 +12,17 @@ import pytest
 pytest.importorskip("ompl")
 
 from bezier.paper import ARM, GOAL, PARK
-from elastic.arm import PlanarArm
-from elastic.certify import certify_path
-from elastic.clearance import ClearanceKernel
 from elastic.errors import InCollisionError, InputError, PlanningError, UnknownOptionError
-from elastic.ompl_planner import (
+from elastic.geometry.arm import PlanarArm
+from elastic.geometry.clearance import ClearanceKernel
+from elastic.geometry.scene import Circle, Polygon, Scene
+from elastic.planners.certify import certify_path
+from elastic.planners.ompl_planner import (
     DISCRETE_ONLY,
     PLANNERS,
     OmplPlanner,
     OmplUnavailableError,
 )
-from elastic.scene import Circle, Polygon, Scene
 from tests.oracle import path_collides
 from tests.test_cspace import _readme_fallback_query
 

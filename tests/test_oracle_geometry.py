@@ -10,8 +10,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from elastic.arm import PlanarArm
-from elastic.scene import Circle, Polygon, Scene
+from elastic.geometry.arm import PlanarArm
+from elastic.geometry.scene import Circle, Polygon, Scene
 from sim.bench.oracle.occupancy import config_meets, meets
 from sim.bench.oracle.shapes import batch, erode, grow
 from sim.scenarios import random_polygon
@@ -147,7 +147,7 @@ def test_bubbles_bound_every_link_points_motion(lengths: tuple[float, ...]) -> N
     and some point comes close (the bound is the far end's, along a straight joint motion)."""
     from itertools import product
 
-    from elastic.arm import PlanarArm as Arm
+    from elastic.geometry.arm import PlanarArm as Arm
     from sim.bench.oracle import bubbles
 
     arm, dq = Arm(lengths), 0.01

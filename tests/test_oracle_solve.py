@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 from bezier.paper import GOAL, PARK
-from elastic.scene import Circle, Polygon, Scene
+from elastic.geometry.scene import Circle, Polygon, Scene
 from sim.bench.oracle import (
     OracleFactory,
     OracleParams,

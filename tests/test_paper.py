@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from bezier.paper import ARM, GOAL, PAPER_TABLES, PARK, PLATFORM, RESOLUTIONS_DEG, SCENARIOS
-from elastic.scene import Circle
+from elastic.geometry.scene import Circle
 
 
 def test_robot_and_configurations() -> None:

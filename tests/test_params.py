@@ -8,12 +8,12 @@ import math
 import numpy as np
 import pytest
 
-from elastic.arm import PlanarArm
 from elastic.errors import InputError, UnknownOptionError
+from elastic.geometry.arm import PlanarArm
 from elastic.params import ReplannerParams, StripParams
-from elastic.status import BLOCKED_AHEAD, BROKEN_REASONS, STATUS_REASONS
-from elastic.strip import ElasticStrip
-from elastic.trajectory import Trajectory
+from elastic.planners.trajectory import Trajectory
+from elastic.strip.elastic_strip import ElasticStrip
+from elastic.strip.status import BLOCKED_AHEAD, BROKEN_REASONS, STATUS_REASONS
 
 ARM = PlanarArm((10.0, 7.0))
 PARK = np.array([np.pi / 2, np.pi / 4])

@@ -1,4 +1,5 @@
-"""Obstacles with predicted paths (elastic.paths, Circle/Polygon ``path=``, Scene prediction).
+"""Obstacles with predicted paths (elastic.geometry.paths, Circle/Polygon ``path=``, Scene
+prediction).
 
 Known answers of the piecewise-linear interpolation, the velocity kept past the end, validation,
 the scene's distance queries against the predicted scene, and the compiled kernels against the
@@ -14,15 +15,15 @@ import numpy as np
 import pytest
 
 from bezier.paper import ARM
-from elastic import _jit
-from elastic.arm import PlanarArm
-from elastic.certify import certify_path
+from elastic import jit
 from elastic.errors import InputError
+from elastic.geometry.arm import PlanarArm
+from elastic.geometry.paths import ObstaclePath, displacement, pack_tables
+from elastic.geometry.scene import Circle, Polygon, Scene
 from elastic.params import StripParams
-from elastic.paths import ObstaclePath, displacement, pack_tables
-from elastic.scene import Circle, Polygon, Scene
-from elastic.strip import ElasticStrip
-from elastic.trajectory import Trajectory
+from elastic.planners.certify import certify_path
+from elastic.planners.trajectory import Trajectory
+from elastic.strip.elastic_strip import ElasticStrip
 from tests import oracle
 
 TRI = np.array([(0.0, 0.0), (3.0, 0.0), (0.0, 3.0)])  # vertex centroid (1, 1)
@@ -182,7 +183,7 @@ def test_distances_with_dt_equal_distances_on_the_predicted_scene(seed: int) -> 
     dt = rng.uniform(-0.5, 5.0, 30)  # before, along and past the paths
     d = scene.distances(arm, q, dt)
     c = scene.clearance_per_obstacle(arm, q, dt)
-    with _jit.reference_only():
+    with jit.reference_only():
         c_ref = scene.clearance_per_obstacle(arm, q, dt)
     for i in range(len(q)):
         later = scene.predict(dt[i])
@@ -199,7 +200,7 @@ def test_constant_velocity_numbers_do_not_change_beside_a_path() -> None:
     q = np.random.default_rng(3).uniform(-np.pi, np.pi, (40, 2))
     dt = np.random.default_rng(4).uniform(0, 3, 40)
     for compiled in (True, False):
-        with nullcontext() if compiled else _jit.reference_only():
+        with nullcontext() if compiled else jit.reference_only():
             a = Scene(plain).kernel(ARM)
             b = with_path.kernel(ARM)
             np.testing.assert_array_equal(a.per_obstacle(q, dt), b.per_obstacle(q, dt)[:, :2])
@@ -215,12 +216,12 @@ def test_constant_velocity_numbers_do_not_change_beside_a_path() -> None:
 # ----------------------------------------------------------------------------- compiled
 TOL = 1e-11
 
-needs_numba = pytest.mark.skipif(not _jit.available(), reason="numba is not installed")
+needs_numba = pytest.mark.skipif(not jit.available(), reason="numba is not installed")
 
 
 def _both(fn: Any) -> tuple[Any, Any]:
     fast = fn()
-    with _jit.reference_only():
+    with jit.reference_only():
         ref = fn()
     return fast, ref
 

@@ -1,4 +1,5 @@
-"""Plan requests served beside the loop (elastic.planning, elastic.plan_worker): the release rule,
+"""Plan requests served beside the loop (elastic.control.planning, elastic.control.plan_worker):
+the release rule,
 catching up, cancellation, errors, and workers that stop when closed."""
 
 from __future__ import annotations
@@ -11,13 +12,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from elastic.arm import PlanarArm
+from elastic.control.plan_worker import ProcessWorker, ThreadWorker
+from elastic.control.planning import AsyncPlanning, PlanOutcome, PlanRequest, SyncPlanning
 from elastic.errors import PlanningError
+from elastic.geometry.arm import PlanarArm
+from elastic.geometry.scene import Circle, Scene
 from elastic.params import StripParams
-from elastic.plan_worker import ProcessWorker, ThreadWorker
-from elastic.planning import AsyncPlanning, PlanOutcome, PlanRequest, SyncPlanning
-from elastic.scene import Circle, Scene
-from elastic.trajectory import Trajectory
+from elastic.planners.trajectory import Trajectory
 
 ARM = PlanarArm((10.0, 7.0))
 PARK = np.array([np.pi / 2, np.pi / 4])
@@ -224,9 +225,9 @@ def test_the_planner_process_ends_when_its_parent_is_killed(tmp_path):
 
     script = (
         "import time, numpy as np\n"
-        "from elastic.arm import PlanarArm\n"
+        "from elastic.geometry.arm import PlanarArm\n"
         "from elastic.params import StripParams\n"
-        "from elastic.plan_worker import ProcessWorker\n"
+        "from elastic.control.plan_worker import ProcessWorker\n"
         "w = ProcessWorker({}, PlanarArm((10.0, 7.0)), StripParams())\n"
         "print(w._process.pid, flush=True)\n"
         "time.sleep(600)\n"

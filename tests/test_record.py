@@ -14,7 +14,7 @@ import rerun as rr
 from rerun.chunk import RrdReader
 
 from bezier.paper import ARM, GOAL, PARK
-from elastic.scene import Circle, Polygon
+from elastic.geometry.scene import Circle, Polygon
 from sim import schema
 from sim.record import Recorder
 from sim.sinks import add_recording_args, open_sinks

@@ -1,4 +1,5 @@
-"""Tests of the replanning loop (elastic.replanner) in a tiny moving world, against the oracle.
+"""Tests of the replanning loop (elastic.control.replanner) in a tiny moving world, against the
+oracle.
 
 Safety is checked independently of ``elastic``'s geometry: every executed motion ``q_now -> q`` is
 split into sub-steps, and each sub-step is checked by the dense oracle (tests/oracle.py) against
@@ -15,16 +16,16 @@ import math
 import numpy as np
 import pytest
 
-from elastic.angles import wrap_angle
-from elastic.arm import PlanarArm
-from elastic.certify import certify_motion, certify_path
-from elastic.command import Command
+from elastic.control.command import Command
+from elastic.control.events import EVENT_KINDS, Event
+from elastic.control.replanner import Replanner
 from elastic.errors import InputError, PlanningError, UnknownOptionError
-from elastic.events import EVENT_KINDS, Event
+from elastic.geometry.angles import wrap_angle
+from elastic.geometry.arm import PlanarArm
+from elastic.geometry.scene import Circle, Scene
 from elastic.params import ReplannerParams, StripParams
-from elastic.replanner import Replanner
-from elastic.scene import Circle, Scene
-from elastic.trajectory import Trajectory
+from elastic.planners.certify import certify_motion, certify_path
+from elastic.planners.trajectory import Trajectory
 from tests.moving_world import Disc, MovingWorld
 from tests.nan_scene import NaNClearanceSceneDouble
 from tests.oracle import min_clearance_dense
@@ -56,7 +57,10 @@ class FailingPlanner:
 
 
 def global_planner():
-    cspace = pytest.importorskip("elastic.cspace", reason="elastic.cspace (GlobalPlanner) missing")
+    cspace = pytest.importorskip(
+        "elastic.planners.global_planner",
+        reason="elastic.planners.global_planner (GlobalPlanner) missing",
+    )
     return cspace.GlobalPlanner(ARM)
 
 
@@ -497,7 +501,7 @@ def test_nan_clearance_is_never_certified() -> None:
 def test_goal_plus_a_whole_turn_is_not_the_goal():
     """Joint values are real numbers: an arm a full elbow turn from the goal is not done, and it
     is brought to the goal as given (the README example once ended at goal + 2 pi)."""
-    from elastic.cspace import GlobalPlanner
+    from elastic.planners.global_planner import GlobalPlanner
 
     arm = PlanarArm((10.0, 7.0))
     goal = np.array([3 * np.pi / 4, np.pi / 2])

@@ -18,10 +18,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from elastic.control.replanner import Replanner
 from elastic.errors import InputError
+from elastic.geometry.scene import Circle, Scene
 from elastic.params import FALLBACK_WORKERS
-from elastic.replanner import Replanner
-from elastic.scene import Circle, Scene
 from sim.episode import EpisodeConfig, elastic_controller, run_episode
 from tests.moving_world import Disc, MovingWorld
 from tests.oracle import min_clearance_dense

@@ -1,4 +1,5 @@
-"""Our RRT-Connect (elastic.rrt) and the GlobalPlanner's sampling for more than 3 links: paths
+"""Our RRT-Connect (elastic.planners.rrt) and the GlobalPlanner's sampling for more than 3 links:
+paths
 certified and checked by the independent oracle, seeded and deterministic, the typed error when
 there is no path, limits kept."""
 
@@ -7,13 +8,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from elastic import _jit
-from elastic.arm import PlanarArm
-from elastic.certify import certify_path
-from elastic.cspace import GlobalPlanner
+from elastic import jit
 from elastic.errors import InputError, PlanningError
-from elastic.rrt import RRTConnect
-from elastic.scene import Circle, Scene
+from elastic.geometry.arm import PlanarArm
+from elastic.geometry.scene import Circle, Scene
+from elastic.planners.certify import certify_path
+from elastic.planners.global_planner import GlobalPlanner
+from elastic.planners.rrt import RRTConnect
 from tests.limited_arm import limited_arm
 from tests.oracle import path_collides
 
@@ -119,16 +120,16 @@ def test_a_long_connect_is_certified_in_its_own_pieces() -> None:
     assert certify_path(arm, scene, rows).ok and not path_collides(arm, scene, rows)
 
 
-@pytest.mark.skipif(not _jit.available(), reason="numba (the fast extra) is not installed")
+@pytest.mark.skipif(not jit.available(), reason="numba (the fast extra) is not installed")
 def test_compiled_and_reference_checks_make_the_same_plans() -> None:
     for seed in range(3):
         scene, start, goal = _blocked_query(ARM5, seed)
         try:
             rows = RRTConnect(ARM5, 5.0, seed=seed).plan(start, goal, scene)
         except PlanningError:
-            with _jit.reference_only(), pytest.raises(PlanningError, match="no certified path"):
+            with jit.reference_only(), pytest.raises(PlanningError, match="no certified path"):
                 RRTConnect(ARM5, 5.0, seed=seed).plan(start, goal, scene)
             continue
-        with _jit.reference_only():
+        with jit.reference_only():
             ref = RRTConnect(ARM5, 5.0, seed=seed).plan(start, goal, scene)
         np.testing.assert_allclose(rows, ref, rtol=0, atol=1e-12)

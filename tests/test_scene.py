@@ -1,4 +1,5 @@
-"""Tests of elastic.scene: validation, immutability, and distances checked by the dense oracle."""
+"""Tests of elastic.geometry.scene: validation, immutability, and distances checked by the
+dense oracle."""
 
 from __future__ import annotations
 
@@ -9,11 +10,11 @@ import numpy as np
 import pytest
 
 from bezier.paper import ARM, PARK
-from elastic.arm import PlanarArm
-from elastic.clearance import ClearanceKernel
 from elastic.errors import InputError
-from elastic.packed import PackedScene
-from elastic.scene import Circle, Polygon, Scene
+from elastic.geometry.arm import PlanarArm
+from elastic.geometry.clearance import ClearanceKernel
+from elastic.geometry.packed import PackedScene
+from elastic.geometry.scene import Circle, Polygon, Scene
 from tests.oracle import DEFAULT_POINT_STEP, clearance_dense
 
 TRI = [[0.0, 0.0], [2.0, 0.0], [1.0, 1.5]]

@@ -1,4 +1,5 @@
-"""Tests of elastic.self_collision: brute-force distances, the repulsion as a gradient, both paths.
+"""Tests of elastic.geometry.self_collision: brute-force distances, the repulsion as a gradient,
+both paths.
 
 The self-distance is checked against points sampled on the link capsules (an independent,
 slow computation), the repulsion's torques against central differences of its potential, and
@@ -10,10 +11,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from elastic import _jit
-from elastic.arm import PlanarArm
-from elastic.scene import Circle, Scene
-from elastic.self_collision import pair_distances, self_clearance, self_repulsion
+from elastic import jit
+from elastic.geometry.arm import PlanarArm
+from elastic.geometry.scene import Circle, Scene
+from elastic.geometry.self_collision import pair_distances, self_clearance, self_repulsion
 
 
 def _arm(seed: int, n: int) -> PlanarArm:
@@ -58,7 +59,7 @@ def test_self_distances_against_brute_force_sampling(seed: int) -> None:
     rng = np.random.default_rng(seed + 100)
     apart = overlapping = 0
     for q in rng.uniform(-np.pi, np.pi, (24, n)):
-        with _jit.reference_only():
+        with jit.reference_only():
             dist = pair_distances(arm, q)[0]
         surf, line = _brute(arm, q)
         i, j = arm.self_pairs[:, 0], arm.self_pairs[:, 1]
@@ -85,7 +86,7 @@ def test_crossing_centrelines_and_a_folded_arm() -> None:
     assert b[2][1] < 0 < a[2][1]  # link 2 runs from above the x axis to below it, over link 0
     for ref in (True, False):
         if ref:
-            with _jit.reference_only():
+            with jit.reference_only():
                 d = self_clearance(arm, q)
         else:
             d = self_clearance(arm, q)
@@ -97,7 +98,7 @@ def test_crossing_centrelines_and_a_folded_arm() -> None:
 
 
 def _potential(arm: PlanarArm, q: np.ndarray, d0: float, k_r: float) -> float:
-    with _jit.reference_only():
+    with jit.reference_only():
         d = pair_distances(arm, q)[0]
     return float(0.5 * k_r * np.sum(np.maximum(d0 - d, 0.0) ** 2))
 
@@ -110,7 +111,7 @@ def test_self_repulsion_is_minus_the_potentials_gradient(seed: int) -> None:
     d0, k_r, h = 3.0, 0.7, 1e-6
     checked = 0
     for q in rng.uniform(-2.5, 2.5, (20, n)):
-        with _jit.reference_only():
+        with jit.reference_only():
             d = pair_distances(arm, q)[0]
             _, torque = self_repulsion(arm, q[None], d0, k_r)
         if not np.any(d < d0) or np.any(np.abs(d) < 1e-3) or np.any(d <= -0.0):
@@ -128,7 +129,7 @@ def test_self_repulsion_is_minus_the_potentials_gradient(seed: int) -> None:
     assert checked >= 3
 
 
-@pytest.mark.skipif(not _jit.available(), reason="numba is not installed")
+@pytest.mark.skipif(not jit.available(), reason="numba is not installed")
 @pytest.mark.parametrize("seed", range(5))
 def test_compiled_self_terms_agree_with_the_reference(seed: int) -> None:
     n = 3 + seed % 4
@@ -136,7 +137,7 @@ def test_compiled_self_terms_agree_with_the_reference(seed: int) -> None:
     q = np.random.default_rng(seed).uniform(-np.pi, np.pi, (200, n))
     fast_c = self_clearance(arm, q)
     fast = self_repulsion(arm, q, 2.0, 1.3)
-    with _jit.reference_only():
+    with jit.reference_only():
         ref_c = self_clearance(arm, q)
         ref = self_repulsion(arm, q, 2.0, 1.3)
     np.testing.assert_allclose(fast_c, ref_c, rtol=0, atol=1e-12)
@@ -160,13 +161,13 @@ def test_the_clearance_carries_the_self_distance() -> None:
 
 def test_the_evasion_direction_moves_the_arm_away_from_itself() -> None:
     """Along the self-evasion direction the self-distance grows (a directional difference)."""
-    from elastic.self_collision import self_evasion_direction
+    from elastic.control.evasion import self_evasion_direction
 
     arm = PlanarArm((4.0, 2.0, 4.0, 2.0), link_radius=0.1, self_collision=True)
     rng = np.random.default_rng(5)
     checked = 0
     for q in rng.uniform(-2.8, 2.8, (60, 4)):
-        with _jit.reference_only():
+        with jit.reference_only():
             d = pair_distances(arm, q)[0]
         if not (0.01 < d.min() < 1.5) or np.sort(d)[1] - d.min() < 0.05:
             continue  # no close pair, or two pairs competing for the minimum

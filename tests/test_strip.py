@@ -6,12 +6,14 @@ import numpy as np
 import pytest
 from numpy.typing import NDArray
 
-from elastic.arm import PlanarArm
-from elastic.certify import certify_path
 from elastic.errors import InputError, UnknownOptionError
+from elastic.geometry.arm import PlanarArm
+from elastic.geometry.scene import Circle, Polygon, Scene
 from elastic.params import StripParams
-from elastic.scene import Circle, Polygon, Scene
-from elastic.status import (
+from elastic.planners.certify import certify_path
+from elastic.planners.trajectory import Trajectory
+from elastic.strip.elastic_strip import ElasticStrip
+from elastic.strip.status import (
     BLOCKED_AHEAD,
     BROKEN_ATTACH,
     BROKEN_COLLISION,
@@ -22,8 +24,6 @@ from elastic.status import (
     STATUS_REASONS,
     StripStatus,
 )
-from elastic.strip import ElasticStrip
-from elastic.trajectory import Trajectory
 from tests.nan_scene import NaNClearanceSceneDouble
 from tests.oracle import path_collides
 

@@ -13,18 +13,18 @@ import numpy as np
 import pytest
 
 from bezier.paper import ARM, GOAL, PARK
-from elastic import _jit
+from elastic import jit
 from elastic.params import StripParams
-from elastic.strip import ElasticStrip
+from elastic.strip.elastic_strip import ElasticStrip
 from sim.bench.tick.scenes import drifting_circles, straight_strip
 
-pytestmark = pytest.mark.skipif(not _jit.available(), reason="numba is not installed")
+pytestmark = pytest.mark.skipif(not jit.available(), reason="numba is not installed")
 
 
 def _both(strip: ElasticStrip, external):
     fast, ref = copy.deepcopy(strip), copy.deepcopy(strip)
     out_fast = fast._steps(external)
-    with _jit.reference_only():
+    with jit.reference_only():
         out_ref = ref._steps(external)
     return (fast, out_fast), (ref, out_ref)
 

@@ -1,17 +1,18 @@
-"""The strip's task-consistent option (elastic.strip_task, StripParams.task_consistent)."""
+"""The strip's task-consistent option (elastic.strip.task_consistent,
+StripParams.task_consistent)."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from elastic.arm import PlanarArm
 from elastic.errors import InputError
+from elastic.geometry.arm import PlanarArm
+from elastic.geometry.scene import Circle, Scene
 from elastic.params import StripParams
-from elastic.scene import Circle, Scene
-from elastic.strip import ElasticStrip
-from elastic.strip_task import project_null, pseudo_inverse_apply, task_consistent_force
-from elastic.trajectory import Trajectory
+from elastic.planners.trajectory import Trajectory
+from elastic.strip.elastic_strip import ElasticStrip
+from elastic.strip.task_consistent import project_null, pseudo_inverse_apply, task_consistent_force
 
 ARM = PlanarArm((7.0, 6.0, 4.0))
 Q0, Q1 = np.array([0.2, 1.4, 1.2]), np.array([1.4, 1.0, 1.4])

@@ -1,4 +1,4 @@
-"""Tests of elastic.trajectory: resampling, length, timing, validation."""
+"""Tests of elastic.planners.trajectory: resampling, length, timing, validation."""
 
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 
 from bezier.paper import ARM, PARK
 from elastic.errors import InputError
-from elastic.trajectory import MAX_RESAMPLE_ROWS, Trajectory
+from elastic.planners.trajectory import MAX_RESAMPLE_ROWS, Trajectory
 
 SETTINGS = settings(max_examples=60, derandomize=True, deadline=None)
 

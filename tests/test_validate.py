@@ -16,9 +16,9 @@ from elastic import (
     GlobalPlanner,
     InputError,
     Scene,
-    cspace_grid,
 )
-from elastic._validate import check_resolution_deg, planner_endpoints
+from elastic.planners import cspace_grid
+from elastic.validate import check_resolution_deg, planner_endpoints
 
 LO, HI = RESOLUTION_DEG_RANGE
 PLANNERS = [

@@ -8,9 +8,9 @@ import pymunk
 import pytest
 
 from bezier.paper import ARM, GOAL, PARK
-from elastic.arm import PlanarArm
 from elastic.errors import InputError, UnknownOptionError
-from elastic.scene import Circle, Polygon, Scene
+from elastic.geometry.arm import PlanarArm
+from elastic.geometry.scene import Circle, Polygon, Scene
 from sim.bodies import OBSTACLE
 from sim.scenarios import MODES
 from sim.world import World

@@ -16,7 +16,7 @@ from rerun.chunk import RrdReader
 
 from bezier.paper import ARM, GOAL, PARK
 from elastic.errors import InputError
-from elastic.scene import Circle, Polygon, Scene
+from elastic.geometry.scene import Circle, Polygon, Scene
 from sim import schema
 from sim.dynamic import main
 from sim.scenarios import Script

@@ -77,7 +77,7 @@ def fixed_jobs(strategies: Sequence[str], episodes: int, duration: float) -> lis
 def warm_worker() -> None:
     """Import the episode code and load the compiled kernels (once in each worker process)."""
     import sim.bench.campaign.jobs  # noqa: F401
-    from elastic._jit import warm_up
+    from elastic.jit import warm_up
 
     warm_up()
 

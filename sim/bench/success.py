@@ -4,7 +4,8 @@ Each scene holds 1-6 obstacles (circles, and convex polygons with probability 0.
 radius 0.5-3, centred in the paper arm's reachable annulus. Half of the queries are the paper's
 PARK -> GOAL; the other half random start/goal pairs on the same elbow branch. Scenes where start
 or goal collide are redrawn. Both variants of the Bezier planner plan each query; the global grid
-planner (:class:`elastic.cspace.GlobalPlanner`, method "grid", complete at the resolution) says
+planner (:class:`elastic.planners.global_planner.GlobalPlanner`, method "grid", complete at the
+resolution) says
 which queries are solvable at all. Every returned trajectory is certified by the planner itself
 (``certify_path``). Writes ``<out-dir>/bench-success.md`` and ``.json``; exit status 0 after a
 run, 2 for bad usage.
@@ -25,10 +26,10 @@ import numpy as np
 
 from bezier.paper import ARM, GOAL, PARK
 from bezier.planner import VARIANTS, BezierPlanner
-from elastic.arm import PlanarArm
-from elastic.cspace import GlobalPlanner
 from elastic.errors import InputError, PlanningError
-from elastic.scene import Circle, Polygon, Scene
+from elastic.geometry.arm import PlanarArm
+from elastic.geometry.scene import Circle, Polygon, Scene
+from elastic.planners.global_planner import GlobalPlanner
 from sim.bench.cli import command_line
 from sim.bench.report import machine_info, machine_line, write_json, write_text
 

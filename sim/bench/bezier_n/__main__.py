@@ -119,7 +119,7 @@ def main(argv: list[str] | None = None) -> int:
     if unknown:
         parser.error(f"unknown arm {unknown[0]!r}; valid: {', '.join(ARMS)}")
     from elastic.errors import InputError
-    from elastic.ompl_planner import OmplUnavailableError
+    from elastic.planners.ompl_planner import OmplUnavailableError
 
     try:
         res = run(

@@ -1,7 +1,7 @@
 """The n-link Bezier benchmark's measurement: Bezier and OMPL RRT-Connect on the same queries.
 
 Arms (:func:`arm_for`): issue 12's presets ``"3link"`` and ``"5link"`` from
-``elastic.arm.PRESETS``.
+``elastic.geometry.arm.PRESETS``.
 
 Queries (:func:`queries`): seeded, per arm; four discs with centres at 0.45 to 0.95 of the reach
 from the base and radii 0.03 to 0.1 of it; a start and a goal uniform in ``(-pi, pi]^n``, both
@@ -11,8 +11,10 @@ queries are feasible, as far as a probabilistically complete planner can tell). 
 OMPL, so it can only favour OMPL.
 
 Methods: ``bezier``, :class:`bezier.planner.BezierPlanner` (improved variant) at the resolution;
-``ompl``, :class:`elastic.ompl_planner.OmplPlanner` RRT-Connect + simplify with its default, fair
-callback (:mod:`elastic.ompl_check`: a closed-form scalar clearance per state, the scalar bubble
+``ompl``, :class:`elastic.planners.ompl_planner.OmplPlanner` RRT-Connect + simplify with its
+default, fair
+callback (:mod:`elastic.planners.ompl_check`: a closed-form scalar clearance per state, the scalar
+bubble
 certificate per motion), seeded with the repeat, ``time_limit`` s. Both plan every query in
 every repeat, interleaved (who goes first alternates), planners built outside the timer. A run
 that raises :class:`~elastic.errors.PlanningError` is a failure, timed. The compiled kernels are
@@ -28,15 +30,15 @@ from typing import Any
 import numpy as np
 
 from bezier.planner import BezierPlanner
-from elastic.arm import PRESETS, PlanarArm
-from elastic.certify import certify_path
 from elastic.errors import PlanningError
-from elastic.ompl_planner import OmplPlanner
-from elastic.scene import Circle, Scene
+from elastic.geometry.arm import PRESETS, PlanarArm
+from elastic.geometry.scene import Circle, Scene
+from elastic.planners.certify import certify_path
+from elastic.planners.ompl_planner import OmplPlanner
 from sim.bench.report import machine_info
 
 ARMS: tuple[str, ...] = ("3link", "5link")
-"""The preset arms measured (``elastic.arm.PRESETS``)."""
+"""The preset arms measured (``elastic.geometry.arm.PRESETS``)."""
 METHODS: tuple[str, ...] = ("bezier", "ompl")
 OBSTACLES = 4
 
@@ -44,7 +46,7 @@ Query = tuple[np.ndarray, np.ndarray, Scene]
 
 
 def arm_for(name: str) -> PlanarArm:
-    """The preset arm ``name`` (``elastic.arm.PRESETS``)."""
+    """The preset arm ``name`` (``elastic.geometry.arm.PRESETS``)."""
     return PRESETS[name]
 
 

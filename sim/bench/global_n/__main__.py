@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from elastic.ompl_planner import ompl_version
+from elastic.planners.ompl_planner import ompl_version
 from sim.bench.cli import command_line, csv_type
 from sim.bench.global_n.measure import DEFAULT_ARMS, PLANNERS, arm_named, run
 from sim.bench.report import (

@@ -6,10 +6,10 @@ is not certified (else every planner returns it at once). Planners, each timed f
 the certified trajectory:
 
     global   GlobalPlanner(arm, res), method "auto": the grid for up to 3 links, else sampling
-    rrt      GlobalPlanner(arm, res, "sampling", seed=i): our RRT-Connect (elastic.rrt)
+    rrt      GlobalPlanner(arm, res, "sampling", seed=i): our RRT-Connect (elastic.planners.rrt)
     ompl     OmplPlanner(arm, res, seed=i, time_limit): RRT-Connect with the fair check (the
              scalar closed-form clearance per state, the bubble certificate per motion,
-             elastic.ompl_check), set-up + solve + simplify + resample + certify_path
+             elastic.planners.ompl_check), set-up + solve + simplify + resample + certify_path
 
 A failure is timed too (the median is over every query, failures at their cost).
 """
@@ -22,25 +22,27 @@ from typing import Any
 
 import numpy as np
 
-from elastic.arm import PRESETS, PlanarArm
-from elastic.certify import certify_path
-from elastic.cspace import GlobalPlanner
 from elastic.errors import PlanningError
-from elastic.scene import Circle, Scene
+from elastic.geometry.arm import PRESETS, PlanarArm
+from elastic.geometry.scene import Circle, Scene
+from elastic.planners.certify import certify_path
+from elastic.planners.global_planner import GlobalPlanner
 
 DEFAULT_ARMS: dict[str, PlanarArm] = {
     "3link": PlanarArm((8.0, 6.0, 4.0), link_radius=0.3),
     "4link": PlanarArm((6.0, 5.0, 4.0, 3.0), link_radius=0.3),
     "5link": PlanarArm((5.0, 4.0, 4.0, 3.0, 2.0), link_radius=0.3),
 }
-"""The arms measured (reach 17-18, the paper arm's 17) where ``elastic.arm.PRESETS`` has none of
+"""The arms measured (reach 17-18, the paper arm's 17) where ``elastic.geometry.arm.PRESETS`` has
+none of
 that name."""
 
 PLANNERS: tuple[str, ...] = ("global", "rrt", "ompl")
 
 
 def arm_named(name: str) -> PlanarArm:
-    """Issue 12's preset (``elastic.arm.PRESETS``) of that name, else :data:`DEFAULT_ARMS`'s."""
+    """Issue 12's preset (``elastic.geometry.arm.PRESETS``) of that name,
+    else :data:`DEFAULT_ARMS`'s."""
     return PRESETS[name] if name in PRESETS else DEFAULT_ARMS[name]
 
 
@@ -72,7 +74,7 @@ def planner(name: str, arm: PlanarArm, res: float, seed: int, time_limit: float)
         return GlobalPlanner(arm, res)
     if name == "rrt":
         return GlobalPlanner(arm, res, "sampling", seed=seed)
-    from elastic.ompl_planner import OmplPlanner
+    from elastic.planners.ompl_planner import OmplPlanner
 
     return OmplPlanner(arm, res, seed=seed, time_limit=time_limit)
 

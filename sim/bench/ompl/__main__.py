@@ -160,7 +160,7 @@ def main(argv: list[str] | None = None) -> int:
     if not (math.isfinite(args.time_limit) and args.time_limit > 0):
         parser.error(f"--time-limit must be > 0 s, got {args.time_limit}")
     from elastic.errors import InputError
-    from elastic.ompl_planner import OmplUnavailableError
+    from elastic.planners.ompl_planner import OmplUnavailableError
 
     try:
         res = run(

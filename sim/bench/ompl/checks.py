@@ -1,21 +1,23 @@
 """The validity checks OMPL's Python bindings allow, each as an :class:`OmplPlanner` variant.
 
-:class:`~elastic.ompl_planner.OmplPlanner` chooses its checks in one method,
+:class:`~elastic.planners.ompl_planner.OmplPlanner` chooses its checks in one method,
 ``_install_checks(si, scene, angles)``; the variants here override it to measure the others side
 by side (:data:`CHECKS`, in the order of the report):
 
 kernel     the project's batched numpy kernel (``Scene.kernel(arm).clearance``) once per state,
            OMPL's discrete motion validator every ``resolution`` rad: the callback the README
            reported OMPL with until issue 10, kept here only to measure what it cost;
-discrete   the closed-form scalar callback (:mod:`elastic.ompl_check`), OMPL's discrete motion
+discrete   the closed-form scalar callback (:mod:`elastic.planners.ompl_check`), OMPL's discrete
+motion
            validator (C++): ``OmplPlanner(motion_check="discrete")``;
 batched    the closed-form callback for single states, and a Python ``MotionValidator`` checking
            a motion's states every ``resolution`` rad in one batched kernel call;
 certify    the closed-form callback, and a ``MotionValidator`` running numpy
-           :func:`~elastic.certify.certify_path` on each motion (one batched call per bisection
+           :func:`~elastic.planners.certify.certify_path` on each motion (one batched call per
+           bisection
            level: exact between samples);
 certified  the closed-form callback, and the same bubble certificate in scalar arithmetic with a
-           memo of clearances (:meth:`~elastic.ompl_check.ScalarClearance.certify`):
+           memo of clearances (:meth:`~elastic.planners.ompl_check.ScalarClearance.certify`):
            ``OmplPlanner``'s default, the fastest we found.
 
 Every variant keeps the planner's contract: its path is resampled and certified by
@@ -30,10 +32,10 @@ from typing import Any
 
 import numpy as np
 
-from elastic.arm import PlanarArm
-from elastic.certify import certify_path
-from elastic.ompl_planner import OmplPlanner
-from elastic.scene import Scene
+from elastic.geometry.arm import PlanarArm
+from elastic.geometry.scene import Scene
+from elastic.planners.certify import certify_path
+from elastic.planners.ompl_planner import OmplPlanner
 
 CHECKS: tuple[str, ...] = ("kernel", "discrete", "batched", "certify", "certified")
 Angles = Callable[[Any], tuple[float, ...]]

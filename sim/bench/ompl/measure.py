@@ -10,7 +10,8 @@ for, and every planner can solve.
 Methods (:func:`methods`): ``bezier`` (ours, the reference of the ratios); ``check:<name>``,
 OMPL RRT-Connect + simplify with each check of :mod:`sim.bench.ompl.checks`; and
 ``planner:<name>``, each planner of :data:`PLANNER_ROWS` with OmplPlanner's default check
-(``certified``; ``discrete`` for the KPIECE family, :data:`elastic.ompl_planner.DISCRETE_ONLY`).
+(``certified``; ``discrete`` for the KPIECE family,
+:data:`elastic.planners.ompl_planner.DISCRETE_ONLY`).
 In every repeat every method plans every query, interleaved so all see the same load, OMPL
 seeded with the repeat; planners are built outside the timer, afresh for each run. A run that
 raises :class:`~elastic.errors.PlanningError` is a failure.
@@ -28,11 +29,11 @@ from numpy.typing import NDArray
 
 from bezier import paper
 from bezier.planner import BezierPlanner
-from elastic.certify import certify_path
-from elastic.cspace import GlobalPlanner
 from elastic.errors import PlanningError
-from elastic.ompl_planner import DISCRETE_ONLY, OmplPlanner
-from elastic.scene import Scene
+from elastic.geometry.scene import Scene
+from elastic.planners.certify import certify_path
+from elastic.planners.global_planner import GlobalPlanner
+from elastic.planners.ompl_planner import DISCRETE_ONLY, OmplPlanner
 from sim.bench.ompl.checks import CHECKS, planner_with_check
 from sim.bench.report import machine_info
 from sim.bench.success import random_query

@@ -11,7 +11,8 @@ directions in which a segment of length ``l`` from ``e`` meets ``K`` are the dir
 ``e`` to the convex set ``K`` cap ``B(e, l)``: one interval, narrower than pi
 (:func:`direction_intervals`). Its ends are directions to extreme points of that set, which lie
 on the boundary of ``K``: tangent points of a vertex disc, points where a vertex disc or an offset
-edge crosses the circle ``|x - e| = l``. :func:`elastic.cspace_grid.hit_intervals` gives each
+edge crosses the circle ``|x - e| = l``. :func:`elastic.planners.cspace_grid.hit_intervals` gives
+each
 vertex disc's interval (tangent or tip), the offset edges' crossings are a quadratic; the
 interval is their angular hull about the direction to the shape's centroid. When ``e`` is in
 ``K`` every direction meets.
@@ -34,11 +35,11 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import NDArray
 
-from elastic.angles import TWO_PI, wrap_angle
-from elastic.arm import PlanarArm
-from elastic.cspace_grid import hit_intervals
 from elastic.errors import InputError
-from elastic.geometry import point_segment, segment_polygon
+from elastic.geometry.angles import TWO_PI, wrap_angle
+from elastic.geometry.arm import PlanarArm
+from elastic.geometry.primitives import point_segment, segment_polygon
+from elastic.planners.cspace_grid import hit_intervals
 from sim.bench.oracle.shapes import ShapeBatch
 
 FULL = 4.0  # half-width (rad) marking "every direction meets"; anything > pi would do

@@ -31,11 +31,11 @@ from typing import Any, ClassVar
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from elastic._validate import as_config, positive
-from elastic.arm import PlanarArm
+from elastic.control.events import Event
 from elastic.errors import InputError
-from elastic.events import Event
-from elastic.scene import Scene
+from elastic.geometry.arm import PlanarArm
+from elastic.geometry.scene import Scene
+from elastic.validate import as_config, positive
 from sim.bench.oracle.solve import OracleParams, Solution, solve
 from sim.bench.strategies.baselines import GOAL_TOLERANCE, StrategyCommand
 from sim.episode import EpisodeConfig

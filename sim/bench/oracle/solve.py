@@ -4,7 +4,7 @@ Both are :class:`~sim.bench.oracle.reach.Sweep` runs over the recorded obstacle 
 (:mod:`~sim.bench.oracle.future`) on the lattice ``PARK + h Z^2``, ``h = v dt / s``
 (:class:`OracleParams`: ``s`` cells per tick; ``v`` the joint speed limit, ``dt`` the tick). They
 differ in what a free cell is. With ``r`` the world's link radius, ``l1, l2`` the link lengths,
-and the bubble bound of :mod:`elastic.certify` per link (a point of link 1 moves at most
+and the bubble bound of :mod:`elastic.planners.certify` per link (a point of link 1 moves at most
 ``l1 |dq1|``, a point of link 2 at most ``(l1 + l2) |dq1| + l2 |dq2|``):
 
 - **bound** (``oracle_feasible``): a cell is blocked only when its centre's link ``k`` overlaps an
@@ -26,7 +26,8 @@ and the bubble bound of :mod:`elastic.certify` per link (a point of link 1 moves
   clearance exceeds half the certificate of one tick's step, ``(D_k + v_max dt) / 2`` (``D_k`` the
   bubble of a step of ``v dt`` per joint, ``v_max`` the fastest obstacle), plus the elbow's chord
   deviation for link 2: every step between two free states then passes
-  :func:`elastic.certify.certify_path`'s test ``D + v_max dt < rho_a + rho_b``. The sweep keeps
+  :func:`elastic.planners.certify.certify_path`'s test ``D + v_max dt < rho_a + rho_b``. The sweep
+  keeps
   its sets, and :func:`~sim.bench.oracle.witness.backtrack` extracts the earliest-arrival path.
   The padding does not cover an obstacle that moves faster than its nominal speed within a tick
   (an elastic collision between obstacles, before the world restores the speeds): the replay in
@@ -45,8 +46,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from bezier.paper import GOAL, PARK
-from elastic.arm import PlanarArm
 from elastic.errors import InputError
+from elastic.geometry.arm import PlanarArm
 from sim.bench.oracle.future import ObstacleFuture, record_future
 from sim.bench.oracle.occupancy import config_meets, link1_intervals, meets
 from sim.bench.oracle.reach import Box, Lattice, Model, Sweep, Task, dwell_ticks
@@ -113,7 +114,8 @@ class Solution:
 def bubbles(arm: PlanarArm, dq: float) -> NDArray:
     """``(n,)``: the most a point of each link moves when every joint moves by at most ``dq``
     (rad): link k's far end is at most ``l_j + ... + l_k`` from joint ``j <= k``, so the bound is
-    ``dq sum_{j <= k} (l_j + ... + l_k)`` (the bubble bound of :mod:`elastic.certify`, per link):
+    ``dq sum_{j <= k} (l_j + ... + l_k)`` (the bubble bound of :mod:`elastic.planners.certify`, per
+    link):
     ``l1 dq`` and ``(l1 + 2 l2) dq`` for two links."""
     lengths = np.asarray(arm.lengths, dtype=float)
     lever = [[float(lengths[j : k + 1].sum()) for j in range(k + 1)] for k in range(arm.n)]

@@ -22,10 +22,10 @@ from typing import Any
 import numpy as np
 
 from bezier import paper
-from elastic.certify import certify_path
 from elastic.errors import ElasticError, InputError, PlanningError, UnknownOptionError
-from elastic.scene import Scene
-from elastic.trajectory import Trajectory
+from elastic.geometry.scene import Scene
+from elastic.planners.certify import certify_path
+from elastic.planners.trajectory import Trajectory
 from sim.bench.paper.methods import OMPL_METHODS, WRAPPING, PlannerFactory, factories
 from sim.bench.paper.text import cell_text
 from sim.bench.paper.verdicts import claims, finite_or_none, ratio, ratios, targets
@@ -166,7 +166,7 @@ def _planners(
     planners = factories(ompl_time_limit if use_ompl else 0.0)
     if use_ompl:
         try:
-            from elastic.ompl_planner import import_ompl
+            from elastic.planners.ompl_planner import import_ompl
 
             import_ompl()
         except ImportError as exc:

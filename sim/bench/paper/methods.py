@@ -7,7 +7,8 @@ global_paper  GlobalPlanner(method="paper", wrap=True): full C-space grid, then 
               from the goal, as the paper's did: the only method here that may)
 global        GlobalPlanner(method="auto"), ours (the default)
 ompl          OmplPlanner RRT-Connect: set-up + solve + simplify, its fastest honest check
-              (elastic.ompl_check: closed-form state callback, bubble certificate per motion)
+              (elastic.planners.ompl_check: closed-form state callback, bubble certificate per
+              motion)
 ompl_bitstar  the same with BIT*, stopped at its first solution: faster where the straight line
               is free, since its first candidate edge is start -> goal (python -m sim.bench.ompl
               compares OMPL's checks and planners)
@@ -20,7 +21,7 @@ from typing import Any
 
 from bezier import paper
 from bezier.planner import BezierPlanner
-from elastic.cspace import GlobalPlanner
+from elastic.planners.global_planner import GlobalPlanner
 
 METHODS: tuple[str, ...] = (
     "bezier",
@@ -51,7 +52,7 @@ def factories(ompl_time_limit: float) -> dict[str, PlannerFactory]:
     arm = paper.ARM
 
     def ompl(planner: str) -> PlannerFactory:
-        from elastic.ompl_planner import OmplPlanner
+        from elastic.planners.ompl_planner import OmplPlanner
 
         return lambda res, rep: OmplPlanner(
             arm, res, planner=planner, time_limit=ompl_time_limit, seed=rep

@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 
 from bezier import paper
-from elastic.scene import Circle, Polygon, Scene
+from elastic.geometry.scene import Circle, Polygon, Scene
 
 
 def pyplot() -> Any:

@@ -34,13 +34,13 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from elastic._validate import as_config, positive
-from elastic.arm import PlanarArm
+from elastic.control.events import Event
 from elastic.errors import InputError, PlanningError
-from elastic.events import Event
+from elastic.geometry.arm import PlanarArm
+from elastic.geometry.scene import Scene
 from elastic.params import ReplannerParams
-from elastic.scene import Scene
-from elastic.trajectory import Trajectory
+from elastic.planners.trajectory import Trajectory
+from elastic.validate import as_config, positive
 
 GOAL_TOLERANCE = ReplannerParams().goal_tolerance  # rad, max-norm of the joint error
 RETRY_INTERVAL = 0.5  # s between first-plan attempts of open-loop
@@ -55,7 +55,7 @@ class StrategyCommand:
         q: ``(n,)`` configuration to be at after ``dt`` (rad).
         qdot: ``(n,)`` joint velocity ``(q - q_now) / dt`` (rad/s).
         status: always None (no strip).
-        events: this tick's :class:`~elastic.events.Event` records.
+        events: this tick's :class:`~elastic.control.events.Event` records.
         mode: "follow", "goal" or "hold".
         certificate: "unchecked": the baselines do not certify their motions.
         clearance: nan (the baselines compute no clearance).

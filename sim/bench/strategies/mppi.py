@@ -36,7 +36,8 @@ Per tick, with the nominal sequence ``U (H, n)`` (knots ``h = horizon / steps`` 
    command's velocity, a nan clearance is a hit).
 5. Update: ``w_k = exp(-(S_k - min S) / lambda) / eta``, ``U <- U + sum_k w_k eps_k``.
 6. Command ``q = q_now + dt clip(U_0)``, or the goal when it is within one tick's reach. The
-   motion is certified for the tick as the Replanner's is (:func:`elastic.motion.certified_step`:
+   motion is certified for the tick as the Replanner's is
+   (:func:`elastic.control.motion.certified_step`:
    robust against any obstacle motion below the scene's fastest speed, halved up to
    ``max_halvings`` times); if it fails, the first steps of the ``alternatives`` cheapest samples
    and holding still are tried, robust first, then against the constant-velocity prediction; if
@@ -57,13 +58,13 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from elastic._validate import as_config, positive
-from elastic.arm import PlanarArm
+from elastic.control.events import Event
+from elastic.control.motion import certified_step
 from elastic.errors import InputError, UnknownOptionError
-from elastic.events import Event
-from elastic.motion import certified_step
+from elastic.geometry.arm import PlanarArm
+from elastic.geometry.scene import Scene
 from elastic.params import ReplannerParams, StripParams, _integer, _real
-from elastic.scene import Scene
+from elastic.validate import as_config, positive
 from sim.bench.strategies.baselines import GOAL_TOLERANCE, StrategyCommand
 
 PREDICTION_HORIZON = StripParams().prediction_horizon

@@ -7,17 +7,20 @@ leg of an episode (:func:`sim.episode.run_episode` calls it at the start of ever
 
 Strategies (:data:`STRATEGIES`):
 
-- ``elastic``: :class:`~elastic.replanner.Replanner` with the Bezier planner for the first plan and
-  the :class:`~elastic.cspace.GlobalPlanner` as fallback, default settings (ours).
+- ``elastic``: :class:`~elastic.control.replanner.Replanner` with the Bezier planner for the first
+plan and
+  the :class:`~elastic.planners.global_planner.GlobalPlanner` as fallback, default settings (ours).
 - ``elastic-no-fallback``: the same without fallback (a broken strip leaves the arm in safe mode).
 - ``elastic-no-prediction``: the same with ``StripParams.predict = False`` (nodes checked against
   the current snapshot only).
 - ``open-loop``: :class:`~sim.bench.strategies.baselines.OpenLoop` with the Bezier planner.
 - ``replan-global``: :class:`~sim.bench.strategies.baselines.ReplanFromScratch` with the
   GlobalPlanner every :data:`REPLAN_INTERVAL` s (20 Hz).
-- ``replan-ompl``: the same with OMPL RRT-Connect (:class:`~elastic.ompl_planner.OmplPlanner`
+- ``replan-ompl``: the same with OMPL RRT-Connect
+(:class:`~elastic.planners.ompl_planner.OmplPlanner`
   with its fastest honest check, ``motion_check="certified"``: the closed-form clearance and the
-  bubble certificate of :mod:`elastic.ompl_check`), OMPL's path simplification, ``time_limit``
+  bubble certificate of :mod:`elastic.planners.ompl_check`), OMPL's path simplification,
+  ``time_limit``
   :data:`OMPL_TIME_LIMIT`, seeded with the episode seed) every :data:`OMPL_REPLAN_INTERVAL` s
   (10 Hz). Only when ``ompl`` imports (:func:`available`). Unsimplified RRT-Connect paths
   wander, and re-planned every 0.1 s with the same seed they led the arm the same wrong way
@@ -43,9 +46,9 @@ from typing import Any
 from numpy.typing import NDArray
 
 from bezier.planner import BezierPlanner
-from elastic.arm import PlanarArm
-from elastic.cspace import GlobalPlanner
 from elastic.errors import UnknownOptionError
+from elastic.geometry.arm import PlanarArm
+from elastic.planners.global_planner import GlobalPlanner
 from sim.bench.strategies.baselines import REPLAN_INTERVAL, OpenLoop, ReplanFromScratch
 from sim.bench.strategies.mppi import Mppi, MppiParams
 from sim.episode import elastic_controller
@@ -90,7 +93,7 @@ def available(name: str) -> str | None:
     _check(name)
     if name == "replan-ompl":
         try:
-            from elastic.ompl_planner import import_ompl
+            from elastic.planners.ompl_planner import import_ompl
 
             import_ompl()
         except ImportError as exc:
@@ -108,7 +111,7 @@ def control_interval(name: str) -> float | None:
 
 
 def _replan_ompl(arm: PlanarArm, goal: NDArray, res: float, speed: float, seed: int) -> Any:
-    from elastic.ompl_planner import OmplPlanner
+    from elastic.planners.ompl_planner import OmplPlanner
 
     ompl = OmplPlanner(
         arm, res, time_limit=OMPL_TIME_LIMIT, simplify=True, seed=seed, motion_check="certified"
@@ -125,7 +128,7 @@ def make_factory(name: str) -> Factory:
     """
     _check(name)
     if name == "replan-ompl":
-        from elastic.ompl_planner import import_ompl
+        from elastic.planners.ompl_planner import import_ompl
 
         import_ompl()
     if name == "oracle":

@@ -22,7 +22,8 @@ constructed outside the timer; the order rotates every sample):
     global_5   ``GlobalPlanner(arm)``, default method "auto", 5 deg;
     global_1   the same at 1 deg (4-obstacle row only);
     ompl_5     ``OmplPlanner(arm, 5.0)``, RRTConnect, set-up + solve + simplify, seeded, with
-               its fastest honest check (:mod:`elastic.ompl_check`, ``motion_check="certified"``);
+               its fastest honest check (:mod:`elastic.planners.ompl_check`,
+               ``motion_check="certified"``);
     ompl_1     the same at 1 deg (4-obstacle row only). OMPL only when ompl imports.
 
 Holding the node count near N: the strip's ``bubble_overlap`` is set to 1e-9 (eband's removal of
@@ -48,12 +49,12 @@ import numpy as np
 from numpy.typing import NDArray
 
 from bezier.paper import ARM, GOAL, PARK
-from elastic.cspace import GlobalPlanner
+from elastic.control.replanner import Replanner
 from elastic.errors import ElasticError
+from elastic.geometry.scene import Scene
 from elastic.params import StripParams
-from elastic.replanner import Replanner
-from elastic.scene import Scene
-from elastic.strip import ElasticStrip
+from elastic.planners.global_planner import GlobalPlanner
+from elastic.strip.elastic_strip import ElasticStrip
 from sim.bench.report import machine_info
 from sim.bench.tick.scenes import (
     DriftingCircles,
@@ -137,7 +138,7 @@ def _planner_factory(kind: str) -> Callable[[int], Any]:
     res = float(kind.split("_")[1])
     if kind.startswith("global_"):
         return lambda seed: GlobalPlanner(ARM, res)
-    from elastic.ompl_planner import OmplPlanner
+    from elastic.planners.ompl_planner import OmplPlanner
 
     return lambda seed: OmplPlanner(
         ARM, res, planner="RRTConnect", seed=seed, motion_check="certified"
@@ -290,7 +291,7 @@ def _ompl_usable(use_ompl: bool, notes: list[str]) -> bool:
         notes.append("OMPL skipped (--no-ompl)")
         return False
     try:
-        from elastic.ompl_planner import import_ompl
+        from elastic.planners.ompl_planner import import_ompl
 
         import_ompl()
     except ImportError as exc:

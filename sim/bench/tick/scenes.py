@@ -26,8 +26,8 @@ from numpy.typing import NDArray
 
 from bezier.paper import ARM, GOAL, PARK
 from elastic.errors import InputError
-from elastic.scene import Circle, Scene
-from elastic.trajectory import Trajectory
+from elastic.geometry.scene import Circle, Scene
+from elastic.planners.trajectory import Trajectory
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,143 @@
+"""One tick's motion: the step along the strip and the certified choice among candidate motions.
+
+Pure functions of the arm, the scene, ``q_now = q0``, the tick ``dt`` and the
+:class:`~elastic.params.ReplannerParams`; the :class:`~elastic.control.replanner.Replanner`
+supplies its
+state (the strip, whether it is evading and its last step).
+
+- :func:`follow_step`: the farthest point along a path inside the max-norm ball
+  ``|q - q0|_inf <= s`` with ``s = max_joint_speed dt clip(c / slow_distance, min_speed_fraction,
+  1)`` and ``c`` the smallest path clearance among the nodes reached.
+- :func:`certified_step`: a motion, or a halved step toward it, passing a certificate: "robust"
+  (:func:`~elastic.planners.certify.certify_motion`: free for any obstacle motion at speed <=
+  v_max) or
+  "predicted" (:func:`~elastic.planners.certify.certify_path` over ``[0, dt]``: free if the
+  obstacles keep
+  their velocities).
+- :func:`choose_motion`: the preferred motion when it certifies and the arm is not in danger
+  (right after evading, also only when the preferred motion is not itself losing clearance,
+  :func:`elastic.control.evasion.losing`); otherwise the evasion's candidates
+  (:mod:`elastic.control.evasion`) in
+  their order, robust first, then predicted; else hold (certificate "none").
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from elastic.control import evasion
+from elastic.geometry.arm import PlanarArm
+from elastic.geometry.scene import Scene
+from elastic.params import ReplannerParams
+from elastic.planners.certify import certify_motion, certify_path
+
+CERTIFICATES: tuple[str, ...] = ("robust", "predicted", "none")
+
+
+def follow_step(
+    path: NDArray, clearance: NDArray, q0: NDArray, limit: float, params: ReplannerParams
+) -> NDArray:
+    """``(n,)`` the farthest point along ``path (N, n)`` (``path[0] == q0``) within ``s`` of ``q0``.
+
+    ``clearance (N,)`` is the path's clearance per node and ``limit = max_joint_speed dt`` (rad);
+    ``s`` as in the module docstring. The point is where the path leaves the ball for the last
+    time, so wiggles smaller than a step are cut; the path's end if it lies inside.
+    """
+    dist = np.abs(path - q0).max(axis=1)
+    beyond = dist > limit
+    last = int(beyond.argmax()) + 1 if beyond.any() else len(path)
+    c = float(clearance[:last].min())
+    s = limit * min(1.0, max(params.min_speed_fraction, c / params.slow_distance))
+    inside = dist <= s  # True at node 0 (path[0] == q0)
+    j = len(path) - 1 - int(inside[::-1].argmax())
+    if j == len(path) - 1:
+        return path[-1].copy()
+    a = path[j] - q0  # node j is inside the ball, node j + 1 outside
+    b = path[j + 1] - path[j]
+    # The segment leaves the ball where the first joint reaches |a_k + lam b_k| = s.
+    lam = 1.0
+    for ak, bk in zip(a.tolist(), b.tolist(), strict=True):
+        if bk > 0.0:
+            lam = min(lam, (s - ak) / bk)
+        elif bk < 0.0:
+            lam = min(lam, (s + ak) / -bk)
+    return q0 + np.clip(a + max(lam, 0.0) * b, -s, s)
+
+
+def certified_step(
+    arm: PlanarArm,
+    scene: Scene,
+    q0: NDArray,
+    target: NDArray,
+    dt: float,
+    rho0: float,
+    certificate: str,
+    params: ReplannerParams,
+) -> NDArray | None:
+    """``target`` (clipped to the speed limit) or a halved step toward it passing ``certificate``
+    ("robust" or "predicted"), halved at most ``max_halvings`` times; else None.
+
+    ``rho0`` is the clearance at ``q0`` (length units; nan fails every motion).
+    """
+    limit = params.max_joint_speed * dt
+    dq = np.clip(target - q0, -limit, limit)
+    for _ in range(params.max_halvings + 1):
+        q = q0 + dq
+        if certificate == "robust":
+            ok = certify_motion(
+                arm, scene, q0, q, dt, margin=params.margin, rho_a=rho0,
+                max_depth=params.motion_depth,
+            )  # fmt: skip
+        else:
+            path = np.stack((q0, q))
+            ok = certify_path(arm, scene, path, (0.0, dt), margin=params.margin).ok
+        if ok:
+            return q
+        if not np.any(dq):
+            break
+        dq = 0.5 * dq
+    return None
+
+
+def choose_motion(
+    arm: PlanarArm,
+    scene: Scene,
+    q0: NDArray,
+    dt: float,
+    rho0: float,
+    params: ReplannerParams,
+    preferred_q: NDArray,
+    preferred: str,
+    keep: NDArray | None,
+) -> tuple[NDArray, str, str]:
+    """Pick a certified motion: ``(q, mode, certificate)`` (module docstring).
+
+    Args:
+        rho0: clearance at ``q0`` (length units).
+        preferred_q: ``(n,)`` the motion of the ``preferred`` mode ("follow", "goal", or "hold",
+            where ``preferred_q`` is ``q0``).
+        keep: while evading, the last step ``q - q0`` (it stays a candidate, raises the
+            danger threshold, and the preferred motion is taken at once only if it is not
+            :func:`~elastic.control.evasion.losing`); None otherwise.
+
+    The mode is the preferred one, "evade" or "hold"; the certificate one of
+    :data:`CERTIFICATES`.
+    """
+    evading = keep is not None
+    safe = not evasion.in_danger(arm, scene, q0, dt, rho0, params, evading)
+    if safe and evading:
+        safe = not evasion.losing(arm, scene, q0, preferred_q, dt, rho0, params)
+    if safe:
+        q = certified_step(arm, scene, q0, preferred_q, dt, rho0, "robust", params)
+        if q is not None:
+            return q, preferred, "robust"
+    cands, kinds, order = evasion.evasion_order(
+        arm, scene, q0, dt, params, preferred_q, preferred, keep
+    )
+    for certificate in CERTIFICATES[:2]:
+        for i in order:
+            q = certified_step(arm, scene, q0, cands[i], dt, rho0, certificate, params)
+            if q is not None:
+                return q, "evade" if kinds[i] == "keep" else kinds[i], certificate
+    return q0.copy(), "hold", "none"

@@ -1,0 +1,309 @@
+"""The global planner of a planar arm: the paper's straight lines, a grid search, sampling.
+
+:class:`GlobalPlanner` offers the paper's simplistic straight-line planner (Fixter's "four ways
+around the torus", checked directly or against the C-space grid of
+:mod:`elastic.planners.cspace_grid` as
+the paper did), a grid search complete at the resolution for arms of up to 3 links
+(:mod:`elastic.planners.grid_search` for the paper's kind of 2-link arm,
+:mod:`elastic.planners.grid_nd` for the
+others) and RRT-Connect with certified motions for any arm (:mod:`elastic.planners.rrt`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from elastic.errors import InCollisionError, InputError, PlanningError, UnknownOptionError
+from elastic.geometry.angles import TWO_PI, wrap_angle
+from elastic.geometry.arm import ELBOWS, PlanarArm
+from elastic.geometry.scene import Scene
+from elastic.planners import grid_astar, grid_nd, grid_nd_astar
+from elastic.planners.certify import certify_path
+from elastic.planners.cspace_grid import cspace_grid, grid_size
+from elastic.planners.grid_search import grid_search, shortcut
+from elastic.planners.rrt import RRTConnect
+from elastic.planners.trajectory import Trajectory
+from elastic.validate import (
+    as_float_array,
+    check_resolution_deg,
+    planner_endpoints,
+    planner_start,
+    positive,
+)
+
+METHODS: tuple[str, ...] = ("auto", "straight", "paper", "grid", "sampling")
+
+
+def four_ways(start: NDArray, goal: NDArray) -> NDArray:
+    """``(W, n)`` images of ``goal`` reached from ``start`` each joint the short or the long way.
+
+    The short way is ``dq_k = wrap_angle(goal_k - start_k)``, the long way ``dq_k - sign(dq_k) 2
+    pi`` (Fixter 2003, Fig. 3: the four straight paths on the torus for 2 joints); a joint that need
+    not move (dq_k = 0) has only the short way. Returns ``start + dq`` sorted by ``|dq|``: the
+    ends :meth:`GlobalPlanner.plan_to_point` may choose among, whose goal is a point, not angles.
+    """
+    dq = wrap_angle(goal - start)
+    ways = [np.unique([d, d - np.sign(d) * TWO_PI]) for d in dq]
+    grid = np.meshgrid(*ways, indexing="ij")
+    cand = np.stack([g.ravel() for g in grid], axis=-1)
+    return start + cand[np.argsort(np.linalg.norm(cand, axis=1), kind="stable")]
+
+
+class GlobalPlanner:
+    """Global planner in the configuration space of a planar arm.
+
+    A plan ends at the goal as given: joint values are real numbers, and a goal a full turn away
+    from the start is a full turn of motion (:meth:`plan_to_point`, whose goal is a point, may
+    choose the turn). Methods:
+
+        - ``"straight"``: the paper's simplistic planner (Fixter 2003): the straight joint-space
+          line from start to goal, sampled every ``resolution_deg``, when its samples are free and
+          ``certify_path`` certifies it between samples. For :meth:`plan_to_point` the candidates
+          are the paper's four ways around the torus to each elbow solution (:func:`four_ways`),
+          the shortest certified one wins. Any number of joints.
+        - ``"paper"``: the same candidates checked against the grid cells of :func:`cspace_grid`
+          (computed first, as the paper did), then certified. 2-link arms.
+        - ``"grid"``: a search of the grid with certified edges, complete at the resolution, then
+          greedy shortcutting; arms of 1 to 3 links. For a 2-link arm without limits, base or
+          per-link radii: Dijkstra (compiled A*) on the 8-connected grid
+          (:mod:`elastic.planners.grid_search`, :mod:`elastic.planners.grid_astar`); otherwise the
+          ``3^n - 1``-connected grid of :mod:`elastic.planners.grid_nd` (compiled A*,
+          :mod:`elastic.planners.grid_nd_astar`; the numpy reference searches breadth first).
+        - ``"sampling"``: RRT-Connect with certified motions (:mod:`elastic.planners.rrt`), seeded,
+          ``max_rounds`` rounds; any number of joints.
+        - ``"auto"``: straight first, then grid for up to 3 links (where the grid fits in
+          ``elastic.planners.cspace_chain.MAX_CELLS`` cells and
+          ``elastic.planners.grid_nd.MAX_VERTICES``
+          vertices), else sampling: every arm has a fallback.
+
+    straight and paper are incomplete: they fail when every candidate line collides (for
+    :meth:`plan`, the one line to the goal as given); sampling is probabilistically complete
+    (it fails when ``max_rounds`` rounds find no path). A limited joint is an interval, never
+    wrapped: every method keeps its rows within the limits.
+
+    Args:
+        arm: the robot.
+        resolution_deg: grid spacing and the largest joint step between output rows (degrees,
+            in ``elastic.RESOLUTION_DEG_RANGE``, [0.5, 90]).
+        method: one of :data:`METHODS`.
+        margin: required clearance along the path (length units, >= 0).
+        wrap: treat the joints as continuous (angles modulo 2 pi, the paper's torus): a plan may
+            end at ``goal + 2 pi k``, the first of :func:`four_ways` (shortest first) the method
+            reaches; ``Trajectory.end`` then equals ``goal`` only modulo 2 pi. For reproducing
+            the paper; off by default, so a plan ends at the goal as given. Limited joints
+            never wrap.
+        seed: the sampling planner's seed (an integer >= 0): plans are deterministic.
+        max_rounds: the sampling planner's budget of extend-and-connect rounds (>= 1).
+
+    The scene is treated as static (obstacle velocities are ignored).
+    """
+
+    def __init__(
+        self,
+        arm: PlanarArm,
+        resolution_deg: float = 5.0,
+        method: str = "auto",
+        margin: float = 0.0,
+        wrap: bool = False,
+        seed: int = 0,
+        max_rounds: int = 5000,
+    ) -> None:
+        if not isinstance(arm, PlanarArm):
+            raise InputError(f"arm must be a PlanarArm, got {type(arm).__name__}")
+        if method not in METHODS:
+            raise UnknownOptionError("method", method, METHODS)
+        if method == "paper" and not (arm.n == 2 and arm.plain):
+            raise InputError(
+                f"method 'paper' needs a 2-link arm without limits, base or per-link radii: {arm!r}"
+            )
+        if method == "grid" and arm.n > grid_nd.MAX_LINKS:
+            raise InputError(
+                f"method 'grid' plans for up to {grid_nd.MAX_LINKS} links; this arm has {arm.n} "
+                "(use 'sampling' or 'auto')"
+            )
+        self.arm = arm
+        self.resolution_deg = check_resolution_deg(resolution_deg)
+        self.step = float(np.radians(self.resolution_deg))
+        self.method = method
+        self.margin = positive(margin, "margin", allow_zero=True)
+        if not isinstance(wrap, bool):
+            raise InputError(f"wrap must be a bool, got {wrap!r}")
+        self.wrap = wrap
+        self.sampler = RRTConnect(arm, self.resolution_deg, self.margin, seed, max_rounds)
+        if method in ("auto", "grid") and arm.n == 2 and arm.plain:
+            grid_astar.warm_up()  # compile before a control loop needs the grid search
+        elif method in ("auto", "grid", "sampling"):
+            grid_nd_astar.warm_up()  # the n-link grid's and the sampler's kernels
+
+    def __repr__(self) -> str:
+        return (
+            f"GlobalPlanner({self.arm!r}, resolution_deg={self.resolution_deg}, "
+            f"method={self.method!r}, margin={self.margin}, wrap={self.wrap}, "
+            f"seed={self.sampler.seed}, max_rounds={self.sampler.max_rounds})"
+        )
+
+    def plan(self, start: ArrayLike, goal: ArrayLike, scene: Scene) -> Trajectory:
+        """A certified collision-free trajectory from ``start`` to the configuration ``goal``.
+
+        Returns:
+            :class:`Trajectory` with ``configs (K, n)``: row 0 is ``start`` and the last row
+            ``goal``, both exactly as given (with ``wrap``, ``goal + 2 pi k``); no joint changes
+            by more than ``resolution_deg``.
+
+        Raises:
+            InputError: bad shapes, non-finite values, joint values beyond
+                ``elastic.MAX_JOINT_ANGLE`` / ``elastic.MAX_JOINT_TRAVEL``, or outside the
+                arm's joint limits.
+            InCollisionError: start or goal collides.
+            PlanningError: no path found by the method.
+        """
+        q0, qg = self._check(start, goal, scene)
+        self._require_free(q0, scene, "start")
+        self._require_free(qg, scene, "goal")
+        return self._plan(q0, self._images(q0, qg) if self.wrap else [qg], scene)
+
+    def _images(self, start: NDArray, goal: NDArray) -> list[NDArray]:
+        """:func:`four_ways` with every limited joint at its goal value (it never wraps),
+        shortest first."""
+        ways = four_ways(start, goal)
+        lim = self.arm.limited
+        ways[:, lim] = goal[lim]
+        _, keep = np.unique(ways, axis=0, return_index=True)
+        ways = ways[np.sort(keep)]
+        order = np.argsort(np.linalg.norm(ways - start, axis=1), kind="stable")
+        return list(ways[order])
+
+    def plan_to_point(self, start: ArrayLike, xy: ArrayLike, scene: Scene) -> Trajectory:
+        """A trajectory from ``start`` to either elbow solution reaching the end-effector ``xy``.
+
+        The last row is an elbow solution plus whole turns: the shortest of the four ways around
+        the torus (:func:`four_ways`) whose path is free and certified, or for the grid search the
+        nearest reachable image within the search window.
+
+        Raises:
+            UnreachableError: ``xy`` outside the arm's annulus; InCollisionError: start collides
+            or both goal solutions do; PlanningError: no path to either solution.
+        """
+        q0 = self._check(start, None, scene)[0]
+        p = as_float_array(xy, "xy", (2,))
+        self._require_free(q0, scene, "start")
+        goals: list[NDArray] = []
+        for elbow in ELBOWS:
+            q = self.arm.ik(p, elbow)  # type: ignore[arg-type]
+            if not any(np.allclose(wrap_angle(q - g), 0.0, atol=1e-12) for g in goals):
+                goals.append(q)
+        rho = scene.clearance(self.arm, np.array(goals))
+        free = [g for g, r in zip(goals, rho, strict=True) if r > self.margin]
+        if not free:
+            raise InCollisionError(
+                f"every goal configuration for point {p.tolist()} is in collision: "
+                f"clearances {np.round(rho, 6).tolist()} <= margin {self.margin}"
+            )
+        ends = [w for g in free for w in self._images(q0, g)]
+        return self._plan(q0, sorted(ends, key=lambda e: float(np.linalg.norm(e - q0))), scene)
+
+    def _check(
+        self, start: ArrayLike, goal: ArrayLike | None, scene: Scene
+    ) -> tuple[NDArray, NDArray]:
+        """``(start, goal)`` checked (``(start, start)`` without a goal), and the scene's type."""
+        if not isinstance(scene, Scene):
+            raise InputError(f"scene must be a Scene, got {type(scene).__name__}")
+        if goal is None:
+            q0 = planner_start(start, self.arm.n, "start")
+            qg = q0
+        else:
+            q0, qg = planner_endpoints(start, goal, self.arm.n)
+        lower, upper = (self.arm.lower, self.arm.upper)
+        for name, q in (("start", q0), ("goal", qg)):
+            if np.any(q < lower) or np.any(q > upper):
+                raise InputError(
+                    f"{name} {q.tolist()} is outside the joint limits [{lower.tolist()}, "
+                    f"{upper.tolist()}]"
+                )
+        return q0, qg
+
+    def _require_free(self, q: NDArray, scene: Scene, name: str) -> None:
+        rho = float(scene.clearance(self.arm, q))
+        if not rho > self.margin:  # NaN counts as collision
+            raise InCollisionError(
+                f"{name} configuration {q.tolist()} is in collision: clearance {rho:.6g} "
+                f"<= margin {self.margin}"
+            )
+
+    def _plan(self, start: NDArray, goals: list[NDArray], scene: Scene) -> Trajectory:
+        if self.method in ("straight", "paper", "auto"):
+            rows = self._straight(start, goals, scene, use_grid=self.method == "paper")
+            if rows is not None:
+                return Trajectory(rows)
+            if self.method != "auto":
+                raise PlanningError(
+                    f"no certified straight joint-space line from {start.tolist()} to the goal "
+                    f"at resolution {self.resolution_deg:g} deg (method {self.method!r} is "
+                    "incomplete; try method='grid' or 'sampling')"
+                )
+        n_cells = grid_size(self.resolution_deg)
+        use_grid = self.method == "grid" or (
+            self.method == "auto" and grid_nd.fits(self.arm, start, goals, n_cells)
+        )
+        if use_grid:
+            rows = self._grid(start, goals, scene)
+        else:
+            rows = self.sampler.plan(start, goals[0], scene)
+        return Trajectory(rows).resample(self.step)
+
+    def _straight(
+        self, start: NDArray, goals: list[NDArray], scene: Scene, *, use_grid: bool
+    ) -> NDArray | None:
+        """Rows of the shortest certified straight line to one of ``goals``, or None."""
+        cand = np.array(goals) - start
+        steps = np.maximum(1, np.ceil(np.max(np.abs(cand), axis=1) / self.step - 1e-12))
+        steps = steps.astype(int)
+        owner = np.repeat(np.arange(len(cand)), steps + 1)
+        first = np.repeat(np.cumsum(steps + 1) - (steps + 1), steps + 1)
+        frac = (np.arange(owner.size) - first) / steps[owner]
+        samples = start + frac[:, None] * cand[owner]
+        if use_grid:
+            cs = cspace_grid(self.arm, scene, self.resolution_deg, margin=self.margin)
+            n = len(cs.angles)
+            cell = np.mod(np.round(samples / cs.step).astype(int), n)
+            hit = cs.occupied[cell[:, 0], cell[:, 1]]
+        else:
+            clear = scene.kernel(self.arm).clearance(samples)  # validated end points
+            hit = ~(clear > self.margin)  # NaN is a hit
+        blocked = np.bincount(owner, weights=hit, minlength=len(cand)) > 0
+        for c in np.flatnonzero(~blocked):
+            rows = samples[owner == c]
+            rows[-1] = goals[c]  # exactly, not start + (goal - start)
+            if certify_path(self.arm, scene, rows, margin=self.margin).ok:
+                return rows
+        return None
+
+    def _grid(self, start: NDArray, goals: list[NDArray], scene: Scene) -> NDArray:
+        res = self.resolution_deg
+        if self.arm.n != 2 or not self.arm.plain:
+            n_cells = grid_size(res)
+            if not grid_nd.fits(self.arm, start, goals, n_cells):
+                raise InputError(
+                    f"the grid at {res:g} deg over this query's window exceeds "
+                    f"{grid_nd.MAX_VERTICES} vertices or {n_cells}^{self.arm.n} cells exceed "
+                    "elastic.planners.cspace_chain.MAX_CELLS: use a coarser resolution"
+                    " or 'sampling'"
+                )
+            if grid_nd_astar.applies(self.arm, scene):  # compiled A*: the same graph, lazily
+                search = grid_nd_astar.astar_search
+            else:
+                search = grid_nd.grid_search_nd
+            rows, _ = search(self.arm, scene, start, goals, self.margin, res)
+            rows = grid_nd.shortcut_nd(self.arm, scene, rows, self.margin)
+        elif grid_astar.applies(self.arm, scene):  # compiled A*, lazily evaluated: the same graph
+            rows, _ = grid_astar.astar_search(self.arm, scene, start, goals, self.margin, res)
+            rows = grid_astar.shortcut(self.arm, scene, rows, self.margin)
+        else:
+            cs = cspace_grid(self.arm, scene, res, margin=self.margin, with_clearance=True)
+            rows, _ = grid_search(self.arm, scene, cs, start, goals, self.margin, res)
+            rows = shortcut(self.arm, scene, rows, self.margin)
+        cert = certify_path(self.arm, scene, rows, margin=self.margin)
+        if not cert.ok:  # the edges were certified; this would be a bug, never return it
+            raise PlanningError(f"internal: grid path failed certification at {cert.bad_segment}")
+        return rows
