@@ -44,7 +44,10 @@ def campaigns(tmp_path_factory: pytest.TempPathFactory) -> tuple[dict, dict]:
         with open(out / f"{kind}.txt", "w") as stream:
             assert main(argv, stream=stream) == 0
         docs.append(json.loads(path.read_text()))
-    assert (out / "bench-campaign.md").read_text().startswith("# Campaign benchmark")
+        assert docs[-1]["wall_clock"]["command"] == " ".join(["python -m sim.bench", *argv])
+    md = (out / "bench-campaign.md").read_text()  # the last run's, on the process pool
+    assert md.startswith("# Campaign benchmark")
+    assert f"Command: `python -m sim.bench {' '.join(argv)}`" in md
     return docs[0], docs[1]
 
 

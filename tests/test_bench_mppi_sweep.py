@@ -21,6 +21,8 @@ def test_a_tiny_sweep_compares_each_variant_with_the_base(tmp_path: Path) -> Non
     doc = json.loads((tmp_path / "mppi-sweep.json").read_text())
     assert [v["variant"] for v in doc["variants"]] == ["base", "certify=False"]
     assert doc["base"] == {"samples": 16}
+    assert doc["wall_clock"]["command"] == " ".join(["python -m sim.bench.mppi_sweep", *argv])
+    assert doc["wall_clock"]["git_commit"] is None or len(doc["wall_clock"]["git_commit"]) >= 7
     for v in doc["variants"]:
         mine = [e for e in doc["episodes"] if e["label"] == v["variant"]]
         assert v["episodes"] == len(mine) == 2

@@ -45,7 +45,7 @@ from sim.bench.campaign.jobs import (
     QUICK_MODES,
     QUICK_SPEEDS,
 )
-from sim.bench.cli import csv_type
+from sim.bench.cli import command_line, csv_type
 from sim.bench.oracle import campaign as oracle
 from sim.bench.report import write_json, write_text
 from sim.bench.strategies import STRATEGIES, available, control_interval
@@ -240,7 +240,8 @@ def main(argv: list[str] | None = None, stream: TextIO | None = None) -> int:
     jobs, meta = _jobs(args, parser, _grid(args, parser))
     t0 = time.perf_counter()
     records = execute(args, jobs, meta, parser.prog)
-    report = build_report(records, meta["strategies"], meta, time.perf_counter() - t0)
+    wall = time.perf_counter() - t0
+    report = build_report(records, meta["strategies"], meta, wall, command_line(parser.prog, argv))
     if not report["oracle"]["consistent"]:
         print(
             f"sim.bench: BOUND VIOLATED: {len(report['oracle']['violations'])} successes in "

@@ -212,9 +212,9 @@ def main(argv: list[str] | None = None, stream: TextIO | None = None) -> int:
     records.sort(key=lambda r: r["index"])
     wall = time.perf_counter() - t0
     rows = summarise(records, [label for label, _ in todo])
-    info = machine_info()
+    info = {"command": command_line(PROG, argv), **machine_info()}
     head = [
-        f"# MPPI sweep (`{command_line(PROG, argv)}`)",
+        f"# MPPI sweep (`{info['command']}`)",
         "",
         f"Modes {', '.join(args.modes)}; obstacles {list(args.counts)}; speeds "
         f"{list(args.speeds)}; seeds {args.seed}..{args.seed + args.episodes - 1} per cell; base "

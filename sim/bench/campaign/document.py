@@ -9,8 +9,9 @@ p against each other strategy), ``paired`` (``elastic`` against each other strat
 episodes: the 2x2 table and McNemar's exact p, over all cells and per cell), ``targets``,
 ``failures``, ``oracle`` (the ceiling's section, :mod:`sim.bench.oracle.campaign`), ``episodes``
 (one row per episode with its layout's ``oracle_*`` fields, so every number above can be
-recomputed), ``wall_targets`` and ``wall_clock`` (run time and provenance). The keys tools read,
-and what they mean: :mod:`sim.bench.campaign.schema`. The oracle is the ceiling, never a rival:
+recomputed), ``wall_targets`` and ``wall_clock`` (run time and provenance: the command line,
+the machine and its load, the commit). The keys tools read, and what they mean:
+:mod:`sim.bench.campaign.schema`. The oracle is the ceiling, never a rival:
 it is left out of the best-in-cell rule, the targets' comparisons and the paired tables, and is
 reported in its own section. Under latency "none" or a fixed charge, everything except the
 wall-clock keys (``wall*``, ``tick_ms*``) is a deterministic function of the seeds; under
@@ -44,10 +45,13 @@ def build_report(
     strategies: Sequence[str],
     meta: dict[str, Any],
     wall_seconds: float,
+    command: str | None = None,
 ) -> dict[str, Any]:
     """The JSON document (see the module docstring for what is deterministic). Error records
     (the worker died on every attempt) are left out of the metrics and listed in ``errors``,
-    counted per strategy in ``strategies -> name -> errors``."""
+    counted per strategy in ``strategies -> name -> errors``. ``command`` (the command line
+    that ran the campaign) is kept in ``wall_clock`` with the machine, not in ``meta``: it is
+    not part of the campaign's identity (a resume may spell the same arguments otherwise)."""
     records, errors = split_errors(records)
     oracle.attach(records)
     summary = summarise(records, strategies)
@@ -71,7 +75,7 @@ def build_report(
         "episodes": episodes,
         "errors": errors,
         "wall_targets": wall_targets(summary),
-        "wall_clock": {"seconds": wall_seconds, **machine_info()},
+        "wall_clock": {"seconds": wall_seconds, "command": command, **machine_info()},
     }
     fabrics = fabrics_report.section(records)
     if fabrics is not None:
@@ -272,6 +276,7 @@ def _header(report: dict[str, Any]) -> list[str]:
         "",
         f"Wall time {wall['seconds']:.0f} s, {meta['workers']} worker(s) ({meta['executor']}).",
         "",
+        *([f"Command: `{wall['command']}`", ""] if wall.get("command") else []),
         machine_line(wall),
     ]
     if meta["infeasible"]:
