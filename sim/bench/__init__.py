@@ -13,7 +13,11 @@ Programs (each prints its tables and writes a report, Markdown, JSON and plots, 
 - ``python -m sim.bench.tick``: the strip's and the replanner's tick cost
   (:mod:`sim.bench.tick`);
 - ``python -m sim.bench.scaling``: the campaign on a Dask local cluster against the process
-  pool, 1 and 2 workers (:mod:`sim.bench.scaling`).
+  pool, 1 and 2 workers (:mod:`sim.bench.scaling`);
+- ``python -m sim.bench.bezier_n``, ``python -m sim.bench.global_n``: the planners for 3 and 5
+  links beside OMPL.
+
+``python -m sim.bench.docs`` writes docs/BENCHMARKS.md from their reports (:mod:`sim.bench.docs`).
 
 They share :mod:`sim.bench.report` (tables, provenance, files, plots) and :mod:`sim.bench.cli`.
 """
