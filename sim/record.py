@@ -168,7 +168,8 @@ class Recorder:
     def _log_styles(self) -> None:
         """Colours and radii of the per-tick geometry, and the names of the metrics' series."""
         rec = self._stream()
-        link_r = max(self.arm.link_radius, 0.15)
+        assert self.world is not None
+        link_r = np.asarray(self.world.link_radii, dtype=float)  # (n,): one strip per link
         styles = (
             (schema.ARM_LINKS, rr.LineStrips2D.from_fields(radii=link_r, colors=schema.ARM_COLOR)),
             (schema.ARM_JOINTS, rr.Points2D.from_fields(radii=0.3, colors=schema.JOINT_COLOR)),
@@ -295,7 +296,8 @@ class Recorder:
         c = np.zeros((0, self.arm.n)) if strip is None else np.asarray(strip.configs, dtype=float)
         everything = self.arm.fk(np.vstack((q, c)))  # one fk call: the arm, then the strip
         joints, strip_arms = everything[0], everything[1:]
-        self._column(g, schema.ARM_LINKS, "strip").add(tick, t, joints)
+        links = np.stack((joints[:-1], joints[1:]), axis=1)  # (n, 2, 2): link i's two joints
+        self._column(g, schema.ARM_LINKS, "strips").add(tick, t, links)
         self._column(g, schema.ARM_JOINTS, "points").add(tick, t, joints)
         if self.world is not None:
             pos, vel = self.world.obstacle_arrays()  # positions (M, 2), velocities (M, 2)

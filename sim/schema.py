@@ -8,7 +8,8 @@ views are y-down; the default blueprint's 2D view has its origin at ``/``, above
 
 ====================================  ==========================================================
 ``world/walls``, ``world/pedestal``   static: the box edges, the disc around the base
-``world/arm/links``, ``.../joints``   the arm (LineStrips2D) and its joints (Points2D)
+``world/arm/links``, ``.../joints``   the arm (LineStrips2D: one two-point strip per link, at
+                                      the world's radius of that link) and its joints (Points2D)
 ``world/obstacles/<i>``               Transform3D translation (obstacles only translate); static
                                       child ``shape`` (disc or outline), child ``velocity``
                                       (Arrows2D: one second of motion), child ``predicted``

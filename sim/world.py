@@ -11,8 +11,8 @@ Layout (length units of the paper, time in s, no gravity):
   always starts inside the pedestal);
 - obstacles as DYNAMIC bodies (discs and convex polygons, elasticity 1, friction 0, infinite
   moment of inertia so polygons only translate, as the planner's constant-velocity model assumes);
-- the arm's links as KINEMATIC bodies (one ``Segment`` per link, radius
-  ``max(arm.link_radius, min_link_radius)``) driven with pose and velocity every step;
+- the arm's links as KINEMATIC bodies (one ``Segment`` per link, link ``i`` of radius
+  ``max(arm.link_radii[i], min_link_radius)``) driven with pose and velocity every step;
 - scripted obstacles (:class:`sim.scenarios.Script`: the ``"scripted"`` mode, or given obstacles
   with a path) as KINEMATIC bodies too: before every step their velocity is set to carry them to
   the script's position at the step's end, where they are put exactly after it. Nothing deflects
@@ -163,7 +163,9 @@ class World:
         ]
         self._touching = [0] * len(specs)  # active pymunk contacts of each obstacle
         self._dirty: set[int] = set()  # obstacles whose contacts ended since the last restore
-        self.link_radius = max(arm.link_radius, float(min_link_radius))
+        self.link_radii = np.maximum(arm.link_radii, float(min_link_radius))
+        self.link_radii.flags.writeable = False
+        self.link_radius = float(self.link_radii.max())
         self._lengths = [float(x) for x in arm.lengths]
         self._build_space()
         self._pose(self._q, np.zeros(arm.n), 1.0)
@@ -223,7 +225,7 @@ class World:
         self._links: list[pymunk.Body] = []
         self._link_index: dict[pymunk.Shape, int] = {}
         for i, length in enumerate(self._lengths):
-            body, seg = add_link(self.space, length, self.link_radius)
+            body, seg = add_link(self.space, length, float(self.link_radii[i]))
             self._links.append(body)
             self._link_index[seg] = i
         self.space.on_collision(LINK, OBSTACLE, begin=self._on_begin)

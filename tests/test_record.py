@@ -14,6 +14,7 @@ import rerun as rr
 from rerun.chunk import RrdReader
 
 from bezier.paper import ARM, GOAL, PARK
+from elastic.arm import PlanarArm
 from elastic.scene import Circle, Polygon
 from sim import schema
 from sim.record import Recorder
@@ -147,7 +148,8 @@ def test_recording_has_entities_timelines_and_values(tmp_path):
     assert np.all(np.diff([r["tick"] for r in links]) >= 3)
     for r in links:  # the logged arm is the arm's forward kinematics at that tick (float32)
         joints = oracle.forward_kinematics(ARM.lengths, qs[r["tick"]])
-        np.testing.assert_allclose(np.array(r["LineStrips2D:strips"][0]), joints, atol=1e-4)
+        segments = np.stack((joints[:-1], joints[1:]), axis=1)  # one strip per link
+        np.testing.assert_allclose(np.array(r["LineStrips2D:strips"]), segments, atol=1e-4)
     moves = [r for r in data["/world/obstacles/2"] if "Transform3D:translation" in r]
     assert len(moves) == 30 and not np.allclose(
         moves[0]["Transform3D:translation"], moves[-1]["Transform3D:translation"]
@@ -296,3 +298,22 @@ def test_each_obstacle_s_predicted_path_is_drawn(tmp_path):
     # last knot (-10, 12) at 2 units/s upward, seen from (-11.98, 10).
     first = next(r for r in data[f"/{schema.prediction_path(0)}"] if not r["static"])
     np.testing.assert_allclose(first["LineStrips2D:strips"][0][-1], (1.98, 4.02), atol=1e-4)
+
+
+def test_each_link_is_drawn_at_its_own_radius(tmp_path):
+    """``world/arm/links``: one strip per link (its two joints) and the world's radius of each
+    link as the strips' static radii, not the thickest link's for all."""
+    arm = PlanarArm((7.0, 6.0, 4.0), link_radius=(0.3, 0.1, 0.05))
+    q = np.array([0.3, -0.5, 0.8])
+    world = World(arm, mode="static", n_obstacles=0, q0=q, goal=q)
+    path = tmp_path / "radii.rrd"
+    with Recorder(stream("radii", path), arm, world) as recorder:
+        world.step(q)
+        recorder.log_tick(0, world.time, q)
+    rows = read(path)["/world/arm/links"]
+    (style,) = [r for r in rows if r["static"]]
+    np.testing.assert_allclose(style["LineStrips2D:radii"], [0.3, 0.1, 0.05], rtol=1e-6)
+    (frame,) = [r for r in rows if not r["static"]]
+    joints = oracle.forward_kinematics(arm.lengths, q)
+    want = np.stack((joints[:-1], joints[1:]), axis=1)  # (3, 2, 2)
+    np.testing.assert_allclose(np.array(frame["LineStrips2D:strips"]), want, atol=1e-4)

@@ -11,12 +11,16 @@ from bezier.paper import ARM, GOAL, PARK
 from elastic.arm import PlanarArm
 from elastic.errors import InputError, UnknownOptionError
 from elastic.scene import Circle, Polygon, Scene
-from sim.bodies import OBSTACLE
+from sim.bodies import LINK, OBSTACLE
 from sim.scenarios import MODES
 from sim.world import World
 from tests import oracle
 
 PARK_A, GOAL_A = np.array(PARK), np.array(GOAL)
+# Three links of three thicknesses, held straight along +x: link k spans x in [0, 7], [7, 13],
+# [13, 17] (the world builds each link at its own radius, not the thickest one).
+THIN = PlanarArm((7.0, 6.0, 4.0), link_radius=(0.3, 0.1, 0.05))
+STRAIGHT = np.zeros(3)
 SQUARE = np.array([[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [0.0, -1.0]])  # a disc's axis extremes
 
 
@@ -252,3 +256,39 @@ def test_input_errors():
         world.step(PARK_A, dt=0.0)
     with pytest.raises(InputError, match="inside the box"):
         World(ARM, obstacles=[Circle((30, 0), 1.0)])
+
+
+def test_each_link_segment_has_its_own_radius():
+    world = World(THIN, mode="static", n_obstacles=0, q0=STRAIGHT, goal=STRAIGHT)
+    links = [s for s in world.space.shapes if s.collision_type == LINK]
+    # Each pymunk segment runs from its body's origin to (length, 0): the length names the link.
+    assert {float(s.b.x): s.radius for s in links} == {7.0: 0.3, 6.0: 0.1, 4.0: 0.05}
+    np.testing.assert_array_equal(world.link_radii, THIN.link_radii)
+    assert world.link_radius == 0.3  # the thickest, for code that treats the links alike
+    # min_link_radius raises each thinner link on its own.
+    arm = PlanarArm((7.0, 6.0, 4.0), link_radius=(0.3, 0.0, 0.05))
+    thick = World(
+        arm, mode="static", n_obstacles=0, q0=STRAIGHT, goal=STRAIGHT, min_link_radius=0.1
+    )
+    links = [s for s in thick.space.shapes if s.collision_type == LINK]
+    assert {float(s.b.x): s.radius for s in links} == {7.0: 0.3, 6.0: 0.1, 4.0: 0.1}
+
+
+@pytest.mark.parametrize(
+    "link, offset, touches",
+    [(2, 0.2, False), (2, 0.02, True), (0, 0.2, True)],
+)
+def test_contacts_use_each_link_s_own_radius(link, offset, touches):
+    """A unit disc whose surface is ``offset`` from link ``link``'s centreline (beside its
+    midpoint) touches the link iff ``offset`` < that link's radius: 0.2 clears link 2 (radius
+    0.05) though it is within the thickest link's 0.3, and is within link 0's 0.3."""
+    start = np.concatenate(([0.0], np.cumsum(THIN.lengths)[:-1]))
+    x = start[link] + 0.5 * THIN.lengths[link]
+    disc = Circle((x, 1.0 + offset), 1.0)
+    world = World(THIN, mode="static", obstacles=[disc], q0=STRAIGHT, goal=STRAIGHT)
+    for _ in range(5):
+        world.step(STRAIGHT)
+    assert bool(world.contacts) == touches
+    assert all(c.link == link and c.obstacle == 0 for c in world.contacts)
+    if touches:  # the depth is the overlap of the disc with that link's own capsule
+        assert world.contacts[0].depth == pytest.approx(THIN.link_radii[link] - offset, abs=2e-3)
