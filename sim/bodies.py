@@ -7,8 +7,6 @@ with the pedestal. Every shape is elastic (elasticity 1) and frictionless.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 import pymunk
 
@@ -19,8 +17,6 @@ COLLISION_SLOP = 1e-3  # pymunk's allowed overlap (default 0.1 is large for this
 LINK, OBSTACLE = 1, 2  # pymunk collision types
 _CAT_ARM, _CAT_OBSTACLE, _CAT_STATIC = 0b001, 0b010, 0b100
 _ARM_GROUP = 1  # shapes of one group never collide
-
-Extent = tuple[tuple[float, float], tuple[float, float]]
 
 
 def new_space() -> pymunk.Space:
@@ -88,55 +84,3 @@ def add_link(space: pymunk.Space, length: float, radius: float) -> tuple[pymunk.
     seg.filter = pymunk.ShapeFilter(group=_ARM_GROUP, categories=_CAT_ARM, mask=_CAT_OBSTACLE)
     space.add(body, seg)
     return body, seg
-
-
-def extent(s: ObstacleSpec) -> Extent:
-    """``((x_lo, y_lo), (x_hi, y_hi))``: the obstacle's axis-aligned extent about its body
-    position (bodies never rotate)."""
-    if s.local_vertices is None:
-        return (-s.radius, -s.radius), (s.radius, s.radius)
-    lo, hi = s.local_vertices.min(axis=0), s.local_vertices.max(axis=0)
-    return (float(lo[0]), float(lo[1])), (float(hi[0]), float(hi[1]))
-
-
-def restore_obstacle(
-    space: pymunk.Space,
-    body: pymunk.Body,
-    speed: float,
-    direction: tuple[float, float],
-    ext: Extent,
-    box: float,
-    tolerance: float,
-) -> tuple[float, float]:
-    """Put an obstacle body back to its nominal ``speed`` and, if it was squeezed more than
-    ``tolerance`` through a wall, back inside ``[-box, box]^2`` moving inward; its direction of
-    motion (unit vector) after that.
-
-    The velocity is rescaled to ``speed`` keeping its direction; a body brought to rest (squeezed
-    between a link and a wall) moves on along ``direction``, its last one; a static obstacle
-    (``speed == 0``) is put back at rest.
-    """
-    vx, vy = body.velocity
-    norm = math.hypot(vx, vy)
-    if speed == 0.0:
-        vx = vy = 0.0
-    elif norm > 1e-12:
-        k = speed / norm
-        vx, vy = vx * k, vy * k
-        direction = (vx / speed, vy / speed)
-    else:
-        vx, vy = speed * direction[0], speed * direction[1]
-    x, y = body.position
-    (xlo, ylo), (xhi, yhi) = ext
-    b = box + tolerance
-    if x + xlo < -b or x + xhi > b or y + ylo < -b or y + yhi > b:
-        if x + xlo < -b or x + xhi > b:
-            x = min(max(x, -box - xlo), box - xhi)
-            vx = math.copysign(abs(vx), -x)
-        if y + ylo < -b or y + yhi > b:
-            y = min(max(y, -box - ylo), box - yhi)
-            vy = math.copysign(abs(vy), -y)
-        body.position = (x, y)
-        space.reindex_shapes_for_body(body)
-    body.velocity = (vx, vy)
-    return direction

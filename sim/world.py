@@ -11,33 +11,27 @@ Layout (length units of the paper, time in s, no gravity):
   always starts inside the pedestal);
 - obstacles as DYNAMIC bodies (discs and convex polygons, elasticity 1, friction 0, infinite
   moment of inertia so polygons only translate, as the planner's constant-velocity model assumes);
-- the arm's links as KINEMATIC bodies (one ``Segment`` per link, link ``i`` of radius
-  ``max(arm.link_radii[i], min_link_radius)``) driven with pose and velocity every step;
+- the arm's links as KINEMATIC bodies (:mod:`sim.arm_bodies`: one ``Segment`` per link, link
+  ``i`` of radius ``max(arm.link_radii[i], min_link_radius)``) driven with pose and velocity
+  every step;
 - scripted obstacles (:class:`sim.scenarios.Script`: the ``"scripted"`` mode, or given obstacles
-  with a path) as KINEMATIC bodies too: before every step their velocity is set to carry them to
-  the script's position at the step's end, where they are put exactly after it. Nothing deflects
-  them (they push free obstacles away), and :meth:`World.snapshot` gives each its remaining route
-  as its path, so the planner's prediction of it is exact at every step time.
+  with a path) as KINEMATIC bodies too, driven along their scripts; :meth:`World.snapshot` gives
+  each its remaining route as its path, so the planner's prediction of it is exact at every step
+  time.
 
-Obstacle speeds are kept constant: elastic collisions between two bodies exchange speed, and a
-moving link adds momentum, so after every :meth:`World.step` each obstacle's velocity is rescaled
-to its own nominal speed (direction kept; a static obstacle's velocity is reset to zero). This
-keeps ``Scene.max_speed`` a true bound for the planner (a scripted obstacle's speed is its
-script's fastest leg). An obstacle squeezed more than
-``GUARD_TOL`` through a wall by a link is put back inside the box with its velocity pointing
-inward (a guard; pymunk cannot resolve a kinematic body pushing a dynamic one into a static one).
+Obstacle speeds are kept constant and obstacles squeezed through a wall are put back
+(:mod:`sim.obstacle_motion`), so ``Scene.max_speed`` is a true bound for the planner.
 
-Every touch between a link and an obstacle is logged as a :class:`Contact` by a pymunk ``begin``
-callback. Links do not collide with each other, with the walls or with the pedestal (shape
-filters). Runs are deterministic: same arguments, same commands, bitwise-identical states.
+Every touch between a link and an obstacle is logged as a :class:`~sim.contacts.Contact` by a
+pymunk ``begin`` callback (:mod:`sim.contacts`). Links do not collide with each other, with the
+walls or with the pedestal (shape filters). Runs are deterministic: same arguments, same
+commands, bitwise-identical states.
 """
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import NamedTuple
 
 import numpy as np
 import pymunk
@@ -49,37 +43,13 @@ from elastic.angles import wrap_angle
 from elastic.arm import PlanarArm
 from elastic.errors import InputError, UnknownOptionError
 from elastic.scene import Circle, Polygon, Scene
-from sim.bodies import (
-    LINK,
-    OBSTACLE,
-    add_box,
-    add_link,
-    add_obstacle,
-    extent,
-    new_space,
-    restore_obstacle,
-)
+from sim.arm_bodies import ArmBodies
+from sim.bodies import LINK, OBSTACLE, add_box, add_obstacle, new_space
+from sim.contacts import Contact, ContactLog
+from sim.obstacle_motion import ObstacleMotion
 from sim.scenarios import MODES, ObstacleSpec, generate, polygon_fraction, specs_of
 
-GUARD_TOL = 0.05  # an obstacle this far through a wall is put back inside (tunnelling guard)
-
-
-class Contact(NamedTuple):
-    """A link started touching an obstacle.
-
-    Attributes:
-        time: world time (s) at the end of the substep in which the touch began.
-        link: link index (0 = the link at the base).
-        obstacle: obstacle index (the order of :meth:`World.snapshot`).
-        point: ``(2,)`` contact point (midpoint of pymunk's two surface points).
-        depth: penetration depth at the first contact point (>= 0, length units).
-    """
-
-    time: float
-    link: int
-    obstacle: int
-    point: NDArray
-    depth: float
+__all__ = ["Contact", "ObstacleState", "World"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -120,7 +90,13 @@ class World:
             of the straight joint path the ``"crossing"`` obstacles are aimed at.
         obstacles: explicit obstacles (a Scene or a sequence of Circle / Polygon) instead of a
             generated layout; their speeds are their nominal speeds.
-        min_link_radius: the physical links are at least this thick (pymunk segments).
+        min_link_radius: every physical link is at least this thick (its pymunk segment).
+
+    Attributes:
+        link_radii: ``(n,)`` read-only: each link's segment radius,
+            ``max(arm.link_radii[i], min_link_radius)`` (length units).
+        link_radius: the thickest of them (a conservative single value).
+        contacts: every :class:`~sim.contacts.Contact` so far, in the order they began.
     """
 
     def __init__(
@@ -144,33 +120,17 @@ class World:
         self._q = as_config(q0, arm.n, "q0").copy()
         self._qdot = np.zeros(arm.n)
         self._time = 0.0
-        self._t_sub = 0.0
-        self.contacts: list[Contact] = []
         if obstacles is None:
             specs = self._generate(n_obstacles, speed, seed, polygons, goal)
         else:
             specs = specs_of(obstacles, self._box)
         self._specs = tuple(specs)
-        self._scripted = [i for i, s in enumerate(specs) if s.script is not None]
-        self._speeds = np.array(
-            [float(np.linalg.norm(s.velocity)) if s.script is None else s.script.speed
-             for s in specs]
-        )  # fmt: skip
-        self._extent = [extent(s) for s in specs]
-        self._dirs = [  # each obstacle's direction of motion, kept when it stops in a squeeze
-            (float(v[0]) / n, float(v[1]) / n) if n > 0 else (1.0, 0.0)
-            for v, n in ((s.velocity, float(np.linalg.norm(s.velocity))) for s in specs)
-        ]
-        self._touching = [0] * len(specs)  # active pymunk contacts of each obstacle
-        self._dirty: set[int] = set()  # obstacles whose contacts ended since the last restore
-        self.link_radii = np.maximum(arm.link_radii, float(min_link_radius))
-        self.link_radii.flags.writeable = False
+        self._build_space(float(min_link_radius))
+        self.link_radii: NDArray = self._arm_bodies.radii
         self.link_radius = float(self.link_radii.max())
-        self._lengths = [float(x) for x in arm.lengths]
-        self._build_space()
-        self._pose(self._q, np.zeros(arm.n), 1.0)
-        for body in self._links:
-            self.space.reindex_shapes_for_body(body)
+        self.contacts: list[Contact] = self._contact_log.contacts
+        self._arm_bodies.pose(self._q, np.zeros(arm.n), 1.0)
+        self._arm_bodies.reindex(self.space)
 
     # ----------------------------------------------------------------- construction steps
     def _check(
@@ -211,61 +171,26 @@ class World:
             goal=as_config(goal, self.arm.n, "goal"),
         )
 
-    def _build_space(self) -> None:
+    def _build_space(self, min_link_radius: float) -> None:
         """The pymunk space: box and pedestal, obstacles, links (in this order: the same order
         gives bitwise-identical runs), then the collision callbacks."""
         self.space = new_space()
         add_box(self.space, self._box, self._pedestal_radius)
         self._bodies: list[pymunk.Body] = []
-        self._shape_index: dict[pymunk.Shape, int] = {}
+        shape_index: dict[pymunk.Shape, int] = {}
         for i, s in enumerate(self._specs):
             body, shape = add_obstacle(self.space, s)
             self._bodies.append(body)
-            self._shape_index[shape] = i
-        self._links: list[pymunk.Body] = []
-        self._link_index: dict[pymunk.Shape, int] = {}
-        for i, length in enumerate(self._lengths):
-            body, seg = add_link(self.space, length, float(self.link_radii[i]))
-            self._links.append(body)
-            self._link_index[seg] = i
-        self.space.on_collision(LINK, OBSTACLE, begin=self._on_begin)
+            shape_index[shape] = i
+        self._arm_bodies = ArmBodies(self.space, self.arm, min_link_radius)
+        self._contact_log = ContactLog(self._arm_bodies.index, shape_index)
+        self._motion = ObstacleMotion(self._specs, self._bodies, shape_index, self._box)
+        self.space.on_collision(LINK, OBSTACLE, begin=self._contact_log.begin)
         self.space.on_collision(
-            OBSTACLE, None, begin=self._on_obstacle_begin, separate=self._on_obstacle_separate
+            OBSTACLE, None, begin=self._motion.on_begin, separate=self._motion.on_separate
         )
 
-    def _on_begin(self, arbiter: pymunk.Arbiter, space: pymunk.Space, data: object) -> None:
-        a, b = arbiter.shapes
-        link = self._link_index.get(a, self._link_index.get(b))
-        obstacle = self._shape_index.get(a, self._shape_index.get(b))
-        assert link is not None and obstacle is not None
-        points = arbiter.contact_point_set.points
-        if points:
-            p = points[0]
-            point = 0.5 * np.array([p.point_a.x + p.point_b.x, p.point_a.y + p.point_b.y])
-            depth = max(0.0, -float(p.distance))
-        else:
-            point, depth = np.full(2, np.nan), 0.0
-        self.contacts.append(Contact(self._t_sub, link, obstacle, point, depth))
-
     # ----------------------------------------------------------------- stepping
-    def _pose(self, q: NDArray, q_end: NDArray, dt: float) -> None:
-        """Put link bodies at ``q`` with velocities that carry them to ``q_end`` in ``dt``.
-
-        Plain float arithmetic (n is small): this runs every step.
-        """
-        th0 = th1 = 0.0
-        x0 = y0 = x1 = y1 = 0.0
-        for i, body in enumerate(self._links):
-            th0 += float(q[i])
-            th1 += float(q_end[i])
-            body.position = (x0, y0)
-            body.angle = th0
-            body.velocity = ((x1 - x0) / dt, (y1 - y0) / dt)
-            body.angular_velocity = (th1 - th0) / dt
-            length = self._lengths[i]
-            x0, y0 = x0 + length * math.cos(th0), y0 + length * math.sin(th0)
-            x1, y1 = x1 + length * math.cos(th1), y1 + length * math.sin(th1)
-
     def step(self, q: ArrayLike, qdot: ArrayLike | None = None, dt: float | None = None) -> None:
         """Advance the world by ``dt`` while the arm moves from its current pose to ``q``.
 
@@ -284,72 +209,24 @@ class World:
         q_arr = as_config(q, self.arm.n, "q")
         h = self._dt if dt is None else positive(dt, "dt")
         dq = wrap_angle(q_arr - self._q)
-        self._pose(self._q, self._q + dq, h)
-        ends = self._drive_scripts(h)
+        self._arm_bodies.pose(self._q, self._q + dq, h)
+        ends = self._motion.drive_scripts(self._time, h)
         sub = h / self._substeps
         for k in range(self._substeps):
-            self._t_sub = self._time + (k + 1) * sub
+            self._contact_log.time = self._time + (k + 1) * sub
             self.space.step(sub)
         self._time += h
-        for i, p in ends:  # exactly on the script (the integration rounds)
-            self._bodies[i].position = p
+        self._motion.place(ends)
         self._q = q_arr.copy()
         self._qdot = dq / h if qdot is None else as_config(qdot, self.arm.n, "qdot").copy()
-        self._restore_obstacles()
-
-    def _drive_scripts(self, h: float) -> list[tuple[int, tuple[float, float]]]:
-        """Set each scripted body's velocity to reach its script's position ``h`` s from now;
-        ``(index, that position)`` per scripted obstacle."""
-        ends = []
-        for i in self._scripted:
-            script = self._specs[i].script
-            assert script is not None
-            x, y = script.position(self._time + h)
-            x0, y0 = self._bodies[i].position
-            self._bodies[i].velocity = ((x - x0) / h, (y - y0) / h)
-            ends.append((i, (float(x), float(y))))
-        return ends
-
-    def _restore_obstacles(self) -> None:
-        """Restore nominal speeds and the box of every obstacle touched during the last step.
-
-        Only collisions change an obstacle's velocity (no gravity, no damping), so only bodies
-        in contact now or since the last step (``begin`` / ``separate`` bookkeeping) are checked.
-        """
-        check = self._dirty.union(i for i, c in enumerate(self._touching) if c > 0)
-        self._dirty.clear()
-        for i in sorted(check):
-            if self._specs[i].script is not None:
-                continue  # kinematic: nothing deflects it
-            self._dirs[i] = restore_obstacle(
-                self.space, self._bodies[i], float(self._speeds[i]), self._dirs[i],
-                self._extent[i], self._box, GUARD_TOL,
-            )  # fmt: skip
-
-    def _on_obstacle_begin(
-        self, arbiter: pymunk.Arbiter, space: pymunk.Space, data: object
-    ) -> None:
-        for shape in arbiter.shapes:
-            i = self._shape_index.get(shape)
-            if i is not None:
-                self._touching[i] += 1
-
-    def _on_obstacle_separate(
-        self, arbiter: pymunk.Arbiter, space: pymunk.Space, data: object
-    ) -> None:
-        for shape in arbiter.shapes:
-            i = self._shape_index.get(shape)
-            if i is not None:
-                self._touching[i] -= 1
-                self._dirty.add(i)
+        self._motion.restore(self.space)
 
     def set_arm(self, q: ArrayLike) -> None:
         """Teleport the arm to ``q`` at rest (no physics; no contacts are logged)."""
         self._q = as_config(q, self.arm.n, "q").copy()
         self._qdot = np.zeros(self.arm.n)
-        self._pose(self._q, self._q, 1.0)
-        for body in self._links:
-            self.space.reindex_shapes_for_body(body)
+        self._arm_bodies.pose(self._q, self._q, 1.0)
+        self._arm_bodies.reindex(self.space)
 
     # ----------------------------------------------------------------- state
     @property
@@ -385,7 +262,7 @@ class World:
     @property
     def nominal_speeds(self) -> NDArray:
         """``(M,)`` the speed each obstacle is kept at."""
-        return self._speeds.copy()
+        return self._motion.speeds.copy()
 
     def _read_states(self) -> NDArray:
         """``(M, 4)`` rows ``(x, y, vx, vy)`` of every obstacle body."""
@@ -451,7 +328,4 @@ class World:
 
     def link_segments(self) -> tuple[NDArray, NDArray]:
         """``(a, b)`` each ``(n, 2)``: the link centrelines as pymunk has them now."""
-        a = np.array([tuple(body.position) for body in self._links])
-        ang = np.array([body.angle for body in self._links])
-        b = a + self.arm.lengths[:, None] * np.stack((np.cos(ang), np.sin(ang)), axis=-1)
-        return a, b
+        return self._arm_bodies.segments()
