@@ -1,14 +1,16 @@
 """Buffered columns for the recorder: the rows of one entity, collected tick by tick and sent to
-Rerun in one ``send_columns`` call, so that a control tick does not pay an ``rr.log`` per entity."""
+Rerun in one ``send_columns`` call, so that a control tick does not pay an ``rr.log`` per entity;
+and the queue of full batches (:class:`ColumnQueue`), sent a few per tick."""
 
 from __future__ import annotations
 
+from collections import deque
 from typing import Any
 
 import numpy as np
 import rerun as rr
 
-from sim.schema import SIM_TIME, TICK
+from sim.schema import SIM_TIME, TICK, obstacle_path, prediction_path
 
 
 class Columns:
@@ -16,7 +18,8 @@ class Columns:
 
     ``kind`` says how rows become Rerun columns: ``scalar`` (float), ``translation`` ((2,)),
     ``vector`` ((2,)), ``points`` ((K, 2)), ``strip`` ((P, 2), empty for nothing drawn),
-    ``strips`` ((N, P, 2)), ``arrows`` (origins (K, 2), vectors (K, 2)).
+    ``strips`` ((N, P, 2)), ``arrows`` (origins (K, 2), vectors (K, 2)); ``obstacles`` rows are
+    split per obstacle before sending (:func:`split_obstacles`).
     """
 
     __slots__ = ("entity", "indexes", "kind", "rows", "ticks", "times")
@@ -69,3 +72,73 @@ class Columns:
             rr.TimeColumn(TICK, sequence=np.asarray(self.ticks, dtype=np.int64)),
             rr.TimeColumn(SIM_TIME, duration=np.asarray(self.times, dtype=float)),
         ]
+
+
+def column(table: dict[str, Columns], entity: str, kind: str) -> Columns:
+    """``table[entity]``, a new empty :class:`Columns` of ``kind`` if there is none yet."""
+    col = table.get(entity)
+    if col is None:
+        col = table[entity] = Columns(entity, kind)
+    return col
+
+
+def split_obstacles(c: Columns) -> list[Columns]:
+    """One ``obstacles`` column (each row: positions ``(M, 2)``, velocities ``(M, 2)``, the
+    ``M`` predicted paths ``(P, 2)`` or ``(0, 2)``) as three columns per obstacle: its
+    translation, its velocity arrow and its predicted path, with ``c``'s times."""
+    pos = np.stack([r[0] for r in c.rows])  # (K, M, 2)
+    vel = np.stack([r[1] for r in c.rows])
+    out = []
+    for i in range(pos.shape[1]):
+        path = obstacle_path(i)
+        predicted = [r[2][i] for r in c.rows]  # (P, 2) or (0, 2) each
+        for entity, kind, data in (
+            (path, "translation", pos[:, i]),
+            (f"{path}/velocity", "vector", vel[:, i]),
+            (prediction_path(i), "strip", predicted),
+        ):
+            col = Columns(entity, kind)
+            col.rows, col.ticks, col.times = list(data), c.ticks, c.times
+            col.indexes = c.indexes
+            out.append(col)
+    return out
+
+
+class ColumnQueue:
+    """Full batches of columns waiting to be sent.
+
+    :meth:`drain` sends a budget of them, more when the queue is longer than its bound (at
+    least 64 columns, grown to 4 batches' worth): the queue never grows without limit.
+    """
+
+    def __init__(self) -> None:
+        self._pending: deque[Columns] = deque()
+        self._max_pending = 64
+
+    def __len__(self) -> int:
+        return len(self._pending)
+
+    def put(self, table: dict[str, Columns], same_times: bool = False) -> None:
+        """Queue every non-empty column of ``table`` and empty it. ``same_times``: every column
+        has one row per geometry frame, so they share one set of time columns, and an
+        ``obstacles`` column is split per obstacle (:func:`split_obstacles`)."""
+        cols = [c for c in table.values() if c.rows]
+        if same_times and cols:
+            shared = cols[0].time_columns()
+            expanded = []
+            for c in cols:
+                c.indexes = shared
+                if c.kind == "obstacles":  # one frame row of all obstacles -> per-obstacle
+                    expanded.extend(split_obstacles(c))
+                else:
+                    expanded.append(c)
+            cols = expanded
+        self._pending.extend(cols)
+        self._max_pending = max(self._max_pending, 4 * len(cols))
+        table.clear()
+
+    def drain(self, rec: rr.RecordingStream, budget: int) -> None:
+        """Send ``budget`` queued columns, more if the queue is longer than its bound."""
+        budget = max(budget, len(self._pending) - self._max_pending)
+        for _ in range(min(budget, len(self._pending))):
+            self._pending.popleft().send(rec)
