@@ -5,11 +5,14 @@
   listening on ws://...``), opens one page (a flattened ``Target.attachToTarget`` session) over
   a WebSocket (the ``websocket-client`` library, the ``review`` extra) and offers
   :meth:`~Chromium.navigate`, :meth:`~Chromium.evaluate` and :meth:`~Chromium.screenshot`.
-- :func:`decode_png`: PNG bytes -> ``(H, W, C)`` uint8 pixels, with Pillow (a dependency of
-  rerun-sdk).
+- :func:`decode_png`: PNG bytes -> ``(H, W, C)`` uint8 pixels, with Pillow (imported when first
+  needed, :func:`pillow_library`): the screenshot counts the arm's pixels to know when the viewer
+  has rendered. Pillow is not declared by this project for the runtime: rerun-sdk, a core
+  dependency, requires it, so every install that can record can decode; the ``test`` extra
+  names it because the tests read PNGs with it directly.
 
-No browser is ever downloaded: a missing ``chromium`` raises :class:`BrowserNotFoundError` and a
-missing ``websocket-client`` :class:`MissingLibraryError`, each saying what to install.
+No browser is ever downloaded: a missing ``chromium`` raises :class:`BrowserNotFoundError`, and a
+missing ``websocket-client`` or Pillow :class:`MissingLibraryError`, each saying what to install.
 """
 
 from __future__ import annotations
@@ -31,7 +34,6 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
-from PIL import Image, UnidentifiedImageError
 
 from elastic.errors import ElasticError, InputError
 
@@ -40,6 +42,7 @@ if TYPE_CHECKING:
 
 INSTALL_HINT = "install it with `sudo apt-get install chromium` (Debian/Ubuntu package `chromium`)"
 LIBRARY_HINT = "pip install 'elastic-strips[review]' (or: pip install websocket-client)"
+PILLOW_HINT = "pip install 'pillow>=10' (rerun-sdk requires it: reinstall rerun-sdk)"
 EXECUTABLES = ("chromium", "chromium-browser")
 
 #: Flags that render the Rerun web viewer headless here: software WebGL (SwiftShader), no GPU,
@@ -71,7 +74,7 @@ class BrowserNotFoundError(BrowserError):
 
 
 class MissingLibraryError(BrowserError):
-    """The WebSocket library is not installed (the message says how to install it)."""
+    """The WebSocket library or Pillow is not installed (the message says how to install it)."""
 
 
 def find_chromium(executable: str | None = None) -> str:
@@ -98,15 +101,29 @@ def websocket_library() -> ModuleType:
     return websocket
 
 
+def pillow_library() -> ModuleType:
+    """Pillow's ``PIL.Image`` module; :class:`MissingLibraryError` without Pillow."""
+    try:
+        from PIL import Image
+    except ImportError:
+        raise MissingLibraryError(
+            f"reading the viewer's screenshots needs the Pillow library: {PILLOW_HINT}"
+        ) from None
+    return Image
+
+
 def decode_png(data: bytes) -> NDArray[np.uint8]:
-    """Pixels ``(H, W, C)`` uint8 of an 8-bit gray (C = 1), RGB (3) or RGBA (4) PNG.
+    """Pixels ``(H, W, C)`` uint8 of an 8-bit gray (C = 1), RGB (3) or RGBA (4) PNG; a palette
+    PNG is expanded to RGB (RGBA with a transparent entry).
 
     Raises:
         InputError: not a PNG, or not 8 bits per sample.
+        MissingLibraryError: Pillow is not installed.
     """
+    image = pillow_library()
     try:
-        img: Image.Image = Image.open(io.BytesIO(data))
-    except UnidentifiedImageError:
+        img = image.open(io.BytesIO(data))
+    except image.UnidentifiedImageError:
         raise InputError("not a PNG file (no image Pillow can identify)") from None
     if img.format != "PNG":
         raise InputError(f"not a PNG file (a {img.format} image)")

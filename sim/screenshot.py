@@ -25,7 +25,14 @@ import numpy as np
 from numpy.typing import NDArray
 
 from elastic.errors import InputError
-from sim.browser import BrowserError, Chromium, decode_png, find_chromium, websocket_library
+from sim.browser import (
+    BrowserError,
+    Chromium,
+    decode_png,
+    find_chromium,
+    pillow_library,
+    websocket_library,
+)
 from sim.recording import RecordingFile, open_recording, save_blueprint, trim_recording
 from sim.schema import ARM_COLOR, MOVING_COLOR
 from sim.viewer import WebViewer
@@ -113,6 +120,7 @@ def screenshot(
     """
     t_start = time.monotonic()
     websocket_library()  # before anything starts: no library, no browser, no server
+    pillow_library()
     chromium = find_chromium(chromium)
     if at is not None and (not math.isfinite(at) or at < 0):
         raise InputError(f"--at must be a finite number of seconds >= 0, got {at}")

@@ -1,13 +1,11 @@
-"""Tests of sim.browser: PNG decoding (Pillow) against an independent encoder (all five filters),
-and the clear errors when the browser or the WebSocket library is missing (nothing is ever
-downloaded)."""
+"""Tests of sim.browser: PNG decoding (with Pillow) of images with known pixels (gray, RGB,
+RGBA, a palette), and the clear errors when the browser, the WebSocket library or Pillow is
+missing (nothing is ever downloaded)."""
 
 from __future__ import annotations
 
 import io
-import struct
 import sys
-import zlib
 
 import numpy as np
 import pytest
@@ -19,56 +17,43 @@ from sim.browser import (
     MissingLibraryError,
     decode_png,
     find_chromium,
+    pillow_library,
     websocket_library,
 )
 
 
-def _paeth(a: int, b: int, c: int) -> int:
-    p = a + b - c
-    pa, pb, pc = abs(p - a), abs(p - b), abs(p - c)
-    return a if pa <= pb and pa <= pc else (b if pb <= pc else c)
-
-
-def encode_png(img: np.ndarray, filters: list[int]) -> bytes:
-    """A PNG written the slow, obvious way: filter each byte with the row's filter type."""
-    h, w, ch = img.shape
-    ctype = {1: 0, 2: 4, 3: 2, 4: 6}[ch]
-    rows = img.reshape(h, w * ch).astype(int)
-    raw = bytearray()
-    for y in range(h):
-        f = filters[y]
-        raw.append(f)
-        for i in range(w * ch):
-            x = int(rows[y, i])
-            a = int(rows[y, i - ch]) if i >= ch else 0
-            b = int(rows[y - 1, i]) if y > 0 else 0
-            c = int(rows[y - 1, i - ch]) if y > 0 and i >= ch else 0
-            pred = [0, a, b, (a + b) // 2, _paeth(a, b, c)][f]
-            raw.append((x - pred) % 256)
-
-    def chunk(kind: bytes, body: bytes) -> bytes:
-        crc = zlib.crc32(kind + body) & 0xFFFFFFFF
-        return struct.pack("!I", len(body)) + kind + body + struct.pack("!I", crc)
-
-    head = struct.pack("!IIBBBBB", w, h, 8, ctype, 0, 0, 0)
-    return (
-        b"\x89PNG\r\n\x1a\n"
-        + chunk(b"IHDR", head)
-        + chunk(b"IDAT", zlib.compress(bytes(raw)))
-        + chunk(b"IEND", b"")
-    )
+def png_bytes(img: Image.Image, **save: object) -> bytes:
+    out = io.BytesIO()
+    img.save(out, format="PNG", **save)
+    return out.getvalue()
 
 
 @pytest.mark.parametrize("channels", [1, 3, 4])
-def test_decode_png_all_filters(channels):
+def test_decode_png_gives_the_pixels_written(channels):
     rng = np.random.default_rng(channels)
     h, w = 23, 17
     img = rng.integers(0, 256, size=(h, w, channels), dtype=np.uint8)
-    img[5:9] = 250  # flat rows too (small residuals)
-    filters = [y % 5 for y in range(h)]  # every filter, after every other one
-    out = decode_png(encode_png(img, filters))
-    assert out.dtype == np.uint8 and out.shape == (h, w, channels)
-    np.testing.assert_array_equal(out, img)
+    img[5:9] = 250  # flat rows too
+    pil = Image.fromarray(img[..., 0] if channels == 1 else img)  # mode L, RGB, RGBA
+    for optimize in (False, True):  # Pillow picks other row filters when optimizing
+        out = decode_png(png_bytes(pil, optimize=optimize))
+        assert out.dtype == np.uint8 and out.shape == (h, w, channels)
+        np.testing.assert_array_equal(out, img)
+
+
+def test_decode_png_expands_a_palette():
+    rng = np.random.default_rng(7)
+    palette = rng.integers(0, 256, size=(16, 3), dtype=np.uint8)
+    index = rng.integers(0, 16, size=(9, 11), dtype=np.uint8)
+    pil = Image.fromarray(index)
+    pil.putpalette(palette.ravel().tolist())  # the gray image becomes a palette (P) image
+    assert pil.mode == "P"
+    np.testing.assert_array_equal(decode_png(png_bytes(pil)), palette[index])  # known answer
+    # A transparent palette entry: RGBA, alpha 0 exactly where that index is.
+    rgba = decode_png(png_bytes(pil, transparency=3))
+    assert rgba.shape == (9, 11, 4)
+    np.testing.assert_array_equal(rgba[..., :3], palette[index])
+    np.testing.assert_array_equal(rgba[..., 3], np.where(index == 3, 0, 255))
 
 
 def test_decode_png_rejects_what_it_cannot_read():
@@ -78,10 +63,20 @@ def test_decode_png_rejects_what_it_cannot_read():
     Image.new("RGB", (2, 2)).save(gif, format="GIF")
     with pytest.raises(ValueError, match="not a PNG"):
         decode_png(gif.getvalue())
-    sixteen_bit = io.BytesIO()
-    Image.fromarray(np.full((2, 2), 40000, dtype=np.uint16)).save(sixteen_bit, format="PNG")
+    sixteen_bit = png_bytes(Image.fromarray(np.full((2, 2), 40000, dtype=np.uint16)))
     with pytest.raises(ValueError, match="8-bit"):
-        decode_png(sixteen_bit.getvalue())
+        decode_png(sixteen_bit)
+    cut = png_bytes(Image.new("RGB", (40, 40), (1, 2, 3)))[:-30]  # IDAT cut short
+    with pytest.raises(ValueError, match="unreadable PNG"):
+        decode_png(cut)
+
+
+def test_missing_pillow_says_how_to_install(monkeypatch):
+    monkeypatch.setitem(sys.modules, "PIL", None)  # from PIL import Image -> ImportError
+    with pytest.raises(MissingLibraryError, match="pillow"):
+        pillow_library()
+    with pytest.raises(MissingLibraryError, match="Pillow"):
+        decode_png(b"\x89PNG\r\n\x1a\n")
 
 
 def test_missing_browser_says_how_to_install(tmp_path, monkeypatch):

@@ -5,6 +5,7 @@ view (skipped only when no ``chromium`` is installed)."""
 
 from __future__ import annotations
 
+import io
 import os
 import re
 import shutil
@@ -14,9 +15,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from PIL import Image
 
 from sim import review, schema
-from sim.browser import Chromium, decode_png
+from sim.browser import Chromium
 from sim.screenshot import color_pixels, screenshot
 from sim.viewer import WebViewer
 from tests.test_recording import known_recording
@@ -115,6 +117,15 @@ def test_missing_browser_fails_before_anything_starts(tmp_path, monkeypatch, cap
     assert "apt-get install chromium" in line and not (tmp_path / "x.png").exists()
 
 
+def test_missing_pillow_fails_before_anything_starts(tmp_path, monkeypatch, capsys):
+    monkeypatch.setitem(sys.modules, "PIL", None)
+    path = tmp_path / "known.rrd"
+    known_recording(path, ticks=5)
+    assert review.main([str(path), "--screenshot", str(tmp_path / "x.png")]) == 2
+    line = one_error_line(capsys.readouterr().err)
+    assert "Pillow" in line and not (tmp_path / "x.png").exists()
+
+
 def test_missing_websocket_library_fails_before_anything_starts(tmp_path, monkeypatch, capsys):
     monkeypatch.setitem(sys.modules, "websocket", None)
     path = tmp_path / "known.rrd"
@@ -125,6 +136,12 @@ def test_missing_websocket_library_fails_before_anything_starts(tmp_path, monkey
 
 
 # ---------------------------------------------------------------------------------- end to end
+def rgb_pixels(png: bytes | Path) -> np.ndarray:
+    """``(H, W, 3)`` uint8: a PNG read with Pillow itself (not through sim.browser)."""
+    with Image.open(io.BytesIO(png) if isinstance(png, bytes) else png) as img:
+        return np.asarray(img.convert("RGB"))
+
+
 def arm_and_obstacles(pixels: np.ndarray) -> tuple[int, int, int]:
     """Arm-coloured and moving-obstacle-coloured pixels in the left 60 % (the 2D view), and
     arm-coloured ones elsewhere."""
@@ -155,7 +172,7 @@ def test_loading_page_fails_the_check(moving_run):
     """The colour check tells the viewer's loading page (captured at once) from a rendered one."""
     with WebViewer([moving_run]) as server, Chromium(width=1000, height=600) as page:
         page.navigate(server.url)
-        pixels = decode_png(page.screenshot())
+        pixels = rgb_pixels(page.screenshot())
     assert pixels.shape[:2] == (600, 1000)
     arm, obstacles, _ = arm_and_obstacles(pixels)
     assert arm == 0 and obstacles == 0
@@ -165,9 +182,9 @@ def test_loading_page_fails_the_check(moving_run):
 def test_end_to_end_screenshot_shows_arm_and_obstacles(moving_run, tmp_path):
     out = tmp_path / "shot.png"
     shot = screenshot(moving_run, out, at=1.5, width=1000, height=600, timeout=100)
-    pixels = decode_png(out.read_bytes())  # what was written, decoded again
-    assert pixels.shape[:2] == (600, 1000)
-    np.testing.assert_array_equal(pixels, shot.pixels)
+    pixels = rgb_pixels(out)  # what was written, read again
+    assert pixels.shape == (600, 1000, 3)
+    np.testing.assert_array_equal(pixels, shot.pixels[..., :3])
     arm, obstacles, arm_elsewhere = arm_and_obstacles(pixels)
     # the two links, ~10 and ~7 units long, drawn at a few pixels per unit: well over 100 px
     assert arm >= 100, f"arm not drawn ({arm} px)"
