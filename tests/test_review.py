@@ -186,8 +186,10 @@ def test_end_to_end_screenshot_shows_arm_and_obstacles(moving_run, tmp_path):
     assert pixels.shape == (600, 1000, 3)
     np.testing.assert_array_equal(pixels, shot.pixels[..., :3])
     arm, obstacles, arm_elsewhere = arm_and_obstacles(pixels)
-    # the two links, ~10 and ~7 units long, drawn at a few pixels per unit: well over 100 px
-    assert arm >= 100, f"arm not drawn ({arm} px)"
+    # The two links, ~10 and ~7 units long, drawn at their own radius (0.1: 0.2 units, ~3 px
+    # wide here), anti-aliased: a core ~1 px wide of the exact colour, at least the 50 px that
+    # the screenshot itself takes as "rendered" (its min_arm_pixels).
+    assert arm >= 50, f"arm not drawn ({arm} px)"
     assert obstacles >= 50, f"moving obstacles not drawn ({obstacles} px)"
     assert arm_elsewhere < arm // 10  # the arm's colour is in the 2D view, not everywhere
     assert len(np.unique(pixels.reshape(-1, pixels.shape[-1]), axis=0)) > 50  # not a blank page
