@@ -7,6 +7,7 @@ the replanning loop. It depends on numpy and scipy only (the optional OMPL plann
 Layers, each importing only those before it: :mod:`elastic.geometry` (the arm, obstacles, scenes,
 distances), :mod:`elastic.planners` (the :class:`Planner` protocol, trajectories, certificates,
 the global planner), :mod:`elastic.strip` (the elastic strip and its forces),
+:mod:`elastic.spacetime` (timed motions in (q, t) and their certificates, for the lookahead),
 :mod:`elastic.control` (the replanning loop). :mod:`elastic.params`, :mod:`elastic.validate`,
 :mod:`elastic.errors` and :mod:`elastic.jit` serve them all.
 """

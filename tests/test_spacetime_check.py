@@ -8,8 +8,8 @@ import math
 import numpy as np
 import pytest
 
-from elastic import Circle, InputError, PlanarArm, Polygon, Scene, _jit
-from elastic.arm import PRESETS
+from elastic import Circle, InputError, PlanarArm, Polygon, Scene, jit
+from elastic.geometry.arm import PRESETS
 from elastic.spacetime import Margin, TimedMotion, certify_continuation
 from tests.nan_scene import NaNClearanceSceneDouble
 from tests.spacetime_dense import dense_margin
@@ -99,7 +99,7 @@ def test_between_rows_hits_are_found_and_near_misses_stay_sound() -> None:
     assert found >= 3 and certified >= 3
 
 
-@pytest.mark.skipif(not _jit.available(), reason="numba is not installed")
+@pytest.mark.skipif(not jit.available(), reason="numba is not installed")
 @pytest.mark.parametrize("seed", range(6))
 def test_compiled_and_numpy_checks_agree(seed: int) -> None:
     rng = np.random.default_rng(100 + seed)
@@ -109,7 +109,7 @@ def test_compiled_and_numpy_checks_agree(seed: int) -> None:
         motion = random_motion(rng, arm.n, rows=int(rng.integers(1, 60)))
         margin = Margin(epsilon=rng.uniform(0, 0.2), accel=rng.choice([0.5, 2.0, math.inf]))
         fast = certify_continuation(arm, scene, motion, margin, max_depth=8)
-        with _jit.reference_only():
+        with jit.reference_only():
             ref = certify_continuation(arm, scene, motion, margin, max_depth=8)
         assert fast.ok == ref.ok and fast.first_bad_time == ref.first_bad_time
         assert fast.min_margin == pytest.approx(ref.min_margin, abs=1e-10)

@@ -8,8 +8,8 @@ import math
 import numpy as np
 import pytest
 
-from elastic import Circle, PlanarArm, Polygon, Scene, _jit
-from elastic.arm import PRESETS
+from elastic import Circle, PlanarArm, Polygon, Scene, jit
+from elastic.geometry.arm import PRESETS
 from elastic.spacetime import Margin, warm_up
 from elastic.spacetime.sweep import (
     STAY,
@@ -48,7 +48,7 @@ CASES = [
 ]
 
 
-@pytest.mark.skipif(not _jit.available(), reason="numba is not installed")
+@pytest.mark.skipif(not jit.available(), reason="numba is not installed")
 @pytest.mark.parametrize("case", range(len(CASES)))
 def test_compiled_and_numpy_sweeps_reach_the_same_cells(case: int) -> None:
     arm, obstacles, start, goal = CASES[case]
@@ -56,7 +56,7 @@ def test_compiled_and_numpy_sweeps_reach_the_same_cells(case: int) -> None:
     res = 10.0 if arm.n == 3 else 6.0
     problem, margin = _problem(arm, scene, start, goal, res_deg=res)
     fast = run_sweep(arm, scene, problem, margin)
-    with _jit.reference_only():
+    with jit.reference_only():
         ref = run_sweep(arm, scene, problem, margin)
     np.testing.assert_array_equal(fast[0], ref[0])
     np.testing.assert_array_equal(fast[1], ref[1])

@@ -19,7 +19,7 @@ is bisected (its midpoint in q and t measured) up to ``max_depth`` levels. A NaN
 inside them (the limits' box is convex), so the limits are checked at the rows.
 
 The numpy reference (:func:`check_reference`) and the compiled kernel
-(:mod:`elastic.spacetime._kernels_check`) give the same verdicts (``tests/test_spacetime_check``).
+(:mod:`elastic.spacetime.check_kernels`) give the same verdicts (``tests/test_spacetime_check``).
 """
 
 from __future__ import annotations
@@ -30,8 +30,12 @@ from typing import Any, NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-from elastic import InputError, PlanarArm, Scene, _jit, clearance_compiled
-from elastic.clearance import ClearanceKernel
+from elastic import jit
+from elastic.errors import InputError
+from elastic.geometry import clearance_compiled
+from elastic.geometry.arm import PlanarArm
+from elastic.geometry.clearance import ClearanceKernel
+from elastic.geometry.scene import Scene
 from elastic.spacetime.margin import Margin, column_margins, column_params, delta_of
 from elastic.spacetime.timed import TimedMotion
 
@@ -61,8 +65,8 @@ def compiled_geometry(arm: PlanarArm, scene: Scene) -> tuple | None:
     """The compiled kernels' arm and scene arguments ``(lengths, base, radii, circles, polygons,
     sat, pairs)``, or None when the compiled path cannot be taken: numba off, a scene with a
     non-finite number (NaN handling is the reference's), or a kernel that is not the real
-    :class:`~elastic.clearance.ClearanceKernel` (a test double)."""
-    if not _jit.compiled():
+    :class:`~elastic.geometry.clearance.ClearanceKernel` (a test double)."""
+    if not jit.compiled():
         return None
     kern = scene.kernel(arm)
     if not isinstance(kern, ClearanceKernel) or not kern._finite:
@@ -99,10 +103,10 @@ def certify_continuation(
     geo = compiled_geometry(arm, scene)
     if geo is None:
         return check_reference(arm, scene, motion.times, motion.configs, margin, int(max_depth))
-    from elastic.spacetime import _kernels_check
+    from elastic.spacetime import check_kernels
 
     eps, fv, ha, speed = column_params(scene, margin)
-    kernel: Any = _kernels_check.check  # a numba dispatcher
+    kernel: Any = check_kernels.check  # a numba dispatcher
     ok, bad, low = kernel(_writable(motion.times), _writable(motion.configs), geo,
                           _writable(arm.reach), speed, eps, fv, ha, _writable(arm.lower),
                           _writable(arm.upper), int(max_depth))  # fmt: skip

@@ -34,8 +34,11 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from elastic import Circle, InputError, PlanarArm, Polygon, Scene
-from elastic.self_collision import self_clearance
+from elastic.errors import InputError
+from elastic.geometry.arm import PlanarArm
+from elastic.geometry.obstacles import Circle, Polygon
+from elastic.geometry.scene import Scene
+from elastic.geometry.self_collision import self_clearance
 
 
 @dataclass(frozen=True)
@@ -87,7 +90,7 @@ def delta_of(eps: NDArray, fv: NDArray, ha: NDArray, tau: NDArray) -> NDArray:
     """``eps + min(fv τ, ha τ²)`` for τ > 0, ``eps`` otherwise (broadcast).
 
     The one formula of δ: the compiled kernels repeat it operation for operation
-    (:func:`elastic.spacetime._kernels_check.delta`), so both paths agree to the bit.
+    (:func:`elastic.spacetime.check_kernels.delta`), so both paths agree to the bit.
     """
     with np.errstate(invalid="ignore"):
         grow = np.minimum(fv * tau, ha * tau * tau)

@@ -16,24 +16,29 @@ straight joint-space line to the goal at the speed limit, then holding there, an
 start; the first one certified is returned.
 
 Unlimited joints reach the goal's nearest image, ``start + wrap(goal - start)``
-(:func:`elastic.angles.joint_motion`): a motion's joint values are real numbers.
+(:func:`elastic.geometry.angles.joint_motion`): a motion's joint values are real numbers.
 """
 
 from __future__ import annotations
 
 import math
+import threading
 from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from elastic import InputError, PlanarArm, Scene
-from elastic._validate import check_resolution_deg, planner_endpoints
-from elastic.angles import joint_motion
+from elastic import jit
+from elastic.errors import InputError
+from elastic.geometry.angles import joint_motion
+from elastic.geometry.arm import PlanarArm
+from elastic.geometry.obstacles import Circle, Polygon
+from elastic.geometry.scene import Scene
 from elastic.spacetime.check import ContinuationCheck, certify_continuation
 from elastic.spacetime.margin import Margin
 from elastic.spacetime.sweep import START, STAY, SweepProblem, run_sweep, sweep_problem
 from elastic.spacetime.timed import TimedMotion
+from elastic.validate import check_resolution_deg, planner_endpoints
 
 MAX_SWEEP_JOINTS = 3
 """Arms with more joints take the fallback candidates (module docstring)."""
@@ -226,3 +231,21 @@ def _extract(
         k -= 1
     configs = np.array([p.configs(c) for c in cells])
     return TimedMotion(p.times, configs), False, float(p.times[k])
+
+
+_WARM = threading.Event()
+
+
+def warm_up() -> None:
+    """Compile (or load from numba's disk cache) the check's and the sweep's kernels now, once per
+    process, at the specialisations the planner and the check call. A no-op on the numpy path."""
+    if _WARM.is_set() or not jit.compiled():
+        return
+    _WARM.set()
+    arm = PlanarArm((10.0, 7.0))
+    scene = Scene([Circle((-8.0, 8.0), 1.0), Polygon([(5, 5), (7, 5), (7, 7)], (0.5, 0.0))])
+    planner = SpaceTimePlanner(arm, 1.0, resolution_deg=10.0, horizon=0.5)
+    planner.search((0.0, 0.0), (0.2, 0.1), scene)
+
+
+jit.register_warm_up(warm_up)

@@ -26,7 +26,7 @@ The goal need not be a lattice point: it is one more node, reached at ``t_{k+1}`
 
 Only the cells within ``s`` of ``R(k)`` are measured at step ``k + 1`` (``(2 s k + 1)^n`` at most,
 about ``(4/3) K^3`` cells over a 2-joint sweep). :func:`sweep_reference` is the numpy reference,
-:mod:`elastic.spacetime._kernels_sweep` the compiled one: their parent arrays are equal.
+:mod:`elastic.spacetime.sweep_kernels` the compiled one: their parent arrays are equal.
 """
 
 from __future__ import annotations
@@ -39,7 +39,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from elastic import PlanarArm, Scene
+from elastic.geometry.arm import PlanarArm
+from elastic.geometry.scene import Scene
 from elastic.spacetime.check import _writable, compiled_geometry
 from elastic.spacetime.margin import Margin, column_margins, column_params, delta_of
 
@@ -177,13 +178,13 @@ def run_sweep(
     geo = compiled_geometry(arm, scene)
     if geo is None:
         return sweep_reference(arm, scene, problem, margin)
-    from elastic.spacetime import _kernels_sweep
+    from elastic.spacetime import sweep_kernels
 
     eps, fv, ha, _ = column_params(scene, margin)
     p = problem
     parent = np.full((p.steps + 1, p.size), -1, dtype=np.int8)
     goal_parent = np.full(p.steps + 1, -1, dtype=np.int64)
-    kernel: Any = _kernels_sweep.sweep  # a numba dispatcher
+    kernel: Any = sweep_kernels.sweep  # a numba dispatcher
     count = kernel(_writable(p.start), _writable(p.goal), float(p.h), _writable(p.lo, np.int64),
                    _writable(p.shape, np.int64), _writable(p.offsets, np.int64),
                    _writable(p.need), _writable(p.base), _writable(p.times),

@@ -24,7 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from elastic import InputError
+from elastic.errors import InputError
 
 _TIME_EPS = 1e-9  # s: rows closer than this to a cut are merged into it
 

@@ -1,8 +1,9 @@
-"""Compiled continuation check (numba; see :mod:`elastic._jit`): one call per motion.
+"""Compiled continuation check (numba; see :mod:`elastic.jit`): one call per motion.
 
 The arithmetic of :func:`elastic.spacetime.check.check_reference` as loops: the rows' margins
 (:func:`elastic.spacetime.margin.column_margins`: the compiled per-obstacle clearance of
-:mod:`elastic._kernels_clearance` and self-distance of :mod:`elastic._kernels_self`, minus
+:mod:`elastic.geometry.clearance_kernels` and self-distance of
+:mod:`elastic.geometry.self_collision_kernels`, minus
 :func:`delta`), then every segment before the first bad row bisected depth first until each
 piece passes the bound ``D + v_j Δt + δ_j(t_b) - δ_j(t_a) < m_j(a) + m_j(b)`` in every column j.
 A segment's verdict does not depend on the order its pieces are visited in, so this and the
@@ -17,8 +18,8 @@ import math
 import numba
 import numpy as np
 
-from elastic._kernels_clearance import per_obstacle
-from elastic._kernels_self import self_clearance
+from elastic.geometry.clearance_kernels import per_obstacle
+from elastic.geometry.self_collision_kernels import self_clearance
 
 _njit = numba.njit(cache=True, nogil=True, error_model="numpy")  # IEEE division
 

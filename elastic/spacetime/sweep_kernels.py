@@ -1,8 +1,8 @@
-"""Compiled reachability sweep (numba; see :mod:`elastic._jit`): one call per sweep.
+"""Compiled reachability sweep (numba; see :mod:`elastic.jit`): one call per sweep.
 
 :func:`elastic.spacetime.sweep.sweep_reference` as loops over the reached cells and the moves:
 the candidates of step ``k + 1`` are the in-window cells within ``s`` of ``R(k)``, measured in
-one batch (:func:`elastic.spacetime._kernels_check.margins`); a free candidate takes the first
+one batch (:func:`elastic.spacetime.check_kernels.margins`); a free candidate takes the first
 move, in the problem's preference order, whose predecessor is in ``R(k)`` and whose edge passes
 ``need[k, o, j] < m_j(p) + m_j(c)`` in every column; the goal node as the reference's
 ``_goal_step``. The set of candidates and every decision depend on nothing but the sets and the
@@ -15,7 +15,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from elastic.spacetime._kernels_check import margins
+from elastic.spacetime.check_kernels import margins
 
 _njit = numba.njit(cache=True, nogil=True, error_model="numpy")  # IEEE division
 
