@@ -18,12 +18,10 @@ import math
 import numba
 import numpy as np
 
+from bezier.ik_types import COLLIDED, HOMED, TRACKED, UNHOMED, UNREACHED
 from elastic._kernels_clearance import repulsion
 
 _njit = numba.njit(cache=True, nogil=True, error_model="numpy")  # IEEE division
-
-TRACKED, UNREACHED, COLLIDED, UNHOMED = 0, 1, 2, 3  # bezier.ik's statuses
-_HOMED = 1e-9  # bezier.ik._HOMED
 
 
 @_njit
@@ -212,7 +210,7 @@ def _track_one(points, start, goal, lengths, base, lim, gains, iterations, home_
             gap = 0.0
             for k in range(n):
                 gap = max(gap, abs(q[k] - goal[k]))
-            if gap <= _HOMED:
+            if gap <= HOMED:
                 break
             _iterate(q, last_x, last_y, goal, z_obs, 0.0, home_gain, True,
                      lengths, base, lim, gains, w)  # fmt: skip

@@ -15,7 +15,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from bezier.curve import bernstein
-from bezier.ik import limits_of, within
+from bezier.ik_types import limits_of, within
 from elastic.angles import TWO_PI
 from elastic.arm import PlanarArm
 from elastic.certify import certify_path

@@ -1,6 +1,7 @@
 """The compiled path of :func:`bezier.ik.track`: :mod:`bezier._kernels_ik`, one curve per call.
 
-It agrees with the numpy reference in :mod:`bezier.ik` to rounding (the tests compare them).
+Its arguments and result are the types of :mod:`bezier.ik_types`. It agrees with the numpy
+reference in :mod:`bezier.ik` to rounding (the tests compare them).
 """
 
 from __future__ import annotations
@@ -10,10 +11,10 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
+from bezier.ik_types import LIMIT_BAND, IKParams, Limits, Tracked
 from elastic import clearance_compiled
 
 if TYPE_CHECKING:
-    from bezier.ik import IKParams, Limits, Tracked
     from elastic.arm import PlanarArm
     from elastic.clearance import ClearanceKernel
 
@@ -45,8 +46,7 @@ def track(
 ) -> Tracked:
     """:func:`bezier.ik.track` by the compiled kernel: curves ``first..`` in order, up to the
     first that tracks with steps at most ``res``; the others get status -1."""
-    from bezier import _kernels_ik
-    from bezier.ik import LIMIT_BAND, Tracked
+    from bezier import _kernels_ik  # numba is imported only on this path
 
     k, d = points.shape[:2]
     n = arm.n

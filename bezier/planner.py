@@ -65,7 +65,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from bezier import tracked
 from bezier.candidates import DENSE, BezierPlan, PlanContext, batches
-from bezier.ik import IKParams
+from bezier.ik_types import IKParams
 from bezier.reduction import (
     MAX_PAPER_OBSTACLES,
     anchor,
@@ -114,7 +114,7 @@ class BezierPlanner:
         variant: "paper" (the method as published, k found by search) or "improved" (a superset
             that succeeds more often; the default).
         margin: clearance every point of the path must keep (length units, >= 0).
-        ik: the tracking IK's tunables (n != 2; default :class:`~bezier.ik.IKParams`); its
+        ik: the tracking IK's tunables (n != 2; default :class:`~bezier.ik_types.IKParams`); its
             ``max_step`` is capped at ``resolution / iterations``.
     """
 

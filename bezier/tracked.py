@@ -35,7 +35,8 @@ from numpy.typing import NDArray
 
 from bezier.candidates import BezierPlan, PlanContext
 from bezier.curve import bernstein
-from bezier.ik import COLLIDED, STATUSES, TRACKED, IKParams, Tracked, track
+from bezier.ik import track
+from bezier.ik_types import COLLIDED, STATUSES, TRACKED, IKParams, Tracked
 from elastic import _jit
 from elastic.certify import certify_path
 from elastic.scene import Circle, Scene

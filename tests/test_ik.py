@@ -6,16 +6,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from bezier.ik import (
-    COLLIDED,
-    TRACKED,
-    IKParams,
-    limits_of,
-    obstacle_push,
-    solve,
-    task_step,
-    track,
-)
+from bezier.ik import obstacle_push, solve, task_step, track
+from bezier.ik_types import COLLIDED, TRACKED, IKParams, limits_of
 from elastic import _jit
 from elastic.arm import PlanarArm
 from elastic.errors import InputError
