@@ -15,13 +15,17 @@ clock for its background plan; :meth:`elastic.replanner.Replanner.catch_up`).
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Protocol
+from typing import TYPE_CHECKING, Protocol
 
 from numpy.typing import NDArray
 
+from elastic.arm import PlanarArm
 from elastic.scene import Scene
+
+if TYPE_CHECKING:
+    from sim.episode_config import EpisodeConfig
 
 
 class EventRecord(Protocol):
@@ -126,3 +130,8 @@ class Controller(Protocol):
     def strip(self) -> StripView | None:
         """The strip being followed, for the recorder (None without one)."""
         ...
+
+
+ControllerFactory = Callable[[PlanarArm, NDArray, "EpisodeConfig"], Controller]
+"""``(arm, goal (n,), config) -> controller``: builds the controller of one leg
+(``config``: a :class:`sim.episode_config.EpisodeConfig`)."""

@@ -20,13 +20,13 @@ from numpy.typing import NDArray
 from elastic.angles import wrap_angle
 from elastic.arm import PlanarArm
 from sim.arms import shuttle_ends
-from sim.controller import ControlCommand, Controller, EpisodeEvent, EventRecord
+from sim.controller import ControlCommand, Controller, ControllerFactory, EpisodeEvent, EventRecord
 from sim.latency import compute_seconds, ticks_charged
 from sim.results import EpisodeResult, Progress
 from sim.world import World
 
 if TYPE_CHECKING:
-    from sim.episode import ControllerFactory, EpisodeConfig
+    from sim.episode_config import EpisodeConfig
     from sim.record import Recorder
 
 COUNTERS: tuple[str, ...] = ("breaks", "fallbacks", "fallback_failures", "evasions", "holds")
@@ -46,7 +46,7 @@ class EpisodeLoop:
     """One episode's world, controller and metrics; :meth:`step` advances it.
 
     Args:
-        config: the episode (:class:`sim.episode.EpisodeConfig`).
+        config: the episode (:class:`sim.episode_config.EpisodeConfig`).
         arm, world: its arm and world (the arm at PARK).
         factory: builds the controller of each leg.
         recorder, progress: as for :func:`sim.episode.run_episode`.

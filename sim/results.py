@@ -12,7 +12,7 @@ from numpy.typing import NDArray
 from sim.world import Contact
 
 if TYPE_CHECKING:
-    from sim.episode import EpisodeConfig
+    from sim.episode_config import EpisodeConfig
 
 
 @dataclass(frozen=True)
