@@ -24,7 +24,7 @@ succeed or not depending on the machine's load.
 
 from sim.bench.campaign.aggregate import OURS, aggregate, failure_analysis, strip_wall, summarise
 from sim.bench.campaign.dask_executor import DaskExecutor
-from sim.bench.campaign.document import build_report, markdown, reproduce
+from sim.bench.campaign.document import build_report, markdown
 from sim.bench.campaign.executors import (
     EXECUTORS,
     SerialExecutor,
@@ -40,6 +40,7 @@ from sim.bench.campaign.jobs import (
     episode_configs,
     feasible,
     reason_class,
+    reproduce,
     run_job,
 )
 from sim.bench.campaign.progress import CampaignProgress

@@ -29,14 +29,14 @@ from pathlib import Path
 from typing import Any
 
 from sim.bench.campaign.aggregate import ORACLE, OURS, failure_analysis, split_errors, summarise
-from sim.bench.campaign.jobs import LEGS
+from sim.bench.campaign.jobs import LEGS, reproduce
 from sim.bench.campaign.schema import cell_key, episode_row
 from sim.bench.campaign.stats import ALPHA
 from sim.bench.campaign.targets import check_targets, wall_targets
 from sim.bench.oracle import campaign as oracle
 from sim.bench.report import TARGET_MARKS, machine_info, machine_line, verdict
 from sim.bench.strategies import fabrics_report
-from sim.latency import PROGRAM_LATENCY, Latency, latency_label
+from sim.latency import latency_label
 
 
 def build_report(
@@ -238,15 +238,6 @@ def target_lines(targets: Iterable[dict]) -> list[str]:
         if len(misses) > 12:
             lines.append(f"    - ... {len(misses) - 12} more in the JSON")
     return lines
-
-
-def reproduce(r: dict[str, Any], duration: float, latency: Latency = PROGRAM_LATENCY) -> str:
-    """The ``sim.dynamic`` command line that replays the ``elastic`` episode of record ``r``."""
-    flag = "" if latency == PROGRAM_LATENCY else f" --latency {latency}"
-    return (
-        f"python -m sim.dynamic --obstacles {r['mode']} --n {r['count']} "
-        f"--speed {r['speed']:g} --seed {r['seed']} --legs {LEGS} --duration {duration:g}" + flag
-    )
 
 
 def _header(report: dict[str, Any]) -> list[str]:

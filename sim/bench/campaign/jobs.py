@@ -21,6 +21,7 @@ import numpy as np
 from elastic.errors import InputError
 from sim.bench.strategies import Factory, control_interval, make_factory
 from sim.episode import EpisodeConfig, EpisodeResult, make_world, run_episode
+from sim.latency import PROGRAM_LATENCY, Latency
 
 DEFAULT_COUNTS: tuple[int, ...] = (2, 4, 6, 8)
 DEFAULT_SPEEDS: tuple[float, ...] = (0.5, 1.0, 2.0, 3.0)
@@ -57,6 +58,15 @@ def episode_configs(
         for v in speeds
         for i in range(episodes)
     ]
+
+
+def reproduce(r: dict[str, Any], duration: float, latency: Latency = PROGRAM_LATENCY) -> str:
+    """The ``sim.dynamic`` command line that replays the ``elastic`` episode of record ``r``."""
+    flag = "" if latency == PROGRAM_LATENCY else f" --latency {latency}"
+    return (
+        f"python -m sim.dynamic --obstacles {r['mode']} --n {r['count']} "
+        f"--speed {r['speed']:g} --seed {r['seed']} --legs {LEGS} --duration {duration:g}" + flag
+    )
 
 
 def feasible(configs: Sequence[EpisodeConfig]) -> tuple[list[EpisodeConfig], dict[str, str]]:

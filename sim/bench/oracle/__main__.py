@@ -26,8 +26,7 @@ from typing import Any
 
 from elastic.errors import ElasticError, InputError
 from sim.bench.campaign.aggregate import OURS
-from sim.bench.campaign.document import reproduce
-from sim.bench.campaign.jobs import DURATION, LEGS
+from sim.bench.campaign.jobs import DURATION, LEGS, reproduce
 from sim.bench.oracle.campaign import missed
 from sim.bench.oracle.player import OracleFactory
 from sim.bench.oracle.solve import OracleParams

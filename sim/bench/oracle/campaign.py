@@ -38,6 +38,7 @@ from typing import Any
 import numpy as np
 
 from sim.bench.campaign.aggregate import ORACLE, OURS, Cell, oracle_columns
+from sim.bench.campaign.jobs import reproduce
 from sim.bench.campaign.schema import ORACLE_KEYS, cell_key, episode_key
 from sim.latency import PROGRAM_LATENCY
 
@@ -287,8 +288,6 @@ def verdict_note(r: dict[str, Any]) -> str:
 def missed_lines(report: dict[str, Any], strategy: str = OURS, limit: int = 40) -> list[str]:
     """The episodes the oracle solved and ``strategy`` did not, each with the ``sim.dynamic``
     command that replays it."""
-    from sim.bench.campaign.document import reproduce
-
     bad = missed(report["episodes"], strategy)
     if not bad:
         return []
