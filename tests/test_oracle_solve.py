@@ -27,7 +27,7 @@ from sim.bench.oracle import (
     record_future,
     solve,
 )
-from sim.bench.strategies.baselines import GOAL_TOLERANCE
+from sim.bench.strategies.base import GOAL_TOLERANCE
 from sim.episode import EpisodeConfig, make_arm, run_episode
 from sim.world import World
 from tests.oracle import clearance_dense

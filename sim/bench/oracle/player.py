@@ -31,18 +31,17 @@ from typing import Any, ClassVar
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from elastic._validate import as_config, positive
 from elastic.arm import PlanarArm
 from elastic.errors import InputError
 from elastic.events import Event
 from elastic.scene import Scene
 from sim.bench.oracle.solve import OracleParams, Solution, solve
-from sim.bench.strategies.baselines import GOAL_TOLERANCE, StrategyCommand
+from sim.bench.strategies.base import StrategyCommand, StrategyController
 from sim.episode import EpisodeConfig
 from sim.latency import Latency
 
 
-class WitnessPlayer:
+class WitnessPlayer(StrategyController):
     """Plays one leg of a witness: one configuration per tick, on a clock shared by the legs.
 
     Args:
@@ -62,42 +61,26 @@ class WitnessPlayer:
         clock: list[int],
         max_joint_speed: float,
     ) -> None:
-        self.arm = arm
-        self.goal = as_config(goal, arm.n, "goal").copy()
+        super().__init__(arm, goal, max_joint_speed)
         self.configs = np.asarray(configs, dtype=float).reshape(-1, arm.n)
         self.clock = clock
-        self.max_joint_speed = positive(max_joint_speed, "max_joint_speed")
-        self.breaks = self.fallbacks = self.fallback_failures = self.evasions = self.holds = 0
-        self.strip = None
-        self._done = False
-        self._time = 0.0
-
-    @property
-    def done(self) -> bool:
-        """True while the arm is within :data:`GOAL_TOLERANCE` of this leg's goal."""
-        return self._done
 
     def step(self, q_now: ArrayLike, scene: Scene, dt: float) -> StrategyCommand:
-        """The witness's next configuration (``scene`` is not looked at)."""
-        q0 = as_config(q_now, self.arm.n, "q_now")
-        dt = positive(dt, "dt")
+        """The witness's next configuration (``scene`` is checked, not looked at)."""
+        q0, dt = self._begin(q_now, scene, dt)
         k = self.clock[0]
         self.clock[0] = k + 1
-        self._time += dt
         events: list[Event] = []
-        at_goal = bool(np.max(np.abs(self.goal - q0)) < GOAL_TOLERANCE)
-        if at_goal and not self._done:
-            events.append(Event("goal_reached", self._time, "arrived at the goal"))
-        self._done = at_goal
+        at_goal = self._at_goal(q0)
+        self._reached(at_goal, events)
         target = self.configs[min(k + 1, len(self.configs) - 1)] if len(self.configs) else q0
         limit = self.max_joint_speed * dt
         q = q0 + np.clip(target - q0, -limit, limit)
         moving = bool(np.any(q != q0))
         if not moving and not at_goal and self.holds == 0 and not len(self.configs):
-            self.holds = 1
-            events.append(Event("hold", self._time, "holding: no witness", reason="no witness"))
+            self._hold(events, "no witness")
         mode = "goal" if at_goal else ("follow" if moving else "hold")
-        return StrategyCommand(q, (q - q0) / dt, None, tuple(events), mode)
+        return self._command(q, q0, dt, events, mode)
 
 
 @dataclass

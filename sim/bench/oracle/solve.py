@@ -52,7 +52,7 @@ from sim.bench.oracle.occupancy import config_meets, link1_intervals, meets
 from sim.bench.oracle.reach import Box, Lattice, Model, Sweep, Task, dwell_ticks
 from sim.bench.oracle.shapes import ShapeBatch, batch
 from sim.bench.oracle.witness import Path, backtrack
-from sim.bench.strategies.baselines import GOAL_TOLERANCE
+from sim.bench.strategies.base import GOAL_TOLERANCE
 from sim.episode import EpisodeConfig, make_arm
 
 PROBE = 0.25

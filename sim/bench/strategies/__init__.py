@@ -2,16 +2,17 @@
 
 :mod:`~sim.bench.strategies.registry` names every strategy and builds its controllers;
 :mod:`~sim.bench.strategies.baselines` holds the controllers that are not the library's
-``Replanner`` (open loop, replanning from scratch).
+``Replanner`` (open loop, replanning from scratch); :mod:`~sim.bench.strategies.base` the base
+class of those, of MPPI's, fabrics' and the oracle's player (the goal test, input checks,
+counters, the command).
 """
 
+from sim.bench.strategies.base import GOAL_TOLERANCE, StrategyCommand, StrategyController
 from sim.bench.strategies.baselines import (
-    GOAL_TOLERANCE,
     REPLAN_INTERVAL,
     RETRY_INTERVAL,
     OpenLoop,
     ReplanFromScratch,
-    StrategyCommand,
     step_along,
 )
 from sim.bench.strategies.registry import (
@@ -37,6 +38,7 @@ __all__ = [
     "OpenLoop",
     "ReplanFromScratch",
     "StrategyCommand",
+    "StrategyController",
     "available",
     "control_interval",
     "make_factory",

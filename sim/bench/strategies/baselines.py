@@ -18,56 +18,28 @@ meanwhile; under ``latency="none"`` it is free, which favours them. Their cost p
 planning tick takes: ``plan_ms`` holds the wall time (ms) of every :meth:`~_Baseline.step` that
 planned.
 
-A controller has ``step(q_now, scene, dt) -> command`` (``command.q``, ``.qdot``, ``.events``,
-``.status``), ``done`` (True while the arm rests at the goal) and the counters ``breaks``,
-``fallbacks``, ``fallback_failures``, ``evasions``, ``holds``, as :func:`sim.episode.run_episode`
-expects.
+Both are :class:`~sim.bench.strategies.base.StrategyController` s (the goal test, the checks of
+their inputs, the counters and the command are the base class's).
 """
 
 from __future__ import annotations
 
-import math
 import time
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from elastic._validate import as_config, positive
+from elastic._validate import positive
 from elastic.arm import PlanarArm
-from elastic.errors import InputError, PlanningError
+from elastic.errors import PlanningError
 from elastic.events import Event
-from elastic.params import ReplannerParams
 from elastic.scene import Scene
 from elastic.trajectory import Trajectory
+from sim.bench.strategies.base import StrategyCommand, StrategyController
 
-GOAL_TOLERANCE = ReplannerParams().goal_tolerance  # rad, max-norm of the joint error
 RETRY_INTERVAL = 0.5  # s between first-plan attempts of open-loop
 REPLAN_INTERVAL = 0.05  # s between plans of ReplanFromScratch by default (20 Hz)
-
-
-@dataclass(frozen=True, eq=False)
-class StrategyCommand:
-    """What a baseline controller asks for this tick (duck-compatible with ``Command``).
-
-    Attributes:
-        q: ``(n,)`` configuration to be at after ``dt`` (rad).
-        qdot: ``(n,)`` joint velocity ``(q - q_now) / dt`` (rad/s).
-        status: always None (no strip).
-        events: this tick's :class:`~elastic.events.Event` records.
-        mode: "follow", "goal" or "hold".
-        certificate: "unchecked": the baselines do not certify their motions.
-        clearance: nan (the baselines compute no clearance).
-    """
-
-    q: NDArray
-    qdot: NDArray
-    status: None
-    events: tuple[Event, ...]
-    mode: str
-    certificate: str = "unchecked"
-    clearance: float = math.nan
 
 
 def step_along(path: NDArray, q0: NDArray, limit: float) -> NDArray:
@@ -106,57 +78,31 @@ def step_along(path: NDArray, q0: NDArray, limit: float) -> NDArray:
     return q0 + np.clip(a + lam * b, -limit, limit)
 
 
-class _Baseline:
-    """Goal handling, hold bookkeeping and counters shared by the baseline controllers."""
+class _Baseline(StrategyController):
+    """The plan bookkeeping shared by the baseline controllers (the rest: the base class)."""
 
     def __init__(self, arm: PlanarArm, goal: ArrayLike, max_joint_speed: float) -> None:
-        if not isinstance(arm, PlanarArm):
-            raise InputError(f"arm must be a PlanarArm, got {type(arm).__name__}")
-        self.arm = arm
-        self.goal = as_config(goal, arm.n, "goal").copy()
-        self.max_joint_speed = positive(max_joint_speed, "max_joint_speed")
-        self.strip = None
+        super().__init__(arm, goal, max_joint_speed)
         self.trajectory: Trajectory | None = None
-        self.time = 0.0
-        self.breaks = self.fallbacks = self.fallback_failures = self.evasions = 0
-        self.holds = 0
         self.plans = 0
         self.plan_failures = 0
         self.plan_ms: list[float] = []
-        self._done = False
-        self._mode = "none"
         self._tick_start = 0.0  # controller clock at the start of the current tick
-
-    @property
-    def done(self) -> bool:
-        """True while the arm is at the goal (within :data:`GOAL_TOLERANCE`)."""
-        return self._done
-
-    @property
-    def mode(self) -> str:
-        """The last command's mode ("none" before any)."""
-        return self._mode
 
     def step(self, q_now: ArrayLike, scene: Scene, dt: float) -> StrategyCommand:
         """One control tick: the configuration to be at ``dt`` seconds after ``q_now``."""
         t_start = time.perf_counter()
-        q0 = as_config(q_now, self.arm.n, "q_now")
-        if not isinstance(scene, Scene):
-            raise InputError(f"scene must be a Scene, got {type(scene).__name__}")
-        dt = positive(dt, "dt")
-        self._tick_start = self.time
-        self.time += dt
+        tick_start = self.time
+        q0, dt = self._begin(q_now, scene, dt)
+        self._tick_start = tick_start
         limit = self.max_joint_speed * dt
         events: list[Event] = []
-        err = self.goal - q0  # the goal as given, not goal + 2 pi k
         planned = False
-        if np.max(np.abs(err)) < GOAL_TOLERANCE:
-            if not self._done:
-                self._done = True
-                events.append(Event("goal_reached", self.time, "arrived at the goal"))
-            q, mode = q0 + np.clip(err, -limit, limit), "goal"
+        at_goal = self._at_goal(q0)
+        self._reached(at_goal, events)
+        if at_goal:
+            q, mode = self._toward_goal(q0, limit), "goal"
         else:
-            self._done = False
             planned = self._plan_if_due(q0, scene, events)
             target = self._target(q0, dt, limit)
             if target is None:
@@ -164,12 +110,10 @@ class _Baseline:
             else:
                 q, mode = target, "follow"
         if mode == "hold" and self._mode != "hold":
-            self.holds += 1
-            events.append(Event("hold", self.time, "holding: no plan", reason="no plan"))
-        self._mode = mode
+            self._hold(events, "no plan")
         if planned:
             self.plan_ms.append(1e3 * (time.perf_counter() - t_start))
-        return StrategyCommand(q, (q - q0) / dt, None, tuple(events), mode)
+        return self._command(q, q0, dt, events, mode)
 
     def _plan(self, planner: Any, q0: NDArray, scene: Scene) -> Trajectory | None:
         """``planner.plan(q0, goal, scene)``, or None when it fails (counted)."""

@@ -43,12 +43,12 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from elastic._validate import as_config, positive
+from elastic._validate import positive
 from elastic.arm import PlanarArm
 from elastic.errors import InputError
 from elastic.events import Event
 from elastic.scene import Scene
-from sim.bench.strategies.baselines import GOAL_TOLERANCE, StrategyCommand
+from sim.bench.strategies.base import StrategyCommand, StrategyController
 from sim.bench.strategies.fabrics_client import WORKER, FabricsWorker
 from sim.bench.strategies.fabrics_wire import OBSTACLE_FIELDS, setup_message
 
@@ -141,7 +141,7 @@ def obstacle_rows(scene: Scene, m: int) -> NDArray:
     return rows
 
 
-class FabricsController:
+class FabricsController(StrategyController):
     """Drives the arm toward ``goal`` with a fabrics planner in a worker process.
 
     Args:
@@ -173,15 +173,12 @@ class FabricsController:
         python: Path | str | None = None,
         script: Path | str = WORKER,
     ) -> None:
-        if not isinstance(arm, PlanarArm):
-            raise InputError(f"arm must be a PlanarArm, got {type(arm).__name__}")
         if not isinstance(params, FabricsParams):
             raise InputError(f"params must be FabricsParams, got {type(params).__name__}")
         if isinstance(n_obstacles, bool) or not isinstance(n_obstacles, int) or n_obstacles < 0:
             raise InputError(f"n_obstacles must be an integer >= 0, got {n_obstacles!r}")
-        self.arm, self.params, self.n_obstacles = arm, params, n_obstacles
-        self.goal = as_config(goal, arm.n, "goal").copy()
-        self.max_joint_speed = positive(max_joint_speed, "max_joint_speed")
+        super().__init__(arm, goal, max_joint_speed)
+        self.params, self.n_obstacles = params, n_obstacles
         radius = arm.link_radius if link_radius is None else link_radius
         self.body_radius = positive(radius, "link_radius", allow_zero=True) + params.body_margin
         self.points = collision_points(arm.lengths.tolist(), params.point_spacing)
@@ -193,12 +190,7 @@ class FabricsController:
             setup, python=python, script=script,
             build_timeout=params.build_timeout, tick_timeout=params.tick_timeout,
         )  # fmt: skip
-        self.strip = None
-        self.breaks = self.fallbacks = self.fallback_failures = self.evasions = self.holds = 0
-        self.time = 0.0
         self._qdot = np.zeros(arm.n)
-        self._done = False
-        self._mode = "none"
         self.stats: dict[str, Any] = dict.fromkeys(
             ("ticks", "zero_actions", "zeroed_large", "zeroed_small", "nonfinite", "clamp_ticks"), 0
         )
@@ -207,22 +199,13 @@ class FabricsController:
         self.round_trip_ms: list[float] = []
 
     @property
-    def done(self) -> bool:
-        """True while the arm rests at the goal (within :data:`GOAL_TOLERANCE`)."""
-        return self._done
-
-    @property
     def mode(self) -> str:
         """The last command's mode: "follow", "coast" (the action came back zero), "goal"."""
         return self._mode
 
     def step(self, q_now: ArrayLike, scene: Scene, dt: float) -> StrategyCommand:
         """One control tick: the configuration to be at ``dt`` s after ``q_now``."""
-        q0 = as_config(q_now, self.arm.n, "q_now")
-        if not isinstance(scene, Scene):
-            raise InputError(f"scene must be a Scene, got {type(scene).__name__}")
-        dt = positive(dt, "dt")
-        self.time += dt
+        q0, dt = self._begin(q_now, scene, dt)
         rows = obstacle_rows(scene, self.n_obstacles)
         t0 = time.perf_counter()
         action = self.worker.tick(q0, self._qdot, self.goal, rows)
@@ -236,16 +219,12 @@ class FabricsController:
         q = q0 + dt * clamped
         events: list[Event] = []
         mode = "follow" if np.any(qddot) else "coast"
-        err = self.goal - q0
-        if np.max(np.abs(err)) < GOAL_TOLERANCE and np.max(np.abs(self.goal - q)) < GOAL_TOLERANCE:
-            q, clamped, mode = q0 + np.clip(err, -v * dt, v * dt), np.zeros(self.arm.n), "goal"
-            if not self._done:
-                events.append(Event("goal_reached", self.time, "arrived at the goal"))
-            self._done = True
-        else:
-            self._done = False
-        self._qdot, self._mode = clamped, mode
-        return StrategyCommand(q, (q - q0) / dt, None, tuple(events), mode)
+        at_goal = self._at_goal(q0) and self._at_goal(q)  # and fabrics keeps it there
+        self._reached(at_goal, events)
+        if at_goal:
+            q, clamped, mode = self._toward_goal(q0, v * dt), np.zeros(self.arm.n), "goal"
+        self._qdot = clamped
+        return self._command(q, q0, dt, events, mode)
 
     def _count(self, qddot: NDArray, magnitude: float) -> NDArray:
         """Count this action's pathologies; the acceleration to apply (zero if not finite)."""

@@ -57,14 +57,13 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from elastic._validate import as_config, positive
 from elastic.arm import PlanarArm
 from elastic.errors import InputError, UnknownOptionError
 from elastic.events import Event
 from elastic.motion import certified_step
 from elastic.params import ReplannerParams, StripParams, _integer, _real
 from elastic.scene import Scene
-from sim.bench.strategies.baselines import GOAL_TOLERANCE, StrategyCommand
+from sim.bench.strategies.base import StrategyCommand, StrategyController
 
 PREDICTION_HORIZON = StripParams().prediction_horizon
 """s: the obstacles are predicted at constant velocity up to this, then frozen (as the strip)."""
@@ -184,7 +183,7 @@ def via_lines(
     return np.diff(pos, axis=1) / h
 
 
-class Mppi:
+class Mppi(StrategyController):
     """MPPI toward ``goal`` (module docstring); a controller for :func:`sim.episode.run_episode`.
 
     Args:
@@ -198,29 +197,16 @@ class Mppi:
     def __init__(
         self, arm: PlanarArm, goal: ArrayLike, params: MppiParams | None = None, seed: int = 0
     ) -> None:
-        if not isinstance(arm, PlanarArm):
-            raise InputError(f"arm must be a PlanarArm, got {type(arm).__name__}")
         self.params = MppiParams() if params is None else params
         if not isinstance(self.params, MppiParams):
             raise InputError(f"params must be an MppiParams, got {type(params).__name__}")
         if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
             raise InputError(f"seed must be an integer >= 0, got {seed!r}")
-        self.arm = arm
-        self.goal = as_config(goal, arm.n, "goal").copy()
+        super().__init__(arm, goal, self.params.max_joint_speed)
         self._rng = np.random.default_rng(int(seed))
         self._certify_params = ReplannerParams(max_joint_speed=self.params.max_joint_speed)
         self._u = np.zeros((self.params.steps, arm.n))  # the nominal sequence, rad/s
         self._v_last = np.zeros(arm.n)  # the last command's velocity, rad/s
-        self.strip = None
-        self.time = 0.0
-        self.breaks = self.fallbacks = self.fallback_failures = self.evasions = self.holds = 0
-        self._done = False
-        self._mode = "none"
-
-    @property
-    def done(self) -> bool:
-        """True while the arm is at the goal (within ``GOAL_TOLERANCE``)."""
-        return self._done
 
     @property
     def mode(self) -> str:
@@ -229,32 +215,23 @@ class Mppi:
 
     def step(self, q_now: ArrayLike, scene: Scene, dt: float) -> StrategyCommand:
         """One control tick: the configuration to be at ``dt`` seconds after ``q_now``."""
-        q0 = as_config(q_now, self.arm.n, "q_now")
-        if not isinstance(scene, Scene):
-            raise InputError(f"scene must be a Scene, got {type(scene).__name__}")
-        dt = positive(dt, "dt")
-        self.time += dt
-        limit = self.params.max_joint_speed * dt
+        q0, dt = self._begin(q_now, scene, dt)
         events: list[Event] = []
-        err = self.goal - q0
-        if np.max(np.abs(err)) < GOAL_TOLERANCE:
-            if not self._done:
-                self._done = True
-                events.append(Event("goal_reached", self.time, "arrived at the goal"))
-            q, mode, certificate = q0 + np.clip(err, -limit, limit), "goal", "unchecked"
-            rho0 = math.nan
+        at_goal = self._at_goal(q0)
+        self._reached(at_goal, events)
+        if at_goal:
+            q, mode = self._toward_goal(q0, self.max_joint_speed * dt), "goal"
+            certificate, rho0 = "unchecked", math.nan
         else:
-            self._done = False
             q, mode, certificate, rho0 = self._control(q0, scene, dt)
         if mode == "hold" and (self._mode != "hold" or certificate == "none"):
-            self.holds += 1
             why = "no certified motion" if certificate == "none" else "holding is cheapest"
-            events.append(Event("hold", self.time, f"holding: {why}", reason=why))
+            self._hold(events, why)
         if mode == "evade" and self._mode != "evade":
             self.evasions += 1
-        self._mode = mode
-        self._v_last = (q - q0) / dt
-        return StrategyCommand(q, self._v_last.copy(), None, tuple(events), mode, certificate, rho0)
+        cmd = self._command(q, q0, dt, events, mode, certificate, rho0)
+        self._v_last = cmd.qdot.copy()
+        return cmd
 
     # ------------------------------------------------------------------ the MPPI iteration
     def _samples(self, q0: NDArray, dt: float) -> tuple[NDArray, NDArray]:
