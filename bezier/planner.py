@@ -59,6 +59,7 @@ vectorised, in batches.
 from __future__ import annotations
 
 import dataclasses
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -82,6 +83,20 @@ from elastic.scene import Scene
 from elastic.trajectory import Trajectory
 
 VARIANTS: tuple[str, ...] = ("paper", "improved")
+
+
+class _Query(NamedTuple):
+    """A workspace query: end effector ``a`` at the start, ``b`` at the goal (``(2,)`` each),
+    the paper's unit frame ``u, v`` (:func:`bezier.reduction.frame`) and the elbow branch of the
+    2-link IK ("" for n != 2: the curve is tracked)."""
+
+    a: NDArray
+    b: NDArray
+    u: NDArray
+    v: NDArray
+    elbow: str
+
+
 GAINS: tuple[float, ...] = (
     0.5,
     1.0,
@@ -216,6 +231,7 @@ class BezierPlanner:
             ctx.reasons.append("start and goal end effectors coincide")
             return None
         lr = _widest_link(arm) + self.margin
+        query = _Query(a, b, u, v, elbow)
 
         if paper and arm.n != 2 and self.variant == "improved":  # the null space may do
             chord_meta = [((), np.zeros(0))]
@@ -230,9 +246,9 @@ class BezierPlanner:
         scale = max((r for _, r in anchors), default=0.0) + lr
         gains = GAINS if kept else (0.0,)
         dirs = np.array([[1.0, 1.0]] * len(kept)).reshape(-1, 2)
-        ks = [np.full(len(kept), g * scale) for g in gains]
         if paper:
-            plan = self._try_workspace(ctx, kept, a, b, u, v, dirs, ks, elbow, "paper")
+            batch = [(dirs, np.full(len(kept), g * scale)) for g in gains]
+            plan = self._try_workspace(ctx, query, kept, batch, "paper")
             if plan is not None or not improved:
                 return plan
 
@@ -256,7 +272,7 @@ class BezierPlanner:
             idx = order_along(ctx.scene, tuple(sorted(everything)), u) + tuple(base)
             if not idx:
                 return None
-            plan = self._improved_family(ctx, idx, a, b, u, v, elbow, stage)
+            plan = self._improved_family(ctx, query, idx, stage)
             if plan is not None:
                 return plan
             new = self._hit_by_best(ctx) - everything
@@ -278,20 +294,15 @@ class BezierPlanner:
         return {int(i) for i in np.flatnonzero(per <= self.margin)}
 
     def _improved_family(
-        self,
-        ctx: PlanContext,
-        idx: tuple[int, ...],
-        a: NDArray,
-        b: NDArray,
-        u: NDArray,
-        v: NDArray,
-        elbow: str,
-        stage: str,
+        self, ctx: PlanContext, query: _Query, idx: tuple[int, ...], stage: str
     ) -> BezierPlan | None:
+        """The improved variant's control polygons around the obstacles ``idx`` (the module
+        docstring): offsets ``k_i = g (r_i + link_radius + margin)`` along ``±u ± v``, ``±v``, and
+        with each point pushed away from the chord on its own side, for every gain ``g``."""
         lr = _widest_link(self.arm) + self.margin
         anchors = [anchor(ctx.scene, i, ctx.r_in) for i in idx]
         scale = np.array([r for _, r in anchors]) + lr
-        side = np.array([-np.sign(float((c - a) @ v)) or 1.0 for c, _ in anchors])
+        side = np.array([-np.sign(float((c - query.a) @ query.v)) or 1.0 for c, _ in anchors])
         m = len(idx)
         patterns = [
             np.tile(d, (m, 1)) for d in ((1, 1), (1, -1), (0, 1), (0, -1), (-1, 1), (-1, -1))
@@ -299,7 +310,7 @@ class BezierPlanner:
         patterns += [np.stack((np.full(m, su), side), axis=1) for su in (1.0, 0.0)]
         cands = [(d, g * scale) for g in GAINS for d in patterns]
         for batch in batches(cands):
-            plan = self._try_workspace(ctx, idx, a, b, u, v, None, None, elbow, stage, batch=batch)
+            plan = self._try_workspace(ctx, query, idx, batch, stage)
             if plan is not None:
                 return plan
         return None
@@ -307,21 +318,14 @@ class BezierPlanner:
     def _try_workspace(
         self,
         ctx: PlanContext,
+        query: _Query,
         idx: tuple[int, ...],
-        a: NDArray,
-        b: NDArray,
-        u: NDArray,
-        v: NDArray,
-        dirs: NDArray | None,
-        ks: list[NDArray] | None,
-        elbow: str,
+        batch: list[tuple[NDArray, NDArray]],
         stage: str,
-        batch: list[tuple[NDArray, NDArray]] | None = None,
     ) -> BezierPlan | None:
-        """Control polygons ``A, c_i + k_i (alpha_i u + beta_i v), B`` for (dirs, k) pairs."""
-        if batch is None:
-            assert dirs is not None and ks is not None
-            batch = [(dirs, k) for k in ks]
+        """Control polygons ``A, c_i + k_i (alpha_i u + beta_i v), B`` for the ``(dirs (m, 2),
+        k (m,))`` pairs of ``batch`` (``c_i``: obstacle ``idx[i]``'s anchor)."""
+        a, b, u, v, elbow = query
         centers = np.array([anchor(ctx.scene, i, ctx.r_in)[0] for i in idx]).reshape(-1, 2)
         d = np.array([dd for dd, _ in batch]).reshape(len(batch), len(idx), 2)
         k = np.array([kk for _, kk in batch]).reshape(len(batch), len(idx))
