@@ -1,4 +1,5 @@
-"""What the benchmarks' command lines share: comma-separated arguments, one line for bad usage.
+"""What the benchmarks' command lines share: comma-separated arguments, one line for bad usage,
+the report printed and written.
 
 Bad usage exits 2 with one line on stderr (argparse's ``parser.error``), never a traceback.
 """
@@ -7,7 +8,10 @@ from __future__ import annotations
 
 import argparse
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
+
+from sim.bench.report import write_json, write_text
 
 
 def csv_type(kind: Callable[[str], Any]) -> Callable[[str], tuple]:
@@ -32,3 +36,11 @@ def command_line(prog: str, argv: list[str] | None) -> str:
 
     args = sys.argv[1:] if argv is None else list(argv)
     return " ".join([prog, *args])
+
+
+def publish(out_dir: Path, name: str, text: str, doc: dict[str, Any]) -> None:
+    """Print a program's report ``text`` and write it and its document ``doc`` under
+    ``out_dir``: ``name.md`` and ``name.json``."""
+    print(text)
+    write_text(out_dir / f"{name}.md", text)
+    write_json(out_dir / f"{name}.json", doc)

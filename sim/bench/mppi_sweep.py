@@ -29,7 +29,7 @@ import numpy as np
 
 from elastic.errors import ElasticError
 from sim.bench.campaign.executors import EXECUTORS, make_executor
-from sim.bench.campaign.jobs import LEGS, episode_configs
+from sim.bench.campaign.jobs import LEGS, episode_configs, layout_fields
 from sim.bench.campaign.progress import CampaignProgress
 from sim.bench.campaign.stats import mcnemar_exact, wilson_interval
 from sim.bench.cli import command_line, csv_type
@@ -68,8 +68,8 @@ def run_sweep_job(job: SweepJob) -> dict[str, Any]:
         "index": job.index,
         "label": job.label,
         "key": [cfg.mode, cfg.n_obstacles, cfg.speed, cfg.seed],
-        **{"strategy": job.label, "mode": cfg.mode, "count": cfg.n_obstacles},
-        **{"speed": cfg.speed, "seed": cfg.seed},
+        "strategy": job.label,
+        **layout_fields(cfg),
         "success": bool(done and res.contacts == 0),
         "contacts": res.contacts,
         "time_to_goal": float(sum(res.time_to_goal)) if done else None,

@@ -46,14 +46,12 @@ from sim.bench.campaign.dask_executor import INSTALL_HINT
 from sim.bench.campaign.fingerprint import episode_key
 from sim.bench.campaign.jobs import run_job
 from sim.bench.campaign.store import EpisodeStore
-from sim.bench.cli import command_line, csv_type
+from sim.bench.cli import command_line, csv_type, publish
 from sim.bench.report import (
     format_markdown,
     machine_info,
     machine_line,
     verdict,
-    write_json,
-    write_text,
 )
 from sim.bench.strategies import STRATEGIES
 from sim.episode import EpisodeConfig
@@ -284,10 +282,7 @@ def main(argv: list[str] | None = None) -> int:
         "summary": summarise(res, len(jobs), sorted(args.workers)),
         "machine": machine,
     }
-    text = report(doc)
-    print(text)
-    write_text(args.out_dir / "bench-scaling.md", text)
-    write_json(args.out_dir / "bench-scaling.json", doc)
+    publish(args.out_dir, "bench-scaling", report(doc), doc)
     return 0
 
 

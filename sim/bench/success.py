@@ -29,8 +29,8 @@ from elastic.arm import PlanarArm
 from elastic.cspace import GlobalPlanner
 from elastic.errors import InputError, PlanningError
 from elastic.scene import Circle, Polygon, Scene
-from sim.bench.cli import command_line
-from sim.bench.report import machine_info, machine_line, write_json, write_text
+from sim.bench.cli import command_line, publish
+from sim.bench.report import machine_info, machine_line
 
 PROG = "python -m sim.bench.success"
 KINDS: tuple[str, ...] = ("park-goal", "random")
@@ -187,10 +187,7 @@ def main(argv: list[str] | None = None) -> int:
     except InputError as exc:  # the planners validate the resolution
         parser.error(str(exc))
     res["command"] = command_line(PROG, argv)
-    text = report(res)
-    print(text)
-    write_text(args.out_dir / "bench-success.md", text)
-    write_json(args.out_dir / "bench-success.json", res)
+    publish(args.out_dir, "bench-success", report(res), res)
     return 0
 
 

@@ -20,8 +20,8 @@ from pathlib import Path
 from typing import Any
 
 from sim.bench.bezier_n.measure import ARMS, METHODS, run, summary
-from sim.bench.cli import command_line, csv_type
-from sim.bench.report import format_markdown, machine_line, verdict, write_json, write_text
+from sim.bench.cli import command_line, csv_type, publish
+from sim.bench.report import format_markdown, machine_line, verdict
 
 PROG = "python -m sim.bench.bezier_n"
 TARGET = 0.1  # Bezier's median over OMPL's, at most
@@ -130,10 +130,7 @@ def main(argv: list[str] | None = None) -> int:
     except (OmplUnavailableError, InputError) as exc:
         parser.error(str(exc))
     res["command"] = command_line(PROG, argv)
-    text = report(res)
-    print(text)
-    write_text(args.out_dir / "bench-bezier-n.md", text)
-    write_json(args.out_dir / "bench-bezier-n.json", res)
+    publish(args.out_dir, "bench-bezier-n", report(res), res)
     return 0
 
 

@@ -77,14 +77,8 @@ def make_executor(kind: str, workers: int | None = None, address: str | None = N
 
 def error_record(job: Job, error: BaseException, attempts: int) -> dict[str, Any]:
     """The record of an episode that has no result: which episode, the error, the attempts."""
-    cfg = job.config
     return {
-        "index": job.index,
-        "strategy": job.strategy,
-        "mode": cfg.mode,
-        "count": cfg.n_obstacles,
-        "speed": cfg.speed,
-        "seed": cfg.seed,
+        **job.fields(),
         "error": f"{type(error).__name__}: {error}",
         "attempts": attempts,
     }

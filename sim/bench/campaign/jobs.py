@@ -41,6 +41,22 @@ class Job:
     strategy: str
     config: EpisodeConfig
 
+    def fields(self) -> dict[str, Any]:
+        """What names this episode in its record: ``index``, ``strategy`` and the layout
+        (:func:`layout_fields`)."""
+        return {"index": self.index, "strategy": self.strategy, **layout_fields(self.config)}
+
+
+def layout_fields(config: EpisodeConfig) -> dict[str, Any]:
+    """An episode's layout as record keys: ``mode``, ``count``, ``speed``, ``seed``
+    (:mod:`sim.bench.campaign.schema`)."""
+    return {
+        "mode": config.mode,
+        "count": config.n_obstacles,
+        "speed": config.speed,
+        "seed": config.seed,
+    }
+
 
 def episode_configs(
     modes: Sequence[str],
@@ -197,12 +213,7 @@ def _record(
     first = res.contact_events[0] if res.contact_events else None
     arrived = len(res.time_to_goal) >= LEGS
     return {
-        "index": job.index,
-        "strategy": job.strategy,
-        "mode": cfg.mode,
-        "count": cfg.n_obstacles,
-        "speed": cfg.speed,
-        "seed": cfg.seed,
+        **job.fields(),
         "success": bool(res.goals_reached >= LEGS and res.contacts == 0 and not res.interrupted),
         "goals_reached": res.goals_reached,
         "contacts": res.contacts,

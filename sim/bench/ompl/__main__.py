@@ -26,9 +26,9 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from sim.bench.cli import command_line
+from sim.bench.cli import command_line, publish
 from sim.bench.ompl.measure import REFERENCE, median_over, run
-from sim.bench.report import format_markdown, machine_line, write_json, write_text
+from sim.bench.report import format_markdown, machine_line
 
 PROG = "python -m sim.bench.ompl"
 CHECK_LABELS = {
@@ -177,10 +177,7 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(str(exc))
     res["command"] = command_line(PROG, argv)
     res["clock"] = args.clock
-    text = report(res, args.clock)
-    print(text)
-    write_text(args.out_dir / "bench-ompl.md", text)
-    write_json(args.out_dir / "bench-ompl.json", res)
+    publish(args.out_dir, "bench-ompl", report(res, args.clock), res)
     return 0
 
 
