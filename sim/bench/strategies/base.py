@@ -105,6 +105,10 @@ class StrategyController:
         """The last command's mode ("none" before any)."""
         return self._mode
 
+    def step(self, q_now: ArrayLike, scene: Scene, dt: float) -> StrategyCommand:
+        """The command for the tick of ``dt`` s that starts at ``q_now`` (rad) among ``scene``."""
+        raise NotImplementedError
+
     def _begin(self, q_now: ArrayLike, scene: Scene, dt: float) -> tuple[NDArray, float]:
         """The tick's checked inputs ``(q_now (n,), dt)``; the clock advances by ``dt``.
 
