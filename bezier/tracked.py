@@ -36,7 +36,8 @@ from numpy.typing import NDArray
 
 from bezier.candidates import BezierPlan, PlanContext
 from bezier.curve import bernstein
-from bezier.ik import COLLIDED, STATUSES, TRACKED, IKParams, Tracked, track
+from bezier.ik import track
+from bezier.ik_types import COLLIDED, STATUSES, TRACKED, IKParams, Tracked
 from elastic import jit
 from elastic.geometry.scene import Circle, Scene
 from elastic.planners.certify import certify_path

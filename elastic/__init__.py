@@ -12,7 +12,7 @@ the global planner), :mod:`elastic.strip` (the elastic strip and its forces),
 :mod:`elastic.errors` and :mod:`elastic.jit` serve them all.
 """
 
-from elastic import _compat
+from elastic import compat
 from elastic.control.command import Command
 from elastic.control.events import EVENT_KINDS, Event
 from elastic.control.replanner import Replanner
@@ -89,4 +89,4 @@ __all__ = [
     "cspace_grid",
 ]
 
-_compat.install()
+compat.install()

@@ -5,8 +5,7 @@
 tick. :class:`elastic.control.replanner.Replanner` is one (its
 :class:`~elastic.control.replanner.Command` is a
 :class:`ControlCommand`, its :class:`~elastic.control.events.Event` an :class:`EventRecord`, its
-:class:`~elastic.strip.elastic_strip.ElasticStrip` a :class:`StripView`); the benchmark's baselines
-are
+:class:`~elastic.strip.ElasticStrip` a :class:`StripView`); the benchmark's baselines are
 others. The protocols are structural: a controller does not inherit from them.
 
 Two methods are optional, looked up by name: ``close()`` (called when the controller's leg ends,
@@ -17,13 +16,17 @@ clock for its background plan; :meth:`elastic.control.replanner.Replanner.catch_
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Protocol
+from typing import TYPE_CHECKING, Protocol
 
 from numpy.typing import NDArray
 
+from elastic.geometry.arm import PlanarArm
 from elastic.geometry.scene import Scene
+
+if TYPE_CHECKING:
+    from sim.episode_config import EpisodeConfig
 
 
 class EventRecord(Protocol):
@@ -128,3 +131,8 @@ class Controller(Protocol):
     def strip(self) -> StripView | None:
         """The strip being followed, for the recorder (None without one)."""
         ...
+
+
+ControllerFactory = Callable[[PlanarArm, NDArray, "EpisodeConfig"], Controller]
+"""``(arm, goal (n,), config) -> controller``: builds the controller of one leg
+(``config``: a :class:`sim.episode_config.EpisodeConfig`)."""

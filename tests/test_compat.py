@@ -11,7 +11,7 @@ import sys
 import pytest
 
 import elastic
-from elastic._compat import MOVED
+from elastic.compat import MOVED
 
 
 @pytest.mark.parametrize("old", sorted(MOVED))

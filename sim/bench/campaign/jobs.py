@@ -21,6 +21,7 @@ import numpy as np
 from elastic.errors import InputError
 from sim.bench.strategies import Factory, control_interval, make_factory
 from sim.episode import EpisodeConfig, EpisodeResult, make_world, run_episode
+from sim.latency import PROGRAM_LATENCY, Latency
 
 DEFAULT_COUNTS: tuple[int, ...] = (2, 4, 6, 8)
 DEFAULT_SPEEDS: tuple[float, ...] = (0.5, 1.0, 2.0, 3.0)
@@ -40,6 +41,22 @@ class Job:
     strategy: str
     config: EpisodeConfig
 
+    def fields(self) -> dict[str, Any]:
+        """What names this episode in its record: ``index``, ``strategy`` and the layout
+        (:func:`layout_fields`)."""
+        return {"index": self.index, "strategy": self.strategy, **layout_fields(self.config)}
+
+
+def layout_fields(config: EpisodeConfig) -> dict[str, Any]:
+    """An episode's layout as record keys: ``mode``, ``count``, ``speed``, ``seed``
+    (:mod:`sim.bench.campaign.schema`)."""
+    return {
+        "mode": config.mode,
+        "count": config.n_obstacles,
+        "speed": config.speed,
+        "seed": config.seed,
+    }
+
 
 def episode_configs(
     modes: Sequence[str],
@@ -57,6 +74,15 @@ def episode_configs(
         for v in speeds
         for i in range(episodes)
     ]
+
+
+def reproduce(r: dict[str, Any], duration: float, latency: Latency = PROGRAM_LATENCY) -> str:
+    """The ``sim.dynamic`` command line that replays the ``elastic`` episode of record ``r``."""
+    flag = "" if latency == PROGRAM_LATENCY else f" --latency {latency}"
+    return (
+        f"python -m sim.dynamic --obstacles {r['mode']} --n {r['count']} "
+        f"--speed {r['speed']:g} --seed {r['seed']} --legs {LEGS} --duration {duration:g}" + flag
+    )
 
 
 def feasible(configs: Sequence[EpisodeConfig]) -> tuple[list[EpisodeConfig], dict[str, str]]:
@@ -187,12 +213,7 @@ def _record(
     first = res.contact_events[0] if res.contact_events else None
     arrived = len(res.time_to_goal) >= LEGS
     return {
-        "index": job.index,
-        "strategy": job.strategy,
-        "mode": cfg.mode,
-        "count": cfg.n_obstacles,
-        "speed": cfg.speed,
-        "seed": cfg.seed,
+        **job.fields(),
         "success": bool(res.goals_reached >= LEGS and res.contacts == 0 and not res.interrupted),
         "goals_reached": res.goals_reached,
         "contacts": res.contacts,
