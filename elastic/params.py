@@ -10,7 +10,8 @@ from __future__ import annotations
 import dataclasses
 import math
 import numbers
-from dataclasses import dataclass, field
+import warnings
+from dataclasses import InitVar, dataclass, field
 from typing import Any, TypeVar
 
 import numpy as np
@@ -19,10 +20,11 @@ from elastic.errors import InputError, UnknownOptionError
 
 _P = TypeVar("_P", "StripParams", "ReplannerParams")
 
-FALLBACK_MODES: tuple[str, ...] = ("sync", "async")
-"""Values of ``ReplannerParams.fallback_mode``: plan inside the tick, or beside the loop."""
-FALLBACK_WORKERS: tuple[str, ...] = ("process", "thread")
-"""Values of ``ReplannerParams.fallback_worker``: where asynchronous plans run."""
+FALLBACK_MODES: tuple[str, ...] = ("sync", "process", "thread")
+"""Values of ``ReplannerParams.fallback_mode``: plan inside the tick ("sync"), or beside the loop
+in a forked process ("process") or a thread ("thread")."""
+ASYNC_FALLBACK_MODES: tuple[str, ...] = ("process", "thread")
+"""The values of ``ReplannerParams.fallback_mode`` that plan beside the loop."""
 
 
 def _set(obj: object, name: str, value: Any) -> None:
@@ -34,7 +36,15 @@ def _real(
 ) -> None:
     """Check field ``name`` is a real number in ``(low, high]`` (``[low, high]`` unless
     ``strict``), finite unless ``inf``; store it as a float. NaN is rejected."""
-    value = getattr(obj, name)
+    _set(obj, name, real(getattr(obj, name), name, low, strict=strict, high=high, inf=inf))
+
+
+def real(
+    value: object, name: str, low: float, *, strict: bool, high: float = math.inf, inf: bool = False
+) -> float:
+    """``value`` as a float, checked to be a real number in ``(low, high]`` (``[low, high]``
+    unless ``strict``), finite unless ``inf``; :class:`InputError` naming ``name`` otherwise.
+    NaN is rejected."""
     if isinstance(value, bool) or not isinstance(value, numbers.Real):
         raise InputError(f"{name} must be a number, got {value!r}")
     v = float(value)
@@ -44,7 +54,7 @@ def _real(
         hi = "inf)" if math.isinf(high) else f"{high:g}]"
         finite = "" if inf else "finite and "
         raise InputError(f"{name} must be {finite}in {lo}, {hi}, got {value!r}")
-    _set(obj, name, v)
+    return v
 
 
 def _integer(obj: object, name: str, low: int, high: int | None = None) -> None:
@@ -59,14 +69,20 @@ def _integer(obj: object, name: str, low: int, high: int | None = None) -> None:
     _set(obj, name, v)
 
 
-def _replace(params: _P, overrides: dict[str, Any], what: str) -> _P:
+def _replace(
+    params: _P, overrides: dict[str, Any], what: str, deprecated: str, default: dict[str, Any]
+) -> _P:
+    """``params`` with ``overrides``: fields, or the ``deprecated`` keyword (its value from
+    ``default`` when not overridden, else ``dataclasses.replace`` reads it back)."""
     valid = [f.name for f in dataclasses.fields(params)]
     for key in overrides:
-        if key not in valid:
+        if key not in valid and key != deprecated:
             if isinstance(params, ReplannerParams) and key in _STRIP_FIELDS:
                 what = f"{what} (a StripParams field: pass strip=StripParams({key}=...))"
             raise UnknownOptionError(what, key, valid)
-    return dataclasses.replace(params, **overrides) if overrides else params
+    if not overrides:
+        return params
+    return dataclasses.replace(params, **{**default, **overrides})
 
 
 @dataclass(frozen=True)
@@ -97,8 +113,6 @@ class StripParams:
         bubble_overlap: in (0, 1]: node j is removed when its neighbours pass the bubble test with
             ``overlap * (rho_{j-1} + rho_{j+1})`` (eband's ``min_bubble_overlap``).
         max_nodes: cap on the number of nodes (integer >= 2); insertion beyond it breaks the strip.
-        max_joint_speed: rad/s (> 0), to time-stamp the nodes. Inside a
-            :class:`ReplannerParams` it is always the replanner's ``max_joint_speed``.
         predict: check each node against the obstacles predicted at its time stamp (and grow the
             bubble test by the obstacles' travel); ``False`` uses the current snapshot only.
         prediction_horizon: ``H`` (s, >= 0; ``inf`` allowed): node j is checked against the
@@ -119,6 +133,12 @@ class StripParams:
             forces act in the null space of the end effector's Jacobian and each node is pulled
             back onto its reference's end effector, so the end-effector path is kept while the
             posture deforms. Off by default.
+
+    The joint speed limit that time-stamps the nodes is not a strip tunable but the robot's:
+    ``ElasticStrip(arm, trajectory, max_joint_speed=...)``, and a replanner's strips take
+    :attr:`ReplannerParams.max_joint_speed`. ``StripParams(max_joint_speed=...)`` is deprecated
+    (a ``DeprecationWarning``; for one release a strip built on such params without its own
+    ``max_joint_speed`` still uses it, a :class:`ReplannerParams` ignores it as before).
     """
 
     influence_distance: float = 3.0
@@ -133,7 +153,6 @@ class StripParams:
     safety_margin: float = 0.5
     bubble_overlap: float = 0.7
     max_nodes: int = 200
-    max_joint_speed: float = 1.0
     predict: bool = True
     prediction_horizon: float = 1.0
     blocked_timeout: float = 2.0
@@ -141,9 +160,10 @@ class StripParams:
     min_split: float = 3e-3
     stall_updates: int = 50
     task_consistent: bool = False
+    max_joint_speed: InitVar[float | None] = None  # deprecated: ElasticStrip's argument
 
-    def __post_init__(self) -> None:
-        for name in ("influence_distance", "max_step", "neighbour_step", "max_joint_speed"):
+    def __post_init__(self, max_joint_speed: float | None) -> None:
+        for name in ("influence_distance", "max_step", "neighbour_step"):
             _real(self, name, 0.0, strict=True)
         for name in ("repulsion_gain", "contraction_gain", "posture_gain", "safety_margin"):
             _real(self, name, 0.0, strict=False)
@@ -162,6 +182,17 @@ class StripParams:
         if not isinstance(self.task_consistent, (bool, np.bool_)):
             raise InputError(f"task_consistent must be a bool, got {self.task_consistent!r}")
         _set(self, "task_consistent", bool(self.task_consistent))
+        _set(self, "_max_joint_speed", None)
+        if max_joint_speed is not None:
+            warnings.warn(
+                "StripParams(max_joint_speed=...) is deprecated: pass "
+                "ElasticStrip(arm, trajectory, max_joint_speed=...) (a Replanner's strips take "
+                "ReplannerParams.max_joint_speed)",
+                DeprecationWarning,
+                stacklevel=3,
+            )
+            speed = real(max_joint_speed, "max_joint_speed", 0.0, strict=True)
+            _set(self, "_max_joint_speed", speed)
 
     def replace(self, **overrides: Any) -> StripParams:
         """A copy with ``overrides`` (field names) replaced, validated.
@@ -170,7 +201,19 @@ class StripParams:
             UnknownOptionError: a name that is not a field (the message lists the fields).
             InputError: a value out of its range.
         """
-        return _replace(self, overrides, "strip parameter")
+        return _replace(self, overrides, "strip parameter", "max_joint_speed", {})
+
+
+def legacy_joint_speed(params: StripParams) -> float | None:
+    """The deprecated ``StripParams(max_joint_speed=...)`` of ``params`` (rad/s), None when not
+    given; also the read access ``params.max_joint_speed``."""
+    value: float | None = params.__dict__["_max_joint_speed"]
+    return value
+
+
+# The InitVar's default is bound into __init__; its class attribute becomes the read access
+# (and ``dataclasses.replace`` carries the deprecated value over through it).
+setattr(StripParams, "max_joint_speed", property(legacy_joint_speed))  # noqa: B010
 
 
 @dataclass(frozen=True)
@@ -180,9 +223,9 @@ class ReplannerParams:
 
     Raises :class:`~elastic.errors.InputError` on construction for a value out of its range.
 
-    The joint speed limit is one value: ``max_joint_speed`` here. Construction copies it into the
-    nested ``strip`` (whatever ``strip.max_joint_speed`` said), so the strip's time stamps and the
-    commanded motions always use the same limit; set it here, never in ``strip``.
+    The joint speed limit is one value, ``max_joint_speed`` here: the replanner's strips are built
+    with it (``ElasticStrip(..., max_joint_speed=params.max_joint_speed)``), so the strips' time
+    stamps and the commanded motions use the same limit. :class:`StripParams` has no such field.
 
     Attributes:
         max_joint_speed: rad/s (> 0), the speed limit of every joint: ``|q - q_now|_inf <= v dt``.
@@ -211,16 +254,16 @@ class ReplannerParams:
         motion_depth: bisection levels of :func:`~elastic.planners.certify.certify_motion` per
         motion
             (integer in [0, 16]; at most ``2^depth`` pieces).
-        fallback_mode: one of :data:`FALLBACK_MODES`. "sync": a plan (the first, or the
-            fallback's) is made inside the tick that needs it, which waits for it
-            (deterministic). "async": the plan is made beside the loop
-            (:mod:`elastic.control.planning`, in a ``fallback_worker``) and the tick never waits
-            for it;
-            the arm holds or evades with certified motions meanwhile, and the plan is used only
-            once re-certified from the configuration it is then at (close the replanner:
-            :meth:`~elastic.control.replanner.Replanner.close`).
-        fallback_worker: one of :data:`FALLBACK_WORKERS`, where "async" plans run: "process" (a
-            forked process per replanner) or "thread" (:mod:`elastic.control.plan_worker`).
+        fallback_mode: one of :data:`FALLBACK_MODES`, where a plan (the first, or the
+            fallback's) is made. "sync": inside the tick that needs it, which waits for it
+            (deterministic). "process" (a forked process per replanner) or "thread": beside the
+            loop (:mod:`elastic.control.planning`, :mod:`elastic.control.plan_worker`), and the
+            tick never waits for it; the arm holds or evades with certified motions meanwhile,
+            and the plan is used only once re-certified from the configuration it is then at
+            (close the replanner: :meth:`~elastic.control.replanner.Replanner.close`).
+            Deprecated, for one release, with a ``DeprecationWarning``: "async" (the process)
+            and the keyword ``fallback_worker="process" | "thread"`` (which worker an
+            asynchronous mode uses; with "sync" it changes nothing, as before).
         strip: the strip's tunables (:class:`StripParams`).
     """
 
@@ -242,10 +285,10 @@ class ReplannerParams:
     max_halvings: int = 4
     motion_depth: int = 8
     fallback_mode: str = "sync"
-    fallback_worker: str = "process"
     strip: StripParams = field(default_factory=StripParams)
+    fallback_worker: InitVar[str | None] = None  # deprecated: a value of fallback_mode
 
-    def __post_init__(self) -> None:
+    def __post_init__(self, fallback_worker: str | None) -> None:
         for name in ("max_joint_speed", "goal_tolerance", "slow_distance"):
             _real(self, name, 0.0, strict=True)
         _real(self, "min_speed_fraction", 0.0, strict=True, high=1.0)
@@ -259,10 +302,7 @@ class ReplannerParams:
         _integer(self, "escape_samples", 0)
         _integer(self, "max_halvings", 0)
         _integer(self, "motion_depth", 0, 16)
-        if self.fallback_mode not in FALLBACK_MODES:
-            raise UnknownOptionError("fallback_mode", self.fallback_mode, FALLBACK_MODES)
-        if self.fallback_worker not in FALLBACK_WORKERS:
-            raise UnknownOptionError("fallback_worker", self.fallback_worker, FALLBACK_WORKERS)
+        _set(self, "fallback_mode", _fallback_mode(self.fallback_mode, fallback_worker))
         stops = self.escape_stops
         if isinstance(stops, (str, bytes)) or not hasattr(stops, "__iter__"):
             raise InputError(f"escape_stops must be a sequence of times (s), got {stops!r}")
@@ -273,8 +313,6 @@ class ReplannerParams:
         _set(self, "escape_stops", tuple(float(s) for s in stops))
         if not isinstance(self.strip, StripParams):
             raise InputError(f"strip must be a StripParams, got {type(self.strip).__name__}")
-        if self.strip.max_joint_speed != self.max_joint_speed:
-            _set(self, "strip", self.strip.replace(max_joint_speed=self.max_joint_speed))
 
     def replace(self, **overrides: Any) -> ReplannerParams:
         """A copy with ``overrides`` (field names) replaced, validated.
@@ -283,7 +321,63 @@ class ReplannerParams:
             UnknownOptionError: a name that is not a field (the message lists the fields).
             InputError: a value out of its range.
         """
-        return _replace(self, overrides, "Replanner option")
+        # The mode already holds the worker: never read the deprecated property back.
+        return _replace(
+            self, overrides, "Replanner option", "fallback_worker", {"fallback_worker": None}
+        )
+
+
+def _fallback_mode(mode: object, worker: object) -> str:
+    """The value of ``fallback_mode`` (:data:`FALLBACK_MODES`) from the given one and the
+    deprecated ``fallback_worker`` keyword (None: not given), warning on the deprecated forms:
+    ("async", w) -> w ("process" when not given); (an asynchronous mode, w) -> w; ("sync", w)
+    -> "sync" (the worker never mattered there). A ``fallback_worker`` that changes nothing
+    (the one :func:`_worker` reads back, as ``dataclasses.replace`` does) is not warned about.
+    """
+    if mode == "async":
+        warnings.warn(
+            'fallback_mode="async" is deprecated: use "process" (or "thread")',
+            DeprecationWarning,
+            stacklevel=4,
+        )
+        mode = "process"
+    if mode not in FALLBACK_MODES:
+        raise UnknownOptionError("fallback_mode", mode, FALLBACK_MODES)
+    if worker is None or worker == _worker(str(mode)):
+        return str(mode)
+    if worker not in ASYNC_FALLBACK_MODES:
+        raise UnknownOptionError("fallback_worker", worker, ASYNC_FALLBACK_MODES)
+    warnings.warn(
+        f"fallback_worker is deprecated: its values are fallback_mode's ({FALLBACK_MODES})",
+        DeprecationWarning,
+        stacklevel=4,
+    )
+    return str(mode) if mode == "sync" else str(worker)
+
+
+def _worker(mode: str) -> str:
+    """The deprecated ``fallback_worker`` of ``fallback_mode`` ``mode``: "thread" or "process"
+    (what the old default said with "sync")."""
+    return "thread" if mode == "thread" else "process"
+
+
+# The InitVar's default is bound into __init__; its class attribute becomes the read access,
+# deprecated (documented, not warned: ``dataclasses.replace`` reads it back).
+setattr(  # noqa: B010
+    ReplannerParams, "fallback_worker", property(lambda self: _worker(self.fallback_mode))
+)
+
+
+def __getattr__(name: str) -> Any:
+    """``FALLBACK_WORKERS``, deprecated: :data:`ASYNC_FALLBACK_MODES`."""
+    if name == "FALLBACK_WORKERS":
+        warnings.warn(
+            "elastic.params.FALLBACK_WORKERS is deprecated: ASYNC_FALLBACK_MODES",
+            DeprecationWarning,
+            stacklevel=2,
+        )
+        return ASYNC_FALLBACK_MODES
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 _STRIP_FIELDS = frozenset(f.name for f in dataclasses.fields(StripParams))

@@ -218,8 +218,8 @@ def elastic_controller(
     ``fallback=False`` and ``predict=False`` build the benchmark's ablations (no fallback planner;
     strip nodes checked against the current snapshot only, ``StripParams.predict``). Under
     ``config.latency == "measured"`` the plans are made beside the loop (``fallback_mode
-    "async"``: the world sees their real time, the tick never waits for them); with "none" or a
-    fixed charge inside the tick (``"sync"``: deterministic).
+    "process"``: the world sees their real time, the tick never waits for them); with "none" or
+    a fixed charge inside the tick (``"sync"``: deterministic).
     """
     res = float(config.resolution_deg)
     # The Bezier planner is the paper's 2-link method; other arms start from the global planner.
@@ -234,7 +234,7 @@ def elastic_controller(
         GlobalPlanner(arm, resolution_deg=res) if fallback else None,
         max_joint_speed=float(config.max_joint_speed),
         strip=StripParams(predict=predict),
-        fallback_mode="async" if config.latency == "measured" else "sync",
+        fallback_mode="process" if config.latency == "measured" else "sync",
     )
 
 

@@ -1,16 +1,19 @@
-"""StripParams and ReplannerParams: validation on construction, typed errors, one speed limit."""
+"""StripParams and ReplannerParams: validation on construction, typed errors, one speed limit,
+one fallback mode (the old spellings deprecated)."""
 
 from __future__ import annotations
 
 import dataclasses
 import math
+import warnings
 
 import numpy as np
 import pytest
 
+import elastic.params
 from elastic.errors import InputError, UnknownOptionError
 from elastic.geometry.arm import PlanarArm
-from elastic.params import ReplannerParams, StripParams
+from elastic.params import ASYNC_FALLBACK_MODES, FALLBACK_MODES, ReplannerParams, StripParams
 from elastic.planners.trajectory import Trajectory
 from elastic.strip.elastic_strip import ElasticStrip
 from elastic.strip.status import BLOCKED_AHEAD, BROKEN_REASONS, STATUS_REASONS
@@ -37,7 +40,6 @@ def _line(n: int) -> Trajectory:
         {"sweeps": 2.5},
         {"bubble_overlap": 1.5},
         {"max_nodes": 1},
-        {"max_joint_speed": 0.0},
         {"safety_margin": -1.0},
         {"predict": "yes"},
         {"step_growth": 0.9},
@@ -131,14 +133,85 @@ def test_replanner_params_defaults_are_valid_and_documented() -> None:
         assert f"{f.name}:" in doc, f.name
 
 
+def _travel_time(strip: ElasticStrip) -> float:
+    """s to the goal at the strip's speed limit, from its nodes (independent of its times)."""
+    steps = np.abs(np.diff(strip.configs, axis=0)).max(axis=1)
+    return float(steps.sum() / strip.max_joint_speed)
+
+
 def test_the_joint_speed_limit_is_one_value() -> None:
-    """The nested strip always takes the replanner's max_joint_speed, whatever it said."""
-    p = ReplannerParams(max_joint_speed=2.0, strip=StripParams(sweeps=1, max_joint_speed=0.5))
-    assert p.strip.max_joint_speed == 2.0 == p.max_joint_speed
-    assert p.strip.sweeps == 1
-    q = p.replace(max_joint_speed=0.25)
-    assert q.strip.max_joint_speed == 0.25 and q.strip.sweeps == 1
+    """The limit is a field of ReplannerParams only; a strip takes it as its own argument."""
+    assert "max_joint_speed" in {f.name for f in dataclasses.fields(ReplannerParams)}
+    assert "max_joint_speed" not in {f.name for f in dataclasses.fields(StripParams)}
+    slow = ElasticStrip(ARM, _line(5), max_joint_speed=0.5)
+    assert slow.max_joint_speed == 0.5 and ElasticStrip(ARM, _line(5)).max_joint_speed == 1.0
+    # t_N = sum_j |q_{j+1} - q_j|_inf / v: the straight line's largest joint change, 90 deg.
+    assert slow.times[-1] == pytest.approx(np.pi / 4 / 0.5) == pytest.approx(_travel_time(slow))
     assert ReplannerParams().strip == StripParams()
+
+
+@pytest.mark.parametrize("bad", [0.0, -1.0, math.inf, math.nan, "1", True])
+def test_a_strip_rejects_a_bad_joint_speed_limit(bad) -> None:
+    with pytest.raises(InputError, match="max_joint_speed"):
+        ElasticStrip(ARM, _line(5), max_joint_speed=bad)
+
+
+def test_strip_params_max_joint_speed_is_deprecated_and_still_times_a_strip() -> None:
+    """For one release StripParams(max_joint_speed=...) warns and a strip built on those params
+    without its own limit uses it (carried by replace); the strip's argument wins."""
+    with pytest.warns(DeprecationWarning, match=r"ElasticStrip\(arm, trajectory"):
+        legacy = StripParams(sweeps=1, max_joint_speed=0.5)
+    assert legacy == StripParams(sweeps=1) and legacy.max_joint_speed == 0.5
+    assert ElasticStrip(ARM, _line(5), legacy).max_joint_speed == 0.5
+    with pytest.warns(DeprecationWarning):
+        assert ElasticStrip(ARM, _line(5), legacy, sweeps=2).max_joint_speed == 0.5
+    assert ElasticStrip(ARM, _line(5), legacy, max_joint_speed=2.0).max_joint_speed == 2.0
+    with pytest.warns(DeprecationWarning), pytest.raises(InputError, match="max_joint_speed"):
+        StripParams(max_joint_speed=0.0)
+    assert StripParams().max_joint_speed is None
+
+
+def test_fallback_mode_is_one_field() -> None:
+    assert FALLBACK_MODES == ("sync", "process", "thread")
+    assert ASYNC_FALLBACK_MODES == ("process", "thread")
+    assert "fallback_worker" not in {f.name for f in dataclasses.fields(ReplannerParams)}
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # the current spellings warn about nothing
+        for mode in FALLBACK_MODES:
+            p = ReplannerParams(fallback_mode=mode)
+            assert p.fallback_mode == mode
+            assert p.replace(goal_tolerance=0.01).fallback_mode == mode
+            assert dataclasses.replace(p, goal_tolerance=0.01).fallback_mode == mode
+    with pytest.raises(UnknownOptionError, match="thread") as info:
+        ReplannerParams(fallback_mode="fork")
+    assert info.value.valid == FALLBACK_MODES
+
+
+@pytest.mark.parametrize(
+    ("old", "new"),
+    [
+        ({"fallback_mode": "async"}, "process"),
+        ({"fallback_mode": "async", "fallback_worker": "thread"}, "thread"),
+        ({"fallback_mode": "async", "fallback_worker": "process"}, "process"),
+        ({"fallback_mode": "process", "fallback_worker": "thread"}, "thread"),
+        ({"fallback_worker": "thread"}, "sync"),  # the worker never mattered in sync mode
+    ],
+)
+def test_the_old_fallback_spellings_map_to_the_mode_with_a_warning(old, new) -> None:
+    with pytest.warns(DeprecationWarning, match="deprecated"):
+        p = ReplannerParams(**old)
+    assert p.fallback_mode == new
+    assert p.fallback_worker == ("thread" if new == "thread" else "process")
+
+
+def test_the_old_fallback_worker_keyword_works_in_replace() -> None:
+    with pytest.warns(DeprecationWarning, match="fallback_worker"):
+        p = ReplannerParams(fallback_mode="process").replace(fallback_worker="thread")
+    assert p.fallback_mode == "thread"
+    with pytest.warns(DeprecationWarning), pytest.raises(UnknownOptionError, match="process"):
+        ReplannerParams(fallback_mode="async", fallback_worker="fork")
+    with pytest.warns(DeprecationWarning, match="ASYNC_FALLBACK_MODES"):
+        assert elastic.params.FALLBACK_WORKERS == ASYNC_FALLBACK_MODES
 
 
 def test_replanner_params_replace_lists_valid_names() -> None:

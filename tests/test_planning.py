@@ -13,7 +13,13 @@ import numpy as np
 import pytest
 
 from elastic.control.plan_worker import ProcessWorker, ThreadWorker
-from elastic.control.planning import AsyncPlanning, PlanOutcome, PlanRequest, SyncPlanning
+from elastic.control.planning import (
+    AsyncPlanning,
+    PlanOutcome,
+    PlanRequest,
+    StripFactory,
+    SyncPlanning,
+)
 from elastic.errors import PlanningError
 from elastic.geometry.arm import PlanarArm
 from elastic.geometry.scene import Circle, Scene
@@ -25,6 +31,7 @@ PARK = np.array([np.pi / 2, np.pi / 4])
 GOAL = np.array([3 * np.pi / 4, np.pi / 2])
 EMPTY = Scene([])
 WORKERS = {"thread": ThreadWorker, "process": ProcessWorker}
+STRIP = StripFactory(StripParams(), 1.0)  # the strips a replanner at 1 rad/s builds
 
 
 def plan_workers() -> list:
@@ -139,7 +146,7 @@ def test_sync_planning_plans_in_submit_and_hands_over_at_once(tmp_path):
 def test_a_newer_request_replaces_one_that_has_not_started(kind, tmp_path):
     """While request 1 runs, 2 then 3 arrive: 2 is never planned, 3 is planned next."""
     log = tmp_path / "log"
-    worker = WORKERS[kind]({"planner": LoggedLine(log, 0.2)}, ARM, StripParams())
+    worker = WORKERS[kind]({"planner": LoggedLine(log, 0.2)}, ARM, STRIP)
     try:
         worker.submit(request(1, start=PARK))
         time.sleep(0.05)  # request 1 is being planned
@@ -154,7 +161,7 @@ def test_a_newer_request_replaces_one_that_has_not_started(kind, tmp_path):
 
 @pytest.mark.parametrize("kind", WORKERS)
 def test_the_worker_builds_the_strip_where_the_plan_was_made(kind, tmp_path):
-    worker = WORKERS[kind]({"planner": LoggedLine(tmp_path / "log")}, ARM, StripParams())
+    worker = WORKERS[kind]({"planner": LoggedLine(tmp_path / "log")}, ARM, STRIP)
     try:
         req = PlanRequest(1, "planner", PARK, GOAL, EMPTY, 0.0, time.perf_counter(), check=True)
         worker.submit(req)
@@ -173,7 +180,7 @@ def test_a_plan_broken_where_it_was_made_is_a_failure_not_a_stale_plan(kind, tmp
     built on it against the same scene is broken, so the outcome is a failure with the reason."""
     mid = ARM.fk(0.5 * (PARK + GOAL))[1:].mean(axis=0)
     scene = Scene([Circle(mid, 1.5)])
-    worker = WORKERS[kind]({"planner": LoggedLine(tmp_path / "log")}, ARM, StripParams())
+    worker = WORKERS[kind]({"planner": LoggedLine(tmp_path / "log")}, ARM, STRIP)
     try:
         worker.submit(PlanRequest(1, "planner", PARK, GOAL, scene, 0.0, 0.0, check=True))
         assert worker.wait(1, 30.0)
@@ -190,7 +197,7 @@ def test_a_planning_error_is_a_reason_and_a_bug_is_an_error(kind):
         def plan(self, start, goal, scene):
             raise PlanningError("no way through")
 
-    worker = WORKERS[kind]({"planner": Fails(), "fallback": Broken()}, ARM, StripParams())
+    worker = WORKERS[kind]({"planner": Fails(), "fallback": Broken()}, ARM, STRIP)
     try:
         worker.submit(request(1))
         assert worker.wait(1, 30.0)
@@ -206,7 +213,7 @@ def test_a_planning_error_is_a_reason_and_a_bug_is_an_error(kind):
 @pytest.mark.parametrize("kind", WORKERS)
 def test_nothing_is_left_running_after_close_even_mid_plan(kind, tmp_path):
     before = plan_workers()
-    worker = WORKERS[kind]({"planner": LoggedLine(tmp_path / "log", 0.3)}, ARM, StripParams())
+    worker = WORKERS[kind]({"planner": LoggedLine(tmp_path / "log", 0.3)}, ARM, STRIP)
     assert len(plan_workers()) == len(before) + 1 and worker.alive
     worker.submit(request(1))
     time.sleep(0.05)  # mid-plan
@@ -226,9 +233,10 @@ def test_the_planner_process_ends_when_its_parent_is_killed(tmp_path):
     script = (
         "import time, numpy as np\n"
         "from elastic.geometry.arm import PlanarArm\n"
+        "from elastic.control.planning import StripFactory\n"
         "from elastic.params import StripParams\n"
         "from elastic.control.plan_worker import ProcessWorker\n"
-        "w = ProcessWorker({}, PlanarArm((10.0, 7.0)), StripParams())\n"
+        "w = ProcessWorker({}, PlanarArm((10.0, 7.0)), StripFactory(StripParams(), 1.0))\n"
         "print(w._process.pid, flush=True)\n"
         "time.sleep(600)\n"
     )

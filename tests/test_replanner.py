@@ -162,13 +162,21 @@ def test_bad_parameters_raise() -> None:
         Event("teleport", 0.0, "no such kind")
 
 
+def _time_to_goal(strip) -> float:
+    """s along the strip at ``v``: ``sum_j |q_{j+1} - q_j|_inf / v``, from its nodes."""
+    return float(np.abs(np.diff(strip.configs, axis=0)).max(axis=1).sum() / strip.max_joint_speed)
+
+
 def test_strip_params_pass_through_and_speed_is_shared() -> None:
+    """One speed limit: the replanner's, read by the strips it builds (their time stamps)."""
     p = StraightPlanner(ARM)
     rp = Replanner(ARM, GOAL, p, p, max_joint_speed=2.0, strip=StripParams(sweeps=1, max_step=0.02))
     assert rp.params.strip.sweeps == 1 and rp.params.strip.max_step == 0.02
-    assert rp.params.strip.max_joint_speed == 2.0 == rp.max_joint_speed
+    assert rp.max_joint_speed == 2.0 == rp.params.max_joint_speed
     rp.step(PARK, Scene(), 0.02)
     assert rp.strip is not None and rp.strip.params == rp.params.strip
+    assert rp.strip.max_joint_speed == 2.0
+    assert rp.strip.times[-1] == pytest.approx(_time_to_goal(rp.strip))
     assert "strip" in {f.name for f in dataclasses.fields(ReplannerParams)}
 
 
@@ -177,8 +185,20 @@ def test_params_object_and_overrides_combine() -> None:
     base = ReplannerParams(max_joint_speed=0.5, retry_interval=0.2)
     rp = Replanner(ARM, GOAL, p, None, base, goal_tolerance=0.01)
     assert rp.params == base.replace(goal_tolerance=0.01)
-    assert rp.max_joint_speed == 0.5 and rp.params.strip.max_joint_speed == 0.5
+    assert rp.max_joint_speed == 0.5
+    rp.step(PARK, Scene(), 0.02)
+    assert rp.strip is not None and rp.strip.max_joint_speed == 0.5
     assert Replanner(ARM, GOAL, p, None).params == ReplannerParams()
+
+
+def test_a_deprecated_strip_speed_does_not_override_the_replanners() -> None:
+    """As before the move, a StripParams(max_joint_speed=...) inside the replanner's params is
+    not its limit: the strips take the replanner's."""
+    with pytest.warns(DeprecationWarning):
+        strip = StripParams(max_joint_speed=0.25)
+    rp = Replanner(ARM, GOAL, StraightPlanner(ARM), None, max_joint_speed=2.0, strip=strip)
+    rp.step(PARK, Scene(), 0.02)
+    assert rp.strip is not None and rp.strip.max_joint_speed == 2.0 == rp.max_joint_speed
 
 
 # ----------------------------------------------------------------------------- the motion

@@ -1,7 +1,7 @@
-"""The replanner with its plans made beside the loop (``fallback_mode="async"``): a tick never
-waits for a plan, the arm holds or evades with certified motions meanwhile, a plan is used only
-once re-certified from where the arm then is, a stale one is asked for again, and nothing keeps
-running after ``close()``, an exception or Ctrl-C.
+"""The replanner with its plans made beside the loop (``fallback_mode`` "process" or "thread"):
+a tick never waits for a plan, the arm holds or evades with certified motions meanwhile, a plan is
+used only once re-certified from where the arm then is, a stale one is asked for again, and
+nothing keeps running after ``close()``, an exception or Ctrl-C.
 
 The tests assert the structure (the order of events, which tick a plan is used in relative to
 the plan's own measured duration, certificates, live threads and processes), never wall-clock
@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import os
 import signal
+import threading
 import time
 from pathlib import Path
 
@@ -21,7 +22,7 @@ import pytest
 from elastic.control.replanner import Replanner
 from elastic.errors import InputError
 from elastic.geometry.scene import Circle, Scene
-from elastic.params import FALLBACK_WORKERS
+from elastic.params import ASYNC_FALLBACK_MODES
 from sim.episode import EpisodeConfig, elastic_controller, run_episode
 from tests.moving_world import Disc, MovingWorld
 from tests.oracle import min_clearance_dense
@@ -72,11 +73,10 @@ class CatchingUp:
 
 
 def asynchronous(planner, fallback, worker: str, **kw) -> Replanner:
-    return Replanner(ARM, GOAL, planner, fallback, fallback_mode="async", fallback_worker=worker,
-                     **kw)  # fmt: skip
+    return Replanner(ARM, GOAL, planner, fallback, fallback_mode=worker, **kw)
 
 
-@pytest.mark.parametrize("worker", FALLBACK_WORKERS)
+@pytest.mark.parametrize("worker", ASYNC_FALLBACK_MODES)
 def test_a_planner_that_sleeps_200_ms_never_holds_up_a_tick(worker, tmp_path):
     """The first tick returns while the plan is still being made; until the plan is usable the
     arm holds with certified motions; the plan is used no earlier than its own duration after
@@ -110,7 +110,7 @@ def test_a_planner_that_sleeps_200_ms_never_holds_up_a_tick(worker, tmp_path):
         assert cmd.mode == "follow"
 
 
-@pytest.mark.parametrize("worker", FALLBACK_WORKERS)
+@pytest.mark.parametrize("worker", ASYNC_FALLBACK_MODES)
 def test_catching_up_lets_a_slow_plan_arrive_in_a_loop_faster_than_real_time(worker):
     """With catch_up between ticks (what sim.episode does under measured latency) a loop that
     would run far ahead of real time still gets the 200 ms plan, held meanwhile."""
@@ -127,7 +127,7 @@ def test_catching_up_lets_a_slow_plan_arrive_in_a_loop_faster_than_real_time(wor
         assert rp.time - dt >= plan.seconds - 1e-9 and cmd.mode == "follow"
 
 
-@pytest.mark.parametrize("worker", FALLBACK_WORKERS)
+@pytest.mark.parametrize("worker", ASYNC_FALLBACK_MODES)
 def test_a_stale_plan_is_discarded_and_asked_for_again(worker):
     """The first plan is made while the disc is far away; by the time it is usable the disc has
     moved onto its middle. It is discarded (plan_stale, never followed), planned again from the
@@ -152,7 +152,7 @@ def test_a_stale_plan_is_discarded_and_asked_for_again(worker):
         assert min_clearance_dense(ARM, blocked, rp.strip.configs) > 0.0
 
 
-@pytest.mark.parametrize("worker", FALLBACK_WORKERS)
+@pytest.mark.parametrize("worker", ASYNC_FALLBACK_MODES)
 def test_moving_world_episodes_are_safe_with_plans_made_beside_the_loop(worker) -> None:
     """The safety property of the synchronous loop holds whatever the plans' timing: every
     executed motion passes the dense oracle and is certified."""
@@ -167,7 +167,7 @@ def test_moving_world_episodes_are_safe_with_plans_made_beside_the_loop(worker) 
         check_events(out["events"], dt)
 
 
-@pytest.mark.parametrize("worker", FALLBACK_WORKERS)
+@pytest.mark.parametrize("worker", ASYNC_FALLBACK_MODES)
 def test_an_occupied_goal_is_waited_for_then_reached_with_plans_beside_the_loop(worker) -> None:
     """As the synchronous test: a disc parks on the goal for 1.5 s; said once, then reached."""
     dt, retry = 0.04, 0.4
@@ -192,7 +192,7 @@ def test_sync_mode_is_the_default_and_starts_nothing() -> None:
     rp.close()
 
 
-@pytest.mark.parametrize("worker", FALLBACK_WORKERS)
+@pytest.mark.parametrize("worker", ASYNC_FALLBACK_MODES)
 def test_nothing_runs_after_close_or_an_exception_inside_the_context(worker):
     before = plan_workers()
     rp = asynchronous(Sleepy(StraightPlanner(ARM), 0.3), None, worker)
@@ -206,6 +206,40 @@ def test_nothing_runs_after_close_or_an_exception_inside_the_context(worker):
         with asynchronous(Sleepy(StraightPlanner(ARM), 0.3), None, worker) as rp:
             rp.step(PARK, FAR, 0.01)
             raise RuntimeError("boom")
+    assert plan_workers() == before
+
+
+@pytest.mark.parametrize("worker", ASYNC_FALLBACK_MODES)
+def test_a_strip_made_beside_the_loop_takes_the_replanners_speed_limit(worker):
+    """The worker builds its strips with the replanner's one joint speed limit: the followed
+    strip's time stamps are its node steps at 0.5 rad/s (an independent sum)."""
+    dt = 0.01
+    with asynchronous(StraightPlanner(ARM), None, worker, max_joint_speed=0.5) as rp:
+        rp.step(PARK, FAR, dt)
+        for _ in range(10_000):
+            if rp.strip is not None:
+                break
+            rp.catch_up()
+            rp.step(PARK, FAR, dt)
+        strip = rp.strip
+        assert strip is not None and strip.max_joint_speed == 0.5 == rp.max_joint_speed
+        steps = np.abs(np.diff(strip.configs, axis=0)).max(axis=1)
+        assert strip.times[-1] == pytest.approx(steps.sum() / 0.5)
+
+
+@pytest.mark.parametrize(
+    ("old", "kind"), [({}, "process"), ({"fallback_worker": "thread"}, "thread")]
+)
+def test_the_old_async_spelling_still_starts_its_worker(old, kind):
+    """``fallback_mode="async"`` (with the deprecated ``fallback_worker``) warns and runs the
+    plans beside the loop in the worker it named, as before."""
+    before = plan_workers()
+    with pytest.warns(DeprecationWarning, match="deprecated"):
+        rp = Replanner(ARM, GOAL, StraightPlanner(ARM), None, fallback_mode="async", **old)
+    with rp:
+        assert rp.params.fallback_mode == kind
+        (new,) = [w for w in plan_workers() if w not in before]
+        assert isinstance(new, threading.Thread) == (kind == "thread")
     assert plan_workers() == before
 
 
@@ -228,7 +262,7 @@ class Raising:
         return getattr(self.inner, name)
 
 
-@pytest.mark.parametrize("worker", FALLBACK_WORKERS)
+@pytest.mark.parametrize("worker", ASYNC_FALLBACK_MODES)
 @pytest.mark.parametrize("sigint", [False, True], ids=["exception", "ctrl-c"])
 def test_an_episode_leaves_nothing_running_after_an_exception_or_ctrl_c(worker, sigint):
     """Every leg's replanner has a worker (measured latency: async); a failing step or a Ctrl-C
@@ -240,7 +274,7 @@ def test_an_episode_leaves_nothing_running_after_an_exception_or_ctrl_c(worker, 
         rp = elastic_controller(arm, goal, config)
         rp.close()  # rebuilt with the worker under test
         made.append(Replanner(arm, goal, rp.planner, rp.fallback,
-                              rp.params.replace(fallback_worker=worker)))  # fmt: skip
+                              rp.params.replace(fallback_mode=worker)))  # fmt: skip
         return Raising(made[-1], at=150, sigint=sigint)
 
     cfg = EpisodeConfig(mode="crossing", n_obstacles=4, seed=0, duration=5.0, latency="measured")
@@ -250,5 +284,5 @@ def test_an_episode_leaves_nothing_running_after_an_exception_or_ctrl_c(worker, 
     else:
         with pytest.raises(RuntimeError, match="controller bug"):
             run_episode(cfg, controller_factory=factory)
-    assert made and all(m.params.fallback_mode == "async" for m in made)
+    assert made and all(m.params.fallback_mode == worker for m in made)
     assert plan_workers() == before

@@ -1,4 +1,4 @@
-"""The strip's compiled sweep steps against the numpy reference (``ElasticStrip._steps``).
+"""The strip's compiled sweep steps against the numpy reference (``elastic.strip.deform.steps``).
 
 Both paths run on copies of the same strip state, with and without external forces and a
 posture gain: the steps, the step factors and the stored forces must agree to rounding, and
@@ -15,6 +15,7 @@ import pytest
 from bezier.paper import ARM, GOAL, PARK
 from elastic import jit
 from elastic.params import StripParams
+from elastic.strip.deform import steps
 from elastic.strip.elastic_strip import ElasticStrip
 from sim.bench.tick.scenes import drifting_circles, straight_strip
 
@@ -23,9 +24,9 @@ pytestmark = pytest.mark.skipif(not jit.available(), reason="numba is not instal
 
 def _both(strip: ElasticStrip, external):
     fast, ref = copy.deepcopy(strip), copy.deepcopy(strip)
-    out_fast = fast._steps(external)
+    out_fast = steps(fast._ev, fast._nodes, external)
     with jit.reference_only():
-        out_ref = ref._steps(external)
+        out_ref = steps(ref._ev, ref._nodes, external)
     return (fast, out_fast), (ref, out_ref)
 
 
@@ -44,7 +45,7 @@ def test_steps_agree(posture, nodes):
             if a is not None:
                 np.testing.assert_allclose(a[0], b[0], rtol=0, atol=1e-14)
                 np.testing.assert_allclose(a[1], b[1], rtol=0, atol=1e-15)
-            np.testing.assert_allclose(fast._prev, ref._prev, rtol=0, atol=1e-14)
+            np.testing.assert_allclose(fast._nodes.prev, ref._nodes.prev, rtol=0, atol=1e-14)
 
 
 def test_a_relaxed_strip_takes_no_step_on_both_paths():

@@ -1,6 +1,7 @@
 """The replanning loop: :class:`Replanner` (one ``step`` per control tick, returning a
-:class:`Command`), the evasion, the certified motion of each tick, the plan worker that runs the
-fallback beside the loop, and the :class:`Event` records a review reads.
+:class:`Command`), its plan handling (the strip kept, replanned when broken), the evasion, the
+certified motion of each tick, the plan worker that runs the fallback beside the loop, and the
+:class:`Event` records a review reads.
 """
 
 from elastic.control.command import Command

@@ -43,10 +43,9 @@ import threading
 import warnings
 from multiprocessing.connection import Connection
 
-from elastic.control.planning import PlanOutcome, PlanRequest, run_plan
+from elastic.control.planning import PlanOutcome, PlanRequest, StripFactory, run_plan
 from elastic.errors import InputError
 from elastic.geometry.arm import PlanarArm
-from elastic.params import StripParams
 from elastic.planners.protocol import Planner
 
 _STOP = None  # the message that ends a worker process
@@ -57,10 +56,11 @@ class ThreadWorker:
 
     Args:
         planners: ``role -> planner``.
-        arm, strip: for the check of :func:`~elastic.control.planning.run_plan`.
+        arm, strip: for the check of :func:`~elastic.control.planning.run_plan` (the strip the
+            replanner would build, with its tunables and joint speed limit).
     """
 
-    def __init__(self, planners: dict[str, Planner], arm: PlanarArm, strip: StripParams) -> None:
+    def __init__(self, planners: dict[str, Planner], arm: PlanarArm, strip: StripFactory) -> None:
         self._planners, self._arm, self._strip = planners, arm, strip
         self._cond = threading.Condition()
         self._next: PlanRequest | None = None
@@ -117,7 +117,7 @@ def _serve_process(
     parent_end: Connection,
     planners: dict[str, Planner],
     arm: PlanarArm,
-    strip: StripParams,
+    strip: StripFactory,
 ) -> None:
     """The worker process: answer the newest request until told to stop or orphaned."""
     parent_end.close()  # else the pipe never reads EOF here when the parent dies (kill -9)
@@ -151,15 +151,15 @@ class ProcessWorker:
 
     Args:
         planners: ``role -> planner`` (inherited by the fork: need not be picklable).
-        arm, strip: for the check of :func:`~elastic.control.planning.run_plan`.
+        arm, strip: as for :class:`ThreadWorker`.
     """
 
-    def __init__(self, planners: dict[str, Planner], arm: PlanarArm, strip: StripParams) -> None:
+    def __init__(self, planners: dict[str, Planner], arm: PlanarArm, strip: StripFactory) -> None:
         try:
             ctx = multiprocessing.get_context("fork")
         except ValueError as exc:
             raise InputError(
-                "fallback_worker 'process' needs fork (a POSIX system); use 'thread'"
+                "fallback_mode 'process' needs fork (a POSIX system); use 'thread'"
             ) from exc
         self._conn, child = ctx.Pipe(duplex=True)
         self._last: PlanOutcome | None = None

@@ -7,18 +7,18 @@ The planners are pure functions of arm, endpoints and scene, so they can run any
 
 - :class:`SyncPlanning` plans inside ``submit``: the tick that asks waits for the plan, and
   ``poll`` hands it over in that tick (deterministic; the loop's ``fallback_mode="sync"``).
-- :class:`AsyncPlanning` hands the request to a :class:`~elastic.control.plan_worker.PlanWorker`
-beside
-  the loop and returns at once. Release rule: a plan requested at simulated time ``t_r`` (the
-  snapshot's time) and wall time ``w_r`` that finished at wall time ``w_f`` is usable from the
-  first tick whose snapshot time is at least ``t_r + (w_f - w_r)``: the world sees the plan's
-  real latency (queueing and transport included), rounded up to a tick, never less. It is not
-  usable earlier even when the loop runs slower than real time. When the loop runs faster,
-  :meth:`AsyncPlanning.catch_up` (called between ticks) waits on the wall clock until the plan is
-  done or the wall time since the request has caught up with the simulated time since it, so the
-  plan is not used later than its latency either (``sim.episode`` does this under measured
-  latency). One request is outstanding at a time: a newer request cancels an outdated one (not
-  started: dropped; running: its outcome is discarded).
+- :class:`AsyncPlanning` hands the request to a worker of :mod:`elastic.control.plan_worker`
+  beside the loop (``fallback_mode`` "process" or "thread") and returns at once. Release rule:
+  a plan requested at simulated time ``t_r`` (the snapshot's time) and wall time ``w_r`` that
+  finished at wall time ``w_f`` is usable from the first tick whose snapshot time is at least
+  ``t_r + (w_f - w_r)``: the world sees the plan's real latency (queueing and transport
+  included), rounded up to a tick, never less. It is not usable earlier even when the loop runs
+  slower than real time. When the loop runs faster, :meth:`AsyncPlanning.catch_up` (called
+  between ticks) waits on the wall clock until the plan is done or the wall time since the
+  request has caught up with the simulated time since it, so the plan is not used later than
+  its latency either (``sim.episode`` does this under measured latency). One request is
+  outstanding at a time: a newer request cancels an outdated one (not started: dropped;
+  running: its outcome is discarded).
 """
 
 from __future__ import annotations
@@ -94,8 +94,25 @@ class PlanOutcome:
     error: BaseException | None = None
 
 
+@dataclass(frozen=True)
+class StripFactory:
+    """How a replanner builds its strips, in its loop and in a worker: one joint speed limit.
+
+    Attributes:
+        params: the strip's tunables.
+        max_joint_speed: rad/s, the replanner's joint speed limit (the strips' time stamps).
+    """
+
+    params: StripParams
+    max_joint_speed: float
+
+    def build(self, arm: PlanarArm, traj: Trajectory) -> ElasticStrip:
+        """``ElasticStrip(arm, traj, params, max_joint_speed=...)`` (its errors pass through)."""
+        return ElasticStrip(arm, traj, self.params, max_joint_speed=self.max_joint_speed)
+
+
 def run_plan(
-    planner: Planner, request: PlanRequest, arm: PlanarArm, strip: StripParams | None
+    planner: Planner, request: PlanRequest, arm: PlanarArm, strip: StripFactory | None
 ) -> PlanOutcome:
     """Plan ``request`` with ``planner`` and time it; with ``request.check`` (and ``strip``) a
     strip is built on the plan against the request's scene (a broken one is a failure).
@@ -122,12 +139,12 @@ def run_plan(
 
 
 def _strip_where_made(
-    arm: PlanarArm, traj: Trajectory, request: PlanRequest, params: StripParams
+    arm: PlanarArm, traj: Trajectory, request: PlanRequest, factory: StripFactory
 ) -> tuple[ElasticStrip | None, str | None]:
     """``(strip, None)``: a strip built on ``traj`` from the request's start against its scene;
     ``(None, reason)`` when it is unusable there."""
     try:
-        strip = ElasticStrip(arm, traj, params)
+        strip = factory.build(arm, traj)
     except InputError as exc:
         return None, f"the strip cannot take the new plan: {exc}"
     status = strip.update(request.scene, request.start, 0.0)
@@ -192,8 +209,7 @@ class SyncPlanning:
 
 
 class AsyncPlanning:
-    """Serves requests on a :class:`~elastic.control.plan_worker.PlanWorker` beside the loop, with
-    the
+    """Serves requests on a worker beside the loop (:mod:`elastic.control.plan_worker`), with the
     release rule of the module docstring.
 
     Args:

@@ -5,46 +5,44 @@ Brock & Khatib, "Elastic Strips: A Framework for Motion Generation in Human Envi
 Control", ICRA 1993; ``docs/ARCHITECTURE.md`` places it among the layers. One
 :meth:`ElasticStrip.update` per control tick:
 
-1. attach: drop the nodes the robot has passed, make the measured ``q_now`` node 0;
-2. time stamps ``t_j`` from the joint speed limit (:func:`elastic.strip.bubbles.node_times`); with
+1. attach: drop the nodes the robot has passed, make the measured ``q_now`` node 0
+   (:meth:`elastic.strip.nodes.StripNodes.attach`);
+2. time stamps ``t_j = sum_{i<j} |q_{i+1} - q_i|_inf / max_joint_speed`` (s); with
    ``params.predict`` every node is checked against the obstacles predicted at its own time
-   clamped to the prediction horizon, ``tau_j = min(t_j, H)`` (``c + v tau_j``);
+   clamped to the prediction horizon, ``tau_j = min(t_j, H)`` (``c + v tau_j``;
+   :mod:`elastic.strip.evaluate`);
 3. close gaps: insert midpoints where neighbours fail the bubble test
-(:mod:`elastic.strip.bubbles`);
-4. ``sweeps`` deformation sweeps on the interior nodes (forces in :mod:`elastic.strip.forces`; with
-   ``params.task_consistent`` projected into the end effector's null space and pulled back onto
-   the path, :mod:`elastic.strip.task_consistent`): the
-   force is clamped to ``max_step`` and then scaled by the node's anti-oscillation factor (halved
-   when the force reverses between sweeps), and no step exceeds ``neighbour_step`` times the
-   distance to the nearer neighbour; on an arm with joint limits the moved node is projected onto
-   the limits' box (clipped joint by joint), so no node leaves it; a move is kept only if the
-   node's clearance stays above
-   ``safety_margin`` or does not decrease; redundant nodes are removed (eband's overlap test). A
-   sweep whose steps are all negligible (no obstacle within the influence distance and the strip
-   relaxed) is skipped, and so are the remaining ones;
-5. re-evaluate exactly, close gaps again, judge: ``ok`` only when node 0 is ``q_now``, the last
-   node is the goal and every node and segment passes the test of
+   ``D_j + v_max |tau_{j+1} - tau_j| < rho_j + rho_{j+1}`` (:func:`elastic.strip.nodes.close_gaps`);
+4. ``sweeps`` deformation sweeps of the interior nodes (:mod:`elastic.strip.deform`):
+   ``q_j += alpha_j clamp(Gamma_j)`` with ``Gamma_j`` the repulsion, contraction and posture
+   forces of :mod:`elastic.strip.forces` (with ``params.task_consistent`` projected into the end
+   effector's null space and pulled back onto the path, :mod:`elastic.strip.task_consistent`),
+   clamped to ``max_step`` and to ``neighbour_step`` times the distance to the nearer neighbour,
+   scaled by the node's anti-oscillation factor and projected onto the joint limits' box; a move
+   is kept only if the node's clearance stays above ``safety_margin`` or does not decrease;
+   after each sweep but the last the redundant nodes are removed (eband's overlap test,
+   :func:`elastic.strip.nodes.prune`). A sweep whose steps are all negligible (no obstacle within
+   the influence distance and the strip relaxed) is skipped, and so are the remaining ones;
+5. re-evaluate exactly, close gaps again, judge (:mod:`elastic.strip.judge`): ``ok`` only when
+   node 0 is ``q_now``, the last node is the goal and every node and segment passes the test of
    :func:`elastic.planners.certify.certify_path` with the clamped times, so
    ``certify_path(arm, scene, configs, prediction_times).ok``: the strip is collision-free against
    the scene predicted at the nodes' times, clamped to the horizon.
 
 Not ok is either broken (:data:`~elastic.strip.status.BROKEN_REASONS`, the caller replans) or
 :data:`~elastic.strip.status.BLOCKED_AHEAD`: a node is in collision only with the *predicted*
-obstacles
-(it is clear of the current snapshot; for the goal, its time stamp is also beyond the horizon) and
-everything before it is certified. The strip keeps deforming and the robot may follow the
-certified prefix (:attr:`ElasticStrip.certified_nodes`): replanning from scratch would likely be
-blocked by the same forecast. Blocked for longer than ``blocked_timeout`` it reports no
+obstacles (it is clear of the current snapshot; for the goal, its time stamp is also beyond the
+horizon) and everything before it is certified. The strip keeps deforming and the robot may
+follow the certified prefix (:attr:`ElasticStrip.certified_nodes`): replanning from scratch would
+likely be blocked by the same forecast. Blocked for longer than ``blocked_timeout`` it reports no
 convergence. A nan clearance counts as collision.
 
 The arm's own constraints are in the clearance
 (:meth:`elastic.geometry.clearance.ClearanceKernel.clearance`): with ``self_collision`` the
-self-distance
-is a term of the minimum and its repulsion is added to the obstacles'
+self-distance is a term of the minimum and its repulsion is added to the obstacles'
 (:mod:`elastic.geometry.self_collision`); a node outside the joint limits has clearance ``-inf``,
-so a
-strip that leaves them cannot be ok. The projection keeps the sweeps inside, and a midpoint of
-two nodes inside the box is inside it (the box is convex).
+so a strip that leaves them cannot be ok. The projection keeps the sweeps inside, and a midpoint
+of two nodes inside the box is inside it (the box is convex).
 
 Cost: at most one witness evaluation (distances with witness points, for the forces) per sweep
 that still needs forces, and distance-only clearances for the last sweep, the final
@@ -63,27 +61,19 @@ from elastic import jit
 from elastic.errors import InputError
 from elastic.geometry.arm import PlanarArm
 from elastic.geometry.scene import Scene
-from elastic.params import StripParams
+from elastic.params import StripParams, legacy_joint_speed, real
 from elastic.planners.certify import certify_path
 from elastic.planners.trajectory import Trajectory
-from elastic.strip.bubbles import connected, node_times, removable
-from elastic.strip.forces import (
-    contraction,
-    suppress_tangential,
-)
-from elastic.strip.status import (
-    BLOCKED_AHEAD,
-    BROKEN_ATTACH,
-    BROKEN_COLLISION,
-    BROKEN_CONVERGENCE,
-    BROKEN_GAP,
-    BROKEN_GOAL,
-    StripStatus,
-)
-from elastic.strip.task_consistent import task_consistent_force
+from elastic.strip.deform import interior_force, sweep
+from elastic.strip.evaluate import NodeEvaluator
+from elastic.strip.judge import Judge
+from elastic.strip.nodes import StripNodes, close_gaps, prune
+from elastic.strip.status import StripStatus
 from elastic.validate import as_config, positive
 
-_RELAXED = 1e-9  # rad: a sweep whose largest step is below this is skipped
+DEFAULT_JOINT_SPEED = 1.0
+"""rad/s: the joint speed limit of a strip built without one."""
+
 _WARM = threading.Event()
 
 
@@ -95,13 +85,21 @@ class ElasticStrip:
         trajectory: the initial plan; ``trajectory.start`` is the current configuration and
             ``trajectory.end`` the goal. At most ``params.max_nodes`` rows.
         params: the tunables (default :class:`~elastic.params.StripParams`).
+        max_joint_speed: rad/s (> 0, finite), the robot's joint speed limit that time-stamps the
+            nodes (keyword only; default :data:`DEFAULT_JOINT_SPEED`, or for one release the
+            deprecated ``params.max_joint_speed``). A
+            :class:`~elastic.control.replanner.Replanner` passes its own.
         **overrides: fields of :class:`~elastic.params.StripParams` replacing those of ``params``.
+
+    Raises:
+        UnknownOptionError: an unknown keyword (the message lists the valid ones).
+        InputError: a bad value.
 
     Attributes (read-only views, for recorders): ``configs (N, n)``, ``times (N,)`` s from now at
     which the robot reaches each node, ``prediction_times (N,)`` the times the nodes are checked
     at, ``goal (n,)``, ``status``, ``clearance (N,)`` at the prediction times,
     ``forces``/``external_forces (N, n)``, ``bubbles (N,)``, ``references (N, n)`` (the posture
-    targets), ``certified_nodes``.
+    targets), ``certified_nodes``, ``max_joint_speed`` (rad/s).
     """
 
     def __init__(
@@ -109,6 +107,8 @@ class ElasticStrip:
         arm: PlanarArm,
         trajectory: Trajectory,
         params: StripParams | None = None,
+        *,
+        max_joint_speed: float | None = None,
         **overrides: Any,
     ) -> None:
         if not isinstance(arm, PlanarArm):
@@ -118,10 +118,12 @@ class ElasticStrip:
         base = StripParams() if params is None else params
         if not isinstance(base, StripParams):
             raise InputError(f"params must be a StripParams, got {type(base).__name__}")
+        if max_joint_speed is None:
+            max_joint_speed = legacy_joint_speed(base)
+        speed = DEFAULT_JOINT_SPEED if max_joint_speed is None else max_joint_speed
         self.params = base.replace(**overrides)
         self.arm = arm
-        # Without obstacles every configuration is free (no joint limits, no self-pairs).
-        self._alone_free = not (arm.has_limits or arm.self_pairs.size)
+        self._ev = NodeEvaluator(arm, self.params, real(speed, "max_joint_speed", 0, strict=True))
         jit.warm_up()  # the compiled kernels, before a control loop needs them
         q = np.array(trajectory.configs, dtype=float)
         if q.shape[1] != arm.n:
@@ -132,34 +134,27 @@ class ElasticStrip:
             q = np.vstack((q, q))
         self._goal = q[-1].copy()
         self._goal.setflags(write=False)
-        self._horizon = float(self.params.prediction_horizon)
-        self._q = q
-        self._alpha = np.ones(len(q))  # per-node step factor (anti-oscillation)
-        self._prev = np.zeros_like(q)  # per-node force of the previous sweep
-        self._ref = q.copy()  # posture targets
-        self._t = node_times(q, self.params.max_joint_speed)
-        self._tau = np.minimum(self._t, self._horizon)
-        # The repulsion at the current nodes (zeros: none in reach), or None (stale).
-        self._ext: NDArray | None = None
+        self._nodes = StripNodes.from_plan(q, self._ev)
+        self._judge = Judge()
         self._scene: Scene | None = None
-        self._clear = np.full(len(q), np.nan)
-        self._stall = 0
-        self._last_min = np.inf
-        self._blocked = 0.0  # s the strip has been blocked ahead without a break
-        self._prefix = 0
         self._v_max_last = 0.0
         self._status = StripStatus(False, None, None, float("nan"), len(q))
 
     # ----------------------------------------------------------------------------- read access
     @property
+    def max_joint_speed(self) -> float:
+        """rad/s: the joint speed limit that time-stamps the nodes."""
+        return self._ev.max_joint_speed
+
+    @property
     def configs(self) -> NDArray:
         """``(N, n)`` the nodes, node 0 the robot's configuration at the last update."""
-        return self._q
+        return self._nodes.q
 
     @property
     def times(self) -> NDArray:
         """``(N,)`` s from the last update at which the robot reaches each node."""
-        return self._t
+        return self._nodes.t
 
     @property
     def prediction_times(self) -> NDArray:
@@ -167,7 +162,8 @@ class ElasticStrip:
 
         Zero offsets are used instead when ``params.predict`` is False (the current snapshot).
         """
-        return self._tau if self.params.predict else np.zeros_like(self._tau)
+        tau = self._nodes.tau
+        return tau if self.params.predict else np.zeros_like(tau)
 
     @property
     def goal(self) -> NDArray:
@@ -187,38 +183,35 @@ class ElasticStrip:
         may report a lower bound (the polygons' bounding discs), itself >= the influence distance:
         enough for its bubble and its forces, and it skips the polygons' exact geometry.
         """
-        return self._clear
+        return self._nodes.clear
 
     @property
     def certified_nodes(self) -> int:
         """How many leading nodes ``q_0 .. q_{k-1}`` form a certified path (N when ok).
 
         Every one of them is clear and each segment between them passes the bubble test: when
-        :data:`~elastic.strip.status.BLOCKED_AHEAD` the robot may follow the strip up to node ``k -
-        1``.
+        :data:`~elastic.strip.status.BLOCKED_AHEAD` the robot may follow the strip up to node
+        ``k - 1``.
         """
-        return self._prefix
+        return self._judge.prefix
 
     @property
     def references(self) -> NDArray:
         """``(N, n)`` each node's posture target (interpolated on insertion)."""
-        return self._ref
+        return self._nodes.ref
 
     def _external(self) -> NDArray | None:
         """The repulsion at the current nodes (measured on demand), None without obstacles."""
-        if self._ext is None and self._scene is not None and not self._empty(self._scene):
-            self._ext = self._measure(self._scene, self._q, self._tau, True)[1]
-        return self._ext
-
-    def _empty(self, scene: Scene) -> bool:
-        """No obstacle, and nothing else that makes forces (self-pairs)."""
-        return len(scene) == 0 and not self.arm.self_pairs.size
+        nodes, scene = self._nodes, self._scene
+        if nodes.ext is None and scene is not None and not self._ev.empty(scene):
+            nodes.ext = self._ev.measure(scene, nodes.q, nodes.tau, True)[1]
+        return nodes.ext
 
     @property
     def external_forces(self) -> NDArray:
         """``(N, n)`` the repulsion ``sum_p J_p^T F_p`` on each current node (0 before update)."""
         ext = self._external()
-        return np.zeros_like(self._q) if ext is None else ext
+        return np.zeros_like(self._nodes.q) if ext is None else ext
 
     @property
     def forces(self) -> NDArray:
@@ -226,9 +219,9 @@ class ElasticStrip:
 
         Zero on the fixed end nodes; it is the force the next sweep would apply.
         """
-        out = np.zeros_like(self._q)
-        if len(self._q) > 2:
-            out[1:-1] = self._interior_force(self.external_forces)
+        out = np.zeros_like(self._nodes.q)
+        if len(out) > 2:
+            out[1:-1] = interior_force(self._ev, self._nodes, self.external_forces)
         return out
 
     @property
@@ -238,10 +231,9 @@ class ElasticStrip:
         ``rho_j - v_max max(|tau_j - tau_{j-1}|, |tau_{j+1} - tau_j|) / 2``: two neighbours whose
         bubble bound ``D_j`` is below the sum of their bubbles pass the connection test.
         """
-        v_max = self._v_max_last
-        gaps = np.abs(np.diff(self._tau))
+        gaps = np.abs(np.diff(self._nodes.tau))
         half = 0.5 * np.maximum(np.append(gaps, 0.0), np.insert(gaps, 0, 0.0))
-        return self._clear - v_max * half
+        return self._nodes.clear - self._v_max_last * half
 
     def workspace_forces(self) -> tuple[NDArray, NDArray]:
         """``(points (K, 2), vectors (K, 2))``: the repulsive forces on the current nodes' links.
@@ -252,8 +244,8 @@ class ElasticStrip:
         if self._scene is None or not len(self._scene):
             return np.zeros((0, 2)), np.zeros((0, 2))
         p = self.params
-        dt = self._tau if p.predict else None
-        w = self._scene.kernel(self.arm).witnesses(self._q, dt, p.influence_distance)
+        dt = self._nodes.tau if p.predict else None
+        w = self._scene.kernel(self.arm).witnesses(self._nodes.q, dt, p.influence_distance)
         mag = p.repulsion_gain * np.maximum(p.influence_distance - w.distance, 0.0)
         active = mag > 0
         points, vectors = w.point[active], mag[active] * w.normal[active]
@@ -261,16 +253,16 @@ class ElasticStrip:
 
     def path_certified(self, scene: Scene) -> bool:
         """``certify_path`` on the nodes at their prediction times (static unless ``predict``)."""
-        times = self._tau if self.params.predict else None
-        return bool(certify_path(self.arm, scene, self._q, times).ok)
+        times = self._nodes.tau if self.params.predict else None
+        return bool(certify_path(self.arm, scene, self._nodes.q, times).ok)
 
     # ----------------------------------------------------------------------------- the update
     def update(self, scene: Scene, q_now: ArrayLike, dt: float) -> StripStatus:
-        """Attach ``q_now``, deform the strip against ``scene`` and judge it.
+        """Attach ``q_now``, deform the strip against ``scene`` and judge it (module docstring).
 
         Args:
             scene: the obstacles now (velocities used for prediction).
-            q_now: ``(n,)`` the measured configuration.
+            q_now: ``(n,)`` the measured configuration (rad).
             dt: s (>= 0) since the previous update (progress is read from ``q_now``; ``dt``
                 only counts toward ``blocked_timeout``).
 
@@ -281,304 +273,29 @@ class ElasticStrip:
             raise InputError(f"scene must be a Scene, got {type(scene).__name__}")
         q_now = as_config(q_now, self.arm.n, "q_now")
         dt = positive(dt, "dt", allow_zero=True)
-        p = self.params
+        p, ev, nodes = self.params, self._ev, self._nodes
         v_max = scene.max_speed if p.predict else 0.0
         self._v_max_last = v_max
         self._scene = scene
-        self._attach(q_now)
-        self._retime()
-        self._clear, self._ext = self._measure(scene, self._q, self._tau, True)
-        self._close_gaps(scene, v_max)
+        nodes.attach(q_now)
+        nodes.retime(ev)
+        nodes.clear, nodes.ext = ev.measure(scene, nodes.q, nodes.tau, True)
+        close_gaps(ev, nodes, scene, v_max)
         exact = True
-        for sweep in range(p.sweeps):
-            moved = self._sweep(scene, v_max, last=sweep == p.sweeps - 1)
+        for k in range(p.sweeps):
+            last = k == p.sweeps - 1
+            moved = sweep(ev, nodes, scene, forces=not last)
             if moved is None:  # relaxed: later sweeps would not move either
                 break
+            if not last and prune(ev, nodes, v_max):
+                moved = False
             exact &= moved
         if not exact:
-            self._retime()
-            self._clear, self._ext = self._measure(scene, self._q, self._tau, False)
-        self._close_gaps(scene, v_max)
-        self._status = self._judge(scene, q_now, v_max, dt)
+            nodes.retime(ev)
+            nodes.clear, nodes.ext = ev.measure(scene, nodes.q, nodes.tau, False)
+        close_gaps(ev, nodes, scene, v_max)
+        self._status = self._judge(ev, nodes, self._goal, scene, q_now, v_max, dt)
         return self._status
-
-    def _retime(self) -> None:
-        self._t = node_times(self._q, self.params.max_joint_speed)
-        self._tau = np.minimum(self._t, self._horizon)
-
-    def _measure(
-        self, scene: Scene, q: NDArray, tau: NDArray, forces: bool
-    ) -> tuple[NDArray, NDArray | None]:
-        """Clearances ``(N,)`` of nodes ``q (N, n)`` at times ``tau``; the repulsion if asked.
-
-        Distance-only (the clearance kernel) without forces; with them,
-        :meth:`~elastic.geometry.clearance.ClearanceKernel.repulsion`: the distances of its
-        witnesses
-        (polygon witnesses only for pairs within the influence distance; the others exert no
-        force) and ``(N, n)`` the torques ``sum_p J_p^T F_p``, zeros when none is in reach.
-        """
-        if len(scene) == 0 and self._alone_free:
-            return np.full(len(q), np.inf), None
-        dt = tau if self.params.predict else None
-        kernel = scene.kernel(self.arm)
-        if not forces:
-            return kernel.clearance(q, dt), None
-        p = self.params
-        clear, ext = kernel.repulsion(q, dt, p.influence_distance, p.repulsion_gain)
-        return clear, np.zeros_like(q) if ext is None else ext
-
-    def _attach(self, q_now: NDArray) -> None:
-        """Drop the nodes the robot has passed and make ``q_now`` node 0.
-
-        With c the node nearest to ``q_now`` (joint-space Euclidean), nodes before c are passed,
-        and c too when ``|q_now - q_{c+1}| < |q_c - q_{c+1}|`` (q_now is beyond c toward c+1).
-        The old node 0 (the previous measurement) is always replaced; the goal is never dropped.
-        """
-        q = self._q
-        diff = q - q_now
-        c = int(np.argmin(np.add.reduce(diff * diff, axis=1)))
-        if c < len(q) - 1:
-            ahead, seg = q_now - q[c + 1], q[c] - q[c + 1]
-            if ahead @ ahead < seg @ seg:
-                c += 1
-        k = min(max(c, 1), len(q) - 1)
-        q = q[k - 1 :].copy()
-        q[0] = q_now
-        self._q = q
-        self._alpha = self._alpha[k - 1 :].copy()
-        self._alpha[0] = 1.0
-        self._prev = self._prev[k - 1 :].copy()
-        self._prev[0] = 0.0
-        self._ref = self._ref[k - 1 :].copy()
-        self._ref[0] = q_now
-
-    def _take(self, keep: NDArray) -> None:
-        """Keep the nodes ``keep`` (a boolean mask) in every per-node array."""
-        self._q, self._t, self._clear = self._q[keep], self._t[keep], self._clear[keep]
-        self._tau = self._tau[keep]
-        self._alpha, self._prev, self._ref = self._alpha[keep], self._prev[keep], self._ref[keep]
-        if self._ext is not None:
-            self._ext = self._ext[keep]
-
-    def _interior_force(self, external: NDArray | None) -> NDArray:
-        """``(N-2, n)``: external + contraction + posture on the interior nodes, tangent removed."""
-        p = self.params
-        q = self._q
-        total = contraction(q, p.contraction_gain)
-        if external is not None:
-            total += external[1:-1]
-        if p.posture_gain:
-            total -= p.posture_gain * (q[1:-1] - self._ref[1:-1])
-        total = suppress_tangential(total, q)
-        if p.task_consistent:  # the end-effector path kept (elastic.strip.task_consistent)
-            return task_consistent_force(self.arm, q[1:-1], total, self._ref[1:-1])
-        return total
-
-    def _steps(self, external: NDArray | None) -> tuple[NDArray, NDArray] | None:
-        """``(step (N-2, n), alpha (N-2,))`` of the interior nodes, or None when all negligible.
-
-        ``q_j += alpha_j clamp(Gamma_j, max_step)`` (max-norm clamp), the step also at most
-        ``neighbour_step`` times the distance to the nearer neighbour; ``alpha_j`` halves when
-        ``Gamma_j`` reverses direction (the caller halves it for a rejected move) and otherwise
-        grows by ``step_growth`` up to 1. Scaling the clamped step (not the raw force) makes the
-        halving damp even when the force is far above the clamp.
-        """
-        p = self.params
-        q = self._q
-        if jit.compiled() and not p.task_consistent:  # the option has no compiled form
-            return self._steps_compiled(external)
-        gamma = self._interior_force(external)
-        alpha = self._alpha[1:-1]
-        reversed_ = np.add.reduce(gamma * self._prev[1:-1], axis=1) < 0
-        alpha = np.where(
-            reversed_,
-            np.maximum(0.5 * alpha, p.min_step_factor),
-            np.minimum(1.0, alpha * p.step_growth),
-        )
-        self._prev[1:-1] = gamma
-        biggest = np.maximum.reduce(np.abs(gamma), axis=1)
-        gaps = np.maximum.reduce(np.abs(q[1:] - q[:-1]), axis=1)  # (N-1,) max-norm spacing
-        room = p.neighbour_step * np.minimum(gaps[:-1], gaps[1:])
-        scale = np.minimum(alpha * p.max_step, room) / np.maximum(biggest, 1e-300)
-        np.minimum(scale, alpha, out=scale)
-        if not np.maximum.reduce(biggest * scale) > _RELAXED:
-            return None
-        return gamma * scale[:, None], alpha
-
-    def _steps_compiled(self, external: NDArray | None) -> tuple[NDArray, NDArray] | None:
-        """:meth:`_steps` by the compiled kernel (:mod:`elastic.strip.strip_kernels`)."""
-        from elastic.strip import strip_kernels as _kernels_strip
-
-        p, q = self.params, self._q
-        step, alpha = np.empty((len(q) - 2, q.shape[1])), np.empty(len(q) - 2)
-        ext = q if external is None else external  # not read without external forces
-        factors = (p.min_step_factor, p.step_growth, p.max_step, p.neighbour_step)
-        kernel: Any = _kernels_strip.steps  # a numba dispatcher
-        moves = kernel(
-            q, ext, external is not None, self._ref, float(p.posture_gain),
-            float(p.contraction_gain), self._alpha, self._prev, factors, _RELAXED, step, alpha,
-        )  # fmt: skip
-        return (step, alpha) if moves else None
-
-    def _sweep(self, scene: Scene, v_max: float, last: bool) -> bool | None:
-        """One deformation sweep of the interior nodes (steps of :meth:`_steps`).
-
-        A move is kept where the node's clearance stays above ``safety_margin`` or does not
-        decrease; elsewhere the node stays and its ``alpha`` halves. Returns None when no node
-        would move (nothing evaluated), else True when the state is exactly evaluated
-        (clearances at the current times).
-        """
-        p = self.params
-        q = self._q
-        if len(q) < 3:
-            return None
-        if self._ext is None and self._scene is not None and not self._empty(self._scene):
-            self._ext = self._measure(scene, q, self._tau, True)[1]
-        steps = self._steps(self._ext)
-        if steps is None:
-            return None
-        step, alpha = steps
-        cand = q.copy()
-        cand[1:-1] += step
-        if self.arm.has_limits:  # the step projected onto the joint limits' box
-            cand[1:-1] = np.clip(cand[1:-1], self.arm.lower, self.arm.upper)
-        t_c = node_times(cand, p.max_joint_speed)
-        tau_c = np.minimum(t_c, self._horizon)
-        clear_c, ext_c = self._measure(scene, cand, tau_c, not last)
-        accept = (clear_c > p.safety_margin) | (clear_c >= self._clear)
-        accept[0] = accept[-1] = True  # fixed end nodes: only the goal's time changed
-        exact = bool(accept.all())
-        if exact:
-            self._q, self._t, self._tau, self._ext, self._clear = cand, t_c, tau_c, ext_c, clear_c
-            self._alpha[1:-1] = alpha
-        else:
-            halved = np.maximum(0.5 * alpha, p.min_step_factor)
-            self._alpha[1:-1] = np.where(accept[1:-1], alpha, halved)
-            self._q = np.where(accept[:, None], cand, q)
-            self._clear = np.where(accept, clear_c, self._clear)
-            if ext_c is not None and self._ext is not None:
-                self._ext = np.where(accept[:, None], ext_c, self._ext)
-            else:
-                self._ext = None
-            self._retime()
-        if not last:
-            drop = removable(self.arm, self._q, self._tau, self._clear, v_max, p.bubble_overlap)
-            bad = ~(self._clear > 0)  # nan counts as collision
-            drop[1:-1] |= bad[:-2] & bad[1:-1] & bad[2:]  # inside a run in collision: no use
-            if drop.any():
-                self._take(~drop)
-                exact = False
-        return exact
-
-    def _close_gaps(self, scene: Scene, v_max: float) -> int | None:
-        """Insert midpoints (times averaged) into segments failing the bubble test, recursively.
-
-        A segment with a node in collision is not split (it cannot pass), nor is any segment
-        beyond the first node in collision: the strip there cannot be certified until that node
-        clears (:meth:`_judge` looks no further), and splitting it while the obstacle passes
-        would only pile up nodes. Returns the first segment still failing, or ``None``.
-        """
-        p = self.params
-        for depth in range(p.max_insert_depth + 1):
-            ok = connected(self.arm, self._q, self._tau, self._clear, v_max)
-            if ok.all():
-                return None
-            bad = ~(self._clear > 0)  # nan counts as collision
-            hopeless = bad[:-1] | bad[1:]
-            if bad.any():
-                hopeless[int(bad.argmax()) :] = True
-            long = np.maximum.reduce(np.abs(self._q[1:] - self._q[:-1]), axis=1) > p.min_split
-            split = np.flatnonzero(~ok & ~hopeless & long)
-            if split.size == 0 or depth == p.max_insert_depth:
-                return int(np.flatnonzero(~ok)[0])
-            if len(self._q) + split.size > p.max_nodes:
-                return int(split[0])
-            a, b = split, split + 1
-            q_m = 0.5 * (self._q[a] + self._q[b])
-            t_m = 0.5 * (self._t[a] + self._t[b])
-            tau_m = np.minimum(t_m, self._horizon)
-            clear_m, ext_m = self._measure(scene, q_m, tau_m, self._ext is not None)
-            self._q = np.insert(self._q, b, q_m, axis=0)
-            self._t = np.insert(self._t, b, t_m)
-            self._tau = np.insert(self._tau, b, tau_m)
-            self._clear = np.insert(self._clear, b, clear_m)
-            self._alpha = np.insert(self._alpha, b, np.minimum(self._alpha[a], self._alpha[b]))
-            self._prev = np.insert(self._prev, b, 0.0, axis=0)
-            self._ref = np.insert(self._ref, b, 0.5 * (self._ref[a] + self._ref[b]), axis=0)
-            if self._ext is not None and ext_m is not None:
-                self._ext = np.insert(self._ext, b, ext_m, axis=0)
-            else:
-                self._ext = None
-        return None  # pragma: no cover - the loop returns at depth == max_insert_depth
-
-    def _gap_predicted(self, scene: Scene, j: int) -> bool:
-        """Segment ``j`` fails the bubble test only by prediction: it passes on the snapshot.
-
-        The static test ``D_j < rho_j(0) + rho_{j+1}(0)`` with both clearances measured on the
-        current obstacles.
-        """
-        if not self.params.predict:
-            return False
-        q = self._q[j : j + 2]
-        rho = scene.clearance(self.arm, q)
-        return bool(connected(self.arm, q, np.zeros(2), rho, 0.0)[0] and rho.min() > 0)
-
-    def _judge(self, scene: Scene, q_now: NDArray, v_max: float, dt: float) -> StripStatus:
-        """The status of the final state; ``ok`` exactly when the certificate test passes.
-
-        Broken (in this order): the goal in collision within the horizon or now; node 0 in
-        collision; an interior node in collision now (not only predicted); a gap before the first
-        node in collision that fails on the current snapshot too. Otherwise the first failing node
-        or gap, blocked only by prediction, is :data:`BLOCKED_AHEAD` (until
-        ``blocked_timeout``), and a strip squeezed for ``stall_updates`` updates does not
-        converge.
-        """
-        p = self.params
-        q, clear, n_nodes = self._q, self._clear, len(self._q)
-        min_c = float(clear.min())
-        seg_ok = connected(self.arm, q, self._tau, clear, v_max)
-        bad = ~(clear > 0)  # nan counts as collision
-        fail = bad.copy()
-        fail[1:] |= ~seg_ok
-        self._prefix = int(fail.argmax()) if fail.any() else n_nodes
-
-        def broken(reason: str, node: int) -> StripStatus:
-            self._blocked = 0.0
-            return StripStatus(False, reason, node, min_c, n_nodes)
-
-        def now_colliding(idx: NDArray) -> NDArray:
-            """The nodes ``idx`` in collision with the current snapshot (not only predicted)."""
-            if not p.predict:
-                return idx
-            return idx[~(scene.clearance(self.arm, q[idx]) > 0)]
-
-        goal = n_nodes - 1
-        if bad[goal] and (self._t[goal] <= self._horizon or now_colliding(np.array([goal])).size):
-            return broken(BROKEN_GOAL, goal)
-        if bad[0]:
-            return broken(BROKEN_ATTACH, 0)
-        interior = np.flatnonzero(bad[1:-1]) + 1
-        colliding = now_colliding(interior) if interior.size else interior
-        if colliding.size:
-            return broken(BROKEN_COLLISION, int(colliding[0]))
-        k = self._prefix
-        if k < n_nodes and not bad[k] and not self._gap_predicted(scene, k - 1):
-            return broken(BROKEN_ATTACH if k == 1 else BROKEN_GAP, k - 1)
-        if k < n_nodes:  # node k, or the segment to it, is blocked by the predicted obstacles
-            self._blocked += dt
-            if p.blocked_timeout and self._blocked > p.blocked_timeout:  # stays broken
-                return StripStatus(False, BROKEN_CONVERGENCE, k, min_c, n_nodes)
-            return StripStatus(False, BLOCKED_AHEAD, k, min_c, n_nodes)
-        self._blocked = 0.0
-        worse = min_c < p.safety_margin and min_c < self._last_min
-        self._stall = self._stall + 1 if worse else 0
-        self._last_min = min_c
-        if p.stall_updates and self._stall >= p.stall_updates:
-            return broken(BROKEN_CONVERGENCE, int(np.argmin(clear)))
-        ends = bool(np.array_equal(q[0], q_now) and np.array_equal(q[-1], self._goal))
-        if not ends:  # the construction above guarantees it
-            return broken(BROKEN_GAP, 0)
-        return StripStatus(True, None, None, min_c, n_nodes)
 
 
 def warm_up() -> None:

@@ -1,10 +1,10 @@
 """Compiled steps of the strip's deformation sweep (numba; see :mod:`elastic.jit`).
 
-:func:`steps` is ``ElasticStrip._steps`` (with ``_interior_force``,
-:func:`elastic.strip.forces.contraction` and :func:`elastic.strip.forces.suppress_tangential`) in
-one call:
-the same operations per node, in loops; the numpy path in ``elastic/strip.py`` is the
-reference, which the tests compare it with.
+:func:`steps` is :func:`elastic.strip.deform.steps` (with
+:func:`~elastic.strip.deform.interior_force`, :func:`elastic.strip.forces.contraction` and
+:func:`elastic.strip.forces.suppress_tangential`) in one call: the same operations per node, in
+loops; the numpy path in :mod:`elastic.strip.deform` is the reference, which the tests compare it
+with.
 """
 
 from __future__ import annotations
