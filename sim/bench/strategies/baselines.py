@@ -25,7 +25,6 @@ their inputs, the counters and the command are the base class's).
 from __future__ import annotations
 
 import time
-from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -34,6 +33,7 @@ from elastic.control.events import Event
 from elastic.errors import PlanningError
 from elastic.geometry.arm import PlanarArm
 from elastic.geometry.scene import Scene
+from elastic.planners.protocol import Planner
 from elastic.planners.trajectory import Trajectory
 from elastic.validate import positive
 from sim.bench.strategies.base import StrategyCommand, StrategyController
@@ -115,7 +115,7 @@ class _Baseline(StrategyController):
             self.plan_ms.append(1e3 * (time.perf_counter() - t_start))
         return self._command(q, q0, dt, events, mode)
 
-    def _plan(self, planner: Any, q0: NDArray, scene: Scene) -> Trajectory | None:
+    def _plan(self, planner: Planner, q0: NDArray, scene: Scene) -> Trajectory | None:
         """``planner.plan(q0, goal, scene)``, or None when it fails (counted)."""
         self.plans += 1
         try:
@@ -140,7 +140,7 @@ class OpenLoop(_Baseline):
     """
 
     def __init__(
-        self, arm: PlanarArm, goal: ArrayLike, planner: Any, max_joint_speed: float = 1.0
+        self, arm: PlanarArm, goal: ArrayLike, planner: Planner, max_joint_speed: float = 1.0
     ) -> None:
         super().__init__(arm, goal, max_joint_speed)
         self.planner = planner
@@ -183,7 +183,7 @@ class ReplanFromScratch(_Baseline):
         self,
         arm: PlanarArm,
         goal: ArrayLike,
-        planner: Any,
+        planner: Planner,
         max_joint_speed: float = 1.0,
         replan_interval: float = REPLAN_INTERVAL,
     ) -> None:
