@@ -112,11 +112,20 @@ class Controller(Protocol):
         holds: times it started holding still.
     """
 
-    breaks: int
-    fallbacks: int
-    fallback_failures: int
-    evasions: int
-    holds: int
+    @property
+    def breaks(self) -> int: ...
+
+    @property
+    def fallbacks(self) -> int: ...
+
+    @property
+    def fallback_failures(self) -> int: ...
+
+    @property
+    def evasions(self) -> int: ...
+
+    @property
+    def holds(self) -> int: ...
 
     def step(self, q_now: NDArray, scene: Scene, dt: float) -> ControlCommand:
         """The command for the tick of ``dt`` s that starts at ``q_now`` (rad) among ``scene``."""

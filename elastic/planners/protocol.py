@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from typing import Protocol, runtime_checkable
 
-from numpy.typing import ArrayLike
+from numpy.typing import NDArray
 
 from elastic.geometry.scene import Scene
 from elastic.planners.trajectory import Trajectory
@@ -28,6 +28,7 @@ class Planner(Protocol):
     input). It never returns a trajectory that collides; a NaN counts as a collision.
     """
 
-    def plan(self, start: ArrayLike, goal: ArrayLike, scene: Scene) -> Trajectory:
-        """Rows from ``start`` to ``goal`` among ``scene``'s obstacles (rad)."""
+    def plan(self, start: NDArray, goal: NDArray, scene: Scene) -> Trajectory:
+        """Rows from ``start`` to ``goal`` (``(n,)`` float arrays, rad; a planner may accept any
+        array-like) among ``scene``'s obstacles."""
         ...
