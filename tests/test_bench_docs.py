@@ -185,7 +185,8 @@ def test_every_benchmark_stem_is_one_a_writer_writes() -> None:
     root = Path(docs.__file__).parent
     sources = "".join(p.read_text() for p in root.rglob("*.py") if p.name != "docs.py")
     for bench in BENCHMARKS:
-        assert f"{bench.stem}.json" in sources, bench.stem
+        # A writer names the file in full, or passes its stem to sim.bench.cli.publish.
+        assert f"{bench.stem}.json" in sources or f'"{bench.stem}", ' in sources, bench.stem
         assert f"{bench.stem}.md" in sources, bench.stem
     assert len({b.stem for b in BENCHMARKS}) == len(BENCHMARKS)
     assert len({b.title for b in BENCHMARKS}) == len(BENCHMARKS)
