@@ -186,8 +186,9 @@ def test_every_benchmark_stem_is_one_a_writer_writes() -> None:
     sources = "".join(p.read_text() for p in root.rglob("*.py") if p.name != "docs.py")
     for bench in BENCHMARKS:
         # A writer names the file in full, or passes its stem to sim.bench.cli.publish.
-        assert f"{bench.stem}.json" in sources or f'"{bench.stem}", ' in sources, bench.stem
-        assert f"{bench.stem}.md" in sources, bench.stem
+        published = f'"{bench.stem}", ' in sources
+        assert published or f"{bench.stem}.json" in sources, bench.stem
+        assert published or f"{bench.stem}.md" in sources, bench.stem
     assert len({b.stem for b in BENCHMARKS}) == len(BENCHMARKS)
     assert len({b.title for b in BENCHMARKS}) == len(BENCHMARKS)
 
