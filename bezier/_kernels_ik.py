@@ -2,9 +2,9 @@
 
 :func:`track` is :func:`bezier.ik.track` for one curve, the iterations of
 :func:`bezier.ik.iterate` in loops: the same operations, and the obstacle term and clearance
-from the strip's compiled repulsion (:func:`elastic.geometry.clearance_kernels.repulsion`, unit
-gain,
-one configuration per call). Unlike the numpy reference it stops at the curve's first failure.
+from the strip's compiled repulsion
+(:func:`elastic.geometry.clearance_witness_kernels.repulsion`, unit gain, one configuration per
+call). Unlike the numpy reference it stops at the curve's first failure.
 
 One difference: a (link, obstacle) pair whose centreline touches the obstacle (a polygon
 overlapping the link, a disc's centre on it) exerts no push here (the compiled repulsion leaves
@@ -19,7 +19,7 @@ import math
 import numba
 import numpy as np
 
-from elastic.geometry.clearance_kernels import repulsion
+from elastic.geometry.clearance_witness_kernels import repulsion
 
 _njit = numba.njit(cache=True, nogil=True, error_model="numpy")  # IEEE division
 

@@ -2,8 +2,9 @@
 :mod:`elastic.jit`).
 
 :func:`per_obstacle` and :func:`witnesses` take a kernel and return what its methods of the same
-names return, computed by :mod:`elastic.geometry.clearance_kernels` in one call per batch instead of
-some twenty numpy calls; the kernel calls them when the compiled kernels are on and its scene
+names return, computed by :mod:`elastic.geometry.clearance_kernels` and
+:mod:`elastic.geometry.clearance_witness_kernels` in one call per batch instead of some twenty
+numpy calls; the kernel calls them when the compiled kernels are on and its scene
 is finite. They agree with the numpy reference to rounding (about 1e-14; the tests compare
 them); the rare pairs the compiled witnesses leave, a circle centre or a polygon touching a
 link's centreline, are computed by the reference.
@@ -16,22 +17,36 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from elastic.geometry.primitives import segment_polygon
+from elastic.geometry import clearance_reference
 from elastic.geometry.witnesses import LinkWitnesses, external_torques_witnesses
 
 # A ClearanceKernel (elastic.geometry.clearance, which imports this module: its type is not named).
 ClearanceKernel = Any
 
-_MODULE: list[Any] = []
+_MODULES: list[Any] = []
 
 
 def _kernels() -> Any:
     """:mod:`elastic.geometry.clearance_kernels`, imported on first use (it imports numba)."""
-    if not _MODULE:
+    if not _MODULES:
         from elastic.geometry import clearance_kernels as _kernels_clearance
+        from elastic.geometry import clearance_witness_kernels as _kernels_witness
+        from elastic.geometry import distance_kernels as _kernels_distance
 
-        _MODULE.append(_kernels_clearance)
-    return _MODULE[0]
+        _MODULES.extend((_kernels_clearance, _kernels_witness, _kernels_distance))
+    return _MODULES[0]
+
+
+def _witness_kernels() -> Any:
+    """:mod:`elastic.geometry.clearance_witness_kernels`, imported on first use."""
+    _kernels()
+    return _MODULES[1]
+
+
+def _distance_kernels() -> Any:
+    """:mod:`elastic.geometry.distance_kernels`, imported on first use."""
+    _kernels()
+    return _MODULES[2]
 
 
 def per_obstacle(
@@ -71,10 +86,10 @@ def _flat(q: NDArray, dt: ArrayLike | None) -> tuple[NDArray, NDArray]:
 def _args(kern: ClearanceKernel) -> tuple:
     """The compiled kernels' scene arguments, built once per ``kern``."""
     if kern.compiled_args is None:
-        k = _kernels()
-        pk = kern._packed
+        pk = kern.packed
         if kern.polygon_index.size:
-            sat = k.prepare_sat(np.ascontiguousarray(pk.polygon_vertices, dtype=float))
+            verts = np.ascontiguousarray(pk.polygon_vertices, dtype=float)
+            sat = _distance_kernels().prepare_sat(verts)
         else:
             sat = (np.zeros((0, 0)),) * 9
         index = np.int64
@@ -98,8 +113,7 @@ def witnesses(
 ) -> LinkWitnesses:
     """``kern.witnesses`` by the compiled kernel; the rare pairs it leaves (a circle centre or
     a polygon on a centreline) as the reference."""
-    k = _kernels()
-
+    k = _witness_kernels()
     lengths, base, radii, circles, polygons, sat, rr = _args(kern)
     batch, n = q.shape[:-1], q.shape[-1]
     flat, times = _flat(q, dt)
@@ -130,26 +144,18 @@ def _rare_witnesses(
     """The reference's witnesses where the compiled kernel leaves them: the circles' when a
     centre lies on a centreline, the polygons' where a centreline touches one."""
     point, normal, inside = out[1], out[2], out[4]
-    a, e = kern._links(q)
-    if not kern._prepared:
-        kern._prepare_polygons()
+    links = clearance_reference.link_vectors(kern, q)
     if on_line and kern.circle_index.size:
-        wc = kern._circle_witnesses(a, e, dt if timed else None)
+        wc = clearance_reference.circle_witnesses(kern, links, dt if timed else None)
         cols = kern.circle_index
         point[..., cols], normal[..., cols] = wc.point, wc.normal
     if inside.any():
-        where = np.nonzero(inside)
-        row, link, poly = where
-        v = kern.poly_z[poly] + kern.polygon_shift_z(poly, dt[row])[:, None]
-        a2, b2 = a[row, link], a[row, link] + e[row, link]
-        res = segment_polygon(
-            np.stack((a2.real, a2.imag), -1),
-            np.stack((b2.real, b2.imag), -1),
-            np.stack((v.real, v.imag), -1),
-        )
+        row, link, poly = np.nonzero(inside)
+        pairs = (*clearance_reference.select(links, (row, link)), kern.inv_len2[link, 0])
+        everywhere = np.ones(len(poly), dtype=bool)
+        pt, nm = clearance_reference.polygon_witnesses(kern, pairs, poly, dt[row], everywhere)
         cols = kern.polygon_index[poly]
-        point[row, link, cols] = res.point_segment[..., 0] + 1j * res.point_segment[..., 1]
-        normal[row, link, cols] = res.normal[..., 0] + 1j * res.normal[..., 1]
+        point[row, link, cols], normal[row, link, cols] = pt, nm
 
 
 def repulsion(
@@ -159,8 +165,7 @@ def repulsion(
     the least distance of ``kern.witnesses(q, dt, d0)`` and
     ``elastic.strip.forces.external_torques_witnesses`` of them (None when no pair is within d0),
     in one compiled pass that keeps no witnesses; rows with a rare pair by the reference."""
-    k = _kernels()
-
+    k = _witness_kernels()
     lengths, base, radii, circles, polygons, sat, rr = _args(kern)
     flat, times = _flat(q, dt)
     rows, n = flat.shape

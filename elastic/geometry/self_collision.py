@@ -36,7 +36,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from elastic import jit
-from elastic.geometry.arm import PlanarArm
+from elastic.geometry.kinematics import PlanarArm
+from elastic.geometry.segment_point import point_segment_xy
 
 
 def _cross(ax: NDArray, ay: NDArray, bx: NDArray, by: NDArray) -> NDArray:
@@ -46,11 +47,10 @@ def _cross(ax: NDArray, ay: NDArray, bx: NDArray, by: NDArray) -> NDArray:
 def _point_segment(
     px: NDArray, py: NDArray, ax: NDArray, ay: NDArray, dx: NDArray, dy: NDArray
 ) -> tuple[NDArray, NDArray, NDArray]:
-    """``(distance, x, y)``: from point p to the segment ``a -> a + d`` and its nearest point."""
-    dd = dx * dx + dy * dy
-    s = np.clip(((px - ax) * dx + (py - ay) * dy) / np.where(dd > 0, dd, 1.0), 0.0, 1.0)
-    x, y = ax + s * dx, ay + s * dy
-    return np.hypot(px - x, py - y), x, y
+    """``(distance, x, y)``: from point p to the segment ``a -> a + d`` and its nearest point
+    ``a + s d`` (:func:`elastic.geometry.segment_point.point_segment_xy`)."""
+    d, s, _, _ = point_segment_xy(px, py, ax, ay, dx, dy)
+    return d, ax + s * dx, ay + s * dy
 
 
 def pair_distances(arm: PlanarArm, q: NDArray) -> tuple[NDArray, NDArray, NDArray]:

@@ -2,8 +2,9 @@
 
 The arithmetic of :func:`elastic.geometry.self_collision.pair_distances` and
 :func:`elastic.geometry.self_collision.self_repulsion` (the numpy reference, which the tests
-compare them
-with) as loops over configurations and link pairs.
+compare them with) as loops over configurations and link pairs, each end point to the other
+segment by the one point-segment distance
+(:func:`elastic.geometry.distance_kernels.point_segment`).
 """
 
 from __future__ import annotations
@@ -12,6 +13,8 @@ import math
 
 import numba
 import numpy as np
+
+from elastic.geometry.distance_kernels import inv_length2, point_segment
 
 _njit = numba.njit(cache=True, nogil=True, error_model="numpy")  # IEEE division
 
@@ -28,32 +31,23 @@ def _joints(q, base, lengths, ox, oy):
 
 
 @_njit
-def _point_segment(px, py, ax, ay, dx, dy):
-    """``(distance, x, y)`` from point p to the segment ``a -> a + d``, and its nearest point."""
-    dd = dx * dx + dy * dy
-    s = ((px - ax) * dx + (py - ay) * dy) / (dd if dd > 0 else 1.0)
-    s = min(max(s, 0.0), 1.0)
-    x, y = ax + s * dx, ay + s * dy
-    return math.hypot(px - x, py - y), x, y
-
-
-@_njit
 def _pair(ox, oy, i, j):
     """``(centreline distance, px, py, qx, qy)`` of links i and j: p on link j, q on link i;
     0 and q = p when the centrelines cross."""
     aix, aiy, dix, diy = ox[i], oy[i], ox[i + 1] - ox[i], oy[i + 1] - oy[i]
     ajx, ajy, djx, djy = ox[j], oy[j], ox[j + 1] - ox[j], oy[j + 1] - oy[j]
     best, px, py, qx, qy = np.inf, 0.0, 0.0, 0.0, 0.0
+    inv_i, inv_j = inv_length2(dix, diy), inv_length2(djx, djy)
     for end in range(2):
         ex, ey = ajx + end * djx, ajy + end * djy
-        d, x, y = _point_segment(ex, ey, aix, aiy, dix, diy)
+        d, s, _, _ = point_segment(ex, ey, aix, aiy, dix, diy, inv_i)
         if d < best:
-            best, px, py, qx, qy = d, ex, ey, x, y
+            best, px, py, qx, qy = d, ex, ey, aix + s * dix, aiy + s * diy
     for end in range(2):
         ex, ey = aix + end * dix, aiy + end * diy
-        d, x, y = _point_segment(ex, ey, ajx, ajy, djx, djy)
+        d, s, _, _ = point_segment(ex, ey, ajx, ajy, djx, djy, inv_j)
         if d < best:
-            best, px, py, qx, qy = d, x, y, ex, ey
+            best, px, py, qx, qy = d, ajx + s * djx, ajy + s * djy, ex, ey
     c1 = djx * (aiy - ajy) - djy * (aix - ajx)
     c2 = djx * (aiy + diy - ajy) - djy * (aix + dix - ajx)
     c3 = dix * (ajy - aiy) - diy * (ajx - aix)

@@ -4,8 +4,8 @@ The strip's repulsion (Brock & Khatib 2002, eq. 2, with Khatib's 1986 linear law
 witness point ``p`` of each link-obstacle pair within the influence distance ``d0``:
 ``F = k_r (d0 - d) n`` in the workspace, and on the joints ``Gamma_k = sum_{links i >= k} sum_m
 (p - o_k) x F``, the transpose of the point Jacobian applied to ``F``. The fused compiled pass of
-:mod:`elastic.geometry.clearance_kernels` computes the same sums without keeping the witnesses;
-:func:`external_torques_witnesses` is its numpy reference.
+:mod:`elastic.geometry.clearance_witness_kernels` computes the same sums without keeping the
+witnesses; :func:`external_torques_witnesses` is its numpy reference.
 """
 
 from __future__ import annotations

@@ -11,11 +11,10 @@ are
 
     o_0 = base,   o_{k+1} = o_k + l_k u(theta_k),
 
-and link k's clearance to a disc ``(c, R)`` is ``|c - o_k - t* u| - R - r_k`` with ``t* = clip((c
-- o_k) . u, 0, l_k)`` (:func:`elastic.planners.cspace_grid._circle_clearance`), to a polygon the
-signed
-segment distance of :func:`elastic.geometry.primitives.segment_polygon` less ``r_k``. With
-self-collision the
+and link k's clearance to a disc ``(c, R)`` is ``|c - o_k - s e_k| - R - r_k`` with ``e_k = l_k
+u(theta_k)`` and ``s = clip((c - o_k) . e_k / l_k^2, 0, 1)``
+(:func:`elastic.geometry.primitives.point_segment_xy`), to a polygon the signed segment distance
+of :func:`elastic.geometry.primitives.segment_polygon_xy` less ``r_k``. With self-collision the
 self-distance (``Scene.clearance`` of an empty scene, which depends on ``q_1..q_{n-1}`` only) is
 one more term of the min, evaluated on the ``N^(n-1)`` grid.
 """
@@ -27,8 +26,12 @@ from numpy.typing import NDArray
 
 from elastic.geometry.angles import TWO_PI
 from elastic.geometry.arm import PlanarArm
-from elastic.geometry.clearance import ClearanceKernel
-from elastic.geometry.packed import PackedScene
+from elastic.geometry.primitives import (
+    PolygonAxes,
+    point_segment_xy,
+    polygon_axes,
+    segment_polygon_xy,
+)
 from elastic.geometry.scene import Scene
 
 MAX_CELLS = 6_000_000
@@ -39,36 +42,33 @@ sampling."""
 _CHUNK = 2_000_000  # link-obstacle distances per vectorised batch
 
 
-def _link_circles(start: NDArray, u: NDArray, length: float, centers: NDArray, radii: NDArray):
-    """``(...)`` least distance from the segments ``start + t u`` (``t in [0, length]``) to the
-    discs, one disc at a time (``start``, ``u`` ``(..., 2)``, broadcast)."""
-    shape = np.broadcast_shapes(start.shape, u.shape)[:-1]
+def _link_circles(start: NDArray, e: NDArray, length: float, centers: NDArray, radii: NDArray):
+    """``(...)`` least distance from the segments ``start -> start + e`` (``e`` of ``length``;
+    ``start``, ``e`` ``(..., 2)``, broadcast) to the discs, one disc at a time
+    (:func:`elastic.geometry.primitives.point_segment_xy`)."""
+    shape = np.broadcast_shapes(start.shape, e.shape)[:-1]
     best = np.full(shape, np.inf)
+    ax, ay, ex, ey = start[..., 0], start[..., 1], e[..., 0], e[..., 1]
+    inv = 1.0 / (length * length)
     for c, r in zip(centers, radii, strict=True):
-        v0, v1 = c[0] - start[..., 0], c[1] - start[..., 1]
-        dot = v0 * u[..., 0] + v1 * u[..., 1]
-        t = np.clip(dot, 0.0, length)
-        d2 = v0 * v0 + v1 * v1 - 2.0 * t * dot + t * t
-        np.minimum(best, np.sqrt(np.maximum(d2, 0.0)) - r, out=best)
+        np.minimum(best, point_segment_xy(c[0], c[1], ax, ay, ex, ey, inv)[0] - r, out=best)
     return best
 
 
-def _link_polygons(start: NDArray, e: NDArray, packed: PackedScene) -> NDArray:
-    """``(...)`` least signed distance from the segments ``start -> start + e`` to the polygons:
-    the separating-axis arithmetic of :class:`elastic.geometry.clearance.ClearanceKernel` (the one
-    copy),
-    for a one-link arm of the segments' length, in batches along axis 0."""
+def _link_polygons(start: NDArray, e: NDArray, length: float, axes: PolygonAxes) -> NDArray:
+    """``(...)`` least signed distance from the segments ``start -> start + e`` (of ``length``)
+    to the polygons ``axes`` (:func:`elastic.geometry.primitives.segment_polygon_xy`), in
+    batches along axis 0."""
     a = np.broadcast_to(start, np.broadcast_shapes(start.shape, e.shape))
     e = np.broadcast_to(e, a.shape)
-    length = float(np.hypot(*e.reshape(-1, 2)[0]))
-    kernel = ClearanceKernel(PlanarArm((length,)), packed)
-    per_row = max(1, int(np.prod(a.shape[1:-1])) * packed.polygon_vertices[..., 0].size)
+    inv = 1.0 / (length * length)
+    per_row = max(1, int(np.prod(a.shape[1:-1])) * axes.vx.size)
     rows = max(1, _CHUNK // per_row)
     out = []
     for s in range(0, a.shape[0], rows):
         ax, ay = a[s : s + rows, ..., 0, None], a[s : s + rows, ..., 1, None]
-        dx, dy = e[s : s + rows, ..., 0, None], e[s : s + rows, ..., 1, None]
-        out.append(kernel._polygons(ax, ay, dx, dy, None))
+        ex, ey = e[s : s + rows, ..., 0, None], e[s : s + rows, ..., 1, None]
+        out.append(segment_polygon_xy(ax, ay, ex, ey, axes, inv))
     return np.concatenate(out, axis=0).min(axis=-1)
 
 
@@ -104,15 +104,15 @@ def chain_clearance(arm: PlanarArm, scene: Scene, n_cells: int) -> NDArray:
         grid[k] = n_cells
         index = np.mod(index + np.arange(n_cells).reshape(grid), n_cells)  # theta_k's index
         e = float(length) * table[index]  # (N,)*(k+1) + (1,)*(n-k-1) + (2,)
-        u = table[index]
-        link = _link_circles(start, u, float(length), packed.circle_center, packed.circle_radius)
+        link = _link_circles(start, e, float(length), packed.circle_center, packed.circle_radius)
         np.minimum(out, link - radii[k], out=out)
-        links.append((start, e, u, float(length)))
+        links.append((start, e, float(length)))
         start = start + e
-    for k, (a, e, u, length) in enumerate(links):  # polygons, where one could be the nearest
+    axes = polygon_axes(packed.polygon_vertices)
+    for k, (a, e, length) in enumerate(links):  # polygons, where one could be the nearest
         if not len(packed.polygon_vertices):
             break
-        lower = _link_circles(a, u, length, packed.polygon_center, packed.polygon_radius)
+        lower = _link_circles(a, e, length, packed.polygon_center, packed.polygon_radius)
         fibre = out.max(axis=tuple(range(k + 1, n)), keepdims=True) if k + 1 < n else out
         near = np.broadcast_to(lower - radii[k] < fibre, np.broadcast_shapes(a.shape, e.shape)[:-1])
         if near.any():
@@ -120,7 +120,7 @@ def chain_clearance(arm: PlanarArm, scene: Scene, n_cells: int) -> NDArray:
             a_n = np.broadcast_to(a, (*near.shape, 2))[where]
             e_n = np.broadcast_to(e, (*near.shape, 2))[where]
             exact = np.full(near.shape, np.inf)
-            exact[where] = _link_polygons(a_n, e_n, packed) - radii[k]
+            exact[where] = _link_polygons(a_n, e_n, length, axes) - radii[k]
             np.minimum(out, exact, out=out)
     if arm.self_collision and n > 2:
         out = np.minimum(out, _self_distance(arm, n_cells, angles))

@@ -13,8 +13,11 @@ from ``e`` with direction ``theta``, the ray's first contact with the disc is at
     sqrt(d^2 - R^2) <= l: phi_max = asin(R / d)      (the tangent is reached);
     otherwise: phi_max = acos((d^2 + l^2 - R^2) / (2 d l))   (the tip is on the circle).
 
-These intervals are rasterised into the grid with a cumulative sum. Polygons use the vectorised
-``segment_polygon`` over the grid.
+These intervals are rasterised into the grid with a cumulative sum. The clearance grid and the
+polygons' occupancy use the package's capsule distances over the grid,
+:func:`elastic.geometry.primitives.point_segment_xy` for discs and
+:func:`elastic.geometry.primitives.segment_polygon_xy` for polygons (the numpy reference of the
+compiled search, :mod:`elastic.planners.grid_astar_kernels`).
 """
 
 from __future__ import annotations
@@ -29,7 +32,7 @@ from elastic.errors import InputError
 from elastic.geometry.angles import TWO_PI, wrap_angle
 from elastic.geometry.arm import PlanarArm
 from elastic.geometry.packed import PackedScene
-from elastic.geometry.primitives import segment_polygon
+from elastic.geometry.primitives import point_segment_xy, polygon_axes, segment_polygon_xy
 from elastic.geometry.scene import Scene
 from elastic.validate import check_resolution_deg, positive
 
@@ -116,60 +119,19 @@ def _rasterise(alpha: NDArray, half: NDArray, step: float, n: int) -> NDArray:
     return out
 
 
-def _circle_clearance(
-    start: NDArray, direction: NDArray, length: float, centers: NDArray, radii: NDArray
-) -> NDArray:
-    """``(..., M)``: distance from segments ``start + t direction``, t in [0, length], to discs.
-
-    ``start (..., 2)``, unit ``direction (..., 2)``; the closest point is at
-    ``t* = clip((c - start) . u, 0, l)`` and ``|c - start - t* u|^2 = |c - start|^2 - 2 t* (c -
-    start) . u + t*^2``.
-    """
-    v = centers - start[..., None, :]
-    dot = v[..., 0] * direction[..., None, 0] + v[..., 1] * direction[..., None, 1]
-    t = np.clip(dot, 0.0, length)
-    d2 = np.sum(v * v, axis=-1) - 2.0 * t * dot + t * t
-    return np.sqrt(np.maximum(d2, 0.0)) - radii
-
-
-def _link2_circle_clearance(
-    elbow: NDArray, cos_t: NDArray, sin_t: NDArray, length: float, centers: NDArray, radii: NDArray
-) -> NDArray:
-    """``(N1, N2)``: min over discs of the distance from link 2 to the disc, one disc at a time.
-
-    Same formula as :func:`_circle_clearance` with ``|v - t u|^2 = |v|^2 - t (2 v.u - t)``, for
-    elbows ``(N1, 2)`` and link directions ``(cos_t, sin_t)`` each ``(N1, N2)``, computed in place.
-    """
-    best = np.full(cos_t.shape, np.inf)
-    dot, t, tmp = np.empty_like(best), np.empty_like(best), np.empty_like(best)
-    for c, r in zip(centers, radii, strict=True):
-        v = c - elbow
-        np.multiply(v[:, 0:1], cos_t, out=dot)
-        np.multiply(v[:, 1:2], sin_t, out=tmp)
-        dot += tmp
-        np.clip(dot, 0.0, length, out=t)
-        np.multiply(dot, 2.0, out=tmp)
-        tmp -= t
-        tmp *= t
-        np.subtract(np.sum(v * v, axis=1)[:, None], tmp, out=tmp)
-        np.maximum(tmp, 0.0, out=tmp)
-        np.sqrt(tmp, out=tmp)
-        tmp -= r
-        np.minimum(best, tmp, out=best)
-    return best
-
-
-def _polygon_clearance(start: NDArray, end: NDArray, verts: NDArray) -> NDArray:
-    """``(..., Mp)`` segment-to-polygon signed distances, evaluated in chunks along axis 0."""
-    a = np.broadcast_to(start, np.broadcast_shapes(start.shape, end.shape))
-    b = np.broadcast_to(end, a.shape)
+def _polygon_clearance(start: NDArray, e: NDArray, length: float, verts: NDArray) -> NDArray:
+    """``(..., Mp)`` signed distances from the segments ``start -> start + e`` (``(..., 2)``, of
+    ``length``) to the polygons ``verts (Mp, V, 2)``, evaluated in chunks along axis 0."""
+    a = np.broadcast_to(start, np.broadcast_shapes(start.shape, e.shape))
+    e = np.broadcast_to(e, a.shape)
+    axes = polygon_axes(verts)
+    inv = 1.0 / (length * length)
     rows = max(1, _POLY_CHUNK // max(1, int(np.prod(a.shape[1:-1])) * len(verts)))
-    out = [
-        segment_polygon(
-            a[s : s + rows, ..., None, :], b[s : s + rows, ..., None, :], verts
-        ).distance
-        for s in range(0, a.shape[0], rows)
-    ]
+    out = []
+    for s in range(0, a.shape[0], rows):
+        ax, ay = a[s : s + rows, ..., 0, None], a[s : s + rows, ..., 1, None]
+        ex, ey = e[s : s + rows, ..., 0, None], e[s : s + rows, ..., 1, None]
+        out.append(segment_polygon_xy(ax, ay, ex, ey, axes, inv))
     return np.concatenate(out, axis=0)
 
 
@@ -184,8 +146,8 @@ def cspace_grid(
     """The sampled C-space of a 2-link arm: occupancy (and optionally clearance) at grid points.
 
     Occupancy of discs comes from the closed-form hit intervals (module docstring) rasterised per
-    q1 row; polygons from ``segment_polygon`` over every grid configuration. Cost: O(N M) interval
-    evaluations plus an O(N^2) cumulative sum for discs.
+    q1 row; polygons from ``segment_polygon_xy`` over every grid configuration. Cost: O(N M)
+    interval evaluations plus an O(N^2) cumulative sum for discs.
 
     Args:
         arm: a 2-link :class:`PlanarArm`.
@@ -271,15 +233,24 @@ def _link2_directions(u: NDArray) -> tuple[NDArray, NDArray]:
 def _disc_clearance(
     arm: PlanarArm, packed: PackedScene, u: NDArray, dirs: tuple[NDArray, NDArray]
 ) -> NDArray:
-    """``(N, N)`` least distance from the links' centrelines to the discs (+inf without discs)."""
+    """``(N, N)`` least distance from the links' centrelines to the discs (+inf without discs):
+    link 1 along ``l1 u[i]`` from the base, link 2 along ``l2 (cos, sin)[i, k]`` from the elbow,
+    one disc at a time (:func:`elastic.geometry.primitives.point_segment_xy`)."""
     n = len(u)
     centers, radii = packed.circle_center, packed.circle_radius
     if not len(radii):
         return np.full((n, n), np.inf)
     l1, l2 = (float(x) for x in arm.lengths)
-    c1 = _circle_clearance(np.zeros(2), u, l1, centers, radii).min(axis=-1)
-    c2 = _link2_circle_clearance(l1 * u, *dirs, l2, centers, radii)
-    return np.minimum(c2, c1[:, None])
+    e0, e1 = l1 * u[:, 0], l1 * u[:, 1]  # link 1's vector, the elbow
+    f0, f1 = l2 * dirs[0], l2 * dirs[1]  # link 2's vectors
+    inv1, inv2 = 1.0 / (l1 * l1), 1.0 / (l2 * l2)
+    best1, best2 = np.full(n, np.inf), np.full((n, n), np.inf)
+    for (cx, cy), r in zip(centers, radii, strict=True):
+        np.minimum(best1, point_segment_xy(cx, cy, 0.0, 0.0, e0, e1, inv1)[0] - r, out=best1)
+        d2 = point_segment_xy(cx, cy, e0[:, None], e1[:, None], f0, f1, inv2)[0]
+        d2 -= r
+        np.minimum(best2, d2, out=best2)
+    return np.minimum(best2, best1[:, None])
 
 
 def _polygon_grid(
@@ -289,7 +260,6 @@ def _polygon_grid(
     n = len(u)
     l1, l2 = (float(x) for x in arm.lengths)
     elbow = l1 * u
-    p1 = _polygon_clearance(np.zeros((n, 2)), elbow, polygons).min(axis=-1)
-    tip = elbow[:, None, :] + l2 * np.stack(dirs, axis=-1)
-    p2 = _polygon_clearance(elbow[:, None, :], tip, polygons)
+    p1 = _polygon_clearance(np.zeros((n, 2)), elbow, l1, polygons).min(axis=-1)
+    p2 = _polygon_clearance(elbow[:, None, :], l2 * np.stack(dirs, axis=-1), l2, polygons)
     return np.minimum(p2.min(axis=-1), p1[:, None])

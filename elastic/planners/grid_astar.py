@@ -76,9 +76,9 @@ class _Geometry:
         self.centers = np.ascontiguousarray(pk.circle_center, dtype=float).reshape(-1, 2)
         self.radii = np.ascontiguousarray(pk.circle_radius, dtype=float)
         if len(pk.polygon_index):
-            from elastic.geometry import clearance_kernels as _kernels_clearance
+            from elastic.geometry import distance_kernels as _kernels_distance
 
-            self.sat = _kernels_clearance.prepare_sat(
+            self.sat = _kernels_distance.prepare_sat(
                 np.ascontiguousarray(pk.polygon_vertices, dtype=float)
             )
         else:

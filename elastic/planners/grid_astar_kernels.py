@@ -1,16 +1,14 @@
 """Compiled A* on the grid graph of :mod:`elastic.planners.grid_search` (numba; see
 :mod:`elastic.jit`).
 
-The graph is the reference's, vertex by vertex and edge by edge: a vertex's clearance is the
-closed form of :func:`elastic.planners.cspace_grid.cspace_grid` for discs (``_circle_clearance``
-for link
-1, ``_link2_circle_clearance`` for link 2, the same operations in the same order) and the
-separating-axis distance of :class:`elastic.geometry.clearance.ClearanceKernel` for polygons (where
-``cspace_grid`` uses :func:`elastic.geometry.primitives.segment_polygon`: the same distance, to
-rounding); an edge is certified by the bubble bound and then by the bisection of
-:func:`elastic.planners.grid_search.segments_free` with the midpoints' clearance computed as
-:meth:`elastic.geometry.clearance.ClearanceKernel.clearance` does. Only the vertices and edges
-the search reaches are evaluated (lazily, cached per torus cell), instead of the whole grid.
+The graph is the reference's, vertex by vertex and edge by edge: a vertex's clearance is that of
+:func:`elastic.planners.cspace_grid.cspace_grid`, the capsule-disc and capsule-polygon distances
+of :mod:`elastic.geometry.distance_kernels` (the same operations in the same order as the numpy
+reference ``cspace_grid`` calls); an edge is certified by the bubble bound and then by the
+bisection of :func:`elastic.planners.grid_search.segments_free` with the midpoints' clearance
+computed as :meth:`elastic.geometry.clearance.ClearanceKernel.clearance` does. Only the vertices
+and edges the search reaches are evaluated (lazily, cached per torus cell), instead of the whole
+grid.
 
 A* (Hart, Nilsson & Raphael 1968) with the octile distance to the nearest goal as heuristic
 (less a slack for the goals' straight connectors): every grid edge weighs the length of its
@@ -26,7 +24,7 @@ import math
 import numba
 import numpy as np
 
-from elastic.geometry.clearance_kernels import polygon_edges, polygon_link
+from elastic.geometry.distance_kernels import point_segment, segment_polygon, segment_polygon_sat
 
 _njit = numba.njit(cache=True, nogil=True, error_model="numpy")  # IEEE division
 
@@ -36,33 +34,26 @@ _SQRT2_1 = math.sqrt(2.0) - 1.0
 
 @_njit
 def cell_rho(i, k, u, centers, radii, l1, l2, link_radius, margin, sat):
-    """Clearance minus margin of torus cell ``(i, k)``: ``cspace_grid``'s closed form for discs,
-    the separating-axis distance (:func:`elastic.geometry.clearance_kernels.polygon_link`) for the
-    polygons of ``sat``."""
+    """Clearance minus margin of torus cell ``(i, k)``: ``cspace_grid``'s, the distances of
+    :mod:`elastic.geometry.distance_kernels` to the discs and the polygons of ``sat``."""
     u0, u1 = u[i, 0], u[i, 1]
     n = u.shape[0]
     j2 = (i + k) % n
     c0, s0 = u[j2, 0], u[j2, 1]
     e0, e1 = l1 * u0, l1 * u1
+    f0, f1 = l2 * c0, l2 * s0
+    inv1, inv2 = 1.0 / (l1 * l1), 1.0 / (l2 * l2)
     best1 = np.inf
     best2 = np.inf
     for j in range(radii.shape[0]):
         v0, v1 = centers[j, 0], centers[j, 1]
-        dot = v0 * u0 + v1 * u1
-        t = min(max(dot, 0.0), l1)
-        d2 = (v0 * v0 + v1 * v1) - 2.0 * t * dot + t * t
-        best1 = min(best1, math.sqrt(max(d2, 0.0)) - radii[j])
-        w0, w1 = v0 - e0, v1 - e1
-        dot = w0 * c0 + w1 * s0
-        t = min(max(dot, 0.0), l2)
-        tmp = (w0 * w0 + w1 * w1) - (dot * 2.0 - t) * t
-        best2 = min(best2, math.sqrt(max(tmp, 0.0)) - radii[j])
+        best1 = min(best1, point_segment(v0, v1, 0.0, 0.0, e0, e1, inv1)[0] - radii[j])
+        best2 = min(best2, point_segment(v0, v1, e0, e1, f0, f1, inv2)[0] - radii[j])
     best = min(best2, best1)
-    inv1, inv2 = 1.0 / (l1 * l1), 1.0 / (l2 * l2)
     root1, root2 = math.sqrt(inv1), math.sqrt(inv2)
     for j in range(sat[0].shape[0]):
-        p1 = polygon_link(j, 0.0, 0.0, e0, e1, inv1, root1, 0.0, 0.0, sat)
-        p2 = polygon_link(j, e0, e1, l2 * c0, l2 * s0, inv2, root2, 0.0, 0.0, sat)
+        p1 = segment_polygon_sat(j, 0.0, 0.0, e0, e1, inv1, root1, 0.0, 0.0, sat)
+        p2 = segment_polygon_sat(j, e0, e1, f0, f1, inv2, root2, 0.0, 0.0, sat)
         best = min(best, min(p2, p1))
     return (best - link_radius) - margin
 
@@ -79,17 +70,13 @@ def config_clearance(q0, q1, lengths, centers, radii, link_radius, sat):
     best = np.inf
     for j in range(radii.shape[0]):
         cr, ci = centers[j, 0], centers[j, 1]
-        acr, aci = cr - 0.0, ci - 0.0
-        s = min(max((acr * e0r + aci * e0i) * inv0, 0.0), 1.0)
-        d0 = math.hypot(acr - s * e0r, aci - s * e0i)
-        acr, aci = cr - a1r, ci - a1i
-        s = min(max((acr * e1r + aci * e1i) * inv1, 0.0), 1.0)
-        d1 = math.hypot(acr - s * e1r, aci - s * e1i)
+        d0 = point_segment(cr, ci, 0.0, 0.0, e0r, e0i, inv0)[0]
+        d1 = point_segment(cr, ci, a1r, a1i, e1r, e1i, inv1)[0]
         best = min(best, (min(d0, d1) - radii[j]) - link_radius)
     root0, root1 = math.sqrt(inv0), math.sqrt(inv1)
     for j in range(sat[0].shape[0]):
-        p0 = polygon_link(j, 0.0, 0.0, e0r, e0i, inv0, root0, 0.0, 0.0, sat)
-        p1 = polygon_link(j, a1r, a1i, e1r, e1i, inv1, root1, 0.0, 0.0, sat)
+        p0 = segment_polygon_sat(j, 0.0, 0.0, e0r, e0i, inv0, root0, 0.0, 0.0, sat)
+        p1 = segment_polygon_sat(j, a1r, a1i, e1r, e1i, inv1, root1, 0.0, 0.0, sat)
         best = min(best, min(p0, p1) - link_radius)
     return best
 
@@ -183,25 +170,19 @@ def astar(u, centers, radii, sat, lengths, reach, link_radius, margin, max_depth
             j2 = (i + k) % n
             c0, s0 = u[j2, 0], u[j2, 1]
             e0, e1 = l1 * u0, l1 * u1
+            f0, f1 = l2 * c0, l2 * s0
             best1 = np.inf
             best2 = np.inf
             for j in range(radii.shape[0]):  # cell_rho, inlined
                 v0, v1 = centers[j, 0], centers[j, 1]
-                dot = v0 * u0 + v1 * u1
-                t = min(max(dot, 0.0), l1)
-                d2 = (v0 * v0 + v1 * v1) - 2.0 * t * dot + t * t
-                best1 = min(best1, math.sqrt(max(d2, 0.0)) - radii[j])
-                w0_, w1_ = v0 - e0, v1 - e1
-                dot = w0_ * c0 + w1_ * s0
-                t = min(max(dot, 0.0), l2)
-                tmp = (w0_ * w0_ + w1_ * w1_) - (dot * 2.0 - t) * t
-                best2 = min(best2, math.sqrt(max(tmp, 0.0)) - radii[j])
+                best1 = min(best1, point_segment(v0, v1, 0.0, 0.0, e0, e1, inv1)[0] - radii[j])
+                best2 = min(best2, point_segment(v0, v1, e0, e1, f0, f1, inv2)[0] - radii[j])
             best = min(best2, best1)
             for j in range(vxs.shape[0]):  # polygons, as cell_rho
-                p1 = polygon_edges(j, 0.0, 0.0, e0, e1, inv1, root1, 0.0, 0.0, vxs, vys, exs,
-                                   eys, inv_e, nxs, nys, pmins, pmaxs)  # fmt: skip
-                p2 = polygon_edges(j, e0, e1, l2 * c0, l2 * s0, inv2, root2, 0.0, 0.0, vxs, vys,
-                                   exs, eys, inv_e, nxs, nys, pmins, pmaxs)  # fmt: skip
+                p1 = segment_polygon(j, 0.0, 0.0, e0, e1, inv1, root1, 0.0, 0.0, vxs, vys, exs,
+                                     eys, inv_e, nxs, nys, pmins, pmaxs)  # fmt: skip
+                p2 = segment_polygon(j, e0, e1, f0, f1, inv2, root2, 0.0, 0.0, vxs, vys, exs,
+                                     eys, inv_e, nxs, nys, pmins, pmaxs)  # fmt: skip
                 best = min(best, min(p2, p1))
             rho[c] = (best - link_radius) - margin
             known[c] = gen

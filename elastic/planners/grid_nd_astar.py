@@ -60,11 +60,11 @@ def warm_up() -> None:
 
 
 def _geometry(arm: PlanarArm, scene: Scene) -> tuple:
-    from elastic.geometry import clearance_kernels as _kernels_clearance
+    from elastic.geometry import distance_kernels as _kernels_distance
 
     pk = scene.packed
     if len(pk.polygon_index):
-        sat = _kernels_clearance.prepare_sat(np.ascontiguousarray(pk.polygon_vertices, float))
+        sat = _kernels_distance.prepare_sat(np.ascontiguousarray(pk.polygon_vertices, float))
     else:
         sat = (np.zeros((0, 0)),) * 9
     return (

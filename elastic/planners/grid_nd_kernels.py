@@ -6,11 +6,9 @@ the bubble bound and then by bisection (:func:`elastic.planners.grid_nd.segments
 depth
 first), the start's and goals' connectors. A torus cell's clearance is computed when the search
 first needs it, by the arithmetic of :class:`elastic.geometry.clearance.ClearanceKernel` (discs:
-``|c - a
-- s e| - r``, ``s = clip((c - a) . e / l^2, 0, 1)``; polygons by separating axes,
-:func:`elastic.geometry.clearance_kernels.polygon_link`), each link's radius subtracted, joint 0 at
-the
-arm's base; an edge's verdict when first needed, once per torus cell and offset.
+``|c - a - s e| - r``, ``s = clip((c - a) . e / l^2, 0, 1)``; polygons by separating axes: the
+distances of :mod:`elastic.geometry.distance_kernels`), each link's radius subtracted, joint 0 at
+the arm's base; an edge's verdict when first needed, once per torus cell and offset.
 
 A* (Hart, Nilsson & Raphael 1968) with the grid distance to the nearest goal as heuristic: for
 ``|dq| / h`` sorted ``d_1 >= ... >= d_n`` (``d_{n+1} = 0``), ``h sum_k sqrt(k) (d_k - d_{k+1})``,
@@ -27,7 +25,7 @@ import math
 import numba
 import numpy as np
 
-from elastic.geometry.clearance_kernels import polygon_link
+from elastic.geometry.distance_kernels import point_segment, segment_polygon_sat
 
 _njit = numba.njit(cache=True, nogil=True, error_model="numpy")
 _STACK = 64
@@ -47,12 +45,11 @@ def clearance(q, lengths, radii, base, centers, cradii, sat):
         inv = 1.0 / (length * length)
         link = np.inf
         for j in range(cradii.shape[0]):
-            wx, wy = centers[j, 0] - ax, centers[j, 1] - ay
-            s = min(max((wx * ex + wy * ey) * inv, 0.0), 1.0)
-            link = min(link, math.hypot(wx - s * ex, wy - s * ey) - cradii[j])
+            d = point_segment(centers[j, 0], centers[j, 1], ax, ay, ex, ey, inv)[0]
+            link = min(link, d - cradii[j])
         root = math.sqrt(inv)
         for j in range(sat[0].shape[0]):
-            link = min(link, polygon_link(j, ax, ay, ex, ey, inv, root, 0.0, 0.0, sat))
+            link = min(link, segment_polygon_sat(j, ax, ay, ex, ey, inv, root, 0.0, 0.0, sat))
         best = min(best, link - radii[k])
         ax, ay = ax + ex, ay + ey
     return best

@@ -26,6 +26,7 @@ from numpy.typing import NDArray
 
 from bezier.paper import ARM, GOAL, PARK
 from elastic.errors import InputError
+from elastic.geometry.primitives import point_segment
 from elastic.geometry.scene import Circle, Scene
 from elastic.planners.trajectory import Trajectory
 
@@ -146,11 +147,7 @@ def _path_gap(joints: NDArray, centers: NDArray, radii: NDArray, allowance: NDAr
     """
     a = joints[:, :-1][:, :, None, :]  # (S, n, 1, 2)
     b = joints[:, 1:][:, :, None, :]
-    ab = b - a
-    ap = centers - a  # (S, n, K, 2)
-    s = np.clip(np.sum(ap * ab, axis=-1) / np.sum(ab * ab, axis=-1), 0.0, 1.0)
-    closest = a + s[..., None] * ab
-    d = np.linalg.norm(centers - closest, axis=-1).min(axis=1)  # (S, K)
+    d = point_segment(centers, a, b)[0].min(axis=1)  # (S, n, K) -> (S, K)
     return (d - allowance[:, None]).min(axis=0) - radii
 
 
