@@ -65,7 +65,7 @@ def test_clearance_is_scene_clearance_where_positive(seed: int) -> None:
     mine = np.array([check.clearance(row.tolist()) for row in q])
     apart = (ref > 1e-9) | (mine > 1e-9)
     np.testing.assert_allclose(mine[apart], ref[apart], rtol=0, atol=1e-9)
-    # Overlapping: the closed form says so too (its value is -link_radius for a polygon).
+    # Overlapping: the one-state kernel says so too.
     assert np.all(mine[ref < -1e-9] <= 1e-12)
 
 
@@ -116,7 +116,7 @@ def test_segment_through_a_polygon_with_no_vertex_near_collides() -> None:
     box = Polygon([(4.0, -2.0), (6.0, -2.0), (6.0, 2.0), (4.0, 2.0)])
     arm = PlanarArm((10.0,))
     check = ScalarClearance(arm, Scene([box]))
-    assert check.clearance([0.0]) == 0.0
+    assert check.clearance([0.0]) == pytest.approx(-2.0)  # minus the least overlap (the box's y)
     assert not check.free([0.0])
     assert check.clearance([math.pi]) == pytest.approx(4.0)  # from (-10, 0) to the box's edge
 
