@@ -108,7 +108,9 @@ class ClearanceKernel:
         """
         q = np.asarray(q, dtype=float)
         if self._finite and jit.compiled():
-            return clearance_compiled.per_obstacle(self, q, dt, exact_below)
+            out = clearance_compiled.per_obstacle(self, q, dt, exact_below)
+            bad = _not_finite(q, dt)
+            return out if bad is None else np.where(bad[..., None], np.nan, out)
         return clearance_reference.per_obstacle(self, q, dt, exact_below)
 
     def witnesses(
@@ -153,10 +155,15 @@ class ClearanceKernel:
             clear = np.minimum(clear, own)
             if own_ext is not None:
                 ext = own_ext if ext is None else ext + own_ext
-        return self._limited(q, clear), ext
+        return self._fail_closed(q, dt, clear), ext
 
-    def _limited(self, q: NDArray, clear: NDArray) -> NDArray:
-        """``clear`` with ``-inf`` at the configurations outside the arm's joint limits."""
+    def _fail_closed(self, q: NDArray, dt: ArrayLike | None, clear: NDArray) -> NDArray:
+        """``clear`` with NaN where ``q`` or ``dt`` is not finite (whatever a kernel's ``min``
+        made of it: a NaN counts as collision, never as free) and ``-inf`` at the configurations
+        outside the arm's joint limits."""
+        bad = _not_finite(q, dt)
+        if bad is not None:
+            clear = np.where(bad, np.nan, clear)
         if not self.arm.has_limits:
             return clear
         arm = self.arm
@@ -181,4 +188,18 @@ class ClearanceKernel:
             out = np.minimum.reduce(self.per_obstacle(q, dt, exact_below), axis=-1)
         if self.arm.self_pairs.size:
             out = np.minimum(out, self_collision.self_clearance(self.arm, q))
-        return self._limited(q, out)
+        return self._fail_closed(q, dt, out)
+
+
+def _not_finite(q: NDArray, dt: ArrayLike | None) -> NDArray | None:
+    """``(...)`` bool: the configurations ``q (..., n)`` with a non-finite joint or time offset
+    ``dt`` (broadcast to ``q.shape[:-1]``); None when every one is finite (the common case)."""
+    ok = np.isfinite(q).all()
+    if dt is not None:
+        ok = ok and bool(np.isfinite(dt).all())
+    if ok:
+        return None
+    bad = ~np.isfinite(q).all(axis=-1)
+    if dt is not None:
+        bad = bad | ~np.isfinite(np.broadcast_to(np.asarray(dt, dtype=float), bad.shape))
+    return bad
