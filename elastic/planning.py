@@ -23,6 +23,7 @@ The planners are pure functions of arm, endpoints and scene, so they can run any
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, Protocol
 
@@ -195,10 +196,12 @@ class AsyncPlanning:
 
     Args:
         worker: where the plans run (it owns the planners).
+        clock: the wall clock of :meth:`catch_up` (s): the one of the requests' ``wall_time``
+            and the outcomes' ``finished``, ``time.perf_counter``; a test passes a fake one.
     """
 
-    def __init__(self, worker: Any) -> None:
-        self._worker = worker
+    def __init__(self, worker: Any, clock: Callable[[], float] = time.perf_counter) -> None:
+        self._worker, self._clock = worker, clock
         self._pending: PlanRequest | None = None
 
     @property
@@ -223,13 +226,13 @@ class AsyncPlanning:
         request = self._pending
         if request is None:
             return 0.0
-        t0 = time.perf_counter()
+        t0 = self._clock()
         deadline = request.wall_time + (now - request.sim_time)
         if deadline > t0:
             self._worker.wait(request.id, deadline - t0)
         else:
             self._worker.outcome(request.id)  # receive it here, between ticks, not in the next
-        return time.perf_counter() - t0
+        return self._clock() - t0
 
     def close(self) -> None:
         self._pending = None

@@ -24,6 +24,10 @@ PARK = np.array([np.pi / 2, np.pi / 4])
 GOAL = np.array([3 * np.pi / 4, np.pi / 2])
 EMPTY = Scene([])
 WORKERS = {"thread": ThreadWorker, "process": ProcessWorker}
+PATIENCE = 300.0
+"""Seconds a test waits for a plan before it calls it lost: a guard against a hang only. The
+first strip built in a process may compile the kernels (over 30 s on a loaded machine with a
+cold cache)."""
 
 
 def plan_workers() -> list:
@@ -32,14 +36,30 @@ def plan_workers() -> list:
     return threads + [p for p in multiprocessing.active_children() if p.name == "plan-worker"]
 
 
-class LoggedLine:
-    """A planner test double: sleeps ``seconds`` (wall clock), appends the start's first joint to
-    ``log`` (a file: it works from a worker process too), returns the line start -> goal."""
+def wait_for(path: Path, timeout: float = PATIENCE) -> None:
+    """Block until the marker file ``path`` exists (made by a test double, perhaps in a worker
+    process); ``timeout`` only guards against a hang, no test relies on its length."""
+    end = time.monotonic() + timeout
+    while not path.exists():
+        assert time.monotonic() < end, f"{path.name} never appeared"
+        time.sleep(0.001)
 
-    def __init__(self, log: Path, seconds: float = 0.0) -> None:
-        self.log, self.seconds = log, seconds
+
+class LoggedLine:
+    """A planner test double: creates the file ``started`` (if given) when a plan starts, waits
+    until the test creates the file ``go`` (if given: the plan runs until the test lets it end),
+    sleeps ``seconds`` (wall clock), appends the start's first joint to ``log``, returns the line
+    start -> goal. Files, so that it works from a worker process too."""
+
+    def __init__(self, log: Path, seconds: float = 0.0, started: Path | None = None,
+                 go: Path | None = None) -> None:  # fmt: skip
+        self.log, self.seconds, self.started, self.go = log, seconds, started, go
 
     def plan(self, start, goal, scene):
+        if self.started is not None:
+            self.started.touch()
+        if self.go is not None:
+            wait_for(self.go)
         time.sleep(self.seconds)
         with open(self.log, "a") as f:
             f.write(f"{start[0]:.6f}\n")
@@ -112,13 +132,15 @@ def test_a_newer_request_makes_the_outcome_of_an_outdated_one_unusable():
 
 def test_catch_up_waits_no_longer_than_the_wall_clock_needs_to_catch_up():
     """Requested 0.01 s of wall time ago at snapshot time 0; the loop is now at simulated time
-    0.05: the wait is for the plan, at most the 0.04 s the wall clock is behind."""
-    worker = FakeWorker()
-    planning = AsyncPlanning(worker)
-    planning.submit(request(1, sim_time=0.0, wall_time=time.perf_counter() - 0.01))
+    0.05: the wait is for the plan, at most the 0.04 s the wall clock is behind. The wall clock
+    is a fake that stands at 50.0 s (the real one moves on while the test runs, by more than
+    0.04 s on a loaded machine)."""
+    worker, wall = FakeWorker(), 50.0
+    planning = AsyncPlanning(worker, clock=lambda: wall)
+    planning.submit(request(1, sim_time=0.0, wall_time=wall - 0.01))
     planning.catch_up(0.05)
     ((rid, timeout),) = worker.waits
-    assert rid == 1 and 0.0 < timeout <= 0.04
+    assert rid == 1 and 0.0 < timeout <= 0.04 and timeout == pytest.approx(0.04)
     planning.catch_up(-1.0)  # simulated time behind the wall clock: no wait at all
     assert len(worker.waits) == 1
     planning.close()
@@ -136,15 +158,18 @@ def test_sync_planning_plans_in_submit_and_hands_over_at_once(tmp_path):
 
 @pytest.mark.parametrize("kind", WORKERS)
 def test_a_newer_request_replaces_one_that_has_not_started(kind, tmp_path):
-    """While request 1 runs, 2 then 3 arrive: 2 is never planned, 3 is planned next."""
-    log = tmp_path / "log"
-    worker = WORKERS[kind]({"planner": LoggedLine(log, 0.2)}, ARM, StripParams())
+    """While request 1 runs, 2 then 3 arrive: 2 is never planned, 3 is planned next. Request 1
+    runs from its ``started`` marker until the test creates ``go``."""
+    log, started, go = tmp_path / "log", tmp_path / "started", tmp_path / "go"
+    planner = LoggedLine(log, started=started, go=go)
+    worker = WORKERS[kind]({"planner": planner}, ARM, StripParams())
     try:
         worker.submit(request(1, start=PARK))
-        time.sleep(0.05)  # request 1 is being planned
+        wait_for(started)  # request 1 is being planned
         worker.submit(request(2, start=PARK + 0.1))
         worker.submit(request(3, start=PARK + 0.2))
-        assert worker.wait(3, 30.0)
+        go.touch()
+        assert worker.wait(3, PATIENCE)
         assert worker.outcome(1) is None and worker.outcome(2) is None  # answered by the newest
         assert log.read_text().split() == [f"{PARK[0]:.6f}", f"{PARK[0] + 0.2:.6f}"]
     finally:
@@ -157,7 +182,7 @@ def test_the_worker_builds_the_strip_where_the_plan_was_made(kind, tmp_path):
     try:
         req = PlanRequest(1, "planner", PARK, GOAL, EMPTY, 0.0, time.perf_counter(), check=True)
         worker.submit(req)
-        assert worker.wait(1, 30.0)
+        assert worker.wait(1, PATIENCE)
         out = worker.outcome(1)
         assert out.trajectory is not None and out.strip is not None and out.error is None
         assert np.array_equal(out.strip.configs[0], PARK) and out.strip.status.ok
@@ -175,7 +200,7 @@ def test_a_plan_broken_where_it_was_made_is_a_failure_not_a_stale_plan(kind, tmp
     worker = WORKERS[kind]({"planner": LoggedLine(tmp_path / "log")}, ARM, StripParams())
     try:
         worker.submit(PlanRequest(1, "planner", PARK, GOAL, scene, 0.0, 0.0, check=True))
-        assert worker.wait(1, 30.0)
+        assert worker.wait(1, PATIENCE)
         out = worker.outcome(1)
         assert out.trajectory is None and out.strip is None
         assert "the strip built on the new plan is broken" in out.reason
@@ -192,11 +217,11 @@ def test_a_planning_error_is_a_reason_and_a_bug_is_an_error(kind):
     worker = WORKERS[kind]({"planner": Fails(), "fallback": Broken()}, ARM, StripParams())
     try:
         worker.submit(request(1))
-        assert worker.wait(1, 30.0)
+        assert worker.wait(1, PATIENCE)
         out = worker.outcome(1)
         assert out.reason == "no way through" and out.error is None and out.trajectory is None
         worker.submit(request(2, role="fallback"))
-        assert worker.wait(2, 30.0)
+        assert worker.wait(2, PATIENCE)
         assert isinstance(worker.outcome(2).error, ZeroDivisionError)
     finally:
         worker.close()
@@ -204,11 +229,15 @@ def test_a_planning_error_is_a_reason_and_a_bug_is_an_error(kind):
 
 @pytest.mark.parametrize("kind", WORKERS)
 def test_nothing_is_left_running_after_close_even_mid_plan(kind, tmp_path):
-    before = plan_workers()
-    worker = WORKERS[kind]({"planner": LoggedLine(tmp_path / "log", 0.3)}, ARM, StripParams())
+    """The process's plan never ends by itself (it waits for a ``go`` that never comes): close
+    terminates it mid-plan. The thread's takes 0.3 s: close waits for it."""
+    before, started = plan_workers(), tmp_path / "started"
+    go = tmp_path / "go" if kind == "process" else None
+    planner = LoggedLine(tmp_path / "log", 0.3 if go is None else 0.0, started=started, go=go)
+    worker = WORKERS[kind]({"planner": planner}, ARM, StripParams())
     assert len(plan_workers()) == len(before) + 1 and worker.alive
     worker.submit(request(1))
-    time.sleep(0.05)  # mid-plan
+    wait_for(started)  # mid-plan
     worker.close()
     assert not worker.alive and plan_workers() == before
     worker.close()  # idempotent
