@@ -25,7 +25,7 @@ from elastic.scene import Circle, Scene
 from sim.episode import EpisodeConfig, elastic_controller, run_episode
 from tests.moving_world import Disc, MovingWorld
 from tests.oracle import min_clearance_dense
-from tests.test_planning import plan_workers
+from tests.test_planning import PATIENCE, plan_workers, wait_for
 from tests.test_replanner import (
     ARM,
     GOAL,
@@ -42,13 +42,17 @@ MID = ARM.fk(0.5 * (PARK + GOAL))[1:].mean(axis=0)  # the forearm's middle halfw
 
 
 class Sleepy:
-    """A planner test double: sleeps ``seconds`` of wall time, then plans with ``inner``, then
-    creates the file ``done`` (visible from a worker process too)."""
+    """A planner test double: waits until the test creates the file ``go`` (if given), sleeps
+    ``seconds`` of wall time, then plans with ``inner``, then creates the file ``done`` (files:
+    visible from a worker process too)."""
 
-    def __init__(self, inner, seconds: float, done: Path | None = None) -> None:
-        self.inner, self.seconds, self.done = inner, seconds, done
+    def __init__(self, inner, seconds: float, done: Path | None = None,
+                 go: Path | None = None) -> None:  # fmt: skip
+        self.inner, self.seconds, self.done, self.go = inner, seconds, done, go
 
     def plan(self, start, goal, scene):
+        if self.go is not None:
+            wait_for(self.go)
         time.sleep(self.seconds)
         traj = self.inner.plan(start, goal, scene)
         if self.done is not None:
@@ -81,23 +85,24 @@ def test_a_planner_that_sleeps_200_ms_never_holds_up_a_tick(worker, tmp_path):
     """The first tick returns while the plan is still being made; until the plan is usable the
     arm holds with certified motions; the plan is used no earlier than its own duration after
     the request in the replanner's simulated time (here the loop is slower than real time: the
-    plan is done long before), re-certified from where the arm is then."""
-    done = tmp_path / "done"
+    plan is done long before), re-certified from where the arm is then. The plan starts when
+    the test creates ``go``, after the first tick (a tick that waited for the plan would not
+    return: the test would hang until the double's guard fails the plan)."""
+    done, go = tmp_path / "done", tmp_path / "go"
     dt, nudged = 0.01, PARK + np.array([0.02, -0.01])  # the arm is pushed off the plan's start
-    with asynchronous(Sleepy(StraightPlanner(ARM), 0.2, done), None, worker) as rp:
+    with asynchronous(Sleepy(StraightPlanner(ARM), 0.2, done, go), None, worker) as rp:
         cmd = rp.step(PARK, FAR, dt)
         assert not done.exists(), "step waited for the plan"
         assert rp.planning and rp.strip is None and cmd.status is None
         assert [e.reason for e in cmd.events if e.kind == "hold"] == ["waiting for a plan"]
-        while not done.exists():  # the loop waits for the planner on the wall clock
-            time.sleep(0.01)
-        time.sleep(0.05)  # the outcome is on its way
-        q_now, held = PARK, 0
-        while not any(e.kind == "plan" for e in cmd.events):
+        go.touch()
+        wait_for(done)  # the loop waits for the planner on the wall clock
+        q_now, held, end = PARK, 0, time.monotonic() + PATIENCE
+        while not any(e.kind == "plan" for e in cmd.events):  # until the outcome has arrived
             assert cmd.mode == "hold" and cmd.certified and np.array_equal(cmd.q, q_now)
             assert rp.strip is None and rp.planning
             held += 1
-            assert held < 10_000, "the plan never arrived"
+            assert time.monotonic() < end, "the plan never arrived"  # a hang guard only
             q_now = nudged
             cmd = rp.step(q_now, FAR, dt)
         (plan,) = [e for e in cmd.events if e.kind == "plan"]
