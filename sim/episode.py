@@ -36,6 +36,7 @@ on an exception or Ctrl-C.
 from __future__ import annotations
 
 import math
+import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
@@ -250,6 +251,7 @@ def run_episode(
     recorder: Recorder | None = None,
     progress: Callable[[Progress], None] | None = None,
     realtime: bool = False,
+    clock: Callable[[], float] = time.perf_counter,
 ) -> EpisodeResult:
     """Run one episode (see the module docstring); returns its :class:`EpisodeResult`.
 
@@ -275,6 +277,8 @@ def run_episode(
         progress: called with a :class:`Progress` about :data:`sim.loop.PROGRESS_HZ` times per
             simulated second and once at the end.
         realtime: pace the loop so simulated time does not run ahead of the wall clock.
+        clock: the wall clock (s) of ``tick_ms`` (so of the "measured" latency), of
+            ``wall_seconds`` and of the pacing; a test passes a fake one.
 
     Raises:
         InputError: ``config`` is not an EpisodeConfig; UnknownOptionError: no factory and an
@@ -288,7 +292,7 @@ def run_episode(
         controller_factory = STRATEGIES[config.strategy]
     arm = make_arm(config)
     episode = EpisodeLoop(
-        config, arm, make_world(config, arm), controller_factory, recorder, progress
+        config, arm, make_world(config, arm), controller_factory, recorder, progress, clock
     )
     measured = config.latency == "measured"
     try:

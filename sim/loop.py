@@ -49,7 +49,7 @@ class EpisodeLoop:
         config: the episode (:class:`sim.episode.EpisodeConfig`).
         arm, world: its arm and world (the arm at PARK).
         factory: builds the controller of each leg.
-        recorder, progress: as for :func:`sim.episode.run_episode`.
+        recorder, progress, clock: as for :func:`sim.episode.run_episode`.
     """
 
     def __init__(
@@ -60,8 +60,9 @@ class EpisodeLoop:
         factory: ControllerFactory,
         recorder: Recorder | None,
         progress: Callable[[Progress], None] | None,
+        clock: Callable[[], float] = time.perf_counter,
     ) -> None:
-        self.config, self.factory = config, factory
+        self.config, self.factory, self.clock = config, factory, clock
         self.recorder, self.progress = recorder, progress
         self.arm, self.world = arm, world
         if recorder is not None and recorder.world is None:
@@ -82,7 +83,7 @@ class EpisodeLoop:
         self.limit_violations = 0  # ticks that ended outside the joint limits
         self.scene = self.world.snapshot()
         self.q_now = self.world.q
-        self.start = time.perf_counter()
+        self.start = self.clock()
         self.ctrl: Controller | None = None
         self.ctrl = factory(self.arm, self.ends[0], config)
 
@@ -116,9 +117,9 @@ class EpisodeLoop:
         """The controller's command for the current snapshot, and the clearance at ``q_now``
         (the command's when it carries a finite one, else measured against the same scene)."""
         assert self.ctrl is not None
-        t0 = time.perf_counter()
+        t0 = self.clock()
         cmd = self.ctrl.step(self.q_now, self.scene, self.config.dt)
-        self.tick_ms.append(1e3 * (time.perf_counter() - t0))
+        self.tick_ms.append(1e3 * (self.clock() - t0))
         clearance = float(cmd.clearance)
         if not math.isfinite(clearance):
             clearance = self._clearance_now()
@@ -192,7 +193,7 @@ class EpisodeLoop:
 
     def pace(self) -> None:
         """Sleep until the wall clock has caught up with simulated time."""
-        lag = self.world.time - (time.perf_counter() - self.start)
+        lag = self.world.time - (self.clock() - self.start)
         if lag > 0:
             time.sleep(lag)
 
@@ -202,7 +203,7 @@ class EpisodeLoop:
             self.progress(
                 Progress(
                     self.k, self.config.n_ticks, self.world.time,
-                    time.perf_counter() - self.start, self.result.goals_reached,
+                    self.clock() - self.start, self.result.goals_reached,
                     len(self.world.contacts), self.min_clear,
                 )
             )  # fmt: skip
@@ -222,7 +223,7 @@ class EpisodeLoop:
         """The result, after the last step (or an interruption); closes the controller."""
         self.close()
         r = self.result
-        r.wall_seconds = time.perf_counter() - self.start
+        r.wall_seconds = self.clock() - self.start
         if len(self.scene):
             self.min_clear = min(self.min_clear, float(self.scene.clearance(self.arm, self.q_now)))
         r.ticks, r.sim_seconds = self.k, self.world.time

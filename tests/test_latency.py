@@ -21,19 +21,32 @@ def centres(scene) -> np.ndarray:
     return np.array([o.center for o in scene.obstacles])
 
 
+class FakeClock:
+    """A wall clock (s) that moves only when a test double moves it."""
+
+    def __init__(self) -> None:
+        self.now = 0.0
+
+    def __call__(self) -> float:
+        return self.now
+
+
 class Still:
     """Holds the arm still every step and keeps the obstacle centres of every scene it is given
-    (a test double of a Controller); ``sleep`` s of wall time per step."""
+    (a test double of a Controller); ``sleep`` s of wall time per step: real sleep, or with
+    ``clock`` (a :class:`FakeClock`) that clock moved on by ``sleep``."""
 
-    def __init__(self, arm, goal, config, sleep: float = 0.0) -> None:
-        self.sleep = sleep
+    def __init__(self, arm, goal, config, sleep: float = 0.0, clock: FakeClock | None = None):
+        self.sleep, self.clock = sleep, clock
         self.seen: list[np.ndarray] = []
         self.done = False
         self.strip = None
         self.breaks = self.fallbacks = self.fallback_failures = self.evasions = self.holds = 0
 
     def step(self, q_now, scene, dt):
-        if self.sleep:
+        if self.clock is not None:
+            self.clock.now += self.sleep
+        elif self.sleep:
             time.sleep(self.sleep)
         self.seen.append(centres(scene))
         return SimpleNamespace(q=q_now.copy(), qdot=0 * q_now, events=(), clearance=math.nan)
@@ -82,7 +95,7 @@ def held_world_snapshots(config: EpisodeConfig, ticks: int) -> list[np.ndarray]:
     return out
 
 
-def run_with(factory, **config) -> tuple[list, object]:
+def run_with(factory, clock=time.perf_counter, **config) -> tuple[list, object]:
     made = []
 
     def build(arm, goal, cfg):
@@ -90,7 +103,7 @@ def run_with(factory, **config) -> tuple[list, object]:
         return made[-1]
 
     cfg = EpisodeConfig(mode="moving", n_obstacles=3, speed=2.0, seed=1, polygons=0.0, **config)
-    return made, run_episode(cfg, controller_factory=build)
+    return made, run_episode(cfg, controller_factory=build, clock=clock)
 
 
 def test_a_step_charged_50_ms_sees_the_world_5_ticks_later_at_100_hz():
@@ -103,18 +116,23 @@ def test_a_step_charged_50_ms_sees_the_world_5_ticks_later_at_100_hz():
 
 
 def test_a_controller_that_sleeps_50_ms_sees_the_world_as_many_ticks_later_as_it_took():
-    """Under measured latency a step that sleeps 50 ms is charged ceil(wall / dt) >= 5 ticks
-    (at least the sleep; the exact count is read from the step's own measured time)."""
-    (ctrl,), r = run_with(lambda a, g, c: Still(a, g, c, sleep=0.05), duration=0.5,
-                          latency="measured")  # fmt: skip
+    """Under measured latency a step that takes 50 ms of wall time is charged ceil(wall / dt) = 5
+    ticks, the count read from the step's own measured time. The wall clock is a fake that each
+    step moves on by 50 ms (a real sleep lasts longer, by an amount the machine's load decides,
+    and a long enough one leaves the 0.5 s episode a single step)."""
+    clock = FakeClock()
+    (ctrl,), r = run_with(lambda a, g, c: Still(a, g, c, sleep=0.05, clock=clock), clock,
+                          duration=0.5, latency="measured")  # fmt: skip
     truth = held_world_snapshots(r.config, r.ticks)
     ticks = [ticks_charged(ms / 1e3, r.config.dt) for ms in r.tick_ms]
     assert len(ticks) == len(ctrl.seen) >= 2 and min(ticks) >= 5
+    assert ticks == [5] * 10 and r.ticks == 50  # steps at ticks 0, 5, ..., 45
     k = 0
     for i, seen in enumerate(ctrl.seen):
         assert np.array_equal(seen, truth[k]), i  # the snapshot of the tick its turn came at
         k += ticks[i]
-    assert r.latency_ticks >= 4 * (len(ctrl.seen) - 1)
+    assert r.latency_ticks >= 4 * (len(ctrl.seen) - 1) and r.latency_ticks == 4 * 10
+    assert r.wall_seconds == pytest.approx(0.5)  # the episode's wall time is on the same clock
 
 
 def test_the_arm_holds_while_its_command_is_computed_then_executes_it():
