@@ -27,10 +27,12 @@ controller computed); the final state is measured once at the end.
 With ``latency`` "none" or a fixed charge, everything except the wall-clock fields
 (``wall_seconds``, ``tick_ms``) is a deterministic function of the :class:`EpisodeConfig`; with
 "measured" the machine's speed decides when commands take effect. ``run_episode`` never prints;
-Ctrl-C ends the loop after the step in progress (:mod:`sim.interrupt`) and returns the partial
-result with ``interrupted=True`` (the recording gets an ``interrupted`` event). Every controller
-that has a ``close()`` is closed when its leg ends, and the last one when the episode ends, also
-on an exception or Ctrl-C.
+Ctrl-C ends the loop after the step in progress (:mod:`sim.interrupt`; one while the first
+controller is built, after the first step) and returns the partial result with
+``interrupted=True`` (the recording gets an ``interrupted`` event). Every controller that has a
+``close()`` is closed when its leg ends, and the last one when the episode ends, also on an
+exception or Ctrl-C, before Ctrl-C stops being deferred: a planner process an episode's
+controller starts exists only while a Ctrl-C would end the loop between ticks.
 """
 
 from __future__ import annotations
@@ -291,23 +293,28 @@ def run_episode(
             raise UnknownOptionError("strategy", config.strategy, tuple(STRATEGIES))
         controller_factory = STRATEGIES[config.strategy]
     arm = make_arm(config)
-    episode = EpisodeLoop(
-        config, arm, make_world(config, arm), controller_factory, recorder, progress, clock
-    )
+    world = make_world(config, arm)
     measured = config.latency == "measured"
-    try:
-        with deferred_sigint() as interrupted:
-            try:
-                while episode.k < config.n_ticks and not episode.finished:
-                    episode.step()
-                    if interrupted():
-                        raise KeyboardInterrupt
-                    if realtime and not episode.finished:
-                        episode.pace()
-                    if measured:
-                        episode.catch_up()
-            except KeyboardInterrupt:
-                episode.result.interrupted = True
-        return episode.finish()
-    finally:
-        episode.close()  # after an exception too (finish has closed it otherwise)
+    episode: EpisodeLoop | None = None
+    # Ctrl-C is deferred from before the first controller is built (it may start a planner
+    # process) until the last is closed, after an exception too.
+    with deferred_sigint() as interrupted:
+        try:
+            episode = EpisodeLoop(config, arm, world, controller_factory, recorder, progress, clock)
+            while episode.k < config.n_ticks and not episode.finished:
+                episode.step()
+                if interrupted():
+                    raise KeyboardInterrupt
+                if realtime and not episode.finished:
+                    episode.pace()
+                if measured:
+                    episode.catch_up()
+        except KeyboardInterrupt:
+            if episode is None:  # a second Ctrl-C while the first controller was built
+                raise
+            episode.result.interrupted = True
+        finally:
+            if episode is not None:
+                episode.close()
+    assert episode is not None
+    return episode.finish()

@@ -257,3 +257,28 @@ def test_an_episode_leaves_nothing_running_after_an_exception_or_ctrl_c(worker, 
             run_episode(cfg, controller_factory=factory)
     assert made and all(m.params.fallback_mode == "async" for m in made)
     assert plan_workers() == before
+
+
+@pytest.mark.parametrize("worker", FALLBACK_WORKERS)
+def test_a_ctrl_c_while_the_first_controller_is_built_ends_the_episode_after_one_step(worker):
+    """A real SIGINT while the first leg's replanner is built (its worker already started): it
+    is deferred as one between ticks is, so the episode ends after its first step, interrupted,
+    with that worker gone. (A planner process of an episode exists only while Ctrl-C is
+    deferred: what the campaign's Ctrl-C test waits for, tests/test_bench_campaign.py.)"""
+    before = plan_workers()
+
+    def factory(arm, goal, config):
+        rp = elastic_controller(arm, goal, config)
+        rp.close()  # rebuilt with the worker under test
+        made = Replanner(arm, goal, rp.planner, rp.fallback,
+                         rp.params.replace(fallback_worker=worker))  # fmt: skip
+        os.kill(os.getpid(), signal.SIGINT)
+        return made
+
+    cfg = EpisodeConfig(mode="crossing", n_obstacles=4, seed=0, duration=5.0, latency="measured")
+    try:
+        r = run_episode(cfg, controller_factory=factory)
+    except KeyboardInterrupt:
+        pytest.fail("the Ctrl-C escaped the episode")
+    assert r.interrupted and len(r.tick_ms) == 1 and r.ticks >= 1
+    assert plan_workers() == before
