@@ -197,19 +197,40 @@ def test_ctrl_c_stops_the_campaign_and_leaves_no_process(tmp_path: Path) -> None
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
     )  # fmt: skip
     try:
-        deadline = time.monotonic() + 60.0  # imports and kernel compilation come first
-        while len(group(proc.pid)) < 3 and time.monotonic() < deadline and proc.poll() is None:
-            time.sleep(0.2)
-        assert len(group(proc.pid)) >= 3  # the campaign, its workers (and planner processes)
-        time.sleep(1.0)  # episodes running in both workers
+        deadline = time.monotonic() + 120.0  # imports and kernel compilation come first
+        while len(busy_workers(proc.pid)) < 2 and time.monotonic() < deadline:
+            assert proc.poll() is None, proc.communicate()[1]
+            time.sleep(0.01)
+        running = len(busy_workers(proc.pid))  # an episode running in each worker
         os.killpg(proc.pid, signal.SIGINT)
         _, err = proc.communicate(timeout=120)
     finally:
         proc.kill()
+    assert running == 2, err  # the Ctrl-C came in the middle of the campaign
     assert proc.returncode == 130, err
     assert "Traceback" not in err and "interrupted, no report written" in err.splitlines()[-1]
-    time.sleep(0.5)
+    deadline = time.monotonic() + 30.0  # a hang guard: ended processes may wait to be reaped
+    while group(proc.pid) and time.monotonic() < deadline:
+        time.sleep(0.05)
     assert group(proc.pid) == []
+
+
+def busy_workers(pgid: int) -> set[int]:
+    """The campaign's workers (process group ``pgid``, led by the campaign) that are running an
+    elastic episode: those with a child, their replanner's planner process, which exists only
+    while the episode defers Ctrl-C (:func:`sim.episode.run_episode`). A Ctrl-C then ends the
+    episode; one that reaches an idle pool worker (before its first job, between two) kills it
+    and breaks the pool (exit 1, a traceback)."""
+    parent = {}
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                fields = (entry / "stat").read_text().rsplit(")", 1)[1].split()
+            except OSError:  # gone meanwhile
+                continue
+            if fields[0] != "Z" and int(fields[2]) == pgid:
+                parent[int(entry.name)] = int(fields[1])
+    return {p for p in parent.values() if p in parent and p != pgid}
 
 
 def group(pgid: int) -> list[int]:
