@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import select
 import signal
 import subprocess
 import sys
@@ -227,6 +228,19 @@ def read_until(proc: subprocess.Popen, prefix: str, timeout: float = 60) -> str:
     raise AssertionError(f"no line starting with {prefix!r}")
 
 
+def read_progress(proc: subprocess.Popen, timeout: float = 60) -> str:
+    """Read the child's stderr (raw) up to the first line of its progress bar, which the loop
+    draws after its first ticks (``--progress``): from then on ticks are recorded and a Ctrl-C
+    ends the loop between ticks. Returns what was read; ``timeout`` only guards a hang."""
+    fd, got = proc.stderr.fileno(), b""
+    deadline = time.monotonic() + timeout
+    while b"% t=" not in got:
+        assert time.monotonic() < deadline and proc.poll() is None, got
+        if select.select([fd], [], [], 1.0)[0]:
+            got += os.read(fd, 4096)
+    return got.decode()
+
+
 def processes_with(marker: str) -> list[int]:
     """Pids of the processes whose command line contains ``marker`` (a forked planner process
     has its parent's command line)."""
@@ -246,19 +260,20 @@ def test_ctrl_c_exits_130_with_recording_and_summary_marked_interrupted(tmp_path
     JSON is written with interrupted = true, the exit status is 130, and the planner processes
     of its replanners (measured latency: plans beside the loop) are gone."""
     rrd, summary = tmp_path / "run.rrd", tmp_path / "s.json"
-    cmd = [sys.executable, "-m", "sim.dynamic", "--duration", "600", "--no-progress",
+    cmd = [sys.executable, "-m", "sim.dynamic", "--duration", "600", "--progress",
            "--save", str(rrd), "--summary", str(summary)]  # fmt: skip
     proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             text=True)  # fmt: skip
     try:
         read_until(proc, "recording to")
-        deadline = time.monotonic() + 60.0  # the loop starts after the kernels are warmed
+        early = read_progress(proc)  # inside the loop
+        deadline = time.monotonic() + 60.0
         while len(processes_with(str(summary))) < 2 and time.monotonic() < deadline:
             time.sleep(0.2)
         assert len(processes_with(str(summary))) >= 2  # the run and its planner process
-        time.sleep(1.0)  # well inside the loop
         proc.send_signal(signal.SIGINT)
         out, err = proc.communicate(timeout=60)
+        err = early + err
     finally:
         proc.kill()
     assert proc.returncode == 130, err
@@ -296,15 +311,16 @@ def test_output_into_a_closed_pipe_ends_quietly(tmp_path):
 
 def test_sigterm_still_closes_the_recording(tmp_path):
     rrd = tmp_path / "run.rrd"
-    cmd = [sys.executable, "-m", "sim.dynamic", "--duration", "600", "--no-progress",
+    cmd = [sys.executable, "-m", "sim.dynamic", "--duration", "600", "--progress",
            "--save", str(rrd)]  # fmt: skip
     proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             text=True)  # fmt: skip
     try:
         read_until(proc, "recording to")
-        time.sleep(1.0)
+        early = read_progress(proc)  # inside the loop: ticks are recorded
         proc.terminate()
         _, err = proc.communicate(timeout=60)
+        err = early + err
     finally:
         proc.kill()
     assert proc.returncode == 143, err
