@@ -21,7 +21,8 @@ Per tick, in order:
    and the fallback is retried every ``retry_interval`` seconds.
    Goal occupied: when the fallback fails while the goal is in collision (the strip broke with
    :data:`elastic.status.BROKEN_GOAL`, an obstacle on or about to reach the goal, or the goal
-   configuration is in collision now), no planner can reach it: the replanner waits, and says so
+   configuration is in collision now or was in the scene the plan was made on, which for a plan
+   made beside the loop is older), no planner can reach it: the replanner waits, and says so
    once (``goal_occupied``, instead of ``fallback_failed``); its retries emit nothing while the
    goal stays occupied. A strip broken only by the occupied goal is kept, updated every tick and
    followed as far as it is certified (as when blocked ahead), so the arm waits near the goal
@@ -371,7 +372,7 @@ class Replanner:
             self._request("fallback", q0, scene, events, f"{name} failed: {reason}")
             return
         self._retry_at = self._time + self.params.retry_interval
-        self._failed(old, scene, events, why, reason, name, outcome.seconds)
+        self._failed(old, scene, events, why, reason, name, outcome.seconds, request.scene)
 
     def _planned(
         self, request: PlanRequest, outcome: PlanOutcome, name: str, why: str,
@@ -421,13 +422,19 @@ class Replanner:
         reason: str | None,
         name: str | None,
         seconds: float | None,
+        planned_on: Scene | None = None,
     ) -> None:
         """After a failed fallback: wait for an occupied goal (``goal_occupied`` once per wait),
-        else safe mode (``fallback_failed``). A strip broken only by the occupied goal is kept."""
+        else safe mode (``fallback_failed``). A strip broken only by the occupied goal is kept.
+        The goal is occupied when in collision now or in ``planned_on``, the scene the failed
+        plan was made on (a plan beside the loop fails on the scene of its request)."""
         self._goal_wait = old is not None and old.status.reason == BROKEN_GOAL
         self._strip = old if self._goal_wait else None
         interval = self.params.retry_interval
-        if self._goal_wait or self._goal_in_collision(scene):
+        occupied = self._goal_in_collision(scene) or (
+            planned_on is not None and self._goal_in_collision(planned_on)
+        )
+        if self._goal_wait or occupied:
             if not self._waiting:
                 self._waiting = True
                 self.goal_waits += 1

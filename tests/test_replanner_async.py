@@ -42,15 +42,18 @@ MID = ARM.fk(0.5 * (PARK + GOAL))[1:].mean(axis=0)  # the forearm's middle halfw
 
 
 class Sleepy:
-    """A planner test double: waits until the test creates the file ``go`` (if given), sleeps
-    ``seconds`` of wall time, then plans with ``inner``, then creates the file ``done`` (files:
-    visible from a worker process too)."""
+    """A planner test double: creates the file ``started`` (if given), waits until the test
+    creates the file ``go`` (if given), sleeps ``seconds`` of wall time, then plans with
+    ``inner``, then creates the file ``done`` (files: visible from a worker process too)."""
 
-    def __init__(self, inner, seconds: float, done: Path | None = None,
-                 go: Path | None = None) -> None:  # fmt: skip
+    def __init__(self, inner, seconds: float, done: Path | None = None, go: Path | None = None,
+                 started: Path | None = None) -> None:  # fmt: skip
         self.inner, self.seconds, self.done, self.go = inner, seconds, done, go
+        self.started = started
 
     def plan(self, start, goal, scene):
+        if self.started is not None:
+            self.started.touch()
         if self.go is not None:
             wait_for(self.go)
         time.sleep(self.seconds)
@@ -186,6 +189,31 @@ def test_an_occupied_goal_is_waited_for_then_reached_with_plans_beside_the_loop(
     assert kinds.count("goal_occupied") == 1 and "fallback_failed" not in kinds
     assert "goal_reached" in kinds[kinds.index("fallback_planned") :]
     assert out["worst"] > 0.0 and rp.goal_waits == 1
+
+
+@pytest.mark.parametrize("worker", FALLBACK_WORKERS)
+def test_a_fallback_that_failed_on_the_occupied_goal_is_a_wait_though_it_cleared_since(
+    worker, tmp_path
+) -> None:
+    """The fallback is asked for while a disc covers the goal, and fails there (the goal is in
+    collision); by the tick its outcome is used the disc is gone. That is a wait for the occupied
+    goal, not a fallback failure: judged on the scene the plan failed on, whatever its latency
+    (the fallback runs from its ``started`` marker until the test creates ``go``)."""
+    covered = Scene([Circle(ARM.end_effector(GOAL), 1.0)])
+    started, go, dt = tmp_path / "started", tmp_path / "go", 0.04
+    fallback = Sleepy(global_planner(), 0.0, go=go, started=started)
+    kinds: list[str] = []
+    end = time.monotonic() + PATIENCE  # a hang guard only
+    with asynchronous(StraightPlanner(ARM), fallback, worker) as rp:
+        while not started.exists():  # the straight plan is broken where made: the fallback
+            kinds += [e.kind for e in rp.step(PARK, covered, dt).events]
+            assert time.monotonic() < end
+        go.touch()
+        while not {"goal_occupied", "fallback_failed"} & set(kinds):
+            kinds += [e.kind for e in rp.step(PARK, FAR, dt).events]
+            assert time.monotonic() < end
+        assert "fallback_failed" not in kinds and kinds.count("goal_occupied") == 1
+        assert rp.goal_waits == 1 and rp.fallback_failures == 0 and rp.fallbacks == 0
 
 
 def test_sync_mode_is_the_default_and_starts_nothing() -> None:
