@@ -26,7 +26,7 @@ from elastic.params import ASYNC_FALLBACK_MODES
 from sim.episode import EpisodeConfig, elastic_controller, run_episode
 from tests.moving_world import Disc, MovingWorld
 from tests.oracle import min_clearance_dense
-from tests.test_planning import plan_workers
+from tests.test_planning import PATIENCE, plan_workers, wait_for
 from tests.test_replanner import (
     ARM,
     GOAL,
@@ -43,13 +43,20 @@ MID = ARM.fk(0.5 * (PARK + GOAL))[1:].mean(axis=0)  # the forearm's middle halfw
 
 
 class Sleepy:
-    """A planner test double: sleeps ``seconds`` of wall time, then plans with ``inner``, then
-    creates the file ``done`` (visible from a worker process too)."""
+    """A planner test double: creates the file ``started`` (if given), waits until the test
+    creates the file ``go`` (if given), sleeps ``seconds`` of wall time, then plans with
+    ``inner``, then creates the file ``done`` (files: visible from a worker process too)."""
 
-    def __init__(self, inner, seconds: float, done: Path | None = None) -> None:
-        self.inner, self.seconds, self.done = inner, seconds, done
+    def __init__(self, inner, seconds: float, done: Path | None = None, go: Path | None = None,
+                 started: Path | None = None) -> None:  # fmt: skip
+        self.inner, self.seconds, self.done, self.go = inner, seconds, done, go
+        self.started = started
 
     def plan(self, start, goal, scene):
+        if self.started is not None:
+            self.started.touch()
+        if self.go is not None:
+            wait_for(self.go)
         time.sleep(self.seconds)
         traj = self.inner.plan(start, goal, scene)
         if self.done is not None:
@@ -81,23 +88,24 @@ def test_a_planner_that_sleeps_200_ms_never_holds_up_a_tick(worker, tmp_path):
     """The first tick returns while the plan is still being made; until the plan is usable the
     arm holds with certified motions; the plan is used no earlier than its own duration after
     the request in the replanner's simulated time (here the loop is slower than real time: the
-    plan is done long before), re-certified from where the arm is then."""
-    done = tmp_path / "done"
+    plan is done long before), re-certified from where the arm is then. The plan starts when
+    the test creates ``go``, after the first tick (a tick that waited for the plan would not
+    return: the test would hang until the double's guard fails the plan)."""
+    done, go = tmp_path / "done", tmp_path / "go"
     dt, nudged = 0.01, PARK + np.array([0.02, -0.01])  # the arm is pushed off the plan's start
-    with asynchronous(Sleepy(StraightPlanner(ARM), 0.2, done), None, worker) as rp:
+    with asynchronous(Sleepy(StraightPlanner(ARM), 0.2, done, go), None, worker) as rp:
         cmd = rp.step(PARK, FAR, dt)
         assert not done.exists(), "step waited for the plan"
         assert rp.planning and rp.strip is None and cmd.status is None
         assert [e.reason for e in cmd.events if e.kind == "hold"] == ["waiting for a plan"]
-        while not done.exists():  # the loop waits for the planner on the wall clock
-            time.sleep(0.01)
-        time.sleep(0.05)  # the outcome is on its way
-        q_now, held = PARK, 0
-        while not any(e.kind == "plan" for e in cmd.events):
+        go.touch()
+        wait_for(done)  # the loop waits for the planner on the wall clock
+        q_now, held, end = PARK, 0, time.monotonic() + PATIENCE
+        while not any(e.kind == "plan" for e in cmd.events):  # until the outcome has arrived
             assert cmd.mode == "hold" and cmd.certified and np.array_equal(cmd.q, q_now)
             assert rp.strip is None and rp.planning
             held += 1
-            assert held < 10_000, "the plan never arrived"
+            assert time.monotonic() < end, "the plan never arrived"  # a hang guard only
             q_now = nudged
             cmd = rp.step(q_now, FAR, dt)
         (plan,) = [e for e in cmd.events if e.kind == "plan"]
@@ -169,11 +177,15 @@ def test_moving_world_episodes_are_safe_with_plans_made_beside_the_loop(worker) 
 
 @pytest.mark.parametrize("worker", ASYNC_FALLBACK_MODES)
 def test_an_occupied_goal_is_waited_for_then_reached_with_plans_beside_the_loop(worker) -> None:
-    """As the synchronous test: a disc parks on the goal for 1.5 s; said once, then reached."""
+    """As the synchronous test: a disc parks on the goal for 1.5 s; said once, then reached.
+    Here the disc leaves within one tick (15 units in 20 ms): the plans' wall-clock latency (the
+    machine's load) decides when the retries are asked for, and leaving at the synchronous
+    test's 2 units/s, a retry asked for where the goal is clear but not yet reachable on the
+    grid (a real fallback failure) came with some latencies (0.04 s, 0.06 s of 0-0.6 s)."""
     dt, retry = 0.04, 0.4
     tip = ARM.end_effector(GOAL)
     out_dir = tip / np.linalg.norm(tip)
-    world = MovingWorld([Disc(tip, 1.0, 2.0 * out_dir, release=1.5, stop=4.0)], half=40.0)
+    world = MovingWorld([Disc(tip, 1.0, 750.0 * out_dir, release=1.49, stop=1.51)], half=40.0)
     fallback = RecordingPlanner(global_planner())
     with asynchronous(StraightPlanner(ARM), fallback, worker, retry_interval=retry) as rp:
         out = run(CatchingUp(rp), world, PARK, 200, dt)  # type: ignore[arg-type]
@@ -181,6 +193,31 @@ def test_an_occupied_goal_is_waited_for_then_reached_with_plans_beside_the_loop(
     assert kinds.count("goal_occupied") == 1 and "fallback_failed" not in kinds
     assert "goal_reached" in kinds[kinds.index("fallback_planned") :]
     assert out["worst"] > 0.0 and rp.goal_waits == 1
+
+
+@pytest.mark.parametrize("worker", ASYNC_FALLBACK_MODES)
+def test_a_fallback_that_failed_on_the_occupied_goal_is_a_wait_though_it_cleared_since(
+    worker, tmp_path
+) -> None:
+    """The fallback is asked for while a disc covers the goal, and fails there (the goal is in
+    collision); by the tick its outcome is used the disc is gone. That is a wait for the occupied
+    goal, not a fallback failure: judged on the scene the plan failed on, whatever its latency
+    (the fallback runs from its ``started`` marker until the test creates ``go``)."""
+    covered = Scene([Circle(ARM.end_effector(GOAL), 1.0)])
+    started, go, dt = tmp_path / "started", tmp_path / "go", 0.04
+    fallback = Sleepy(global_planner(), 0.0, go=go, started=started)
+    kinds: list[str] = []
+    end = time.monotonic() + PATIENCE  # a hang guard only
+    with asynchronous(StraightPlanner(ARM), fallback, worker) as rp:
+        while not started.exists():  # the straight plan is broken where made: the fallback
+            kinds += [e.kind for e in rp.step(PARK, covered, dt).events]
+            assert time.monotonic() < end
+        go.touch()
+        while not {"goal_occupied", "fallback_failed"} & set(kinds):
+            kinds += [e.kind for e in rp.step(PARK, FAR, dt).events]
+            assert time.monotonic() < end
+        assert "fallback_failed" not in kinds and kinds.count("goal_occupied") == 1
+        assert rp.goal_waits == 1 and rp.fallback_failures == 0 and rp.fallbacks == 0
 
 
 def test_sync_mode_is_the_default_and_starts_nothing() -> None:
@@ -285,4 +322,29 @@ def test_an_episode_leaves_nothing_running_after_an_exception_or_ctrl_c(worker, 
         with pytest.raises(RuntimeError, match="controller bug"):
             run_episode(cfg, controller_factory=factory)
     assert made and all(m.params.fallback_mode == worker for m in made)
+    assert plan_workers() == before
+
+
+@pytest.mark.parametrize("worker", ASYNC_FALLBACK_MODES)
+def test_a_ctrl_c_while_the_first_controller_is_built_ends_the_episode_after_one_step(worker):
+    """A real SIGINT while the first leg's replanner is built (its worker already started): it
+    is deferred as one between ticks is, so the episode ends after its first step, interrupted,
+    with that worker gone. (A planner process of an episode exists only while Ctrl-C is
+    deferred: what the campaign's Ctrl-C test waits for, tests/test_bench_campaign.py.)"""
+    before = plan_workers()
+
+    def factory(arm, goal, config):
+        rp = elastic_controller(arm, goal, config)
+        rp.close()  # rebuilt with the worker under test
+        made = Replanner(arm, goal, rp.planner, rp.fallback,
+                         rp.params.replace(fallback_mode=worker))  # fmt: skip
+        os.kill(os.getpid(), signal.SIGINT)
+        return made
+
+    cfg = EpisodeConfig(mode="crossing", n_obstacles=4, seed=0, duration=5.0, latency="measured")
+    try:
+        r = run_episode(cfg, controller_factory=factory)
+    except KeyboardInterrupt:
+        pytest.fail("the Ctrl-C escaped the episode")
+    assert r.interrupted and len(r.tick_ms) == 1 and r.ticks >= 1
     assert plan_workers() == before
