@@ -47,15 +47,28 @@ def test_an_empty_scene_is_clear_everywhere() -> None:
 
 
 def test_the_compiled_cell_clearance_agrees_with_the_chain_grid() -> None:
+    """The kernels' clearance of a configuration (ClearanceKernel's arithmetic) and of a torus
+    cell (the chain grid's, evaluated lazily by the grid search) against the chain grid."""
     pytest.importorskip("numba")
-    from elastic.planners import grid_nd_astar
-    from elastic.planners import grid_nd_kernels as _kernels_grid_nd
+    from elastic.planners import grid_astar_kernels, segment_kernels
+    from elastic.planners.segments import kernel_geometry
 
     rng = np.random.default_rng(7)
-    arm = PlanarArm((8.0, 6.0, 4.0), link_radius=0.25)
+    arm = PlanarArm((8.0, 6.0, 4.0), link_radius=(0.25, 0.1, 0.3), base=(1.0, -0.5))
     scene = _scene(rng, polygons=True)
     n_cells = 12
     angles = np.arange(n_cells) * (2 * np.pi / n_cells)
     q = np.stack(np.meshgrid(*([angles] * 3), indexing="ij"), axis=-1).reshape(-1, 3)
-    got = _kernels_grid_nd.configs_rho(q, grid_nd_astar._geometry(arm, scene), 0.0)
-    np.testing.assert_allclose(got, chain_clearance(arm, scene, n_cells).ravel(), atol=1e-9)
+    geo = kernel_geometry(arm, scene)
+    if geo is None:
+        pytest.skip("the compiled kernels are switched off")
+    grid = chain_clearance(arm, scene, n_cells).ravel()
+    np.testing.assert_allclose(segment_kernels.configs_rho(q, geo, 0.0), grid, atol=1e-9)
+    u = np.stack((np.cos(angles), np.sin(angles)), axis=-1)
+    cells = grid_astar_kernels.cells_rho(np.arange(n_cells**3), 3, u, geo, 0.25)
+    np.testing.assert_allclose(cells, grid - 0.25, atol=1e-12)
+    discs = Scene([o for o in scene.obstacles if isinstance(o, Circle)])
+    exact = grid_astar_kernels.cells_rho(
+        np.arange(n_cells**3), 3, u, kernel_geometry(arm, discs), 0.0
+    )
+    np.testing.assert_array_equal(exact, chain_clearance(arm, discs, n_cells).ravel())

@@ -1,6 +1,7 @@
-"""The n-link grid search (elastic.planners.grid_nd) against a brute-force search of the same grid,
-and the
-GlobalPlanner's grid method for 1 and 3 links, its paths checked by the independent oracle."""
+"""The grid search (elastic.planners.grid_search, the graph of elastic.planners.grid_graph) against
+brute-force searches of the same grid (breadth first for reachability, scipy's Dijkstra for the
+shortest length), and the GlobalPlanner's grid method for 1 and 3 links, its paths checked by the
+independent oracle."""
 
 from __future__ import annotations
 
@@ -15,11 +16,12 @@ from elastic import jit
 from elastic.errors import InputError, PlanningError
 from elastic.geometry.arm import PlanarArm
 from elastic.geometry.scene import Circle, Polygon, Scene
-from elastic.planners import grid_nd_astar
+from elastic.planners import grid_astar
 from elastic.planners.certify import certify_path
 from elastic.planners.global_planner import GlobalPlanner
-from elastic.planners.grid_nd import grid_search_nd, offsets, window
-from elastic.planners.grid_search import EDGE_DEPTH
+from elastic.planners.grid_graph import offsets, window
+from elastic.planners.grid_search import reference_search
+from elastic.planners.segments import EDGE_DEPTH
 from tests.limited_arm import limited_arm
 from tests.oracle import path_collides
 
@@ -81,6 +83,8 @@ def test_offsets_are_each_undirected_edge_once() -> None:
         both = np.concatenate((fwd, -fwd))
         assert len(fwd) == (3**n - 1) // 2
         assert len({tuple(d) for d in both}) == 3**n - 1
+    # the 2-link grid's neighbour order (its ties, hence its plans, as before the merge)
+    np.testing.assert_array_equal(offsets(2), [(0, 1), (1, 0), (1, 1), (1, -1)])
 
 
 @pytest.mark.parametrize("kernels", ["compiled", "numpy"])
@@ -180,8 +184,8 @@ def _length(rows: np.ndarray) -> float:
 @pytest.mark.parametrize("res", [30.0, 15.0])
 @pytest.mark.parametrize("seed", range(5))
 def test_compiled_astar_agrees_with_the_numpy_reference(res: float, seed: int) -> None:
-    # The same graph: a path exactly when the reference finds one, and A*'s is no longer than
-    # the reference's breadth-first one (both raw, before shortcutting).
+    # The same graph: a path exactly when the reference finds one, and of the same (shortest)
+    # length (both raw, before shortcutting).
     rng = np.random.default_rng(seed)
     arm = limited_arm((6.0, 4.0, 3.0), [None, (-2.5, 2.5), None], link_radius=0.2)
     obs: list = [Circle(rng.uniform(-9, 9, 2), rng.uniform(1.0, 2.5)) for _ in range(3)]
@@ -191,16 +195,91 @@ def test_compiled_astar_agrees_with_the_numpy_reference(res: float, seed: int) -
     start[1], goal[1] = np.clip([start[1], goal[1]], -2.4, 2.4)
     if not np.all(scene.clearance(arm, np.vstack((start, goal))) > 0):
         pytest.skip("the clipped query collides")
-    assert grid_nd_astar.applies(arm, scene)
+    assert grid_astar.applies(arm, scene)
     try:
         with jit.reference_only():
-            ref, _ = grid_search_nd(arm, scene, start, [goal], 0.0, res)
+            ref, _ = reference_search(arm, scene, start, [goal], 0.0, res)
     except PlanningError:
         with pytest.raises(PlanningError, match="no path"):
-            grid_nd_astar.astar_search(arm, scene, start, [goal], 0.0, res)
+            grid_astar.astar_search(arm, scene, start, [goal], 0.0, res)
         return
-    rows, _ = grid_nd_astar.astar_search(arm, scene, start, [goal], 0.0, res)
+    rows, _ = grid_astar.astar_search(arm, scene, start, [goal], 0.0, res)
     np.testing.assert_array_equal(rows[[0, -1]], [start, goal])
     assert certify_path(arm, scene, rows).ok and certify_path(arm, scene, ref).ok
-    assert _length(rows) <= _length(ref) + 1e-9
+    assert _length(rows) == pytest.approx(_length(ref), rel=1e-9)
     assert not path_collides(arm, scene, rows)
+
+
+def _brute_force_shortest(arm, scene, start, goal, res, margin=0.0) -> float:
+    """The shortest start-goal length in the grid graph built edge by edge: window vertices,
+    every edge between neighbours certified by ``certify_path`` at depth ``EDGE_DEPTH`` from the
+    lower end's torus configuration, weighted by its joint-space length, start and goal joined
+    to the 4^n blocks around them and to each other; scipy's Dijkstra (inf: no path)."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import dijkstra
+
+    n_cells = round(360.0 / res)
+    win = window(arm, start, [goal], n_cells)
+    h, size = win.step, win.size
+
+    def free(qa, qb) -> bool:
+        return certify_path(arm, scene, [qa, qb], margin=margin, max_depth=EDGE_DEPTH).ok
+
+    rows, cols, lens = [size], [size + 1], [float(np.linalg.norm(goal - start))]
+    if not free(start, goal):
+        rows, cols, lens = [], [], []
+    shape = np.array(win.shape)
+    for d in itertools.product((-1, 0, 1), repeat=arm.n):
+        if not any(d) or next(x for x in d if x) < 0:
+            continue
+        for u in itertools.product(*(range(w) for w in win.shape)):
+            v = np.array(u) + d
+            if np.all((v >= 0) & (v < shape)):
+                qa = np.mod(np.array(u) + win.first, n_cells) * h
+                if free(qa, qa + np.array(d) * h):
+                    rows.append(int(np.ravel_multi_index(u, win.shape)))
+                    cols.append(int(np.ravel_multi_index(tuple(v), win.shape)))
+                    lens.append(float(np.linalg.norm(d)) * h)
+    for node, q in ((size, start), (size + 1, goal)):
+        for v in win.around(q):
+            qv = win.configs(np.array([v]))[0]
+            if free(q, qv):
+                rows.append(node)
+                cols.append(int(v))
+                lens.append(float(np.linalg.norm(qv - q)))
+    graph = coo_matrix((lens, (rows, cols)), shape=(size + 2, size + 2)).tocsr()
+    return float(dijkstra(graph, directed=False, indices=size)[size + 1])
+
+
+def _detour_cases() -> list[tuple[PlanarArm, Scene, np.ndarray, np.ndarray, float, float]]:
+    """Queries whose straight line collides but the grid has a path (the paper's 1b; three links
+    around a disc)."""
+    from bezier.paper import ARM, GOAL, PARK, SCENARIOS
+
+    arm3 = PlanarArm((8.0, 6.0, 4.0), link_radius=0.3)
+    scene3 = Scene([Circle((0.0, 12.0), 2.0), Circle((-9.0, -6.0), 1.5)])
+    park, goal = np.array(PARK), np.array(GOAL)
+    return [
+        (ARM, SCENARIOS["1b"], park, goal, 20.0, 0.0),
+        (ARM, SCENARIOS["1b"], park, goal, 30.0, 0.1),
+        (arm3, scene3, np.array([0.3, 0.3, 0.3]), np.array([2.8, 0.3, 0.3]), 60.0, 0.0),
+    ]
+
+
+@pytest.mark.parametrize("case", range(3), ids=["1b-20deg", "1b-30deg-margin", "3link-60deg"])
+def test_the_path_is_as_short_as_brute_force_dijkstra(case: int) -> None:
+    """The compiled and the numpy search return grid paths of the brute-force graph's shortest
+    length (scipy's Dijkstra), longer than the colliding straight line."""
+    arm, scene, start, goal, res, margin = _detour_cases()[case]
+    assert path_collides(arm, scene, [start, goal])
+    expected = _brute_force_shortest(arm, scene, start, goal, res, margin)
+    assert np.isfinite(expected) and expected > np.linalg.norm(goal - start)
+    with jit.reference_only():
+        ref, _ = reference_search(arm, scene, start, [goal], margin, res)
+    found = [ref]
+    if jit.available():
+        found.append(grid_astar.astar_search(arm, scene, start, [goal], margin, res)[0])
+    for rows in found:
+        np.testing.assert_array_equal(rows[[0, -1]], [start, goal])
+        assert _length(rows) == pytest.approx(expected, rel=1e-9)
+        assert certify_path(arm, scene, rows, margin=margin).ok

@@ -20,13 +20,13 @@ import json
 import numba
 from elastic import jit
 from elastic.geometry import clearance_kernels
-from elastic.planners import grid_astar_kernels
+from elastic.planners import grid_astar_kernels, segment_kernels
 from elastic.strip import strip_kernels
 from sim.episode import EpisodeConfig, run_episode
 
 def signatures():
     out = {}
-    for module in (clearance_kernels, grid_astar_kernels, strip_kernels):
+    for module in (clearance_kernels, grid_astar_kernels, segment_kernels, strip_kernels):
         for name, f in vars(module).items():
             if isinstance(f, numba.core.registry.CPUDispatcher):
                 out[module.__name__ + "." + name] = [str(s) for s in f.signatures]

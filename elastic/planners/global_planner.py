@@ -2,11 +2,9 @@
 
 :class:`GlobalPlanner` offers the paper's simplistic straight-line planner (Fixter's "four ways
 around the torus", checked directly or against the C-space grid of
-:mod:`elastic.planners.cspace_grid` as
-the paper did), a grid search complete at the resolution for arms of up to 3 links
-(:mod:`elastic.planners.grid_search` for the paper's kind of 2-link arm,
-:mod:`elastic.planners.grid_nd` for the
-others) and RRT-Connect with certified motions for any arm (:mod:`elastic.planners.rrt`).
+:mod:`elastic.planners.cspace_grid` as the paper did), one grid search complete at the resolution
+for arms of 1 to 3 links (:mod:`elastic.planners.grid_search`; the paper's 2-link arm is its
+``n = 2`` case) and RRT-Connect with certified motions for any arm (:mod:`elastic.planners.rrt`).
 """
 
 from __future__ import annotations
@@ -18,11 +16,13 @@ from elastic.errors import InCollisionError, InputError, PlanningError, UnknownO
 from elastic.geometry.angles import TWO_PI, wrap_angle
 from elastic.geometry.arm import ELBOWS, PlanarArm
 from elastic.geometry.scene import Scene
-from elastic.planners import grid_astar, grid_nd, grid_nd_astar
+from elastic.planners import grid_astar
 from elastic.planners.certify import certify_path
 from elastic.planners.cspace_grid import cspace_grid, grid_size
-from elastic.planners.grid_search import grid_search, shortcut
+from elastic.planners.grid_graph import MAX_LINKS, MAX_VERTICES, fits
+from elastic.planners.grid_search import grid_search
 from elastic.planners.rrt import RRTConnect
+from elastic.planners.segments import SegmentChecker, shortcut
 from elastic.planners.trajectory import Trajectory
 from elastic.validate import (
     as_float_array,
@@ -64,18 +64,16 @@ class GlobalPlanner:
           the shortest certified one wins. Any number of joints.
         - ``"paper"``: the same candidates checked against the grid cells of :func:`cspace_grid`
           (computed first, as the paper did), then certified. 2-link arms.
-        - ``"grid"``: a search of the grid with certified edges, complete at the resolution, then
-          greedy shortcutting; arms of 1 to 3 links. For a 2-link arm without limits, base or
-          per-link radii: Dijkstra (compiled A*) on the 8-connected grid
-          (:mod:`elastic.planners.grid_search`, :mod:`elastic.planners.grid_astar`); otherwise the
-          ``3^n - 1``-connected grid of :mod:`elastic.planners.grid_nd` (compiled A*,
-          :mod:`elastic.planners.grid_nd_astar`; the numpy reference searches breadth first).
+        - ``"grid"``: a shortest path in the ``3^n - 1``-connected grid with certified edges
+          (8-connected for 2 links), complete at the resolution, then greedy shortcutting; arms of
+          1 to 3 links (:mod:`elastic.planners.grid_search`: compiled A*,
+          :mod:`elastic.planners.grid_astar`, or its numpy reference).
         - ``"sampling"``: RRT-Connect with certified motions (:mod:`elastic.planners.rrt`), seeded,
           ``max_rounds`` rounds; any number of joints.
         - ``"auto"``: straight first, then grid for up to 3 links (where the grid fits in
           ``elastic.planners.cspace_chain.MAX_CELLS`` cells and
-          ``elastic.planners.grid_nd.MAX_VERTICES``
-          vertices), else sampling: every arm has a fallback.
+          ``elastic.planners.grid_graph.MAX_VERTICES`` vertices), else sampling: every arm has a
+          fallback.
 
     straight and paper are incomplete: they fail when every candidate line collides (for
     :meth:`plan`, the one line to the goal as given); sampling is probabilistically complete
@@ -117,9 +115,9 @@ class GlobalPlanner:
             raise InputError(
                 f"method 'paper' needs a 2-link arm without limits, base or per-link radii: {arm!r}"
             )
-        if method == "grid" and arm.n > grid_nd.MAX_LINKS:
+        if method == "grid" and arm.n > MAX_LINKS:
             raise InputError(
-                f"method 'grid' plans for up to {grid_nd.MAX_LINKS} links; this arm has {arm.n} "
+                f"method 'grid' plans for up to {MAX_LINKS} links; this arm has {arm.n} "
                 "(use 'sampling' or 'auto')"
             )
         self.arm = arm
@@ -131,10 +129,8 @@ class GlobalPlanner:
             raise InputError(f"wrap must be a bool, got {wrap!r}")
         self.wrap = wrap
         self.sampler = RRTConnect(arm, self.resolution_deg, self.margin, seed, max_rounds)
-        if method in ("auto", "grid") and arm.n == 2 and arm.plain:
-            grid_astar.warm_up()  # compile before a control loop needs the grid search
-        elif method in ("auto", "grid", "sampling"):
-            grid_nd_astar.warm_up()  # the n-link grid's and the sampler's kernels
+        if method in ("auto", "grid", "sampling"):
+            grid_astar.warm_up()  # the grid's and the certificates' kernels, before a control loop
 
     def __repr__(self) -> str:
         return (
@@ -244,7 +240,7 @@ class GlobalPlanner:
                 )
         n_cells = grid_size(self.resolution_deg)
         use_grid = self.method == "grid" or (
-            self.method == "auto" and grid_nd.fits(self.arm, start, goals, n_cells)
+            self.method == "auto" and fits(self.arm, start, goals, n_cells)
         )
         if use_grid:
             rows = self._grid(start, goals, scene)
@@ -281,28 +277,16 @@ class GlobalPlanner:
 
     def _grid(self, start: NDArray, goals: list[NDArray], scene: Scene) -> NDArray:
         res = self.resolution_deg
-        if self.arm.n != 2 or not self.arm.plain:
-            n_cells = grid_size(res)
-            if not grid_nd.fits(self.arm, start, goals, n_cells):
-                raise InputError(
-                    f"the grid at {res:g} deg over this query's window exceeds "
-                    f"{grid_nd.MAX_VERTICES} vertices or {n_cells}^{self.arm.n} cells exceed "
-                    "elastic.planners.cspace_chain.MAX_CELLS: use a coarser resolution"
-                    " or 'sampling'"
-                )
-            if grid_nd_astar.applies(self.arm, scene):  # compiled A*: the same graph, lazily
-                search = grid_nd_astar.astar_search
-            else:
-                search = grid_nd.grid_search_nd
-            rows, _ = search(self.arm, scene, start, goals, self.margin, res)
-            rows = grid_nd.shortcut_nd(self.arm, scene, rows, self.margin)
-        elif grid_astar.applies(self.arm, scene):  # compiled A*, lazily evaluated: the same graph
-            rows, _ = grid_astar.astar_search(self.arm, scene, start, goals, self.margin, res)
-            rows = grid_astar.shortcut(self.arm, scene, rows, self.margin)
-        else:
-            cs = cspace_grid(self.arm, scene, res, margin=self.margin, with_clearance=True)
-            rows, _ = grid_search(self.arm, scene, cs, start, goals, self.margin, res)
-            rows = shortcut(self.arm, scene, rows, self.margin)
+        n_cells = grid_size(res)
+        if not fits(self.arm, start, goals, n_cells):
+            raise InputError(
+                f"the grid at {res:g} deg over this query's window exceeds {MAX_VERTICES} "
+                f"vertices or {n_cells}^{self.arm.n} cells exceed "
+                "elastic.planners.cspace_chain.MAX_CELLS: use a coarser resolution or 'sampling'"
+            )
+        check = SegmentChecker(self.arm, scene, self.margin)
+        rows, _ = grid_search(self.arm, scene, start, goals, self.margin, res, check)
+        rows = shortcut(check, rows)
         cert = certify_path(self.arm, scene, rows, margin=self.margin)
         if not cert.ok:  # the edges were certified; this would be a bug, never return it
             raise PlanningError(f"internal: grid path failed certification at {cert.bad_segment}")

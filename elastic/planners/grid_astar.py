@@ -1,21 +1,20 @@
-"""The grid search of :mod:`elastic.planners.grid_search` by compiled, lazily evaluated A*.
+"""The grid search of :mod:`elastic.planners.grid_graph` by compiled, lazily evaluated A*.
 
-:func:`astar_search` returns what :func:`elastic.planners.grid_search.grid_search` returns (rows
-from the
-start exactly to one goal exactly, through window vertices, and the goal's index) for the same
-graph: the same window, vertices, certified edges and start and goal connectors. It evaluates
-only the vertices and edges the search reaches (:mod:`elastic.planners.grid_astar_kernels`) instead
-of the
-whole C-space grid, and its path is a shortest one in the graph (A* with a consistent
-heuristic), of the length Dijkstra's has; among paths of equal length it may pick another.
-
-It applies when the compiled kernels are on (:func:`elastic.jit.compiled`), the arm has 2
-links and every obstacle number is finite (discs and polygons); otherwise the caller runs the
-reference (``cspace_grid`` + ``grid_search``).
+:func:`astar_search` returns what :func:`elastic.planners.grid_search.reference_search` returns
+(rows from the start exactly to one goal exactly through window vertices, and the goal's index)
+on the same graph: the same window, vertices, certified edges and start and goal links. It
+evaluates only the cells and edges the search reaches (:mod:`elastic.planners.grid_astar_kernels`)
+instead of the whole C-space grid, and its path is a shortest one in the graph (A* with a
+consistent heuristic), of the reference's length; among paths of equal length it may pick
+another. It applies when the compiled kernels are on (:func:`elastic.jit.compiled`), the arm has
+1 to 3 links and no self-collision pairs, and every obstacle number is finite
+(:func:`elastic.planners.segments.kernel_geometry`); otherwise the caller runs the reference.
 """
 
 from __future__ import annotations
 
+import functools
+import math
 import threading
 from typing import Any
 
@@ -27,23 +26,24 @@ from elastic.errors import PlanningError
 from elastic.geometry.angles import TWO_PI
 from elastic.geometry.arm import PlanarArm
 from elastic.geometry.scene import Circle, Scene
-from elastic.planners.certify import bubble_bound
 from elastic.planners.cspace_grid import grid_size
-from elastic.planners.grid_search import (
-    _NEIGHBOURS,
-    _SLOTS,
-    EDGE_DEPTH,
-    SHORTCUT_CANDIDATES,
-    SHORTCUT_DEPTH,
-    Window,
-    window,
-)
+from elastic.planners.grid_graph import MAX_LINKS, links, offsets, window
+from elastic.planners.segments import EDGE_DEPTH, SegmentChecker, kernel_geometry, shortcut
 
 _WARM = threading.Event()
+_KEEP_BYTES = 256 << 20  # a thread keeps its scratch arrays up to this size between searches
+_GENERATIONS = 126  # stamps 1..126 fit the uint8 stamp arrays (2 gen + 1 <= 253)
+
+
+def applies(arm: PlanarArm, scene: Scene) -> bool:
+    """The compiled search covers this query: kernels on, 1-3 links, no self-collision pairs, a
+    finite scene."""
+    return arm.n <= MAX_LINKS and kernel_geometry(arm, scene) is not None
 
 
 def warm_up() -> None:
-    """Compile (or load from numba's disk cache) the search's kernels now, once per process.
+    """Compile (or load from numba's disk cache) the search's and the certificates' kernels now,
+    once per process, at the one specialisation every arm uses.
 
     ``GlobalPlanner`` calls it on construction, so the first plan in a control loop does not
     wait for the compiler (about 10 s uncached, 0.5-1 s to import numba and load the cache).
@@ -54,120 +54,71 @@ def warm_up() -> None:
     arm = PlanarArm((10.0, 7.0))
     scene = Scene([Circle((-8.0, 8.0), 1.0)])
     start, goal = np.array([np.pi / 2, np.pi / 4]), np.array([3 * np.pi / 4, np.pi / 2])
-    rows, _ = astar_search(arm, scene, start, [goal], 0.0, 30.0)
-    shortcut(arm, scene, rows, 0.0)
-
-
-def applies(arm: PlanarArm, scene: Scene) -> bool:
-    """The compiled search covers this query: kernels on, 2 links, a finite scene."""
-    if not jit.compiled() or arm.n != 2:
-        return False
-    return bool(all(np.isfinite(a).all() for a in scene.packed[:-1]))
-
-
-class _Geometry:
-    """The arrays the kernels read: grid unit vectors, discs, the arm, the edges' bounds."""
-
-    def __init__(self, arm: PlanarArm, scene: Scene, n: int, margin: float) -> None:
-        step = TWO_PI / n
-        angles = np.arange(n) * step
-        self.u = np.stack((np.cos(angles), np.sin(angles)), axis=-1)  # as cspace_grid
-        pk = scene.packed
-        self.centers = np.ascontiguousarray(pk.circle_center, dtype=float).reshape(-1, 2)
-        self.radii = np.ascontiguousarray(pk.circle_radius, dtype=float)
-        if len(pk.polygon_index):
-            from elastic.geometry import clearance_kernels as _kernels_clearance
-
-            self.sat = _kernels_clearance.prepare_sat(
-                np.ascontiguousarray(pk.polygon_vertices, dtype=float)
-            )
-        else:
-            self.sat = (np.zeros((0, 0)),) * 9
-        self.lengths = np.asarray(arm.lengths, dtype=float)
-        self.reach = np.asarray(arm.reach, dtype=float)
-        self.link_radius, self.margin = float(arm.link_radius), float(margin)
-        dq = _NEIGHBOURS.astype(float) * step  # (4, 2), as grid_search's edges
-        self.dq = dq
-        self.bounds = np.array([float(bubble_bound(arm, d)) for d in dq])
-
-    def cells_rho(self, cells: NDArray) -> NDArray:
-        from elastic.planners import grid_astar_kernels as k
-
-        return k.cells_rho(
-            cells, self.u, self.centers, self.radii, self.lengths, self.link_radius, self.margin,
-            self.sat,
-        )  # fmt: skip
-
-    def segments_free(
-        self, qa: NDArray, qb: NDArray, ra: NDArray, rb: NDArray, depth: int = EDGE_DEPTH
-    ) -> NDArray:
-        """``grid_search.segments_free`` of the segments ``qa -> qb`` (compiled)."""
-        from elastic.planners import grid_astar_kernels as k
-
-        qa, qb = (np.ascontiguousarray(np.broadcast_to(x, qb.shape), dtype=float) for x in (qa, qb))
-        return k.segments_free(
-            qa, qb, np.asarray(ra, float), np.asarray(rb, float), self.reach, self.lengths,
-            self.centers, self.radii, self.link_radius, self.margin, depth, self.sat,
-        )  # fmt: skip
+    check = SegmentChecker(arm, scene, 0.0)
+    rows, _ = astar_search(arm, scene, start, [goal], 0.0, 30.0, check)
+    shortcut(check, rows)
 
 
 _LOCAL = threading.local()
 
 
-def _scratch(n: int, size: int) -> tuple:
-    """This thread's reusable search arrays (grown on demand) with a new stamp.
+def _scratch(cells: int, n_fwd: int, size: int) -> tuple:
+    """This thread's reusable search arrays (grown on demand) and a new stamp: ``(gen, rho,
+    known, edges, dist, seen, pred, conn_at, keys, ids)`` (:func:`grid_astar_kernels.astar`).
 
-    Reused because first touching tens of freshly mapped megabytes (the kernel zeroing huge pages)
-    would cost more than the search; entries are valid only where stamped with the search's
-    stamp, so nothing is cleared between searches. One set per thread: concurrent plans in
-    worker threads do not share them.
+    Reused because first touching megabytes of freshly mapped memory (the kernel zeroing pages)
+    would cost more than a search; entries are valid only where stamped with the search's stamp,
+    so nothing is cleared between searches (the uint8 stamps once every ``_GENERATIONS``). One
+    set per thread: concurrent plans in worker threads do not share them.
     """
     s = getattr(_LOCAL, "arrays", None)
-    if s is None or s["cells"] < n * n or s["vertices"] < size + 2:
-        cells, vertices = max(n * n, 0 if s is None else s["cells"]), size + 2
+    if s is None or s["cells"] < cells or s["edges"] < cells * n_fwd or s["vertices"] < size + 2:
+        c, e, v = cells, cells * n_fwd, size + 2
         if s is not None:
-            vertices = max(vertices, s["vertices"])
-        s = _LOCAL.arrays = {
-            "cells": cells, "vertices": vertices, "gen": 0,
-            "torus": (np.empty(cells), np.zeros(cells, np.int64), np.zeros(4 * cells, np.int64)),
-            "window": (
-                np.empty(vertices), np.zeros(vertices, np.int64), np.empty(vertices, np.int64),
-                np.empty(9 * vertices), np.empty(9 * vertices, np.int64), np.empty(vertices),
-                np.empty(vertices, np.int64), np.zeros(vertices, np.int64),
-            ),
+            c, e, v = max(c, s["cells"]), max(e, s["edges"]), max(v, s["vertices"])
+        s = {
+            "cells": c, "edges": e, "vertices": v, "gen": 0,
+            "torus": (np.empty(c), np.zeros(c, np.uint8), np.zeros(e, np.uint8)),
+            "window": (np.empty(v), np.zeros(v, np.uint8), np.empty(v, np.int64),
+                       np.zeros(v, np.uint8)),
+            "heap": (np.empty(2 * v + 1024), np.empty(2 * v + 1024, np.int64)),
         }  # fmt: skip
+        _LOCAL.arrays = s
     s["gen"] += 1
-    return (s["gen"], *s["torus"], *s["window"])
+    if s["gen"] > _GENERATIONS:  # the stamps wrap: clear them
+        for a in (*s["torus"][1:], s["window"][1], s["window"][3]):
+            a[:] = 0
+        s["gen"] = 1
+    return (s["gen"], *s["torus"], *s["window"], *s["heap"])
 
 
-def shortcut(arm: PlanarArm, scene: Scene, rows: NDArray, margin: float) -> NDArray:
-    """``grid_search.shortcut`` with its jumps certified by the compiled ``segments_free``."""
-    geo = _Geometry(arm, scene, 4, margin)  # the grid size is not used
-    rho = scene.kernel(arm).clearance(rows) - margin
-    out = [0]
-    i, last = 0, len(rows) - 1
-    while i < last:
-        cand = np.unique(np.linspace(i + 1, last, SHORTCUT_CANDIDATES).round().astype(int))
-        cand = cand[cand > i + 1]
-        nxt = i + 1
-        if cand.size:
-            ok = geo.segments_free(
-                rows[i], rows[cand], np.full(cand.size, rho[i]), rho[cand], SHORTCUT_DEPTH
-            )
-            if np.any(ok):
-                nxt = int(cand[ok].max())
-        out.append(nxt)
-        i = nxt
-    return rows[out]
+@functools.lru_cache(maxsize=64)
+def _constants(n_cells: int, reach: tuple[float, ...]) -> tuple[NDArray, ...]:
+    """The kernel's arrays that depend only on the grid and the arm's reach, read-only: ``(u (N,
+    2) unit vectors at the grid angles, fwd (F, n), slots (2F, n), bounds (F,) the forward edges'
+    bubble bounds, weights (2F,) rad, tdelta (F,) torus-cell id deltas)``."""
+    n, step = len(reach), 2 * math.pi / n_cells
+    angles = np.arange(n_cells) * (TWO_PI / n_cells)
+    u = np.stack((np.cos(angles), np.sin(angles)), axis=-1)  # as chain_clearance
+    fwd = offsets(n)
+    slots = np.concatenate((fwd, -fwd))
+    r = np.array(reach)
+    bounds = np.array([float(np.abs(d * step) @ r) for d in fwd])  # bubble_bound
+    weights = np.sqrt(np.sum(slots * slots, axis=1)) * step
+    tdelta = fwd @ (n_cells ** np.arange(n - 1, -1, -1, dtype=np.int64))
+    out = (u, fwd, slots, bounds, weights, tdelta)
+    for a in out:
+        a.setflags(write=False)
+    return out
 
 
-def _connections(geo: _Geometry, q: NDArray, rho_q: float, win: Window) -> tuple[NDArray, NDArray]:
-    """Certified segments from ``q`` to the 4 x 4 window vertices around it: ``(ids, lengths)``
-    (``grid_search._connections``)."""
-    ids = win.around(q)
-    qb = win.configs(ids)
-    ok = geo.segments_free(q, qb, np.full(len(ids), rho_q), geo.cells_rho(win.cells(ids)))
-    return ids[ok], np.maximum(np.linalg.norm(qb - q, axis=1)[ok], 1e-12)
+def _keep(keys: NDArray, ids: NDArray) -> None:
+    """Keep the (possibly grown) heap for the next search, or all scratch if it grew too big."""
+    s = _LOCAL.arrays
+    s["heap"] = (keys, ids)
+    arrays = (*s["torus"], *s["window"], keys, ids)
+    if sum(a.nbytes for a in arrays) > _KEEP_BYTES:
+        _LOCAL.arrays = None
 
 
 def astar_search(
@@ -177,55 +128,50 @@ def astar_search(
     goals: list[NDArray],
     margin: float,
     resolution_deg: float,
+    check: SegmentChecker | None = None,
 ) -> tuple[NDArray, int]:
-    """Shortest certified grid path from ``start`` to the nearest of ``goals`` (see module).
+    """A shortest certified grid path from ``start`` to one of ``goals`` (see module); call only
+    when :func:`applies`. ``check`` is the scene's compiled certificate (built when None).
 
-    Call only when :func:`applies`. Returns ``(rows (K, 2), goal index)``.
+    Returns:
+        ``(rows (K, n), g)``: from ``start`` exactly through window vertices to ``goals[g]``
+        exactly (rad).
 
     Raises:
         PlanningError: no certified path in the grid graph.
     """
     from elastic.planners import grid_astar_kernels as k
 
-    n = grid_size(resolution_deg)
-    geo = _Geometry(arm, scene, n, margin)
-    win = window(start, goals, n)
-    clear = scene.kernel(arm).clearance(np.vstack((start, *goals))) - margin
-    rho_s = float(clear[0])
-    start_ids, start_w = _connections(geo, start, rho_s, win)
-    conn_ids, conn_len, conn_goal, direct = [], [], [], []
-    for g, goal in enumerate(goals):
-        ids, lens = _connections(geo, goal, float(clear[g + 1]), win)
-        conn_ids.append(ids)
-        conn_len.append(lens)
-        conn_goal.append(np.full(len(ids), g, dtype=np.int64))
-        ok = geo.segments_free(start[None], goal[None], clear[:1], clear[g + 1 : g + 2])[0]
-        direct.append(float(np.linalg.norm(goal - start)) if ok else np.inf)
-    weights = np.hypot(_SLOTS[:, 0], _SLOTS[:, 1]) * win.step
-    geo_t = (
-        geo.u, geo.centers, geo.radii, geo.sat, geo.lengths, geo.reach, geo.link_radius, geo.margin,
-        EDGE_DEPTH, geo.bounds, geo.dq, _SLOTS,
-    )  # fmt: skip
+    check = check if check is not None else SegmentChecker(arm, scene, margin)
+    geo = check.geo
+    assert geo is not None, "astar_search needs the compiled kernels (applies())"
+    n, n_cells = arm.n, grid_size(resolution_deg)
+    win = window(arm, start, goals, n_cells)
+    u, fwd, slots, bounds, weights, tdelta = _constants(n_cells, tuple(arm.reach.tolist()))
+
+    def vertex_rho(ids: NDArray) -> NDArray:
+        return k.cells_rho(win.cells(ids), n, u, geo, check.margin)
+
+    ends = check.rho(np.vstack((start, *goals)))
+    link = links(win, start, goals, ends, vertex_rho, check.free)
+    wdelta = slots @ np.array(win.strides, dtype=np.int64)
     first = win.first.astype(np.int64)
-    win_t = (n, win.step, int(first[0]), int(first[1]), win.shape[1], win.size, weights)
-    links = (
-        np.asarray(start, dtype=float),
-        start_ids.astype(np.int64),
-        start_w.astype(float),
-        np.array(goals, dtype=float).reshape(-1, 2),
-        np.concatenate(conn_ids).astype(np.int64),
-        np.concatenate(conn_len).astype(float),
-        np.concatenate(conn_goal),
-        np.array(direct),
-    )
+    torus = np.mod(first[:, None] + np.arange(max(win.shape), dtype=np.int64), n_cells)
     search: Any = k.astar  # a numba dispatcher
-    g, vertices = search(*geo_t, *win_t, *_scratch(n, win.size), *links)
+    g, chain, keys, ids = search(
+        u, geo, check.reach, check.margin, EDGE_DEPTH, fwd, bounds, slots, weights, wdelta, tdelta,
+        win.step, first, np.array(win.shape, dtype=np.int64), torus,
+        *_scratch(n_cells**n, len(fwd), win.size), *link[:2],
+        np.array(goals, dtype=float).reshape(-1, n), *link[2:],
+    )  # fmt: skip
+    _keep(keys, ids)
     if g < 0:
         raise PlanningError(
-            f"no path at resolution {resolution_deg:g} deg ({n}x{n} grid, margin {margin:g}): "
-            "the goal is not connected to the start through certified free grid edges"
+            f"no path at resolution {resolution_deg:g} deg ({n_cells}^{n} grid, margin "
+            f"{margin:g}): the goal is not connected to the start through certified free grid "
+            "edges"
         )
-    return np.vstack((start, win.configs(vertices).reshape(-1, 2), goals[g])), int(g)
+    return np.vstack((start, win.configs(chain).reshape(-1, n), goals[int(g)])), int(g)
 
 
 jit.register_warm_up(warm_up)

@@ -1,22 +1,22 @@
-"""Compiled A* on the grid graph of :mod:`elastic.planners.grid_search` (numba; see
-:mod:`elastic.jit`).
+"""Compiled A* on the grid graph of :mod:`elastic.planners.grid_graph` (numba; see
+:mod:`elastic.jit`), for arms of 1 to 3 links.
 
-The graph is the reference's, vertex by vertex and edge by edge: a vertex's clearance is the
-closed form of :func:`elastic.planners.cspace_grid.cspace_grid` for discs (``_circle_clearance``
-for link
-1, ``_link2_circle_clearance`` for link 2, the same operations in the same order) and the
-separating-axis distance of :class:`elastic.geometry.clearance.ClearanceKernel` for polygons (where
-``cspace_grid`` uses :func:`elastic.geometry.primitives.segment_polygon`: the same distance, to
-rounding); an edge is certified by the bubble bound and then by the bisection of
-:func:`elastic.planners.grid_search.segments_free` with the midpoints' clearance computed as
-:meth:`elastic.geometry.clearance.ClearanceKernel.clearance` does. Only the vertices and edges
-the search reaches are evaluated (lazily, cached per torus cell), instead of the whole grid.
+The graph is the reference's (:func:`elastic.planners.grid_search.reference_search`), vertex by
+vertex and edge by edge, evaluated lazily: a torus cell's clearance when the search first needs
+it, by the arithmetic of :func:`elastic.planners.cspace_chain.chain_clearance` (link k from ``o_k``
+along the grid's unit vector ``u`` of index ``(i_0 + ... + i_k) mod N``, ``o_{k+1} = o_k + l_k
+u``; a disc's distance ``|v - t u| - r`` with ``v = c - o_k``, ``t = clip(v . u, 0, l_k)``, as
+``sqrt(|v|^2 - 2 t v . u + t^2)``; polygons by separating axes), each link's radius subtracted;
+an edge's verdict when first needed, once per torus cell and forward offset, by the bubble bound
+and then the bisection of :func:`elastic.planners.segment_kernels.segment_free`.
 
-A* (Hart, Nilsson & Raphael 1968) with the octile distance to the nearest goal as heuristic
-(less a slack for the goals' straight connectors): every grid edge weighs the length of its
-move, so h is consistent along them and admissible, and the first time the target is taken
-from the queue its distance is the shortest in the graph, the length Dijkstra finds; the path
-may differ from Dijkstra's among paths of equal length.
+A* (Hart, Nilsson & Raphael 1968) with the grid distance to the nearest goal as heuristic: for
+``|dq|`` sorted ``d_1 >= d_2 >= d_3`` (missing joints 0), ``d_1 + (sqrt 2 - 1) d_2 + (sqrt 3 -
+sqrt 2) d_3``, the length of the shortest move sequence in the free grid (an ordered weighted
+L1 norm that every edge meets exactly; the octile distance for 2 links), less the goal's slack
+(the most it exceeds a connector's straight segment to the goal): consistent along grid edges and
+admissible, so the first time the target leaves the queue its distance is the shortest in the
+graph; among paths of equal length the search may pick another than the reference.
 """
 
 from __future__ import annotations
@@ -26,260 +26,217 @@ import math
 import numba
 import numpy as np
 
-from elastic.geometry.clearance_kernels import polygon_edges, polygon_link
+from elastic.geometry.clearance_kernels import polygon_edges
+from elastic.planners.segment_kernels import STACK, segment_free_inline
 
 _njit = numba.njit(cache=True, nogil=True, error_model="numpy")  # IEEE division
-
-_STACK = 64  # bisection pieces pending at once (max_depth + 1 suffices)
+_inline = numba.njit(cache=True, nogil=True, inline="always", error_model="numpy")
 _SQRT2_1 = math.sqrt(2.0) - 1.0
+_SQRT3_2 = math.sqrt(3.0) - math.sqrt(2.0)
 
 
-@_njit
-def cell_rho(i, k, u, centers, radii, l1, l2, link_radius, margin, sat):
-    """Clearance minus margin of torus cell ``(i, k)``: ``cspace_grid``'s closed form for discs,
-    the separating-axis distance (:func:`elastic.geometry.clearance_kernels.polygon_link`) for the
-    polygons of ``sat``."""
-    u0, u1 = u[i, 0], u[i, 1]
-    n = u.shape[0]
-    j2 = (i + k) % n
-    c0, s0 = u[j2, 0], u[j2, 1]
-    e0, e1 = l1 * u0, l1 * u1
-    best1 = np.inf
-    best2 = np.inf
-    for j in range(radii.shape[0]):
-        v0, v1 = centers[j, 0], centers[j, 1]
-        dot = v0 * u0 + v1 * u1
-        t = min(max(dot, 0.0), l1)
-        d2 = (v0 * v0 + v1 * v1) - 2.0 * t * dot + t * t
-        best1 = min(best1, math.sqrt(max(d2, 0.0)) - radii[j])
-        w0, w1 = v0 - e0, v1 - e1
-        dot = w0 * c0 + w1 * s0
-        t = min(max(dot, 0.0), l2)
-        tmp = (w0 * w0 + w1 * w1) - (dot * 2.0 - t) * t
-        best2 = min(best2, math.sqrt(max(tmp, 0.0)) - radii[j])
-    best = min(best2, best1)
-    inv1, inv2 = 1.0 / (l1 * l1), 1.0 / (l2 * l2)
-    root1, root2 = math.sqrt(inv1), math.sqrt(inv2)
-    for j in range(sat[0].shape[0]):
-        p1 = polygon_link(j, 0.0, 0.0, e0, e1, inv1, root1, 0.0, 0.0, sat)
-        p2 = polygon_link(j, e0, e1, l2 * c0, l2 * s0, inv2, root2, 0.0, 0.0, sat)
-        best = min(best, min(p2, p1))
-    return (best - link_radius) - margin
-
-
-def config_clearance(q0, q1, lengths, centers, radii, link_radius, sat):
-    """Clearance of configuration ``(q0, q1)`` to the discs and the polygons of ``sat``:
-    ``ClearanceKernel.clearance``."""
-    l0, l1 = lengths[0], lengths[1]
-    th1 = q0 + q1
-    e0r, e0i = math.cos(q0) * l0, math.sin(q0) * l0
-    e1r, e1i = math.cos(th1) * l1, math.sin(th1) * l1
-    a1r, a1i = (e0r + e1r) - e1r, (e0i + e1i) - e1i
-    inv0, inv1 = 1.0 / (l0 * l0), 1.0 / (l1 * l1)
+@_inline
+def cell_clearance(c, n, u, geo):
+    """Clearance (length units) of flat torus cell ``c`` (row-major, base ``N``) of an ``n``-link
+    arm: ``chain_clearance`` (module docstring); ``u (N, 2)`` the grid's unit vectors."""
+    lengths, radii, base, centers, cradii, sat = geo
+    vxs, vys, exs, eys, inv_e, nxs, nys, pmins, pmaxs = sat
+    n_cells = u.shape[0]
+    place = 1
+    for _ in range(n - 1):
+        place *= n_cells
+    ax, ay = base[0], base[1]
+    index, rem = 0, c
     best = np.inf
-    for j in range(radii.shape[0]):
-        cr, ci = centers[j, 0], centers[j, 1]
-        acr, aci = cr - 0.0, ci - 0.0
-        s = min(max((acr * e0r + aci * e0i) * inv0, 0.0), 1.0)
-        d0 = math.hypot(acr - s * e0r, aci - s * e0i)
-        acr, aci = cr - a1r, ci - a1i
-        s = min(max((acr * e1r + aci * e1i) * inv1, 0.0), 1.0)
-        d1 = math.hypot(acr - s * e1r, aci - s * e1i)
-        best = min(best, (min(d0, d1) - radii[j]) - link_radius)
-    root0, root1 = math.sqrt(inv0), math.sqrt(inv1)
-    for j in range(sat[0].shape[0]):
-        p0 = polygon_link(j, 0.0, 0.0, e0r, e0i, inv0, root0, 0.0, 0.0, sat)
-        p1 = polygon_link(j, a1r, a1i, e1r, e1i, inv1, root1, 0.0, 0.0, sat)
-        best = min(best, min(p0, p1) - link_radius)
+    for k in range(n):
+        digit = rem // place
+        rem -= digit * place
+        place //= n_cells
+        index = (index + digit) % n_cells  # theta_k's grid index
+        u0, u1 = u[index, 0], u[index, 1]
+        length = lengths[k]
+        link = np.inf
+        for j in range(cradii.shape[0]):
+            v0, v1 = centers[j, 0] - ax, centers[j, 1] - ay
+            dot = v0 * u0 + v1 * u1
+            t = min(max(dot, 0.0), length)
+            d2 = (v0 * v0 + v1 * v1) - 2.0 * t * dot + t * t
+            link = min(link, math.sqrt(max(d2, 0.0)) - cradii[j])
+        ex, ey = length * u0, length * u1
+        if vxs.shape[0]:
+            inv = 1.0 / (length * length)
+            root = math.sqrt(inv)
+            for j in range(vxs.shape[0]):
+                p = polygon_edges(j, ax, ay, ex, ey, inv, root, 0.0, 0.0, vxs, vys, exs, eys,
+                                  inv_e, nxs, nys, pmins, pmaxs)  # fmt: skip
+                link = min(link, p)
+        best = min(best, link - radii[k])
+        ax, ay = ax + ex, ay + ey
     return best
 
 
-def _put(stack, j, a0, a1, b0, b1, ra, rb, depth):
-    row = stack[j]
-    row[0], row[1], row[2], row[3], row[4], row[5], row[6] = a0, a1, b0, b1, ra, rb, depth
+@_njit
+def cells_rho(cells, n, u, geo, margin):
+    """``(K,)`` :func:`cell_clearance` less ``margin`` of the flat torus cells ``cells (K,)``."""
+    out = np.empty(cells.shape[0])
+    for j in range(cells.shape[0]):
+        out[j] = cell_clearance(cells[j], n, u, geo) - margin
+    return out
 
 
-def segment_free(qa0, qa1, qb0, qb1, ra, rb, reach, lengths, centers, radii, link_radius, margin,
-                 max_depth, stack, sat):  # fmt: skip
-    """``segments_free`` for one segment: proven free by the bubble bound within ``max_depth``
-    halvings, every midpoint's clearance minus margin > 0 (depth first; the same verdict).
-
-    ``stack`` is scratch space, ``(_STACK, 7)``.
-    """
-    if not (ra > 0.0 and rb > 0.0):
-        return False
-    _put(stack, 0, qa0, qa1, qb0, qb1, ra, rb, 0.0)
-    top = 1
-    while top:
-        top -= 1
-        row = stack[top]
-        a0, a1, b0, b1, r_a, r_b, depth = row[0], row[1], row[2], row[3], row[4], row[5], row[6]
-        if abs(b0 - a0) * reach[0] + abs(b1 - a1) * reach[1] < r_a + r_b:
-            continue
-        if depth >= max_depth:
-            return False
-        m0, m1 = 0.5 * (a0 + b0), 0.5 * (a1 + b1)
-        rm = config_clearance(m0, m1, lengths, centers, radii, link_radius, sat) - margin
-        if not rm > 0.0:
-            return False
-        _put(stack, top, a0, a1, m0, m1, r_a, rm, depth + 1.0)
-        _put(stack, top + 1, m0, m1, b0, b1, rm, r_b, depth + 1.0)
-        top += 2
-    return True
+@_inline
+def grid_distance(x0, x1, x2):
+    """The grid distance (rad, module docstring) of joint steps ``|dq| = (x0, x1, x2)`` (0 for a
+    missing joint): sorted down by a sorting network, ``d_1 + (sqrt 2 - 1) d_2 + (sqrt 3 - sqrt
+    2) d_3``."""
+    a, b = max(x0, x1), min(x0, x1)
+    b, c = max(b, x2), min(b, x2)
+    a, b = max(a, b), min(a, b)
+    return a + _SQRT2_1 * b + _SQRT3_2 * c
 
 
-# Each helper twice: a plain kernel, and inlined into the search (a call that passes arrays costs
-# atomic reference-count updates per array, more than the arithmetic of a short helper).
-_inline = numba.njit(cache=True, nogil=True, inline="always", error_model="numpy")
-_put_inline = _inline(_put)
-_put = _njit(_put)
-config_clearance_inline = _inline(config_clearance)
-config_clearance = _njit(config_clearance)
-segment_free_inline = _inline(segment_free)
-segment_free = _njit(segment_free)
+@_inline
+def _to_goal(c0, c1, c2, goals, g):
+    """:func:`grid_distance` from the configuration ``(c0, c1, c2)`` (its first n) to goal g."""
+    n = goals.shape[1]
+    x1 = abs(c1 - goals[g, 1]) if n > 1 else 0.0
+    x2 = abs(c2 - goals[g, 2]) if n > 2 else 0.0
+    return grid_distance(abs(c0 - goals[g, 0]), x1, x2)
+
+
+@_inline
+def _push(keys, ids, count, key, v):
+    j = count  # binary min-heap in keys, ids
+    while j > 0:
+        parent = (j - 1) >> 1
+        if keys[parent] <= key:
+            break
+        keys[j], ids[j] = keys[parent], ids[parent]
+        j = parent
+    keys[j], ids[j] = key, v
+    return count + 1
+
+
+@_inline
+def _pop(keys, ids, count):
+    top = ids[0]
+    count -= 1
+    key, v = keys[count], ids[count]
+    j = 0
+    while True:
+        c = 2 * j + 1
+        if c >= count:
+            break
+        if c + 1 < count and keys[c + 1] < keys[c]:
+            c += 1
+        if key <= keys[c]:
+            break
+        keys[j], ids[j] = keys[c], ids[c]
+        j = c
+    keys[j], ids[j] = key, v
+    return top, count
 
 
 @_njit
-def astar(u, centers, radii, sat, lengths, reach, link_radius, margin, max_depth, bounds, dq, slots,
-          n, step, first0, first1, w2, size, weights,
-          gen, rho, known, edges, dist, seen, pred, keys, ids, conn_best, conn_g, conn_at,
-          start, start_ids, start_w, goals, conn_ids, conn_len, conn_goal, direct):  # fmt: skip
-    """Shortest path from the start node to the target node; ``(goal index, vertex ids)``.
+def astar(u, geo, reach, margin, max_depth, fwd, bounds, slots, weights, wdelta, tdelta,
+          step, first, shape, torus, gen, rho, known, edges, dist, seen, pred, conn_at, keys, ids,
+          start_ids, start_w, goals, conn_ids, conn_len, conn_goal, direct):  # fmt: skip
+    """Shortest path from the start node to the target node: ``(goal index, window vertex ids,
+    keys, ids)``, goal index -1 when the target is unreachable.
 
-    Geometry: the grid's unit vectors ``u (N, 2)``, the discs, the arm, the edges' bubble bounds
-    ``bounds (4,)`` and joint steps ``dq (4, 2)`` along the neighbour offsets ``slots (8, 2)``
-    (forward four first). Window: ``N``, step (rad), its first grid index, width ``W2``, vertex
-    count ``W`` and the slots' edge ``weights (8,)``. Scratch reused between searches, valid
-    where stamped with ``gen`` (>= 1, new per search): per torus cell ``rho`` (``known ==
-    gen``), per cell edge a verdict (``edges``: 2 gen free, 2 gen + 1 blocked), per window
-    vertex plus start and target ``dist``, ``pred`` (``seen``: 2 gen queued, 2 gen + 1 done),
-    the queue's ``keys`` and ``ids`` (room for ``9 (W + 2)``), per vertex its best connector to
-    a goal (``conn_at == gen``). Links: start, its connectors' ids and lengths, goals, their
-    connectors (``conn_*``) and the direct lines' lengths (inf: not certified).
-    Returns goal index -1 when the target is unreachable.
-
-    Per-vertex helpers are closures (inlined by numba): calls passing arrays would cost atomic
-    reference-count updates per array, more than their arithmetic.
+    Geometry: the grid's unit vectors ``u (N, 2)``, ``geo`` (``segment_kernels``), the reach.
+    Offsets: forward ``fwd (F, n)`` with their bubble bounds ``bounds (F,)`` and torus-cell
+    deltas ``tdelta (F,)``; ``slots (2F, n)`` forward then backward, their ``weights`` (rad) and
+    window-id deltas ``wdelta``. Window: ``step`` (rad), ``first (n,)``, ``shape (n,)``, ``torus
+    (n, max shape)`` each joint's window index to its torus index, ``(first + u) mod N``. Scratch
+    reused between searches, valid where stamped with ``gen`` (1 to 126, new per search): per
+    torus cell ``rho`` (``known == gen``), per cell and offset a verdict (``edges``: 2 gen free,
+    2 gen + 1 blocked), per window vertex and the start and target nodes ``dist``, ``pred``
+    (``seen``: 2 gen queued, 2 gen + 1 done) and ``conn_at`` (a goal connector), the heap's
+    ``keys`` and ``ids`` (grown when full, returned). Links: :class:`grid_graph.Links`.
     """
-    l1, l2 = lengths[0], lengths[1]
-    inv1, inv2 = 1.0 / (l1 * l1), 1.0 / (l2 * l2)
-    root1, root2 = math.sqrt(inv1), math.sqrt(inv2)
-    vxs, vys, exs, eys, inv_e, nxs, nys, pmins, pmaxs = sat
-    w1 = size // w2
+    n, n_fwd, n_cells = first.shape[0], fwd.shape[0], u.shape[0]
+    size = 1
+    for k in range(n):
+        size *= shape[k]
     src, dst = size, size + 1
     queued, done = 2 * gen, 2 * gen + 1
-    stack = np.empty((_STACK, 7))
+    stack = np.empty((STACK, 2 * n + 3))
+    qa, qb, qm, q = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
+    ui, ti, ia = np.empty(n, np.int64), np.empty(n, np.int64), np.empty(n, np.int64)
+    # each connector vertex's shortest connector (the first of equals), sorted by vertex id
+    order = np.argsort(conn_ids, kind="mergesort")
+    c_ids = np.empty(order.shape[0], dtype=np.int64)
+    c_best, c_goal = np.empty(order.shape[0]), np.empty(order.shape[0], dtype=np.int64)
+    m = 0
+    for c in order:
+        if m > 0 and c_ids[m - 1] == conn_ids[c]:
+            if conn_len[c] < c_best[m - 1]:
+                c_best[m - 1], c_goal[m - 1] = conn_len[c], conn_goal[c]
+            continue
+        c_ids[m], c_best[m], c_goal[m] = conn_ids[c], conn_len[c], conn_goal[c]
+        conn_at[conn_ids[c]] = gen
+        m += 1
     slack = np.zeros(goals.shape[0])
     for c in range(conn_ids.shape[0]):
-        v, g = conn_ids[c], conn_goal[c]
-        d0 = abs((first0 + v // w2) * step - goals[g, 0])
-        d1 = abs((first1 + v % w2) * step - goals[g, 1])
-        slack[g] = max(slack[g], max(d0, d1) + _SQRT2_1 * min(d0, d1) - conn_len[c])
+        rem = conn_ids[c]
+        for k in range(n - 1, -1, -1):
+            q[k] = (first[k] + rem % shape[k]) * step
+            rem //= shape[k]
+        g = conn_goal[c]
+        d = _to_goal(q[0], q[1 % n], q[2 % n], goals, g)
+        slack[g] = max(slack[g], d - conn_len[c])
 
-    def cell(i, k):
-        c = i * n + k
+    def cell(c):
         if known[c] != gen:
-            u0, u1 = u[i, 0], u[i, 1]
-            j2 = (i + k) % n
-            c0, s0 = u[j2, 0], u[j2, 1]
-            e0, e1 = l1 * u0, l1 * u1
-            best1 = np.inf
-            best2 = np.inf
-            for j in range(radii.shape[0]):  # cell_rho, inlined
-                v0, v1 = centers[j, 0], centers[j, 1]
-                dot = v0 * u0 + v1 * u1
-                t = min(max(dot, 0.0), l1)
-                d2 = (v0 * v0 + v1 * v1) - 2.0 * t * dot + t * t
-                best1 = min(best1, math.sqrt(max(d2, 0.0)) - radii[j])
-                w0_, w1_ = v0 - e0, v1 - e1
-                dot = w0_ * c0 + w1_ * s0
-                t = min(max(dot, 0.0), l2)
-                tmp = (w0_ * w0_ + w1_ * w1_) - (dot * 2.0 - t) * t
-                best2 = min(best2, math.sqrt(max(tmp, 0.0)) - radii[j])
-            best = min(best2, best1)
-            for j in range(vxs.shape[0]):  # polygons, as cell_rho
-                p1 = polygon_edges(j, 0.0, 0.0, e0, e1, inv1, root1, 0.0, 0.0, vxs, vys, exs,
-                                   eys, inv_e, nxs, nys, pmins, pmaxs)  # fmt: skip
-                p2 = polygon_edges(j, e0, e1, l2 * c0, l2 * s0, inv2, root2, 0.0, 0.0, vxs, vys,
-                                   exs, eys, inv_e, nxs, nys, pmins, pmaxs)  # fmt: skip
-                best = min(best, min(p2, p1))
-            rho[c] = (best - link_radius) - margin
+            rho[c] = cell_clearance(c, n, u, geo) - margin
             known[c] = gen
         return rho[c]
 
-    def edge(ci, ck, o):
-        e = (ci * n + ck) * 4 + o
+    def edge(ca, o):  # the forward edge o from torus cell ca
+        e = ca * n_fwd + o
         if edges[e] >= queued:
             return edges[e] == queued
-        ra = cell(ci, ck)
-        rb = cell((ci + slots[o, 0]) % n, (ck + slots[o, 1]) % n)
+        place = 1
+        for _ in range(n - 1):
+            place *= n_cells
+        rem, cb = ca, 0
+        for k in range(n):
+            digit = rem // place
+            rem -= digit * place
+            place //= n_cells
+            qa[k] = digit * step
+            cb = cb * n_cells + (digit + fwd[o, k]) % n_cells
+        ra, rb = cell(ca), cell(cb)
         ok = ra > 0.0 and rb > 0.0
         if ok and not bounds[o] < ra + rb:
-            qa0, qa1 = ci * step, ck * step
-            ok = segment_free_inline(qa0, qa1, qa0 + dq[o, 0], qa1 + dq[o, 1], ra, rb, reach,
-                                     lengths, centers, radii, link_radius, margin, max_depth,
-                                     stack, sat)  # fmt: skip
+            for k in range(n):
+                qb[k] = qa[k] + fwd[o, k] * step
+            ok = segment_free_inline(qa, qb, ra, rb, reach, geo, margin, max_depth, stack, qm)
         edges[e] = queued if ok else done
         return ok
 
-    def heuristic(q0, q1):
-        # The octile distance (the length of the shortest 8-connected move sequence, a norm
-        # the grid's edges meet exactly) to each goal, less that goal's slack, the most it
-        # exceeds a connector's straight segment to the goal: consistent along grid edges and
-        # admissible; the start is expanded first and needs none.
+    def heuristic(c0, c1, c2):  # of the configuration (c0, c1, c2), its first n
         h = np.inf
         for g in range(goals.shape[0]):
-            d0, d1 = abs(q0 - goals[g, 0]), abs(q1 - goals[g, 1])
-            h = min(h, max(d0, d1) + _SQRT2_1 * min(d0, d1) - slack[g])
+            h = min(h, _to_goal(c0, c1, c2, goals, g) - slack[g])
         return max(h, 0.0) * (1.0 - 1e-9)
 
-    def push(count, key, v):
-        j = count  # binary min-heap in keys, ids
-        while j > 0:
-            parent = (j - 1) >> 1
-            if keys[parent] <= key:
-                break
-            keys[j], ids[j] = keys[parent], ids[parent]
-            j = parent
-        keys[j], ids[j] = key, v
-        return count + 1
-
-    def pop(count):
-        top = ids[0]
-        count -= 1
-        key, v = keys[count], ids[count]
-        j = 0
-        while True:
-            c = 2 * j + 1
-            if c >= count:
-                break
-            if c + 1 < count and keys[c + 1] < keys[c]:
-                c += 1
-            if key <= keys[c]:
-                break
-            keys[j], ids[j] = keys[c], ids[c]
-            j = c
-        keys[j], ids[j] = key, v
-        return top, count
-
-    def relax(count, nb, nd, via):
+    def improves(nb, nd, via):
         if seen[nb] < queued or nd < dist[nb]:
             dist[nb], pred[nb], seen[nb] = nd, via, queued
-            h = 0.0
-            if nb != dst:
-                h = heuristic((first0 + nb // w2) * step, (first1 + nb % w2) * step)
-            count = push(count, nd + h, nb)
-        return count
+            return True
+        return False
 
-    for c in range(conn_ids.shape[0]):
-        v = conn_ids[c]
-        if conn_at[v] != gen or conn_len[c] < conn_best[v]:
-            conn_best[v], conn_g[v], conn_at[v] = conn_len[c], conn_goal[c], gen
     target_goal = -1
     dist[src], seen[src] = 0.0, queued
-    count = push(0, 0.0, src)
+    count = _push(keys, ids, 0, 0.0, src)
+    room = max(2 * n_fwd + 1, start_ids.shape[0] + direct.shape[0]) + 1
     while count:
-        v, count = pop(count)
+        if count + room > keys.shape[0]:  # at most `room` pushes per expansion
+            keys = np.concatenate((keys, np.empty_like(keys)))
+            ids = np.concatenate((ids, np.empty_like(ids)))
+        v, count = _pop(keys, ids, count)
         if seen[v] == done:
             continue
         seen[v] = done
@@ -288,29 +245,60 @@ def astar(u, centers, radii, sat, lengths, reach, link_radius, margin, max_depth
         dv = dist[v]
         if v == src:
             for j in range(start_ids.shape[0]):
-                count = relax(count, start_ids[j], dv + start_w[j], src)
+                nb = start_ids[j]
+                if improves(nb, dv + start_w[j], src):
+                    rem = nb
+                    for k in range(n - 1, -1, -1):
+                        q[k] = (first[k] + rem % shape[k]) * step
+                        rem //= shape[k]
+                    h = heuristic(q[0], q[1 % n], q[2 % n])
+                    count = _push(keys, ids, count, dist[nb] + h, nb)
             for g in range(direct.shape[0]):
-                if direct[g] < np.inf and (seen[dst] < queued or dv + direct[g] < dist[dst]):
-                    count, target_goal = relax(count, dst, dv + direct[g], src), g
+                if direct[g] < np.inf and improves(dst, dv + direct[g], src):
+                    count, target_goal = _push(keys, ids, count, dist[dst], dst), g
             continue
-        uu, ww = v // w2, v % w2
-        i, k = (uu + first0) % n, (ww + first1) % n
-        if conn_at[v] == gen and (seen[dst] < queued or dv + conn_best[v] < dist[dst]):
-            count, target_goal = relax(count, dst, dv + conn_best[v], v), conn_g[v]
-        for s in range(slots.shape[0]):
-            du, dw = slots[s, 0], slots[s, 1]
-            nu, nw = uu + du, ww + dw
-            if nu < 0 or nu >= w1 or nw < 0 or nw >= w2:
-                continue
-            nb = nu * w2 + nw
+        rem, interior, cv, nowrap = v, True, 0, True
+        for k in range(n - 1, 0, -1):
+            ui[k] = rem % shape[k]
+            rem //= shape[k]
+        ui[0] = rem
+        for k in range(n):
+            interior &= 0 < ui[k] < shape[k] - 1
+            ia[k] = first[k] + ui[k]  # the grid index
+            ti[k] = torus[k, ui[k]]  # the torus cell's, ia mod N
+            cv = cv * n_cells + ti[k]
+            nowrap &= 0 < ti[k] < n_cells - 1
+        if conn_at[v] == gen:
+            at = np.searchsorted(c_ids[:m], v)
+            if at < m and c_ids[at] == v and improves(dst, dv + c_best[at], v):
+                count, target_goal = _push(keys, ids, count, dist[dst], dst), c_goal[at]
+        for s in range(2 * n_fwd):
+            nb = v + wdelta[s]
+            if not interior:
+                inside = True
+                for k in range(n):
+                    inside &= 0 <= ui[k] + slots[s, k] < shape[k]
+                if not inside:
+                    continue
             if seen[nb] == done:
                 continue
             # the forward edge of this cell, or the neighbour's forward edge back to it
-            ok = edge(i, k, s) if s < 4 else edge((i + du) % n, (k + dw) % n, s - 4)
-            if ok:
-                count = relax(count, nb, dv + weights[s], v)
+            if s < n_fwd:
+                ok = edge(cv, s)
+            elif nowrap:
+                ok = edge(cv - tdelta[s - n_fwd], s - n_fwd)
+            else:
+                ca = 0
+                for k in range(n):
+                    ca = ca * n_cells + (ti[k] + slots[s, k]) % n_cells
+                ok = edge(ca, s - n_fwd)
+            if ok and improves(nb, dv + weights[s], v):
+                c0 = (ia[0] + slots[s, 0]) * step
+                c1 = (ia[1] + slots[s, 1]) * step if n > 1 else 0.0
+                c2 = (ia[2] + slots[s, 2]) * step if n > 2 else 0.0
+                count = _push(keys, ids, count, dist[nb] + heuristic(c0, c1, c2), nb)
     if seen[dst] != done:
-        return -1, np.zeros(0, dtype=np.int64)
+        return -1, np.zeros(0, dtype=np.int64), keys, ids
     count = 0
     v = pred[dst]
     while v != src:
@@ -321,29 +309,4 @@ def astar(u, centers, radii, sat, lengths, reach, link_radius, margin, max_depth
     for j in range(count - 1, -1, -1):
         chain[j] = v
         v = pred[v]
-    return target_goal, chain
-
-
-@_njit
-def cells_rho(cells, u, centers, radii, lengths, link_radius, margin, sat):
-    """``(K,)`` :func:`cell_rho` of torus cells ``i N + k``."""
-    n = u.shape[0]
-    out = np.empty(cells.shape[0])
-    for j in range(cells.shape[0]):
-        c = cells[j]
-        out[j] = cell_rho(c // n, c % n, u, centers, radii, lengths[0], lengths[1], link_radius,
-                          margin, sat)  # fmt: skip
-    return out
-
-
-@_njit
-def segments_free(qa, qb, ra, rb, reach, lengths, centers, radii, link_radius, margin, max_depth,
-                  sat):  # fmt: skip
-    """``(K,)`` bool: :func:`segment_free` of each segment ``qa[j] -> qb[j]``."""
-    out = np.empty(qa.shape[0], dtype=np.bool_)
-    stack = np.empty((_STACK, 7))
-    for j in range(qa.shape[0]):
-        out[j] = segment_free(qa[j, 0], qa[j, 1], qb[j, 0], qb[j, 1], ra[j], rb[j], reach,
-                              lengths, centers, radii, link_radius, margin, max_depth,
-                              stack, sat)  # fmt: skip
-    return out
+    return target_goal, chain, keys, ids

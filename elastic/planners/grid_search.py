@@ -1,418 +1,206 @@
-"""Shortest-path search on the C-space grid of a 2-link arm, complete at the resolution.
+"""Shortest-path search of the C-space grid graph of an arm of 1 to 3 links, complete at the
+resolution.
 
-A plan must end at the goal as given, not at the goal plus full turns, so the search runs on the
-torus's cover: joint values are real numbers, not angles modulo 2 pi. Vertices are the grid
-configurations ``(a_1 h, a_2 h)`` (integers ``a``, ``h = 2 pi / N``) inside a window that spans
-start and goals with ``WINDOW_MARGIN`` to spare on each side per joint; a vertex's clearance is
-that of its torus cell ``(a_1 mod N, a_2 mod N)``. Edges join 8-connected neighbours. An edge is
-kept only when its straight joint-space segment is certified collision-free: first by the bubble
-bound (Quinlan & Khatib 1993; ``elastic.planners.certify``)
+:func:`grid_search` searches the graph of :mod:`elastic.planners.grid_graph` (the window on the
+torus's cover, the ``3^n - 1``-connected neighbours with certified edges, the start's and goals'
+links) by the compiled A* of :mod:`elastic.planners.grid_astar` where it applies, else by
+:func:`reference_search`, its numpy reference: both return a shortest path in the graph whenever
+one exists (among paths of equal length they may differ), so the search is complete at the
+resolution among paths that stay in the window.
 
-    sum_k R_k |dq_k| < rho_a + rho_b          (rho = clearance - margin at the two vertices),
-
-then, for edges between free vertices that fail it, by the same test applied recursively to the
-halves (vectorised bisection, :func:`segments_free`, depth ``EDGE_DEPTH``); edges still not proven
-free at that depth are dropped. Edges are certified once per torus cell and repeated over the
-window. Start and goals are extra vertices joined to the 4 x 4 block of grid vertices around them
-(and to each other) by certified segments. The CSR graph is built with numpy (8 neighbour slots
-per vertex, weights = joint-space lengths). A breadth-first search
-(``scipy.sparse.csgraph.breadth_first_order``) decides reachability, so the search finds a path
-whenever one exists in this graph ("complete at the resolution" among paths that stay in the
-window); its path's length then limits the radius of ``scipy.sparse.csgraph.dijkstra``, which
-returns the shortest one.
+The reference takes every cell's clearance from
+:func:`elastic.planners.cspace_chain.chain_clearance` and certifies an edge when the search
+first needs it (one verdict per torus cell and forward offset at the cell's configuration, bubble
+bound then bisection, :class:`elastic.planners.segments.SegmentChecker` of
+:func:`elastic.planners.grid_graph.periodic`). It is a label-correcting search run a layer at
+a time in numpy: every vertex whose distance fell is relaxed along its edges in the next layer,
+unless its distance plus the grid-distance heuristic ``h`` (admissible,
+:mod:`elastic.planners.grid_astar_kernels`) reaches the best path to a goal found so far. With
+positive weights it ends with the shortest distances of every vertex a shorter path could pass
+through (Bellman 1958, Ford 1956; the pruning as in A*, Hart, Nilsson & Raphael 1968).
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
-from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.sparse import csr_matrix
-from scipy.sparse.csgraph import breadth_first_order, dijkstra
 
 from elastic.errors import PlanningError
 from elastic.geometry.arm import PlanarArm
 from elastic.geometry.scene import Scene
+from elastic.planners import grid_astar
 from elastic.planners.certify import bubble_bound
+from elastic.planners.cspace_chain import chain_clearance
+from elastic.planners.cspace_grid import grid_size
+from elastic.planners.grid_graph import Links, Window, links, offsets, periodic, window
+from elastic.planners.segments import SegmentChecker
 
-if TYPE_CHECKING:
-    from elastic.planners.cspace_grid import CSpace
-
-EDGE_DEPTH = 6  # bisection depth for grid and connection edges (2^6 pieces at most)
-SHORTCUT_CANDIDATES = 24  # rows tried per shortcut jump
-SHORTCUT_DEPTH = 8
-WINDOW_MARGIN = math.pi  # rad the search may go beyond start and goals in each joint
-Clearance = Callable[[NDArray], NDArray]
-"""A batched clearance: configurations ``(K, n)`` -> ``(K,)`` (length units)."""
-_NEIGHBOURS = np.array([(0, 1), (1, 0), (1, 1), (1, -1)])  # each undirected edge once
-_SLOTS = np.concatenate((_NEIGHBOURS, -_NEIGHBOURS))  # forward then backward neighbours
-
-
-def segments_free(
-    arm: PlanarArm,
-    scene: Scene,
-    qa: NDArray,
-    qb: NDArray,
-    rho_a: NDArray,
-    rho_b: NDArray,
-    margin: float,
-    max_depth: int,
-) -> NDArray:
-    """``(E,)`` bool: each straight segment ``qa[e] -> qb[e]`` is proven free by the bubble bound.
-
-    A batch version of ``certify_path``'s bisection with one verdict per independent segment.
-    ``rho_a``, ``rho_b`` are the clearances minus ``margin`` at the end points (must be > 0 for a
-    segment to pass). A segment fails if a midpoint has ``rho <= 0`` or if it is not proven within
-    ``max_depth`` halvings.
-    """
-    # the rows are the planner's own: no validation per round
-    clearance = scene.kernel(arm).clearance
-    return segments_free_by(clearance, arm.reach, qa, qb, rho_a, rho_b, margin, max_depth)
-
-
-def segments_free_by(
-    clearance: Clearance,
-    reach: NDArray,
-    qa: NDArray,
-    qb: NDArray,
-    rho_a: NDArray,
-    rho_b: NDArray,
-    margin: float,
-    max_depth: int,
-) -> NDArray:
-    """``(E,)`` bool: each segment ``qa[e] -> qb[e]`` proven free by the bubble bound.
-
-    :func:`segments_free` with the clearance given as a function ``(K, n) -> (K,)`` and ``reach``
-    the arm's (:attr:`PlanarArm.reach`), for any arm (the n-link grid uses it): rho are the
-    clearances minus ``margin`` at the ends (> 0 to pass); pieces failing ``sum_k R_k |dq_k| < rho_a
-    + rho_b`` are halved up to ``max_depth`` times, a midpoint with rho <= 0 (or NaN) fails.
-    """
-    n_seg = len(qa)
-    ok = (rho_a > 0) & (rho_b > 0)
-    owner = np.flatnonzero(ok)
-    qa, qb, ra, rb = qa[owner], qb[owner], rho_a[owner], rho_b[owner]
-    unresolved = np.zeros(n_seg, dtype=bool)
-    for depth in range(max_depth + 1):
-        need = np.abs(qb - qa) @ reach >= ra + rb
-        owner, qa, qb, ra, rb = (x[need] for x in (owner, qa, qb, ra, rb))
-        if owner.size == 0:
-            break
-        if depth == max_depth:
-            unresolved[owner] = True
-            break
-        qm = 0.5 * (qa + qb)
-        rm = clearance(qm) - margin
-        bad = np.zeros(n_seg, dtype=bool)
-        bad[owner[~(rm > 0)]] = True  # NaN counts as collision
-        ok &= ~bad
-        keep = ~bad[owner]
-        owner, qa, qb, ra, rb, qm, rm = (x[keep] for x in (owner, qa, qb, ra, rb, qm, rm))
-        owner = np.concatenate((owner, owner))
-        qa, qb = np.concatenate((qa, qm)), np.concatenate((qm, qb))
-        ra, rb = np.concatenate((ra, rm)), np.concatenate((rm, rb))
-    return ok & ~unresolved
-
-
-def _grid_edges(arm: PlanarArm, scene: Scene, rho: NDArray, step: float, margin: float) -> NDArray:
-    """``(N, N, 4)`` bool: the edge from vertex ``(i, k)`` along ``_NEIGHBOURS[o]`` is certified."""
-    n = rho.shape[0]
-    ok = np.zeros((n, n, len(_NEIGHBOURS)), dtype=bool)
-    free = rho > 0
-    for o, (di, dk) in enumerate(_NEIGHBOURS):
-        rho_b = np.roll(rho, (-di, -dk), axis=(0, 1))  # rho at ((i + di) % N, (k + dk) % N)
-        dq = np.array([di, dk], dtype=float) * step
-        both = free & (rho_b > 0)
-        by_bound = both & (float(bubble_bound(arm, dq)) < rho + rho_b)
-        unsure = np.flatnonzero(both & ~by_bound)
-        if unsure.size:
-            qa = np.stack(np.divmod(unsure, n), axis=-1) * step
-            proven = segments_free(
-                arm,
-                scene,
-                qa,
-                qa + dq,
-                rho.ravel()[unsure],
-                rho_b.ravel()[unsure],
-                margin,
-                EDGE_DEPTH,
-            )
-            by_bound.ravel()[unsure[proven]] = True
-        ok[..., o] = by_bound
-    return ok
-
-
-class Window(NamedTuple):
-    """The part of the cover the search runs on: grid values ``(first + (u, w)) h``.
-
-    Attributes:
-        first: ``(2,)`` int, the grid index ``a`` of vertex ``(0, 0)`` per joint.
-        shape: ``(W1, W2)`` vertices per joint; vertex ``(u, w)`` has id ``u W2 + w``.
-        n: torus cells per joint (N).
-        step: grid spacing h (rad).
-    """
-
-    first: NDArray
-    shape: tuple[int, int]
-    n: int
-    step: float
-
-    @property
-    def size(self) -> int:
-        """The number of vertices, ``W1 W2``."""
-        return self.shape[0] * self.shape[1]
-
-    def configs(self, ids: NDArray) -> NDArray:
-        """``(K, 2)`` the configurations (rad) of vertices ``ids``."""
-        u, w = np.divmod(ids, self.shape[1])
-        return (np.stack((u, w), axis=-1) + self.first) * self.step
-
-    def cells(self, ids: NDArray) -> NDArray:
-        """``(K,)`` the torus cells ``i N + k`` of vertices ``ids`` (their clearance's index)."""
-        u, w = np.divmod(ids, self.shape[1])
-        return np.mod(u + self.first[0], self.n) * self.n + np.mod(w + self.first[1], self.n)
-
-    def around(self, q: NDArray) -> NDArray:
-        """``(16,)`` ids of the 4 x 4 block of vertices around ``q (2,)`` (inside the window)."""
-        base = np.floor(q / self.step).astype(int) - 1 - self.first
-        offs = np.arange(4)
-        return ((base[0] + offs)[:, None] * self.shape[1] + (base[1] + offs)[None, :]).ravel()
-
-
-def window(start: NDArray, goals: list[NDArray], n: int) -> Window:
-    """The window spanning ``start`` and ``goals`` with ``WINDOW_MARGIN`` (and the 4 x 4 blocks)."""
-    step = 2 * math.pi / n
-    pts = np.vstack((start, *goals))
-    spare = WINDOW_MARGIN + 2 * step
-    first = np.floor((pts.min(axis=0) - spare) / step).astype(int)
-    last = np.ceil((pts.max(axis=0) + spare) / step).astype(int)
-    w1, w2 = (int(x) for x in last - first + 1)
-    return Window(first, (w1, w2), n, step)
-
-
-def _window_edges(ok: NDArray, win: Window) -> NDArray:
-    """``(W1 W2, 8)`` bool: the torus edges ``ok (N, N, 4)`` at every window vertex, forward and
-    backward along ``_SLOTS``, without the edges leaving the window."""
-    w1, w2 = win.shape
-    u, w = np.arange(w1)[:, None], np.arange(w2)[None, :]
-    i, k = np.mod(u + win.first[0], win.n), np.mod(w + win.first[1], win.n)
-    mask = np.zeros((w1, w2, len(_SLOTS)), dtype=bool)
-    for s, (du, dw) in enumerate(_SLOTS):
-        inside = (0 <= u + du) & (u + du < w1) & (0 <= w + dw) & (w + dw < w2)
-        if s < len(_NEIGHBOURS):
-            mask[..., s] = inside & ok[i, k, s]
-        else:  # the edge from the neighbour (u + du, w + dw) back to (u, w)
-            o = s - len(_NEIGHBOURS)
-            mask[..., s] = inside & ok[np.mod(i + du, win.n), np.mod(k + dw, win.n), o]
-    return mask.reshape(win.size, len(_SLOTS))
-
-
-def _grid_graph(mask: NDArray, win: Window, start_ids: NDArray, start_w: NDArray) -> csr_matrix:
-    """CSR graph of the window's vertices plus a last row for the start node.
-
-    Rows are built directly in vertex order (8 neighbour slots each, invalid ones dropped), so no
-    sorting or symmetrisation is needed; the start node only has outgoing edges.
-    """
-    ids = np.arange(win.size, dtype=np.int64)[:, None]
-    nbr = ids + _SLOTS[:, 0] * win.shape[1] + _SLOTS[:, 1]  # (W1 W2, 8)
-    weight = np.broadcast_to(np.hypot(_SLOTS[:, 0], _SLOTS[:, 1]) * win.step, nbr.shape)
-    counts = np.append(np.count_nonzero(mask, axis=1), start_ids.size)
-    indptr = np.concatenate(([0], np.cumsum(counts)))
-    indices = np.concatenate((nbr[mask], start_ids))
-    data = np.concatenate((weight[mask], start_w))
-    return csr_matrix((data, indices, indptr), shape=(win.size + 1, win.size + 1))
-
-
-def _connections(
-    arm: PlanarArm,
-    scene: Scene,
-    q: NDArray,
-    rho_q: float,
-    rho: NDArray,
-    win: Window,
-    margin: float,
-) -> tuple[NDArray, NDArray]:
-    """Certified segments from ``q`` to the 4 x 4 window vertices around it: ``(ids, lengths)``."""
-    ids = win.around(q)
-    qb = win.configs(ids)
-    ok = segments_free(
-        arm,
-        scene,
-        np.broadcast_to(q, qb.shape),
-        qb,
-        np.full(len(ids), rho_q),
-        rho.ravel()[win.cells(ids)],
-        margin,
-        EDGE_DEPTH,
-    )
-    return ids[ok], np.maximum(np.linalg.norm(qb - q, axis=1)[ok], 1e-12)
+_SQRT2_1 = math.sqrt(2.0) - 1.0
+_SQRT3_2 = math.sqrt(3.0) - math.sqrt(2.0)
 
 
 def grid_search(
     arm: PlanarArm,
     scene: Scene,
-    cspace: CSpace,
     start: NDArray,
     goals: list[NDArray],
     margin: float,
     resolution_deg: float,
+    check: SegmentChecker | None = None,
 ) -> tuple[NDArray, int]:
-    """Shortest certified grid path from ``start`` to the nearest of ``goals``.
+    """A shortest certified grid path from ``start`` to one of ``goals`` (module docstring).
 
     Args:
-        cspace: the grid with its clearance (``with_clearance=True``).
-        start: ``(2,)``; goals: ``(2,)`` configurations (all collision-free), each reached as
-            given (rad, any real values: a goal a full turn away is a full turn of motion).
+        start: ``(n,)``; goals: ``(n,)`` collision-free configurations within the limits (rad),
+            each reached as given (a goal a full turn away is a full turn of motion).
+        margin: required clearance (length units); resolution_deg: the grid's spacing.
+        check: the scene's segment certificate (built when None).
 
     Returns:
-        ``(rows (K, 2), g)``: joint-space rows from ``start`` exactly to ``goals[g]`` exactly, and
-        the index of the goal.
+        ``(rows (K, n), g)``: from ``start`` exactly through window vertices to ``goals[g]``
+        exactly.
 
     Raises:
         PlanningError: no certified path in the grid graph.
     """
-    assert cspace.clearance is not None
-    rho = cspace.clearance - margin
-    win = window(start, goals, rho.shape[0])
-    rho_s = float(scene.clearance(arm, start)) - margin
-    start_ids, start_w = _connections(arm, scene, start, rho_s, rho, win, margin)
-    mask = _window_edges(_grid_edges(arm, scene, rho, win.step, margin), win)
-    graph = _grid_graph(mask, win, start_ids, start_w)
-
-    links = [_goal_link(arm, scene, start, rho_s, g, rho, win, margin) for g in goals]
-    found = _distances(graph, win, links, start_ids, start_w)
-    if found is None:
-        n = win.n
-        raise PlanningError(
-            f"no path at resolution {resolution_deg:g} deg ({n}x{n} grid, margin {margin:g}): "
-            "the goal is not connected to the start through certified free grid edges"
-        )
-    g, vertices = _best_path(found, links, win)
-    return np.vstack((start, win.configs(vertices).reshape(-1, 2), goals[g])), g
+    check = check if check is not None else SegmentChecker(arm, scene, margin)
+    search = grid_astar.astar_search if grid_astar.applies(arm, scene) else reference_search
+    return search(arm, scene, start, goals, margin, resolution_deg, check)
 
 
-GoalLink = tuple[NDArray, NDArray, float]
-"""A goal's window vertex ids, the lengths of its segments to them, and the length of the direct
-line from the start (inf when that line is not certified)."""
-
-
-def _goal_link(
+def reference_search(
     arm: PlanarArm,
     scene: Scene,
     start: NDArray,
-    rho_s: float,
-    goal: NDArray,
-    rho: NDArray,
-    win: Window,
+    goals: list[NDArray],
     margin: float,
-) -> GoalLink:
-    """How ``goal`` joins the graph: its certified segments to the window, and the direct line."""
-    rho_g = float(scene.clearance(arm, goal)) - margin
-    ids, lens = _connections(arm, scene, goal, rho_g, rho, win, margin)
-    pair = (start[None], goal[None], np.array([rho_s]), np.array([rho_g]))
-    direct = segments_free(arm, scene, *pair, margin, EDGE_DEPTH)[0]
-    return ids, lens, float(np.linalg.norm(goal - start)) if direct else np.inf
+    resolution_deg: float,
+    check: SegmentChecker | None = None,
+) -> tuple[NDArray, int]:
+    """:func:`grid_search` in numpy (module docstring), for any arm of 1 to 3 links whose
+    ``N^n`` cells fit :data:`elastic.planners.cspace_chain.MAX_CELLS`."""
+    check = check if check is not None else SegmentChecker(arm, scene, margin)
+    n_cells = grid_size(resolution_deg)
+    win = window(arm, start, goals, n_cells)
+    rho = (chain_clearance(arm, scene, n_cells) - margin).ravel()
+    ends = check.rho(np.vstack((start, *goals)))
+    link = links(win, start, goals, ends, lambda ids: rho[win.cells(ids)], check.free)
+    cells = check if arm is periodic(arm) else SegmentChecker(periodic(arm), scene, margin)
+    chain, g = _shortest(_Edges(arm, cells, rho, win), win, link, np.array(goals))
+    if g < 0:
+        raise PlanningError(
+            f"no path at resolution {resolution_deg:g} deg ({n_cells}^{arm.n} grid, margin "
+            f"{margin:g}): the goal is not connected to the start through certified free grid "
+            "edges"
+        )
+    return np.vstack((start, win.configs(chain).reshape(-1, arm.n), goals[g])), g
 
 
-def _best_path(
-    found: tuple[NDArray, NDArray], links: list[GoalLink], win: Window
-) -> tuple[int, NDArray]:
-    """``(goal index, window vertex ids start to goal)`` of the shortest path (none: direct)."""
-    dist, pred = found
-    best = (np.inf, -1, -1)  # (length, goal index, last grid vertex or -1 for the direct line)
-    for g, (ids, lens, direct) in enumerate(links):
-        if direct < best[0]:
-            best = (direct, g, -1)
-        if ids.size:
-            total = dist[ids] + lens
+class _Edges:
+    """Lazily certified grid edges, one verdict per torus cell and forward offset."""
+
+    def __init__(self, arm: PlanarArm, check: SegmentChecker, rho: NDArray, win: Window):
+        self.check, self.rho, self.win = check, rho, win
+        self.forward = offsets(arm.n)
+        self.verdict = np.full((rho.size, len(self.forward)), -1, dtype=np.int8)
+        self.bound = np.array([float(bubble_bound(arm, d * win.step)) for d in self.forward])
+
+    def free(self, cells: NDArray, o: NDArray) -> NDArray:
+        """``(K,)`` bool: the forward edges ``o (K,)`` from the flat torus cells ``cells (K,)``."""
+        key = cells * len(self.forward) + o
+        verdict = self.verdict.reshape(-1)
+        todo = verdict[key] < 0
+        if todo.any():
+            win, n = self.win, self.forward.shape[1]
+            new = np.unique(key[todo])
+            cell, off = np.divmod(new, len(self.forward))
+            grid = (win.n_cells,) * n
+            idx = np.array(np.unravel_index(cell, grid), dtype=np.int64).reshape(n, -1)
+            step = self.forward[off].T
+            ra = self.rho[cell]
+            rb = self.rho[np.ravel_multi_index(tuple((idx + step) % win.n_cells), grid)]
+            ok = (ra > 0) & (rb > 0) & (self.bound[off] < ra + rb)
+            unsure = np.flatnonzero((ra > 0) & (rb > 0) & ~ok)
+            if unsure.size:
+                qa = idx[:, unsure].T * win.step
+                qb = qa + step[:, unsure].T * win.step
+                ok[unsure] = self.check.free(qa, qb, ra[unsure], rb[unsure])
+            verdict[new] = ok
+        return verdict[key] == 1
+
+
+def _grid_distance(dq: NDArray) -> NDArray:
+    """``(...)`` the grid distance (rad) of joint steps ``dq (..., n)``: ``d_1 + (sqrt 2 - 1) d_2
+    + (sqrt 3 - sqrt 2) d_3`` with ``|dq|`` sorted down (``grid_astar_kernels.grid_distance``)."""
+    d = -np.sort(-np.abs(dq), axis=-1)
+    d = np.concatenate((d, np.zeros((*d.shape[:-1], 3 - d.shape[-1]))), axis=-1)
+    return d[..., 0] + _SQRT2_1 * d[..., 1] + _SQRT3_2 * d[..., 2]
+
+
+def _heuristic(q: NDArray, goals: NDArray, slack: NDArray) -> NDArray:
+    """``(K,)`` the grid distance from ``q (K, n)`` to the nearest of ``goals (G, n)`` less that
+    goal's ``slack (G,)``, at least 0 (and shrunk by 1e-9 against rounding, as the kernel's)."""
+    h = _grid_distance(q[:, None, :] - goals[None]) - slack
+    return np.maximum(h.min(axis=1), 0.0) * (1.0 - 1e-9)
+
+
+def _shortest(edges: _Edges, win: Window, link: Links, goals: NDArray) -> tuple[NDArray, int]:
+    """The label-correcting search (module docstring): ``(window vertex ids start to goal, goal
+    index)``, goal index -1 when no goal is reached."""
+    dist = np.full(win.size, np.inf)
+    pred = np.full(win.size, -2, dtype=np.int64)  # -2 unseen, -1 joined to the start
+    dist[link.start_ids], pred[link.start_ids] = link.start_len, -1
+    to_goal = np.full(win.size, np.inf)  # each vertex's shortest connector (the first of equals)
+    goal_of = np.full(win.size, -1, dtype=np.int64)
+    for v, length, g in zip(link.conn_ids, link.conn_len, link.conn_goal, strict=True):
+        if length < to_goal[v]:
+            to_goal[v], goal_of[v] = length, g
+    slack = np.zeros(len(goals))
+    if link.conn_ids.size:  # the most a goal's grid distance exceeds a connector's length
+        over = _grid_distance(win.configs(link.conn_ids) - goals[link.conn_goal]) - link.conn_len
+        np.maximum.at(slack, link.conn_goal, over)
+    g_best = int(np.argmin(link.direct)) if np.isfinite(link.direct).any() else -1
+    best, last = (float(link.direct[g_best]) if g_best >= 0 else np.inf), -1
+    forward = edges.forward
+    slots = np.concatenate((forward, -forward))  # (2F, n)
+    strides = np.array([math.prod(win.shape[k + 1 :]) for k in range(len(win.shape))])
+    weights = np.sqrt(np.sum(slots * slots, axis=1)) * win.step
+    offset = np.arange(len(slots)) % len(forward)
+    shape = np.array(win.shape)[:, None, None]
+    frontier = link.start_ids
+    while frontier.size:
+        f = np.unique(frontier)
+        hit = f[goal_of[f] >= 0]
+        if hit.size:
+            total = dist[hit] + to_goal[hit]
             j = int(np.argmin(total))
-            if total[j] < best[0]:
-                best = (float(total[j]), g, int(ids[j]))
-    _, g, last = best
-    assert g >= 0
+            if total[j] < best:
+                best, g_best, last = float(total[j]), int(goal_of[hit[j]]), int(hit[j])
+        f = f[dist[f] + _heuristic(win.configs(f), goals, slack) < best]
+        idx = win.multi(f)  # (n, K)
+        nb_idx = idx[:, None, :] + slots.T[:, :, None]  # (n, 2F, K)
+        inside = np.all((nb_idx >= 0) & (nb_idx < shape), axis=0)  # (2F, K)
+        slot, col = np.nonzero(inside)
+        # the forward edge of this vertex's cell, or the neighbour's forward edge back to it
+        lower = np.where(slot < len(forward), win.torus(idx)[col], win.torus(nb_idx[:, slot, col]))
+        ok = edges.free(lower, offset[slot])
+        slot, col = slot[ok], col[ok]
+        via, nd = f[col], dist[f[col]] + weights[slot]
+        nb = via + slots[slot] @ strides
+        order = np.lexsort((nd, nb))  # per neighbour its shortest candidate first
+        nb, nd, via = nb[order], nd[order], via[order]
+        first = np.ones(len(nb), dtype=bool)
+        first[1:] = nb[1:] != nb[:-1]
+        nb, nd, via = nb[first], nd[first], via[first]
+        better = nd < dist[nb]
+        frontier = nb[better]
+        dist[frontier], pred[frontier] = nd[better], via[better]
+    if g_best < 0:
+        return np.zeros(0, dtype=np.int64), -1
     chain = []
-    while last >= 0 and last != win.size:  # the start node's id is win.size
+    while last >= 0:
         chain.append(last)
         last = int(pred[last])
-    return g, np.array(chain[::-1], dtype=np.int64)
-
-
-def _distances(
-    graph: csr_matrix,
-    win: Window,
-    links: list[GoalLink],
-    start_ids: NDArray,
-    start_w: NDArray,
-) -> tuple[NDArray, NDArray] | None:
-    """Dijkstra's distances and predecessors from the start node, or None when no goal is reached.
-
-    Reachability by breadth-first search (cheap); a reached goal connector's breadth-first path
-    length bounds Dijkstra's search radius.
-    """
-    s_node = win.size
-    order, bfs_pred = breadth_first_order(graph, s_node, directed=True, return_predecessors=True)
-    reached = np.zeros(win.size + 1, dtype=bool)
-    reached[order] = True
-    first = dict(zip(start_ids.tolist(), start_w.tolist(), strict=True))
-    bound = np.inf
-    for ids, lens, direct in links:
-        bound = min(bound, direct)
-        hit = np.flatnonzero(reached[ids])
-        if hit.size:  # any one reached connector gives a finite upper bound
-            v = int(ids[hit[0]])
-            bound = min(bound, _chain_length(bfs_pred, v, s_node, win, first) + lens[hit[0]])
-    if not np.isfinite(bound):
-        return None
-    dist, pred = dijkstra(
-        graph, directed=True, indices=s_node, return_predecessors=True, limit=bound * (1 + 1e-9)
-    )
-    return dist, pred
-
-
-def _chain_length(
-    pred: NDArray, v: int, source: int, win: Window, first: dict[int, float]
-) -> float:
-    """Joint-space length of the predecessor chain from window vertex ``v`` back to ``source``.
-
-    ``first`` maps the source's neighbours to the lengths of their connection edges.
-    """
-    chain = [v]
-    while int(pred[chain[-1]]) != source:
-        chain.append(int(pred[chain[-1]]))
-    uw = np.stack(np.divmod(np.array(chain), win.shape[1]), axis=-1)
-    d = np.diff(uw, axis=0)
-    return float(np.sum(np.hypot(d[:, 0], d[:, 1]))) * win.step + first[chain[-1]]
-
-
-def shortcut(arm: PlanarArm, scene: Scene, rows: NDArray, margin: float) -> NDArray:
-    """Greedy shortcutting: from row i jump to the farthest of a few later rows reachable directly.
-
-    Candidates are ``SHORTCUT_CANDIDATES`` rows spread over the rest of the path (always including
-    the last); each jump is certified with :func:`segments_free`. The first and last rows are kept.
-    """
-    rho = scene.clearance(arm, rows) - margin
-    out = [0]
-    i = 0
-    last = len(rows) - 1
-    while i < last:
-        cand = np.unique(np.linspace(i + 1, last, SHORTCUT_CANDIDATES).round().astype(int))
-        cand = cand[cand > i + 1]
-        nxt = i + 1
-        if cand.size:
-            ok = segments_free(
-                arm,
-                scene,
-                np.broadcast_to(rows[i], (cand.size, rows.shape[1])),
-                rows[cand],
-                np.full(cand.size, rho[i]),
-                rho[cand],
-                margin,
-                SHORTCUT_DEPTH,
-            )
-            if np.any(ok):
-                nxt = int(cand[ok].max())
-        out.append(nxt)
-        i = nxt
-    return rows[out]
+    return np.array(chain[::-1], dtype=np.int64), g_best

@@ -13,9 +13,8 @@ numpy and scipy only: ``ompl`` is imported lazily, when a planner is constructed
 A plan must end at the goal as given, not at the goal plus whole turns, so joint values are real
 numbers: the state space is OMPL's ``RealVectorStateSpace`` bounded per joint by the span of start
 and goal with ``WINDOW_MARGIN`` to spare on each side (the window of
-:mod:`elastic.planners.grid_search`),
-not the torus (S^1)^n, on which a solution may end a turn from the goal; a limited joint's bounds
-are cut to its limits (an interval, never wrapped).
+:mod:`elastic.planners.grid_graph`), not the torus (S^1)^n, on which a solution may end a turn
+from the goal; a limited joint's bounds are cut to its limits (an interval, never wrapped).
 
 Validity is OMPL's fastest honest check we found for this arm (``python -m sim.bench.ompl``
 measures the options): a scalar closed-form clearance in plain Python
@@ -64,7 +63,7 @@ from elastic.errors import (
 from elastic.geometry.arm import PlanarArm
 from elastic.geometry.scene import Scene
 from elastic.planners.certify import certify_path
-from elastic.planners.grid_search import WINDOW_MARGIN
+from elastic.planners.grid_graph import WINDOW_MARGIN
 from elastic.planners.ompl_check import ScalarClearance
 from elastic.planners.trajectory import Trajectory
 from elastic.validate import check_resolution_deg, planner_endpoints, positive

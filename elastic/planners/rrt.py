@@ -11,12 +11,11 @@ Khatib 1993)
 
     sum_k R_k |dq_k| < rho_j + rho_{j+1}          (rho = clearance - margin),
 
-with failing pieces bisected (:func:`elastic.planners.grid_nd.segments_free`, compiled where the
-kernels
-apply); the prefix ends before the first piece not certified. So every tree edge is
+with failing pieces bisected (:class:`elastic.planners.segments.SegmentChecker`, compiled where
+the kernels apply); the prefix ends before the first piece not certified. So every tree edge is
 collision-free between its ends.
 
-The sampling box is the window of :mod:`elastic.planners.grid_search` (start and goal's span with
+The sampling box is the window of :mod:`elastic.planners.grid_graph` (start and goal's span with
 ``WINDOW_MARGIN`` to spare per joint), cut to the limits of limited joints: a limited joint is an
 interval, never wrapped, and a plan ends at the goal as given. The generator is seeded, so a plan
 is deterministic; the budget is a number of rounds, not a time. The path is shortcut, resampled
@@ -34,10 +33,9 @@ from numpy.typing import NDArray
 from elastic.errors import InputError, PlanningError
 from elastic.geometry.arm import PlanarArm
 from elastic.geometry.scene import Scene
-from elastic.planners import grid_nd_astar
 from elastic.planners.certify import certify_path
-from elastic.planners.grid_nd import segments_free, shortcut_nd
-from elastic.planners.grid_search import EDGE_DEPTH, WINDOW_MARGIN
+from elastic.planners.grid_graph import WINDOW_MARGIN
+from elastic.planners.segments import SegmentChecker, shortcut
 from elastic.validate import check_resolution_deg, positive
 
 RANGE_FRACTION = 0.2
@@ -74,38 +72,6 @@ class _Tree:
             out += [self.q[k][None], self.via[k][::-1]]
             k = int(self.parent[k])
         return np.vstack(out)
-
-
-class _Checker:
-    """Clearances (less the margin) and segment certificates in one scene: the compiled kernels
-    of :mod:`elastic.planners.grid_nd_kernels` where they apply
-    (:func:`elastic.planners.grid_nd_astar.geometry`),
-    else ``Scene.clearance`` and :func:`elastic.planners.grid_nd.segments_free` (the reference)."""
-
-    def __init__(self, arm: PlanarArm, scene: Scene, margin: float) -> None:
-        self.arm, self.scene, self.margin = arm, scene, margin
-        self.geo = grid_nd_astar.geometry(arm, scene)
-        self.reach = np.ascontiguousarray(arm.reach, dtype=float)
-
-    def rho(self, q: NDArray) -> NDArray:
-        if self.geo is None:
-            return self.scene.clearance(self.arm, q) - self.margin
-        from elastic.planners import grid_nd_kernels as k
-
-        return k.configs_rho(np.ascontiguousarray(q, dtype=float), self.geo, self.margin)
-
-    def free(self, qa: NDArray, qb: NDArray, ra: NDArray, rb: NDArray) -> NDArray:
-        if self.geo is None:
-            return segments_free(
-                self.clearance, self.reach, qa, qb, ra, rb, self.margin, EDGE_DEPTH
-            )
-        from elastic.planners import grid_nd_kernels as k
-
-        qa, qb = (np.ascontiguousarray(x, dtype=float) for x in (qa, qb))
-        return k.segments_free(qa, qb, ra, rb, self.reach, self.geo, self.margin, EDGE_DEPTH)
-
-    def clearance(self, q: NDArray) -> NDArray:
-        return self.scene.clearance(self.arm, q)
 
 
 class RRTConnect:
@@ -155,25 +121,27 @@ class RRTConnect:
         checks). Raises :class:`PlanningError` when no path is found within ``max_rounds``.
         """
         arm, margin = self.arm, self.margin
-        check = _Checker(arm, scene, margin)
+        check = SegmentChecker(arm, scene, margin)
         ends = check.rho(np.vstack((start, goal)))
         rows = self._connect(start, goal, ends, check)
         if rows is None:
             rows = self._search(start, goal, ends, check)
-        rows = shortcut_nd(arm, scene, rows, margin)
+        rows = shortcut(check, rows)
         rows[0], rows[-1] = start, goal
         cert = certify_path(arm, scene, rows, margin=margin)
         if not cert.ok:  # every edge was certified; this would be a bug, never return it
             raise PlanningError(f"internal: RRT-Connect path failed certification at {cert}")
         return rows
 
-    def _connect(self, qa: NDArray, qb: NDArray, ends: NDArray, check: _Checker) -> NDArray | None:
+    def _connect(
+        self, qa: NDArray, qb: NDArray, ends: NDArray, check: SegmentChecker
+    ) -> NDArray | None:
         """``[qa, qb]`` when the direct segment is certified, else None."""
         ok = check.free(qa[None], qb[None], ends[:1], ends[1:2])
         return np.vstack((qa, qb)) if ok[0] else None
 
     def _prefix(
-        self, check: _Checker, qa: NDArray, rho_a: float, qb: NDArray
+        self, check: SegmentChecker, qa: NDArray, rho_a: float, qb: NDArray
     ) -> tuple[NDArray, float, bool, NDArray]:
         """The certified prefix of ``qa -> qb``: ``(its end, rho there, reached qb, the cuts
         strictly between qa and the end)``."""
@@ -193,7 +161,9 @@ class RRTConnect:
             return qa, rho_a, False, pts[:0]
         return pts[j - 1], float(rho[j - 1]), False, pts[: j - 1]
 
-    def _search(self, start: NDArray, goal: NDArray, ends: NDArray, check: _Checker) -> NDArray:
+    def _search(
+        self, start: NDArray, goal: NDArray, ends: NDArray, check: SegmentChecker
+    ) -> NDArray:
         rng = np.random.default_rng(self.seed)
         lo, hi = self.box(start, goal)
         reach = RANGE_FRACTION * float(np.linalg.norm(hi - lo))
