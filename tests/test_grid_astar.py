@@ -196,3 +196,16 @@ def test_non_finite_scenes_and_other_arms_take_the_reference_path():
     polygon = Scene([Polygon([(-9, 7), (-7, 7), (-7, 9), (-9, 9)])])
     assert grid_astar.applies(ARM, polygon) == grid_astar.applies(ARM, PAPER_SCENES["1b"])
     assert grid_astar.applies(ARM, PAPER_SCENES["1b"]) == jit.compiled()
+
+
+def test_reused_scratch_gives_the_same_paths_after_the_stamps_wrap():
+    """The search arrays are reused between searches, stamped per search (uint8 stamps, cleared
+    when they wrap after 126 searches): alternating queries keep their own paths."""
+    start, goal = np.array(PARK), np.array(GOAL)
+    queries = [(PAPER_SCENES[name], res) for name, res in (("1b", 10.0), ("2b", 4.0))]
+    first = [grid_astar.astar_search(ARM, s, start, [goal], 0.0, r)[0] for s, r in queries]
+    for _ in range(70):  # 140 more searches
+        for (scene, res), rows in zip(queries, first, strict=True):
+            np.testing.assert_array_equal(
+                grid_astar.astar_search(ARM, scene, start, [goal], 0.0, res)[0], rows
+            )

@@ -129,8 +129,8 @@ class GlobalPlanner:
             raise InputError(f"wrap must be a bool, got {wrap!r}")
         self.wrap = wrap
         self.sampler = RRTConnect(arm, self.resolution_deg, self.margin, seed, max_rounds)
-        if method in ("auto", "grid", "sampling"):
-            grid_astar.warm_up()  # the grid's and the certificates' kernels, before a control loop
+        if method in ("auto", "grid", "sampling"):  # before a control loop needs them:
+            grid_astar.warm_up(min(arm.n, MAX_LINKS))  # the grid's and the certificates' kernels
 
     def __repr__(self) -> str:
         return (

@@ -22,16 +22,16 @@ import numpy as np
 from numpy.typing import NDArray
 
 from elastic import jit
-from elastic.errors import PlanningError
 from elastic.geometry.angles import TWO_PI
 from elastic.geometry.arm import PlanarArm
 from elastic.geometry.scene import Circle, Scene
 from elastic.planners.cspace_grid import grid_size
-from elastic.planners.grid_graph import MAX_LINKS, links, offsets, window
+from elastic.planners.grid_graph import MAX_LINKS, links, no_path, offsets, window
 from elastic.planners.segments import EDGE_DEPTH, SegmentChecker, kernel_geometry, shortcut
 
-_WARM = threading.Event()
-_KEEP_BYTES = 256 << 20  # a thread keeps its scratch arrays up to this size between searches
+_WARM = threading.Event()  # the paper arm's (2 links), what jit.warm_up compiles
+_WARM_N = {1: threading.Event(), 3: threading.Event()}
+_KEEP_BYTES = 64 << 20  # a thread keeps its scratch arrays up to this size between searches
 _GENERATIONS = 126  # stamps 1..126 fit the uint8 stamp arrays (2 gen + 1 <= 253)
 
 
@@ -41,19 +41,22 @@ def applies(arm: PlanarArm, scene: Scene) -> bool:
     return arm.n <= MAX_LINKS and kernel_geometry(arm, scene) is not None
 
 
-def warm_up() -> None:
-    """Compile (or load from numba's disk cache) the search's and the certificates' kernels now,
-    once per process, at the one specialisation every arm uses.
+def warm_up(n: int = 2) -> None:
+    """Compile (or load from numba's disk cache) the search's kernel for ``n``-link arms (1 to 3;
+    one specialisation per n) and the certificates' kernels (one for every arm) now, once per
+    process.
 
     ``GlobalPlanner`` calls it on construction, so the first plan in a control loop does not
     wait for the compiler (about 10 s uncached, 0.5-1 s to import numba and load the cache).
     """
-    if _WARM.is_set() or not jit.compiled():
+    flag = _WARM if n == 2 else _WARM_N.get(n)
+    if flag is None or flag.is_set() or not jit.compiled():
         return
-    _WARM.set()
-    arm = PlanarArm((10.0, 7.0))
+    flag.set()
+    arm = PlanarArm((10.0, 7.0, 5.0)[:n] if n < 3 else (8.0, 6.0, 4.0))
     scene = Scene([Circle((-8.0, 8.0), 1.0)])
-    start, goal = np.array([np.pi / 2, np.pi / 4]), np.array([3 * np.pi / 4, np.pi / 2])
+    start = np.array([np.pi / 2, np.pi / 4, 0.3])[:n]
+    goal = np.array([3 * np.pi / 4, np.pi / 2, 0.3])[:n]
     check = SegmentChecker(arm, scene, 0.0)
     rows, _ = astar_search(arm, scene, start, [goal], 0.0, 30.0, check)
     shortcut(check, rows)
@@ -81,8 +84,9 @@ def _scratch(cells: int, n_fwd: int, size: int) -> tuple:
             "torus": (np.empty(c), np.zeros(c, np.uint8), np.zeros(e, np.uint8)),
             "window": (np.empty(v), np.zeros(v, np.uint8), np.empty(v, np.int64),
                        np.zeros(v, np.uint8)),
-            "heap": (np.empty(2 * v + 1024), np.empty(2 * v + 1024, np.int64)),
+            "heap": (np.empty(v // 4 + 1024), np.empty(v // 4 + 1024, np.int64)),
         }  # fmt: skip
+        s["bytes"] = sum(a.nbytes for part in ("torus", "window", "heap") for a in s[part])
         _LOCAL.arrays = s
     s["gen"] += 1
     if s["gen"] > _GENERATIONS:  # the stamps wrap: clear them
@@ -94,7 +98,8 @@ def _scratch(cells: int, n_fwd: int, size: int) -> tuple:
 
 @functools.lru_cache(maxsize=64)
 def _constants(n_cells: int, reach: tuple[float, ...]) -> tuple[NDArray, ...]:
-    """The kernel's arrays that depend only on the grid and the arm's reach, read-only: ``(u (N,
+    """The kernel's arrays that depend only on the grid and the arm's reach (not to be written):
+    ``(u (N,
     2) unit vectors at the grid angles, fwd (F, n), slots (2F, n), bounds (F,) the forward edges'
     bubble bounds, weights (2F,) rad, tdelta (F,) torus-cell id deltas)``."""
     n, step = len(reach), 2 * math.pi / n_cells
@@ -106,18 +111,16 @@ def _constants(n_cells: int, reach: tuple[float, ...]) -> tuple[NDArray, ...]:
     bounds = np.array([float(np.abs(d * step) @ r) for d in fwd])  # bubble_bound
     weights = np.sqrt(np.sum(slots * slots, axis=1)) * step
     tdelta = fwd @ (n_cells ** np.arange(n - 1, -1, -1, dtype=np.int64))
-    out = (u, fwd, slots, bounds, weights, tdelta)
-    for a in out:
-        a.setflags(write=False)
-    return out
+    return u, fwd.copy(), slots, bounds, weights, tdelta
 
 
 def _keep(keys: NDArray, ids: NDArray) -> None:
     """Keep the (possibly grown) heap for the next search, or all scratch if it grew too big."""
     s = _LOCAL.arrays
-    s["heap"] = (keys, ids)
-    arrays = (*s["torus"], *s["window"], keys, ids)
-    if sum(a.nbytes for a in arrays) > _KEEP_BYTES:
+    if keys is not s["heap"][0]:  # grown
+        s["bytes"] += keys.nbytes + ids.nbytes - s["heap"][0].nbytes - s["heap"][1].nbytes
+        s["heap"] = (keys, ids)
+    if s["bytes"] > _KEEP_BYTES:
         _LOCAL.arrays = None
 
 
@@ -157,20 +160,17 @@ def astar_search(
     wdelta = slots @ np.array(win.strides, dtype=np.int64)
     first = win.first.astype(np.int64)
     torus = np.mod(first[:, None] + np.arange(max(win.shape), dtype=np.int64), n_cells)
+    first_t = tuple(int(x) for x in first)  # tuples: the kernel is specialised per n
     search: Any = k.astar  # a numba dispatcher
     g, chain, keys, ids = search(
         u, geo, check.reach, check.margin, EDGE_DEPTH, fwd, bounds, slots, weights, wdelta, tdelta,
-        win.step, first, np.array(win.shape, dtype=np.int64), torus,
+        win.step, first_t, tuple(win.shape), torus,
         *_scratch(n_cells**n, len(fwd), win.size), *link[:2],
         np.array(goals, dtype=float).reshape(-1, n), *link[2:],
     )  # fmt: skip
     _keep(keys, ids)
     if g < 0:
-        raise PlanningError(
-            f"no path at resolution {resolution_deg:g} deg ({n_cells}^{n} grid, margin "
-            f"{margin:g}): the goal is not connected to the start through certified free grid "
-            "edges"
-        )
+        raise no_path(resolution_deg, n_cells, n, margin)
     return np.vstack((start, win.configs(chain).reshape(-1, n), goals[int(g)])), int(g)
 
 

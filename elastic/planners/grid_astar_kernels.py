@@ -147,15 +147,17 @@ def astar(u, geo, reach, margin, max_depth, fwd, bounds, slots, weights, wdelta,
     Geometry: the grid's unit vectors ``u (N, 2)``, ``geo`` (``segment_kernels``), the reach.
     Offsets: forward ``fwd (F, n)`` with their bubble bounds ``bounds (F,)`` and torus-cell
     deltas ``tdelta (F,)``; ``slots (2F, n)`` forward then backward, their ``weights`` (rad) and
-    window-id deltas ``wdelta``. Window: ``step`` (rad), ``first (n,)``, ``shape (n,)``, ``torus
-    (n, max shape)`` each joint's window index to its torus index, ``(first + u) mod N``. Scratch
+    window-id deltas ``wdelta``. Window: ``step`` (rad), ``first`` and ``shape`` tuples of n ints
+    (a tuple's length is part of its type: one specialisation per number of links, whose loops
+    over the joints the compiler unrolls), ``torus (n, max shape)`` each joint's window index to
+    its torus index, ``(first + u) mod N``. Scratch
     reused between searches, valid where stamped with ``gen`` (1 to 126, new per search): per
     torus cell ``rho`` (``known == gen``), per cell and offset a verdict (``edges``: 2 gen free,
     2 gen + 1 blocked), per window vertex and the start and target nodes ``dist``, ``pred``
     (``seen``: 2 gen queued, 2 gen + 1 done) and ``conn_at`` (a goal connector), the heap's
     ``keys`` and ``ids`` (grown when full, returned). Links: :class:`grid_graph.Links`.
     """
-    n, n_fwd, n_cells = first.shape[0], fwd.shape[0], u.shape[0]
+    n, n_fwd, n_cells = len(first), fwd.shape[0], u.shape[0]  # n: a compile-time constant
     size = 1
     for k in range(n):
         size *= shape[k]

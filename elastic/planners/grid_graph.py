@@ -28,6 +28,7 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
+from elastic.errors import PlanningError
 from elastic.geometry.arm import PlanarArm
 from elastic.planners.cspace_chain import MAX_CELLS
 
@@ -160,6 +161,14 @@ def fits(arm: PlanarArm, start: NDArray, goals: list[NDArray], n_cells: int) -> 
     if arm.n > MAX_LINKS or n_cells**arm.n > MAX_CELLS:
         return False
     return window(arm, start, goals, n_cells).size <= MAX_VERTICES
+
+
+def no_path(resolution_deg: float, n_cells: int, n: int, margin: float) -> PlanningError:
+    """The error of a search that finds no path in this graph."""
+    return PlanningError(
+        f"no path at resolution {resolution_deg:g} deg ({n_cells}^{n} grid, margin {margin:g}): "
+        "the goal is not connected to the start through certified free grid edges"
+    )
 
 
 SegmentsFree = Callable[[NDArray, NDArray, NDArray, NDArray], NDArray]

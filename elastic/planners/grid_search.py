@@ -27,14 +27,13 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-from elastic.errors import PlanningError
 from elastic.geometry.arm import PlanarArm
 from elastic.geometry.scene import Scene
 from elastic.planners import grid_astar
 from elastic.planners.certify import bubble_bound
 from elastic.planners.cspace_chain import chain_clearance
 from elastic.planners.cspace_grid import grid_size
-from elastic.planners.grid_graph import Links, Window, links, offsets, periodic, window
+from elastic.planners.grid_graph import Links, Window, links, no_path, offsets, periodic, window
 from elastic.planners.segments import SegmentChecker
 
 _SQRT2_1 = math.sqrt(2.0) - 1.0
@@ -90,11 +89,7 @@ def reference_search(
     cells = check if arm is periodic(arm) else SegmentChecker(periodic(arm), scene, margin)
     chain, g = _shortest(_Edges(arm, cells, rho, win), win, link, np.array(goals))
     if g < 0:
-        raise PlanningError(
-            f"no path at resolution {resolution_deg:g} deg ({n_cells}^{arm.n} grid, margin "
-            f"{margin:g}): the goal is not connected to the start through certified free grid "
-            "edges"
-        )
+        raise no_path(resolution_deg, n_cells, arm.n, margin)
     return np.vstack((start, win.configs(chain).reshape(-1, arm.n), goals[g])), g
 
 

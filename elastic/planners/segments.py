@@ -78,6 +78,8 @@ def segments_free(
 def _c(x: NDArray) -> NDArray:
     """``x`` as a writable C-contiguous float array (copied only when needed): one numba
     specialisation per kernel, whatever the caller's flags."""
+    if x.dtype == np.float64 and x.flags.c_contiguous and x.flags.writeable:
+        return x
     return np.require(x, dtype=float, requirements=["C", "W"])
 
 
