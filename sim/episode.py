@@ -46,6 +46,7 @@ from elastic.errors import InputError, UnknownOptionError
 from elastic.geometry.arm import PlanarArm
 from elastic.params import StripParams
 from elastic.planners.global_planner import GlobalPlanner
+from elastic.spacetime.params import LookaheadParams
 from sim.controller import ControllerFactory
 from sim.episode_config import (
     MAX_RATE,
@@ -86,11 +87,13 @@ def elastic_controller(
     *,
     fallback: bool = True,
     predict: bool = True,
+    lookahead: bool = True,
 ) -> Replanner:
     """The "elastic" strategy: a strip seeded by the Bezier planner, the global C-space fallback.
 
-    ``fallback=False`` and ``predict=False`` build the benchmark's ablations (no fallback planner;
-    strip nodes checked against the current snapshot only, ``StripParams.predict``). Under
+    ``fallback=False``, ``predict=False`` and ``lookahead=False`` build the benchmark's ablations
+    (no fallback planner; strip nodes checked against the current snapshot only,
+    ``StripParams.predict``; the myopic controller, ``Replanner(lookahead=None)``). Under
     ``config.latency == "measured"`` the plans are made beside the loop (``fallback_mode
     "process"``: the world sees their real time, the tick never waits for them); with "none" or
     a fixed charge inside the tick (``"sync"``: deterministic).
@@ -109,6 +112,7 @@ def elastic_controller(
         max_joint_speed=float(config.max_joint_speed),
         strip=StripParams(predict=predict),
         fallback_mode="process" if config.latency == "measured" else "sync",
+        lookahead=LookaheadParams() if lookahead else None,
     )
 
 

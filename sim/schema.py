@@ -87,6 +87,9 @@ EVENT_LEVELS: Mapping[str, str] = MappingProxyType(
         "goal_reached": "INFO",
         "evade": "WARN",
         "hold": "WARN",
+        "lookahead": "INFO",
+        "lookahead_search": "INFO",
+        "lookahead_lost": "ERROR",
         "leg": "INFO",
         "interrupted": "WARN",
     }

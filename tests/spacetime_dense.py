@@ -58,3 +58,48 @@ def dense_margin(
         if value < worst:
             worst, when = float(value), float(t)
     return worst, when
+
+
+def dense_margin_discs(
+    arm: PlanarArm,
+    scene: Scene,
+    times: NDArray,
+    configs: NDArray,
+    eps: float = 0.05,
+    accel: float = 1.0,
+    factor_v: float = 2.0,
+    step: float = 1e-3,
+) -> tuple[float, float]:
+    """:func:`dense_margin` for a scene of discs moving at constant velocity (no paths),
+    vectorised over the samples and computed from scratch: forward kinematics
+    ``theta_i = q_0 + ... + q_i``, each disc's predicted centre ``c + v t``, the distance from it
+    to each link's centreline segment less the disc's and the link's radius, less the margin.
+    The arm's own terms (self distance, joint limits) still come from ``Scene([]).clearance``."""
+    if any(o.path is not None or not hasattr(o, "radius") or hasattr(o, "vertices")
+           for o in scene.obstacles):  # fmt: skip
+        raise ValueError("dense_margin_discs takes discs at constant velocity only")
+    ts = np.append(np.arange(0.0, times[-1], step), times[-1])
+    qs = interpolate(times, configs, ts)  # (T, n)
+    theta = np.cumsum(qs, axis=1)
+    steps = np.stack((np.cos(theta), np.sin(theta)), -1) * np.asarray(arm.lengths)[:, None]
+    joints = np.concatenate((np.zeros((len(ts), 1, 2)), np.cumsum(steps, axis=1)), axis=1)
+    values = Scene([]).clearance(arm, qs)[:, None]  # (T, 1)
+    if len(scene):
+        c0 = np.array([o.center for o in scene.obstacles])
+        vel = np.array([o.velocity for o in scene.obstacles])
+        radius = np.array([o.radius for o in scene.obstacles])
+        speed = np.hypot(vel[:, 0], vel[:, 1])
+        c = c0[None] + vel[None] * ts[:, None, None]  # (T, M, 2)
+        dist = np.full(c.shape[:2], np.inf)
+        for i, r_link in enumerate(np.asarray(arm.link_radii).tolist()):
+            a, b = joints[:, i, None], joints[:, i + 1, None]  # (T, 1, 2)
+            ab = b - a
+            lam = np.clip(np.sum((c - a) * ab, -1) / np.maximum(np.sum(ab * ab, -1), 1e-300),
+                          0.0, 1.0)  # fmt: skip
+            foot = a + lam[..., None] * ab
+            dist = np.minimum(dist, np.hypot(*np.moveaxis(c - foot, -1, 0)) - r_link)
+        grow = np.minimum(factor_v * speed[None] * ts[:, None], accel * ts[:, None] ** 2 / 2)
+        values = np.concatenate((values, dist - radius[None] - (eps + grow)), axis=1)
+    per = np.where(np.isnan(values), -np.inf, values).min(axis=1)
+    k = int(np.argmin(per))
+    return float(per[k]), float(ts[k])

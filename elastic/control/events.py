@@ -24,6 +24,9 @@ EVENT_KINDS: tuple[str, ...] = (
     "goal_reached",  # the arm arrived within goal_tolerance of the goal (once per arrival)
     "evade",  # the arm started moving along the repulsive field instead of the strip
     "hold",  # the arm started holding still (safe mode...); every tick while nothing is certified
+    "lookahead",  # the kind of certified continuation taken changed (margin, horizon in message)
+    "lookahead_search",  # a space-time search answered (a continuation, or why there is none)
+    "lookahead_lost",  # no certified continuation: the myopic step was taken (once per loss)
 )
 
 

@@ -41,12 +41,12 @@ import multiprocessing
 import signal
 import threading
 import warnings
+from collections.abc import Mapping
 from multiprocessing.connection import Connection
 
-from elastic.control.planning import PlanOutcome, PlanRequest, StripFactory, run_plan
+from elastic.control.planning import AnyPlanner, PlanOutcome, PlanRequest, StripFactory, run_plan
 from elastic.errors import InputError
 from elastic.geometry.arm import PlanarArm
-from elastic.planners.protocol import Planner
 
 _STOP = None  # the message that ends a worker process
 
@@ -60,7 +60,9 @@ class ThreadWorker:
             replanner would build, with its tunables and joint speed limit).
     """
 
-    def __init__(self, planners: dict[str, Planner], arm: PlanarArm, strip: StripFactory) -> None:
+    def __init__(
+        self, planners: Mapping[str, AnyPlanner], arm: PlanarArm, strip: StripFactory
+    ) -> None:
         self._planners, self._arm, self._strip = planners, arm, strip
         self._cond = threading.Condition()
         self._next: PlanRequest | None = None
@@ -115,7 +117,7 @@ class ThreadWorker:
 def _serve_process(
     conn: Connection,
     parent_end: Connection,
-    planners: dict[str, Planner],
+    planners: Mapping[str, AnyPlanner],
     arm: PlanarArm,
     strip: StripFactory,
 ) -> None:
@@ -154,7 +156,9 @@ class ProcessWorker:
         arm, strip: as for :class:`ThreadWorker`.
     """
 
-    def __init__(self, planners: dict[str, Planner], arm: PlanarArm, strip: StripFactory) -> None:
+    def __init__(
+        self, planners: Mapping[str, AnyPlanner], arm: PlanarArm, strip: StripFactory
+    ) -> None:
         try:
             ctx = multiprocessing.get_context("fork")
         except ValueError as exc:

@@ -24,6 +24,7 @@ The planners are pure functions of arm, endpoints and scene, so they can run any
 from __future__ import annotations
 
 import time
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any, Protocol
 
@@ -35,10 +36,26 @@ from elastic.geometry.scene import Scene
 from elastic.params import StripParams
 from elastic.planners.protocol import Planner
 from elastic.planners.trajectory import Trajectory
+from elastic.spacetime.timed import TimedMotion
 from elastic.strip.elastic_strip import ElasticStrip
 
-ROLES: tuple[str, ...] = ("planner", "fallback")
-"""Which of the replanner's planners a request is for."""
+ROLES: tuple[str, ...] = ("planner", "fallback", "spacetime")
+"""Which of the replanner's planners a request is for: the first plan, the fallback (both
+:class:`~elastic.planners.protocol.Planner`), or the lookahead's space-time search (a
+:class:`MotionPlanner`, :mod:`elastic.control.search`)."""
+
+
+class MotionPlanner(Protocol):
+    """A planner of timed motions: ``plan(start, goal, scene) -> TimedMotion`` (times from the
+    scene's snapshot), raising :class:`~elastic.errors.PlanningError` when it finds none."""
+
+    def plan(self, start: Any, goal: Any, scene: Scene) -> TimedMotion:
+        """A certified timed motion from ``start`` toward ``goal`` (rad)."""
+        ...
+
+
+AnyPlanner = Planner | MotionPlanner
+"""What serves a role: a path planner or a timed-motion planner."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -83,6 +100,7 @@ class PlanOutcome:
             same clock in every process of the machine).
         error: an unexpected exception of the planner (a bug, bad input), raised again by the
             replanner; None normally.
+        motion: the timed motion of a :class:`MotionPlanner` (role "spacetime"), else None.
     """
 
     id: int
@@ -92,6 +110,7 @@ class PlanOutcome:
     finished: float
     strip: ElasticStrip | None = None
     error: BaseException | None = None
+    motion: TimedMotion | None = None
 
 
 @dataclass(frozen=True)
@@ -112,7 +131,7 @@ class StripFactory:
 
 
 def run_plan(
-    planner: Planner, request: PlanRequest, arm: PlanarArm, strip: StripFactory | None
+    planner: AnyPlanner, request: PlanRequest, arm: PlanarArm, strip: StripFactory | None
 ) -> PlanOutcome:
     """Plan ``request`` with ``planner`` and time it; with ``request.check`` (and ``strip``) a
     strip is built on the plan against the request's scene (a broken one is a failure).
@@ -123,6 +142,8 @@ def run_plan(
     try:
         traj = planner.plan(request.start, request.goal, request.scene)
         seconds = time.perf_counter() - t0
+        if isinstance(traj, TimedMotion):  # a space-time search: no strip to build
+            return PlanOutcome(request.id, None, None, seconds, time.perf_counter(), motion=traj)
         if not isinstance(traj, Trajectory):
             raise InputError(f"{type(planner).__name__}.plan returned {type(traj).__name__}")
         built, reason = None, None
@@ -186,7 +207,7 @@ class SyncPlanning:
         arm: the robot.
     """
 
-    def __init__(self, planners: dict[str, Planner], arm: PlanarArm) -> None:
+    def __init__(self, planners: Mapping[str, AnyPlanner], arm: PlanarArm) -> None:
         self._planners, self._arm = planners, arm
         self._done: tuple[PlanRequest, PlanOutcome] | None = None
 

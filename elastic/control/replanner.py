@@ -63,6 +63,13 @@ outlives it.
 
 The joint speed limit is one value, ``max_joint_speed``: the commanded motions and the strips'
 time stamps (every strip, in the loop or in the worker, is built with it) use it alike.
+
+Lookahead (``lookahead=``, on by default with :class:`~elastic.spacetime.params.LookaheadParams`):
+the motion chosen in step 5 is taken only with a certified continuation over ``horizon`` s from
+it, clear of the prediction inflated by the margin δ(τ); otherwise the arm follows the
+continuation it has, or an escape, or a space-time plan that may wait
+(:mod:`elastic.control.lookahead`, :mod:`elastic.control.search`). ``lookahead=None`` is the
+myopic controller of steps 1-5 alone, unchanged.
 """
 
 from __future__ import annotations
@@ -77,6 +84,7 @@ from numpy.typing import ArrayLike, NDArray
 from elastic import jit
 from elastic.control.command import Command
 from elastic.control.events import Event
+from elastic.control.lookahead import Lookahead
 from elastic.control.motion import choose_motion, follow_step
 from elastic.control.plan_handling import PlanHandler
 from elastic.errors import InputError
@@ -85,6 +93,8 @@ from elastic.geometry.scene import Scene
 from elastic.params import ReplannerParams
 from elastic.planners.protocol import Planner
 from elastic.planners.trajectory import Trajectory
+from elastic.spacetime.params import LookaheadParams
+from elastic.spacetime.timed import TimedMotion
 from elastic.strip.elastic_strip import ElasticStrip
 from elastic.strip.status import StripStatus
 from elastic.validate import as_config, positive
@@ -100,6 +110,8 @@ class Replanner:
             :class:`~elastic.errors.PlanningError`.
         fallback: the same contract; plans whenever the strip breaks (None: no fallback).
         params: the tunables (default :class:`~elastic.params.ReplannerParams`).
+        lookahead: the lookahead's tunables (default ``LookaheadParams()``: on), or None for the
+            myopic controller (every step certified for one tick only).
         **overrides: fields of :class:`~elastic.params.ReplannerParams` replacing those of
             ``params`` (e.g. ``max_joint_speed=1.0``, ``strip=StripParams(predict=False)``).
 
@@ -110,7 +122,7 @@ class Replanner:
     Counters (read-only ints): ``plans``, ``breaks``, ``fallbacks``, ``fallback_failures``
     (failures reported by a ``fallback_failed`` event), ``goal_waits`` (``goal_occupied``
     events), ``evasions``, ``holds``, ``stale_plans`` (``plan_stale`` events, a plan made beside
-    the loop).
+    the loop), ``invariant_losses`` (``lookahead_lost`` events).
 
     With ``fallback_mode`` "process" or "thread" it owns a worker process (or thread): close it
     (:meth:`close`, or use it as a context manager); one that is garbage-collected unclosed stops
@@ -124,6 +136,7 @@ class Replanner:
         planner: Planner,
         fallback: Planner | None,
         params: ReplannerParams | None = None,
+        lookahead: LookaheadParams | None = LookaheadParams(),  # noqa: B008 (frozen)
         **overrides: Any,
     ) -> None:
         if not isinstance(arm, PlanarArm):
@@ -154,6 +167,10 @@ class Replanner:
         self._closed = False
         self._plans = PlanHandler(arm, self.goal, planner, fallback, self.params)
         weakref.finalize(self, self._plans.close)  # a replanner never closed stops its worker
+        self._lookahead: Lookahead | None = None
+        if lookahead is not None:
+            self._lookahead = Lookahead(arm, self.goal, lookahead, self.params, self._plans.factory)
+            weakref.finalize(self, self._lookahead.close)
 
     # ------------------------------------------------------------------ recorder-facing state
     @property
@@ -207,6 +224,22 @@ class Replanner:
         return self._plans.stale_plans
 
     @property
+    def lookahead(self) -> LookaheadParams | None:
+        """The lookahead's tunables (None: the myopic controller)."""
+        return None if self._lookahead is None else self._lookahead.params
+
+    @property
+    def continuation(self) -> TimedMotion | None:
+        """The last command's certified continuation, times from that tick's snapshot (None
+        with the lookahead off, or when the last tick lost the invariant)."""
+        return None if self._lookahead is None else self._lookahead.continuation
+
+    @property
+    def invariant_losses(self) -> int:
+        """Ticks that started a loss of the lookahead invariant (``lookahead_lost`` events)."""
+        return 0 if self._lookahead is None else self._lookahead.losses
+
+    @property
     def done(self) -> bool:
         """True while the arm is at the goal (within ``goal_tolerance``)."""
         return self._done
@@ -218,7 +251,8 @@ class Replanner:
 
     @property
     def mode(self) -> str:
-        """The last command's mode: "follow", "goal", "evade" or "hold" ("none" before any)."""
+        """The last command's mode: "follow", "goal", "evade", "hold" or "continue" (the
+        lookahead's stored continuation followed) ("none" before any)."""
         return self._mode
 
     @property
@@ -254,6 +288,12 @@ class Replanner:
         q, mode, certificate = choose_motion(
             self.arm, scene, q0, dt, rho0, self.params, candidate, preferred, keep
         )
+        if self._lookahead is not None:
+            status = self.status
+            troubled = not self._done and (self.strip is None or status is None or not status.ok)
+            q, mode, certificate = self._lookahead.step(
+                q0, scene, dt, now, rho0, (q, mode, certificate), self.strip, troubled, events
+            )
         self._report(mode, certificate, preferred, rho0, events)
         self._mode = mode
         self._last_step = q - q0
@@ -316,7 +356,9 @@ class Replanner:
         seconds waited (0 in sync mode or with no plan outstanding). The plan then becomes
         usable its own wall-clock duration after its request in simulated time, not later
         (:mod:`elastic.control.planning`)."""
-        return self._plans.planning.catch_up(self._time)
+        waited = self._plans.planning.catch_up(self._time)
+        search = None if self._lookahead is None else self._lookahead.search
+        return waited + (0.0 if search is None else search.catch_up(self._time))
 
     @property
     def planning(self) -> bool:
@@ -330,6 +372,8 @@ class Replanner:
         once); :meth:`step` raises after this."""
         self._closed = True
         self._plans.close()
+        if self._lookahead is not None:
+            self._lookahead.close()
 
     def __enter__(self) -> Replanner:
         return self

@@ -10,6 +10,8 @@ Strategies (:data:`STRATEGIES`):
 - ``elastic``: :class:`~elastic.control.replanner.Replanner` with the Bezier planner for the first
 plan and
   the :class:`~elastic.planners.global_planner.GlobalPlanner` as fallback, default settings (ours).
+- ``elastic-myopic``: the same with ``lookahead=None``: every step certified for one tick only,
+  no certified continuation (the controller before the lookahead; the baseline of its gain).
 - ``elastic-no-fallback``: the same without fallback (a broken strip leaves the arm in safe mode).
 - ``elastic-no-prediction``: the same with ``StripParams.predict = False`` (nodes checked against
   the current snapshot only).
@@ -55,6 +57,7 @@ from sim.episode import elastic_controller
 
 STRATEGIES: tuple[str, ...] = (
     "elastic",
+    "elastic-myopic",
     "elastic-no-fallback",
     "elastic-no-prediction",
     "open-loop",
@@ -151,6 +154,7 @@ def make_factory(name: str) -> Factory:
                 config,
                 fallback=name != "elastic-no-fallback",
                 predict=name != "elastic-no-prediction",
+                lookahead=name != "elastic-myopic",
             )
         if name == "open-loop":
             return OpenLoop(arm, goal, BezierPlanner(arm, res), speed)
