@@ -26,6 +26,7 @@ from elastic.geometry.scene import Circle, Scene
 from elastic.params import ReplannerParams, StripParams
 from elastic.planners.certify import certify_motion, certify_path
 from elastic.planners.trajectory import Trajectory
+from elastic.spacetime.params import LookaheadParams
 from tests.moving_world import Disc, MovingWorld
 from tests.nan_scene import NaNClearanceSceneDouble
 from tests.oracle import min_clearance_dense
@@ -206,7 +207,7 @@ def test_empty_scene_full_speed_to_goal_then_done_once() -> None:
     dt = 0.02
     rp = Replanner(ARM, GOAL, StraightPlanner(ARM), None, max_joint_speed=1.0)
     out = run(rp, MovingWorld([]), PARK, 60, dt)
-    kinds = [e.kind for e in out["events"]]
+    kinds = [e.kind for e in out["events"] if not e.kind.startswith("lookahead")]
     assert kinds == ["plan", "goal_reached"]
     assert rp.done and rp.plans == 1 and rp.breaks == 0 and rp.fallbacks == 0
     np.testing.assert_allclose(wrap_angle(out["q"] - GOAL), 0.0, atol=1e-12)
@@ -277,8 +278,10 @@ def test_moving_world_episodes_are_safe_and_mostly_reach_the_goal() -> None:
     assert fallback_runs >= 1  # the random episodes exercise the fallback too
 
 
-def test_evades_an_obstacle_coming_at_the_resting_arm() -> None:
-    """At the goal, a disc heads straight for the forearm; holding would be hit."""
+@pytest.mark.parametrize("lookahead", [None, LookaheadParams()], ids=["myopic", "lookahead"])
+def test_evades_an_obstacle_coming_at_the_resting_arm(lookahead: LookaheadParams | None) -> None:
+    """At the goal, a disc heads straight for the forearm; holding would be hit. The myopic
+    controller evades; with the lookahead the arm follows an escape or its continuation."""
     dt = 0.04
     elbow, tip = ARM.fk(GOAL)[1:]
     mid = 0.5 * (elbow + tip)
@@ -287,17 +290,22 @@ def test_evades_an_obstacle_coming_at_the_resting_arm() -> None:
     world = MovingWorld([Disc(start, 1.5, -2.0 * normal)], half=40.0)
     # Holding still would collide: the disc crosses the forearm.
     assert min_clearance_dense(ARM, world.snapshot(), [GOAL, GOAL], [0.0, 4.0]) < 0
-    rp = Replanner(ARM, GOAL, StraightPlanner(ARM), None)
+    rp = Replanner(ARM, GOAL, StraightPlanner(ARM), None, lookahead=lookahead)
     out = run(rp, world, GOAL, 150, dt)
     kinds = [e.kind for e in out["events"]]
     assert kinds[:2] == ["plan", "goal_reached"]
-    assert "evade" in kinds
     assert out["worst"] > 0.0
-    assert rp.evasions >= 1
+    if lookahead is None:
+        assert "evade" in kinds and rp.evasions >= 1
+    else:
+        assert {"evade", "continue"} & {c.mode for c in out["commands"]}
     check_events(out["events"], dt)
 
 
-def test_held_arm_dodges_two_discs_converging_on_the_forearm() -> None:
+@pytest.mark.parametrize("lookahead", [None, LookaheadParams()], ids=["myopic", "lookahead"])
+def test_held_arm_dodges_two_discs_converging_on_the_forearm(
+    lookahead: LookaheadParams | None,
+) -> None:
     """No plan at all (safe mode: the arm only holds or evades). Two fast discs (2/s) converge on
     the forearm at PARK from below and from above, so a pure single-axis step looks as bad as
     holding over the short horizon; holding would be hit. The evasion must find a dodge (ranked
@@ -310,11 +318,13 @@ def test_held_arm_dodges_two_discs_converging_on_the_forearm() -> None:
     ]
     world = MovingWorld(discs, half=40.0, pedestal=2.0)
     assert min_clearance_dense(ARM, world.snapshot(), [PARK, PARK], [0.0, 2.0]) < 0
-    rp = Replanner(ARM, PARK + np.array([0.0, 1.5]), FailingPlanner(), FailingPlanner())
+    rp = Replanner(ARM, PARK + np.array([0.0, 1.5]), FailingPlanner(), FailingPlanner(),
+                   lookahead=lookahead)  # fmt: skip
     out = run(rp, world, PARK, 100, dt)
     assert out["worst"] > 0.0, f"contact (oracle clearance {out['worst']})"
     assert all(c.certified for c in out["commands"])
-    assert rp.evasions >= 1 and rp.strip is None
+    assert rp.strip is None
+    assert rp.evasions >= 1 if lookahead is None else rp.invariant_losses == 0
     assert np.max(np.abs(out["q"] - PARK)) > 0.2  # it really moved out of the way
     check_events(out["events"], dt)
 
@@ -405,7 +415,8 @@ def test_no_certified_motion_means_hold() -> None:
     np.testing.assert_array_equal(cmd.q, PARK)
     assert cmd.mode == "hold" and not cmd.certified and cmd.status is None
     kinds = [e.kind for e in cmd.events]
-    assert kinds == ["fallback_failed", "hold"]
+    assert "lookahead_lost" in kinds and rp.invariant_losses == 1  # nothing certifies
+    assert [k for k in kinds if not k.startswith("lookahead")] == ["fallback_failed", "hold"]
     assert cmd.events[-1].reason == "no certified motion"
     assert rp.strip is None and rp.trajectory is None and rp.plans == 0
 
@@ -455,8 +466,9 @@ def test_goal_predicted_blocked_beyond_the_horizon_does_not_replan() -> None:
     assert not out["commands"][0].status.broken
     kinds = [e.kind for e in out["events"]]
     assert "strip_broken" not in kinds and fallback.calls == 0 and rp.breaks == 0
-    assert out["commands"][0].mode == "follow"
-    assert np.max(np.abs(out["q"] - PARK)) > 0.04  # it moved along the prefix
+    # along the prefix, or (the lookahead) the space-time plan asked for while it is blocked
+    assert out["commands"][0].mode in ("follow", "continue")
+    assert np.max(np.abs(out["q"] - PARK)) > 0.04  # it moved on
     assert out["worst"] > 0.0
     check_events(out["events"], dt)
 
@@ -498,7 +510,7 @@ def test_goal_occupied_on_the_way_the_arm_waits_near_it_then_arrives() -> None:
     left_when_covered = np.max(np.abs(wrap_angle(GOAL - covered_at)))
     left_at_release = np.max(np.abs(wrap_angle(GOAL - at_release)))
     assert left_at_release < 0.5 * left_when_covered  # it went on toward the occupied goal
-    assert "follow" in waited
+    assert {"follow", "continue"} & set(waited)  # the strip, or the lookahead's plan that waits
     arrived = [e.time for e in events if e.kind == "goal_reached"]
     assert arrived and release < arrived[0] < release + 1.0
     check_events(events, dt)

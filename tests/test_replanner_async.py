@@ -73,6 +73,10 @@ class CatchingUp:
 
 
 def asynchronous(planner, fallback, worker: str, **kw) -> Replanner:
+    """The myopic controller (``lookahead=None``) unless told otherwise: these tests pin what
+    the arm does while a plan is made (hold or evade); with the lookahead it would follow the
+    space-time search's answer (tests/test_lookahead.py serves that search beside the loop)."""
+    kw.setdefault("lookahead", None)
     return Replanner(ARM, GOAL, planner, fallback, fallback_mode=worker, **kw)
 
 

@@ -17,7 +17,8 @@ order, and the first one certified is taken and stored:
 1. while the strip is missing or not ok (``troubled``): a space-time search's answer, when one
    has arrived (:mod:`elastic.control.search`), then the stored continuation re-timed from
    ``q0`` ("continue") if it came from a search: the arm follows the plan that may wait (also
-   when the strip is ok, if that plan reaches the goal);
+   when the strip is ok, if that plan reaches the goal; never once at the goal, where the
+   proposal is the exact step onto it);
 2. the proposed step with a tail (:mod:`elastic.control.continuations`): the strip's remaining
    path at the speed limit then holding ("strip"), holding ``q1`` ("hold"), the previous
    continuation re-timed from ``q1`` ("previous"). The command is the proposal's;
@@ -140,7 +141,8 @@ class Lookahead:
         found = self._collect(q0, scene, dt, now, when, events)
         need = dt + p.horizon
         stored = self._stored(q0, now, need)
-        prefer = stored is not None and self._searched and (troubled or self._to_goal)
+        prefer = (stored is not None and self._searched and (troubled or self._to_goal)
+                  and proposal[1] != "goal")  # fmt: skip
         for kind, motion in self._candidates(q0, scene, dt, now, proposal, strip, found, stored,
                                              prefer, troubled):  # fmt: skip
             self.checks += 1

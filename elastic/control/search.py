@@ -24,6 +24,7 @@ from __future__ import annotations
 import math
 import time
 
+import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from elastic.control.plan_worker import ProcessWorker, ThreadWorker
@@ -61,6 +62,9 @@ class ContinuationPlanner:
         """The first certified continuation of the sweeps (the longest horizon first), or
         :class:`~elastic.errors.PlanningError` (the last sweep's reason)."""
         reason = "no sweep"
+        q0 = np.asarray(start, dtype=float)
+        if q0.shape == (self.planners[0].arm.n,) and not self.planners[0].arm.within_limits(q0):
+            raise PlanningError("the start is outside the joint limits")
         for planner in self.planners:
             found = planner.search(start, goal, scene, self.margin)
             if found.motion is not None:
