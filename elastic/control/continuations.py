@@ -15,10 +15,13 @@ candidates of a *proposed* step ``q0 -> q1`` (the strip's, the goal's or the eva
 
 Besides, from ``q0`` itself: :func:`escape` moves at the speed limit along a direction for a
 while, then holds. Joint limits: every end is projected onto the limits' box, so a motion that
-starts inside it stays inside (the box is convex).
+starts inside it stays inside (the box is convex). The motions are built unchecked
+(:meth:`TimedMotion.trusted`, every tick): their times increase by construction.
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 from numpy.typing import NDArray
@@ -31,7 +34,7 @@ _EPS = 1e-9  # s: rows closer than this are merged
 
 def prefixed(q0: NDArray, dt: float, tail: TimedMotion) -> TimedMotion:
     """``(0, q0)``, then ``tail`` (which starts at the command ``q1``) delayed by ``dt`` s."""
-    return TimedMotion(
+    return TimedMotion.trusted(
         np.concatenate(([0.0], dt + tail.times)), np.vstack((q0[None], tail.configs))
     )
 
@@ -44,7 +47,7 @@ def starting_at(motion: TimedMotion, q0: NDArray) -> TimedMotion:
         return motion
     configs = motion.configs.copy()
     configs[0] = q0
-    return TimedMotion(motion.times, configs)
+    return TimedMotion.trusted(motion.times, configs)
 
 
 def until(motion: TimedMotion, end: float, row_dt: float) -> TimedMotion:
@@ -53,15 +56,16 @@ def until(motion: TimedMotion, end: float, row_dt: float) -> TimedMotion:
     ``end``: :meth:`TimedMotion.extended`)."""
     if motion.duration > end + _EPS:
         keep = motion.times < end - _EPS
-        return TimedMotion(
+        return TimedMotion.trusted(
             np.append(motion.times[keep], end), np.vstack((motion.configs[keep], motion.at(end)))
         )
     return motion.extended(end, row_dt)
 
 
 def hold_tail(q1: NDArray, duration: float, row_dt: float) -> TimedMotion:
-    """Holding ``q1`` for ``duration`` s (rows every ``row_dt``)."""
-    return TimedMotion.hold(q1, duration, row_dt)
+    """Holding ``q1`` for ``duration`` s (rows every ``row_dt``, the last at or past it)."""
+    steps = max(1, math.ceil(duration / row_dt - 1e-9))
+    return TimedMotion.trusted(np.arange(steps + 1) * row_dt, np.repeat(q1[None], steps + 1, 0))
 
 
 def path_tail(
@@ -74,7 +78,7 @@ def path_tail(
     moving = seg > _EPS
     times = np.concatenate(([0.0], np.cumsum(seg[moving])))
     configs = np.vstack((q1[None], pts[1:][moving]))
-    return until(TimedMotion(times, configs), duration, row_dt)
+    return until(TimedMotion.trusted(times, configs), duration, row_dt)
 
 
 def remaining_path(path: NDArray, q0: NDArray, q1: NDArray) -> NDArray:
@@ -101,7 +105,7 @@ def escape(
     target = q0 + speed * move * direction
     if arm.has_limits:
         target = np.clip(target, arm.lower, arm.upper)
-    return until(TimedMotion(np.array([0.0, move]), np.stack((q0, target))), end, row_dt)
+    return until(TimedMotion.trusted(np.array([0.0, move]), np.stack((q0, target))), end, row_dt)
 
 
 def escape_directions(repulsion: NDArray, directions: NDArray, count: int) -> NDArray:

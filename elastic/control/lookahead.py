@@ -66,7 +66,7 @@ from elastic.geometry.arm import PlanarArm
 from elastic.geometry.scene import Scene
 from elastic.params import ReplannerParams
 from elastic.planners.certify import certify_motion
-from elastic.spacetime.check import certify_continuation
+from elastic.spacetime.check import ContinuationChecker
 from elastic.spacetime.params import LookaheadParams
 from elastic.spacetime.timed import TimedMotion
 from elastic.strip.elastic_strip import ElasticStrip
@@ -139,14 +139,13 @@ class Lookahead:
         if self.search is not None and (troubled or self._failing) and self.search.due(now):
             self.search.submit(q0, scene, now)
         found = self._collect(q0, scene, dt, now, when, events)
-        need = dt + p.horizon
-        stored = self._stored(q0, now, need)
-        prefer = (stored is not None and self._searched and (troubled or self._to_goal)
-                  and proposal[1] != "goal")  # fmt: skip
-        for kind, motion in self._candidates(q0, scene, dt, now, proposal, strip, found, stored,
-                                             prefer, troubled):  # fmt: skip
+        prefer = (self.continuation is not None and self._searched
+                  and (troubled or self._to_goal) and proposal[1] != "goal")  # fmt: skip
+        checker = ContinuationChecker(self.arm, scene, p.margin, p.max_depth)
+        for kind, motion in self._candidates(q0, scene, dt, now, proposal, strip, found, prefer,
+                                             troubled):  # fmt: skip
             self.checks += 1
-            check = certify_continuation(self.arm, scene, motion, p.margin, max_depth=p.max_depth)
+            check = checker.check(motion)
             if check.ok:
                 self._failing = kind not in PROPOSED
                 return self._adopt(kind, motion, q0, scene, dt, now, rho0, proposal,
@@ -157,8 +156,7 @@ class Lookahead:
             found = self._collect(q0, scene, dt, now, when, events)
             if found is not None:
                 self.checks += 1
-                check = certify_continuation(self.arm, scene, found, p.margin,
-                                             max_depth=p.max_depth)  # fmt: skip
+                check = checker.check(found)
                 if check.ok:
                     return self._adopt("search", found, q0, scene, dt, now, rho0, proposal,
                                        check.min_margin, when, events)  # fmt: skip
@@ -173,7 +171,6 @@ class Lookahead:
         proposal: tuple[NDArray, str, str],
         strip: ElasticStrip | None,
         found: TimedMotion | None,
-        stored: TimedMotion | None,
         prefer: bool,
         troubled: bool,
     ) -> Iterator[tuple[str, TimedMotion]]:
@@ -182,10 +179,11 @@ class Lookahead:
         p, v = self.params, self.speed
         q1, mode, _ = proposal
         ahead, row = p.plan_horizon, p.row_dt
+        need = dt + p.horizon
         if found is not None and troubled:
             yield "search", found
-        if prefer and stored is not None:
-            yield "continue", stored
+        if prefer:
+            yield "continue", self._stored(q0, now, need)
         path: NDArray | None = None
         if mode == "goal":
             path = self.goal[None]
@@ -200,19 +198,18 @@ class Lookahead:
             yield "previous", prefixed(q0, dt, until(rest, ahead, row))
         if found is not None and not troubled:
             yield "search", found
-        if stored is not None and not prefer:
-            yield "continue", stored
+        if self.continuation is not None and not prefer:
+            yield "continue", self._stored(q0, now, need)
         if p.escapes:
             g = evasion.repulsion(self.arm, scene, q0, dt, self.rp)
             dirs = evasion.directions(self.arm.n, self.rp.max_combined_joints)
             for d in escape_directions(g, dirs, p.escapes):
                 yield "escape", escape(self.arm, q0, d, v, p.escape_time, dt + ahead, row)
 
-    def _stored(self, q0: NDArray, now: float, need: float) -> TimedMotion | None:
+    def _stored(self, q0: NDArray, now: float, need: float) -> TimedMotion:
         """The stored continuation from the snapshot ``now`` on, joined from ``q0`` when the
-        arm is not on it, held at its end to cover ``need`` s; None without one."""
-        if self.continuation is None:
-            return None
+        arm is not on it, held at its end to cover ``need`` s."""
+        assert self.continuation is not None
         rest = self.continuation.retime_from(now - self.start_time, q0, self.speed)
         return starting_at(rest.extended(need, self.params.row_dt), q0)
 

@@ -113,6 +113,43 @@ def certify_continuation(
     return ContinuationCheck(bool(ok), float(bad), float(low))
 
 
+class ContinuationChecker:
+    """:func:`certify_continuation` bound to one arm, scene and margin: the compiled kernel's
+    arm and scene arguments and the margin's columns are prepared once, so that the several
+    candidates of one control tick cost only the kernel each (validated inputs: ``motion`` a
+    :class:`TimedMotion` of ``arm.n`` joints).
+
+    Args:
+        arm, scene, margin, max_depth: as for :func:`certify_continuation`.
+    """
+
+    def __init__(
+        self, arm: PlanarArm, scene: Scene, margin: Margin | None = None, max_depth: int = 10
+    ) -> None:
+        self.arm, self.scene = arm, scene
+        self.margin = _inputs(arm, scene, TimedMotion.hold(np.zeros(arm.n), 0.0, 1.0), margin)
+        if int(max_depth) != max_depth or max_depth < 0:
+            raise InputError(f"max_depth must be a non-negative integer, got {max_depth!r}")
+        self.max_depth = int(max_depth)
+        self._geo = compiled_geometry(arm, scene)
+        if self._geo is not None:
+            eps, fv, ha, speed = column_params(scene, self.margin)
+            self._bound = (_writable(arm.reach), speed, eps, fv, ha, _writable(arm.lower),
+                           _writable(arm.upper), self.max_depth)  # fmt: skip
+
+    def check(self, motion: TimedMotion) -> ContinuationCheck:
+        """The verdict on ``motion`` (times from the scene's snapshot)."""
+        if self._geo is None:
+            return check_reference(self.arm, self.scene, motion.times, motion.configs,
+                                   self.margin, self.max_depth)  # fmt: skip
+        from elastic.spacetime import check_kernels
+
+        kernel: Any = check_kernels.check  # a numba dispatcher
+        ok, bad, low = kernel(_writable(motion.times), _writable(motion.configs), self._geo,
+                              *self._bound)  # fmt: skip
+        return ContinuationCheck(bool(ok), float(bad), float(low))
+
+
 def _inputs(arm: Any, scene: Any, motion: Any, margin: Any) -> Margin:
     if not isinstance(arm, PlanarArm):
         raise InputError(f"arm must be a PlanarArm, got {type(arm).__name__}")

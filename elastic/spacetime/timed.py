@@ -70,6 +70,18 @@ class TimedMotion:
         object.__setattr__(self, "configs", _frozen(q))
 
     @classmethod
+    def trusted(cls, times: NDArray, configs: NDArray) -> TimedMotion:
+        """A motion from arrays known to be valid (float ``(K,)`` times from 0, strictly
+        increasing, finite ``(K, n)`` configs), unchecked: for the lookahead's candidates, built
+        every tick from motions and configurations that were validated once. The arrays are
+        made read-only, not copied (the caller gives them up)."""
+        motion = object.__new__(cls)
+        for name, a in (("times", times), ("configs", configs)):
+            a.setflags(write=False)
+            object.__setattr__(motion, name, a)
+        return motion
+
+    @classmethod
     def hold(cls, q: ArrayLike, horizon: float, dt: float) -> TimedMotion:
         """Holding ``q (n,)`` still: rows every ``dt`` s (> 0) from 0 to ``N dt >= horizon``
         (s, >= 0), ``N = ceil(horizon / dt)``."""
@@ -132,7 +144,7 @@ class TimedMotion:
         keep = self.times > e + _TIME_EPS
         times = np.concatenate(([0.0], self.times[keep] - e))
         configs = np.vstack((self.at(e)[None], self.configs[keep]))
-        return TimedMotion(times, configs)
+        return TimedMotion.trusted(times, configs)  # times > e + eps kept: increasing
 
     def joined(self, start: ArrayLike, max_joint_speed: float) -> TimedMotion:
         """The straight move from ``start (n,)`` to this motion's first configuration at the
@@ -145,7 +157,7 @@ class TimedMotion:
         lead = float(np.max(np.abs(self.configs[0] - q0))) / v
         if lead <= _TIME_EPS:
             return self
-        return TimedMotion(
+        return TimedMotion.trusted(
             np.concatenate(([0.0], self.times + lead)), np.vstack((q0[None], self.configs))
         )
 
@@ -164,7 +176,7 @@ class TimedMotion:
             count = math.ceil((h - self.duration) / step - 1e-9)
             extra = self.duration + step * np.arange(1, count + 1)
         configs = np.vstack((self.configs, np.repeat(self.end[None], len(extra), axis=0)))
-        return TimedMotion(np.concatenate((self.times, extra)), configs)
+        return TimedMotion.trusted(np.concatenate((self.times, extra)), configs)
 
     def retime_from(
         self,
