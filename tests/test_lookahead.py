@@ -188,3 +188,20 @@ def test_following_the_stored_continuation_when_the_proposal_has_none() -> None:
                          False, [])  # fmt: skip
     assert mode == "follow" and la.kind == "hold"
     np.testing.assert_array_equal(q, q1)
+
+
+@pytest.mark.parametrize("mode", ["process", "thread"])
+def test_an_async_replanner_starts_its_search_worker_and_close_stops_it(mode: str) -> None:
+    """Beside the loop, the search has its own worker of the plans' kind, started with the
+    replanner (not in a tick) and stopped with it."""
+    from tests.test_planning import plan_workers
+
+    before = plan_workers()
+    with Replanner(ARM, G, Straight(), None, fallback_mode=mode) as rp:
+        new = [w for w in plan_workers() if w not in before]
+        assert len(new) == 2  # the plans' worker and the search's
+        rp.step(P, Scene([]), 0.01)
+    assert plan_workers() == before
+    with Replanner(ARM, G, Straight(), None, fallback_mode=mode, lookahead=None):
+        assert len([w for w in plan_workers() if w not in before]) == 1
+    assert plan_workers() == before

@@ -239,7 +239,9 @@ def test_the_old_async_spelling_still_starts_its_worker(old, kind):
     plans beside the loop in the worker it named, as before."""
     before = plan_workers()
     with pytest.warns(DeprecationWarning, match="deprecated"):
-        rp = Replanner(ARM, GOAL, StraightPlanner(ARM), None, fallback_mode="async", **old)
+        rp = Replanner(
+            ARM, GOAL, StraightPlanner(ARM), None, fallback_mode="async", lookahead=None, **old
+        )  # fmt: skip (the lookahead's search has its own)
     with rp:
         assert rp.params.fallback_mode == kind
         (new,) = [w for w in plan_workers() if w not in before]

@@ -19,14 +19,16 @@ class Command:
         qdot: ``(n,)`` joint velocity ``(q - q_now) / dt`` (rad/s).
         status: the strip's status this tick, or None before any strip exists.
         events: the :class:`~elastic.control.events.Event` records of this tick, in order.
-        mode: "follow" (along the strip), "goal" (at the goal), "evade" or "hold".
+        mode: "follow" (along the strip), "goal" (at the goal), "evade", "hold" or "continue"
+            (the lookahead's certified continuation followed, :mod:`elastic.control.lookahead`).
         certificate: how the motion ``q_now -> q`` was certified, one of
             :data:`elastic.control.motion.CERTIFICATES`:
             "robust" (:func:`~elastic.planners.certify.certify_motion`: free for any obstacle
             motion at
             speed <= v_max), "predicted" (``certify_path`` with times ``[0, dt]``: free if the
-            obstacles keep their velocities; used only when no robust motion exists) or "none"
-            (a forced hold).
+            obstacles keep their velocities; used only when no robust motion exists; with the
+            lookahead, also a continuation's step certified against the inflated prediction
+            only) or "none" (a forced hold).
         clearance: clearance at ``q_now`` (length units).
     """
 

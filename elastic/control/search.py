@@ -15,8 +15,9 @@ outstanding request each, so a search never cancels a fallback plan): with ``fal
 about 10-30 ms for the paper arm at 2 degrees), with "process" or "thread" in a worker of that
 kind beside the loop (:class:`~elastic.control.planning.AsyncPlanning`, the same release rule as
 the fallback's plans: usable from the first snapshot at least its wall-clock latency after the
-request). The worker is started on the first request only, so a replanner that never searches
-forks nothing. The sweep's kernels release the interpreter's lock (numba ``nogil``).
+request). The worker is started on construction, beside the plan handler's (forking in a tick
+cost it 10-20 ms here), and stopped by :meth:`ContinuationSearch.close`. The sweep's kernels
+release the interpreter's lock (numba ``nogil``).
 """
 
 from __future__ import annotations
@@ -101,17 +102,21 @@ class ContinuationSearch:
             for s in params.search_slack
         )
         self.planner = ContinuationPlanner(sweeps, params.margin)
-        self.arm, self.goal, self.params, self.mode, self._strip = (
-            arm, goal, params, mode, strip,
-        )  # fmt: skip
-        self._planning: Planning | None = None
+        self.arm, self.goal, self.params, self.mode = arm, goal, params, mode
+        planners = {ROLE: self.planner}
+        self._planning: Planning
+        if mode == "sync":
+            self._planning = SyncPlanning(planners, arm)
+        else:
+            worker = ThreadWorker if mode == "thread" else ProcessWorker
+            self._planning = AsyncPlanning(worker(planners, arm, strip))
         self._last = -math.inf  # the replanner's clock at the last request (s)
         self.searches = self.found = 0
 
     @property
     def pending(self) -> bool:
         """A request is outstanding."""
-        return self._planning is not None and self._planning.pending is not None
+        return self._planning.pending is not None
 
     def due(self, now: float) -> bool:
         """No request outstanding and ``search_interval`` s since the last (clock ``now``)."""
@@ -120,13 +125,6 @@ class ContinuationSearch:
     def submit(self, q0: NDArray, scene: Scene, now: float) -> None:
         """Ask for a continuation from ``q0`` at snapshot time ``now`` (a sync one is made at
         once and collected by the next :meth:`poll`)."""
-        if self._planning is None:
-            planners = {ROLE: self.planner}
-            if self.mode == "sync":
-                self._planning = SyncPlanning(planners, self.arm)
-            else:
-                worker = ThreadWorker if self.mode == "thread" else ProcessWorker
-                self._planning = AsyncPlanning(worker(planners, self.arm, self._strip))
         self.searches += 1
         self._last = now
         request = PlanRequest(
@@ -136,8 +134,6 @@ class ContinuationSearch:
 
     def poll(self, now: float) -> tuple[PlanRequest, PlanOutcome] | None:
         """The outstanding request and its outcome once usable at snapshot time ``now``."""
-        if self._planning is None:
-            return None
         got = self._planning.poll(now)
         if got is not None and got[1].motion is not None:
             self.found += 1
@@ -145,9 +141,8 @@ class ContinuationSearch:
 
     def catch_up(self, now: float) -> float:
         """Wait on the wall clock for the outstanding search (as the plan handler's)."""
-        return 0.0 if self._planning is None else self._planning.catch_up(now)
+        return self._planning.catch_up(now)
 
     def close(self) -> None:
-        """Stop the worker, if one was started (idempotent)."""
-        if self._planning is not None:
-            self._planning.close()
+        """Stop the worker (idempotent)."""
+        self._planning.close()
