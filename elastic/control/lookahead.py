@@ -142,10 +142,13 @@ class Lookahead:
         prefer = (self.continuation is not None and self._searched
                   and (troubled or self._to_goal) and proposal[1] != "goal")  # fmt: skip
         checker = ContinuationChecker(self.arm, scene, p.margin, p.max_depth)
+        longest: tuple[float, str, TimedMotion | None] = (0.0, "none", None)
         for kind, motion in self._candidates(q0, scene, dt, now, proposal, strip, found, prefer,
                                              troubled):  # fmt: skip
             self.checks += 1
             check = checker.check(motion)
+            if check.first_bad_time > longest[0]:
+                longest = (check.first_bad_time, kind, motion)
             if check.ok:
                 self._failing = kind not in PROPOSED
                 return self._adopt(kind, motion, q0, scene, dt, now, rho0, proposal,
@@ -160,7 +163,7 @@ class Lookahead:
                 if check.ok:
                     return self._adopt("search", found, q0, scene, dt, now, rho0, proposal,
                                        check.min_margin, when, events)  # fmt: skip
-        return self._lose(proposal, rho0, when, events)
+        return self._lose(q0, scene, dt, rho0, proposal, longest, when, events)
 
     def _candidates(
         self,
@@ -266,15 +269,9 @@ class Lookahead:
         self.continuation, self.start_time, self.kind, self._lost = motion, now, kind, False
         if kind in PROPOSED:
             return proposal
-        limit = self.speed * dt
-        q = q0 + np.clip(motion.at(dt) - q0, -limit, limit)
-        if not np.any(q != q0):
-            mode = "hold"
-        else:
-            mode = "evade" if kind == "escape" else "continue"
-        robust = certify_motion(self.arm, scene, q0, q, dt, margin=self.rp.margin, rho_a=rho0,
-                                max_depth=self.rp.motion_depth)  # fmt: skip
-        return q, mode, "robust" if robust else "predicted"
+        return self._command(
+            q0, scene, dt, rho0, motion, "evade" if kind == "escape" else "continue"
+        )
 
     def _event(self, kind: str, scene: Scene, dt: float, least: float, when: float) -> Event:
         """The ``lookahead`` event: the candidate taken, the horizon and the margin in force."""
@@ -289,22 +286,51 @@ class Lookahead:
         return Event("lookahead", when, msg, reason=kind, clearance=least)
 
     def _lose(
-        self, proposal: tuple[NDArray, str, str], rho0: float, when: float, events: list[Event]
+        self,
+        q0: NDArray,
+        scene: Scene,
+        dt: float,
+        rho0: float,
+        proposal: tuple[NDArray, str, str],
+        longest: tuple[float, str, TimedMotion | None],
+        when: float,
+        events: list[Event],
     ) -> tuple[NDArray, str, str]:
-        """Nothing certified: the myopic proposal, and the ``lookahead_lost`` event once."""
+        """Nothing certified: the best effort, and the ``lookahead_lost`` event once. The best
+        effort is the first step of the candidate certified the longest (``first_bad_time``,
+        at least the tick) when that is not one of the proposal's, else the myopic proposal."""
         self.lost_ticks += 1
+        t_bad, kind, motion = longest
+        own = motion is None or kind in PROPOSED or t_bad < dt
         if not self._lost:
             self.losses += 1
             had = f"the stored continuation ({self.kind}) fails" if self.continuation else "none"
+            effort = f"{proposal[1]} ({proposal[2]})" if own else f"{kind}"
             msg = (
                 f"lookahead lost: no certified continuation from the proposed step and {had}; "
-                f"best effort: {proposal[1]} ({proposal[2]})"
+                f"best effort: {effort}, certified for {t_bad:.2f} s"
             )
             events.append(Event("lookahead_lost", when, msg, reason=proposal[1], clearance=rho0))
         self._lost = True
         self.continuation, self.kind = None, "none"
         self._searched = self._to_goal = False
-        return proposal
+        if motion is None or own:
+            return proposal
+        return self._command(q0, scene, dt, rho0, motion, "evade")
+
+    def _command(
+        self, q0: NDArray, scene: Scene, dt: float, rho0: float, motion: TimedMotion, mode: str
+    ) -> tuple[NDArray, str, str]:
+        """``motion``'s configuration at ``dt`` (within the speed limit) as the command: mode
+        ``mode`` ("hold" when it does not move), certificate "robust" when it passes
+        :func:`~elastic.planners.certify.certify_motion`, else "predicted"."""
+        limit = self.speed * dt
+        q = q0 + np.clip(motion.at(dt) - q0, -limit, limit)
+        if not np.any(q != q0):
+            mode = "hold"
+        robust = certify_motion(self.arm, scene, q0, q, dt, margin=self.rp.margin, rho_a=rho0,
+                                max_depth=self.rp.motion_depth)  # fmt: skip
+        return q, mode, "robust" if robust else "predicted"
 
     def close(self) -> None:
         """Stop the search's worker (idempotent)."""
