@@ -30,7 +30,9 @@ order, and the first one certified is taken and stored:
 Candidates are planned ``H + slack`` ahead; a stored continuation is accepted while it covers
 ``dt + H`` (held at its end when shorter, and re-checked). When nothing certifies, a search is
 made in the tick (``fallback_mode`` "sync") if one is due and tried; otherwise the invariant is
-*lost*: the proposed step is taken as the myopic controller would (its one-tick certificate), a
+*lost*: the best effort is the first step of the candidate certified the longest (its
+``first_bad_time``, at least the tick) when that is an escape or the stored continuation, else
+the proposed step as the myopic controller takes it (its one-tick certificate); a
 ``lookahead_lost`` event is emitted once per loss and :attr:`Lookahead.losses` counted. A search
 is asked for (at most every ``search_interval`` s) while the strip is troubled and while the
 proposed step has no continuation.
