@@ -80,6 +80,10 @@ class CatchingUp:
 
 
 def asynchronous(planner, fallback, worker: str, **kw) -> Replanner:
+    """The myopic controller (``lookahead=None``) unless told otherwise: these tests pin what
+    the arm does while a plan is made (hold or evade); with the lookahead it would follow the
+    space-time search's answer (tests/test_lookahead.py serves that search beside the loop)."""
+    kw.setdefault("lookahead", None)
     return Replanner(ARM, GOAL, planner, fallback, fallback_mode=worker, **kw)
 
 
@@ -272,7 +276,9 @@ def test_the_old_async_spelling_still_starts_its_worker(old, kind):
     plans beside the loop in the worker it named, as before."""
     before = plan_workers()
     with pytest.warns(DeprecationWarning, match="deprecated"):
-        rp = Replanner(ARM, GOAL, StraightPlanner(ARM), None, fallback_mode="async", **old)
+        rp = Replanner(
+            ARM, GOAL, StraightPlanner(ARM), None, fallback_mode="async", lookahead=None, **old
+        )  # fmt: skip (the lookahead's search has its own)
     with rp:
         assert rp.params.fallback_mode == kind
         (new,) = [w for w in plan_workers() if w not in before]
