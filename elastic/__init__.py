@@ -35,6 +35,8 @@ from elastic.planners.global_planner import GlobalPlanner
 from elastic.planners.ompl_planner import OmplPlanner, OmplUnavailableError
 from elastic.planners.protocol import Planner
 from elastic.planners.trajectory import Trajectory
+from elastic.spacetime.margin import Margin
+from elastic.spacetime.params import LookaheadParams
 from elastic.strip.elastic_strip import ElasticStrip
 from elastic.strip.status import (
     BLOCKED_AHEAD,
@@ -68,6 +70,8 @@ __all__ = [
     "GlobalPlanner",
     "InCollisionError",
     "InputError",
+    "LookaheadParams",
+    "Margin",
     "ObstaclePath",
     "OmplPlanner",
     "OmplUnavailableError",
