@@ -206,7 +206,11 @@ def test_constant_velocity_numbers_do_not_change_beside_a_path() -> None:
             np.testing.assert_array_equal(a.per_obstacle(q, dt), b.per_obstacle(q, dt)[:, :2])
             wa, wb = a.witnesses(q, dt), b.witnesses(q, dt)
             np.testing.assert_array_equal(wa.distance, wb.distance[..., :2])
-            np.testing.assert_array_equal(wa.normal, wb.normal[..., :2])
+            if compiled:
+                np.testing.assert_array_equal(wa.normal, wb.normal[..., :2])
+            else:  # the reference's polygon normals: within an ulp (its shift through the tables)
+                for part in (np.real, np.imag):
+                    np.testing.assert_array_max_ulp(part(wa.normal), part(wb.normal[..., :2]), 2)
         np.testing.assert_array_equal(
             Scene(plain).distances(ARM, q, dt).distance,
             with_path.distances(ARM, q, dt).distance[..., :2],
