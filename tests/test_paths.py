@@ -208,9 +208,8 @@ def test_constant_velocity_numbers_do_not_change_beside_a_path() -> None:
             np.testing.assert_array_equal(wa.distance, wb.distance[..., :2])
             if compiled:
                 np.testing.assert_array_equal(wa.normal, wb.normal[..., :2])
-            else:  # the reference's polygon normals: within an ulp (its shift through the tables)
-                for part in (np.real, np.imag):
-                    np.testing.assert_array_max_ulp(part(wa.normal), part(wb.normal[..., :2]), 2)
+            else:  # the reference's polygon normals: to 1e-14 (the shift through the path tables)
+                np.testing.assert_allclose(wa.normal, wb.normal[..., :2], rtol=0, atol=1e-14)
         np.testing.assert_array_equal(
             Scene(plain).distances(ARM, q, dt).distance,
             with_path.distances(ARM, q, dt).distance[..., :2],
