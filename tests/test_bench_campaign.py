@@ -200,13 +200,13 @@ def test_ctrl_c_stops_the_campaign_and_leaves_no_process(tmp_path: Path) -> None
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
     )  # fmt: skip
     try:
-        deadline = time.monotonic() + 120.0  # imports and kernel compilation come first
+        deadline = time.monotonic() + 600.0  # a hang guard: imports and kernels compile first
         while len(busy_workers(proc.pid)) < 2 and time.monotonic() < deadline:
             assert proc.poll() is None, proc.communicate()[1]
             time.sleep(0.01)
         running = len(busy_workers(proc.pid))  # an episode running in each worker
         os.killpg(proc.pid, signal.SIGINT)
-        _, err = proc.communicate(timeout=120)
+        _, err = proc.communicate(timeout=600)
     finally:
         proc.kill()
     assert running == 2, err  # the Ctrl-C came in the middle of the campaign

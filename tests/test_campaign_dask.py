@@ -236,6 +236,11 @@ def _start_on_a_local_cluster(out: Path, *extra: str) -> subprocess.Popen:
     )
 
 
+HANG_GUARD = 600.0
+"""Seconds a test waits for the campaign before it calls it hung (imports, the cluster and the
+first kernel compilation come first: minutes on a loaded machine)."""
+
+
 def _gone(pgid: int, timeout: float = 30.0) -> list[int]:
     """The processes of group ``pgid`` still alive after up to ``timeout`` s."""
     deadline = time.monotonic() + timeout
@@ -252,12 +257,14 @@ def test_sigkill_of_a_campaign_on_a_local_cluster_then_resume_gives_the_same_res
     cluster) runs the rest and gives the uninterrupted run's report."""
     proc = _start_on_a_local_cluster(tmp_path)
     try:
-        deadline = time.monotonic() + 120.0
-        while _stored(tmp_path) < 2 and proc.poll() is None and time.monotonic() < deadline:
+        deadline = time.monotonic() + HANG_GUARD
+        while _stored(tmp_path) < 2 and proc.poll() is None:
+            if time.monotonic() > deadline:  # a hang: never signal before then
+                pytest.fail(f"fewer than 2 episodes stored in {HANG_GUARD:g} s")
             time.sleep(0.01)
         assert len(_group(proc.pid)) >= 3, proc.stderr  # the campaign and its 2 workers
         os.kill(proc.pid, signal.SIGKILL)
-        proc.communicate(timeout=60)
+        proc.communicate(timeout=HANG_GUARD)
     finally:
         proc.kill()
     assert _gone(proc.pid) == []  # the workers did not outlive the campaign
@@ -279,11 +286,13 @@ def test_ctrl_c_of_a_campaign_on_a_local_cluster_exits_130_and_leaves_no_process
     too."""
     proc = _start_on_a_local_cluster(tmp_path, "--strategies", "elastic", "--latency", "measured")
     try:
-        deadline = time.monotonic() + 120.0
-        while _stored(tmp_path) < 1 and proc.poll() is None and time.monotonic() < deadline:
+        deadline = time.monotonic() + HANG_GUARD
+        while _stored(tmp_path) < 1 and proc.poll() is None:
+            if time.monotonic() > deadline:  # a hang: never signal before then
+                pytest.fail(f"fewer than 1 episodes stored in {HANG_GUARD:g} s")
             time.sleep(0.05)
         os.killpg(proc.pid, signal.SIGINT)
-        _, err = proc.communicate(timeout=120)
+        _, err = proc.communicate(timeout=HANG_GUARD)
     finally:
         proc.kill()
     assert proc.returncode == 130, err

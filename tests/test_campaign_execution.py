@@ -90,17 +90,25 @@ def _assert_stored_as_uninterrupted(out: Path, uninterrupted: dict) -> None:
         assert rec == whole[rec["strategy"], rec["seed"]]
 
 
+HANG_GUARD = 600.0
+"""Seconds a test waits for the campaign before it calls it hung (imports and the first
+kernel compilation come first: minutes on a loaded machine with a cold cache)."""
+
+
 def _interrupted(out: Path, sig: int) -> subprocess.CompletedProcess:
     """Start the campaign in a subprocess and send it ``sig`` once 2 episodes are stored."""
     cmd = [sys.executable, "-m", "sim.bench", *TINY, "--out-dir", str(out)]
     proc = subprocess.Popen(
         cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
     )
-    deadline = time.monotonic() + 100
-    while _records(out) < 2 and proc.poll() is None and time.monotonic() < deadline:
+    deadline = time.monotonic() + HANG_GUARD
+    while _records(out) < 2 and proc.poll() is None:
+        if time.monotonic() > deadline:  # a hang: never signal before 2 episodes are stored
+            proc.kill()
+            pytest.fail(f"fewer than 2 episodes stored in {HANG_GUARD:g} s")
         time.sleep(0.01)
     proc.send_signal(sig)
-    stdout, stderr = proc.communicate(timeout=100)
+    stdout, stderr = proc.communicate(timeout=HANG_GUARD)
     return subprocess.CompletedProcess(cmd, proc.returncode, stdout, stderr)
 
 
