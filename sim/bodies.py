@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 import pymunk
 
-from sim.scenarios import ObstacleSpec
+from sim.obstacle_spec import ObstacleSpec
 
 WALL_RADIUS = 0.5  # thickness of the wall segments (length units), outside the box
 COLLISION_SLOP = 1e-3  # pymunk's allowed overlap (default 0.1 is large for this scene)

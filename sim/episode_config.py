@@ -21,7 +21,7 @@ from elastic.geometry.arm import PlanarArm
 from sim import arms
 from sim.arms import shuttle_ends
 from sim.latency import Latency, check_latency
-from sim.scenarios import MODES
+from sim.scenarios import MODES, NEEDS_SPEED
 from sim.world import World
 
 MAX_RATE = 1000.0
@@ -52,7 +52,8 @@ class EpisodeConfig:
     Attributes:
         mode: obstacle mode, one of :data:`sim.scenarios.MODES`.
         n_obstacles: number of obstacles (integer >= 0).
-        speed: obstacle speed (units/s, in [0, :data:`MAX_SPEED`]; > 0 for "crossing").
+        speed: obstacle speed (units/s, in [0, :data:`MAX_SPEED`]; > 0 for the modes of
+            :data:`sim.scenarios.NEEDS_SPEED`).
         polygons: fraction of obstacles that are convex polygons, in [0, 1].
         seed: seed of the obstacle layout (integer >= 0).
         duration: simulated seconds (> 0); the episode has ``round(duration * rate)`` ticks,
@@ -106,8 +107,8 @@ class EpisodeConfig:
         _number(
             self.speed, "speed", f"in [0, {MAX_SPEED:g}] (units/s)", lambda v: 0 <= v <= MAX_SPEED
         )
-        if self.mode == "crossing" and self.speed <= 0:
-            raise InputError(f"speed must be > 0 for mode 'crossing', got {self.speed!r}")
+        if self.mode in NEEDS_SPEED and self.speed <= 0:
+            raise InputError(f"speed must be > 0 for mode {self.mode!r}, got {self.speed!r}")
         _number(self.polygons, "polygons", "in [0, 1]", lambda v: 0 <= v <= 1)
         _number(self.duration, "duration", "> 0 (simulated s)", lambda v: v > 0)
         _number(self.rate, "rate", f"in (0, {MAX_RATE:g}] (Hz)", lambda v: 0 < v <= MAX_RATE)

@@ -10,7 +10,7 @@
 - Tunnelling guard: an obstacle squeezed more than :data:`GUARD_TOL` through a wall by a link is
   put back inside the box with its velocity pointing inward (pymunk cannot resolve a kinematic
   body pushing a dynamic one into a static one).
-- Scripts (:class:`sim.scenarios.Script`): a scripted obstacle is a kinematic body; before every
+- Scripts (:class:`sim.obstacle_spec.Script`): a scripted obstacle is a kinematic body; before every
   step its velocity is set to carry it to the script's position at the step's end, where it is
   put exactly after the step. Nothing deflects it.
 """
@@ -23,7 +23,7 @@ from collections.abc import Sequence
 import numpy as np
 import pymunk
 
-from sim.scenarios import ObstacleSpec
+from sim.obstacle_spec import ObstacleSpec
 
 GUARD_TOL = 0.05  # an obstacle this far through a wall is put back inside (tunnelling guard)
 

@@ -13,6 +13,14 @@ Modes:
       the straight joint path ``q0 -> goal`` and reaches it after 1-3 s, so it crosses the arm's
       nominal path.
     - ``"mixed"``: the first ``n // 2`` obstacles static, the rest moving.
+    - ``"dense"``: ``"moving"`` with discs only (the campaign runs it at 10-14 discs of 1.5-3.5
+      units/s: :data:`sim.bench.campaign.jobs.FAMILIES`).
+    - ``"waits"``: obstacle 0 is a disc parked on the goal pose (on the last link of the arm at
+      ``goal``) or in the corridor (on the arm at the middle of the straight joint path), which
+      leaves after :data:`PARK_TIME` s along the link's normal at ``speed`` to beyond the arm's
+      reach, never to block the goal pose again; the rest move as in ``"moving"``. Its route is
+      not announced: the snapshot shows it at rest until it moves, then its velocity
+      (:attr:`Script.announced`), as a person in the way would be seen.
     - ``"scripted"``: every obstacle patrols a closed route of 2-4 waypoints (:class:`Script`,
       repeated forever) at a speed that changes from leg to leg (the fastest leg at ``speed``),
       pausing at some waypoints; the world moves it exactly along the route and the snapshot
@@ -31,98 +39,19 @@ from numpy.typing import ArrayLike, NDArray
 from bezier.paper import GOAL, PARK
 from elastic.errors import InputError, UnknownOptionError
 from elastic.geometry.arm import PlanarArm
-from elastic.geometry.paths import ObstaclePath
 from elastic.geometry.primitives import point_segment
 from elastic.geometry.scene import Circle, Polygon, Scene
+from sim.obstacle_spec import ObstacleSpec, Script
 
-MODES: tuple[str, ...] = ("static", "moving", "crossing", "mixed", "scripted")
+MODES: tuple[str, ...] = ("static", "moving", "crossing", "mixed", "scripted", "dense", "waits")
+NEEDS_SPEED: tuple[str, ...] = ("crossing", "scripted", "waits")  # modes that need speed > 0
 
 CROSSING_TIME: tuple[float, float] = (1.0, 3.0)  # s until a crossing obstacle reaches the path
 MAX_TRIES = 2000  # rejection-sampling attempts per obstacle
 SCRIPT_WAYPOINTS: tuple[int, int] = (2, 4)  # waypoints of a scripted route besides its start
 SCRIPT_LEG_SPEED: tuple[float, float] = (0.4, 1.0)  # a leg's speed, in units of ``speed``
 SCRIPT_PAUSE: tuple[float, float] = (0.3, 1.2)  # s of a pause at a waypoint (half of them)
-
-
-@dataclass(frozen=True, eq=False)
-class Script:
-    """A scripted obstacle's route in world time: piecewise linear through ``centers`` at
-    ``times``, its last velocity kept past the end, or repeated with period ``times[-1]`` when
-    ``loop`` (then ``centers[-1] == centers[0]``).
-
-    Attributes:
-        times: ``(K,)`` s, ``times[0] == 0``, strictly increasing, K >= 2.
-        centers: ``(K, 2)`` positions of the obstacle's reference point (the disc centre or the
-            polygon's vertex centroid).
-        loop: repeat the route.
-    """
-
-    times: NDArray
-    centers: NDArray
-    loop: bool = False
-
-    def __post_init__(self) -> None:
-        t, c = np.asarray(self.times, dtype=float), np.asarray(self.centers, dtype=float)
-        if t.ndim != 1 or len(t) < 2 or c.shape != (len(t), 2) or t[0] != 0:
-            raise InputError(f"a script needs times (K >= 2,) from 0 and centers (K, 2): {t}, {c}")
-        if self.loop and not np.array_equal(c[0], c[-1]):
-            raise InputError("a looped script must end where it starts")
-        lap = ObstaclePath.from_knots(t[1:], c[1:], c[0])  # validates the knots
-        if self.loop:  # two laps: a snapshot's remaining route covers at least one
-            ahead = ObstaclePath.trusted(
-                np.concatenate((t, t[1:] + t[-1])), np.vstack((lap.offsets, lap.offsets[1:]))
-            )
-        else:
-            ahead = lap
-        object.__setattr__(self, "_lap", lap)
-        object.__setattr__(self, "_ahead", ahead)
-
-    @property
-    def speed(self) -> float:
-        """The fastest leg's speed (length units / s)."""
-        lap: ObstaclePath = self.__dict__["_lap"]
-        return lap.speed
-
-    def _phase(self, t: float) -> float:
-        return t % float(self.times[-1]) if self.loop else t
-
-    def position(self, t: float) -> NDArray:
-        """``(2,)`` where the obstacle is at world time ``t`` (s, >= 0)."""
-        lap: ObstaclePath = self.__dict__["_lap"]
-        return self.centers[0] + lap.at(self._phase(t))
-
-    def remaining(self, t: float) -> tuple[NDArray, ObstaclePath | None]:
-        """``(velocity (2,), path)`` at world time ``t``: the route from there as an obstacle's
-        path (at least one lap of a looped route; None past the end of a finite one)."""
-        ahead: ObstaclePath = self.__dict__["_ahead"]
-        _, rest = ahead.after(self._phase(t))
-        return (ahead.rates[-1] if rest is None else rest.velocity), rest
-
-
-@dataclass(frozen=True, eq=False)
-class ObstacleSpec:
-    """One obstacle's initial state.
-
-    Attributes:
-        center: ``(2,)`` position of the body (the disc centre or the polygon's circumcentre).
-        velocity: ``(2,)`` initial velocity (length units / s); its norm is the obstacle's speed.
-        radius: bounding radius about ``center`` (the disc radius for a circle).
-        local_vertices: ``(V, 2)`` CCW polygon vertices relative to ``center``; ``None`` for a
-            circle.
-        script: the route of a scripted obstacle (``center`` its start, ``velocity`` its first
-            velocity), or None for a free (bouncing) one.
-    """
-
-    center: NDArray
-    velocity: NDArray
-    radius: float
-    local_vertices: NDArray | None = None
-    script: Script | None = None
-
-    @property
-    def is_circle(self) -> bool:
-        """True for a disc, False for a convex polygon."""
-        return self.local_vertices is None
+PARK_TIME: tuple[float, float] = (2.0, 5.0)  # s a "waits" disc stays parked
 
 
 def random_polygon(rng: np.random.Generator, radius: float) -> NDArray:
@@ -176,12 +105,12 @@ def generate(
 
     Raises:
         UnknownOptionError: unknown ``mode``.
-        InputError: ``"crossing"`` with zero speed, or no valid placement after
+        InputError: a mode of :data:`NEEDS_SPEED` with zero speed, or no valid placement after
             :data:`MAX_TRIES` attempts (too many or too large obstacles for the box).
     """
     if mode not in MODES:
         raise UnknownOptionError("obstacle mode", mode, MODES)
-    if mode in ("crossing", "scripted") and speed <= 0:
+    if mode in NEEDS_SPEED and speed <= 0:
         raise InputError(f"mode {mode!r} needs speed > 0, got {speed}")
     q0_arr = np.asarray(q0, dtype=float)
     goal_arr = np.asarray(goal, dtype=float)
@@ -195,18 +124,25 @@ def generate(
     site = _Site(arm, q0_arr, goal_arr, float(box_half), float(pedestal_radius), float(gap))
     specs: list[ObstacleSpec] = []
     for i in range(n_obstacles):
-        kind = ("static" if i < n_obstacles // 2 else "moving") if mode == "mixed" else mode
+        kind = _kind(mode, i, n_obstacles)
         for _ in range(MAX_TRIES):
             radius = float(rng.uniform(r_lo, r_hi))
-            verts = random_polygon(rng, radius) if rng.random() < polygon_fraction else None
+            polygon = rng.random() < polygon_fraction and kind not in ("dense", "parked")
+            verts = random_polygon(rng, radius) if polygon else None
             script = None
+            if kind == "parked":
+                script = _parked_route(rng, site, radius, speed)
+                if script is not None:
+                    specs.append(ObstacleSpec(script.centers[0], np.zeros(2), radius, None, script))
+                    break
+                continue
             if kind == "crossing":
                 motion = _crossing_motion(rng, site, radius, speed)
             elif kind == "scripted":
                 script = _scripted_route(rng, site, radius, speed)
                 motion = None if script is None else (script.centers[0], script.remaining(0.0)[0])
             else:
-                motion = _free_motion(rng, site, radius, speed if kind == "moving" else 0.0)
+                motion = _free_motion(rng, site, radius, 0.0 if kind == "static" else speed)
             if motion is not None and site.fits(motion[0], radius, specs):
                 specs.append(ObstacleSpec(motion[0], motion[1], radius, verts, script))
                 break
@@ -216,6 +152,15 @@ def generate(
                 f"{MAX_TRIES} tries: use fewer or smaller obstacles or a larger box"
             )
     return specs
+
+
+def _kind(mode: str, i: int, n: int) -> str:
+    """What obstacle ``i`` of ``n`` is in ``mode``: a mode of its own, or "parked"."""
+    if mode == "mixed":
+        return "static" if i < n // 2 else "moving"
+    if mode == "waits":
+        return "parked" if i == 0 else "moving"
+    return mode
 
 
 @dataclass(frozen=True, eq=False)
@@ -301,6 +246,51 @@ def _scripted_route(
             times.append(times[-1] + float(pauses[k]))
             centers.append(points[k + 1])
     return Script(np.array(times), np.array(centers), loop=True)
+
+
+def _parked_route(
+    rng: np.random.Generator, site: _Site, radius: float, speed: float
+) -> Script | None:
+    """A disc centred on the last link of the arm at ``goal`` (or, half the time, on one of the
+    last two links at the middle of the straight joint path), parked for :data:`PARK_TIME` s, then
+    leaving along the link's normal at ``speed`` until it is clear of the arm's reach (or at the
+    box's edge), to the side from which, once it is ``gap`` clear of the arm at ``goal``, it stays
+    so, keeps ``gap`` off the pedestal and does not cross the workspace (it travels at most the
+    exit radius); None when there is no such side, or it does not
+    clear the arm at ``q0`` by ``gap``."""
+    arm = site.arm
+    on_goal = rng.random() < 0.5
+    q = site.goal if on_goal else site.q0 + rng.uniform(0.4, 0.6) * (site.goal - site.q0)
+    joints = arm.fk(q)
+    link = arm.n - 1 if on_goal else int(rng.integers(max(arm.n - 2, 0), arm.n))
+    a, b = joints[link], joints[link + 1]
+    center = a + rng.uniform(0.3, 1.0) * (b - a)
+    out = min(float(arm.reach[0]) + radius + site.gap, site.box_half - radius - site.gap)
+    cc, keep_off = float(center @ center), site.pedestal_radius + radius + site.gap
+    if cc < keep_off**2 or cc >= out**2:
+        return None
+    if _arm_distance(arm, site.q0, center) < radius + site.gap:
+        return None
+    normal = np.array([a[1] - b[1], b[0] - a[0]]) / float(np.linalg.norm(b - a))
+    best: tuple[float, float, NDArray] | None = None
+    for away in (normal, -normal):
+        ca = float(center @ away)
+        travel = -ca + float(np.sqrt(ca**2 - cc + out**2))  # |center + travel away| = out
+        route = center + np.linspace(0.0, travel, 64)[:, None] * away
+        if travel > out or float(np.sqrt((route * route).sum(axis=1)).min()) < keep_off:
+            continue
+        clear = np.array([_arm_distance(arm, site.goal, p) for p in route]) - radius
+        left = np.flatnonzero(clear >= site.gap)
+        if len(left) and (best is None or clear[left[0] :].min() > best[0]):
+            best = (float(clear[left[0] :].min()), travel, away)
+    if best is None or best[0] < site.gap:
+        return None
+    _, travel, away = best
+    gone = center + travel * away
+    leave = float(rng.uniform(*PARK_TIME))
+    gone_at = leave + travel / speed
+    times = [0.0, leave, gone_at, gone_at + 1.0]  # the last knot: at rest there from then on
+    return Script(np.array(times), np.array([center, center, gone, gone]), announced=False)
 
 
 def polygon_fraction(polygons: bool | float) -> float:

@@ -14,7 +14,7 @@ Layout (length units of the paper, time in s, no gravity):
 - the arm's links as KINEMATIC bodies (:mod:`sim.arm_bodies`: one ``Segment`` per link, link
   ``i`` of radius ``max(arm.link_radii[i], min_link_radius)``) driven with pose and velocity
   every step;
-- scripted obstacles (:class:`sim.scenarios.Script`: the ``"scripted"`` mode, or given obstacles
+- scripted obstacles (:class:`sim.obstacle_spec.Script`: the ``"scripted"`` mode, or given obstacles
   with a path) as KINEMATIC bodies too, driven along their scripts; :meth:`World.snapshot` gives
   each its remaining route as its path, so the planner's prediction of it is exact at every step
   time.
@@ -47,7 +47,8 @@ from sim.arm_bodies import ArmBodies
 from sim.bodies import LINK, OBSTACLE, add_box, add_obstacle, new_space
 from sim.contacts import Contact, ContactLog
 from sim.obstacle_motion import ObstacleMotion
-from sim.scenarios import MODES, ObstacleSpec, generate, polygon_fraction, specs_of
+from sim.obstacle_spec import ObstacleSpec
+from sim.scenarios import MODES, generate, polygon_fraction, specs_of
 
 __all__ = ["Contact", "ObstacleState", "World"]
 
@@ -287,7 +288,8 @@ class World:
 
     def snapshot(self) -> Scene:
         """The obstacles as the planner perceives them: Circles and Polygons with velocities, a
-        scripted obstacle with the rest of its route as its path (its script's velocity now).
+        scripted obstacle with the rest of its route as its path (its script's velocity now; the
+        velocity alone for a script that is not announced).
 
         The obstacles are built without re-validation (``Circle.trusted``, ``Polygon.trusted``):
         their shapes were validated once at construction and only translate, and the pymunk state
@@ -302,6 +304,8 @@ class World:
             path = None
             if spec.script is not None:
                 v, path = spec.script.remaining(self._time)
+                if not spec.script.announced:
+                    path = None
             if spec.local_vertices is None:
                 obs.append(Circle.trusted(p, spec.radius, v, path))
             else:

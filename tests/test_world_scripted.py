@@ -19,7 +19,7 @@ from elastic.errors import InputError
 from elastic.geometry.scene import Circle, Polygon, Scene
 from sim import schema
 from sim.dynamic import main
-from sim.scenarios import Script
+from sim.obstacle_spec import Script
 from sim.world import World
 
 PARK_A, GOAL_A = np.array(PARK), np.array(GOAL)

@@ -29,6 +29,10 @@ DEFAULT_MODES: tuple[str, ...] = ("moving", "crossing", "mixed")
 QUICK_COUNTS: tuple[int, ...] = (2, 6)
 QUICK_SPEEDS: tuple[float, ...] = (1.0, 2.0)
 QUICK_MODES: tuple[str, ...] = ("moving", "crossing")
+FAMILIES: dict[str, tuple[tuple[int, ...], tuple[float, ...]]] = {
+    "dense": ((10, 12, 14), (1.5, 2.5, 3.5)),
+    "waits": ((1, 3), (1.0, 2.0)),
+}  # the families' own (counts, speeds): they replace the grid's for these modes
 LEGS = 2
 DURATION = 10.0  # simulated s per episode
 
@@ -66,12 +70,14 @@ def episode_configs(
     seed: int,
     base: EpisodeConfig,
 ) -> list[EpisodeConfig]:
-    """The grid's episodes: mode x count x speed x ``episodes`` seeds ``seed, seed + 1, ...``."""
+    """The grid's episodes: mode x count x speed x ``episodes`` seeds ``seed, seed + 1, ...``;
+    a mode of :data:`FAMILIES` runs its own counts and speeds instead of ``counts`` and
+    ``speeds``."""
     return [
         replace(base, mode=m, n_obstacles=int(n), speed=float(v), seed=seed + i)
         for m in modes
-        for n in counts
-        for v in speeds
+        for n in FAMILIES.get(m, (counts, speeds))[0]
+        for v in FAMILIES.get(m, (counts, speeds))[1]
         for i in range(episodes)
     ]
 
