@@ -18,13 +18,15 @@ from sim.episode import EpisodeConfig, elastic_controller, make_arm, make_world,
 BASE = EpisodeConfig(duration=4.0, legs=2)
 
 
-def _drive(config: EpisodeConfig, ticks: int) -> tuple[list[np.ndarray], float, float]:
-    """Leg 1 of ``config`` with the elastic controller in the real world: the obstacles'
-    positions at every tick, the time of the first contact (inf: none) and the arm's smallest
-    clearance."""
+def _drive(
+    config: EpisodeConfig, ticks: int, lookahead: bool = True
+) -> tuple[list[np.ndarray], float, float]:
+    """Leg 1 of ``config`` with the elastic controller (``lookahead=False``: the myopic one) in
+    the real world: the obstacles' positions at every tick, the time of the first contact (inf:
+    none) and the arm's smallest clearance."""
     arm = make_arm(config)
     world = make_world(config, arm)
-    ctrl = elastic_controller(arm, np.asarray(GOAL, dtype=float), config)
+    ctrl = elastic_controller(arm, np.asarray(GOAL, dtype=float), config, lookahead=lookahead)
     positions = [world.obstacle_arrays()[0].copy()]
     closest = np.inf
     for _ in range(ticks):
@@ -38,12 +40,12 @@ def _drive(config: EpisodeConfig, ticks: int) -> tuple[list[np.ndarray], float, 
 
 
 def test_recorded_motion_is_the_real_worlds_while_the_arm_touches_nothing() -> None:
-    """Elastic's leg 1 in mixed, 8 obstacles at 3 units/s, seed 2 passes within 0.022 of an
-    obstacle at tick 365. (With the links' shapes as sensors at PARK instead of removed, the
+    """The myopic controller's leg 1 in mixed, 8 obstacles at 3 units/s, seed 2 passes close to
+    an obstacle (the lookahead keeps 0.17 away there). (With the links' shapes as sensors at PARK instead of removed, the
     recording leaves the real world's last bits within the first 100 ticks.)"""
     config = replace(BASE, mode="mixed", n_obstacles=8, speed=3.0, seed=2)
     future = record_future(config)
-    real, first, closest = _drive(config, 400)
+    real, first, closest = _drive(config, 400, lookahead=False)
     assert first == np.inf and closest < 0.05  # passes within 0.05 of an obstacle, no touch
     for k, p in enumerate(real):
         assert np.array_equal(p, future.positions[k]), f"tick {k}"
