@@ -64,10 +64,17 @@ def test_repulsion_is_the_khatib_direction_at_the_influence_distance() -> None:
     scene = _closing_scene()
     g = evasion.repulsion(ARM, scene, PARK, DT, P)
     d_infl = P.evade_distance + scene.max_speed * P.evade_horizon + 1e-9
-    np.testing.assert_array_equal(
-        g, evasion_direction(ARM, PARK, scene.distances(ARM, PARK, DT), d_infl)
+    np.testing.assert_allclose(
+        g, evasion_direction(ARM, PARK, scene.distances(ARM, PARK, DT), d_infl), rtol=1e-9
     )
     assert np.any(g != 0)
+    # The compiled witnesses' suffix sums against the numpy reference's point Jacobians, near
+    # both obstacles (the polygon's pairs included).
+    rng = np.random.default_rng(11)
+    for q in PARK + rng.uniform(-0.6, 0.6, (40, 2)):
+        want = evasion_direction(ARM, q, scene.distances(ARM, q, DT), d_infl)
+        got = evasion.repulsion(ARM, scene, q, DT, P)
+        np.testing.assert_allclose(got, want, rtol=1e-9, atol=1e-9 * np.abs(want).max())
     # A small step along it increases the clearance against the obstacles at +dt.
     step = 1e-4 * g / np.linalg.norm(g)
     assert _clearance_at(scene, PARK + step, DT) > _clearance_at(scene, PARK, DT)

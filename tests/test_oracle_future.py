@@ -41,8 +41,9 @@ def _drive(
 
 def test_recorded_motion_is_the_real_worlds_while_the_arm_touches_nothing() -> None:
     """The myopic controller's leg 1 in mixed, 8 obstacles at 3 units/s, seed 2 passes close to
-    an obstacle (the lookahead keeps 0.17 away there). (With the links' shapes as sensors at PARK instead of removed, the
-    recording leaves the real world's last bits within the first 100 ticks.)"""
+    an obstacle (the lookahead keeps 0.17 away there). (With the links' shapes as sensors at
+    PARK instead of removed, the recording leaves the real world's last bits within the first
+    100 ticks.)"""
     config = replace(BASE, mode="mixed", n_obstacles=8, speed=3.0, seed=2)
     future = record_future(config)
     real, first, closest = _drive(config, 400, lookahead=False)

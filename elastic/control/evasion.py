@@ -36,6 +36,7 @@ The replanner then certifies the candidates in this order
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -44,23 +45,28 @@ from numpy.typing import NDArray
 from elastic.geometry.arm import PlanarArm
 from elastic.geometry.scene import Scene
 from elastic.geometry.self_collision import pair_distances
+from elastic.geometry.witnesses import joint_torques
 from elastic.params import ReplannerParams
-from elastic.strip.forces import evasion_direction, evasion_weight
+from elastic.strip.forces import evasion_weight
 
 _INFLUENCE_PAD = 1e-9  # length: the repulsion's influence distance is never exactly a clearance
 
 
+@functools.lru_cache(maxsize=32)
 def directions(n: int, max_combined_joints: int) -> NDArray:
-    """``(D, n)`` evasion directions at full speed.
+    """``(D, n)`` evasion directions at full speed (read-only: built once per arguments).
 
     Every non-zero vector of ``{-1, 0, 1}^n`` (single and combined joint motions, ``3^n - 1``) for
     ``n <= max_combined_joints``, else the ``2 n`` single-joint motions ``+-e_k``.
     """
     if n <= max_combined_joints:
         grid = np.array(np.meshgrid(*([[-1.0, 0.0, 1.0]] * n), indexing="ij")).reshape(n, -1).T
-        return grid[np.any(grid != 0.0, axis=1)]
-    eye = np.eye(n)
-    return np.concatenate((eye, -eye))
+        out = grid[np.any(grid != 0.0, axis=1)]
+    else:
+        eye = np.eye(n)
+        out = np.concatenate((eye, -eye))
+    out.flags.writeable = False
+    return out
 
 
 def threshold(params: ReplannerParams, evading: bool) -> float:
@@ -72,7 +78,9 @@ def threshold(params: ReplannerParams, evading: bool) -> float:
 def repulsion(
     arm: PlanarArm, scene: Scene, q0: NDArray, dt: float, params: ReplannerParams
 ) -> NDArray:
-    """``(n,)`` the repulsive direction ``sum_p w_p J_p^T n_p`` against the obstacles at ``+dt``.
+    """``(n,)`` the repulsive direction ``sum_p w_p J_p^T n_p`` against the obstacles at ``+dt``
+    (:func:`elastic.strip.forces.evasion_direction`, from the scene's compiled witnesses and
+    :func:`elastic.geometry.witnesses.joint_torques`).
 
     The influence distance is ``evade_distance + v_max evade_horizon``: how close an obstacle may
     come over the horizon (:func:`elastic.strip.forces.evasion_direction`). With ``self_collision``
@@ -84,9 +92,11 @@ def repulsion(
         own = self_evasion_direction(arm, q0, params.evade_distance + _INFLUENCE_PAD)
     if len(scene) == 0:
         return own
-    dist = scene.distances(arm, q0, dt)
     d_infl = params.evade_distance + scene.max_speed * params.evade_horizon + _INFLUENCE_PAD
-    return evasion_direction(arm, q0, dist, d_infl) + own
+    w = scene.kernel(arm).witnesses(q0[None], np.array([dt]), within=d_infl)
+    if not np.any(w.distance < d_infl):
+        return own
+    return joint_torques(w, evasion_weight(w.distance, d_infl))[0] + own
 
 
 def _short_times(dt: float, params: ReplannerParams) -> NDArray:

@@ -15,7 +15,7 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["LinkWitnesses", "external_torques_witnesses"]
+__all__ = ["LinkWitnesses", "external_torques_witnesses", "joint_torques"]
 
 
 class LinkWitnesses(NamedTuple):
@@ -44,19 +44,27 @@ class LinkWitnesses(NamedTuple):
 def external_torques_witnesses(w: LinkWitnesses, d0: float, k_r: float) -> NDArray | None:
     """``(N, n)``: :func:`external_torques` from complex witnesses; None when all are zero.
 
-    The same suffix sums, ``Gamma_k = T_k - o_k x P_k``, with the 2-D cross product
-    ``a x b = Im(conj(a) b)``. Returns ``None`` (no force anywhere) when no link is within ``d0``
-    of an obstacle.
+    The strip's linear law ``|F| = k_r max(d0 - d, 0)`` summed by :func:`joint_torques`. Returns
+    ``None`` (no force anywhere) when no link is within ``d0`` of an obstacle.
     """
     d = w.distance
     if d.size == 0 or not np.minimum.reduce(d, axis=None) < d0:
         return None
     mag = np.maximum(d0 - d, 0.0)
     mag *= k_r
-    f = mag * w.normal  # (N, n, M) workspace forces
-    torque = np.add.reduce((w.point.conj() * f).imag, axis=-1)  # (N, n): sum_m p x F
+    return joint_torques(w, mag)
+
+
+def joint_torques(w: LinkWitnesses, magnitude: NDArray) -> NDArray:
+    """``(..., n)``: ``Gamma_k = sum_{links i >= k} sum_m (p_im - o_k) x F_im`` with the forces
+    ``F = magnitude n`` (``magnitude`` ``(..., n, M)``, 0 where a pair exerts none), i.e.
+    ``sum J_p^T F`` over the witness points: the suffix sums ``Gamma_k = T_k - o_k x P_k`` of the
+    torques ``T = sum p x F`` and forces ``P = sum F``, with the 2-D cross product
+    ``a x b = Im(conj(a) b)``."""
+    f = magnitude * w.normal  # (..., n, M) workspace forces
+    torque = np.add.reduce((w.point.conj() * f).imag, axis=-1)  # (..., n): sum_m p x F
     force = np.add.reduce(f, axis=-1)
     if torque.shape[-1] > 1:  # suffix sums over links i >= k
-        torque = np.add.accumulate(torque[:, ::-1], axis=1)[:, ::-1]
-        force = np.add.accumulate(force[:, ::-1], axis=1)[:, ::-1]
+        torque = np.flip(np.add.accumulate(np.flip(torque, -1), axis=-1), -1)
+        force = np.flip(np.add.accumulate(np.flip(force, -1), axis=-1), -1)
     return torque - (w.origin.conj() * force).imag
