@@ -53,7 +53,9 @@ def test_preset_ends_are_clear_of_the_seeded_layouts(name, mode):
         arm = make_arm(name)
         park, goal = shuttle_ends(name, arm)
         scene = world.snapshot()
-        assert np.all(scene.clearance(arm, np.stack((park, goal))) > 0)
+        # "waits" parks a disc on the goal pose or in the corridor on purpose: its start is clear.
+        ends = (park,) if mode == "waits" else (park, goal)
+        assert np.all(scene.clearance(arm, np.stack(ends)) > 0)
 
 
 def test_make_arm_presets_overrides_and_lengths():

@@ -202,12 +202,16 @@ def test_initial_placement(mode, seed):
     assert np.all(d >= radii[:, None] + radii[None])
     assert np.all(np.abs(centers) <= world.box - radii[:, None])
     assert np.all(np.linalg.norm(centers, axis=1) >= world.pedestal[1] + radii)
-    assert oracle.clearance_dense(phys, scene, np.stack((PARK_A, GOAL_A))).min() >= 0.9
+    # "waits" parks a disc on the goal pose or in the corridor on purpose: its start is clear.
+    ends = (PARK_A,) if mode == "waits" else (PARK_A, GOAL_A)
+    assert oracle.clearance_dense(phys, scene, np.stack(ends)).min() >= 0.9
     speeds = scene.speeds
     if mode == "static":
         assert np.all(speeds == 0)
     elif mode == "mixed":
         assert np.all(speeds[:4] == 0) and np.allclose(speeds[4:], 1.5)
+    elif mode == "waits":  # the parked disc is still at first
+        assert speeds[0] == 0 and np.allclose(speeds[1:], 1.5)
     else:
         assert np.allclose(speeds, 1.5)
 
