@@ -14,10 +14,11 @@ import pytest
 
 from elastic import jit
 from elastic.errors import InputError, PlanningError
-from elastic.geometry.arm import PlanarArm
+from elastic.geometry.arm import PRESETS, PlanarArm
 from elastic.geometry.scene import Circle, Polygon, Scene
 from elastic.planners import grid_astar
 from elastic.planners.certify import certify_path
+from elastic.planners.cspace_chain import chain_clearance
 from elastic.planners.global_planner import GlobalPlanner
 from elastic.planners.grid_graph import offsets, window
 from elastic.planners.grid_search import reference_search
@@ -174,6 +175,29 @@ def test_limited_rows_stay_within_the_limits() -> None:
         assert not path_collides(arm, scene, q)
     with pytest.raises(InputError, match="limits"):
         GlobalPlanner(arm, 5.0).plan(np.array([1.5, 0.0, 0.0]), goal, scene)
+
+
+def test_negative_elbow_angles_of_a_limited_self_colliding_arm_are_on_the_grid() -> None:
+    """The self-distance grid is geometry (a torus angle past pi is a negative joint value): with
+    limits and self-collision together the 3link preset once saw every negative elbow angle as
+    outside its limits, and the grid solved none of the benchmark's 3link queries."""
+    arm = PRESETS["3link"]
+    n_cells = 24  # 15 degrees
+    grid = chain_clearance(arm, Scene([]), n_cells)  # the self-distance alone
+    h = 2 * np.pi / n_cells
+    rng = np.random.default_rng(2)
+    for idx in rng.integers(0, n_cells, (30, 3)):
+        q = (idx * h + np.pi) % (2 * np.pi) - np.pi  # the same angles in (-pi, pi]
+        if not arm.within_limits(q):
+            continue
+        want = float(Scene([]).clearance(arm, q))  # the limited arm, inside its limits
+        assert grid[tuple(idx)] == pytest.approx(want, abs=1e-9)
+    far = Scene([Circle((40.0, 0.0), 1.0)])
+    start, goal = np.array([0.3, -1.2, -0.9]), np.array([1.4, -0.4, -1.6])
+    traj = GlobalPlanner(arm, 10.0, "grid").plan(start, goal, far)
+    q = traj.configs
+    assert np.all(arm.within_limits(q)) and not path_collides(arm, far, q)
+    assert float(Scene([]).clearance(arm, q).min()) > 0  # never folded onto itself
 
 
 def _length(rows: np.ndarray) -> float:

@@ -127,6 +127,16 @@ def chain_clearance(arm: PlanarArm, scene: Scene, n_cells: int) -> NDArray:
     return out
 
 
+def periodic(arm: PlanarArm) -> PlanarArm:
+    """``arm`` without its joint limits: the geometry of the torus cells, at whose own
+    configurations ``i h`` (``0 <= i < N``, possibly outside a limit) the edges are certified
+    (limits are the window's business: every vertex lies within them)."""
+    if not arm.has_limits:
+        return arm
+    radii, base = arm.link_radii.tolist(), arm.base.tolist()
+    return PlanarArm(arm.lengths.tolist(), radii, None, base, arm.self_collision)
+
+
 def _self_distance(arm: PlanarArm, n_cells: int, angles: NDArray) -> NDArray:
     """``(1,) + (N,) * (n - 1)``: the arm's self-distance on the grid of joints 1..n-1.
 
@@ -138,4 +148,5 @@ def _self_distance(arm: PlanarArm, n_cells: int, angles: NDArray) -> NDArray:
     q0 = float(np.clip(0.0, lower[0], upper[0]))
     rest = np.stack(np.meshgrid(*([angles] * (n - 1)), indexing="ij"), axis=-1).reshape(-1, n - 1)
     q = np.column_stack((np.full(len(rest), q0), rest))
-    return Scene().clearance(arm, q).reshape((1,) + (n_cells,) * (n - 1))
+    # the geometry alone: a torus angle past pi is a negative joint value, not outside a limit
+    return Scene().clearance(periodic(arm), q).reshape((1,) + (n_cells,) * (n - 1))

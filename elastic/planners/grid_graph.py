@@ -145,16 +145,6 @@ def window(arm: PlanarArm, start: NDArray, goals: list[NDArray], n_cells: int) -
     return Window(first, shape, n_cells, step)
 
 
-def periodic(arm: PlanarArm) -> PlanarArm:
-    """``arm`` without its joint limits: the geometry of the torus cells, at whose own
-    configurations ``i h`` (``0 <= i < N``, possibly outside a limit) the edges are certified
-    (limits are the window's business: every vertex lies within them)."""
-    if not arm.has_limits:
-        return arm
-    radii, base = arm.link_radii.tolist(), arm.base.tolist()
-    return PlanarArm(arm.lengths.tolist(), radii, None, base, arm.self_collision)
-
-
 def fits(arm: PlanarArm, start: NDArray, goals: list[NDArray], n_cells: int) -> bool:
     """The grid search can plan this query: at most ``MAX_LINKS`` links, ``N^n <=
     MAX_CELLS`` cells and at most ``MAX_VERTICES`` window vertices."""

@@ -12,7 +12,7 @@ The reference takes every cell's clearance from
 :func:`elastic.planners.cspace_chain.chain_clearance` and certifies an edge when the search
 first needs it (one verdict per torus cell and forward offset at the cell's configuration, bubble
 bound then bisection, :class:`elastic.planners.segments.SegmentChecker` of
-:func:`elastic.planners.grid_graph.periodic`). It is a label-correcting search run a layer at
+:func:`elastic.planners.cspace_chain.periodic`). It is a label-correcting search run a layer at
 a time in numpy: every vertex whose distance fell is relaxed along its edges in the next layer,
 unless its distance plus the grid-distance heuristic ``h`` (admissible,
 :mod:`elastic.planners.grid_astar_kernels`) reaches the best path to a goal found so far. With
@@ -31,9 +31,9 @@ from elastic.geometry.arm import PlanarArm
 from elastic.geometry.scene import Scene
 from elastic.planners import grid_astar
 from elastic.planners.certify import bubble_bound
-from elastic.planners.cspace_chain import chain_clearance
+from elastic.planners.cspace_chain import chain_clearance, periodic
 from elastic.planners.cspace_grid import grid_size
-from elastic.planners.grid_graph import Links, Window, links, no_path, offsets, periodic, window
+from elastic.planners.grid_graph import Links, Window, links, no_path, offsets, window
 from elastic.planners.segments import SegmentChecker
 
 _SQRT2_1 = math.sqrt(2.0) - 1.0
