@@ -34,6 +34,11 @@ from elastic.validate import (
 
 METHODS: tuple[str, ...] = ("auto", "straight", "paper", "grid", "sampling")
 
+COARSE_DEG = 5.0
+"""The spacing (degrees) at which ``"auto"`` tries the grid before the planner's resolution: on
+the paper's scene 1b (its straight line blocked) the grid at 1 degree, 360^2 cells, cost 15x the
+straight line of the other scenes; at 5 degrees it is 72^2."""
+
 
 def four_ways(start: NDArray, goal: NDArray) -> NDArray:
     """``(W, n)`` images of ``goal`` reached from ``start`` each joint the short or the long way.
@@ -70,7 +75,10 @@ class GlobalPlanner:
           :mod:`elastic.planners.grid_astar`, or its numpy reference).
         - ``"sampling"``: RRT-Connect with certified motions (:mod:`elastic.planners.rrt`), seeded,
           ``max_rounds`` rounds; any number of joints.
-        - ``"auto"``: straight first, then grid for up to 3 links (where the grid fits in
+        - ``"auto"``: straight first, then grid for up to 3 links (first at
+          :data:`COARSE_DEG` when the resolution is finer, then at the resolution: a coarse grid
+          finds most ways in a fraction of the time, and the fine one keeps it complete; where
+          the grid fits in
           ``elastic.planners.cspace_chain.MAX_CELLS`` cells and
           ``elastic.planners.grid_graph.MAX_VERTICES`` vertices), else sampling: every arm has a
           fallback.
@@ -243,7 +251,7 @@ class GlobalPlanner:
             self.method == "auto" and fits(self.arm, start, goals, n_cells)
         )
         if use_grid:
-            rows = self._grid(start, goals, scene)
+            rows = self._coarse_first(start, goals, scene)
         else:
             rows = self.sampler.plan(start, goals[0], scene)
         return Trajectory(rows).resample(self.step)
@@ -275,8 +283,19 @@ class GlobalPlanner:
                 return rows
         return None
 
-    def _grid(self, start: NDArray, goals: list[NDArray], scene: Scene) -> NDArray:
+    def _coarse_first(self, start: NDArray, goals: list[NDArray], scene: Scene) -> NDArray:
+        """``"auto"``: the grid at :data:`COARSE_DEG` when finer than that was asked and it
+        fits, else (or when it finds no path) at the resolution."""
         res = self.resolution_deg
+        coarse = self.method == "auto" and res < COARSE_DEG
+        if coarse and fits(self.arm, start, goals, grid_size(COARSE_DEG)):
+            try:
+                return self._grid(start, goals, scene, COARSE_DEG)
+            except PlanningError:
+                pass
+        return self._grid(start, goals, scene, res)
+
+    def _grid(self, start: NDArray, goals: list[NDArray], scene: Scene, res: float) -> NDArray:
         n_cells = grid_size(res)
         if not fits(self.arm, start, goals, n_cells):
             raise InputError(
