@@ -200,6 +200,7 @@ def summary_lines(result: EpisodeResult, sinks: Sinks | None = None) -> list[str
     ]
     if make_arm(c).has_limits:
         rows.append(("joint-limit violations", f"{r.limit_violations} ticks"))
+        rows.append(("self-collisions", f"{r.self_collisions} ticks"))
     waits = r.event_counts.get("goal_occupied", 0)
     if waits:
         times = "once" if waits == 1 else f"{waits} times"

@@ -19,6 +19,7 @@ from numpy.typing import NDArray
 
 from elastic.geometry.angles import wrap_angle
 from elastic.geometry.arm import PlanarArm
+from elastic.geometry.self_collision import self_clearance
 from sim.arms import shuttle_ends
 from sim.controller import ControlCommand, Controller, ControllerFactory, EpisodeEvent, EventRecord
 from sim.latency import compute_seconds, ticks_charged
@@ -81,6 +82,7 @@ class EpisodeLoop:
         self.min_clear = math.inf
         self.path_length = 0.0
         self.limit_violations = 0  # ticks that ended outside the joint limits
+        self.self_collisions = 0  # ticks that ended with two links of the arm touching
         self.scene = self.world.snapshot()
         self.q_now = self.world.q
         self.start = self.clock()
@@ -138,6 +140,8 @@ class EpisodeLoop:
         q_next = self.world.q
         if self.arm.has_limits and not self.arm.within_limits(q_next):
             self.limit_violations += 1
+        if self.arm.self_pairs.size and not float(self_clearance(self.arm, q_next)) > 0:
+            self.self_collisions += 1
         dq = wrap_angle(q_next - self.q_now)
         self.path_length += math.sqrt(float(dq @ dq))
         self.q_now = q_next
@@ -232,6 +236,7 @@ class EpisodeLoop:
         r.latency_ticks = self.latency_ticks
         r.min_clearance, r.path_length = self.min_clear, self.path_length
         r.limit_violations = self.limit_violations
+        r.self_collisions = self.self_collisions
         r.contact_events = list(self.world.contacts)
         r.contacts = len(self.world.contacts)
         c = self.counts

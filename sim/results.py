@@ -58,6 +58,8 @@ class EpisodeResult:
         path_length: executed joint-space path length ``sum |wrap_angle(q_{k+1} - q_k)|_2`` (rad).
         limit_violations: ticks at whose end the arm's configuration was outside its joint
             limits (0 for an arm without limits).
+        self_collisions: ticks at whose end two non-adjacent links of the arm touched (its
+            self-distance <= 0; 0 for an arm without self-collision pairs).
         interrupted: the loop was stopped by Ctrl-C.
         event_counts: events of the controllers and of the episode, by kind (e.g.
             ``goal_occupied``, ``leg``, ``interrupted``).
@@ -82,6 +84,7 @@ class EpisodeResult:
     time_to_goal: list[float] = field(default_factory=list)
     path_length: float = 0.0
     limit_violations: int = 0
+    self_collisions: int = 0
     interrupted: bool = False
     event_counts: dict[str, int] = field(default_factory=dict)
 
@@ -124,6 +127,7 @@ class EpisodeResult:
             "time_to_goal": list(self.time_to_goal),
             "path_length": self.path_length,
             "limit_violations": self.limit_violations,
+            "self_collisions": self.self_collisions,
             "interrupted": self.interrupted,
             "event_counts": dict(self.event_counts),
             "contact_events": [

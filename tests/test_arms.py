@@ -131,6 +131,41 @@ def test_ticks_outside_the_limits_are_counted():
     assert paper.limit_violations == 0  # no limits: nothing to violate
 
 
+class Folding(PastTheLimit):
+    """A controller double: folds the elbows of an unlimited 3-link arm at full speed (link 3
+    swings back through link 1)."""
+
+    def step(self, q_now, scene, dt):
+        q = np.array(q_now, dtype=float)
+        q[1:] += self.limit * dt
+        return SimpleNamespace(q=q, qdot=(q - q_now) / dt, events=[], clearance=math.nan)
+
+
+def _segment_gap(a, b, c, d):
+    """Distance between segments ab and cd (dense samples of one against the other)."""
+    s = np.linspace(0.0, 1.0, 2001)[:, None]
+    p = a + s * (b - a)
+    t = np.clip(((p - c) @ (d - c)) / ((d - c) @ (d - c)), 0.0, 1.0)[:, None]
+    return float(np.linalg.norm(p - (c + t * (d - c)), axis=1).min())
+
+
+def test_ticks_with_the_arm_touching_itself_are_counted():
+    config = EpisodeConfig(arm="8,6,5", mode="static", n_obstacles=0, duration=3.0, rate=20.0)
+    arm = make_arm(config.arm)
+    assert arm.self_collision and not arm.has_limits
+    result = run_episode(config, controller_factory=Folding)
+    q = np.array(shuttle_ends(config.arm, arm)[0], dtype=float)
+    touching = 0
+    for _ in range(result.ticks):  # the same motion, checked by hand: links 1 and 3
+        q[1:] += config.max_joint_speed * config.dt
+        j = arm.fk(q)
+        radii = arm.link_radii
+        touching += _segment_gap(j[0], j[1], j[2], j[3]) <= radii[0] + radii[2] + 1e-3
+    assert result.self_collisions > 0
+    assert abs(result.self_collisions - touching) <= 1  # the sampled distance's rounding
+    assert result.to_json()["self_collisions"] == result.self_collisions
+
+
 @pytest.mark.parametrize("name", ["3link", "5link"])
 def test_the_elastic_controller_keeps_a_preset_inside_its_limits(name):
     config = EpisodeConfig(arm=name, mode="moving", n_obstacles=3, duration=4.0, rate=50.0)

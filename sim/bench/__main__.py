@@ -24,6 +24,7 @@ from pathlib import Path
 from typing import Any, TextIO
 
 from elastic.errors import InputError
+from elastic.geometry.arm import PRESETS
 from sim.bench.campaign import (
     DURATION,
     EXECUTORS,
@@ -34,7 +35,7 @@ from sim.bench.campaign import (
     feasible,
     markdown,
 )
-from sim.bench.campaign.aggregate import split_errors
+from sim.bench.campaign.aggregate import ORACLE, split_errors
 from sim.bench.campaign.document import cell_table, paired_table, strategy_table, target_lines
 from sim.bench.campaign.execution import add_execution_arguments, execute
 from sim.bench.campaign.jobs import (
@@ -91,6 +92,14 @@ def build_parser() -> argparse.ArgumentParser:
             f"--quick {_csv_text(quick)})",
         )
     p.add_argument(
+        "--arms",
+        type=csv_type(str),
+        default=("paper",),
+        help=f"robots, comma-separated presets from {_csv_text(tuple(PRESETS))} (default paper); "
+        "every cell runs on each, side by side in the report; the oracle's ceiling exists for the "
+        "paper's 2-link arm only",
+    )
+    p.add_argument(
         "--duration",
         type=float,
         default=DURATION,
@@ -129,6 +138,7 @@ class Grid:
     counts: tuple[int, ...]
     speeds: tuple[float, ...]
     episodes: int
+    arms: tuple[str, ...] = ("paper",)
 
 
 def _grid(args: argparse.Namespace, parser: argparse.ArgumentParser) -> Grid:
@@ -139,7 +149,11 @@ def _grid(args: argparse.Namespace, parser: argparse.ArgumentParser) -> Grid:
         counts=args.counts or (QUICK_COUNTS if args.quick else DEFAULT_COUNTS),
         speeds=args.speeds or (QUICK_SPEEDS if args.quick else DEFAULT_SPEEDS),
         episodes=2 if quick_episodes else args.episodes,
+        arms=tuple(args.arms),
     )
+    bad_arms = [a for a in grid.arms if a not in PRESETS]
+    if bad_arms:
+        parser.error(f"unknown arms {','.join(bad_arms)}; valid: {','.join(PRESETS)}")
     unknown = [s for s in args.strategies if s not in STRATEGIES]
     if unknown:
         parser.error(f"unknown strategies {','.join(unknown)}; valid: {','.join(STRATEGIES)}")
@@ -169,18 +183,24 @@ def _jobs(
     base = EpisodeConfig(duration=float(args.duration), legs=LEGS, latency=latency)
     try:
         configs = episode_configs(
-            grid.modes, grid.counts, grid.speeds, grid.episodes, args.seed, base
+            grid.modes, grid.counts, grid.speeds, grid.episodes, args.seed, base, grid.arms
         )
     except InputError as exc:
         parser.error(str(exc))
     configs, infeasible = feasible(configs)
     if not configs:
         parser.error("no episode of the grid can be built: " + "; ".join(infeasible.values()))
-    jobs = [Job(i, s, c) for i, (s, c) in enumerate((s, c) for s in strategies for c in configs)]
+    no_ceiling = [a for a in grid.arms if PRESETS[a].n != 2]  # the oracle's grid: 2 links
+    pairs = [
+        (s, c) for s in strategies for c in configs if not (s == ORACLE and c.arm in no_ceiling)
+    ]
+    jobs = [Job(i, s, c) for i, (s, c) in enumerate(pairs)]
     meta = {
         "modes": list(grid.modes),
         "counts": list(grid.counts),
         "speeds": list(grid.speeds),
+        "arms": list(grid.arms),
+        "no_ceiling": no_ceiling if ORACLE in strategies else [],
         "episodes": grid.episodes,
         "seed": args.seed,
         "duration": float(args.duration),

@@ -34,8 +34,8 @@ OURS = "elastic"
 ORACLE = "oracle"
 """The ceiling (:mod:`sim.bench.oracle`): never a rival, so left out of :func:`compare`."""
 
-Cell = tuple[str, int, float]
-"""A cell of the grid: ``(mode, count, speed)``."""
+Cell = tuple[str, int, float, str]
+"""A cell of the grid: ``(mode, count, speed, arm)``."""
 
 
 def _pct(values: Sequence[float], p: float) -> float | None:
@@ -98,7 +98,7 @@ def _outcomes(records: Sequence[dict[str, Any]]) -> dict[tuple, bool]:
 
 
 def _cell_fields(c: Cell) -> dict[str, Any]:
-    return {"mode": c[0], "count": c[1], "speed": c[2]}
+    return {"mode": c[0], "count": c[1], "speed": c[2], "arm": c[3]}
 
 
 def compare(
@@ -141,7 +141,10 @@ def summarise(records: Sequence[dict[str, Any]], strategies: Sequence[str]) -> d
     """``{"strategies": name -> metrics over all cells, "rows": per (strategy, cell) metrics,
     "cells": best or tie per cell, "paired": OURS against each other strategy}``."""
     by_strategy = {s: [r for r in records if r["strategy"] == s] for s in strategies}
-    cells = sorted({cell_key(r) for r in records}, key=lambda c: (MODES.index(c[0]), c[1], c[2]))
+    cells = sorted(
+        {cell_key(r) for r in records},
+        key=lambda c: (MODES.index(c[0]), c[1], c[2], c[3] != "paper", c[3]),
+    )
     rows = []
     for s in strategies:
         for c in cells:

@@ -31,7 +31,7 @@ from typing import Any
 
 from sim.bench.campaign.aggregate import ORACLE, OURS, failure_analysis, split_errors, summarise
 from sim.bench.campaign.jobs import LEGS, reproduce
-from sim.bench.campaign.schema import cell_key, episode_row
+from sim.bench.campaign.schema import cell_key, episode_row, mode_label
 from sim.bench.campaign.stats import ALPHA
 from sim.bench.campaign.targets import check_targets, wall_targets
 from sim.bench.oracle import campaign as oracle
@@ -152,7 +152,7 @@ def cell_table(summary: dict[str, Any]) -> list[str]:
             text = "-" if r is None else f"{_rate(r)} ({r['contact_episodes']})"
             vals.append(f"**{text}**" if s == c["best"] else text)
         lines.append(
-            f"| {c['mode']} | {c['count']} | {c['speed']:g} | " + " | ".join(vals)
+            f"| {mode_label(c)} | {c['count']} | {c['speed']:g} | " + " | ".join(vals)
             + f" | {_verdict(c)} |"
         )  # fmt: skip
     return lines
@@ -207,25 +207,26 @@ def paired_table(summary: dict[str, Any]) -> list[str]:
         for c in t["cells"]:
             per_cell.setdefault(cell_key(c), {})[s] = c
     for key, tables in per_cell.items():
+        label = mode_label({"mode": key[0], "arm": key[3]})
         vals = []
         for s in names:
             c = tables.get(s)
             star = "*" if c is not None and c["p"] < ALPHA else ""
             vals.append("-" if c is None else f"{c['first_only']}/{c['second_only']} "
                         f"({_p(c['p'])}){star}")  # fmt: skip
-        lines.append(f"| {key[0]} | {key[1]} | {key[2]:g} | " + " | ".join(vals) + " |")
+        lines.append(f"| {label} | {key[1]} | {key[2]:g} | " + " | ".join(vals) + " |")
     return lines
 
 
 def _miss_line(m: dict[str, Any]) -> str:
     if "best_rate" in m:
         return (
-            f"    - {m['mode']} n={m['count']} v={m['speed']:g}: elastic "
+            f"    - {mode_label(m)} n={m['count']} v={m['speed']:g}: elastic "
             f"{_pc(m['elastic'])} < {m['best']} {_pc(m['best_rate'])} (p = {_p(m['p'])})"
         )
     fc = m["first_contact"] or {}
     return (
-        f"    - {m['mode']} n={m['count']} v={m['speed']:g} seed={m['seed']}: "
+        f"    - {mode_label(m)} n={m['count']} v={m['speed']:g} seed={m['seed']}: "
         f"{m['contacts']} contacts, first at t={fc.get('time', math.nan):.2f} s "
         f"(link {fc.get('link')}, obstacle {fc.get('obstacle')}, controller "
         f"{fc.get('controller_mode')}), goals {m['goals_reached']}/{LEGS}"
@@ -244,6 +245,22 @@ def target_lines(targets: Iterable[dict]) -> list[str]:
     return lines
 
 
+def _arm_lines(meta: dict[str, Any]) -> list[str]:
+    """Which arms ran, and which have the oracle's ceiling (none beyond two links): the
+    modes of the other arms' cells carry the arm's name."""
+    arms = meta.get("arms", ["paper"])
+    if arms == ["paper"]:
+        return []
+    line = f"Arms: {', '.join(arms)} (side by side in every cell table)."
+    if meta.get("no_ceiling"):
+        line += (
+            f" The oracle's ceiling exists for the paper's 2-link arm only: "
+            f"{', '.join(meta['no_ceiling'])} have no reference here, so their success is not "
+            "measured against a ceiling."
+        )
+    return [line, ""]
+
+
 def _header(report: dict[str, Any]) -> list[str]:
     meta, wall = report["meta"], report["wall_clock"]
     lines = [
@@ -257,6 +274,7 @@ def _header(report: dict[str, Any]) -> list[str]:
         + ", ".join(f"{k} {v * 1e3:g} ms" for k, v in meta["control_intervals"].items())
         + " (their tick times are the planning ticks).",
         "",
+        *_arm_lines(meta),
         f"Latency: {latency_label(report['latency'])} (sim.latency: a step's computation is "
         "charged in simulated time, the arm holding while it lasts"
         + (
@@ -286,7 +304,7 @@ def _header(report: dict[str, Any]) -> list[str]:
 
 def _errors_line(errors: Sequence[dict[str, Any]]) -> str:
     listed = ", ".join(
-        f"{e['strategy']} {e['mode']} n={e['count']} v={e['speed']:g} seed={e['seed']}"
+        f"{e['strategy']} {mode_label(e)} n={e['count']} v={e['speed']:g} seed={e['seed']}"
         for e in errors[:12]
     )
     more = f" and {len(errors) - 12} more in the JSON" if len(errors) > 12 else ""

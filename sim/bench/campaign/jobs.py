@@ -52,9 +52,10 @@ class Job:
 
 
 def layout_fields(config: EpisodeConfig) -> dict[str, Any]:
-    """An episode's layout as record keys: ``mode``, ``count``, ``speed``, ``seed``
+    """An episode's layout as record keys: ``arm``, ``mode``, ``count``, ``speed``, ``seed``
     (:mod:`sim.bench.campaign.schema`)."""
     return {
+        "arm": config.arm,
         "mode": config.mode,
         "count": config.n_obstacles,
         "speed": config.speed,
@@ -69,12 +70,14 @@ def episode_configs(
     episodes: int,
     seed: int,
     base: EpisodeConfig,
+    arms: Sequence[str] = ("paper",),
 ) -> list[EpisodeConfig]:
     """The grid's episodes: mode x count x speed x ``episodes`` seeds ``seed, seed + 1, ...``;
     a mode of :data:`FAMILIES` runs its own counts and speeds instead of ``counts`` and
-    ``speeds``."""
+    ``speeds``; every cell once per arm of ``arms`` (presets, :mod:`sim.arms`)."""
     return [
-        replace(base, mode=m, n_obstacles=int(n), speed=float(v), seed=seed + i)
+        replace(base, arm=a, mode=m, n_obstacles=int(n), speed=float(v), seed=seed + i)
+        for a in arms
         for m in modes
         for n in FAMILIES.get(m, (counts, speeds))[0]
         for v in FAMILIES.get(m, (counts, speeds))[1]
@@ -85,6 +88,8 @@ def episode_configs(
 def reproduce(r: dict[str, Any], duration: float, latency: Latency = PROGRAM_LATENCY) -> str:
     """The ``sim.dynamic`` command line that replays the ``elastic`` episode of record ``r``."""
     flag = "" if latency == PROGRAM_LATENCY else f" --latency {latency}"
+    arm = r.get("arm", "paper")
+    flag += "" if arm == "paper" else f" --arm {arm}"
     return (
         f"python -m sim.dynamic --obstacles {r['mode']} --n {r['count']} "
         f"--speed {r['speed']:g} --seed {r['seed']} --legs {LEGS} --duration {duration:g}" + flag
@@ -243,6 +248,8 @@ def _record(
         "fallback_failures": res.fallback_failures,
         "evasions": res.evasions,
         "holds": res.holds,
+        "limit_violations": res.limit_violations,
+        "self_collisions": res.self_collisions,
         "mode_ticks": dict(sorted(Counter(modes).items())),
         "joint_speed_max": log["joint_speed_max"],
         "events": dict(sorted(log["events"].items())),

@@ -6,15 +6,16 @@ Top level (besides ``meta``, ``rows``, ``cells``, ``paired``, ``targets``, ``fai
     latency: "measured" | "none" | seconds
     strategies -> name -> {success_rate, success_ci: [lo, hi], success_vs_oracle, contacts,
                            episodes, tick_ms_p50, tick_ms_p99, tick_ms_p999, tick_ms_max, ...}
-    episodes: [{seed, mode, count, speed, strategy, success, contacts, time_to_goal,
+    episodes: [{seed, arm, mode, count, speed, strategy, success, contacts, time_to_goal,
                 oracle_feasible, oracle_success, oracle_time, ...}]
 
 Episode rows (:data:`EPISODE_KEYS` first, then the diagnostics of
 :func:`sim.bench.campaign.jobs.run_job`, e.g. ``goals_reached``, ``leg_times``, ``first_contact``):
 
-- ``seed, mode, count, speed``: the episode's layout (``count`` obstacles of ``mode`` at
-  ``speed`` units/s, seeded ``seed``); every strategy runs the same layouts, so rows with equal
-  ``(mode, count, speed, seed)`` are matched pairs;
+- ``seed, arm, mode, count, speed``: the episode's robot (a preset of
+  :data:`elastic.geometry.arm.PRESETS`) and layout (``count`` obstacles of ``mode`` at ``speed``
+  units/s, seeded ``seed``); every strategy runs the same layouts, so rows with equal
+  ``(mode, count, speed, seed, arm)`` are matched pairs;
 - ``strategy``, ``success`` (every leg's goal reached and no contact), ``contacts`` (pymunk's
   link-obstacle touches);
 - ``time_to_goal``: simulated s, the sum over the legs of the time from a leg's start to its
@@ -44,6 +45,7 @@ from sim.latency import LATENCY_MODES
 
 EPISODE_KEYS: tuple[str, ...] = (
     "seed",
+    "arm",
     "mode",
     "count",
     "speed",
@@ -73,14 +75,22 @@ TICK_LISTS: tuple[str, ...] = ("tick_ms", "tick_ms_all")
 """A run's per-tick wall times: in the episode records, not in the JSON's rows."""
 
 
-def cell_key(r: Mapping[str, Any]) -> tuple[str, int, float]:
-    """The grid cell of an episode row or a per-cell row: ``(mode, count, speed)``."""
-    return (r["mode"], r["count"], r["speed"])
+def cell_key(r: Mapping[str, Any]) -> tuple[str, int, float, str]:
+    """The grid cell of an episode row or a per-cell row: ``(mode, count, speed, arm)`` (a row
+    without ``arm``, from before the arm axis, is the paper's arm)."""
+    return (r["mode"], r["count"], r["speed"], r.get("arm", "paper"))
 
 
-def episode_key(r: Mapping[str, Any]) -> tuple[str, int, float, int]:
-    """What matches the rows of two strategies: ``(mode, count, speed, seed)``."""
-    return (r["mode"], r["count"], r["speed"], r["seed"])
+def episode_key(r: Mapping[str, Any]) -> tuple[str, int, float, int, str]:
+    """What matches the rows of two strategies: ``(mode, count, speed, seed, arm)``."""
+    return (r["mode"], r["count"], r["speed"], r["seed"], r.get("arm", "paper"))
+
+
+def mode_label(r: Mapping[str, Any]) -> str:
+    """A row's mode as the report's tables show it: ``mode``, with ``(arm)`` after it for an arm
+    other than the paper's (cells are sorted by :func:`cell_key`, so arms stand side by side)."""
+    arm = r.get("arm", "paper")
+    return r["mode"] if arm == "paper" else f"{r['mode']} ({arm})"
 
 
 def oracle_fields(record: Mapping[str, Any]) -> dict[str, Any]:

@@ -34,6 +34,7 @@ from typing import Any
 from scipy.stats import binom, binomtest, norm
 
 from elastic.errors import InputError
+from sim.bench.campaign.schema import episode_key
 
 ALPHA = 0.05
 """Significance level of every test the campaign reports."""
@@ -41,7 +42,8 @@ Z95 = float(norm.ppf(0.975))
 """The standard normal's 97.5 % quantile, 1.959963984540054: a two-sided 95 % interval."""
 
 Key = tuple[Any, ...]
-"""What matches two strategies' episodes: ``(mode, count, speed, seed)``."""
+"""What matches two strategies' episodes: ``(mode, count, speed, seed, arm)``
+(:func:`sim.bench.campaign.schema.episode_key`)."""
 
 
 def _count(value: Any, name: str) -> int:
@@ -194,5 +196,5 @@ def rate_with_interval(successes: int, n: int) -> dict[str, Any]:
 
 
 def keyed(records: Sequence[Mapping[str, Any]]) -> dict[Key, bool]:
-    """Success by episode key ``(mode, count, speed, seed)`` of one strategy's records."""
-    return {(r["mode"], r["count"], r["speed"], r["seed"]): bool(r["success"]) for r in records}
+    """Success by episode key (:data:`Key`) of one strategy's records."""
+    return {episode_key(r): bool(r["success"]) for r in records}

@@ -7,7 +7,8 @@
    it trails on raw rate. The ``oracle``, the ceiling, is no rival: it is left out of the
    best-in-cell rule (:func:`sim.bench.campaign.aggregate.compare`).
 2. ``elastic`` has zero contacts at speeds <= :data:`CONTACT_FREE_SPEED` with <=
-   :data:`CONTACT_FREE_COUNT` obstacles.
+   :data:`CONTACT_FREE_COUNT` obstacles; and no joint-limit violation or self-collision on any
+   arm (ticks that ended outside the limits, or with two links touching).
 3. (wall clock, :func:`wall_targets`) ``elastic`` tick p99 <= replan-ompl tick p99 /
    :data:`TICK_RATIO`.
 4. (wall clock) the tick budget: ``elastic``'s ``Replanner.step`` p99.9 under
@@ -37,7 +38,7 @@ def check_targets(summary: dict[str, Any], records: Sequence[dict[str, Any]]) ->
     rows = summary["rows"]
     if not any(r["strategy"] == OURS for r in rows):
         return [{"name": "elastic best and contact-free", "holds": None, "detail": "not run"}]
-    return [_never_beaten(summary["cells"], rows), _contact_free(records)]
+    return [_never_beaten(summary["cells"], rows), _contact_free(records), _own_body(records)]
 
 
 def _standing(cell: dict[str, Any]) -> str:
@@ -56,6 +57,7 @@ def _never_beaten(cells: Sequence[dict[str, Any]], rows: Sequence[dict[str, Any]
     misses = [
         {
             "mode": c["mode"],
+            "arm": c.get("arm", "paper"),
             "count": c["count"],
             "speed": c["speed"],
             "elastic": rate[(OURS, cell_key(c))],
@@ -101,6 +103,20 @@ def _contact_free(records: Sequence[dict[str, Any]]) -> dict:
     }
 
 
+def _own_body(records: Sequence[dict[str, Any]]) -> dict:
+    ours = [r for r in records if r["strategy"] == OURS and "limit_violations" in r]
+    bad = [r for r in ours if r["limit_violations"] or r.get("self_collisions")]
+    limits = sum(r["limit_violations"] for r in ours)
+    own = sum(r.get("self_collisions", 0) for r in ours)
+    return {
+        "name": "elastic: no joint-limit violation and no self-collision",
+        "holds": (not bad) if ours else None,
+        "detail": f"{limits} limit-violating and {own} self-colliding ticks in {len(bad)} of "
+        f"{len(ours)} episodes",
+        "misses": [episode_ref(r) for r in bad],
+    }
+
+
 def wall_targets(summary: dict[str, Any]) -> list[dict]:
     """Targets 3 and 4 (they depend on the wall clock)."""
     s = summary["strategies"]
@@ -140,6 +156,7 @@ def episode_ref(r: dict[str, Any]) -> dict[str, Any]:
     """The keys of an episode record that identify it and say how it went."""
     return {
         "mode": r["mode"],
+        "arm": r.get("arm", "paper"),
         "count": r["count"],
         "speed": r["speed"],
         "seed": r["seed"],

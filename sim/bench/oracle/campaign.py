@@ -39,7 +39,7 @@ import numpy as np
 
 from sim.bench.campaign.aggregate import ORACLE, OURS, Cell, oracle_columns
 from sim.bench.campaign.jobs import reproduce
-from sim.bench.campaign.schema import ORACLE_KEYS, cell_key, episode_key
+from sim.bench.campaign.schema import ORACLE_KEYS, cell_key, episode_key, mode_label
 from sim.latency import PROGRAM_LATENCY
 
 SHARE_OF_ORACLE = 0.95  # target: elastic's success >= this fraction of the oracle's, overall
@@ -122,10 +122,12 @@ def summarise(records: Sequence[dict[str, Any]], strategies: Sequence[str]) -> d
     """``{"oracle", "strategies", "rows", "violations"}``: the oracle's own totals, per strategy
     :func:`metrics` over all cells and per cell, and the consistency check's violations (records
     after :func:`attach`)."""
-    cells = sorted({cell_key(r) for r in records}, key=lambda c: (c[0], c[1], c[2]))
+    cells = sorted(
+        {cell_key(r) for r in records}, key=lambda c: (c[0], c[1], c[2], c[3] != "paper", c[3])
+    )
     by = {s: [r for r in records if r["strategy"] == s] for s in strategies}
     rows = [
-        {"strategy": s, "mode": c[0], "count": c[1], "speed": c[2]}
+        {"strategy": s, "mode": c[0], "count": c[1], "speed": c[2], "arm": c[3]}
         | metrics([r for r in by[s] if cell_key(r) == c])
         for s in strategies
         for c in cells
@@ -144,7 +146,7 @@ def summarise(records: Sequence[dict[str, Any]], strategies: Sequence[str]) -> d
 
 def _ref(r: dict[str, Any]) -> dict[str, Any]:
     keys = ("strategy", "mode", "count", "speed", "seed", "contacts", "goals_reached")
-    return {k: r[k] for k in keys}
+    return {k: r[k] for k in keys} | {"arm": r.get("arm", "paper")}
 
 
 def missed(records: Sequence[dict[str, Any]], strategy: str = OURS) -> list[dict[str, Any]]:
@@ -231,7 +233,8 @@ def cell_lines(oracle: dict[str, Any]) -> list[str]:
             else f"{_f(m['success_vs_oracle'])} ({m['avoidable_contact_episodes']})"
             for s in names
         ]
-        lines.append(f"| {c[0]} | {c[1]} | {c[2]:g} | {head} | " + " | ".join(vals) + " |")
+        label = mode_label({"mode": c[0], "arm": c[3]})
+        lines.append(f"| {label} | {c[1]} | {c[2]:g} | {head} | " + " | ".join(vals) + " |")
     return lines
 
 
@@ -247,7 +250,7 @@ def markdown(report: dict[str, Any], limit: int = 40) -> list[str]:
             "calls infeasible: the bound is wrong, or the strategy broke the joint speed limit "
             "or the goal test the bound assumes.** "
             + "; ".join(
-                f"{v['strategy']} {v['mode']} n={v['count']} v={v['speed']:g} "
+                f"{v['strategy']} {mode_label(v)} n={v['count']} v={v['speed']:g} "
                 f"seed={v['seed']} (fastest joint {_f(v['joint_speed_max'])} rad/s)"
                 for v in oracle["violations"][:10]
             ),
