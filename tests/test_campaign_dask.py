@@ -34,6 +34,7 @@ from sim.bench.campaign import (
     strip_wall,
 )
 from sim.bench.campaign.dask_executor import DaskExecutor, parse_address
+from sim.bench.campaign.execution import HOLD_ENV
 from sim.bench.campaign.store import STORE_NAME
 from sim.episode import EpisodeConfig
 
@@ -221,13 +222,16 @@ def _stored(out: Path) -> int:
     return max(0, len(path.read_bytes().split(b"\n")) - 2) if path.exists() else 0
 
 
-def _start_on_a_local_cluster(out: Path, *extra: str) -> subprocess.Popen:
+def _start_on_a_local_cluster(out: Path, *extra: str, hold: int) -> subprocess.Popen:
     """``python -m sim.bench TINY --dask local:2`` in a process group of its own, SIGINT at its
-    default (a child of a background job would inherit it ignored)."""
+    default (a child of a background job would inherit it ignored), holding still once ``hold``
+    episodes are stored (``HOLD_ENV``: the signal then lands mid-campaign however starved this
+    process is)."""
     cmd = [sys.executable, "-m", "sim.bench", *TINY, *extra, "--dask", "local:2"]
     return subprocess.Popen(
         [*cmd, "--out-dir", str(out)],
         cwd=ROOT,
+        env={**os.environ, HOLD_ENV: str(hold)},
         start_new_session=True,
         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
         stdout=subprocess.PIPE,
@@ -255,7 +259,7 @@ def test_sigkill_of_a_campaign_on_a_local_cluster_then_resume_gives_the_same_res
     """SIGKILL the campaign (not its workers) once 2 episodes are stored: its cluster's workers
     end with it, the stored episodes are the uninterrupted run's, and a resume (here on another
     cluster) runs the rest and gives the uninterrupted run's report."""
-    proc = _start_on_a_local_cluster(tmp_path)
+    proc = _start_on_a_local_cluster(tmp_path, hold=2)
     try:
         deadline = time.monotonic() + HANG_GUARD
         while _stored(tmp_path) < 2 and proc.poll() is None:
@@ -284,7 +288,9 @@ def test_ctrl_c_of_a_campaign_on_a_local_cluster_exits_130_and_leaves_no_process
     """A terminal's Ctrl-C (SIGINT to the process group) under measured latency: the workers
     ignore it and the campaign stops them; their elastic controllers' planner processes end
     too."""
-    proc = _start_on_a_local_cluster(tmp_path, "--strategies", "elastic", "--latency", "measured")
+    proc = _start_on_a_local_cluster(
+        tmp_path, "--strategies", "elastic", "--latency", "measured", hold=1
+    )
     try:
         deadline = time.monotonic() + HANG_GUARD
         while _stored(tmp_path) < 1 and proc.poll() is None:

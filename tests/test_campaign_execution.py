@@ -18,6 +18,7 @@ import pytest
 
 from sim.bench.__main__ import main
 from sim.bench.campaign import CampaignProgress, strip_wall
+from sim.bench.campaign.execution import HOLD_ENV
 from sim.bench.campaign.schema import episode_row
 from sim.bench.campaign.store import STORE_NAME
 
@@ -96,10 +97,13 @@ kernel compilation come first: minutes on a loaded machine with a cold cache).""
 
 
 def _interrupted(out: Path, sig: int) -> subprocess.CompletedProcess:
-    """Start the campaign in a subprocess and send it ``sig`` once 2 episodes are stored."""
+    """Start the campaign in a subprocess and send it ``sig`` once 2 episodes are stored; the
+    campaign holds still there (``HOLD_ENV``), so the signal lands mid-campaign however fast the
+    episodes run and however long this process is kept off the CPU."""
     cmd = [sys.executable, "-m", "sim.bench", *TINY, "--out-dir", str(out)]
+    env = {**os.environ, HOLD_ENV: "2"}
     proc = subprocess.Popen(
-        cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+        cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env
     )
     deadline = time.monotonic() + HANG_GUARD
     while _records(out) < 2 and proc.poll() is None:
@@ -118,7 +122,7 @@ def test_sigkill_then_resume_gives_the_uninterrupted_report(
     done = _interrupted(tmp_path, signal.SIGKILL)
     assert done.returncode == -signal.SIGKILL, done.stderr
     kept = _records(tmp_path)
-    assert 2 <= kept < 10  # killed mid-campaign, the finished episodes kept
+    assert kept == 2  # killed mid-campaign (held after 2), the finished episodes kept
     _assert_stored_as_uninterrupted(tmp_path, uninterrupted)
     assert not (tmp_path / "bench-campaign.json").exists()
     assert _comparable(_run(tmp_path, "--resume")) == uninterrupted
@@ -132,7 +136,7 @@ def test_ctrl_c_exits_130_keeps_the_finished_episodes_and_resumes(
     assert done.returncode == 130, done.stderr
     assert "--resume continues" in done.stderr.splitlines()[-1]
     kept = _records(tmp_path)
-    assert 2 <= kept < 10
+    assert kept == 2  # held after 2 episodes: the signal landed mid-campaign
     _assert_stored_as_uninterrupted(tmp_path, uninterrupted)
     assert _comparable(_run(tmp_path, "--resume")) == uninterrupted
 

@@ -16,7 +16,9 @@ code, an unreachable scheduler); 130 after Ctrl-C, when the finished episodes ar
 from __future__ import annotations
 
 import argparse
+import os
 import sys
+import time
 from collections.abc import Sequence
 from concurrent.futures import Executor
 from typing import Any, NoReturn
@@ -58,6 +60,21 @@ def _hint() -> str:
 def _fail(prog: str, message: str) -> NoReturn:
     print(f"{prog}: error: {message}", file=sys.stderr)
     raise SystemExit(2)
+
+
+HOLD_ENV = "SIM_BENCH_HOLD_AFTER"
+"""A test seam: with this environment variable set to N, the campaign holds still (sleeps,
+interruptible) once N episodes are stored, so that a test's Ctrl-C or kill lands mid-campaign
+however fast the episodes run and however starved the test is (tests/test_campaign_execution.py).
+Unset in normal use."""
+
+
+def _hold_after(finished: int) -> None:
+    """Block, interruptibly, once ``finished`` reaches :data:`HOLD_ENV` (when it is set)."""
+    hold = os.environ.get(HOLD_ENV)
+    if hold is not None and finished >= int(hold):
+        while True:
+            time.sleep(0.05)
 
 
 def _executor(args: argparse.Namespace, meta: dict[str, Any], prog: str) -> Executor:
@@ -121,6 +138,7 @@ def _run(
 
     def persist(batch: list[tuple[Job, dict[str, Any]]]) -> None:
         store.append((keys[job.index], rec) for job, rec in batch)
+        _hold_after(len(store.finished))
 
     try:
         with _executor(args, meta, prog) as ex:
