@@ -106,6 +106,7 @@ def oracle_fields(record: Mapping[str, Any]) -> dict[str, Any]:
 def episode_row(record: Mapping[str, Any]) -> dict[str, Any]:
     """The JSON row of an episode record: :data:`EPISODE_KEYS` first, then its diagnostics
     (without the per-tick lists :data:`TICK_LISTS`)."""
+    record = {"arm": "paper", **record}  # a record from before the arm axis: the paper's arm
     row = {k: record[k] for k in EPISODE_KEYS if k not in ORACLE_KEYS}
     row |= oracle_fields(record)
     ordered = {k: row[k] for k in EPISODE_KEYS}
