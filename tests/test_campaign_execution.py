@@ -103,8 +103,14 @@ def _interrupted(out: Path, sig: int) -> subprocess.CompletedProcess:
     cmd = [sys.executable, "-m", "sim.bench", *TINY, "--out-dir", str(out)]
     env = {**os.environ, HOLD_ENV: "2"}
     proc = subprocess.Popen(
-        cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env
-    )
+        cmd,
+        cwd=ROOT,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=env,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+    )  # SIGINT at its default: a child of a background job would inherit it ignored
     deadline = time.monotonic() + HANG_GUARD
     while _records(out) < 2 and proc.poll() is None:
         if time.monotonic() > deadline:  # a hang: never signal before 2 episodes are stored
