@@ -48,6 +48,7 @@ from sim.bench.campaign.jobs import (
 )
 from sim.bench.cli import command_line, csv_type
 from sim.bench.oracle import campaign as oracle
+from sim.bench.oracle.occupancy import ORACLE_LINKS
 from sim.bench.report import write_json, write_text
 from sim.bench.strategies import STRATEGIES, available, control_interval
 from sim.cli import EXIT_INTERRUPTED
@@ -190,7 +191,7 @@ def _jobs(
     configs, infeasible = feasible(configs)
     if not configs:
         parser.error("no episode of the grid can be built: " + "; ".join(infeasible.values()))
-    no_ceiling = [a for a in grid.arms if PRESETS[a].n != 2]  # the oracle's grid: 2 links
+    no_ceiling = [a for a in grid.arms if PRESETS[a].n != ORACLE_LINKS]
     pairs = [
         (s, c) for s in strategies for c in configs if not (s == ORACLE and c.arm in no_ceiling)
     ]

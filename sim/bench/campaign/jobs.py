@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 
 from elastic.errors import InputError
+from sim.bench.campaign.schema import DEFAULT_ARM, arm_of
 from sim.bench.strategies import Factory, control_interval, make_factory
 from sim.episode import EpisodeConfig, EpisodeResult, make_world, run_episode
 from sim.latency import PROGRAM_LATENCY, Latency
@@ -88,8 +89,8 @@ def episode_configs(
 def reproduce(r: dict[str, Any], duration: float, latency: Latency = PROGRAM_LATENCY) -> str:
     """The ``sim.dynamic`` command line that replays the ``elastic`` episode of record ``r``."""
     flag = "" if latency == PROGRAM_LATENCY else f" --latency {latency}"
-    arm = r.get("arm", "paper")
-    flag += "" if arm == "paper" else f" --arm {arm}"
+    arm = arm_of(r)
+    flag += "" if arm == DEFAULT_ARM else f" --arm {arm}"
     return (
         f"python -m sim.dynamic --obstacles {r['mode']} --n {r['count']} "
         f"--speed {r['speed']:g} --seed {r['seed']} --legs {LEGS} --duration {duration:g}" + flag

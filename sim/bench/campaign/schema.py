@@ -75,22 +75,31 @@ TICK_LISTS: tuple[str, ...] = ("tick_ms", "tick_ms_all")
 """A run's per-tick wall times: in the episode records, not in the JSON's rows."""
 
 
+DEFAULT_ARM = "paper"
+"""The arm of a row without ``arm`` (written before the campaign had an arm axis)."""
+
+
+def arm_of(r: Mapping[str, Any]) -> str:
+    """A row's ``arm``, :data:`DEFAULT_ARM` when it has none."""
+    return str(r.get("arm", DEFAULT_ARM))
+
+
 def cell_key(r: Mapping[str, Any]) -> tuple[str, int, float, str]:
     """The grid cell of an episode row or a per-cell row: ``(mode, count, speed, arm)`` (a row
     without ``arm``, from before the arm axis, is the paper's arm)."""
-    return (r["mode"], r["count"], r["speed"], r.get("arm", "paper"))
+    return (r["mode"], r["count"], r["speed"], arm_of(r))
 
 
 def episode_key(r: Mapping[str, Any]) -> tuple[str, int, float, int, str]:
     """What matches the rows of two strategies: ``(mode, count, speed, seed, arm)``."""
-    return (r["mode"], r["count"], r["speed"], r["seed"], r.get("arm", "paper"))
+    return (r["mode"], r["count"], r["speed"], r["seed"], arm_of(r))
 
 
 def mode_label(r: Mapping[str, Any]) -> str:
     """A row's mode as the report's tables show it: ``mode``, with ``(arm)`` after it for an arm
     other than the paper's (cells are sorted by :func:`cell_key`, so arms stand side by side)."""
-    arm = r.get("arm", "paper")
-    return r["mode"] if arm == "paper" else f"{r['mode']} ({arm})"
+    arm = arm_of(r)
+    return r["mode"] if arm == DEFAULT_ARM else f"{r['mode']} ({arm})"
 
 
 def oracle_fields(record: Mapping[str, Any]) -> dict[str, Any]:
@@ -106,7 +115,7 @@ def oracle_fields(record: Mapping[str, Any]) -> dict[str, Any]:
 def episode_row(record: Mapping[str, Any]) -> dict[str, Any]:
     """The JSON row of an episode record: :data:`EPISODE_KEYS` first, then its diagnostics
     (without the per-tick lists :data:`TICK_LISTS`)."""
-    record = {"arm": "paper", **record}  # a record from before the arm axis: the paper's arm
+    record = {"arm": arm_of(record), **record}
     row = {k: record[k] for k in EPISODE_KEYS if k not in ORACLE_KEYS}
     row |= oracle_fields(record)
     ordered = {k: row[k] for k in EPISODE_KEYS}

@@ -23,7 +23,7 @@ from collections.abc import Sequence
 from typing import Any
 
 from sim.bench.campaign.aggregate import OURS
-from sim.bench.campaign.schema import cell_key
+from sim.bench.campaign.schema import arm_of, cell_key
 from sim.bench.campaign.stats import ALPHA
 
 CONTACT_FREE_SPEED = 2.0  # target: no contact for elastic at speeds up to this ...
@@ -57,7 +57,7 @@ def _never_beaten(cells: Sequence[dict[str, Any]], rows: Sequence[dict[str, Any]
     misses = [
         {
             "mode": c["mode"],
-            "arm": c.get("arm", "paper"),
+            "arm": arm_of(c),
             "count": c["count"],
             "speed": c["speed"],
             "elastic": rate[(OURS, cell_key(c))],
@@ -156,7 +156,7 @@ def episode_ref(r: dict[str, Any]) -> dict[str, Any]:
     """The keys of an episode record that identify it and say how it went."""
     return {
         "mode": r["mode"],
-        "arm": r.get("arm", "paper"),
+        "arm": arm_of(r),
         "count": r["count"],
         "speed": r["speed"],
         "seed": r["seed"],

@@ -39,7 +39,7 @@ import numpy as np
 
 from sim.bench.campaign.aggregate import ORACLE, OURS, Cell, oracle_columns
 from sim.bench.campaign.jobs import reproduce
-from sim.bench.campaign.schema import ORACLE_KEYS, cell_key, episode_key, mode_label
+from sim.bench.campaign.schema import ORACLE_KEYS, arm_of, cell_key, episode_key, mode_label
 from sim.latency import PROGRAM_LATENCY
 
 SHARE_OF_ORACLE = 0.95  # target: elastic's success >= this fraction of the oracle's, overall
@@ -146,7 +146,7 @@ def summarise(records: Sequence[dict[str, Any]], strategies: Sequence[str]) -> d
 
 def _ref(r: dict[str, Any]) -> dict[str, Any]:
     keys = ("strategy", "mode", "count", "speed", "seed", "contacts", "goals_reached")
-    return {k: r[k] for k in keys} | {"arm": r.get("arm", "paper")}
+    return {k: r[k] for k in keys} | {"arm": arm_of(r)}
 
 
 def missed(records: Sequence[dict[str, Any]], strategy: str = OURS) -> list[dict[str, Any]]:

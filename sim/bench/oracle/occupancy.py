@@ -42,6 +42,8 @@ from elastic.geometry.primitives import point_segment, segment_polygon
 from elastic.planners.cspace_grid import hit_intervals
 from sim.bench.oracle.shapes import ShapeBatch
 
+ORACLE_LINKS = 2
+"""The oracle's grid is for arms of this many links (its closed form knows two)."""
 FULL = 4.0  # half-width (rad) marking "every direction meets"; anything > pi would do
 
 
@@ -68,8 +70,8 @@ def meets(
         link1: link 1's direction intervals ``(centre, half)`` each ``(S1,)`` for these
             positions (:func:`link1_intervals`), when the caller has them.
     """
-    if arm.n != 2:
-        raise InputError(f"the oracle's grid is for 2-link arms, got {arm.n} links")
+    if arm.n != ORACLE_LINKS:
+        raise InputError(f"the oracle's grid is for {ORACLE_LINKS}-link arms, got {arm.n} links")
     l1, l2 = (float(x) for x in arm.lengths)
     rows = _rows(boxes)
     q1 = origin[0] + h * rows
