@@ -60,7 +60,7 @@ vectorised, in batches.
 from __future__ import annotations
 
 import dataclasses
-from typing import NamedTuple
+from typing import ClassVar, NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -133,6 +133,8 @@ class BezierPlanner:
         ik: the tracking IK's tunables (n != 2; default :class:`~bezier.ik_types.IKParams`); its
             ``max_step`` is capped at ``resolution / iterations``.
     """
+
+    warm_start: ClassVar[bool] = True  # run once before serving (elastic.control.plan_service)
 
     def __init__(
         self,

@@ -15,6 +15,10 @@ import os
 import threading
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
 
 _ENV = "ELASTIC_KERNELS"
 _AVAILABLE = importlib.util.find_spec("numba") is not None
@@ -65,3 +69,16 @@ def warm_up() -> None:
     with _warm_lock:
         for fn in list(_WARM_UPS):
             fn()  # each returns at once when its kernels are loaded
+
+
+def kernel_array(a: Any, dtype: Any = float) -> NDArray:
+    """``a`` as a C-contiguous, writable array of ``dtype`` (copied only when it is not one).
+
+    numba specialises a kernel per argument type, and a read-only or non-contiguous array is
+    another type: one type per argument keeps every kernel at the one specialisation
+    :func:`warm_up` compiles. (A scene's packed arrays are read-only where it was built and
+    writable once unpickled in a plan worker: passed as they were, the worker's first plan met a
+    second specialisation of the clearance kernels and loaded it from the disk cache, 27-57 ms
+    where the next plans took 1.3-3 ms.)
+    """
+    return np.require(a, dtype=dtype, requirements=("C", "W"))

@@ -41,15 +41,8 @@ import time
 from numpy.typing import NDArray
 
 from elastic.control.events import Event
-from elastic.control.plan_worker import ProcessWorker, ThreadWorker
-from elastic.control.planning import (
-    AsyncPlanning,
-    Planning,
-    PlanOutcome,
-    PlanRequest,
-    StripFactory,
-    SyncPlanning,
-)
+from elastic.control.plan_service import make_planning
+from elastic.control.planning import PlanOutcome, PlanRequest, StripFactory
 from elastic.errors import InputError
 from elastic.geometry.arm import PlanarArm
 from elastic.geometry.scene import Scene
@@ -58,16 +51,6 @@ from elastic.planners.protocol import Planner
 from elastic.planners.trajectory import Trajectory
 from elastic.strip.elastic_strip import ElasticStrip
 from elastic.strip.status import BROKEN_GOAL, StripStatus
-
-
-def make_planning(
-    planners: dict[str, Planner], arm: PlanarArm, params: ReplannerParams, factory: StripFactory
-) -> Planning:
-    """The plan service of ``params.fallback_mode``: in the tick, or in a worker beside it."""
-    if params.fallback_mode == "sync":
-        return SyncPlanning(planners, arm)
-    worker = ThreadWorker if params.fallback_mode == "thread" else ProcessWorker
-    return AsyncPlanning(worker(planners, arm, factory))
 
 
 class PlanHandler:
@@ -113,7 +96,7 @@ class PlanHandler:
         planners = {"planner": planner}
         if fallback is not None:
             planners["fallback"] = fallback
-        self.planning = make_planning(planners, arm, params, self.factory)
+        self.planning = make_planning(planners, arm, params.fallback_mode, self.factory)
 
     @property
     def asked(self) -> bool:

@@ -4,7 +4,9 @@ Both workers serve one :class:`~elastic.control.planning.PlanRequest` at a time 
 :func:`~elastic.control.planning.run_plan` and keep only the newest request: one submitted while
 another is running waits for it (a planner cannot be interrupted), and replaces any request
 still waiting, which is never run. Both are started on construction and stopped by
-:meth:`close` (idempotent); nothing they start outlives ``close``.
+:meth:`close` (idempotent); nothing they start outlives ``close``. The process warms its planners
+(:mod:`elastic.control.warm`) before it serves, and its constructor returns once it has, so its
+first request is served as fast as the others.
 
 - :class:`ThreadWorker`: a daemon thread. Requests and outcomes are shared objects (no
   copies). It shares the interpreter's lock (GIL) with the control loop: a planner that holds it
@@ -45,10 +47,13 @@ from collections.abc import Mapping
 from multiprocessing.connection import Connection
 
 from elastic.control.planning import AnyPlanner, PlanOutcome, PlanRequest, StripFactory, run_plan
+from elastic.control.warm import warm_planners
 from elastic.errors import InputError
 from elastic.geometry.arm import PlanarArm
 
 _STOP = None  # the message that ends a worker process
+_READY = "ready"  # the worker process's first message: warmed, serving
+_READY_TIMEOUT = 120.0  # s a constructor waits for it (kernels compile when the cache is empty)
 
 
 class ThreadWorker:
@@ -126,6 +131,8 @@ def _serve_process(
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
     try:
+        warm_planners(planners, arm, strip, once=False)
+        conn.send(_READY)
         while True:
             request = conn.recv()
             while request is not _STOP and conn.poll():  # only the newest request is served
@@ -178,6 +185,13 @@ class ProcessWorker:
             warnings.filterwarnings("ignore", ".* is multi-threaded", DeprecationWarning)
             self._process.start()
         child.close()
+        try:
+            ready = self._conn.poll(_READY_TIMEOUT) and self._conn.recv() == _READY
+        except (EOFError, OSError):  # the process died while it warmed
+            ready = False
+        if not ready:
+            self.close()
+            raise RuntimeError("the plan worker process did not start")
 
     def submit(self, request: PlanRequest) -> None:
         """Send ``request``; the process serves the newest request it has."""

@@ -24,19 +24,13 @@ from __future__ import annotations
 
 import math
 import time
+from typing import ClassVar
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from elastic.control.plan_worker import ProcessWorker, ThreadWorker
-from elastic.control.planning import (
-    AsyncPlanning,
-    Planning,
-    PlanOutcome,
-    PlanRequest,
-    StripFactory,
-    SyncPlanning,
-)
+from elastic.control.plan_service import make_planning
+from elastic.control.planning import Planning, PlanOutcome, PlanRequest, StripFactory
 from elastic.errors import PlanningError
 from elastic.geometry.arm import PlanarArm
 from elastic.geometry.scene import Scene
@@ -55,6 +49,8 @@ class ContinuationPlanner:
         planners: the sweeps to try in turn (their arm, speed limit, lattice and horizon).
         margin: δ(τ) of the prediction.
     """
+
+    warm_start: ClassVar[bool] = True  # run once before serving (elastic.control.plan_service)
 
     def __init__(self, planners: tuple[SpaceTimePlanner, ...], margin: Margin) -> None:
         self.planners, self.margin = planners, margin
@@ -104,12 +100,7 @@ class ContinuationSearch:
         self.planner = ContinuationPlanner(sweeps, params.margin)
         self.arm, self.goal, self.params, self.mode = arm, goal, params, mode
         planners = {ROLE: self.planner}
-        self._planning: Planning
-        if mode == "sync":
-            self._planning = SyncPlanning(planners, arm)
-        else:
-            worker = ThreadWorker if mode == "thread" else ProcessWorker
-            self._planning = AsyncPlanning(worker(planners, arm, strip))
+        self._planning: Planning = make_planning(planners, arm, mode, strip)
         self._last = -math.inf  # the replanner's clock at the last request (s)
         self.searches = self.found = 0
 

@@ -19,6 +19,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from elastic.geometry import clearance_reference
 from elastic.geometry.witnesses import LinkWitnesses, external_torques_witnesses
+from elastic.jit import kernel_array
 
 # A ClearanceKernel (elastic.geometry.clearance, which imports this module: its type is not named).
 ClearanceKernel = Any
@@ -63,24 +64,15 @@ def per_obstacle(
     return out.reshape(*batch, kern.m)
 
 
-def _writable(a: ArrayLike) -> NDArray:
-    """``a`` as a C-contiguous, writable float array (copied only when it is not one).
-
-    numba specialises a kernel per argument type, and a read-only array is another type: one
-    type per argument keeps every kernel at the one specialisation :func:`warm_up` compiles.
-    """
-    return np.require(a, dtype=float, requirements=("C", "W"))
-
-
 def _flat(q: NDArray, dt: ArrayLike | None) -> tuple[NDArray, NDArray]:
     """``(q (K, n), dt (K,))``: the batch flattened for the compiled kernels (dt 0 if None)."""
-    flat = _writable(q.reshape(-1, q.shape[-1]))
+    flat = kernel_array(q.reshape(-1, q.shape[-1]))
     if dt is None:
         return flat, np.zeros(len(flat))
     times = np.asarray(dt, dtype=float)
     if times.shape != q.shape[:-1]:
         times = np.broadcast_to(times, q.shape[:-1])
-    return flat, _writable(times.reshape(-1))
+    return flat, kernel_array(times.reshape(-1))
 
 
 def _args(kern: ClearanceKernel) -> tuple:
@@ -88,22 +80,24 @@ def _args(kern: ClearanceKernel) -> tuple:
     if kern.compiled_args is None:
         pk = kern.packed
         if kern.polygon_index.size:
-            verts = np.ascontiguousarray(pk.polygon_vertices, dtype=float)
+            verts = kernel_array(pk.polygon_vertices)
             sat = _distance_kernels().prepare_sat(verts)
         else:
             sat = (np.zeros((0, 0)),) * 9
-        index = np.int64
+        index = kernel_array(pk.circle_index, np.int64)
         kern.compiled_args = (
-            _writable(kern.lengths),
-            _writable(kern.arm.base),
-            _writable(kern.arm.link_radii),
-            (np.asarray(pk.circle_index, dtype=index), pk.circle_center, pk.circle_velocity,
-             pk.circle_radius, pk.circle_path_time, pk.circle_path_offset, pk.circle_path_rate),
-            (np.asarray(pk.polygon_index, dtype=index), pk.polygon_center,
-             pk.polygon_velocity, pk.polygon_radius, pk.polygon_path_time,
-             pk.polygon_path_offset, pk.polygon_path_rate),
+            kernel_array(kern.lengths),
+            kernel_array(kern.arm.base),
+            kernel_array(kern.arm.link_radii),
+            (index, *map(kernel_array, (pk.circle_center, pk.circle_velocity, pk.circle_radius,
+                                     pk.circle_path_time, pk.circle_path_offset,
+                                     pk.circle_path_rate))),
+            (kernel_array(pk.polygon_index, np.int64),
+             *map(kernel_array, (pk.polygon_center, pk.polygon_velocity, pk.polygon_radius,
+                              pk.polygon_path_time, pk.polygon_path_offset,
+                              pk.polygon_path_rate))),
             tuple(sat),
-            _writable(kern.rr),
+            kernel_array(kern.rr),
         )  # fmt: skip
     return kern.compiled_args
 

@@ -9,6 +9,8 @@ for arms of 1 to 3 links (:mod:`elastic.planners.grid_search`; the paper's 2-lin
 
 from __future__ import annotations
 
+from typing import ClassVar
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -104,6 +106,8 @@ class GlobalPlanner:
 
     The scene is treated as static (obstacle velocities are ignored).
     """
+
+    warm_start: ClassVar[bool] = True  # run once before serving (elastic.control.plan_service)
 
     def __init__(
         self,

@@ -48,7 +48,7 @@ import math
 from collections.abc import Callable
 from operator import itemgetter
 from types import ModuleType
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -140,6 +140,8 @@ class OmplPlanner:
         OmplUnavailableError: ompl is not installed.
         InputError, UnknownOptionError: bad arguments.
     """
+
+    warm_start: ClassVar[bool] = True  # run once before serving (elastic.control.plan_service)
 
     def __init__(
         self,

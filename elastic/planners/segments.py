@@ -75,14 +75,6 @@ def segments_free(
     return ok & ~unresolved
 
 
-def _c(x: NDArray) -> NDArray:
-    """``x`` as a writable C-contiguous float array (copied only when needed): one numba
-    specialisation per kernel, whatever the caller's flags."""
-    if x.dtype == np.float64 and x.flags.c_contiguous and x.flags.writeable:
-        return x
-    return np.require(x, dtype=float, requirements=["C", "W"])
-
-
 def kernel_geometry(arm: PlanarArm, scene: Scene) -> tuple | None:
     """The compiled kernels' arrays for ``arm`` (any number of links) in ``scene``: ``(lengths
     (n,), link radii (n,), base (2,), disc centres (Mc, 2), disc radii (Mc,), sat)``, ``sat`` the
@@ -97,11 +89,18 @@ def kernel_geometry(arm: PlanarArm, scene: Scene) -> tuple | None:
         from elastic.geometry import distance_kernels
 
         # as ClearanceKernel's own call, so the kernel has one specialisation
-        sat = tuple(distance_kernels.prepare_sat(np.ascontiguousarray(pk.polygon_vertices, float)))
+        sat = tuple(distance_kernels.prepare_sat(jit.kernel_array(pk.polygon_vertices)))
     else:
         sat = (np.zeros((0, 0)),) * 9
-    centers = _c(pk.circle_center.reshape(-1, 2))
-    return _c(arm.lengths), _c(arm.link_radii), _c(arm.base), centers, _c(pk.circle_radius), sat
+    centers = jit.kernel_array(pk.circle_center.reshape(-1, 2))
+    return (
+        jit.kernel_array(arm.lengths),
+        jit.kernel_array(arm.link_radii),
+        jit.kernel_array(arm.base),
+        centers,
+        jit.kernel_array(pk.circle_radius),
+        sat,
+    )
 
 
 class SegmentChecker:
@@ -116,7 +115,7 @@ class SegmentChecker:
     def __init__(self, arm: PlanarArm, scene: Scene, margin: float) -> None:
         self.arm, self.scene, self.margin = arm, scene, float(margin)
         self.geo = kernel_geometry(arm, scene)
-        self.reach = _c(arm.reach)
+        self.reach = jit.kernel_array(arm.reach)
 
     def clearance(self, q: NDArray) -> NDArray:
         """``(K,)`` ``Scene.clearance`` of ``q (K, n)`` (length units; the arm's own terms too)."""
@@ -128,7 +127,7 @@ class SegmentChecker:
             return self.clearance(q) - self.margin
         from elastic.planners import segment_kernels as k
 
-        return k.configs_rho(_c(q), self.geo, self.margin)
+        return k.configs_rho(jit.kernel_array(q), self.geo, self.margin)
 
     def free(
         self, qa: NDArray, qb: NDArray, ra: NDArray, rb: NDArray, depth: int = EDGE_DEPTH
@@ -140,7 +139,7 @@ class SegmentChecker:
             return segments_free(self.clearance, self.reach, qa, qb, ra, rb, self.margin, depth)
         from elastic.planners import segment_kernels as k
 
-        qa, qb, ra, rb = (_c(x) for x in (qa, qb, ra, rb))
+        qa, qb, ra, rb = (jit.kernel_array(x) for x in (qa, qb, ra, rb))
         return k.segments_free(qa, qb, ra, rb, self.reach, self.geo, self.margin, int(depth))
 
 
