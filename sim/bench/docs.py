@@ -84,6 +84,13 @@ BENCHMARKS: tuple[Benchmark, ...] = (
         "beside from-scratch replanning.",
     ),
     Benchmark(
+        "bench-startup",
+        "The start-up",
+        "python -m sim.bench.startup --repeats 5 --empty-repeats 1 --requests 200",
+        "The arm's first motion after a controller is built (kernel cache as is, and empty), "
+        "kernels compiled inside the loop, and the plan worker's round trips.",
+    ),
+    Benchmark(
         "bench-bezier-n",
         "n-link Bezier beside OMPL",
         "python -m sim.bench.bezier_n --repeats 3 --queries 10",
