@@ -3,13 +3,20 @@ coarse one finds no path; the rows keep the resolution's spacing and are certifi
 
 from __future__ import annotations
 
+from contextlib import nullcontext
+
 import numpy as np
 import pytest
 
 from bezier import paper
+from elastic import jit
 from elastic.errors import PlanningError
+from elastic.geometry.arm import PRESETS
+from elastic.geometry.scene import Circle, Polygon, Scene
 from elastic.planners import global_planner
+from elastic.planners.certify import certify_path
 from elastic.planners.global_planner import COARSE_DEG, GlobalPlanner
+from elastic.planners.segments import SegmentChecker
 from tests.oracle import path_collides
 
 SCENE = paper.SCENARIOS["1b"]  # its straight line is blocked: the grid runs
@@ -46,3 +53,26 @@ def test_the_grid_method_and_coarse_resolutions_search_once(monkeypatch):
     GlobalPlanner(paper.ARM, 1.0, "grid").plan(paper.PARK, paper.GOAL, SCENE)
     GlobalPlanner(paper.ARM, 5.0).plan(paper.PARK, paper.GOAL, SCENE)
     assert calls == [1.0, 5.0]
+
+
+@pytest.mark.parametrize("kernels", ["compiled", "numpy"])
+@pytest.mark.parametrize("arm_name", ["paper", "3link"])
+def test_the_final_certificate_gives_certify_paths_verdict(kernels: str, arm_name: str) -> None:
+    """The planner's own certificate of its result (``_certified``, compiled where it can) and
+    ``certify_path`` agree on seeded random paths, free and colliding, in a mixed scene."""
+    arm = PRESETS[arm_name]
+    scene = Scene([Circle((-9.0, 8.0), 1.2), Circle((6.0, 11.0), 0.8),
+                   Polygon([(-4, -12), (-1, -12), (-2, -9)])])  # fmt: skip
+    rng = np.random.default_rng(3)
+    verdicts = []
+    with jit.reference_only() if kernels == "numpy" else nullcontext():
+        for _ in range(60):
+            start = rng.uniform(arm.lower, arm.upper) if arm.has_limits else rng.uniform(-3, 3, 2)
+            rows = start + np.cumsum(rng.normal(0.0, 0.15, (8, arm.n)), axis=0)
+            rows = arm.clip(rows)
+            for margin in (0.0, 0.3):
+                check = SegmentChecker(arm, scene, margin)
+                want = certify_path(arm, scene, rows, margin=margin).ok
+                assert global_planner._certified(check, rows) == want
+                verdicts.append(want)
+    assert any(verdicts) and not all(verdicts)  # both verdicts were met

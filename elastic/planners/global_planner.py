@@ -40,6 +40,8 @@ COARSE_DEG = 5.0
 """The spacing (degrees) at which ``"auto"`` tries the grid before the planner's resolution: on
 the paper's scene 1b (its straight line blocked) the grid at 1 degree, 360^2 cells, cost 15x the
 straight line of the other scenes; at 5 degrees it is 72^2."""
+CERTIFY_DEPTH = 10
+"""Bisection depth of the final certificate of a path (``certify_path``'s default)."""
 
 
 def four_ways(start: NDArray, goal: NDArray) -> NDArray:
@@ -310,7 +312,19 @@ class GlobalPlanner:
         check = SegmentChecker(self.arm, scene, self.margin)
         rows, _ = grid_search(self.arm, scene, start, goals, self.margin, res, check)
         rows = shortcut(check, rows)
-        cert = certify_path(self.arm, scene, rows, margin=self.margin)
-        if not cert.ok:  # the edges were certified; this would be a bug, never return it
-            raise PlanningError(f"internal: grid path failed certification at {cert.bad_segment}")
+        if not _certified(check, rows):  # the edges were certified: a bug, never return it
+            raise PlanningError("internal: the grid path failed certification")
         return rows
+
+
+def _certified(check: SegmentChecker, rows: NDArray) -> bool:
+    """``certify_path(arm, scene, rows, margin=...).ok`` (static scene: the rows' clearance above
+    the margin, every segment by the bubble bound bisected to :data:`CERTIFY_DEPTH`) by the
+    checker's compiled kernels, with the checker the grid search built: the numpy certificate
+    took 25 % of a 1-degree plan on the paper's scene 1b (``tests/test_global_coarse.py``
+    compares the two verdicts). The straight line keeps ``certify_path``: building a checker
+    costs more than its few rows."""
+    rho = check.rho(rows)
+    if not (rho > 0).all():  # NaN counts as collision
+        return False
+    return bool(check.free(rows[:-1], rows[1:], rho[:-1], rho[1:], CERTIFY_DEPTH).all())
