@@ -1,10 +1,10 @@
 """The arms an episode can run: presets or custom lengths, their radii, limits and end points.
 
 An episode names its arm by ``EpisodeConfig.arm``: a preset of :data:`elastic.geometry.arm.PRESETS`
-("paper", "3link", "5link") or link lengths ``"8,6,4"``. ``link_radius`` and ``joint_limits``
-override the arm's own (None keeps them: a preset's radii and limits; :data:`DEFAULT_RADIUS` and
-no limits for "paper", as the demo always had, and for custom lengths, whose non-adjacent links are
-checked against each other). The shuttle's two ends
+("paper", "3link", "5link", "7link") or link lengths ``"8,6,4"``. ``link_radius`` and
+``joint_limits`` override the arm's own (None keeps them: a preset's radii and limits;
+:data:`DEFAULT_RADIUS` and no limits for "paper", as the demo always had, and for custom lengths,
+whose non-adjacent links are checked against each other). The shuttle's two ends
 (:func:`shuttle_ends`) are the paper's PARK and GOAL for "paper", the configurations in
 :data:`PRESET_ENDS` for the other presets (collision-free against the arm itself and within its
 limits; the layouts keep obstacles off them), and for custom lengths PARK and GOAL padded with
@@ -35,10 +35,14 @@ PRESET_ENDS: dict[str, tuple[tuple[float, ...], tuple[float, ...]]] = {
         (math.pi / 2, math.pi / 8, math.pi / 8, math.pi / 8, math.pi / 8),
         (3 * math.pi / 4, math.pi / 4, math.pi / 4, math.pi / 8, 0.0),
     ),
+    "7link": (
+        (math.pi / 2,) + (math.pi / 12,) * 6,
+        (3 * math.pi / 4,) + (math.pi / 6,) * 3 + (math.pi / 12,) * 2 + (0.0,),
+    ),
 }
-"""``name -> (park, goal)``: the shuttle's ends per preset (rad). The 3- and 5-link ends point
-the arm up and bend it to the left as the paper's PARK and GOAL do (the end effector at about
-(-6, 14) and (-13, 3)), well inside the joint limits and far from self-collision."""
+"""``name -> (park, goal)``: the shuttle's ends per preset (rad). The 3-, 5- and 7-link ends
+point the arm up and bend it to the left as the paper's PARK and GOAL do (the end effector at
+about (-6, 14) and (-13, 3)), well inside the joint limits and far from self-collision."""
 
 
 def parse_lengths(text: str) -> tuple[float, ...]:

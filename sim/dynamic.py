@@ -16,10 +16,9 @@ run ends early: the recording is closed and the summary printed and written, bot
 interrupted), 143 after SIGTERM (the recording is closed and a web viewer stopped, no summary).
 Output into a pipe that closes early (``| head``) ends quietly.
 
-The arm is the paper's 2-link arm by default; ``--arm 3link`` or ``--arm 5link`` take the other
-presets (joint limits, tapering links, self-collision; :data:`elastic.geometry.arm.PRESETS`),
-``--arm
-8,6,4`` any lengths, with ``--link-radius`` and ``--limits`` overriding the arm's own
+The arm is the paper's 2-link arm by default; ``--arm 3link``, ``5link`` or ``7link`` take the
+other presets (joint limits, tapering links, self-collision; :data:`elastic.geometry.arm.PRESETS`),
+``--arm 8,6,4`` any lengths, with ``--link-radius`` and ``--limits`` overriding the arm's own
 (:mod:`sim.arms`). The summary counts the ticks the arm spent outside its limits.
 
 Example::

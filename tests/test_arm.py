@@ -403,12 +403,18 @@ def test_cache_key_tells_arms_apart() -> None:
 def test_presets_are_reach_comparable_and_valid() -> None:
     from elastic.geometry.arm import PRESETS
 
-    assert set(PRESETS) >= {"paper", "3link", "5link"}
+    assert set(PRESETS) >= {"paper", "3link", "5link", "7link"}
     paper = PRESETS["paper"]
     np.testing.assert_array_equal(paper.lengths, [10.0, 7.0])
     assert paper.link_radius == 0.0 and not paper.has_limits and not paper.self_collision
-    for name, n in (("3link", 3), ("5link", 5)):
+    for name, n in (("3link", 3), ("5link", 5), ("7link", 7)):
         arm = PRESETS[name]
         assert arm.n == n and arm.reach[0] == pytest.approx(17.0)
         assert arm.has_limits and arm.self_collision and arm.self_pairs.size
         assert np.all(arm.upper - arm.lower > np.pi)  # every joint has room to move
+        np.testing.assert_allclose((arm.lower[0], arm.upper[0]), (-np.pi, np.pi))
+        np.testing.assert_allclose(arm.lower[1:], -2.6)
+        np.testing.assert_allclose(arm.upper[1:], 2.6)
+        radii = arm.link_radii
+        assert radii[0] == pytest.approx(0.2) and radii[-1] == pytest.approx(0.1)
+        assert np.all(np.diff(radii) < 0)  # tapering toward the end effector

@@ -42,7 +42,7 @@ def test_preset_ends_are_inside_the_limits_and_free_of_the_arm_itself(name):
     assert not np.allclose(park, goal)
 
 
-@pytest.mark.parametrize("name", ["3link", "5link"])
+@pytest.mark.parametrize("name", ["3link", "5link", "7link"])
 @pytest.mark.parametrize("mode", MODES)
 def test_preset_ends_are_clear_of_the_seeded_layouts(name, mode):
     for seed in range(3):
@@ -166,7 +166,7 @@ def test_ticks_with_the_arm_touching_itself_are_counted():
     assert result.to_json()["self_collisions"] == result.self_collisions
 
 
-@pytest.mark.parametrize("name", ["3link", "5link"])
+@pytest.mark.parametrize("name", ["3link", "5link", "7link"])
 def test_the_elastic_controller_keeps_a_preset_inside_its_limits(name):
     config = EpisodeConfig(arm=name, mode="moving", n_obstacles=3, duration=4.0, rate=50.0)
     result = run_episode(config)
