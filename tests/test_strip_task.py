@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from elastic.errors import InputError
-from elastic.geometry.arm import PlanarArm
+from elastic.geometry.arm import PRESETS, PlanarArm
 from elastic.geometry.scene import Circle, Scene
 from elastic.params import StripParams
 from elastic.planners.trajectory import Trajectory
@@ -78,3 +78,74 @@ def test_task_consistent_is_off_by_default_and_validated() -> None:
     assert StripParams().task_consistent is False
     with pytest.raises(InputError):
         StripParams(task_consistent="yes")  # type: ignore[arg-type]
+
+
+# The 7-link preset, redundant by 5: the end effector sweeps an arc while the arm, bent at
+# joint 4 (the end of link 3) back toward the base, turns about its base. A disc just beyond
+# that corner, radially outward from the base at the middle of the path, is near a middle
+# link and far from the end effector's path (geometry checked in the test).
+ARM7 = PRESETS["7link"]
+Q7_0 = np.array([0.9, 0.1, 0.1, 0.1, 2.0, 0.6, 0.3])
+Q7_1 = np.array([1.5, 0.1, 0.1, 0.1, 2.0, 0.6, 0.3])
+DISC_R, DISC_GAP = 0.6, 0.2
+
+
+def _disc_7link() -> np.ndarray:
+    """The disc's centre: ``DISC_GAP`` beyond the corner (joint 4) at the path's middle."""
+    corner = ARM7.fk(0.5 * (Q7_0 + Q7_1))[4]
+    return corner + corner / np.linalg.norm(corner) * (DISC_R + ARM7.link_radii[3] + DISC_GAP)
+
+
+def _capsule_gaps(arm: PlanarArm, q: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """``(N, n)`` distance from point ``c`` to each link's capsule at each row of ``q`` (brute
+    force: 400 samples along each centreline)."""
+    a, b = arm.segments(q)
+    s = np.linspace(0.0, 1.0, 400)[:, None, None, None]
+    pts = a[None] + s * (b - a)[None]  # (S, N, n, 2)
+    return np.linalg.norm(pts - c, axis=-1).min(axis=0) - arm.link_radii
+
+
+def _self_gap(arm: PlanarArm, q: np.ndarray) -> float:
+    """Least gap between non-adjacent link capsules over the rows of ``q`` (sampled)."""
+    a, b = arm.segments(q)
+    s = np.linspace(0.0, 1.0, 60)[:, None, None]
+    best = np.inf
+    for i, j in arm.self_pairs.tolist():
+        pi = a[None, :, i] + s * (b - a)[None, :, i]  # (S, N, 2)
+        pj = a[None, :, j] + s * (b - a)[None, :, j]
+        d = np.linalg.norm(pi[:, None] - pj[None], axis=-1).min(axis=(0, 1))
+        best = min(best, float((d - arm.link_radii[i] - arm.link_radii[j]).min()))
+    return best
+
+
+def _run_7link(task: bool, updates: int = 40) -> np.ndarray:
+    rows = Q7_0 + np.linspace(0, 1, 25)[:, None] * (Q7_1 - Q7_0)
+    scene = Scene([Circle(_disc_7link(), DISC_R)])
+    strip = ElasticStrip(ARM7, Trajectory(rows), StripParams(predict=False, task_consistent=task))
+    for _ in range(updates):
+        strip.update(scene, Q7_0, 0.0)
+    assert strip.status.ok
+    return strip.configs
+
+
+def test_task_consistent_strip_on_the_7link_arm_moves_the_links_and_keeps_the_path() -> None:
+    rows = Q7_0 + np.linspace(0, 1, 25)[:, None] * (Q7_1 - Q7_0)
+    path = ARM7.end_effector(rows)
+    c = _disc_7link()
+    # The setup: the plan passes DISC_GAP from the disc at its middle, by link 3 (a middle
+    # link), its ends are far from it, and the end effector's path stays far from it.
+    gaps = _capsule_gaps(ARM7, rows, c) - DISC_R
+    assert gaps.min() == pytest.approx(DISC_GAP, abs=0.02)
+    assert np.unravel_index(gaps.argmin(), gaps.shape) == (12, 3)
+    assert gaps[[0, -1]].min() > 1.5
+    assert _distance_to_polyline(c[None], path)[0] - DISC_R > 3.0
+    deviation = {}
+    for task in (True, False):
+        q = _run_7link(task)
+        assert (_capsule_gaps(ARM7, q, c) - DISC_R).min() > DISC_GAP + 0.5  # moved away from it
+        assert ARM7.within_limits(q).all()
+        assert _self_gap(ARM7, q) > 0.5
+        deviation[task] = np.max(_distance_to_polyline(ARM7.end_effector(q), path))
+    assert deviation[True] < 0.02  # the task-consistent strip kept the end effector's path
+    assert deviation[False] > 1.0  # the default strip, same scene, leaves it (the test can fail)
+    assert deviation[True] < 0.01 * deviation[False]
