@@ -14,6 +14,7 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
+from bezier import plan_compiled
 from bezier.curve import bernstein
 from bezier.ik_types import limits_of, within
 from elastic.geometry.angles import TWO_PI
@@ -81,6 +82,10 @@ class PlanContext:
         self._basis: dict[int, NDArray] = {}  # degree -> Bernstein matrix at t_dense
         self.reasons: list[str] = []
         self.hits: set[int] = set()  # obstacles tracked curves collided with (n != 2)
+        self.compiled = plan_compiled.eligible(arm, self.obs)
+        self.geo = plan_compiled.geometry(
+            arm, self.r_in, self.r_out, resolution, margin, self.exact_below
+        )
 
     def dense(self, control: NDArray) -> NDArray:
         """``(K, D, 2)`` curve points at ``t_dense`` (the Bernstein matrix cached per degree)."""
@@ -208,6 +213,8 @@ class PlanContext:
         stage: str,
     ) -> BezierPlan | None:
         """Check a batch of control polygons ``(K, m+2, 2)``; the first certified one wins."""
+        if self.compiled:
+            return self._try_compiled(control, meta, space, elbow, stage)
         if space == "workspace":
             q_dense, reach = self.workspace_dense(control, elbow)
         else:
@@ -252,6 +259,39 @@ class PlanContext:
                 idx, k = meta[int(c)]
                 return BezierPlan(Trajectory(done[1]), space, control[c], done[0], idx, k, stage)
         return None
+
+    def _try_compiled(
+        self,
+        control: NDArray,
+        meta: Sequence[tuple[tuple[int, ...], NDArray]],
+        space: str,
+        elbow: str,
+        stage: str,
+    ) -> BezierPlan | None:
+        """:meth:`try_candidates` by :func:`bezier.plan_compiled.try_batch`: the same reasons,
+        ``last`` and winner (to rounding)."""
+        self.dense(control[:1])  # the Bernstein matrix of this degree, cached
+        basis = self._basis[control.shape[-2] - 1]
+        got = plan_compiled.try_batch(
+            self.obs, control, basis, self.t_dense, space == "workspace", self.geo, elbow,
+            self.start, self.goal,
+        )  # fmt: skip
+        self.last = (control, got.q_dense, got.reach, got.clear)
+        why = (
+            "",
+            f"{stage}: every curve leaves the reachable annulus",
+            f"{stage}: every reachable curve ends a whole turn from the goal",
+            f"{stage}: every reachable curve collides",
+        )[got.why]
+        if why:
+            self.reasons.append(why)
+        if got.refused:
+            self.reasons.append("a curve free when densely sampled could not be certified")
+        if got.winner < 0:
+            return None
+        idx, k = meta[got.winner]
+        traj = Trajectory(got.q)
+        return BezierPlan(traj, space, control[got.winner], got.t, idx, k, stage)
 
 
 def batches(items: list, size: int = _BATCH) -> Iterator[list]:

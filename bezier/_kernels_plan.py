@@ -1,0 +1,305 @@
+"""Compiled candidate curves of the 2-link Bezier planner (numba; see :mod:`elastic.jit`).
+
+:func:`try_batch` is :meth:`bezier.candidates.PlanContext.try_candidates` for a batch of control
+polygons in one call, and :func:`paper_stage` the paper's whole stage of
+:meth:`bezier.planner.BezierPlanner.plan_detailed` (end-point checks, frame, obstacle reduction,
+the gains) ending in it; the numpy code of :mod:`bezier.candidates`, :mod:`bezier.reduction` and
+:mod:`bezier.planner` is the reference, operation for operation: the curve ``P(t) = sum_i C(n, i)
+(1 - t)^(n - i) t^i p_i``, the closed-form IK, the unwrapping, the coarse-to-fine dense check,
+the ranking by clearance, the sampling at the resolution with bisection, and the certificate of
+:mod:`bezier._kernels_certify`. The two agree to rounding (the Bernstein sums are summed in
+another order than numpy's matrix product); the tests compare them.
+
+``geo = (l1, l2, base_x, base_y, r_in, r_out, resolution, margin, exact_below, reach_0,
+reach_1)``; ``scene`` as in :mod:`bezier._kernels_certify`. Arms without limits or self-collision.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from bezier._kernels_certify import certify, clearances
+
+_njit = numba.njit(cache=True, nogil=True, error_model="numpy")
+TWO_PI = 2.0 * math.pi
+MAX_BISECT = 40  # rounds of halving over-long row intervals (bezier.candidates._MAX_BISECT)
+MAX_REFINE = 8  # rounds of bisecting a rejected segment (bezier.candidates._MAX_REFINE)
+MAX_DEPTH = 10  # certify_path's default bisection depth
+
+
+@_njit
+def ik(x, y, geo, elbow):
+    """``(q1, q2, inside)`` of the end-effector point ``(x, y)`` on ``elbow`` (+1 up, -1 down):
+    :meth:`bezier.candidates.PlanContext.ik` for one point."""
+    l1, l2, r_in, r_out = geo[0], geo[1], geo[4], geo[5]
+    x = x - geo[2]
+    y = y - geo[3]
+    r2 = x * x + y * y
+    tol = 1e-9 * r_out
+    lo = max(r_in - tol, 0.0)
+    ok = r2 >= lo * lo and r2 <= (r_out + tol) * (r_out + tol)
+    c2 = min(max((r2 - l1 * l1 - l2 * l2) / (2 * l1 * l2), -1.0), 1.0)
+    s2 = math.sqrt(1.0 - c2 * c2)
+    if elbow < 0:
+        s2 = -s2
+    q2 = math.atan2(s2, c2)
+    c, d = l1 + l2 * c2, l2 * s2  # arg((x + i y) conj(c + i d))
+    q1 = math.atan2(y * c - x * d, x * c + y * d)
+    return q1, q2, ok
+
+
+@_njit
+def _point(control, coef, t):
+    """The curve ``control (P, 2)`` at ``t``: ``sum_i C(n, i) (1 - t)^(n - i) t^i p_i``."""
+    deg = control.shape[0] - 1
+    x = 0.0
+    y = 0.0
+    for i in range(deg + 1):
+        b = coef[i] * (1.0 - t) ** float(deg - i) * t ** float(i)
+        x += b * control[i, 0]
+        y += b * control[i, 1]
+    return x, y
+
+
+@_njit
+def _row(control, coef, t, space, geo, elbow, q_dense, out, r):
+    """Row ``r`` of ``out`` at curve parameter ``t``; workspace curves are mapped by IK and put
+    on the turn of ``q_dense`` interpolated at ``t``. Returns whether it is reachable."""
+    x, y = _point(control, coef, t)
+    if space == 0:
+        out[r, 0], out[r, 1] = x, y
+        return True
+    q1, q2, ok = ik(x, y, geo, elbow)
+    d = q_dense.shape[0]
+    f = t * (d - 1)
+    i = min(int(f), d - 2)
+    f = f - i
+    ref0 = q_dense[i, 0] * (1.0 - f) + q_dense[i + 1, 0] * f
+    ref1 = q_dense[i, 1] * (1.0 - f) + q_dense[i + 1, 1] * f
+    out[r, 0] = q1 + TWO_PI * np.rint((ref0 - q1) / TWO_PI)
+    out[r, 1] = q2 + TWO_PI * np.rint((ref1 - q2) / TWO_PI)
+    return ok
+
+
+@_njit
+def _dense(control, basis, space, geo, elbow, start, q):
+    """``q (D, 2)``: the curve at the dense parameters (``basis (D, P)``), mapped by IK and
+    unwrapped onto the start's turn for workspace curves; returns reachability."""
+    d = basis.shape[0]
+    ok = True
+    for r in range(d):
+        x = 0.0
+        y = 0.0
+        for i in range(control.shape[0]):
+            x += basis[r, i] * control[i, 0]
+            y += basis[r, i] * control[i, 1]
+        if space == 0:
+            q[r, 0], q[r, 1] = x, y
+        else:
+            q[r, 0], q[r, 1], inside = ik(x, y, geo, elbow)
+            ok = ok and inside
+    if space == 0:
+        return True
+    for k in range(2):  # unwrapped: consecutive samples less than pi apart
+        acc = 0.0
+        first = q[0, k]
+        prev = q[0, k]
+        for r in range(1, d):
+            jump = q[r, k] - prev
+            jump -= TWO_PI * np.rint(jump / TWO_PI)
+            prev = q[r, k]
+            acc += jump
+            q[r, k] = first + acc
+        turn = TWO_PI * np.rint((start[k] - q[0, k]) / TWO_PI)
+        for r in range(d):
+            q[r, k] += turn
+    return ok
+
+
+@_njit
+def _interp(x, xp, fp):
+    """``np.interp(x, xp, fp)`` for a scalar ``x`` and non-decreasing ``xp`` (its formula)."""
+    n = xp.shape[0]
+    if x < xp[0]:
+        return fp[0]
+    if x >= xp[n - 1]:
+        return fp[n - 1]
+    lo, hi = 0, n - 1  # the last j with xp[j] <= x
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        if xp[mid] <= x:
+            lo = mid
+        else:
+            hi = mid
+    if xp[lo] == x:
+        return fp[lo]
+    slope = (fp[lo + 1] - fp[lo]) / (xp[lo + 1] - xp[lo])
+    return slope * (x - xp[lo]) + fp[lo]
+
+
+@_njit
+def _sample(control, coef, space, geo, elbow, q_dense, t_dense, start, goal):
+    """``(t (N,), q (N, 2))`` rows on the curve with every joint step <= resolution
+    (:meth:`bezier.candidates.PlanContext.sample`); ``N = 0`` when the curve is refused."""
+    res = geo[6]
+    d = q_dense.shape[0]
+    s = np.empty(d)
+    s[0] = 0.0
+    for r in range(1, d):
+        step = max(abs(q_dense[r, 0] - q_dense[r - 1, 0]), abs(q_dense[r, 1] - q_dense[r - 1, 1]))
+        s[r] = s[r - 1] + step
+    total = s[d - 1]
+    n_seg = max(1, int(np.ceil(total / (0.9 * res))))
+    t = np.empty(n_seg + 1)
+    step = total / n_seg
+    for i in range(n_seg + 1):
+        x = i * step if step != 0 else (i / n_seg) * total
+        t[i] = _interp(total if i == n_seg else x, s, t_dense)
+    t[0], t[n_seg] = 0.0, 1.0
+    q = np.empty((n_seg + 1, 2))
+    ok = np.empty(n_seg + 1, dtype=np.bool_)
+    for i in range(n_seg + 1):
+        ok[i] = _row(control, coef, t[i], space, geo, elbow, q_dense, q, i)
+    done = False
+    for _ in range(MAX_BISECT):
+        m = t.shape[0]
+        for i in range(m):
+            if not ok[i]:
+                return np.empty(0), np.empty((0, 2))
+        bad = 0
+        for i in range(m - 1):
+            if max(abs(q[i + 1, 0] - q[i, 0]), abs(q[i + 1, 1] - q[i, 1])) > res:
+                bad += 1
+        if bad == 0:
+            done = True
+            break
+        t2, q2, ok2 = np.empty(m + bad), np.empty((m + bad, 2)), np.empty(m + bad, np.bool_)
+        j = 0
+        for i in range(m):
+            t2[j], q2[j, 0], q2[j, 1], ok2[j] = t[i], q[i, 0], q[i, 1], ok[i]
+            j += 1
+            if i < m - 1 and max(abs(q[i + 1, 0] - q[i, 0]), abs(q[i + 1, 1] - q[i, 1])) > res:
+                t2[j] = 0.5 * (t[i] + t[i + 1])
+                ok2[j] = _row(control, coef, t2[j], space, geo, elbow, q_dense, q2, j)
+                j += 1
+        t, q, ok = t2, q2, ok2
+    if not done:
+        return np.empty(0), np.empty((0, 2))
+    m = t.shape[0]
+    for k in range(2):  # the continuation must end at the goal as given
+        if np.rint((q[m - 1, k] - goal[k]) / TWO_PI) != 0:
+            return np.empty(0), np.empty((0, 2))
+        q[0, k], q[m - 1, k] = start[k], goal[k]
+    for i in range(m - 1):
+        if max(abs(q[i + 1, 0] - q[i, 0]), abs(q[i + 1, 1] - q[i, 1])) > res:
+            return np.empty(0), np.empty((0, 2))
+    return t, q
+
+
+@_njit
+def _certified(control, coef, space, geo, elbow, q_dense, t, q, scene):
+    """Rows certified by :func:`bezier._kernels_certify.certify`, bisecting on the curve the
+    segments it rejects (:meth:`bezier.candidates.PlanContext.certify`). Returns ``(t, q,
+    status)``: status 0 certified, 1 refused, 2 still rejected after the refinements."""
+    margin = geo[7]
+    reach = geo[9:11]
+    m = t.shape[0]
+    cap = m + MAX_REFINE + 1
+    tt, qq, rho = np.empty(cap), np.empty((cap, 2)), np.empty(cap)
+    tt[:m] = t
+    qq[:m] = q
+    known = 0
+    for _ in range(MAX_REFINE + 1):
+        j = certify(qq, m, rho, reach, margin, scene, MAX_DEPTH, -1, known)
+        known = m
+        if j < 0:
+            return tt[:m].copy(), qq[:m].copy(), 0
+        if not min(rho[j] + margin, rho[j + 1] + margin) > margin:  # NaN counts as collision
+            return t, q, 1
+        tm = 0.5 * (tt[j] + tt[j + 1])
+        for i in range(m, j + 1, -1):  # make room at j + 1
+            tt[i] = tt[i - 1]
+            qq[i, 0], qq[i, 1] = qq[i - 1, 0], qq[i - 1, 1]
+            rho[i] = rho[i - 1]
+        tt[j + 1] = tm
+        if not _row(control, coef, tm, space, geo, elbow, q_dense, qq, j + 1):
+            return t, q, 1
+        arm, circ, cidx, poly, pidx, sat = scene
+        clearances(qq, j + 1, j + 2, 1, rho, arm, circ, cidx, poly, pidx, sat, np.inf, -1)
+        rho[j + 1] -= margin
+        m += 1
+    return t, q, 2
+
+
+@_njit
+def try_batch(control, coef, basis, t_dense, space, geo, elbow, start, goal, scene, q_dense,
+              reach, clear):  # fmt: skip
+    """The first certified curve of the batch ``control (K, P, 2)``, the most clearance first.
+
+    Fills ``q_dense (K, D, 2)``, ``reach (K,)`` and ``clear (K, D)`` as ``try_candidates``
+    leaves ``ctx.last`` (clearance at every 4th sample, at all for the survivors, +inf
+    elsewhere; not measured for unreachable curves). Returns ``(winner, t, q, why, refused)``:
+    the index (-1 for none) and its rows; ``why`` 0, or 1 / 2 / 3 when no curve is reachable /
+    reachable and ending at the goal / reachable and free (the reasons of try_candidates);
+    ``refused`` how many free curves failed certification after the refinements.
+    """
+    k_count, d = control.shape[0], basis.shape[0]
+    margin, exact = geo[7], geo[8]
+    arm, circ, cidx, poly, pidx, sat = scene
+    free = np.zeros(k_count, dtype=np.bool_)
+    at_goal = np.zeros(k_count, dtype=np.bool_)
+    score = np.empty(k_count)
+    any_reach = False
+    any_goal = False
+    any_free = False
+    for c in range(k_count):
+        reach[c] = _dense(control[c], basis, space, geo, elbow, start, q_dense[c])
+        for r in range(d):
+            clear[c, r] = np.inf
+        good = True
+        for k in range(2):
+            if np.rint((q_dense[c, d - 1, k] - goal[k]) / TWO_PI) != 0:
+                good = False
+        at_goal[c] = good
+        if not reach[c]:
+            continue
+        any_reach = True
+        any_goal = any_goal or good
+        qc, cc = q_dense[c], clear[c]
+        clearances(qc, 0, d, 4, cc, arm, circ, cidx, poly, pidx, sat, exact, -1)
+        low = np.inf
+        for r in range(0, d, 4):  # coarse to fine: every 4th sample first
+            low = min(low, cc[r])
+        if low > margin:
+            for f in range(1, 4):
+                clearances(qc, f, d, 4, cc, arm, circ, cidx, poly, pidx, sat, exact, -1)
+            for r in range(d):
+                low = min(low, cc[r])
+        free[c] = low > margin
+        any_free = any_free or free[c]
+        score[c] = np.rint(low * 1e9) / 1e9  # np.round(low, 9)
+    why = 1 if not any_reach else (2 if not any_goal else (0 if any_free else 3))
+    order = np.empty(k_count, dtype=np.int64)
+    count = 0
+    for c in range(k_count):
+        if free[c] and at_goal[c]:
+            j = count  # insertion by (-score, index)
+            while j > 0 and score[order[j - 1]] < score[c]:
+                order[j] = order[j - 1]
+                j -= 1
+            order[j] = c
+            count += 1
+    refused = 0
+    for o in range(count):
+        c = order[o]
+        t, q = _sample(control[c], coef, space, geo, elbow, q_dense[c], t_dense, start, goal)
+        if t.shape[0] == 0:
+            continue
+        t, q, status = _certified(control[c], coef, space, geo, elbow, q_dense[c], t, q, scene)
+        if status == 0:
+            return c, t, q, why, refused
+        refused += status == 2
+    return -1, np.empty(0), np.empty((0, 2)), why, refused
