@@ -235,26 +235,37 @@ def _certified(control, coef, space, geo, elbow, q_dense, t, q, scene):
 
 
 @_njit
+def _fine(q, clear, scene, exact_below):
+    """The samples of ``q (D, 2)`` the coarse pass skipped (all but every 4th) into ``clear``."""
+    arm, circ, cidx, poly, pidx, sat = scene
+    for f in range(1, 4):
+        clearances(q, f, q.shape[0], 4, clear, arm, circ, cidx, poly, pidx, sat, exact_below, -1)
+
+
+@_njit
 def try_batch(control, coef, basis, t_dense, space, geo, elbow, start, goal, scene, q_dense,
               reach, clear):  # fmt: skip
     """The first certified curve of the batch ``control (K, P, 2)``, the most clearance first.
 
-    Fills ``q_dense (K, D, 2)``, ``reach (K,)`` and ``clear (K, D)`` as ``try_candidates``
-    leaves ``ctx.last`` (clearance at every 4th sample, at all for the survivors, +inf
-    elsewhere; not measured for unreachable curves). Returns ``(winner, t, q, why, refused)``:
-    the index (-1 for none) and its rows; ``why`` 0, or 1 / 2 / 3 when no curve is reachable /
-    reachable and ending at the goal / reachable and free (the reasons of try_candidates);
+    Fills ``q_dense (K, D, 2)``, ``reach (K,)`` and ``clear (K, D)``; when no curve wins, as
+    ``try_candidates`` leaves ``ctx.last`` (clearance at every 4th sample, at all for the
+    survivors, +inf elsewhere; not measured for unreachable curves), which only a failed batch
+    reads; with a winner, survivors that could not rank first keep their coarse samples only.
+    Returns ``(winner, t, q, why, refused)``: the index (-1 for none) and its rows; ``why`` 0,
+    or 1 / 2 / 3 when no curve is reachable / reachable and ending at the goal / reachable and
+    free (the reasons of try_candidates);
     ``refused`` how many free curves failed certification after the refinements.
     """
     k_count, d = control.shape[0], basis.shape[0]
-    margin, exact = geo[7], geo[8]
+    margin, exact_below = geo[7], geo[8]
     arm, circ, cidx, poly, pidx, sat = scene
     free = np.zeros(k_count, dtype=np.bool_)
+    fine = np.zeros(k_count, dtype=np.bool_)
+    exact = np.zeros(k_count, dtype=np.bool_)
     at_goal = np.zeros(k_count, dtype=np.bool_)
     score = np.empty(k_count)
     any_reach = False
     any_goal = False
-    any_free = False
     for c in range(k_count):
         reach[c] = _dense(control[c], basis, space, geo, elbow, start, q_dense[c])
         for r in range(d):
@@ -268,38 +279,45 @@ def try_batch(control, coef, basis, t_dense, space, geo, elbow, start, goal, sce
             continue
         any_reach = True
         any_goal = any_goal or good
-        qc, cc = q_dense[c], clear[c]
-        clearances(qc, 0, d, 4, cc, arm, circ, cidx, poly, pidx, sat, exact, -1)
+        clearances(q_dense[c], 0, d, 4, clear[c], arm, circ, cidx, poly, pidx, sat, exact_below,
+                   -1)  # fmt: skip
         low = np.inf
         for r in range(0, d, 4):  # coarse to fine: every 4th sample first
-            low = min(low, cc[r])
-        if low > margin:
-            for f in range(1, 4):
-                clearances(qc, f, d, 4, cc, arm, circ, cidx, poly, pidx, sat, exact, -1)
-            for r in range(d):
-                low = min(low, cc[r])
-        free[c] = low > margin
-        any_free = any_free or free[c]
-        score[c] = np.rint(low * 1e9) / 1e9  # np.round(low, 9)
-    why = 1 if not any_reach else (2 if not any_goal else (0 if any_free else 3))
-    order = np.empty(k_count, dtype=np.int64)
-    count = 0
-    for c in range(k_count):
-        if free[c] and at_goal[c]:
-            j = count  # insertion by (-score, index)
-            while j > 0 and score[order[j - 1]] < score[c]:
-                order[j] = order[j - 1]
-                j -= 1
-            order[j] = c
-            count += 1
+            low = min(low, clear[c, r])
+        fine[c] = low > margin
+        score[c] = np.rint(low * 1e9) / 1e9  # np.round(low, 9): an upper bound until exact
+    # The most clearance first, ties by index; a survivor's exact score is measured only when
+    # its bound could put it first (the order is the reference's, which measures them all).
     refused = 0
-    for o in range(count):
-        c = order[o]
+    tried = np.zeros(k_count, dtype=np.bool_)
+    while True:
+        best = -1
+        for c in range(k_count):
+            if fine[c] and at_goal[c] and not tried[c] and (not exact[c] or free[c]):
+                if best < 0 or score[c] > score[best]:
+                    best = c
+        if best < 0:
+            break
+        if not exact[best]:
+            _fine(q_dense[best], clear[best], scene, exact_below)
+            low = clear[best].min()
+            exact[best], free[best] = True, low > margin
+            score[best] = np.rint(low * 1e9) / 1e9
+            continue
+        tried[best] = True
+        c = best
         t, q = _sample(control[c], coef, space, geo, elbow, q_dense[c], t_dense, start, goal)
         if t.shape[0] == 0:
             continue
         t, q, status = _certified(control[c], coef, space, geo, elbow, q_dense[c], t, q, scene)
         if status == 0:
-            return c, t, q, why, refused
+            return c, t, q, 0, refused
         refused += status == 2
+    any_free = False
+    for c in range(k_count):  # no winner: every survivor measured, as the reference leaves them
+        if fine[c] and not exact[c]:
+            _fine(q_dense[c], clear[c], scene, exact_below)
+            free[c] = clear[c].min() > margin
+        any_free = any_free or free[c]
+    why = 1 if not any_reach else (2 if not any_goal else (0 if any_free else 3))
     return -1, np.empty(0), np.empty((0, 2)), why, refused

@@ -83,9 +83,10 @@ class PlanContext:
         self.reasons: list[str] = []
         self.hits: set[int] = set()  # obstacles tracked curves collided with (n != 2)
         self.compiled = plan_compiled.eligible(arm, self.obs)
-        self.geo = plan_compiled.geometry(
-            arm, self.r_in, self.r_out, resolution, margin, self.exact_below
-        )
+        if self.compiled:
+            self.geo = plan_compiled.geometry(
+                arm, self.r_in, self.r_out, resolution, margin, self.exact_below
+            )
 
     def dense(self, control: NDArray) -> NDArray:
         """``(K, D, 2)`` curve points at ``t_dense`` (the Bernstein matrix cached per degree)."""

@@ -65,7 +65,7 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from bezier import tracked
+from bezier import paper_compiled, tracked
 from bezier.candidates import DENSE, BezierPlan, PlanContext, batches
 from bezier.ik_types import IKParams
 from bezier.reduction import (
@@ -185,6 +185,11 @@ class BezierPlanner:
         q0, q1 = planner_endpoints(start, goal, self.arm.n)
         if not isinstance(scene, Scene):
             raise InputError(f"scene must be a Scene, got {type(scene).__name__}")
+        fast = paper_compiled.paper_plan(
+            self.arm, self.resolution, self.margin, q0, q1, scene, GAINS
+        )
+        if fast is not None:  # the paper's stage, compiled; anything else below
+            return fast
         ctx = PlanContext(self.arm, self.resolution, self.margin, q0, q1, scene)
         clear = ctx.obs.clearance(np.stack((q0, q1)), exact_below=ctx.exact_below)
         for name, q, c in (("start", q0, clear[0]), ("goal", q1, clear[1])):

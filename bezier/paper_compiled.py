@@ -1,0 +1,75 @@
+"""The paper's stage of the 2-link planner by one compiled call (:mod:`bezier._kernels_paper`).
+
+:func:`paper_plan` returns the plan the paper's stage of
+:meth:`bezier.planner.BezierPlanner.plan_detailed` finds, or None when the compiled path does not
+apply (:func:`bezier.plan_compiled.eligible`) or leaves the query to the reference (an end point
+in collision, start = goal, another elbow branch, coinciding end effectors, no certified paper
+curve): the planner then runs its numpy flow, which decides and reports as before.
+"""
+
+from __future__ import annotations
+
+import weakref
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from bezier import plan_compiled
+from bezier.candidates import DENSE, BezierPlan
+from elastic.planners.trajectory import Trajectory
+
+if TYPE_CHECKING:
+    from elastic.geometry.arm import PlanarArm
+    from elastic.geometry.scene import Scene
+
+_ANCHORS: weakref.WeakKeyDictionary[Any, NDArray] = weakref.WeakKeyDictionary()
+_T_DENSE = np.linspace(0.0, 1.0, DENSE)
+_GAINS: dict[tuple[float, ...], NDArray] = {}
+
+
+def anchors(scene: Scene) -> NDArray:
+    """``(M, 3)`` each obstacle's centre and radius (:func:`bezier.reduction.anchor`), cached."""
+    got = _ANCHORS.get(scene)
+    if got is None:
+        rows = [(*np.asarray(o.center, dtype=float).tolist(), float(o.radius))
+                for o in scene.obstacles]  # fmt: skip
+        got = _ANCHORS[scene] = np.array(rows, dtype=float).reshape(-1, 3)
+    return got
+
+
+def paper_plan(
+    arm: PlanarArm,
+    resolution: float,
+    margin: float,
+    q0: NDArray,
+    q1: NDArray,
+    scene: Scene,
+    gains: tuple[float, ...],
+) -> BezierPlan | None:
+    """The paper stage's plan from ``q0`` to ``q1`` (validated ``(2,)``, rad) for ``arm`` at
+    ``resolution`` (rad) keeping ``margin`` (length units), trying the offset ``gains``, or
+    None."""
+    if arm.n != 2:
+        return None
+    kernel = scene.kernel(arm)
+    if not plan_compiled.eligible(arm, kernel):
+        return None
+    from bezier import _kernels_paper  # numba is imported only on this path
+
+    lengths = arm.lengths
+    r_out = float(lengths.sum())
+    r_in = max(0.0, 2.0 * float(lengths.max()) - r_out)
+    geo = plan_compiled.geometry(arm, r_in, r_out, resolution, margin, margin + 1.0)
+    g = _GAINS.get(gains)
+    if g is None:
+        g = _GAINS[gains] = np.array(gains, dtype=float)
+    lr = float(np.max(arm.link_radii)) + margin
+    fn: Any = _kernels_paper.paper_stage  # a numba dispatcher
+    status, _, t, q, kept, k, control = fn(
+        q0, q1, anchors(scene), g, lr, geo, _T_DENSE, plan_compiled.static_scene(kernel)
+    )
+    if status:
+        return None
+    idx = tuple(kept.tolist())
+    return BezierPlan(Trajectory(q), "workspace", control, t, idx, np.full(len(idx), k), "paper")
