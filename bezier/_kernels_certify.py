@@ -23,6 +23,8 @@ others to the reference). See :mod:`elastic.jit` for the compiled kernels' conve
 
 from __future__ import annotations
 
+import math
+
 import numba
 import numpy as np
 
@@ -34,11 +36,20 @@ SLACK = 1e-12
 
 
 @_njit
-def clearances(qs, first, stop, step, out, arm, circ, cidx, poly, pidx, sat, exact_below, only):
+def clearances(qs, first, stop, step, out, arm, circ, cidx, poly, pidx, sat, exact_below, only,
+               elbow=0):  # fmt: skip
     """``out[r]`` for ``r`` in ``range(first, stop, step)``: the minimum signed clearance of the
     arm at ``qs[r] (2,)`` to the obstacles (to obstacle ``only`` alone when ``only >= 0``; +inf
     without any), as ``ClearanceKernel.clearance`` at the snapshot. Polygons are measured exactly
     only where some polygon's bounding disc is within ``exact_below`` (as ``per_obstacle``).
+
+    With ``elbow`` +1 (up) or -1 (down) the rows are end-effector points of a 2-link arm instead,
+    posed without trigonometry: with ``(x, y)`` the point from the base, ``r^2 = x^2 + y^2``,
+    ``cos q2 = (r^2 - l1^2 - l2^2) / (2 l1 l2)`` (clipped), ``s = elbow sqrt(1 - cos^2 q2)`` and
+    ``w = l1 + l2 cos q2 + i l2 s`` (``|w|^2 = r^2``), link 1 is ``l1 (x + i y) conj(w) / r^2``
+    and link 2 the rest of the way to the point. This equals the pose of
+    :func:`bezier._kernels_plan.ik` to rounding (about 1e-15); the planner ranks with it and
+    decides with the exact pose. A point at the base gets +inf.
 
     The scene as :func:`static_scene` packs it: ``arm (5, n)`` rows lengths, link radii,
     ``1 / l^2``, ``1 / l``, base (in its first two entries); ``circ (Mc, 3)`` centre and radius,
@@ -49,7 +60,21 @@ def clearances(qs, first, stop, step, out, arm, circ, cidx, poly, pidx, sat, exa
     lengths, radii, inv_len2, sqrt_inv, base = arm[0], arm[1], arm[2], arm[3], arm[4]
     ar, ai, er, ei = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
     for r in range(first, stop, step):
-        link_vectors(qs[r], lengths, base, ar, ai, er, ei)
+        if elbow == 0:
+            link_vectors(qs[r], lengths, base, ar, ai, er, ei)
+        else:
+            l1, l2 = lengths[0], lengths[1]
+            x, y = qs[r, 0] - base[0], qs[r, 1] - base[1]
+            r2 = x * x + y * y
+            if not r2 > 0:
+                out[r] = np.inf
+                continue
+            c2 = min(max((r2 - l1 * l1 - l2 * l2) / (2 * l1 * l2), -1.0), 1.0)
+            c, d = l1 + l2 * c2, elbow * l2 * math.sqrt(1.0 - c2 * c2)
+            er[0], ei[0] = l1 * (x * c + y * d) / r2, l1 * (y * c - x * d) / r2
+            ar[0], ai[0] = base[0], base[1]
+            ar[1], ai[1] = base[0] + er[0], base[1] + ei[0]
+            er[1], ei[1] = x - er[0], y - ei[0]
         best = np.inf
         for j in range(circ.shape[0]):
             if only >= 0 and cidx[j] != only:
@@ -76,6 +101,25 @@ def clearances(qs, first, stop, step, out, arm, circ, cidx, poly, pidx, sat, exa
                                          sqrt_inv, sat, radii)  # fmt: skip
                     best = min(best, d)
         out[r] = best
+
+
+@_njit
+def per_obstacle_min(qs, rows, out, arm, circ, cidx, poly, pidx, sat):
+    """``out (M,)``: each obstacle's least signed clearance over the configurations
+    ``qs[:rows]`` (``per_obstacle(qs).min(axis=0)``, polygons measured exactly)."""
+    n = arm.shape[1]
+    lengths, radii, inv_len2, sqrt_inv, base = arm[0], arm[1], arm[2], arm[3], arm[4]
+    ar, ai, er, ei = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
+    out[:] = np.inf
+    for r in range(rows):
+        link_vectors(qs[r], lengths, base, ar, ai, er, ei)
+        for j in range(circ.shape[0]):
+            d = capsules_disc(circ[j, 0], circ[j, 1], circ[j, 2], ar, ai, er, ei, inv_len2, radii)
+            out[cidx[j]] = min(out[cidx[j]], d)
+        for j in range(poly.shape[0]):
+            d = capsules_polygon(j, poly[j, 3], poly[j, 4], ar, ai, er, ei, inv_len2, sqrt_inv,
+                                 sat, radii)  # fmt: skip
+            out[pidx[j]] = min(out[pidx[j]], d)
 
 
 @_njit

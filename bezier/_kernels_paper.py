@@ -19,7 +19,7 @@ import math
 import numba
 import numpy as np
 
-from bezier._kernels_certify import certify, clearances
+from bezier._kernels_certify import certify, clearances, per_obstacle_min
 from bezier._kernels_plan import MAX_DEPTH, TWO_PI, ik, try_batch
 
 _njit = numba.njit(cache=True, nogil=True, error_model="numpy")
@@ -67,11 +67,9 @@ def _depth(q0, q1, geo, scene, m):
         path[i, 0] = q0[0] + f * (q1[0] - q0[0])
         path[i, 1] = q0[1] + f * (q1[1] - q0[1])
     depth = np.empty(m)
-    out = np.empty(count)
+    per_obstacle_min(path, count, depth, arm, circ, cidx, poly, pidx, sat)
     rho = np.empty(count)
     for i in range(m):
-        clearances(path, 0, count, 1, out, arm, circ, cidx, poly, pidx, sat, np.inf, i)
-        depth[i] = out.min()
         if depth[i] > margin and depth[i] <= margin + REDUCE_STEP / 2:
             if certify(path, count, rho, reach, margin, scene, MAX_DEPTH, i, 0) >= 0:
                 depth[i] = margin
@@ -92,11 +90,13 @@ def _kept(depth, anchors, u, margin):
 
 
 @_njit
-def paper_stage(q0, q1, anchors, gains, lr, geo, t_dense, scene):
+def paper_stage(q0, q1, anchors, gains, lr, geo, t_dense, bases, scene):
     """``(status, gain index, t, q, kept, k, control)``: status 0 with the paper's certified
     curve (the winning gain's index into ``gains``, its rows ``t (N,)``, ``q (N, 2)``, the
     obstacles ``kept`` control points were placed for, their shared ``k`` and the control
-    polygon ``(m + 2, 2)``), or status 1 (see the module docstring)."""
+    polygon ``(m + 2, 2)``), or status 1 (see the module docstring). ``bases (5, D, 6)`` holds
+    the Bernstein matrices of degrees 1 to 5 at ``t_dense (D,)`` (``bezier.curve.bernstein``,
+    zero-padded)."""
     margin, exact = geo[7], geo[8]
     arm, circ, cidx, poly, pidx, sat = scene
     none = (1, -1, np.empty(0), np.empty((0, 2)), np.empty(0, np.int64), 0.0, np.empty((0, 2)))
@@ -147,10 +147,7 @@ def paper_stage(q0, q1, anchors, gains, lr, geo, t_dense, scene):
     for i in range(1, deg + 1):
         coef[i] = coef[i - 1] * (deg - i + 1) / i  # C(n, i), exact for these degrees
     d = t_dense.shape[0]
-    basis = np.empty((d, deg + 1))
-    for r in range(d):
-        for i in range(deg + 1):
-            basis[r, i] = coef[i] * (1.0 - t_dense[r]) ** float(deg - i) * t_dense[r] ** float(i)
+    basis = np.ascontiguousarray(bases[deg - 1, :, : deg + 1])
     q_dense = np.empty((g_count, d, 2))
     reach = np.empty(g_count, dtype=np.bool_)
     clear = np.empty((g_count, d))

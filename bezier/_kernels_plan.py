@@ -31,16 +31,23 @@ MAX_DEPTH = 10  # certify_path's default bisection depth
 
 
 @_njit
+def _inside(r2, geo):
+    """``r^2`` (from the base) within the reachable annulus, widened by 1e-9 of its radius."""
+    r_in, r_out = geo[4], geo[5]
+    tol = 1e-9 * r_out
+    lo = max(r_in - tol, 0.0)
+    return r2 >= lo * lo and r2 <= (r_out + tol) * (r_out + tol)
+
+
+@_njit
 def ik(x, y, geo, elbow):
     """``(q1, q2, inside)`` of the end-effector point ``(x, y)`` on ``elbow`` (+1 up, -1 down):
     :meth:`bezier.candidates.PlanContext.ik` for one point."""
-    l1, l2, r_in, r_out = geo[0], geo[1], geo[4], geo[5]
+    l1, l2 = geo[0], geo[1]
     x = x - geo[2]
     y = y - geo[3]
     r2 = x * x + y * y
-    tol = 1e-9 * r_out
-    lo = max(r_in - tol, 0.0)
-    ok = r2 >= lo * lo and r2 <= (r_out + tol) * (r_out + tol)
+    ok = _inside(r2, geo)
     c2 = min(max((r2 - l1 * l1 - l2 * l2) / (2 * l1 * l2), -1.0), 1.0)
     s2 = math.sqrt(1.0 - c2 * c2)
     if elbow < 0:
@@ -57,8 +64,13 @@ def _point(control, coef, t):
     deg = control.shape[0] - 1
     x = 0.0
     y = 0.0
+    s = 1.0 - t
     for i in range(deg + 1):
-        b = coef[i] * (1.0 - t) ** float(deg - i) * t ** float(i)
+        b = coef[i]
+        for _ in range(deg - i):  # integer powers by products (pow() is slow)
+            b *= s
+        for _ in range(i):
+            b *= t
         x += b * control[i, 0]
         y += b * control[i, 1]
     return x, y
@@ -85,25 +97,35 @@ def _row(control, coef, t, space, geo, elbow, q_dense, out, r):
 
 
 @_njit
-def _dense(control, basis, space, geo, elbow, start, q):
-    """``q (D, 2)``: the curve at the dense parameters (``basis (D, P)``), mapped by IK and
-    unwrapped onto the start's turn for workspace curves; returns reachability."""
-    d = basis.shape[0]
-    ok = True
-    for r in range(d):
+def _points(control, basis, q):
+    """``q (D, 2)``: the curve ``control (P, 2)`` at the dense parameters (``basis (D, P)``)."""
+    for r in range(basis.shape[0]):
         x = 0.0
         y = 0.0
         for i in range(control.shape[0]):
             x += basis[r, i] * control[i, 0]
             y += basis[r, i] * control[i, 1]
-        if space == 0:
-            q[r, 0], q[r, 1] = x, y
-        else:
-            q[r, 0], q[r, 1], inside = ik(x, y, geo, elbow)
-            ok = ok and inside
-    if space == 0:
-        return True
-    for k in range(2):  # unwrapped: consecutive samples less than pi apart
+        q[r, 0], q[r, 1] = x, y
+
+
+@_njit
+def _reachable(q, geo):
+    """Every point of ``q (D, 2)`` inside the reachable annulus (the ``inside`` of :func:`ik`)."""
+    for r in range(q.shape[0]):
+        x, y = q[r, 0] - geo[2], q[r, 1] - geo[3]
+        if not _inside(x * x + y * y, geo):
+            return False
+    return True
+
+
+@_njit
+def _pose(q, geo, elbow, start):
+    """The points ``q (D, 2)`` mapped by IK in place and unwrapped onto the start's turn
+    (consecutive samples less than pi apart)."""
+    d = q.shape[0]
+    for r in range(d):
+        q[r, 0], q[r, 1], _ = ik(q[r, 0], q[r, 1], geo, elbow)
+    for k in range(2):
         acc = 0.0
         first = q[0, k]
         prev = q[0, k]
@@ -116,7 +138,6 @@ def _dense(control, basis, space, geo, elbow, start, q):
         turn = TWO_PI * np.rint((start[k] - q[0, k]) / TWO_PI)
         for r in range(d):
             q[r, k] += turn
-    return ok
 
 
 @_njit
@@ -235,11 +256,44 @@ def _certified(control, coef, space, geo, elbow, q_dense, t, q, scene):
 
 
 @_njit
-def _fine(q, clear, scene, exact_below):
-    """The samples of ``q (D, 2)`` the coarse pass skipped (all but every 4th) into ``clear``."""
+def _coarse(c, space, geo, elbow, scene, q_dense, clear, fine, score):
+    """Candidate ``c``'s clearance at every 4th sample (``q_dense[c]``: end-effector points of a
+    workspace curve, posed by :func:`bezier._kernels_certify.clearances` without trigonometry;
+    configurations of a joint curve), ``fine`` when all exceed the margin, and ``score``
+    ``round(min, 9)``: an upper bound of the curve's score until :func:`_measure`."""
     arm, circ, cidx, poly, pidx, sat = scene
-    for f in range(1, 4):
-        clearances(q, f, q.shape[0], 4, clear, arm, circ, cidx, poly, pidx, sat, exact_below, -1)
+    q, cc = q_dense[c], clear[c]
+    cc[:] = np.inf
+    pose = elbow if space == 1 else 0
+    clearances(q, 0, q.shape[0], 4, cc, arm, circ, cidx, poly, pidx, sat, geo[8], -1, pose)
+    low = cc.min()
+    fine[c] = low > geo[7]
+    score[c] = np.rint(low * 1e9) / 1e9  # np.round(low, 9)
+
+
+@_njit
+def _measure(c, space, geo, elbow, start, goal, scene, q_dense, clear, at_goal, fine, free,
+             score):  # fmt: skip
+    """Candidate ``c`` measured as try_candidates does after the coarse pass: the clearance at
+    all samples when those were clear, ``free``, the exact ``score``, then (workspace) the
+    points posed by IK and unwrapped, and whether the curve's end is the goal's turn."""
+    arm, circ, cidx, poly, pidx, sat = scene
+    q, cc = q_dense[c], clear[c]
+    d = q.shape[0]
+    pose = elbow if space == 1 else 0
+    if fine[c]:
+        for f in range(1, 4):
+            clearances(q, f, d, 4, cc, arm, circ, cidx, poly, pidx, sat, geo[8], -1, pose)
+    low = cc.min()
+    free[c] = fine[c] and low > geo[7]
+    score[c] = np.rint(low * 1e9) / 1e9
+    if space == 1:
+        _pose(q, geo, elbow, start)
+    good = True
+    for k in range(2):
+        if np.rint((q[d - 1, k] - goal[k]) / TWO_PI) != 0:
+            good = False
+    at_goal[c] = good
 
 
 @_njit
@@ -247,65 +301,48 @@ def try_batch(control, coef, basis, t_dense, space, geo, elbow, start, goal, sce
               reach, clear):  # fmt: skip
     """The first certified curve of the batch ``control (K, P, 2)``, the most clearance first.
 
-    Fills ``q_dense (K, D, 2)``, ``reach (K,)`` and ``clear (K, D)``; when no curve wins, as
-    ``try_candidates`` leaves ``ctx.last`` (clearance at every 4th sample, at all for the
-    survivors, +inf elsewhere; not measured for unreachable curves), which only a failed batch
-    reads; with a winner, survivors that could not rank first keep their coarse samples only.
-    Returns ``(winner, t, q, why, refused)``: the index (-1 for none) and its rows; ``why`` 0,
-    or 1 / 2 / 3 when no curve is reachable / reachable and ending at the goal / reachable and
-    free (the reasons of try_candidates);
-    ``refused`` how many free curves failed certification after the refinements.
+    The order is try_candidates' (by ``round(min clearance, 9)``, ties by index), found lazily:
+    every reachable curve gets its coarse pass (:func:`_coarse`), and is measured
+    (:func:`_measure`) only when its coarse bound could put it first. A workspace curve's dense
+    clearance is that of the trigonometry-free pose (equal to the IK's to about 1e-15): it only
+    ranks and pre-filters, the certificate measures the rows exactly. Fills ``q_dense (K, D,
+    2)``, ``reach (K,)`` and ``clear (K, D)``; when no curve wins, as try_candidates leaves
+    ``ctx.last`` (every curve measured), which only a failed batch reads. Returns ``(winner, t,
+    q, why, refused)``: the index (-1 for none) and its rows; ``why`` 0, or 1 / 2 / 3 when no
+    curve is reachable / reachable and ending at the goal / reachable and free (the reasons of
+    try_candidates); ``refused`` how many free curves failed certification after the
+    refinements.
     """
-    k_count, d = control.shape[0], basis.shape[0]
-    margin, exact_below = geo[7], geo[8]
-    arm, circ, cidx, poly, pidx, sat = scene
-    free = np.zeros(k_count, dtype=np.bool_)
+    k_count = control.shape[0]
+    state = np.zeros(k_count, dtype=np.int64)  # 0 coarse, 1 measured, 2 tried
     fine = np.zeros(k_count, dtype=np.bool_)
-    exact = np.zeros(k_count, dtype=np.bool_)
+    free = np.zeros(k_count, dtype=np.bool_)
     at_goal = np.zeros(k_count, dtype=np.bool_)
-    score = np.empty(k_count)
-    any_reach = False
-    any_goal = False
+    score = np.full(k_count, np.inf)
     for c in range(k_count):
-        reach[c] = _dense(control[c], basis, space, geo, elbow, start, q_dense[c])
-        for r in range(d):
-            clear[c, r] = np.inf
-        good = True
-        for k in range(2):
-            if np.rint((q_dense[c, d - 1, k] - goal[k]) / TWO_PI) != 0:
-                good = False
-        at_goal[c] = good
-        if not reach[c]:
-            continue
-        any_reach = True
-        any_goal = any_goal or good
-        clearances(q_dense[c], 0, d, 4, clear[c], arm, circ, cidx, poly, pidx, sat, exact_below,
-                   -1)  # fmt: skip
-        low = np.inf
-        for r in range(0, d, 4):  # coarse to fine: every 4th sample first
-            low = min(low, clear[c, r])
-        fine[c] = low > margin
-        score[c] = np.rint(low * 1e9) / 1e9  # np.round(low, 9): an upper bound until exact
-    # The most clearance first, ties by index; a survivor's exact score is measured only when
-    # its bound could put it first (the order is the reference's, which measures them all).
+        _points(control[c], basis, q_dense[c])
+        reach[c] = True if space == 0 else _reachable(q_dense[c], geo)
+        clear[c] = np.inf
+        if reach[c]:
+            _coarse(c, space, geo, elbow, scene, q_dense, clear, fine, score)
     refused = 0
-    tried = np.zeros(k_count, dtype=np.bool_)
     while True:
         best = -1
         for c in range(k_count):
-            if fine[c] and at_goal[c] and not tried[c] and (not exact[c] or free[c]):
+            if reach[c] and (
+                (state[c] == 0 and fine[c]) or (state[c] == 1 and free[c] and at_goal[c])
+            ):
                 if best < 0 or score[c] > score[best]:
                     best = c
         if best < 0:
             break
-        if not exact[best]:
-            _fine(q_dense[best], clear[best], scene, exact_below)
-            low = clear[best].min()
-            exact[best], free[best] = True, low > margin
-            score[best] = np.rint(low * 1e9) / 1e9
-            continue
-        tried[best] = True
         c = best
+        if state[c] == 0:
+            _measure(c, space, geo, elbow, start, goal, scene, q_dense, clear, at_goal, fine,
+                     free, score)  # fmt: skip
+            state[c] = 1
+            continue
+        state[c] = 2
         t, q = _sample(control[c], coef, space, geo, elbow, q_dense[c], t_dense, start, goal)
         if t.shape[0] == 0:
             continue
@@ -313,11 +350,18 @@ def try_batch(control, coef, basis, t_dense, space, geo, elbow, start, goal, sce
         if status == 0:
             return c, t, q, 0, refused
         refused += status == 2
-    any_free = False
-    for c in range(k_count):  # no winner: every survivor measured, as the reference leaves them
-        if fine[c] and not exact[c]:
-            _fine(q_dense[c], clear[c], scene, exact_below)
-            free[c] = clear[c].min() > margin
+    any_reach = any_goal = any_free = False
+    for c in range(k_count):  # no winner: every curve measured, as the reference leaves them
+        if state[c] == 0:
+            if reach[c]:
+                _measure(c, space, geo, elbow, start, goal, scene, q_dense, clear, at_goal, fine,
+                         free, score)  # fmt: skip
+            elif space == 1:
+                _pose(q_dense[c], geo, elbow, start)
+        if not reach[c]:
+            continue
+        any_reach = True
+        any_goal = any_goal or at_goal[c]
         any_free = any_free or free[c]
     why = 1 if not any_reach else (2 if not any_goal else (0 if any_free else 3))
     return -1, np.empty(0), np.empty((0, 2)), why, refused

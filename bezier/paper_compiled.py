@@ -17,6 +17,7 @@ from numpy.typing import NDArray
 
 from bezier import plan_compiled
 from bezier.candidates import DENSE, BezierPlan
+from bezier.curve import bernstein
 from elastic.planners.trajectory import Trajectory
 
 if TYPE_CHECKING:
@@ -25,6 +26,9 @@ if TYPE_CHECKING:
 
 _ANCHORS: weakref.WeakKeyDictionary[Any, NDArray] = weakref.WeakKeyDictionary()
 _T_DENSE = np.linspace(0.0, 1.0, DENSE)
+_BASES = np.zeros((5, DENSE, 6))  # degrees 1..5: the paper keeps at most four obstacles
+for _deg in range(1, 6):
+    _BASES[_deg - 1, :, : _deg + 1] = bernstein(_deg, _T_DENSE)
 _GAINS: dict[tuple[float, ...], NDArray] = {}
 
 
@@ -67,7 +71,7 @@ def paper_plan(
     lr = float(np.max(arm.link_radii)) + margin
     fn: Any = _kernels_paper.paper_stage  # a numba dispatcher
     status, _, t, q, kept, k, control = fn(
-        q0, q1, anchors(scene), g, lr, geo, _T_DENSE, plan_compiled.static_scene(kernel)
+        q0, q1, anchors(scene), g, lr, geo, _T_DENSE, _BASES, plan_compiled.static_scene(kernel)
     )
     if status:
         return None
