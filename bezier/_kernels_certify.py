@@ -24,27 +24,43 @@ others to the reference). See :mod:`elastic.jit` for the compiled kernels' conve
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numba
 import numpy as np
 
 from elastic.geometry.clearance_kernels import capsules_disc, capsules_polygon, link_vectors
 
-_njit = numba.njit(cache=True, nogil=True, error_model="numpy")  # IEEE division
+# The kernels' argument types: every kernel of the Bezier planner is compiled for exactly one
+# signature (typed), so a call with a literal integer converts to it instead of compiling a
+# specialisation per constant (which multiplied the cold compile time).
+F8, I8, B1 = numba.float64, numba.int64, numba.boolean
+F1, F2, F3 = numba.float64[::1], numba.float64[:, ::1], numba.float64[:, :, ::1]
+I1, BOOLS = numba.int64[::1], numba.boolean[::1]
+SCENE = numba.types.Tuple((F2, F2, I1, F2, I1, numba.types.UniTuple(F2, 9)))
+"""The packed scene's type: ``(arm, circ, cidx, poly, pidx, sat)``."""
+
+
+def typed(sig: Any) -> Any:
+    """The kernels' ``numba.njit`` for exactly ``sig`` (cached, IEEE division)."""
+    return numba.njit(sig, cache=True, nogil=True, error_model="numpy")
+
+
 SLACK = 1e-12
 """Relative slack on the bubble bound (see the module docstring)."""
 
 
-@_njit
+@typed(numba.void(F2, I8, I8, I8, F1, F2, F2, I1, F2, I1, SCENE.types[5], F8, I8, I8))
 def clearances(qs, first, stop, step, out, arm, circ, cidx, poly, pidx, sat, exact_below, only,
-               elbow=0):  # fmt: skip
+               elbow):  # fmt: skip
     """``out[r]`` for ``r`` in ``range(first, stop, step)``: the minimum signed clearance of the
     arm at ``qs[r] (2,)`` to the obstacles (to obstacle ``only`` alone when ``only >= 0``; +inf
     without any), as ``ClearanceKernel.clearance`` at the snapshot. Polygons are measured exactly
     only where some polygon's bounding disc is within ``exact_below`` (as ``per_obstacle``).
 
-    With ``elbow`` +1 (up) or -1 (down) the rows are end-effector points of a 2-link arm instead,
-    posed without trigonometry: with ``(x, y)`` the point from the base, ``r^2 = x^2 + y^2``,
+    With ``elbow`` 0 the rows are configurations; with +1 (up) or -1 (down) they are
+    end-effector points of a 2-link arm, posed without trigonometry: with ``(x, y)`` the point
+    from the base, ``r^2 = x^2 + y^2``,
     ``cos q2 = (r^2 - l1^2 - l2^2) / (2 l1 l2)`` (clipped), ``s = elbow sqrt(1 - cos^2 q2)`` and
     ``w = l1 + l2 cos q2 + i l2 s`` (``|w|^2 = r^2``), link 1 is ``l1 (x + i y) conj(w) / r^2``
     and link 2 the rest of the way to the point. This equals the pose of
@@ -103,7 +119,7 @@ def clearances(qs, first, stop, step, out, arm, circ, cidx, poly, pidx, sat, exa
         out[r] = best
 
 
-@_njit
+@typed(numba.void(F2, I8, F1, F2, F2, I1, F2, I1, SCENE.types[5]))
 def per_obstacle_min(qs, rows, out, arm, circ, cidx, poly, pidx, sat):
     """``out (M,)``: each obstacle's least signed clearance over the configurations
     ``qs[:rows]`` (``per_obstacle(qs).min(axis=0)``, polygons measured exactly)."""
@@ -122,12 +138,12 @@ def per_obstacle_min(qs, rows, out, arm, circ, cidx, poly, pidx, sat):
             out[pidx[j]] = min(out[pidx[j]], d)
 
 
-@_njit
+@typed(F8(F8, F8, F8, F8, F1))
 def _bound(qa0, qa1, qb0, qb1, reach):
     return (abs(qb0 - qa0) * reach[0] + abs(qb1 - qa1) * reach[1]) * (1.0 + SLACK)
 
 
-@_njit
+@typed(I8(F2, I8, F1, F1, F8, SCENE, I8, I8, I8))
 def certify(q, rows, rho, reach, margin, scene, max_depth, only, known):
     """The certificate of the path ``q[:rows] (rows, 2)``: -1 when certified, else the index of
     the segment certify_path reports as ``bad_segment`` (the module docstring).
@@ -138,7 +154,7 @@ def certify(q, rows, rho, reach, margin, scene, max_depth, only, known):
     """
     arm, circ, cidx, poly, pidx, sat = scene
     if known < rows:
-        clearances(q, known, rows, 1, rho, arm, circ, cidx, poly, pidx, sat, np.inf, only)
+        clearances(q, known, rows, 1, rho, arm, circ, cidx, poly, pidx, sat, np.inf, only, 0)
         for r in range(known, rows):
             rho[r] -= margin
     for r in range(rows):
@@ -182,7 +198,7 @@ def certify(q, rows, rho, reach, margin, scene, max_depth, only, known):
             if m == 0:
                 resolved = True
                 break
-            clearances(qm, 0, m, 1, rm, arm, circ, cidx, poly, pidx, sat, np.inf, only)
+            clearances(qm, 0, m, 1, rm, arm, circ, cidx, poly, pidx, sat, np.inf, only, 0)
             hit = False
             for i in range(m):
                 rm[i] -= margin

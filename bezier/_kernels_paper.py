@@ -19,15 +19,26 @@ import math
 import numba
 import numpy as np
 
-from bezier._kernels_certify import certify, clearances, per_obstacle_min
+from bezier._kernels_certify import (
+    F1,
+    F2,
+    F3,
+    F8,
+    I1,
+    I8,
+    SCENE,
+    certify,
+    clearances,
+    per_obstacle_min,
+    typed,
+)
 from bezier._kernels_plan import MAX_DEPTH, TWO_PI, ik, try_batch
 
-_njit = numba.njit(cache=True, nogil=True, error_model="numpy")
 MAX_PAPER = 4  # bezier.reduction.MAX_PAPER_OBSTACLES
 REDUCE_STEP = 0.25  # bezier.reduction._REDUCE_STEP
 
 
-@_njit
+@typed(F8(F8, F8))
 def _mod(a, b):
     """``np.mod(a, b)`` for ``b > 0`` (its fmod-based rule)."""
     m = np.fmod(a, b)
@@ -39,7 +50,7 @@ def _mod(a, b):
     return m
 
 
-@_njit
+@typed(numba.types.UniTuple(F8, 2)(F1, F1))
 def _end_effector(q, geo):
     """``PlanarArm.end_effector`` of ``q (2,)``: the cumulative link vectors plus the base."""
     t0 = q[0]
@@ -52,7 +63,7 @@ def _end_effector(q, geo):
     return x, y
 
 
-@_njit
+@typed(F1(F1, F1, F1, SCENE, I8))
 def _depth(q0, q1, geo, scene, m):
     """``(M,)`` :func:`bezier.reduction.straight_depth`."""
     arm, circ, cidx, poly, pidx, sat = scene
@@ -76,7 +87,7 @@ def _depth(q0, q1, geo, scene, m):
     return depth
 
 
-@_njit
+@typed(I1(F1, F2, F1, F8))
 def _kept(depth, anchors, u, margin):
     """The obstacles the straight path hits, the four deepest, ordered along ``u``
     (:func:`bezier.reduction.reduce_by_depth`; both sorts stable)."""
@@ -89,7 +100,7 @@ def _kept(depth, anchors, u, margin):
     return hit[np.argsort(proj, kind="mergesort")]
 
 
-@_njit
+@typed(numba.types.Tuple((I8, I8, F1, F2, I1, F8, F2))(F1, F1, F2, F1, F8, F1, F1, F3, SCENE))
 def paper_stage(q0, q1, anchors, gains, lr, geo, t_dense, bases, scene):
     """``(status, gain index, t, q, kept, k, control)``: status 0 with the paper's certified
     curve (the winning gain's index into ``gains``, its rows ``t (N,)``, ``q (N, 2)``, the
@@ -103,7 +114,7 @@ def paper_stage(q0, q1, anchors, gains, lr, geo, t_dense, bases, scene):
     ends = np.empty((2, 2))
     ends[0], ends[1] = q0, q1
     c = np.empty(2)
-    clearances(ends, 0, 2, 1, c, arm, circ, cidx, poly, pidx, sat, exact, -1)
+    clearances(ends, 0, 2, 1, c, arm, circ, cidx, poly, pidx, sat, exact, -1, 0)
     if not (c[0] > margin and c[1] > margin) or (q0[0] == q1[0] and q0[1] == q1[1]):
         return none
     ax, ay = _end_effector(q0, geo)

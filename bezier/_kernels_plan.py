@@ -21,16 +21,15 @@ import math
 import numba
 import numpy as np
 
-from bezier._kernels_certify import certify, clearances
+from bezier._kernels_certify import B1, BOOLS, F1, F2, F3, F8, I8, SCENE, certify, clearances, typed
 
-_njit = numba.njit(cache=True, nogil=True, error_model="numpy")
 TWO_PI = 2.0 * math.pi
 MAX_BISECT = 40  # rounds of halving over-long row intervals (bezier.candidates._MAX_BISECT)
 MAX_REFINE = 8  # rounds of bisecting a rejected segment (bezier.candidates._MAX_REFINE)
 MAX_DEPTH = 10  # certify_path's default bisection depth
 
 
-@_njit
+@typed(B1(F8, F1))
 def _inside(r2, geo):
     """``r^2`` (from the base) within the reachable annulus, widened by 1e-9 of its radius."""
     r_in, r_out = geo[4], geo[5]
@@ -39,7 +38,7 @@ def _inside(r2, geo):
     return r2 >= lo * lo and r2 <= (r_out + tol) * (r_out + tol)
 
 
-@_njit
+@typed(numba.types.Tuple((F8, F8, B1))(F8, F8, F1, I8))
 def ik(x, y, geo, elbow):
     """``(q1, q2, inside)`` of the end-effector point ``(x, y)`` on ``elbow`` (+1 up, -1 down):
     :meth:`bezier.candidates.PlanContext.ik` for one point."""
@@ -58,7 +57,7 @@ def ik(x, y, geo, elbow):
     return q1, q2, ok
 
 
-@_njit
+@typed(numba.types.UniTuple(F8, 2)(F2, F1, F8))
 def _point(control, coef, t):
     """The curve ``control (P, 2)`` at ``t``: ``sum_i C(n, i) (1 - t)^(n - i) t^i p_i``."""
     deg = control.shape[0] - 1
@@ -76,7 +75,7 @@ def _point(control, coef, t):
     return x, y
 
 
-@_njit
+@typed(B1(F2, F1, F8, I8, F1, I8, F2, F2, I8))
 def _row(control, coef, t, space, geo, elbow, q_dense, out, r):
     """Row ``r`` of ``out`` at curve parameter ``t``; workspace curves are mapped by IK and put
     on the turn of ``q_dense`` interpolated at ``t``. Returns whether it is reachable."""
@@ -96,7 +95,7 @@ def _row(control, coef, t, space, geo, elbow, q_dense, out, r):
     return ok
 
 
-@_njit
+@typed(numba.void(F2, F2, F2))
 def _points(control, basis, q):
     """``q (D, 2)``: the curve ``control (P, 2)`` at the dense parameters (``basis (D, P)``)."""
     for r in range(basis.shape[0]):
@@ -108,7 +107,7 @@ def _points(control, basis, q):
         q[r, 0], q[r, 1] = x, y
 
 
-@_njit
+@typed(B1(F2, F1))
 def _reachable(q, geo):
     """Every point of ``q (D, 2)`` inside the reachable annulus (the ``inside`` of :func:`ik`)."""
     for r in range(q.shape[0]):
@@ -118,7 +117,7 @@ def _reachable(q, geo):
     return True
 
 
-@_njit
+@typed(numba.void(F2, F1, I8, F1))
 def _pose(q, geo, elbow, start):
     """The points ``q (D, 2)`` mapped by IK in place and unwrapped onto the start's turn
     (consecutive samples less than pi apart)."""
@@ -140,7 +139,7 @@ def _pose(q, geo, elbow, start):
             q[r, k] += turn
 
 
-@_njit
+@typed(F8(F8, F1, F1))
 def _interp(x, xp, fp):
     """``np.interp(x, xp, fp)`` for a scalar ``x`` and non-decreasing ``xp`` (its formula)."""
     n = xp.shape[0]
@@ -161,7 +160,7 @@ def _interp(x, xp, fp):
     return slope * (x - xp[lo]) + fp[lo]
 
 
-@_njit
+@typed(numba.types.Tuple((F1, F2))(F2, F1, I8, F1, I8, F2, F1, F1, F1))
 def _sample(control, coef, space, geo, elbow, q_dense, t_dense, start, goal):
     """``(t (N,), q (N, 2))`` rows on the curve with every joint step <= resolution
     (:meth:`bezier.candidates.PlanContext.sample`); ``N = 0`` when the curve is refused."""
@@ -220,7 +219,7 @@ def _sample(control, coef, space, geo, elbow, q_dense, t_dense, start, goal):
     return t, q
 
 
-@_njit
+@typed(numba.types.Tuple((F1, F2, I8))(F2, F1, I8, F1, I8, F2, F1, F2, SCENE))
 def _certified(control, coef, space, geo, elbow, q_dense, t, q, scene):
     """Rows certified by :func:`bezier._kernels_certify.certify`, bisecting on the curve the
     segments it rejects (:meth:`bezier.candidates.PlanContext.certify`). Returns ``(t, q,
@@ -249,13 +248,13 @@ def _certified(control, coef, space, geo, elbow, q_dense, t, q, scene):
         if not _row(control, coef, tm, space, geo, elbow, q_dense, qq, j + 1):
             return t, q, 1
         arm, circ, cidx, poly, pidx, sat = scene
-        clearances(qq, j + 1, j + 2, 1, rho, arm, circ, cidx, poly, pidx, sat, np.inf, -1)
+        clearances(qq, j + 1, j + 2, 1, rho, arm, circ, cidx, poly, pidx, sat, np.inf, -1, 0)
         rho[j + 1] -= margin
         m += 1
     return t, q, 2
 
 
-@_njit
+@typed(numba.void(I8, I8, F1, I8, SCENE, F3, F2, BOOLS, F1))
 def _coarse(c, space, geo, elbow, scene, q_dense, clear, fine, score):
     """Candidate ``c``'s clearance at every 4th sample (``q_dense[c]``: end-effector points of a
     workspace curve, posed by :func:`bezier._kernels_certify.clearances` without trigonometry;
@@ -271,7 +270,7 @@ def _coarse(c, space, geo, elbow, scene, q_dense, clear, fine, score):
     score[c] = np.rint(low * 1e9) / 1e9  # np.round(low, 9)
 
 
-@_njit
+@typed(numba.void(I8, I8, F1, I8, F1, F1, SCENE, F3, F2, BOOLS, BOOLS, BOOLS, F1))
 def _measure(c, space, geo, elbow, start, goal, scene, q_dense, clear, at_goal, fine, free,
              score):  # fmt: skip
     """Candidate ``c`` measured as try_candidates does after the coarse pass: the clearance at
@@ -296,7 +295,11 @@ def _measure(c, space, geo, elbow, start, goal, scene, q_dense, clear, at_goal, 
     at_goal[c] = good
 
 
-@_njit
+@typed(
+    numba.types.Tuple((I8, F1, F2, I8, I8))(
+        F3, F1, F2, F1, I8, F1, I8, F1, F1, SCENE, F3, BOOLS, F2
+    )
+)
 def try_batch(control, coef, basis, t_dense, space, geo, elbow, start, goal, scene, q_dense,
               reach, clear):  # fmt: skip
     """The first certified curve of the batch ``control (K, P, 2)``, the most clearance first.

@@ -18,6 +18,7 @@ from numpy.typing import NDArray
 from bezier import plan_compiled
 from bezier.candidates import DENSE, BezierPlan
 from bezier.curve import bernstein
+from elastic import jit
 from elastic.planners.trajectory import Trajectory
 
 if TYPE_CHECKING:
@@ -71,9 +72,28 @@ def paper_plan(
     lr = float(np.max(arm.link_radii)) + margin
     fn: Any = _kernels_paper.paper_stage  # a numba dispatcher
     status, _, t, q, kept, k, control = fn(
-        q0, q1, anchors(scene), g, lr, geo, _T_DENSE, _BASES, plan_compiled.static_scene(kernel)
-    )
+        q0.copy(),
+        q1.copy(),
+        anchors(scene),
+        g,
+        lr,
+        geo,
+        _T_DENSE,
+        _BASES,
+        plan_compiled.static_scene(kernel),
+    )  # fmt: skip (copies: writable, so one specialisation whatever the caller passes)
     if status:
         return None
     idx = tuple(kept.tolist())
     return BezierPlan(Trajectory(q), "workspace", control, t, idx, np.full(len(idx), k), "paper")
+
+
+def warm_up() -> None:
+    """Load (or compile, about 20 s on an empty cache) the planner's kernels now: each is typed
+    for its one signature, so importing their modules compiles them all (a no-op on the numpy
+    path)."""
+    if jit.compiled():
+        from bezier import _kernels_paper  # noqa: F401  (imports the other two)
+
+
+jit.register_warm_up(warm_up)

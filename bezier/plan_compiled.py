@@ -55,12 +55,19 @@ def static_scene(kernel: ClearanceKernel) -> tuple:
         poly = np.column_stack((pk.polygon_center + shift, pk.polygon_radius, shift))
         got = (
             arm, np.ascontiguousarray(circ.reshape(-1, 3)),
-            np.asarray(pk.circle_index, dtype=np.int64),
+            np.array(pk.circle_index, dtype=np.int64),
             np.ascontiguousarray(poly.reshape(-1, 5)),
-            np.asarray(pk.polygon_index, dtype=np.int64), tuple(sat),
+            np.array(pk.polygon_index, dtype=np.int64),
+            tuple(clearance_compiled._writable(a) for a in sat),
         )  # fmt: skip
         _STATIC[kernel] = got
     return got
+
+
+def _writable(a: NDArray) -> NDArray:
+    """``a`` as a writable C-contiguous float array (numba compiles a read-only array as
+    another type: one type per argument keeps one specialisation)."""
+    return clearance_compiled._writable(a)
 
 
 def coefficients(degree: int) -> NDArray:
@@ -74,7 +81,9 @@ def coefficients(degree: int) -> NDArray:
 def geometry(
     arm: PlanarArm, r_in: float, r_out: float, resolution: float, margin: float, exact: float
 ) -> NDArray:
-    """The kernels' ``geo`` array (:mod:`bezier._kernels_plan`)."""
+    """The kernels' ``geo (11,)`` array (:mod:`bezier._kernels_plan`'s docstring): lengths,
+    base, the reachable annulus' radii, resolution (rad), margin and ``exact_below`` (length
+    units), and the reach beyond each joint."""
     l1, l2 = arm.lengths.tolist()
     bx, by = arm.base.tolist()
     r0, r1 = arm.reach.tolist()
@@ -118,6 +127,6 @@ def try_batch(
     winner, t, q, why, refused = fn(
         np.ascontiguousarray(control, dtype=float), coefficients(control.shape[1] - 1),
         basis, t_dense, 1 if workspace else 0, geo, 1 if elbow != "down" else -1,
-        start, goal, static_scene(kernel), q_dense, reach, clear,
+        _writable(start), _writable(goal), static_scene(kernel), q_dense, reach, clear,
     )  # fmt: skip
     return Batch(int(winner), t, q, int(why), int(refused), q_dense, reach, clear)

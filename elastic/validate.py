@@ -38,7 +38,7 @@ def as_float_array(value: Any, name: str, shape: tuple[int | None, ...] | None =
         if not ok:
             want = "(" + ", ".join("N" if s is None else str(s) for s in shape) + ")"
             raise InputError(f"{name} must have shape {want}, got {arr.shape}")
-    if not np.all(np.isfinite(arr)):
+    if not np.isfinite(arr).all():  # the method: np.all's dispatch costs more than the test
         raise InputError(f"{name} must be finite, got {value!r}")
     return arr
 
@@ -104,7 +104,7 @@ def planner_endpoints(start: Any, goal: Any, n: int) -> tuple[NDArray, NDArray]:
     q0 = planner_start(start, n, "start")
     q1 = planner_start(goal, n, "goal")
     travel = np.abs(q1 - q0)
-    if np.any(travel > MAX_JOINT_TRAVEL):
+    if (travel > MAX_JOINT_TRAVEL).any():
         k = int(np.argmax(travel))
         raise InputError(
             f"goal is {travel[k]:.6g} rad from start in joint {k}, more than two turns "
@@ -117,7 +117,7 @@ def planner_endpoints(start: Any, goal: Any, n: int) -> tuple[NDArray, NDArray]:
 def planner_start(value: Any, n: int, name: str) -> NDArray:
     """One end point of a plan: a finite ``(n,)`` array with ``|q_k| <= MAX_JOINT_ANGLE``."""
     q = as_config(value, n, name)
-    if np.any(np.abs(q) > MAX_JOINT_ANGLE):
+    if (np.abs(q) > MAX_JOINT_ANGLE).any():
         raise InputError(
             f"{name} joint angles must be within +-{MAX_JOINT_ANGLE:g} rad, got {q.tolist()}: "
             "reduce unlimited joints modulo 2 pi (elastic.geometry.angles.wrap_angle)"
