@@ -38,7 +38,10 @@ F8, I8, B1 = numba.float64, numba.int64, numba.boolean
 F1, F2, F3 = numba.float64[::1], numba.float64[:, ::1], numba.float64[:, :, ::1]
 I1, BOOLS = numba.int64[::1], numba.boolean[::1]
 SCENE = numba.types.Tuple((F2, F2, I1, F2, I1, numba.types.UniTuple(F2, 9)))
-"""The packed scene's type: ``(arm, circ, cidx, poly, pidx, sat)``."""
+"""The packed scene's type inside the kernels: ``(arm, circ, cidx, poly, pidx, sat)``."""
+
+
+_njit_any = numba.njit(cache=True, nogil=True, error_model="numpy")  # for a helper of 2 shapes
 
 
 def typed(sig: Any) -> Any:
@@ -48,6 +51,15 @@ def typed(sig: Any) -> Any:
 
 SLACK = 1e-12
 """Relative slack on the bubble bound (see the module docstring)."""
+
+
+@typed(SCENE(F2, F2, I1, F2, I1, F3))
+def unpack(arm, circ, cidx, poly, pidx, sat):
+    """The scene tuple from the six arrays :func:`bezier.plan_compiled.static_scene` passes
+    (``sat (9, Mp, V)`` the separating-axis arrays stacked): arrays cross into a kernel far
+    faster than a nested tuple."""
+    axes = (sat[0], sat[1], sat[2], sat[3], sat[4], sat[5], sat[6], sat[7], sat[8])
+    return arm, circ, cidx, poly, pidx, axes
 
 
 @typed(numba.void(F2, I8, I8, I8, F1, F2, F2, I1, F2, I1, SCENE.types[5], F8, I8, I8))
@@ -138,6 +150,14 @@ def per_obstacle_min(qs, rows, out, arm, circ, cidx, poly, pidx, sat):
             out[pidx[j]] = min(out[pidx[j]], d)
 
 
+@_njit_any
+def _grown(a, cap):
+    """``a (2, old, ...)`` copied into a new ``(2, cap, ...)`` array (``cap >= old``)."""
+    out = np.empty((2, cap) + a.shape[2:])  # noqa: RUF005 (numba has no starred tuples)
+    out[:, : a.shape[1]] = a
+    return out
+
+
 @typed(F8(F8, F8, F8, F8, F1))
 def _bound(qa0, qa1, qb0, qb1, reach):
     return (abs(qb0 - qa0) * reach[0] + abs(qb1 - qa1) * reach[1]) * (1.0 + SLACK)
@@ -162,7 +182,7 @@ def certify(q, rows, rho, reach, margin, scene, max_depth, only, known):
             return max(r - 1, 0)
     if rows == 1:
         return -1
-    cap = 1 << (max_depth + 1)
+    cap = 16  # pieces per level; doubled when a level needs more (at most 2^(max_depth + 1))
     qa = np.empty((2, cap, 2))
     qb = np.empty((2, cap, 2))
     ra = np.empty((2, cap))
@@ -209,6 +229,13 @@ def certify(q, rows, rho, reach, margin, scene, max_depth, only, known):
                 resolved = True
                 break
             nxt = 1 - cur
+            if 2 * m > cap:
+                cap = 2 * cap if 2 * cap >= 2 * m else 2 * m
+                qa, qb = _grown(qa, cap), _grown(qb, cap)
+                ra, rb = _grown(ra, cap), _grown(rb, cap)
+                qm2, rm2, which2 = np.empty((cap, 2)), np.empty(cap), np.empty(cap, np.int64)
+                qm2[:m], rm2[:m], which2[:m] = qm[:m], rm[:m], which[:m]
+                qm, rm, which = qm2, rm2, which2
             for i in range(m):
                 p = which[i]
                 o = 2 * i

@@ -31,6 +31,7 @@ from bezier._kernels_certify import (
     clearances,
     per_obstacle_min,
     typed,
+    unpack,
 )
 from bezier._kernels_plan import MAX_DEPTH, TWO_PI, ik, try_batch
 
@@ -100,8 +101,13 @@ def _kept(depth, anchors, u, margin):
     return hit[np.argsort(proj, kind="mergesort")]
 
 
-@typed(numba.types.Tuple((I8, I8, F1, F2, I1, F8, F2))(F1, F1, F2, F1, F8, F1, F1, F3, SCENE))
-def paper_stage(q0, q1, anchors, gains, lr, geo, t_dense, bases, scene):
+@typed(
+    numba.types.Tuple((I8, I8, F1, F2, I1, F8, F2))(
+        F1, F1, F2, F1, F8, F1, F1, F3, F2, F2, I1, F2, I1, F3
+    )
+)
+def paper_stage(q0, q1, anchors, gains, lr, geo, t_dense, bases, arm, circ, cidx, poly, pidx,
+                sat3):  # fmt: skip
     """``(status, gain index, t, q, kept, k, control)``: status 0 with the paper's certified
     curve (the winning gain's index into ``gains``, its rows ``t (N,)``, ``q (N, 2)``, the
     obstacles ``kept`` control points were placed for, their shared ``k`` and the control
@@ -109,7 +115,8 @@ def paper_stage(q0, q1, anchors, gains, lr, geo, t_dense, bases, scene):
     the Bernstein matrices of degrees 1 to 5 at ``t_dense (D,)`` (``bezier.curve.bernstein``,
     zero-padded)."""
     margin, exact = geo[7], geo[8]
-    arm, circ, cidx, poly, pidx, sat = scene
+    scene = unpack(arm, circ, cidx, poly, pidx, sat3)  # the six arrays of static_scene
+    sat = scene[5]
     none = (1, -1, np.empty(0), np.empty((0, 2)), np.empty(0, np.int64), 0.0, np.empty((0, 2)))
     ends = np.empty((2, 2))
     ends[0], ends[1] = q0, q1
@@ -162,8 +169,8 @@ def paper_stage(q0, q1, anchors, gains, lr, geo, t_dense, bases, scene):
     q_dense = np.empty((g_count, d, 2))
     reach = np.empty(g_count, dtype=np.bool_)
     clear = np.empty((g_count, d))
-    win, t, q, _, _ = try_batch(control, coef, basis, t_dense, 1, geo, elbow, q0, q1, scene,
-                                q_dense, reach, clear)  # fmt: skip
+    win, t, q, _, _ = try_batch(control, coef, basis, t_dense, 1, geo, elbow, q0, q1, arm, circ,
+                                cidx, poly, pidx, sat3, q_dense, reach, clear)  # fmt: skip
     if win < 0:
         return none
     k = gains[win] * scale if m else 0.0

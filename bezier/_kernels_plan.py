@@ -21,7 +21,21 @@ import math
 import numba
 import numpy as np
 
-from bezier._kernels_certify import B1, BOOLS, F1, F2, F3, F8, I8, SCENE, certify, clearances, typed
+from bezier._kernels_certify import (
+    B1,
+    BOOLS,
+    F1,
+    F2,
+    F3,
+    F8,
+    I1,
+    I8,
+    SCENE,
+    certify,
+    clearances,
+    typed,
+    unpack,
+)
 
 TWO_PI = 2.0 * math.pi
 MAX_BISECT = 40  # rounds of halving over-long row intervals (bezier.candidates._MAX_BISECT)
@@ -297,11 +311,11 @@ def _measure(c, space, geo, elbow, start, goal, scene, q_dense, clear, at_goal, 
 
 @typed(
     numba.types.Tuple((I8, F1, F2, I8, I8))(
-        F3, F1, F2, F1, I8, F1, I8, F1, F1, SCENE, F3, BOOLS, F2
+        F3, F1, F2, F1, I8, F1, I8, F1, F1, F2, F2, I1, F2, I1, F3, F3, BOOLS, F2
     )
 )
-def try_batch(control, coef, basis, t_dense, space, geo, elbow, start, goal, scene, q_dense,
-              reach, clear):  # fmt: skip
+def try_batch(control, coef, basis, t_dense, space, geo, elbow, start, goal, arm, circ, cidx,
+              poly, pidx, sat, q_dense, reach, clear):  # fmt: skip
     """The first certified curve of the batch ``control (K, P, 2)``, the most clearance first.
 
     The order is try_candidates' (by ``round(min clearance, 9)``, ties by index), found lazily:
@@ -316,6 +330,7 @@ def try_batch(control, coef, basis, t_dense, space, geo, elbow, start, goal, sce
     try_candidates); ``refused`` how many free curves failed certification after the
     refinements.
     """
+    scene = unpack(arm, circ, cidx, poly, pidx, sat)  # the six arrays of static_scene
     k_count = control.shape[0]
     state = np.zeros(k_count, dtype=np.int64)  # 0 coarse, 1 measured, 2 tried
     fine = np.zeros(k_count, dtype=np.bool_)

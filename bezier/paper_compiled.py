@@ -10,7 +10,7 @@ curve): the planner then runs its numpy flow, which decides and reports as befor
 from __future__ import annotations
 
 import weakref
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -43,6 +43,36 @@ def anchors(scene: Scene) -> NDArray:
     return got
 
 
+class _Prepared(NamedTuple):
+    """What a plan reads of one (arm, scene) kernel, built once: whether the compiled path
+    applies (besides numba being on), the packed scene, the anchors, the ``geo`` array without
+    resolution and margin, and the widest link's radius."""
+
+    ok: bool
+    packed: tuple
+    anchors: NDArray
+    geo: NDArray
+    radius: float
+
+
+_PREPARED: weakref.WeakKeyDictionary[Any, _Prepared] = weakref.WeakKeyDictionary()
+
+
+def _prepare(kernel: Any, scene: Scene) -> _Prepared:
+    got = _PREPARED.get(kernel)
+    if got is None:
+        arm = kernel.arm
+        ok = plan_compiled.applies(arm, kernel)
+        lengths = arm.lengths
+        r_out = float(lengths.sum())
+        r_in = max(0.0, 2.0 * float(lengths.max()) - r_out)
+        packed = plan_compiled.static_scene(kernel) if ok else ()
+        geo = plan_compiled.geometry(arm, r_in, r_out, 0.0, 0.0, 0.0)
+        radius = float(np.max(arm.link_radii))
+        got = _PREPARED[kernel] = _Prepared(ok, packed, anchors(scene), geo, radius)
+    return got
+
+
 def paper_plan(
     arm: PlanarArm,
     resolution: float,
@@ -55,32 +85,30 @@ def paper_plan(
     """The paper stage's plan from ``q0`` to ``q1`` (validated ``(2,)``, rad) for ``arm`` at
     ``resolution`` (rad) keeping ``margin`` (length units), trying the offset ``gains``, or
     None."""
-    if arm.n != 2:
+    if arm.n != 2 or not jit.compiled():
         return None
     kernel = scene.kernel(arm)
-    if not plan_compiled.eligible(arm, kernel):
+    prep = _prepare(kernel, scene)
+    if not prep.ok:
         return None
     from bezier import _kernels_paper  # numba is imported only on this path
 
-    lengths = arm.lengths
-    r_out = float(lengths.sum())
-    r_in = max(0.0, 2.0 * float(lengths.max()) - r_out)
-    geo = plan_compiled.geometry(arm, r_in, r_out, resolution, margin, margin + 1.0)
+    geo = prep.geo.copy()
+    geo[6], geo[7], geo[8] = resolution, margin, margin + 1.0
     g = _GAINS.get(gains)
     if g is None:
         g = _GAINS[gains] = np.array(gains, dtype=float)
-    lr = float(np.max(arm.link_radii)) + margin
     fn: Any = _kernels_paper.paper_stage  # a numba dispatcher
     status, _, t, q, kept, k, control = fn(
         q0.copy(),
         q1.copy(),
-        anchors(scene),
+        prep.anchors,
         g,
-        lr,
+        prep.radius + margin,
         geo,
         _T_DENSE,
         _BASES,
-        plan_compiled.static_scene(kernel),
+        *prep.packed,
     )  # fmt: skip (copies: writable, so one specialisation whatever the caller passes)
     if status:
         return None

@@ -29,19 +29,20 @@ _STATIC: weakref.WeakKeyDictionary[Any, tuple] = weakref.WeakKeyDictionary()
 
 def eligible(arm: PlanarArm, kernel: ClearanceKernel) -> bool:
     """True when the compiled kernels plan for ``arm`` in ``kernel``'s scene."""
-    return (
-        jit.compiled()
-        and arm.n == 2
-        and not arm.has_limits
-        and not arm.self_pairs.size
-        and bool(kernel._finite)
-    )
+    return jit.compiled() and applies(arm, kernel)
+
+
+def applies(arm: PlanarArm, kernel: ClearanceKernel) -> bool:
+    """True when the kernels handle ``arm`` and ``kernel``'s scene (whether or not numba is
+    on): two links, no joint limits, no self-collision, every obstacle number finite."""
+    return arm.n == 2 and not arm.has_limits and not arm.self_pairs.size and bool(kernel._finite)
 
 
 def static_scene(kernel: ClearanceKernel) -> tuple:
-    """``(arm, circ, cidx, poly, pidx, sat)``, the snapshot of ``kernel``'s scene as
-    :func:`bezier._kernels_certify.clearances` reads it (built once per kernel): the obstacles
-    at ``dt = 0`` of their path tables, so the distances are those of ``kernel.clearance``."""
+    """``(arm, circ, cidx, poly, pidx, sat)``, the snapshot of ``kernel``'s scene as the kernels
+    take it (built once per kernel; :func:`bezier._kernels_certify.clearances` for the layout,
+    ``sat (9, Mp, V)`` the separating-axis arrays stacked): the obstacles at ``dt = 0`` of
+    their path tables, so the distances are those of ``kernel.clearance``."""
     got = _STATIC.get(kernel)
     if got is None:
         lengths, base, radii, _, _, sat, _ = clearance_compiled._args(kernel)
@@ -58,7 +59,7 @@ def static_scene(kernel: ClearanceKernel) -> tuple:
             np.array(pk.circle_index, dtype=np.int64),
             np.ascontiguousarray(poly.reshape(-1, 5)),
             np.array(pk.polygon_index, dtype=np.int64),
-            tuple(clearance_compiled._writable(a) for a in sat),
+            np.ascontiguousarray(np.stack(sat), dtype=float),
         )  # fmt: skip
         _STATIC[kernel] = got
     return got
@@ -127,6 +128,6 @@ def try_batch(
     winner, t, q, why, refused = fn(
         np.ascontiguousarray(control, dtype=float), coefficients(control.shape[1] - 1),
         basis, t_dense, 1 if workspace else 0, geo, 1 if elbow != "down" else -1,
-        _writable(start), _writable(goal), static_scene(kernel), q_dense, reach, clear,
+        _writable(start), _writable(goal), *static_scene(kernel), q_dense, reach, clear,
     )  # fmt: skip
     return Batch(int(winner), t, q, int(why), int(refused), q_dense, reach, clear)

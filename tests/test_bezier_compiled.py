@@ -87,7 +87,7 @@ def test_the_paper_scenes_are_planned_by_the_compiled_stage() -> None:
 
 def _random_path(rng: np.random.Generator, rows: int) -> np.ndarray:
     q0 = rng.uniform(-np.pi, np.pi, 2)
-    steps = rng.normal(0.0, rng.choice([0.02, 0.1, 0.3]), (rows - 1, 2))
+    steps = rng.normal(0.0, rng.choice([0.02, 0.1, 0.3, 1.5]), (rows - 1, 2))  # 1.5: deep bisection
     return np.vstack((q0, q0 + np.cumsum(steps, axis=0)))
 
 
@@ -98,7 +98,7 @@ def test_compiled_certificate_agrees_with_certify_path() -> None:
     rng = np.random.default_rng(11)
     seen = {"ok": 0, "bad": 0}
     for scene in _scenes():
-        packed = plan_compiled.static_scene(scene.kernel(arm))
+        packed = _kernels_certify.unpack(*plan_compiled.static_scene(scene.kernel(arm)))
         for _ in range(12):
             q = np.ascontiguousarray(_random_path(rng, int(rng.integers(1, 30))))
             margin = float(rng.choice([0.0, 0.5]))
@@ -123,7 +123,7 @@ def test_compiled_certificate_of_one_obstacle() -> None:
     arm = paper.ARM
     rng = np.random.default_rng(5)
     for scene in _scenes()[4:10]:
-        packed = plan_compiled.static_scene(scene.kernel(arm))
+        packed = _kernels_certify.unpack(*plan_compiled.static_scene(scene.kernel(arm)))
         for i, obstacle in enumerate(scene.obstacles):
             q = np.ascontiguousarray(_random_path(rng, 12))
             rho = np.empty(len(q))
