@@ -49,6 +49,11 @@ def typed(sig: Any) -> Any:
     return numba.njit(sig, cache=True, nogil=True, error_model="numpy")
 
 
+inline = numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
+"""For the small helpers: inlined into their callers when compiled (no library of their own to
+compile and optimise; the types are the caller's)."""
+
+
 SLACK = 1e-12
 """Relative slack on the bubble bound (see the module docstring)."""
 
@@ -158,7 +163,7 @@ def _grown(a, cap):
     return out
 
 
-@typed(F8(F8, F8, F8, F8, F1))
+@inline
 def _bound(qa0, qa1, qb0, qb1, reach):
     return (abs(qb0 - qa0) * reach[0] + abs(qb1 - qa1) * reach[1]) * (1.0 + SLACK)
 

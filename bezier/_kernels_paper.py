@@ -29,6 +29,7 @@ from bezier._kernels_certify import (
     SCENE,
     certify,
     clearances,
+    inline,
     per_obstacle_min,
     typed,
     unpack,
@@ -39,7 +40,7 @@ MAX_PAPER = 4  # bezier.reduction.MAX_PAPER_OBSTACLES
 REDUCE_STEP = 0.25  # bezier.reduction._REDUCE_STEP
 
 
-@typed(F8(F8, F8))
+@inline
 def _mod(a, b):
     """``np.mod(a, b)`` for ``b > 0`` (its fmod-based rule)."""
     m = np.fmod(a, b)
@@ -51,7 +52,7 @@ def _mod(a, b):
     return m
 
 
-@typed(numba.types.UniTuple(F8, 2)(F1, F1))
+@inline
 def _end_effector(q, geo):
     """``PlanarArm.end_effector`` of ``q (2,)``: the cumulative link vectors plus the base."""
     t0 = q[0]
@@ -88,7 +89,7 @@ def _depth(q0, q1, geo, scene, m):
     return depth
 
 
-@typed(I1(F1, F2, F1, F8))
+@inline
 def _kept(depth, anchors, u, margin):
     """The obstacles the straight path hits, the four deepest, ordered along ``u``
     (:func:`bezier.reduction.reduce_by_depth`; both sorts stable)."""

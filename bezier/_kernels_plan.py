@@ -22,17 +22,16 @@ import numba
 import numpy as np
 
 from bezier._kernels_certify import (
-    B1,
     BOOLS,
     F1,
     F2,
     F3,
-    F8,
     I1,
     I8,
     SCENE,
     certify,
     clearances,
+    inline,
     typed,
     unpack,
 )
@@ -43,7 +42,7 @@ MAX_REFINE = 8  # rounds of bisecting a rejected segment (bezier.candidates._MAX
 MAX_DEPTH = 10  # certify_path's default bisection depth
 
 
-@typed(B1(F8, F1))
+@inline
 def _inside(r2, geo):
     """``r^2`` (from the base) within the reachable annulus, widened by 1e-9 of its radius."""
     r_in, r_out = geo[4], geo[5]
@@ -52,7 +51,7 @@ def _inside(r2, geo):
     return r2 >= lo * lo and r2 <= (r_out + tol) * (r_out + tol)
 
 
-@typed(numba.types.Tuple((F8, F8, B1))(F8, F8, F1, I8))
+@inline
 def ik(x, y, geo, elbow):
     """``(q1, q2, inside)`` of the end-effector point ``(x, y)`` on ``elbow`` (+1 up, -1 down):
     :meth:`bezier.candidates.PlanContext.ik` for one point."""
@@ -71,7 +70,7 @@ def ik(x, y, geo, elbow):
     return q1, q2, ok
 
 
-@typed(numba.types.UniTuple(F8, 2)(F2, F1, F8))
+@inline
 def _point(control, coef, t):
     """The curve ``control (P, 2)`` at ``t``: ``sum_i C(n, i) (1 - t)^(n - i) t^i p_i``."""
     deg = control.shape[0] - 1
@@ -89,7 +88,7 @@ def _point(control, coef, t):
     return x, y
 
 
-@typed(B1(F2, F1, F8, I8, F1, I8, F2, F2, I8))
+@inline
 def _row(control, coef, t, space, geo, elbow, q_dense, out, r):
     """Row ``r`` of ``out`` at curve parameter ``t``; workspace curves are mapped by IK and put
     on the turn of ``q_dense`` interpolated at ``t``. Returns whether it is reachable."""
@@ -109,7 +108,7 @@ def _row(control, coef, t, space, geo, elbow, q_dense, out, r):
     return ok
 
 
-@typed(numba.void(F2, F2, F2))
+@inline
 def _points(control, basis, q):
     """``q (D, 2)``: the curve ``control (P, 2)`` at the dense parameters (``basis (D, P)``)."""
     for r in range(basis.shape[0]):
@@ -121,7 +120,7 @@ def _points(control, basis, q):
         q[r, 0], q[r, 1] = x, y
 
 
-@typed(B1(F2, F1))
+@inline
 def _reachable(q, geo):
     """Every point of ``q (D, 2)`` inside the reachable annulus (the ``inside`` of :func:`ik`)."""
     for r in range(q.shape[0]):
@@ -153,7 +152,7 @@ def _pose(q, geo, elbow, start):
             q[r, k] += turn
 
 
-@typed(F8(F8, F1, F1))
+@inline
 def _interp(x, xp, fp):
     """``np.interp(x, xp, fp)`` for a scalar ``x`` and non-decreasing ``xp`` (its formula)."""
     n = xp.shape[0]
