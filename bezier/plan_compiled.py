@@ -18,6 +18,7 @@ from numpy.typing import NDArray
 
 from elastic import jit
 from elastic.geometry import clearance_compiled
+from elastic.jit import kernel_array
 
 if TYPE_CHECKING:
     from elastic.geometry.arm import PlanarArm
@@ -63,12 +64,6 @@ def static_scene(kernel: ClearanceKernel) -> tuple:
         )  # fmt: skip
         _STATIC[kernel] = got
     return got
-
-
-def _writable(a: NDArray) -> NDArray:
-    """``a`` as a writable C-contiguous float array (numba compiles a read-only array as
-    another type: one type per argument keeps one specialisation)."""
-    return clearance_compiled._writable(a)
 
 
 def coefficients(degree: int) -> NDArray:
@@ -128,6 +123,6 @@ def try_batch(
     winner, t, q, why, refused = fn(
         np.ascontiguousarray(control, dtype=float), coefficients(control.shape[1] - 1),
         basis, t_dense, 1 if workspace else 0, geo, 1 if elbow != "down" else -1,
-        _writable(start), _writable(goal), *static_scene(kernel), q_dense, reach, clear,
+        kernel_array(start), kernel_array(goal), *static_scene(kernel), q_dense, reach, clear,
     )  # fmt: skip
     return Batch(int(winner), t, q, int(why), int(refused), q_dense, reach, clear)
