@@ -54,3 +54,24 @@ def limits_of(joint_limits: Any, n: int) -> tuple[NDArray, NDArray]:
             raise InputError(f"joint_limits[{k}] must have lo < hi, got ({lo:g}, {hi:g})")
         lower[k], upper[k] = lo, hi
     return lower, upper
+
+
+def rate_limits_of(value: Any, n: int, name: str) -> NDArray | None:
+    """``(n,)`` read-only per-joint rate limits (rad/s^k) from None, one number or one per joint.
+
+    None stays None (no limit). Every value must be finite and > 0.
+
+    Raises:
+        InputError: not a number or one per joint, not finite, or <= 0 (the message names
+            ``name``).
+    """
+    if value is None:
+        return None
+    if isinstance(value, (bool, np.bool_, str, bytes)):
+        raise InputError(f"{name} must be None, a number or one per joint, got {value!r}")
+    if np.ndim(value) == 0:
+        return frozen(np.full(n, positive(value, name)))
+    arr = as_float_array(value, name, (n,))
+    if np.any(arr <= 0):
+        raise InputError(f"{name} must be > 0 for every joint, got {arr.tolist()}")
+    return frozen(arr.copy())

@@ -10,6 +10,12 @@ lives in the interval ``[lower_k, upper_k]`` and never wraps (its values are rea
 motion between two values inside the interval stays inside it, the interval being convex); an
 unlimited joint is a circle, as in the paper. The named arms (:data:`~elastic.geometry.arm.PRESETS`)
 are in :mod:`elastic.geometry.arm`, the arguments' checks in :mod:`elastic.geometry.arm_checks`.
+
+Optional rate limits bound each joint's acceleration ``|q''_k| <= A_k`` (rad/s^2) and jerk
+``|q'''_k| <= J_k`` (rad/s^3); the velocity limit is the controller's
+(:attr:`elastic.params.ReplannerParams.max_joint_speed`). The arm only carries them: the world
+(:class:`sim.world.World`) enforces them and the command filter
+(:mod:`elastic.control.command_filter`) respects them.
 """
 
 from __future__ import annotations
@@ -21,7 +27,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from elastic.errors import InputError, UnknownOptionError, UnreachableError
-from elastic.geometry.arm_checks import frozen, limits_of, radii_of
+from elastic.geometry.arm_checks import frozen, limits_of, radii_of, rate_limits_of
 from elastic.validate import as_float_array
 
 Elbow = Literal["up", "down"]
@@ -40,6 +46,9 @@ class PlanarArm:
         base: ``(2,)`` world position of joint 0 (length units).
         self_collision: check non-adjacent link capsules against each other (the self-distance,
             :mod:`elastic.geometry.self_collision`, is one more term of every clearance).
+        max_joint_accel: None (no limit) or the largest ``|q''_k|`` (rad/s^2), finite and > 0:
+            one value for every joint or one per joint.
+        max_joint_jerk: None (no limit) or the largest ``|q'''_k|`` (rad/s^3), likewise.
 
     Raises:
         InputError: any argument malformed, non-finite or out of range.
@@ -52,6 +61,8 @@ class PlanarArm:
         joint_limits: Sequence[tuple[float, float] | None] | None = None,
         base: Sequence[float] = (0.0, 0.0),
         self_collision: bool = False,
+        max_joint_accel: float | Sequence[float] | None = None,
+        max_joint_jerk: float | Sequence[float] | None = None,
     ) -> None:
         lengths_arr = as_float_array(lengths, "lengths", (None,))
         if lengths_arr.size == 0 or np.any(lengths_arr <= 0):
@@ -67,6 +78,8 @@ class PlanarArm:
         if not isinstance(self_collision, (bool, np.bool_)):
             raise InputError(f"self_collision must be True or False, got {self_collision!r}")
         self._self_collision = bool(self_collision)
+        self._max_accel = rate_limits_of(max_joint_accel, n, "max_joint_accel")
+        self._max_jerk = rate_limits_of(max_joint_jerk, n, "max_joint_jerk")
         # reach[k] = l_k + ... + l_{n-1}: how far any arm point moves per radian of joint k.
         self._reach = frozen(np.cumsum(lengths_arr[::-1])[::-1].copy())
         pairs = [(i, j) for i in range(n) for j in range(i + 2, n)] if self._self_collision else []
@@ -155,6 +168,21 @@ class PlanarArm:
         (empty without ``self_collision``, or for fewer than three links)."""
         return self._pairs
 
+    @property
+    def max_joint_accel(self) -> NDArray | None:
+        """``(n,)`` read-only largest ``|q''_k|`` (rad/s^2), or None (no limit)."""
+        return self._max_accel
+
+    @property
+    def max_joint_jerk(self) -> NDArray | None:
+        """``(n,)`` read-only largest ``|q'''_k|`` (rad/s^3), or None (no limit)."""
+        return self._max_jerk
+
+    @property
+    def rate_limited(self) -> bool:
+        """True when the arm has an acceleration or a jerk limit."""
+        return self._max_accel is not None or self._max_jerk is not None
+
     def within_limits(self, q: ArrayLike) -> NDArray:
         """``(...)`` bool: ``lower <= q <= upper`` in every joint of ``q (..., n)`` (NaN is
         outside)."""
@@ -186,11 +214,12 @@ class PlanarArm:
 
     @property
     def cache_key(self) -> tuple:
-        """Everything that determines this arm's geometry, hashable: arms with equal keys have
-        equal clearances everywhere (kernels are cached by it)."""
+        """Everything that determines this arm, hashable: its geometry (arms with equal keys have
+        equal clearances everywhere; kernels are cached by it) and its rate limits."""
+        rates = tuple(None if r is None else r.tobytes() for r in (self._max_accel, self._max_jerk))
         return (
             self._lengths.tobytes(), self._radii.tobytes(), self._base.tobytes(),
-            self._lower.tobytes(), self._upper.tobytes(), self._self_collision,
+            self._lower.tobytes(), self._upper.tobytes(), self._self_collision, rates,
         )  # fmt: skip
 
     @property
@@ -214,6 +243,11 @@ class PlanarArm:
             parts.append(f"base={tuple(self._base.tolist())}")
         if self._self_collision:
             parts.append("self_collision=True")
+        rates = (("max_joint_accel", self._max_accel), ("max_joint_jerk", self._max_jerk))
+        for name, rate in rates:
+            if rate is not None:
+                value: Any = float(rate[0]) if np.all(rate == rate[0]) else tuple(rate.tolist())
+                parts.append(f"{name}={value}")
         return f"PlanarArm({', '.join(parts)})"
 
     def _check_q(self, q: ArrayLike) -> NDArray:
