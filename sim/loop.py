@@ -102,8 +102,8 @@ class EpisodeLoop:
         strip = self.ctrl.strip
         to_record: list[EventRecord] = list(cmd.events)
         metrics = {"min_clearance": clearance, "tick_ms": self.tick_ms[-1]}
-        for _ in range(held):  # the world moves, the arm holds where its last command took it
-            self._actuate(self.q_now, np.zeros(self.arm.n))
+        for _ in range(held):  # the world moves, the arm holds (or brakes, under rate limits)
+            self._actuate(self.world.braking_pose(), np.zeros(self.arm.n))
             self._record(to_record, strip, metrics)
             to_record, metrics = [], {"min_clearance": self._clearance_now()}
         self.latency_ticks += held
@@ -237,6 +237,8 @@ class EpisodeLoop:
         r.min_clearance, r.path_length = self.min_clear, self.path_length
         r.limit_violations = self.limit_violations
         r.self_collisions = self.self_collisions
+        r.accel_violations = self.world.accel_violations
+        r.jerk_violations = self.world.jerk_violations
         r.contact_events = list(self.world.contacts)
         r.contacts = len(self.world.contacts)
         c = self.counts

@@ -60,6 +60,8 @@ class EpisodeResult:
             limits (0 for an arm without limits).
         self_collisions: ticks at whose end two non-adjacent links of the arm touched (its
             self-distance <= 0; 0 for an arm without self-collision pairs).
+        accel_violations, jerk_violations: commands that asked the world for more than the arm's
+            ``max_joint_accel`` / ``max_joint_jerk`` (:mod:`sim.rate_limits`; 0 without one).
         interrupted: the loop was stopped by Ctrl-C.
         event_counts: events of the controllers and of the episode, by kind (e.g.
             ``goal_occupied``, ``leg``, ``interrupted``).
@@ -85,6 +87,8 @@ class EpisodeResult:
     path_length: float = 0.0
     limit_violations: int = 0
     self_collisions: int = 0
+    accel_violations: int = 0
+    jerk_violations: int = 0
     interrupted: bool = False
     event_counts: dict[str, int] = field(default_factory=dict)
 
@@ -128,6 +132,8 @@ class EpisodeResult:
             "path_length": self.path_length,
             "limit_violations": self.limit_violations,
             "self_collisions": self.self_collisions,
+            "accel_violations": self.accel_violations,
+            "jerk_violations": self.jerk_violations,
             "interrupted": self.interrupted,
             "event_counts": dict(self.event_counts),
             "contact_events": [

@@ -48,6 +48,7 @@ from sim.bodies import LINK, OBSTACLE, add_box, add_obstacle, new_space
 from sim.contacts import Contact, ContactLog
 from sim.obstacle_motion import ObstacleMotion
 from sim.obstacle_spec import ObstacleSpec
+from sim.rate_limits import RateLimiter
 from sim.scenarios import MODES, generate, polygon_fraction, specs_of
 
 __all__ = ["Contact", "ObstacleState", "World"]
@@ -120,6 +121,7 @@ class World:
         self._check(arm, mode, dt, substeps, box, pedestal_radius)
         self._q = as_config(q0, arm.n, "q0").copy()
         self._qdot = np.zeros(arm.n)
+        self._rates = RateLimiter(arm)
         self._time = 0.0
         if obstacles is None:
             specs = self._generate(n_obstacles, speed, seed, polygons, goal)
@@ -198,7 +200,9 @@ class World:
         The links are placed at the current pose (``self.q``) with the constant linear and angular
         velocities that carry each link body exactly to its pose at ``q`` after ``dt`` (the joint
         positions move along chords; the elbow's deviation from the true arc is at most
-        ``l |dtheta|^2 / 8``). Joint changes are taken modulo 2 pi to (-pi, pi]. Then the space is
+        ``l |dtheta|^2 / 8``). Joint changes are taken modulo 2 pi to (-pi, pi]. An arm with
+        acceleration or jerk limits takes the change those limits allow, and a command asking for
+        more is counted (:mod:`sim.rate_limits`, :attr:`accel_violations`). Then the space is
         stepped ``substeps`` times, obstacle speeds are restored and stray obstacles are put back.
 
         Args:
@@ -210,6 +214,9 @@ class World:
         q_arr = as_config(q, self.arm.n, "q")
         h = self._dt if dt is None else positive(dt, "dt")
         dq = wrap_angle(q_arr - self._q)
+        dq, clamped = self._rates.apply(dq, h)
+        if clamped:
+            q_arr, qdot = self._q + dq, None
         self._arm_bodies.pose(self._q, self._q + dq, h)
         ends = self._motion.drive_scripts(self._time, h)
         sub = h / self._substeps
@@ -222,10 +229,18 @@ class World:
         self._qdot = dq / h if qdot is None else as_config(qdot, self.arm.n, "qdot").copy()
         self._motion.restore(self.space)
 
+    def braking_pose(self, dt: float | None = None) -> NDArray:
+        """``(n,)`` where the arm gets in ``dt`` (default the world's) braking as hard as its rate
+        limits allow (:meth:`RateLimiter.braking <sim.rate_limits.RateLimiter.braking>`); its
+        current pose for an arm without them. Commanding it is never a violation."""
+        h = self._dt if dt is None else positive(dt, "dt")
+        return self._q + self._rates.braking(h)
+
     def set_arm(self, q: ArrayLike) -> None:
         """Teleport the arm to ``q`` at rest (no physics; no contacts are logged)."""
         self._q = as_config(q, self.arm.n, "q").copy()
         self._qdot = np.zeros(self.arm.n)
+        self._rates.reset(self.arm.n)
         self._arm_bodies.pose(self._q, self._q, 1.0)
         self._arm_bodies.reindex(self.space)
 
@@ -247,13 +262,36 @@ class World:
 
     @property
     def q(self) -> NDArray:
-        """``(n,)`` the arm's configuration (the last commanded ``q``)."""
+        """``(n,)`` the arm's configuration (the last commanded ``q``, or where the rate limits
+        let it go)."""
         return self._q.copy()
 
     @property
     def qdot(self) -> NDArray:
-        """``(n,)`` the arm's joint velocity during the last step (rad/s)."""
+        """``(n,)`` the arm's joint velocity during the last step (rad/s): the commanded one, or
+        the pose change over the step when none was given or the rate limits clamped it."""
         return self._qdot.copy()
+
+    @property
+    def qddot(self) -> NDArray:
+        """``(n,)`` the arm's joint acceleration over the last step (rad/s^2): the second
+        difference of the configurations taken, ``(q_k - 2 q_{k-1} + q_{k-2}) / dt^2``."""
+        return self._rates.acceleration.copy()
+
+    @property
+    def jerk(self) -> NDArray:
+        """``(n,)`` the arm's joint jerk over the last step (rad/s^3): the third difference."""
+        return self._rates.jerk.copy()
+
+    @property
+    def accel_violations(self) -> int:
+        """Commands that asked for more than the arm's ``max_joint_accel`` (0 without one)."""
+        return self._rates.accel_violations
+
+    @property
+    def jerk_violations(self) -> int:
+        """Commands that asked for more than the arm's ``max_joint_jerk`` (0 without one)."""
+        return self._rates.jerk_violations
 
     @property
     def n_obstacles(self) -> int:
