@@ -84,6 +84,8 @@ def make_arm(
     arm: str,
     link_radius: float | Sequence[float] | None = None,
     joint_limits: Sequence[tuple[float, float] | None] | None = None,
+    max_joint_accel: float | None = None,
+    max_joint_jerk: float | None = None,
 ) -> PlanarArm:
     """The :class:`PlanarArm` named ``arm`` with the overrides (module docstring).
 
@@ -103,10 +105,13 @@ def make_arm(
         limits = preset.joint_limits
     collide = preset.self_collision if preset is not None else True
     try:
-        return PlanarArm(lengths, radius, limits, self_collision=collide)
+        return PlanarArm(
+            lengths, radius, limits, self_collision=collide,
+            max_joint_accel=max_joint_accel, max_joint_jerk=max_joint_jerk,
+        )  # fmt: skip
     except InputError as exc:
         message = re.sub(r"^joint_limits\[(\d+)\]", r"joint_limits of joint \1", str(exc))
-        if not message.startswith(("link_radius", "joint_limits")):
+        if not message.startswith(("link_radius", "joint_limits", "max_joint_")):
             message = f"arm {message}"
         raise InputError(message) from None
 

@@ -93,6 +93,18 @@ def build_parser() -> argparse.ArgumentParser:
         "--max-joint-speed", type=float, default=d.max_joint_speed, help="joint speed limit (rad/s)"
     )
     p.add_argument(
+        "--max-joint-accel",
+        type=float,
+        metavar="A",
+        help="joint acceleration limit (rad/s^2; default: none)",
+    )
+    p.add_argument(
+        "--max-joint-jerk",
+        type=float,
+        metavar="J",
+        help="joint jerk limit (rad/s^3; default: none)",
+    )
+    p.add_argument(
         "--arm",
         default=d.arm,
         help=f"the robot: a preset ({', '.join(PRESETS)}) or link lengths L1,L2,... (default "
@@ -152,6 +164,8 @@ def config_from_args(args: argparse.Namespace) -> EpisodeConfig:
         duration=args.duration,
         rate=args.rate,
         max_joint_speed=args.max_joint_speed,
+        max_joint_accel=args.max_joint_accel,
+        max_joint_jerk=args.max_joint_jerk,
         link_radius=None if args.link_radius is None else parse_radius(args.link_radius),
         arm=args.arm,
         joint_limits=None if args.limits is None else parse_limits(args.limits),
@@ -166,6 +180,8 @@ _FLAGS = {  # EpisodeConfig field -> command-line flag, for error messages
     "n_obstacles": "--n",
     "resolution_deg": "--resolution",
     "max_joint_speed": "--max-joint-speed",
+    "max_joint_accel": "--max-joint-accel",
+    "max_joint_jerk": "--max-joint-jerk",
     "link_radius": "--link-radius",
     "joint_limits": "--limits",
     "arm": "--arm",
@@ -201,6 +217,9 @@ def summary_lines(result: EpisodeResult, sinks: Sinks | None = None) -> list[str
     if make_arm(c).has_limits:
         rows.append(("joint-limit violations", f"{r.limit_violations} ticks"))
         rows.append(("self-collisions", f"{r.self_collisions} ticks"))
+    if make_arm(c).rate_limited:
+        counts = f"{r.accel_violations} accel, {r.jerk_violations} jerk"
+        rows.append(("rate-limit violations", f"{counts} (commands)"))
     waits = r.event_counts.get("goal_occupied", 0)
     if waits:
         times = "once" if waits == 1 else f"{waits} times"

@@ -74,6 +74,8 @@ class EpisodeConfig:
         arm: the robot, a preset of :data:`elastic.geometry.arm.PRESETS` or lengths ``"L1,L2,..."``
             (:mod:`sim.arms`); it shuttles between :func:`sim.arms.shuttle_ends`.
         joint_limits: ``(lo, hi)`` or None per joint (rad); None keeps the arm's own.
+        max_joint_accel: every joint's acceleration limit (rad/s^2, > 0), or None (none).
+        max_joint_jerk: every joint's jerk limit (rad/s^3, > 0), or None (none).
 
     Raises:
         InputError: a bad value (the message says what is valid); UnknownOptionError for
@@ -96,6 +98,8 @@ class EpisodeConfig:
     latency: Latency = "none"
     arm: str = "paper"
     joint_limits: tuple[tuple[float, float] | None, ...] | None = None
+    max_joint_accel: float | None = None
+    max_joint_jerk: float | None = None
 
     def __post_init__(self) -> None:
         if self.mode not in MODES:
@@ -117,6 +121,9 @@ class EpisodeConfig:
         _number(self.resolution_deg, "resolution_deg", f"in [{lo:g}, {hi:g}] degrees",
                 lambda v: lo <= v <= hi)  # fmt: skip
         _number(self.dwell, "dwell", ">= 0 (s)", lambda v: v >= 0)
+        for name in ("max_joint_accel", "max_joint_jerk"):
+            if getattr(self, name) is not None:
+                _number(getattr(self, name), name, "> 0", lambda v: v > 0)
         ticks = float(self.duration) * float(self.rate)
         if not (ticks <= MAX_TICKS and round(ticks) >= 1):
             raise InputError(
@@ -145,7 +152,10 @@ class EpisodeConfig:
 
 def make_arm(config: EpisodeConfig) -> PlanarArm:
     """The configured arm (:func:`sim.arms.make_arm`)."""
-    return arms.make_arm(config.arm, config.link_radius, config.joint_limits)
+    return arms.make_arm(
+        config.arm, config.link_radius, config.joint_limits,
+        config.max_joint_accel, config.max_joint_jerk,
+    )  # fmt: skip
 
 
 def make_world(config: EpisodeConfig, arm: PlanarArm | None = None) -> World:

@@ -92,7 +92,13 @@ class EpisodeLoop:
     # ------------------------------------------------------------------ one controller step
     def step(self) -> None:
         """Perceive, command, hold while the command is computed (``L - 1`` ticks), execute it
-        over one tick, advance the legs; every tick is recorded."""
+        over one tick, advance the legs; every tick is recorded.
+
+        An arm with rate limits cannot hold at once: over the held ticks it goes on with the
+        previous command's intent, and the late command is taken from where the arm has got to,
+        both by the controller's ``retarget(q, dt, latest)``
+        (:meth:`elastic.control.replanner.Replanner.retarget`); a controller without one brakes
+        as hard as the limits allow instead."""
         assert self.ctrl is not None
         c = self.config
         t_step = self.world.time
@@ -102,23 +108,47 @@ class EpisodeLoop:
         strip = self.ctrl.strip
         to_record: list[EventRecord] = list(cmd.events)
         metrics = {"min_clearance": clearance, "tick_ms": self.tick_ms[-1]}
-        for _ in range(held):  # the world moves, the arm holds (or brakes, under rate limits)
-            self._actuate(self.world.braking_pose(), np.zeros(self.arm.n))
+        limited = self.arm.rate_limited
+        for _ in range(held):  # the world moves, the arm holds (goes on, under rate limits)
+            if limited:
+                self._actuate(self._late(latest=False), None)
+            else:
+                self._actuate(self.q_now, np.zeros(self.arm.n))
             self._record(to_record, strip, metrics)
             to_record, metrics = [], {"min_clearance": self._clearance_now()}
         self.latency_ticks += held
         executed = self.k < c.n_ticks
-        if executed:
+        if executed and held and limited:
+            self._actuate(self._late(latest=True), None)
+        elif executed:
             self._actuate(cmd.q, cmd.qdot)
         legs: list[EventRecord] = []
         self._advance_legs(cmd.events, legs, t_step, (held + executed) * c.dt)
         if executed:
             self._record(to_record + legs, strip, metrics)
 
+    def _late(self, latest: bool) -> NDArray:
+        """Where a rate-limited arm goes in a tick of latency: the controller's previous command
+        (``latest=False``, while the next is computed) or its late one taken again from where the
+        arm is, by its ``retarget(q, dt, latest)``; the hardest stop without one."""
+        retarget = getattr(self.ctrl, "retarget", None)
+        if retarget is None:
+            return self.world.braking_pose()
+        self._measure()
+        q: NDArray = retarget(self.world.q, self.config.dt, latest)
+        return q
+
+    def _measure(self) -> None:
+        """Tell a controller that takes them the arm's velocity and acceleration (rate limits)."""
+        measure = getattr(self.ctrl, "measure_rates", None)
+        if measure is not None and self.arm.rate_limited:
+            measure(*self.world.rates)
+
     def _command(self) -> tuple[ControlCommand, float]:
         """The controller's command for the current snapshot, and the clearance at ``q_now``
         (the command's when it carries a finite one, else measured against the same scene)."""
         assert self.ctrl is not None
+        self._measure()
         t0 = self.clock()
         cmd = self.ctrl.step(self.q_now, self.scene, self.config.dt)
         self.tick_ms.append(1e3 * (self.clock() - t0))
@@ -134,7 +164,7 @@ class EpisodeLoop:
         self.min_clear = min(self.min_clear, rho)
         return rho
 
-    def _actuate(self, q: NDArray, qdot: NDArray) -> None:
+    def _actuate(self, q: NDArray, qdot: NDArray | None) -> None:
         """Step the world once toward ``q``; the new configuration and snapshot."""
         self.world.step(q, qdot)
         q_next = self.world.q

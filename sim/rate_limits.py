@@ -1,17 +1,11 @@
 """The world's acceleration and jerk limits: what the arm can do with a commanded pose change.
 
-The world (:class:`sim.world.World`) moves the arm by pose changes ``dq`` over steps ``h``. Its
-own state is the finite-difference velocity, acceleration and jerk of the poses it took,
-
-    v_k = dq_k / h,   a_k = (v_k - v_{k-1}) / h,   j_k = (a_k - a_{k-1}) / h,
-
-starting at rest (``v = a = 0``). So ``a_k`` is exactly the configurations' second difference
-``(q_k - 2 q_{k-1} + q_{k-2}) / h^2``. A command asks for ``a = (dq / h - v) / h``; per joint, the
-limits allow ``|a| <= A`` (the arm's ``max_joint_accel``) and ``|a - a_prev| <= J h`` (its
-``max_joint_jerk``). The command is clamped into both boxes (they intersect, ``a_prev`` being
-inside the first) and the pose change becomes ``(v + a h) h``. A command that asks for more than a
-limit by more than :data:`TOLERANCE` (relative, for the rounding of the differences) is counted
-as a violation of it, once per command. An arm without limits has its commands taken as they are.
+The world (:class:`sim.world.World`) moves the arm by pose changes ``dq`` over steps ``h``; its
+rate state is their finite-difference velocity, acceleration and jerk, starting at rest. Each
+command is clamped by the discrete rule of :mod:`elastic.control.rate_clamp` (``|a| <= A``,
+``|a - a_prev| <= J h`` per joint, for the arm's ``max_joint_accel`` and ``max_joint_jerk``), and
+one asking for more than a limit is counted as a violation of it, once per command. An arm without
+limits has its commands taken as they are.
 """
 
 from __future__ import annotations
@@ -19,13 +13,10 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
+from elastic.control.rate_clamp import clamp_step, exceeds
 from elastic.geometry.arm import PlanarArm
 
-__all__ = ["TOLERANCE", "RateLimiter"]
-
-TOLERANCE = 1e-6
-"""Relative slack of a violation: ``|a| > A (1 + TOLERANCE)`` (the same for the jerk); the
-differences of a command that respects a limit exactly round to within it."""
+__all__ = ["RateLimiter"]
 
 
 class RateLimiter:
@@ -53,34 +44,25 @@ class RateLimiter:
     def braking(self, h: float) -> NDArray:
         """``(n,)`` the pose change over ``h`` s of the hardest stop the limits allow (the clamp of
         ``dq = 0``); the state is not changed."""
-        saved = (self.velocity, self.acceleration, self.jerk)
-        counts = (self.accel_violations, self.jerk_violations)
-        dq, _ = self.apply(np.zeros_like(self.velocity), h)
-        self.velocity, self.acceleration, self.jerk = saved
-        self.accel_violations, self.jerk_violations = counts
-        return dq
+        dq = np.zeros_like(self.velocity)
+        return clamp_step(dq, self.velocity, self.acceleration, h, self._accel, self._jerk)[0]
 
     def apply(self, dq: NDArray, h: float) -> tuple[NDArray, bool]:
         """``(dq_taken (n,), clamped)`` for the commanded pose change ``dq`` (rad) over ``h`` s;
         ``dq`` itself when nothing was clamped. Updates the state and the counts."""
-        asked = (dq / h - self.velocity) / h
-        a = asked
-        clamped = False
-        if self._jerk is not None:
-            step = self._jerk * h
-            lo, hi = self.acceleration - step, self.acceleration + step
-            if np.any(np.abs(asked - self.acceleration) > step * (1 + TOLERANCE)):
-                self.jerk_violations += 1
-            if np.any((a < lo) | (a > hi)):
-                a, clamped = np.clip(a, lo, hi), True
-        if self._accel is not None:
-            if np.any(np.abs(asked) > self._accel * (1 + TOLERANCE)):
-                self.accel_violations += 1
-            if np.any(np.abs(a) > self._accel):
-                a, clamped = np.clip(a, -self._accel, self._accel), True
-        taken = (self.velocity + a * h) * h if clamped else dq
-        v = taken / h
+        if self._accel is not None or self._jerk is not None:
+            over_a, over_j = exceeds(
+                dq, self.velocity, self.acceleration, h, self._accel, self._jerk
+            )
+            self.accel_violations += over_a
+            self.jerk_violations += over_j
+            dq, clamped = clamp_step(
+                dq, self.velocity, self.acceleration, h, self._accel, self._jerk
+            )
+        else:
+            clamped = False
+        v = dq / h
         acc = (v - self.velocity) / h
         self.jerk = (acc - self.acceleration) / h
         self.velocity, self.acceleration = v, acc
-        return taken, clamped
+        return dq, clamped

@@ -279,6 +279,12 @@ class World:
         return self._rates.acceleration.copy()
 
     @property
+    def rates(self) -> tuple[NDArray, NDArray]:
+        """``(velocity (n,), acceleration (n,))`` of the last step by finite differences of the
+        configurations taken (rad/s, rad/s^2): what a controller measures."""
+        return self._rates.velocity.copy(), self._rates.acceleration.copy()
+
+    @property
     def jerk(self) -> NDArray:
         """``(n,)`` the arm's joint jerk over the last step (rad/s^3): the third difference."""
         return self._rates.jerk.copy()

@@ -100,6 +100,27 @@ def certified_step(
     return None
 
 
+def certificate_of(
+    arm: PlanarArm,
+    scene: Scene,
+    q0: NDArray,
+    q: NDArray,
+    dt: float,
+    rho0: float,
+    params: ReplannerParams,
+) -> str:
+    """The best certificate of the motion ``q0 -> q`` over ``dt`` s as it is (no halving):
+    "robust", else "predicted", else "none" (:func:`certified_step`'s tests)."""
+    ok = certify_motion(
+        arm, scene, q0, q, dt, margin=params.margin, rho_a=rho0, max_depth=params.motion_depth
+    )
+    if ok:
+        return "robust"
+    if certify_path(arm, scene, np.stack((q0, q)), (0.0, dt), margin=params.margin).ok:
+        return "predicted"
+    return "none"
+
+
 def choose_motion(
     arm: PlanarArm,
     scene: Scene,

@@ -62,7 +62,8 @@ tick returns at once and meanwhile the arm holds or evades with certified motion
 outlives it.
 
 The joint speed limit is one value, ``max_joint_speed``: the commanded motions and the strips'
-time stamps (every strip, in the loop or in the worker, is built with it) use it alike.
+time stamps (every strip, in the loop or in the worker, is built with it) use it alike. Under
+rate limits every command is filtered and certified again (:mod:`elastic.control.limited_command`).
 
 Lookahead (``lookahead=``, on by default with :class:`~elastic.spacetime.params.LookaheadParams`):
 the motion chosen in step 5 is taken only with a certified continuation over ``horizon`` s from
@@ -84,6 +85,7 @@ from numpy.typing import ArrayLike, NDArray
 from elastic import jit
 from elastic.control.command import Command
 from elastic.control.events import Event
+from elastic.control.limited_command import LimitedCommands
 from elastic.control.lookahead import Lookahead
 from elastic.control.motion import choose_motion, follow_step
 from elastic.control.plan_handling import PlanHandler
@@ -171,6 +173,7 @@ class Replanner:
         if lookahead is not None:
             self._lookahead = Lookahead(arm, self.goal, lookahead, self.params, self._plans.factory)
             weakref.finalize(self, self._lookahead.close)
+        self._limits = LimitedCommands(arm, self.goal, self.params) if arm.rate_limited else None
 
     # ------------------------------------------------------------------ recorder-facing state
     @property
@@ -294,6 +297,8 @@ class Replanner:
             q, mode, certificate = self._lookahead.step(
                 q0, scene, dt, now, rho0, (q, mode, certificate), self.strip, troubled, events
             )
+        if self._limits is not None:
+            q, mode, certificate = self._limits.apply(scene, q0, dt, rho0, (q, mode, certificate))
         self._report(mode, certificate, preferred, rho0, events)
         self._mode = mode
         self._last_step = q - q0
@@ -347,6 +352,18 @@ class Replanner:
             else:
                 why = "holding still is predicted safest"
             events.append(Event("hold", self._time, f"holding: {why}", reason=why, clearance=rho0))
+
+    def measure_rates(self, velocity: ArrayLike, acceleration: ArrayLike) -> None:
+        """The arm's measured velocity and acceleration, for the rate limits' filter
+        (:class:`~elastic.control.limited_command.LimitedCommands`; ignored without limits)."""
+        if self._limits is not None:
+            self._limits.measure(velocity, acceleration)
+
+    def retarget(self, q_now: ArrayLike, dt: float, latest: bool) -> NDArray:
+        """A command taken again from ``q_now`` under rate limits, when it arrives late
+        (:meth:`~elastic.control.limited_command.LimitedCommands.retarget`); ``q_now`` without."""
+        q0 = as_config(q_now, self.arm.n, "q_now")
+        return q0.copy() if self._limits is None else self._limits.retarget(q0, dt, latest)
 
     # ------------------------------------------------------------------ background planning
     def catch_up(self) -> float:
