@@ -23,6 +23,7 @@ from elastic.geometry.self_collision import self_clearance
 from sim.arms import shuttle_ends
 from sim.controller import ControlCommand, Controller, ControllerFactory, EpisodeEvent, EventRecord
 from sim.latency import compute_seconds, ticks_charged
+from sim.rate_limits import RATE_METRICS
 from sim.results import EpisodeResult, Progress
 from sim.world import World
 
@@ -183,6 +184,10 @@ class EpisodeLoop:
         for e in events:
             self.kinds[e.kind] += 1
         if self.recorder is not None:
+            velocity, acceleration = self.world.rates
+            rates = (velocity, acceleration, self.world.jerk)
+            for name, x in zip(RATE_METRICS, rates, strict=True):
+                metrics[name] = float(np.abs(x).max())
             self.recorder.log_tick(
                 self.k - 1, self.world.time, self.q_now, strip=strip, events=events,
                 metrics=metrics,

@@ -16,7 +16,13 @@ from numpy.typing import NDArray
 from elastic.control.rate_clamp import clamp_step, exceeds
 from elastic.geometry.arm import PlanarArm
 
-__all__ = ["RateLimiter"]
+__all__ = ["RATE_METRICS", "RateLimiter"]
+
+RATE_METRICS: tuple[str, ...] = ("joint_speed", "joint_accel", "joint_jerk")
+"""The metrics recorded every tick (``metrics/<name>``, :mod:`sim.schema`): the arm's largest
+joint speed (rad/s), acceleration (rad/s^2) and jerk (rad/s^3) over the tick, by finite
+differences of the configurations the world took (:attr:`sim.world.World.rates`, ``jerk``): what
+an arm's ``max_joint_accel`` / ``max_joint_jerk`` bound."""
 
 
 class RateLimiter:

@@ -13,6 +13,7 @@ import numpy as np
 import rerun as rr
 
 from sim import schema
+from sim.rate_limits import RATE_METRICS
 
 if TYPE_CHECKING:
     from sim.world import World
@@ -71,5 +72,5 @@ def log_styles(rec: rr.RecordingStream, world: World) -> None:
     )
     for path, arch in styles:
         rec.log(path, arch, static=True)
-    for name in schema.STANDARD_METRICS:
+    for name in (*schema.STANDARD_METRICS, *RATE_METRICS):
         rec.log(schema.metric_path(name), rr.SeriesLines(names=name), static=True)

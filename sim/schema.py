@@ -52,7 +52,9 @@ EVENTS = "events"
 
 STANDARD_METRICS: tuple[str, ...] = ("min_clearance", "tick_ms", "strip_nodes", "fallbacks")
 """Plotted on every run: clearance at ``q_now`` (length units), ``controller.step`` wall time (ms),
-strip nodes, cumulative fallbacks."""
+strip nodes, cumulative fallbacks; and an episode's joint rates,
+:data:`sim.rate_limits.RATE_METRICS`."""
+
 
 RGB = tuple[int, int, int]
 ARM_COLOR: RGB = (60, 120, 230)
@@ -152,6 +154,8 @@ def default_blueprint(*, follow: bool = False) -> rrb.Blueprint:
             rrb.Vertical(
                 rrb.TimeSeriesView(name="min clearance", origin=f"/{metric_path('min_clearance')}"),
                 rrb.TimeSeriesView(name="tick ms", origin=f"/{metric_path('tick_ms')}"),
+                rrb.TimeSeriesView(name="joint accel", origin=f"/{metric_path('joint_accel')}"),
+                rrb.TimeSeriesView(name="joint jerk", origin=f"/{metric_path('joint_jerk')}"),
                 rrb.TimeSeriesView(
                     name="strip",
                     origin=f"/{METRICS}",

@@ -151,6 +151,20 @@ class CommandFilter:
         """:func:`stopping_speed` of the most limited joint (rad/s)."""
         return stopping_speed(distance, float(self._accel.min()), float(self._jerk.min()))
 
+    def near(self, offset: NDArray, dt: float) -> bool:
+        """True when a target ``offset (n,)`` rad away (max norm) is within twice the stopping
+        distance of the filter's state (:func:`stopping_distance` of its speed, plus the
+        distance ``a^2 / (2 J)`` its acceleration adds) plus one tick at the speed limit: from
+        there on, a position target, not a velocity, brings the arm to it."""
+        if self.state is None:
+            return False
+        accel, jerk = float(self._accel.min()), float(self._jerk.min())
+        v = float(np.abs(self.state.velocity).max())
+        a = float(np.abs(self.state.acceleration).max())
+        extra = 0.0 if math.isinf(jerk) else a * a / (2 * jerk)
+        reach = 2 * (stopping_distance(v, accel, jerk)[0] + extra) + self.max_joint_speed * dt
+        return float(np.abs(offset).max()) <= reach
+
     def safe_speed(self, clearance: float, obstacle_speed: float, margin: float) -> float:
         """The largest joint speed (rad/s, max norm, at most the speed limit) from which the
         arm stops before an obstacle ``clearance`` away, approaching at ``obstacle_speed``, can

@@ -5,7 +5,9 @@ When its arm has rate limits (``PlanarArm(max_joint_accel=..., max_joint_jerk=..
 its :class:`~elastic.control.command_filter.CommandFilter`, so that a user's own loop gets commands
 an arm can follow:
 
-- "goal": a position target, the goal (the profile stops on it);
+- "goal", and "follow" once the goal is within the arm's stopping distance
+  (:meth:`~elastic.control.command_filter.CommandFilter.near`): a position target, the goal
+  (the profile stops on it, coming back if it cannot stop before it);
 - otherwise a velocity target ``(q - q_now) / dt``. In "follow" and "continue" its max norm is
   capped by :meth:`~elastic.control.command_filter.CommandFilter.safe_speed` of the clearance at
   ``q_now`` (the arm can stop before an obstacle at the scene's top speed reaches it), and in
@@ -58,7 +60,7 @@ def limited_command(
     docstring); the filter's state becomes the command's."""
     q, mode, _ = chosen
     arm = filt.arm
-    if mode == "goal":
+    if mode == "goal" or (mode == "follow" and filt.near(goal - q0, dt)):
         out = filt.propose(q0, dt, target_position=goal)
     else:
         v = (q - q0) / dt

@@ -101,6 +101,20 @@ def build_parser() -> argparse.ArgumentParser:
         "paper's 2-link arm only",
     )
     p.add_argument(
+        "--max-joint-accel",
+        type=float,
+        metavar="A",
+        default=None,
+        help="every episode's joint acceleration limit (rad/s^2; default none)",
+    )
+    p.add_argument(
+        "--max-joint-jerk",
+        type=float,
+        metavar="J",
+        default=None,
+        help="every episode's joint jerk limit (rad/s^3; default none)",
+    )
+    p.add_argument(
         "--duration",
         type=float,
         default=DURATION,
@@ -181,7 +195,13 @@ def _jobs(
         latency = parse_latency(args.latency)
     except InputError as exc:
         parser.error(f"--{exc}")
-    base = EpisodeConfig(duration=float(args.duration), legs=LEGS, latency=latency)
+    try:
+        base = EpisodeConfig(
+            duration=float(args.duration), legs=LEGS, latency=latency,
+            max_joint_accel=args.max_joint_accel, max_joint_jerk=args.max_joint_jerk,
+        )  # fmt: skip
+    except InputError as exc:
+        parser.error(f"--{str(exc).replace('_', '-', 2)}")
     try:
         configs = episode_configs(
             grid.modes, grid.counts, grid.speeds, grid.episodes, args.seed, base, grid.arms

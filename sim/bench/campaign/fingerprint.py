@@ -28,7 +28,7 @@ from sim.bench.campaign.jobs import Job
 
 CODE_PACKAGES: tuple[str, ...] = ("elastic", "bezier", "sim")
 """The packages whose source determines an episode's result."""
-LIBRARIES: tuple[str, ...] = ("numpy", "scipy", "pymunk", "ompl")
+LIBRARIES: tuple[str, ...] = ("numpy", "scipy", "pymunk", "ompl", "ruckig")
 """Distributions whose versions are part of :func:`code_version` (absent ones count as absent)."""
 EXECUTION_KEYS: frozenset[str] = frozenset({"executor", "workers", "dask"})
 """Keys of the campaign's ``meta`` that say where it ran, not what it computed."""

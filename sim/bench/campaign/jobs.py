@@ -251,6 +251,8 @@ def _record(
         "holds": res.holds,
         "limit_violations": res.limit_violations,
         "self_collisions": res.self_collisions,
+        "accel_violations": res.accel_violations,
+        "jerk_violations": res.jerk_violations,
         "mode_ticks": dict(sorted(Counter(modes).items())),
         "joint_speed_max": log["joint_speed_max"],
         "events": dict(sorted(log["events"].items())),

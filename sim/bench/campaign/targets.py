@@ -8,7 +8,9 @@
    best-in-cell rule (:func:`sim.bench.campaign.aggregate.compare`).
 2. ``elastic`` has zero contacts at speeds <= :data:`CONTACT_FREE_SPEED` with <=
    :data:`CONTACT_FREE_COUNT` obstacles; and no joint-limit violation or self-collision on any
-   arm (ticks that ended outside the limits, or with two links touching).
+   arm (ticks that ended outside the limits, or with two links touching); and no command asking
+   for more than the arm's acceleration or jerk limits (:mod:`sim.rate_limits`; records with the
+   counts only).
 3. (wall clock, :func:`wall_targets`) ``elastic`` tick p99 <= replan-ompl tick p99 /
    :data:`TICK_RATIO`.
 4. (wall clock) the tick budget: ``elastic``'s ``Replanner.step`` p99.9 under
@@ -38,7 +40,10 @@ def check_targets(summary: dict[str, Any], records: Sequence[dict[str, Any]]) ->
     rows = summary["rows"]
     if not any(r["strategy"] == OURS for r in rows):
         return [{"name": "elastic best and contact-free", "holds": None, "detail": "not run"}]
-    return [_never_beaten(summary["cells"], rows), _contact_free(records), _own_body(records)]
+    own = [_own_body(records)]
+    if any("accel_violations" in r for r in records if r["strategy"] == OURS):
+        own.append(_rates(records))
+    return [_never_beaten(summary["cells"], rows), _contact_free(records), *own]
 
 
 def _standing(cell: dict[str, Any]) -> str:
@@ -112,6 +117,20 @@ def _own_body(records: Sequence[dict[str, Any]]) -> dict:
         "name": "elastic: no joint-limit violation and no self-collision",
         "holds": (not bad) if ours else None,
         "detail": f"{limits} limit-violating and {own} self-colliding ticks in {len(bad)} of "
+        f"{len(ours)} episodes",
+        "misses": [episode_ref(r) for r in bad],
+    }
+
+
+def _rates(records: Sequence[dict[str, Any]]) -> dict:
+    ours = [r for r in records if r["strategy"] == OURS and "accel_violations" in r]
+    bad = [r for r in ours if r["accel_violations"] or r["jerk_violations"]]
+    acc = sum(r["accel_violations"] for r in ours)
+    jerk = sum(r["jerk_violations"] for r in ours)
+    return {
+        "name": "elastic: no acceleration or jerk violation",
+        "holds": not bad,
+        "detail": f"{acc} accel- and {jerk} jerk-violating commands in {len(bad)} of "
         f"{len(ours)} episodes",
         "misses": [episode_ref(r) for r in bad],
     }
