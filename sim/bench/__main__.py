@@ -19,7 +19,7 @@ import argparse
 import os
 import sys
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import Any, TextIO
 
@@ -37,6 +37,7 @@ from sim.bench.campaign import (
 )
 from sim.bench.campaign.aggregate import ORACLE, split_errors
 from sim.bench.campaign.document import cell_table, paired_table, strategy_table, target_lines
+from sim.bench.campaign.dynamics import dynamics_name
 from sim.bench.campaign.execution import add_execution_arguments, execute
 from sim.bench.campaign.jobs import (
     DEFAULT_COUNTS,
@@ -101,6 +102,14 @@ def build_parser() -> argparse.ArgumentParser:
         "paper's 2-link arm only",
     )
     p.add_argument(
+        "--dynamics",
+        type=csv_type(str),
+        default=None,
+        help="the arm's rate limits, comma-separated: none, accelA, jerkJ or accelA-jerkJ "
+        "(rad/s^2, rad/s^3; e.g. none,accel2,accel2-jerk20); every cell runs under each, side by "
+        "side in the report (default: --max-joint-accel/--max-joint-jerk, or none)",
+    )
+    p.add_argument(
         "--max-joint-accel",
         type=float,
         metavar="A",
@@ -154,6 +163,7 @@ class Grid:
     speeds: tuple[float, ...]
     episodes: int
     arms: tuple[str, ...] = ("paper",)
+    dynamics: tuple[str, ...] | None = None  # None: the one of --max-joint-accel/--max-joint-jerk
 
 
 def _grid(args: argparse.Namespace, parser: argparse.ArgumentParser) -> Grid:
@@ -165,7 +175,12 @@ def _grid(args: argparse.Namespace, parser: argparse.ArgumentParser) -> Grid:
         speeds=args.speeds or (QUICK_SPEEDS if args.quick else DEFAULT_SPEEDS),
         episodes=2 if quick_episodes else args.episodes,
         arms=tuple(args.arms),
+        dynamics=None if args.dynamics is None else tuple(args.dynamics),
     )
+    if grid.dynamics is not None and (args.max_joint_accel or args.max_joint_jerk) is not None:
+        parser.error(
+            "--dynamics sets the rate limits: give it or --max-joint-accel/-jerk, not both"
+        )
     bad_arms = [a for a in grid.arms if a not in PRESETS]
     if bad_arms:
         parser.error(f"unknown arms {','.join(bad_arms)}; valid: {','.join(PRESETS)}")
@@ -202,18 +217,25 @@ def _jobs(
         )  # fmt: skip
     except InputError as exc:
         parser.error(f"--{str(exc).replace('_', '-', 2)}")
+    dynamics = grid.dynamics or (dynamics_name(base),)
     try:
         configs = episode_configs(
-            grid.modes, grid.counts, grid.speeds, grid.episodes, args.seed, base, grid.arms
-        )
+            grid.modes, grid.counts, grid.speeds, grid.episodes, args.seed, base, grid.arms,
+            dynamics,
+        )  # fmt: skip
     except InputError as exc:
         parser.error(str(exc))
     configs, infeasible = feasible(configs)
     if not configs:
         parser.error("no episode of the grid can be built: " + "; ".join(infeasible.values()))
     no_ceiling = [a for a in grid.arms if PRESETS[a].n != ORACLE_LINKS]
+    # The oracle is velocity-limited: once per layout, without rate limits (oracle.attach).
+    unlimited = list(dict.fromkeys(replace(c, max_joint_accel=None, max_joint_jerk=None)
+                                   for c in configs))  # fmt: skip
     pairs = [
-        (s, c) for s in strategies for c in configs if not (s == ORACLE and c.arm in no_ceiling)
+        (s, c)
+        for s in strategies
+        for c in ([u for u in unlimited if u.arm not in no_ceiling] if s == ORACLE else configs)
     ]
     jobs = [Job(i, s, c) for i, (s, c) in enumerate(pairs)]
     meta = {
@@ -221,6 +243,7 @@ def _jobs(
         "counts": list(grid.counts),
         "speeds": list(grid.speeds),
         "arms": list(grid.arms),
+        "dynamics": list(dynamics),
         "no_ceiling": no_ceiling if ORACLE in strategies else [],
         "episodes": grid.episodes,
         "seed": args.seed,

@@ -25,7 +25,7 @@ from typing import Any
 
 import numpy as np
 
-from sim.bench.campaign.schema import cell_key, episode_key, oracle_fields
+from sim.bench.campaign.schema import cell_fields, cell_key, cell_order, episode_key, oracle_fields
 from sim.bench.campaign.stats import best_of, paired, rate_with_interval
 from sim.scenarios import MODES
 
@@ -34,8 +34,8 @@ OURS = "elastic"
 ORACLE = "oracle"
 """The ceiling (:mod:`sim.bench.oracle`): never a rival, so left out of :func:`compare`."""
 
-Cell = tuple[str, int, float, str]
-"""A cell of the grid: ``(mode, count, speed, arm)``."""
+Cell = tuple[str, int, float, str, str]
+"""A cell of the grid: ``(mode, count, speed, arm, dynamics)``."""
 
 
 def _pct(values: Sequence[float], p: float) -> float | None:
@@ -98,7 +98,7 @@ def _outcomes(records: Sequence[dict[str, Any]]) -> dict[tuple, bool]:
 
 
 def _cell_fields(c: Cell) -> dict[str, Any]:
-    return {"mode": c[0], "count": c[1], "speed": c[2], "arm": c[3]}
+    return cell_fields(c)
 
 
 def compare(
@@ -143,7 +143,7 @@ def summarise(records: Sequence[dict[str, Any]], strategies: Sequence[str]) -> d
     by_strategy = {s: [r for r in records if r["strategy"] == s] for s in strategies}
     cells = sorted(
         {cell_key(r) for r in records},
-        key=lambda c: (MODES.index(c[0]), c[1], c[2], c[3] != "paper", c[3]),
+        key=lambda c: (MODES.index(c[0]), *cell_order(c)),
     )
     rows = []
     for s in strategies:

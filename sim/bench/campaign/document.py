@@ -31,7 +31,7 @@ from typing import Any
 
 from sim.bench.campaign.aggregate import ORACLE, OURS, failure_analysis, split_errors, summarise
 from sim.bench.campaign.jobs import LEGS, reproduce
-from sim.bench.campaign.schema import cell_key, episode_row, mode_label
+from sim.bench.campaign.schema import cell_fields, cell_key, episode_row, mode_label
 from sim.bench.campaign.stats import ALPHA
 from sim.bench.campaign.targets import check_targets, wall_targets
 from sim.bench.oracle import campaign as oracle
@@ -207,7 +207,7 @@ def paired_table(summary: dict[str, Any]) -> list[str]:
         for c in t["cells"]:
             per_cell.setdefault(cell_key(c), {})[s] = c
     for key, tables in per_cell.items():
-        label = mode_label({"mode": key[0], "arm": key[3]})
+        label = mode_label(cell_fields(key))
         vals = []
         for s in names:
             c = tables.get(s)
@@ -261,6 +261,21 @@ def _arm_lines(meta: dict[str, Any]) -> list[str]:
     return [line, ""]
 
 
+def _dynamics_lines(meta: dict[str, Any]) -> list[str]:
+    """Which rate limits ran (:mod:`sim.bench.campaign.dynamics`), and the oracle's ceiling
+    for them: the velocity-limited one."""
+    dynamics = meta.get("dynamics", ["none"])
+    if dynamics == ["none"]:
+        return []
+    return [
+        f"Dynamics: {', '.join(dynamics)} (the arm's acceleration and jerk limits; side by side "
+        "in every cell table). The oracle is velocity-limited: under rate limits its successes "
+        "are a ceiling the limited arm may not reach, so success_vs_oracle there includes the "
+        "gap the limits make.",
+        "",
+    ]
+
+
 def _header(report: dict[str, Any]) -> list[str]:
     meta, wall = report["meta"], report["wall_clock"]
     lines = [
@@ -275,6 +290,7 @@ def _header(report: dict[str, Any]) -> list[str]:
         + " (their tick times are the planning ticks).",
         "",
         *_arm_lines(meta),
+        *_dynamics_lines(meta),
         f"Latency: {latency_label(report['latency'])} (sim.latency: a step's computation is "
         "charged in simulated time, the arm holding while it lasts"
         + (

@@ -19,7 +19,8 @@ from typing import Any
 import numpy as np
 
 from elastic.errors import InputError
-from sim.bench.campaign.schema import DEFAULT_ARM, arm_of
+from sim.bench.campaign.dynamics import dynamics_name, parse_dynamics
+from sim.bench.campaign.schema import DEFAULT_ARM, DEFAULT_DYNAMICS, arm_of, dynamics_of
 from sim.bench.strategies import Factory, control_interval, make_factory
 from sim.episode import EpisodeConfig, EpisodeResult, make_world, run_episode
 from sim.latency import PROGRAM_LATENCY, Latency
@@ -53,10 +54,12 @@ class Job:
 
 
 def layout_fields(config: EpisodeConfig) -> dict[str, Any]:
-    """An episode's layout as record keys: ``arm``, ``mode``, ``count``, ``speed``, ``seed``
+    """An episode's layout as record keys: ``arm``, ``dynamics``, ``mode``, ``count``, ``speed``,
+    ``seed``
     (:mod:`sim.bench.campaign.schema`)."""
     return {
         "arm": config.arm,
+        "dynamics": dynamics_name(config),
         "mode": config.mode,
         "count": config.n_obstacles,
         "speed": config.speed,
@@ -72,18 +75,28 @@ def episode_configs(
     seed: int,
     base: EpisodeConfig,
     arms: Sequence[str] = ("paper",),
+    dynamics: Sequence[str] = (DEFAULT_DYNAMICS,),
 ) -> list[EpisodeConfig]:
     """The grid's episodes: mode x count x speed x ``episodes`` seeds ``seed, seed + 1, ...``;
     a mode of :data:`FAMILIES` runs its own counts and speeds instead of ``counts`` and
-    ``speeds``; every cell once per arm of ``arms`` (presets, :mod:`sim.arms`)."""
-    return [
-        replace(base, arm=a, mode=m, n_obstacles=int(n), speed=float(v), seed=seed + i)
+    ``speeds``; every cell once per arm of ``arms`` (presets, :mod:`sim.arms`) and per
+    dynamics of ``dynamics`` (:mod:`sim.bench.campaign.dynamics`; InputError for a bad name)."""
+    limits = [parse_dynamics(d) for d in dynamics]
+    cells = [
+        (a, m, n, v, acc, jerk)
+        for acc, jerk in limits
         for a in arms
         for m in modes
         for n in FAMILIES.get(m, (counts, speeds))[0]
         for v in FAMILIES.get(m, (counts, speeds))[1]
-        for i in range(episodes)
     ]
+    fields: list[dict[str, Any]] = [
+        {"arm": a, "mode": m, "n_obstacles": int(n), "speed": float(v), "seed": seed + i,
+         "max_joint_accel": acc, "max_joint_jerk": jerk}
+        for a, m, n, v, acc, jerk in cells
+        for i in range(episodes)
+    ]  # fmt: skip
+    return [replace(base, **f) for f in fields]
 
 
 def reproduce(r: dict[str, Any], duration: float, latency: Latency = PROGRAM_LATENCY) -> str:
@@ -91,6 +104,9 @@ def reproduce(r: dict[str, Any], duration: float, latency: Latency = PROGRAM_LAT
     flag = "" if latency == PROGRAM_LATENCY else f" --latency {latency}"
     arm = arm_of(r)
     flag += "" if arm == DEFAULT_ARM else f" --arm {arm}"
+    accel, jerk = parse_dynamics(dynamics_of(r))
+    flag += "" if accel is None else f" --max-joint-accel {accel:g}"
+    flag += "" if jerk is None else f" --max-joint-jerk {jerk:g}"
     return (
         f"python -m sim.dynamic --obstacles {r['mode']} --n {r['count']} "
         f"--speed {r['speed']:g} --seed {r['seed']} --legs {LEGS} --duration {duration:g}" + flag

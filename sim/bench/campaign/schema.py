@@ -46,6 +46,7 @@ from sim.latency import LATENCY_MODES
 EPISODE_KEYS: tuple[str, ...] = (
     "seed",
     "arm",
+    "dynamics",
     "mode",
     "count",
     "speed",
@@ -84,22 +85,45 @@ def arm_of(r: Mapping[str, Any]) -> str:
     return str(r.get("arm", DEFAULT_ARM))
 
 
-def cell_key(r: Mapping[str, Any]) -> tuple[str, int, float, str]:
-    """The grid cell of an episode row or a per-cell row: ``(mode, count, speed, arm)`` (a row
-    without ``arm``, from before the arm axis, is the paper's arm)."""
-    return (r["mode"], r["count"], r["speed"], arm_of(r))
+DEFAULT_DYNAMICS = "none"
+"""The dynamics of a row without ``dynamics`` (written before the campaign had a dynamics axis):
+no acceleration or jerk limit (:mod:`sim.bench.campaign.dynamics`)."""
 
 
-def episode_key(r: Mapping[str, Any]) -> tuple[str, int, float, int, str]:
-    """What matches the rows of two strategies: ``(mode, count, speed, seed, arm)``."""
-    return (r["mode"], r["count"], r["speed"], r["seed"], arm_of(r))
+def dynamics_of(r: Mapping[str, Any]) -> str:
+    """A row's ``dynamics``, :data:`DEFAULT_DYNAMICS` when it has none."""
+    return str(r.get("dynamics", DEFAULT_DYNAMICS))
+
+
+def cell_key(r: Mapping[str, Any]) -> tuple[str, int, float, str, str]:
+    """The grid cell of an episode row or a per-cell row: ``(mode, count, speed, arm,
+    dynamics)`` (a row without ``arm`` or ``dynamics``, from before those axes, is the paper's
+    arm without rate limits)."""
+    return (r["mode"], r["count"], r["speed"], arm_of(r), dynamics_of(r))
+
+
+def cell_fields(c: tuple[str, int, float, str, str]) -> dict[str, Any]:
+    """A :func:`cell_key` as the row fields it came from."""
+    return {"mode": c[0], "count": c[1], "speed": c[2], "arm": c[3], "dynamics": c[4]}
+
+
+def cell_order(c: tuple[str, int, float, str, str]) -> tuple:
+    """Sort key of a cell after its mode: count, speed, then the default arm and dynamics
+    before the others (so arms and dynamics stand side by side)."""
+    return (c[1], c[2], c[3] != DEFAULT_ARM, c[3], c[4] != DEFAULT_DYNAMICS, c[4])
+
+
+def episode_key(r: Mapping[str, Any]) -> tuple[str, int, float, int, str, str]:
+    """What matches the rows of two strategies: ``(mode, count, speed, seed, arm, dynamics)``."""
+    return (r["mode"], r["count"], r["speed"], r["seed"], arm_of(r), dynamics_of(r))
 
 
 def mode_label(r: Mapping[str, Any]) -> str:
-    """A row's mode as the report's tables show it: ``mode``, with ``(arm)`` after it for an arm
-    other than the paper's (cells are sorted by :func:`cell_key`, so arms stand side by side)."""
-    arm = arm_of(r)
-    return r["mode"] if arm == DEFAULT_ARM else f"{r['mode']} ({arm})"
+    """A row's mode as the report's tables show it: ``mode``, with ``(arm, dynamics)`` after it
+    for an arm other than the paper's or dynamics other than none (cells are sorted by
+    :func:`cell_order`, so they stand side by side)."""
+    extra = [x for x, d in ((arm_of(r), DEFAULT_ARM), (dynamics_of(r), DEFAULT_DYNAMICS)) if x != d]
+    return r["mode"] if not extra else f"{r['mode']} ({', '.join(extra)})"
 
 
 def oracle_fields(record: Mapping[str, Any]) -> dict[str, Any]:
@@ -115,7 +139,7 @@ def oracle_fields(record: Mapping[str, Any]) -> dict[str, Any]:
 def episode_row(record: Mapping[str, Any]) -> dict[str, Any]:
     """The JSON row of an episode record: :data:`EPISODE_KEYS` first, then its diagnostics
     (without the per-tick lists :data:`TICK_LISTS`)."""
-    record = {"arm": arm_of(record), **record}
+    record = {"arm": arm_of(record), "dynamics": dynamics_of(record), **record}
     row = {k: record[k] for k in EPISODE_KEYS if k not in ORACLE_KEYS}
     row |= oracle_fields(record)
     ordered = {k: row[k] for k in EPISODE_KEYS}

@@ -25,7 +25,7 @@ from collections.abc import Sequence
 from typing import Any
 
 from sim.bench.campaign.aggregate import OURS
-from sim.bench.campaign.schema import arm_of, cell_key
+from sim.bench.campaign.schema import arm_of, cell_key, dynamics_of
 from sim.bench.campaign.stats import ALPHA
 
 CONTACT_FREE_SPEED = 2.0  # target: no contact for elastic at speeds up to this ...
@@ -63,6 +63,7 @@ def _never_beaten(cells: Sequence[dict[str, Any]], rows: Sequence[dict[str, Any]
         {
             "mode": c["mode"],
             "arm": arm_of(c),
+            "dynamics": dynamics_of(c),
             "count": c["count"],
             "speed": c["speed"],
             "elastic": rate[(OURS, cell_key(c))],
@@ -176,6 +177,7 @@ def episode_ref(r: dict[str, Any]) -> dict[str, Any]:
     return {
         "mode": r["mode"],
         "arm": arm_of(r),
+        "dynamics": dynamics_of(r),
         "count": r["count"],
         "speed": r["speed"],
         "seed": r["seed"],

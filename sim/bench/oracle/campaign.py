@@ -39,7 +39,17 @@ import numpy as np
 
 from sim.bench.campaign.aggregate import ORACLE, OURS, Cell, oracle_columns
 from sim.bench.campaign.jobs import reproduce
-from sim.bench.campaign.schema import ORACLE_KEYS, arm_of, cell_key, episode_key, mode_label
+from sim.bench.campaign.schema import (
+    DEFAULT_DYNAMICS,
+    ORACLE_KEYS,
+    arm_of,
+    cell_fields,
+    cell_key,
+    cell_order,
+    dynamics_of,
+    episode_key,
+    mode_label,
+)
 from sim.latency import PROGRAM_LATENCY
 
 SHARE_OF_ORACLE = 0.95  # target: elastic's success >= this fraction of the oracle's, overall
@@ -49,10 +59,13 @@ TIME_RATIO_P50, TIME_RATIO_P90 = 1.1, 1.5  # target: elastic's time to goal / th
 
 def attach(records: Sequence[dict[str, Any]]) -> None:
     """Set the schema's :data:`~sim.bench.campaign.schema.ORACLE_KEYS` on every record from its
-    layout's ``oracle`` record (None without one)."""
+    layout's ``oracle`` record (None without one). The oracle is velocity-limited: it runs
+    without rate limits, and a record under acceleration or jerk limits gets the oracle of its
+    layout without them (its bound still holds, limits only restrict; its success is then a
+    ceiling the limited arm may not reach: the report states the gap)."""
     oracle = {episode_key(r): r for r in records if r["strategy"] == ORACLE}
     for r in records:
-        o = oracle.get(episode_key(r))
+        o = oracle.get(episode_key({**r, "dynamics": DEFAULT_DYNAMICS}))
         if o is None:
             r.update(dict.fromkeys(ORACLE_KEYS))
             continue
@@ -122,13 +135,10 @@ def summarise(records: Sequence[dict[str, Any]], strategies: Sequence[str]) -> d
     """``{"oracle", "strategies", "rows", "violations"}``: the oracle's own totals, per strategy
     :func:`metrics` over all cells and per cell, and the consistency check's violations (records
     after :func:`attach`)."""
-    cells = sorted(
-        {cell_key(r) for r in records}, key=lambda c: (c[0], c[1], c[2], c[3] != "paper", c[3])
-    )
+    cells = sorted({cell_key(r) for r in records}, key=lambda c: (c[0], *cell_order(c)))
     by = {s: [r for r in records if r["strategy"] == s] for s in strategies}
     rows = [
-        {"strategy": s, "mode": c[0], "count": c[1], "speed": c[2], "arm": c[3]}
-        | metrics([r for r in by[s] if cell_key(r) == c])
+        {"strategy": s} | cell_fields(c) | metrics([r for r in by[s] if cell_key(r) == c])
         for s in strategies
         for c in cells
         if any(cell_key(r) == c for r in by[s])
@@ -146,7 +156,7 @@ def summarise(records: Sequence[dict[str, Any]], strategies: Sequence[str]) -> d
 
 def _ref(r: dict[str, Any]) -> dict[str, Any]:
     keys = ("strategy", "mode", "count", "speed", "seed", "contacts", "goals_reached")
-    return {k: r[k] for k in keys} | {"arm": arm_of(r)}
+    return {k: r[k] for k in keys} | {"arm": arm_of(r), "dynamics": dynamics_of(r)}
 
 
 def missed(records: Sequence[dict[str, Any]], strategy: str = OURS) -> list[dict[str, Any]]:
@@ -233,7 +243,7 @@ def cell_lines(oracle: dict[str, Any]) -> list[str]:
             else f"{_f(m['success_vs_oracle'])} ({m['avoidable_contact_episodes']})"
             for s in names
         ]
-        label = mode_label({"mode": c[0], "arm": c[3]})
+        label = mode_label(cell_fields(c))
         lines.append(f"| {label} | {c[1]} | {c[2]:g} | {head} | " + " | ".join(vals) + " |")
     return lines
 
