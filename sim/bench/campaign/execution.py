@@ -169,7 +169,7 @@ def _banner(
     resumed = f"; {len(jobs) - len(todo)} already in {store.path}" if resume else ""
     print(
         f"sim.bench: {len(jobs)} episodes ({n_strategies} strategies x "
-        f"{len(jobs) // n_strategies} configs), {where} executor, {meta['workers']} worker(s)"
+        f"{len({j.config for j in jobs})} configs), {where} executor, {meta['workers']} worker(s)"
         f"{resumed}; results appended to {store.path}",
         file=sys.stderr,
     )
