@@ -138,3 +138,33 @@ def test_bad_arguments_raise() -> None:
         filt.step([0.0, math.nan], DT, target_velocity=[1.0, 0.0])
     with pytest.raises(InputError):
         filt.step([0.0, 0.0], 0.0, target_velocity=[1.0, 0.0])
+
+
+def test_a_ruckig_error_on_a_reused_instance_is_recovered() -> None:
+    """The state of an episode (seed 5, accel 2, jerk 20) where the reused ruckig instance raised
+    RuckigError ("error in step 2") for the position target: the step goes on, within limits."""
+    arm = PlanarArm((10.0, 7.0), max_joint_accel=A, max_joint_jerk=J)
+    filt = CommandFilter(arm, V, q0=[1.8, 1.0])
+    for _ in range(30):  # use the instance first, as the episode had
+        filt.step(filt.state.position, DT, target_velocity=[-0.8, -0.8])  # type: ignore[union-attr]
+    q = np.array([1.703810308365165, 0.9203419023101467])
+    v = np.array([-0.7202531903612394, -0.7324217516687358])
+    a = np.array([1.961633949403149, 2.0])
+    filt.measure(v, a)
+    goal = np.array([1.570796326794897, 0.7853981633974483])
+    out = filt.propose(q, DT, target_position=goal)
+    assert np.all(np.isfinite(out.position))
+    dv = (out.position - q) / DT
+    assert np.abs((dv - v) / DT).max() <= A * (1 + REL)
+
+
+def test_no_profile_falls_back_to_the_discrete_stop(monkeypatch: pytest.MonkeyPatch) -> None:
+    arm = PlanarArm((10.0, 7.0), max_joint_accel=A)
+    filt = CommandFilter(arm, V, q0=np.zeros(2))
+    qs = speed_up(filt, np.zeros(2), np.array([1.0, 0.0]), 100)
+    monkeypatch.setattr(CommandFilter, "_update", lambda self, inp, h: False)
+    for _ in range(80):
+        qs.append(filt.step(qs[-1], DT, target_velocity=[-1.0, 0.0]).position)
+    v, a, _ = differences(np.array(qs))
+    assert np.abs(a).max() <= A * (1 + REL)
+    np.testing.assert_allclose(v[-1], 0.0, atol=1e-12)  # stopped

@@ -33,7 +33,10 @@ A clamped step restarts the profile from the discrete state.
 
 "Already there": ruckig refuses a profile that starts on its target with a leftover velocity of
 1e-16 rad/s (``RuckigError``, seen here); velocities and accelerations below :data:`SNAP` are
-snapped to 0, and a state already at its target is stepped without a call.
+snapped to 0, and a state already at its target is stepped without a call. A reused ruckig
+instance also raised ``RuckigError`` (synchronisation, "error in step 2") on an input a fresh one
+solves: a failed step is retried fresh, then unsynchronised, and as a last resort the arm stops by
+the discrete rule.
 """
 
 from __future__ import annotations
@@ -43,10 +46,19 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from ruckig import ControlInterface, InputParameter, OutputParameter, Result, Ruckig, Trajectory
+from ruckig import (
+    ControlInterface,
+    InputParameter,
+    OutputParameter,
+    Result,
+    Ruckig,
+    RuckigError,
+    Synchronization,
+    Trajectory,
+)
 
 from elastic.control.rate_clamp import FILTER_SLACK, clamp_step
-from elastic.errors import InputError, PlanningError
+from elastic.errors import InputError
 from elastic.geometry.arm import PlanarArm
 from elastic.validate import as_config, positive
 
@@ -209,7 +221,8 @@ class CommandFilter:
                 velocity to arrive with (default 0); without one, the velocity to reach.
 
         Raises:
-            InputError: bad arguments. PlanningError: ruckig found no profile.
+            InputError: bad arguments. (When ruckig finds no profile, the step is the hardest
+            stop of the discrete rule, :mod:`elastic.control.rate_clamp`.)
         """
         n = self.arm.n
         q = as_config(q_now, n, "q_now")
@@ -303,16 +316,44 @@ class CommandFilter:
         inp = self._prepare(interface, q, v, a, vt)
         if target is not None:
             inp.target_position = target.tolist()
-        otg = self._otg.get(h)
-        if otg is None:
-            otg = self._otg[h] = Ruckig(self.arm.n, h)
-        res = otg.update(inp, self._out)
-        if res not in (Result.Working, Result.Finished):
-            raise PlanningError(f"ruckig found no profile ({res.name}) from q {q.tolist()}")
+        if not self._update(inp, h):
+            return self._discrete_stop(q, h)
         out = self._out
         return MotionState(
             np.array(out.new_position), np.array(out.new_velocity), np.array(out.new_acceleration)
         )
+
+    def _update(self, inp: InputParameter, h: float) -> bool:
+        """One ruckig step into ``self._out``; False when ruckig finds no profile. A reused
+        instance raised ``RuckigError`` ("error in step 2", synchronisation) on an input a fresh
+        one solves (seen here), so a failure is retried on a fresh instance, then without
+        synchronisation."""
+        otg = self._otg.get(h)
+        if otg is None:
+            otg = self._otg[h] = Ruckig(self.arm.n, h)
+        for attempt in range(3):
+            if attempt:
+                otg = self._otg[h] = Ruckig(self.arm.n, h)
+            inp.synchronization = Synchronization.No if attempt == 2 else Synchronization.Time
+            try:
+                res = otg.update(inp, self._out)
+            except RuckigError:
+                continue
+            if res in (Result.Working, Result.Finished):
+                inp.synchronization = Synchronization.Time
+                return True
+        inp.synchronization = Synchronization.Time
+        return False
+
+    def _discrete_stop(self, q: NDArray, h: float) -> MotionState:
+        """The hardest stop by the discrete rule (:func:`~elastic.control.rate_clamp.clamp_step`
+        of ``dq = 0``): the last resort when ruckig finds no profile."""
+        dv, da = self._discrete
+        accel = None if self.arm.max_joint_accel is None else self._accel
+        jerk = None if self.arm.max_joint_jerk is None else self._jerk
+        dq, _ = clamp_step(np.zeros_like(q), dv, da, h, accel, jerk)
+        v1 = dq / h
+        return MotionState(q + dq, v1, (v1 - dv) / h)
 
     def _stop_extent(self, state: MotionState) -> tuple[NDArray, NDArray]:
         """``(lowest (n,), highest (n,))`` positions of the hardest stop from ``state``."""
@@ -322,9 +363,12 @@ class CommandFilter:
             return state.position, state.position
         inp = self._prepare(ControlInterface.Velocity, state.position, v, a, np.zeros_like(v))
         traj = Trajectory(self.arm.n)
-        res = Ruckig(self.arm.n).calculate(inp, traj)
-        if res not in (Result.Working, Result.Finished):
-            raise PlanningError(f"ruckig found no stop ({res.name}) from q {state.position}")
+        try:
+            res = Ruckig(self.arm.n).calculate(inp, traj)
+        except RuckigError:
+            res = Result.Error
+        if res not in (Result.Working, Result.Finished):  # unknown: not inside
+            return np.full(self.arm.n, -math.inf), np.full(self.arm.n, math.inf)
         ext = traj.position_extrema
         return np.array([e.min for e in ext]), np.array([e.max for e in ext])
 
