@@ -140,22 +140,22 @@ def test_bad_arguments_raise() -> None:
         filt.step([0.0, 0.0], 0.0, target_velocity=[1.0, 0.0])
 
 
-def test_a_ruckig_error_on_a_reused_instance_is_recovered() -> None:
-    """The state of an episode (seed 5, accel 2, jerk 20) where the reused ruckig instance raised
-    RuckigError ("error in step 2") for the position target: the step goes on, within limits."""
+def test_a_ruckig_error_is_recovered() -> None:
+    """The state of an episode (seed 5, accel 2, jerk 20) where ruckig raised RuckigError
+    ("error in step 2", synchronisation) for the position target, and the episode crashed: the
+    step goes on, within the limits."""
     arm = PlanarArm((10.0, 7.0), max_joint_accel=A, max_joint_jerk=J)
-    filt = CommandFilter(arm, V, q0=[1.8, 1.0])
-    for _ in range(30):  # use the instance first, as the episode had
-        filt.step(filt.state.position, DT, target_velocity=[-0.8, -0.8])  # type: ignore[union-attr]
-    q = np.array([1.703810308365165, 0.9203419023101467])
+    q = np.array([1.7038103083651654, 0.9203419023101467])
     v = np.array([-0.7202531903612394, -0.7324217516687358])
-    a = np.array([1.961633949403149, 2.0])
-    filt.measure(v, a)
-    goal = np.array([1.570796326794897, 0.7853981633974483])
+    a = np.array([1.9616339494031485, 2.0])
+    filt = CommandFilter(arm, V, q0=q)
+    filt.measure(v, a)  # the filter's state is the measured one
+    goal = np.array([1.5707963267948966, 0.7853981633974483])
     out = filt.propose(q, DT, target_position=goal)
     assert np.all(np.isfinite(out.position))
     dv = (out.position - q) / DT
     assert np.abs((dv - v) / DT).max() <= A * (1 + REL)
+    assert np.abs((dv - v) / DT - a).max() / DT <= J * (1 + REL)
 
 
 def test_no_profile_falls_back_to_the_discrete_stop(monkeypatch: pytest.MonkeyPatch) -> None:
