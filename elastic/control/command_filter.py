@@ -378,35 +378,3 @@ class CommandFilter:
 
     def _stops_inside(self, state: MotionState) -> bool:
         return bool(np.all(self._stop_inside_per_joint(state)))
-
-
-def stop_path(arm: PlanarArm, q: NDArray, v: NDArray, step: float) -> tuple[NDArray, NDArray]:
-    """``(times (K,), configs (K, n))``: the hardest stop from ``q`` at velocity ``v`` (zero
-    acceleration) under ``arm``'s rate limits (ruckig's velocity-target profile to rest,
-    synchronised), sampled every ``step`` s, its end included. When ruckig finds no profile, the
-    conservative straight stop: every joint at its :func:`stopping_distance` bound, reached over
-    the longest stopping time."""
-    n = arm.n
-    inf = np.full(n, math.inf)
-    accel = inf if arm.max_joint_accel is None else arm.max_joint_accel
-    jerk = inf if arm.max_joint_jerk is None else arm.max_joint_jerk
-    inp = InputParameter(n)
-    inp.control_interface = ControlInterface.Velocity
-    inp.current_position, inp.current_velocity = q.tolist(), v.tolist()
-    inp.current_acceleration = [0.0] * n
-    inp.target_velocity, inp.target_acceleration = [0.0] * n, [0.0] * n
-    inp.max_velocity = (np.abs(v) + 1.0).tolist()
-    inp.max_acceleration, inp.max_jerk = accel.tolist(), jerk.tolist()
-    traj = Trajectory(n)
-    try:
-        ok = Ruckig(n).calculate(inp, traj) in (Result.Working, Result.Finished)
-    except RuckigError:
-        ok = False
-    if not ok:
-        stops = [stopping_distance(float(v[k]), accel[k], jerk[k]) for k in range(n)]
-        d = np.sign(v) * np.array([s[0] for s in stops])
-        t_end = max(max(s[1] for s in stops), step)
-        return np.array([0.0, t_end]), np.stack((q, q + d))
-    times = np.append(np.arange(0.0, traj.duration, step), traj.duration)
-    configs = np.array([traj.at_time(float(t))[0] for t in times])
-    return times, configs

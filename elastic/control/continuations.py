@@ -13,9 +13,6 @@ candidates of a *proposed* step ``q0 -> q1`` (the strip's, the goal's or the eva
 - the previous continuation re-timed (:meth:`TimedMotion.retime_from`): its rest from the
   command's time on, joined from ``q1`` at the speed limit.
 
-Under an arm's rate limits the hold is :func:`brake_tail`: braking from ``q1`` (the proposed
-step's velocity), then holding where the arm stops.
-
 Besides, from ``q0`` itself: :func:`escape` moves at the speed limit along a direction for a
 while, then holds. Joint limits: every end is projected onto the limits' box, so a motion that
 starts inside it stays inside (the box is convex). The motions are built unchecked
@@ -29,7 +26,6 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-from elastic.control.command_filter import stop_path
 from elastic.geometry.arm import PlanarArm
 from elastic.spacetime.timed import TimedMotion
 
@@ -123,19 +119,3 @@ def escape_directions(repulsion: NDArray, directions: NDArray, count: int) -> ND
         order = np.argsort(-(directions @ g), kind="stable")
         rows = np.vstack((g[None], directions[order]))
     return rows[:count]
-
-
-def brake_tail(
-    arm: PlanarArm, q1: NDArray, v1: NDArray, duration: float, row_dt: float
-) -> TimedMotion:
-    """From ``q1`` at joint velocity ``v1 (n,)`` (rad/s, zero acceleration), the hardest stop the
-    arm's rate limits allow (:func:`elastic.control.command_filter.stop_path`: ruckig's profile,
-    rows every ``row_dt / 5`` s while it brakes), then holding where it stops, over ``duration``
-    s: the "hold" of an arm that cannot stop at once. Without rate limits, :func:`hold_tail`."""
-    if not arm.rate_limited or not np.any(v1):
-        return hold_tail(q1, duration, row_dt)
-    times, configs = stop_path(arm, q1, v1, row_dt / 5)
-    if arm.has_limits:
-        configs = np.clip(configs, arm.lower, arm.upper)
-    stop = TimedMotion.trusted(times, configs)
-    return until(stop, max(duration, stop.duration), row_dt)

@@ -20,9 +20,8 @@ order, and the first one certified is taken and stored:
    when the strip is ok, if that plan reaches the goal; never once at the goal, where the
    proposal is the exact step onto it);
 2. the proposed step with a tail (:mod:`elastic.control.continuations`): the strip's remaining
-   path at the speed limit then holding ("strip"), holding ``q1`` ("hold"; under rate limits,
-   braking from ``q1`` then holding: :func:`~elastic.control.continuations.brake_tail`), the
-   previous continuation re-timed from ``q1`` ("previous"). The command is the proposal's;
+   path at the speed limit then holding ("strip"), holding ``q1`` ("hold"), the previous
+   continuation re-timed from ``q1`` ("previous"). The command is the proposal's;
 3. a search's answer and the stored continuation ("continue"), where 1. did not try them: the
    arm follows the next row;
 4. escapes from ``q0`` ("escape"): along the repulsive direction and the joint motions at the
@@ -52,9 +51,9 @@ from numpy.typing import NDArray
 
 from elastic.control import evasion
 from elastic.control.continuations import (
-    brake_tail,
     escape,
     escape_directions,
+    hold_tail,
     path_tail,
     prefixed,
     remaining_path,
@@ -198,7 +197,7 @@ class Lookahead:
             path = remaining_path(strip.configs[:k], q0, q1)
         if path is not None and len(path):
             yield "strip", prefixed(q0, dt, path_tail(q1, path, v, ahead, row))
-        yield "hold", prefixed(q0, dt, brake_tail(self.arm, q1, (q1 - q0) / dt, ahead, row))
+        yield "hold", prefixed(q0, dt, hold_tail(q1, ahead, row))
         if self.continuation is not None:
             rest = self.continuation.retime_from(now - self.start_time + dt, q1, v)
             yield "previous", prefixed(q0, dt, until(rest, ahead, row))
