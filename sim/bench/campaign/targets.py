@@ -8,7 +8,9 @@
    best-in-cell rule (:func:`sim.bench.campaign.aggregate.compare`).
 2. ``elastic`` has zero contacts at speeds <= :data:`CONTACT_FREE_SPEED` with <=
    :data:`CONTACT_FREE_COUNT` obstacles; and no joint-limit violation or self-collision on any
-   arm (ticks that ended outside the limits, or with two links touching).
+   arm (ticks that ended outside the limits, or with two links touching); and no command asking
+   for more than the arm's acceleration or jerk limits (:mod:`sim.rate_limits`; records with the
+   counts only).
 3. (wall clock, :func:`wall_targets`) ``elastic`` tick p99 <= replan-ompl tick p99 /
    :data:`TICK_RATIO`.
 4. (wall clock) the tick budget: ``elastic``'s ``Replanner.step`` p99.9 under
@@ -23,7 +25,7 @@ from collections.abc import Sequence
 from typing import Any
 
 from sim.bench.campaign.aggregate import OURS
-from sim.bench.campaign.schema import arm_of, cell_key
+from sim.bench.campaign.schema import arm_of, cell_key, dynamics_of
 from sim.bench.campaign.stats import ALPHA
 
 CONTACT_FREE_SPEED = 2.0  # target: no contact for elastic at speeds up to this ...
@@ -38,7 +40,10 @@ def check_targets(summary: dict[str, Any], records: Sequence[dict[str, Any]]) ->
     rows = summary["rows"]
     if not any(r["strategy"] == OURS for r in rows):
         return [{"name": "elastic best and contact-free", "holds": None, "detail": "not run"}]
-    return [_never_beaten(summary["cells"], rows), _contact_free(records), _own_body(records)]
+    own = [_own_body(records)]
+    if any("accel_violations" in r for r in records if r["strategy"] == OURS):
+        own.append(_rates(records))
+    return [_never_beaten(summary["cells"], rows), _contact_free(records), *own]
 
 
 def _standing(cell: dict[str, Any]) -> str:
@@ -58,6 +63,7 @@ def _never_beaten(cells: Sequence[dict[str, Any]], rows: Sequence[dict[str, Any]
         {
             "mode": c["mode"],
             "arm": arm_of(c),
+            "dynamics": dynamics_of(c),
             "count": c["count"],
             "speed": c["speed"],
             "elastic": rate[(OURS, cell_key(c))],
@@ -117,6 +123,20 @@ def _own_body(records: Sequence[dict[str, Any]]) -> dict:
     }
 
 
+def _rates(records: Sequence[dict[str, Any]]) -> dict:
+    ours = [r for r in records if r["strategy"] == OURS and "accel_violations" in r]
+    bad = [r for r in ours if r["accel_violations"] or r["jerk_violations"]]
+    acc = sum(r["accel_violations"] for r in ours)
+    jerk = sum(r["jerk_violations"] for r in ours)
+    return {
+        "name": "elastic: no acceleration or jerk violation",
+        "holds": not bad,
+        "detail": f"{acc} accel- and {jerk} jerk-violating commands in {len(bad)} of "
+        f"{len(ours)} episodes",
+        "misses": [episode_ref(r) for r in bad],
+    }
+
+
 def wall_targets(summary: dict[str, Any]) -> list[dict]:
     """Targets 3 and 4 (they depend on the wall clock)."""
     s = summary["strategies"]
@@ -157,6 +177,7 @@ def episode_ref(r: dict[str, Any]) -> dict[str, Any]:
     return {
         "mode": r["mode"],
         "arm": arm_of(r),
+        "dynamics": dynamics_of(r),
         "count": r["count"],
         "speed": r["speed"],
         "seed": r["seed"],
