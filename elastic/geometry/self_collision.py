@@ -94,7 +94,7 @@ def self_clearance(arm: PlanarArm, q: NDArray) -> NDArray:
         return np.full(q.shape[:-1], np.inf)
     if jit.compiled():
         k = _kernels()
-        flat = np.ascontiguousarray(q.reshape(-1, q.shape[-1]))
+        flat = jit.kernel_array(q.reshape(-1, q.shape[-1]))
         out = np.empty(len(flat))
         kernel: Any = k.self_clearance  # a numba dispatcher
         kernel(flat, *_args(arm), out)
@@ -113,7 +113,7 @@ def self_repulsion(
         return np.full(len(q), np.inf), None
     if jit.compiled():
         k = _kernels()
-        flat = np.ascontiguousarray(q)
+        flat = jit.kernel_array(q)
         clear, ext = np.empty(len(flat)), np.zeros(flat.shape)
         kernel: Any = k.self_repulsion  # a numba dispatcher
         close = kernel(flat, *_args(arm), float(d0), float(k_r), clear, ext)
@@ -147,10 +147,21 @@ def _kernels() -> Any:
 
 
 def _args(arm: PlanarArm) -> tuple[NDArray, NDArray, NDArray, NDArray]:
-    """The compiled kernels' arm arguments: base, lengths, radii, pairs."""
-    return (
-        np.ascontiguousarray(arm.base, dtype=float),
-        np.ascontiguousarray(arm.lengths, dtype=float),
-        np.ascontiguousarray(arm.link_radii, dtype=float),
-        np.ascontiguousarray(arm.self_pairs, dtype=np.int64),
-    )
+    """The compiled kernels' arm arguments: base, lengths, radii, pairs (built once per arm
+    geometry, each at the one array type of :func:`elastic.jit.kernel_array`: an arm unpickled
+    from a plan worker, with a strip, has writable arrays where the loop's are read-only, and
+    the kernels met a second specialisation, compiled inside the tick, 1.2-2.8 s on a 3link
+    episode)."""
+    key = arm.cache_key
+    got = _ARGS.get(key)
+    if got is None:
+        got = _ARGS[key] = (
+            jit.kernel_array(arm.base),
+            jit.kernel_array(arm.lengths),
+            jit.kernel_array(arm.link_radii),
+            jit.kernel_array(arm.self_pairs, np.int64),
+        )
+    return got
+
+
+_ARGS: dict[tuple, tuple[NDArray, NDArray, NDArray, NDArray]] = {}
