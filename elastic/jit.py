@@ -81,4 +81,10 @@ def kernel_array(a: Any, dtype: Any = float) -> NDArray:
     second specialisation of the clearance kernels and loaded it from the disk cache, 27-57 ms
     where the next plans took 1.3-3 ms.)
     """
+    want = np.dtype(dtype)
+    if type(a) is np.ndarray and a.dtype == want:  # the control loop's case: no np.require
+        flags = a.flags
+        if flags.c_contiguous and flags.writeable:
+            return a
+        return np.array(a, dtype=want, order="C")  # a read-only view: a writable copy
     return np.require(a, dtype=dtype, requirements=("C", "W"))

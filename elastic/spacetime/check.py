@@ -57,8 +57,7 @@ class ContinuationCheck(NamedTuple):
     min_margin: float
 
 
-def _writable(a: Any, dtype: Any = float) -> NDArray:
-    return np.require(a, dtype=dtype, requirements=("C", "W"))
+_writable = jit.kernel_array
 
 
 def compiled_geometry(arm: PlanarArm, scene: Scene) -> tuple | None:
