@@ -317,3 +317,30 @@ def test_nan_clearance_fails_the_motion_certificate() -> None:
     # Clear ends, nan between them: the bisection must not certify.
     mid = NaNClearanceSceneDouble([Circle((0.0, 19.0), 1.0)], only_ahead)
     assert not certify_motion(ARM2, mid, PARK, GOAL, 1.0)
+
+
+def test_given_end_clearances_give_the_measured_verdicts() -> None:
+    """``rho_b`` (certify_motion) and ``clearance`` (certify_path) measured beforehand, as one
+    batched call gives them, change no verdict; a nan given fails."""
+    rng = np.random.default_rng(13)
+    agree = 0
+    for _ in range(60):
+        scene = random_scene(rng, moving=True)
+        qa = rng.uniform(-np.pi, np.pi, 2)
+        qb = qa + rng.uniform(-0.05, 0.05, 2)
+        rho = scene.clearance(ARM2, np.stack((qa, qb)))
+        full = certify_motion(ARM2, scene, qa, qb, 0.05, rho_a=float(rho[0]))
+        assert certify_motion(ARM2, scene, qa, qb, 0.05, rho_a=float(rho[0]),
+                              rho_b=float(rho[1])) == full  # fmt: skip
+        path = np.stack((qa, qb))
+        rows = scene.clearance(ARM2, path, [0.0, 0.05])
+        given = certify_path(ARM2, scene, path, [0.0, 0.05], clearance=rows)
+        measured = certify_path(ARM2, scene, path, [0.0, 0.05])
+        assert given[:3] == measured[:3] and np.array_equal(given.clearance, measured.clearance)
+        agree += full
+    assert agree > 10
+    far = Scene([Circle((40.0, 0.0), 1.0)])
+    assert certify_motion(ARM2, far, PARK, PARK + 0.3, 0.1, rho_a=1.0)  # measured: free
+    assert not certify_motion(ARM2, far, PARK, PARK + 0.3, 0.1, rho_a=1.0, rho_b=np.nan)
+    q = np.array([PARK, GOAL])
+    assert not certify_path(ARM2, far, q, clearance=np.array([20.0, np.nan])).ok

@@ -30,7 +30,7 @@ from elastic.control import evasion
 from elastic.geometry.arm import PlanarArm
 from elastic.geometry.scene import Scene
 from elastic.params import ReplannerParams
-from elastic.planners.certify import certify_motion, certify_path
+from elastic.planners.certify import bubble_bound, certify_motion, certify_path
 
 CERTIFICATES: tuple[str, ...] = ("robust", "predicted", "none")
 
@@ -81,22 +81,31 @@ def certified_step(
     ``rho0`` is the clearance at ``q0`` (length units; nan fails every motion).
     """
     limit = params.max_joint_speed * dt
-    dq = np.clip(target - q0, -limit, limit)
-    for _ in range(params.max_halvings + 1):
-        q = q0 + dq
-        if certificate == "robust":
-            ok = certify_motion(
-                arm, scene, q0, q, dt, margin=params.margin, rho_a=rho0,
-                max_depth=params.motion_depth,
-            )  # fmt: skip
-        else:
-            path = np.stack((q0, q))
-            ok = certify_path(arm, scene, path, (0.0, dt), margin=params.margin).ok
-        if ok:
-            return q
-        if not np.any(dq):
-            break
-        dq = 0.5 * dq
+    steps = [np.clip(target - q0, -limit, limit)]  # dq, halved; the last one zero or the last
+    while len(steps) <= params.max_halvings and np.any(steps[-1]):
+        steps.append(0.5 * steps[-1])
+    qs = q0 + np.array(steps)  # (H, n) the motions' ends, measured in one call each below
+    kern = scene.kernel(arm)
+    if certificate == "robust":
+        v_max = scene.max_speed
+        static: NDArray | None = None
+        for h, q in enumerate(qs):
+            if static is None and not (
+                float(bubble_bound(arm, q - q0)) + v_max * dt + params.margin < rho0
+            ):  # not certified without geometry: every end's clearance in one call
+                static = kern.clearance(qs)
+            rho_b = None if static is None else float(static[h])
+            if certify_motion(arm, scene, q0, q, dt, margin=params.margin, rho_a=rho0,
+                              max_depth=params.motion_depth, rho_b=rho_b):  # fmt: skip
+                return q.copy()
+        return None
+    start = float(kern.clearance(q0[None], np.zeros(1))[0])
+    ahead = kern.clearance(qs, np.full(len(qs), dt))
+    for h, q in enumerate(qs):
+        rows = np.array([start, ahead[h]])
+        if certify_path(arm, scene, np.stack((q0, q)), (0.0, dt), margin=params.margin,
+                        clearance=rows).ok:  # fmt: skip
+            return q.copy()
     return None
 
 

@@ -64,6 +64,7 @@ def certify_path(
     *,
     margin: float = 0.0,
     max_depth: int = 10,
+    clearance: NDArray | None = None,
 ) -> Certificate:
     """Check that the arm never touches an obstacle along ``configs (N, n)``.
 
@@ -75,6 +76,8 @@ def certify_path(
             obstacles' travel. ``None`` treats the scene as static.
         margin: required clearance (length units, >= 0) everywhere along the path.
         max_depth: bisection depth per segment (2^depth pieces at most).
+        clearance: ``(N,)`` the rows' clearance at their times if known (trusted, not
+            re-measured: ``scene.clearance(arm, configs, times)``, e.g. from one batched call).
     """
     q = as_float_array(configs, "configs", (None, arm.n))
     if len(q) == 0:
@@ -84,7 +87,7 @@ def certify_path(
     if int(max_depth) != max_depth or max_depth < 0:
         raise InputError(f"max_depth must be a non-negative integer, got {max_depth!r}")
     vmax = scene.max_speed if t is not None else 0.0
-    rho = scene.clearance(arm, q, t) - margin
+    rho = (scene.clearance(arm, q, t) if clearance is None else clearance) - margin
     min_c = float(np.min(rho)) + margin if rho.size else np.inf
     bad_rows = np.flatnonzero(~(rho > 0))  # nan counts as collision
     if len(q) == 1 or bad_rows.size:
@@ -129,6 +132,7 @@ def certify_motion(
     margin: float = 0.0,
     rho_a: float | None = None,
     max_depth: int = 8,
+    rho_b: float | None = None,
 ) -> bool:
     """True when the straight motion ``q_a -> q_b`` over ``duration`` seconds is collision-free.
 
@@ -152,6 +156,7 @@ def certify_motion(
         duration: s (>= 0), the motion's time.
         margin: length units (>= 0), clearance the motion must keep.
         rho_a: the static clearance at ``q_a`` if known (trusted, not re-measured).
+        rho_b: the static clearance at ``q_b`` if known (trusted; used only with ``rho_a``).
         max_depth: bisection levels (at most ``2^max_depth`` pieces).
     """
     v_max = scene.max_speed
@@ -163,7 +168,8 @@ def certify_motion(
         rho = scene.clearance(arm, np.stack((q_a, q_b)))
         ra0, rb0 = float(rho[0]), float(rho[1])
     else:
-        ra0, rb0 = rho_a, float(scene.clearance(arm, q_b))
+        ra0 = rho_a
+        rb0 = float(scene.clearance(arm, q_b)) if rho_b is None else rho_b
     if not (ra0 > margin and rb0 > margin + v_max * duration):  # nan fails
         return False
     fa, fb = np.zeros(1), np.ones(1)
