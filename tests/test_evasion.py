@@ -81,6 +81,25 @@ def test_repulsion_is_the_khatib_direction_at_the_influence_distance() -> None:
     assert np.all(evasion.repulsion(ARM, Scene(), PARK, DT, P) == 0)
 
 
+def test_repulsion_kept_only_for_the_same_question() -> None:
+    """The last answer is reused for the same scene, arm, params, q0 and dt only: another scene
+    (even with the same obstacles), another q0 or dt is computed again."""
+    scene = _closing_scene()
+    g = evasion.repulsion(ARM, scene, PARK, DT, P)
+    assert evasion.repulsion(ARM, scene, PARK.copy(), DT, P) is g
+    assert not g.flags.writeable
+    moved = Scene([Circle((0.0, 14.0), 1.0, (0.0, -3.0))])
+    want = evasion_direction(
+        ARM, PARK, moved.distances(ARM, PARK, DT),
+        P.evade_distance + moved.max_speed * P.evade_horizon + 1e-9,
+    )  # fmt: skip
+    assert not np.allclose(want, g)
+    np.testing.assert_allclose(evasion.repulsion(ARM, moved, PARK, DT, P), want, rtol=1e-9)
+    assert evasion.repulsion(ARM, scene, PARK + 0.1, DT, P) is not g
+    assert evasion.repulsion(ARM, scene, PARK, 2 * DT, P) is not g
+    assert np.array_equal(evasion.repulsion(ARM, scene, PARK, DT, P), g)
+
+
 # ----------------------------------------------------------------------------- scores
 def test_scores_are_the_min_predicted_clearance_with_the_velocity_kept() -> None:
     scene = _closing_scene()

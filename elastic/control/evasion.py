@@ -86,7 +86,27 @@ def repulsion(
     come over the horizon (:func:`elastic.strip.forces.evasion_direction`). With ``self_collision``
     the arm's own pairs within ``evade_distance`` add theirs
     (:func:`elastic.geometry.self_collision.self_evasion_direction`).
+
+    Read-only; the last call's answer is kept (the evasion's candidates and the lookahead's
+    escapes ask for the same one in a tick).
     """
+    key = (float(dt), np.asarray(q0, dtype=float).tobytes())
+    last = _LAST_REPULSION
+    if last and last[0] is scene and last[1] is arm and last[2] is params and last[3] == key:
+        return last[4]
+    g = _repulsion(arm, scene, q0, dt, params)
+    g.flags.writeable = False
+    _LAST_REPULSION[:] = [scene, arm, params, key, g]
+    return g
+
+
+_LAST_REPULSION: list = []  # [scene, arm, params, (dt, q0 bytes), the answer (n,)]
+
+
+def _repulsion(
+    arm: PlanarArm, scene: Scene, q0: NDArray, dt: float, params: ReplannerParams
+) -> NDArray:
+    """:func:`repulsion`, computed."""
     own = np.zeros(arm.n)
     if arm.self_pairs.size:  # the arm itself, within evade_distance (it does not move toward q0)
         own = self_evasion_direction(arm, q0, params.evade_distance + _INFLUENCE_PAD)
