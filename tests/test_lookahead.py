@@ -98,6 +98,25 @@ def test_escapes_stay_inside_the_joint_limits() -> None:
         assert 1.8 <= motion.duration < 1.9
 
 
+@pytest.mark.parametrize(
+    ("move", "end", "row_dt"),
+    [(0.3, 1.81, 0.1), (0.3, 1.8, 0.1), (0.25, 2.0, 0.07), (0.3, 0.3, 0.1), (0.5, 0.2, 0.1)],
+)
+def test_escapes_at_once_are_the_escapes_one_by_one(move: float, end: float, row_dt: float) -> None:
+    """The batched escapes are :func:`escape`'s motions exactly (held, exactly at the end, cut),
+    on an arm with joint limits too."""
+    rng = np.random.default_rng(4)
+    dirs = np.vstack((rng.uniform(-1.0, 1.0, (4, 2)), np.eye(2), -np.eye(2)))
+    for arm in (ARM, limited_arm((10.0, 7.0), [(-1.0, 1.0), (-0.5, 2.0)])):
+        q0 = np.array([0.9, -0.4])
+        got = cont.escapes(arm, q0, dirs, 1.5, move, end, row_dt)
+        assert len(got) == len(dirs)
+        for d, motion in zip(dirs, got, strict=True):
+            want = cont.escape(arm, q0, d, 1.5, move, end, row_dt)
+            assert np.array_equal(motion.times, want.times)
+            assert np.array_equal(motion.configs, want.configs)
+
+
 def test_the_search_role_answers_a_timed_motion_through_run_plan() -> None:
     sweep = SpaceTimePlanner(ARM, 1.0, 4.0, 1.0)
     scene = Scene([Circle((-14.0, 9.0), 1.0, (0.5, 0.0))])

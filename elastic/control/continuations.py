@@ -108,6 +108,34 @@ def escape(
     return until(TimedMotion.trusted(np.array([0.0, move]), np.stack((q0, target))), end, row_dt)
 
 
+def escapes(
+    arm: PlanarArm,
+    q0: NDArray,
+    directions: NDArray,
+    speed: float,
+    move: float,
+    end: float,
+    row_dt: float,
+) -> list[TimedMotion]:
+    """:func:`escape` along each of ``directions (D, n)``, built at once: the same motions, the
+    held rows' times shared (read-only)."""
+    if not (end > move + 1e-9 and move > 0 and row_dt > 0 and math.isfinite(end)):  # cut, or
+        # no rows added by TimedMotion.extended, or its error: one at a time
+        return [escape(arm, q0, d, speed, move, end, row_dt) for d in directions]
+    targets = q0 + speed * move * directions
+    if arm.has_limits:
+        targets = np.clip(targets, arm.lower, arm.upper)
+    count = math.ceil((end - move) / row_dt - 1e-9)  # TimedMotion.extended's rows
+    times = np.concatenate(([0.0, move], move + row_dt * np.arange(1, count + 1)))
+    times.setflags(write=False)
+    out = []
+    for target in targets:
+        configs = np.empty((count + 2, len(q0)))
+        configs[0], configs[1:] = q0, target
+        out.append(TimedMotion.trusted(times, configs))
+    return out
+
+
 def escape_directions(repulsion: NDArray, directions: NDArray, count: int) -> NDArray:
     """``(<= count, n)``: the repulsive direction (scaled to max-norm 1, when not zero) and the
     evasion's joint directions ``(D, n)``, most aligned with the repulsion first (stable)."""

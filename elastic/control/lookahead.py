@@ -51,8 +51,8 @@ from numpy.typing import NDArray
 
 from elastic.control import evasion
 from elastic.control.continuations import (
-    escape,
     escape_directions,
+    escapes,
     hold_tail,
     path_tail,
     prefixed,
@@ -208,8 +208,9 @@ class Lookahead:
         if p.escapes:
             g = evasion.repulsion(self.arm, scene, q0, dt, self.rp)
             dirs = evasion.directions(self.arm.n, self.rp.max_combined_joints)
-            for d in escape_directions(g, dirs, p.escapes):
-                yield "escape", escape(self.arm, q0, d, v, p.escape_time, dt + ahead, row)
+            rows = escape_directions(g, dirs, p.escapes)
+            for motion in escapes(self.arm, q0, rows, v, p.escape_time, dt + ahead, row):
+                yield "escape", motion
 
     def _stored(self, q0: NDArray, now: float, need: float) -> TimedMotion:
         """The stored continuation from the snapshot ``now`` on, joined from ``q0`` when the
