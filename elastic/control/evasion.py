@@ -139,7 +139,7 @@ def scores(
     t = _short_times(dt, params)
     vel = (targets - q0) / dt  # (C, n)
     q = q0 + vel[:, None, :] * t[:, None]  # (C, K, n)
-    return scene.clearance(arm, q, t).min(axis=1)
+    return scene.kernel(arm).clearance(q, t).min(axis=1)  # q0, targets: validated, finite
 
 
 def in_danger(

@@ -126,7 +126,7 @@ class ContinuationChecker:
         self, arm: PlanarArm, scene: Scene, margin: Margin | None = None, max_depth: int = 10
     ) -> None:
         self.arm, self.scene = arm, scene
-        self.margin = _inputs(arm, scene, TimedMotion.hold(np.zeros(arm.n), 0.0, 1.0), margin)
+        self.margin = _context(arm, scene, margin)
         if int(max_depth) != max_depth or max_depth < 0:
             raise InputError(f"max_depth must be a non-negative integer, got {max_depth!r}")
         self.max_depth = int(max_depth)
@@ -150,14 +150,20 @@ class ContinuationChecker:
 
 
 def _inputs(arm: Any, scene: Any, motion: Any, margin: Any) -> Margin:
-    if not isinstance(arm, PlanarArm):
-        raise InputError(f"arm must be a PlanarArm, got {type(arm).__name__}")
-    if not isinstance(scene, Scene):
-        raise InputError(f"scene must be a Scene, got {type(scene).__name__}")
+    margin = _context(arm, scene, margin)
     if not isinstance(motion, TimedMotion):
         raise InputError(f"motion must be a TimedMotion, got {type(motion).__name__}")
     if motion.n != arm.n:
         raise InputError(f"the motion has {motion.n} joints, the arm {arm.n}")
+    return margin
+
+
+def _context(arm: Any, scene: Any, margin: Any) -> Margin:
+    """The margin (default :class:`Margin`) after checking the arm, scene and margin types."""
+    if not isinstance(arm, PlanarArm):
+        raise InputError(f"arm must be a PlanarArm, got {type(arm).__name__}")
+    if not isinstance(scene, Scene):
+        raise InputError(f"scene must be a Scene, got {type(scene).__name__}")
     if margin is None:
         return Margin()
     if not isinstance(margin, Margin):
