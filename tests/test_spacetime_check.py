@@ -11,6 +11,7 @@ import pytest
 from elastic import Circle, InputError, PlanarArm, Polygon, Scene, jit
 from elastic.geometry.arm import PRESETS
 from elastic.spacetime import Margin, TimedMotion, certify_continuation
+from elastic.spacetime.check import ContinuationChecker
 from tests.nan_scene import NaNClearanceSceneDouble
 from tests.spacetime_dense import dense_margin
 
@@ -113,6 +114,33 @@ def test_compiled_and_numpy_checks_agree(seed: int) -> None:
             ref = certify_continuation(arm, scene, motion, margin, max_depth=8)
         assert fast.ok == ref.ok and fast.first_bad_time == ref.first_bad_time
         assert fast.min_margin == pytest.approx(ref.min_margin, abs=1e-10)
+
+
+@pytest.mark.skipif(not jit.available(), reason="numba is not installed")
+@pytest.mark.parametrize("seed", range(4))
+def test_the_verdict_stopping_early_is_the_full_checks(seed: int) -> None:
+    """ContinuationChecker.verdict: ``ok`` and ``first_bad_time`` bit for bit those of
+    ``check``; ``min_margin`` exactly when ok, else a least over fewer rows (never below)."""
+    rng = np.random.default_rng(300 + seed)
+    arm = [PAPER, PRESETS["3link"]][seed % 2]
+    failed = passed = 0
+    for _ in range(25):
+        scene = random_scene(rng, polygons=seed < 2)
+        motion = random_motion(rng, arm.n, rows=int(rng.integers(1, 40)))
+        margin = Margin(epsilon=rng.uniform(0, 0.2), accel=rng.choice([0.5, 2.0, math.inf]))
+        checker = ContinuationChecker(arm, scene, margin, 8)
+        full, fast = checker.check(motion), checker.verdict(motion)
+        assert fast.ok == full.ok and fast.first_bad_time == full.first_bad_time
+        if full.ok:
+            assert fast.min_margin == full.min_margin
+            passed += 1
+        else:
+            assert fast.min_margin >= full.min_margin
+            failed += 1
+    assert failed > 3 and passed > 3
+    nan = NaNClearanceSceneDouble([Circle((30.0, 0.0), 1.0)])
+    hold = TimedMotion.hold((0.1, 0.2), 0.5, 0.1)
+    assert not ContinuationChecker(PAPER, nan).verdict(hold).ok
 
 
 def test_a_disc_on_the_path_fails_at_its_segment_and_a_known_path_only_needs_epsilon() -> None:

@@ -148,7 +148,7 @@ class Lookahead:
         for kind, motion in self._candidates(q0, scene, dt, now, proposal, strip, found, prefer,
                                              troubled):  # fmt: skip
             self.checks += 1
-            check = checker.check(motion)
+            check = checker.verdict(motion)  # min_margin is used only when ok (then exact)
             if check.first_bad_time > longest[0]:
                 longest = (check.first_bad_time, kind, motion)
             if check.ok:

@@ -148,6 +148,19 @@ class ContinuationChecker:
                               *self._bound)  # fmt: skip
         return ContinuationCheck(bool(ok), float(bad), float(low))
 
+    def verdict(self, motion: TimedMotion) -> ContinuationCheck:
+        """:meth:`check`'s ``ok`` and ``first_bad_time``, stopping at the first bad row or
+        segment; ``min_margin`` is then the least over the rows measured (every row when ok;
+        compiled; the reference measures every row)."""
+        if self._geo is None:
+            return self.check(motion)
+        from elastic.spacetime import check_kernels
+
+        kernel: Any = check_kernels.verdict  # a numba dispatcher
+        ok, bad, low = kernel(_writable(motion.times), _writable(motion.configs), self._geo,
+                              *self._bound)  # fmt: skip
+        return ContinuationCheck(bool(ok), float(bad), float(low))
+
 
 def _inputs(arm: Any, scene: Any, motion: Any, margin: Any) -> Margin:
     margin = _context(arm, scene, margin)

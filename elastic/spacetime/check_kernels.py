@@ -153,3 +153,41 @@ def check(times, q, geo, reach, speed, eps, fv, ha, lower, upper, max_depth):
     if first_row < rows:
         return False, times[max(first_row - 1, 0)], low
     return True, np.inf, low
+
+
+@_njit
+def verdict(times, q, geo, reach, speed, eps, fv, ha, lower, upper, max_depth):
+    """:func:`check`'s ``ok`` and ``first_bad_time``, measuring the rows one at a time and
+    stopping at the first bad row or segment (a continuation that fails mostly fails within its
+    first rows); ``min_margin`` then the least over the rows measured (all of them when ok)."""
+    rows, n = q.shape
+    c = eps.shape[0]
+    cols = np.empty((rows, c))
+    qr, tr, mr = np.empty((1, n)), np.empty(1), np.empty((1, c))
+    work = (np.empty((max_depth + 2, 3 + 2 * n + 2 * c)), np.empty((1, n)), np.empty(1),
+            np.empty((1, c)))  # fmt: skip
+    low = np.inf
+    nan = False
+    for r in range(rows):
+        qr[0] = q[r]
+        tr[0] = times[r]
+        margins(qr, tr, geo, eps, fv, ha, lower, upper, mr)
+        cols[r] = mr[0]
+        good = True
+        for j in range(c):
+            v = cols[r, j]
+            if v != v:
+                nan = True
+            elif v < low:
+                low = v
+            good = good and v > 0.0
+        least = math.nan if nan else low
+        if not good:  # as check: the segments before row r - 1 passed, the one into r is bad
+            return False, times[max(r - 1, 0)], least
+        s = r - 1
+        if s >= 0 and not _passes(times[s], times[s + 1], q[s], q[s + 1], cols[s], cols[s + 1],
+                                  reach, speed, eps, fv, ha):  # fmt: skip
+            if not _segment(times[s], times[s + 1], q[s], q[s + 1], cols[s], cols[s + 1], geo,
+                            reach, speed, eps, fv, ha, lower, upper, max_depth, work):  # fmt: skip
+                return False, times[s], least
+    return True, np.inf, math.nan if nan else low

@@ -34,7 +34,7 @@ from elastic.geometry.angles import joint_motion
 from elastic.geometry.arm import PlanarArm
 from elastic.geometry.obstacles import Circle, Polygon
 from elastic.geometry.scene import Scene
-from elastic.spacetime.check import ContinuationCheck, certify_continuation
+from elastic.spacetime.check import ContinuationCheck, ContinuationChecker, certify_continuation
 from elastic.spacetime.margin import Margin
 from elastic.spacetime.sweep import START, STAY, SweepProblem, run_sweep, sweep_problem
 from elastic.spacetime.timed import TimedMotion
@@ -246,6 +246,7 @@ def warm_up() -> None:
     scene = Scene([Circle((-8.0, 8.0), 1.0), Polygon([(5, 5), (7, 5), (7, 7)], (0.5, 0.0))])
     planner = SpaceTimePlanner(arm, 1.0, resolution_deg=10.0, horizon=0.5)
     planner.search((0.0, 0.0), (0.2, 0.1), scene)
+    ContinuationChecker(arm, scene).verdict(TimedMotion.hold((0.0, 0.0), 0.2, 0.1))  # the tick's
 
 
 jit.register_warm_up(warm_up)
