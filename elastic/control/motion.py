@@ -86,24 +86,29 @@ def certified_step(
         steps.append(0.5 * steps[-1])
     qs = q0 + np.array(steps)  # (H, n) the motions' ends, measured in one call each below
     kern = scene.kernel(arm)
+    m = params.margin
     if certificate == "robust":
         v_max = scene.max_speed
         static: NDArray | None = None
         for h, q in enumerate(qs):
-            if static is None and not (
-                float(bubble_bound(arm, q - q0)) + v_max * dt + params.margin < rho0
-            ):  # not certified without geometry: every end's clearance in one call
+            if float(bubble_bound(arm, q - q0)) + v_max * dt + m < rho0:
+                return q.copy()  # certify_motion's shortcut: no geometry needed
+            if static is None:  # every end's clearance in one call
                 static = kern.clearance(qs)
-            rho_b = None if static is None else float(static[h])
-            if certify_motion(arm, scene, q0, q, dt, margin=params.margin, rho_a=rho0,
+            rho_b = float(static[h])
+            if not (rho0 > m and rho_b > m + v_max * dt):
+                continue  # certify_motion's end test fails (nan too)
+            if certify_motion(arm, scene, q0, q, dt, margin=m, rho_a=rho0,
                               max_depth=params.motion_depth, rho_b=rho_b):  # fmt: skip
                 return q.copy()
         return None
     start = float(kern.clearance(q0[None], np.zeros(1))[0])
     ahead = kern.clearance(qs, np.full(len(qs), dt))
     for h, q in enumerate(qs):
+        if not (start - m > 0 and ahead[h] - m > 0):
+            continue  # certify_path's row test fails (nan too)
         rows = np.array([start, ahead[h]])
-        if certify_path(arm, scene, np.stack((q0, q)), (0.0, dt), margin=params.margin,
+        if certify_path(arm, scene, np.stack((q0, q)), (0.0, dt), margin=m,
                         clearance=rows).ok:  # fmt: skip
             return q.copy()
     return None
