@@ -86,5 +86,5 @@ def kernel_array(a: Any, dtype: Any = float) -> NDArray:
         flags = a.flags
         if flags.c_contiguous and flags.writeable:
             return a
-        return np.array(a, dtype=want, order="C")  # a read-only view: a writable copy
+        return a.copy()  # read-only or strided: a writable C-contiguous copy
     return np.require(a, dtype=dtype, requirements=("C", "W"))

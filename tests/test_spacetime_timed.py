@@ -34,6 +34,22 @@ def test_sampling_interpolates_linearly_and_holds_past_the_end() -> None:
     np.testing.assert_allclose(MOTION.velocities(), [[1.0, -1.0], [0.0, 1.0]])
 
 
+def test_one_time_is_sampled_bit_for_bit_as_an_array_of_times() -> None:
+    """``at(t)`` for a Python or numpy float (the tick's fast path) equals ``at([t])[0]``, before,
+    at and between rows and past the end; a non-finite time raises."""
+    rng = np.random.default_rng(2)
+    for rows in (1, 2, 7, 30):
+        gaps = rng.uniform(1e-6, 0.2, rows - 1)
+        motion = TimedMotion(np.concatenate(([0.0], np.cumsum(gaps))), rng.normal(0, 3, (rows, 3)))
+        times = [*rng.uniform(-0.5, motion.duration + 0.5, 20), *motion.times, -0.0, 0]
+        for t in times:
+            one = motion.at(t)
+            assert one.shape == (3,) and np.array_equal(one, motion.at(np.array([t]))[0])
+            assert np.array_equal(motion.at(np.float64(t)), one)
+    with pytest.raises(InputError):
+        motion.at(float("nan"))
+
+
 def test_hold_covers_the_horizon_at_rest() -> None:
     hold = TimedMotion.hold([0.3, -0.2], 1.0, 0.3)
     np.testing.assert_allclose(hold.times, [0.0, 0.3, 0.6, 0.9, 1.2])

@@ -116,6 +116,8 @@ class TimedMotion:
     def at(self, t: ArrayLike) -> NDArray:
         """``(..., n)`` the configurations at times ``t (...)`` (s), by linear interpolation;
         times before 0 give the first row, after the end the last (the motion holds)."""
+        if isinstance(t, (float, int, np.floating)):  # one time (every tick): no array calls
+            return self._at_one(float(t))
         tt = np.asarray(t, dtype=float)
         if not np.isfinite(tt).all():
             raise InputError(f"sample times must be finite, got {t!r}")
@@ -126,6 +128,20 @@ class TimedMotion:
         t0, t1 = self.times[i], self.times[i + 1]
         frac = ((tt - t0) / (t1 - t0))[..., None]
         return self.configs[i] + frac * (self.configs[i + 1] - self.configs[i])
+
+    def _at_one(self, t: float) -> NDArray:
+        """:meth:`at` of one time ``t`` (s), by the same arithmetic."""
+        if not math.isfinite(t):
+            raise InputError(f"sample times must be finite, got {t!r}")
+        times = self.times
+        last = len(times) - 2
+        if last < 0:
+            return self.configs[0].copy()
+        t = min(max(t, 0.0), float(times[-1]))
+        i = min(max(int(times.searchsorted(t, side="right")) - 1, 0), last)
+        t0, t1 = times[i], times[i + 1]
+        a = self.configs[i]
+        return a + ((t - t0) / (t1 - t0)) * (self.configs[i + 1] - a)
 
     def velocities(self) -> NDArray:
         """``(K - 1, n)`` rad/s: each segment's constant joint velocity."""
