@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 from numpy.typing import NDArray
 
-from elastic.control.motion import certified_step
+from elastic.control import evasion
+from elastic.control.motion import certified_step, choose_motion
 from elastic.geometry.arm import PlanarArm
 from elastic.geometry.scene import Circle, Scene
 from elastic.params import ReplannerParams
@@ -85,3 +86,56 @@ def test_certified_step_fails_on_nan(certificate: str) -> None:
     nan = NaNClearanceSceneDouble(obstacles, off_q0)
     assert certified_step(ARM2, nan, q0, target, DT, rho0, certificate, params) is None
     assert sequential_step(ARM2, nan, q0, target, rho0, certificate, params) is None
+
+
+def sequential_choice(
+    arm: PlanarArm,
+    scene: Scene,
+    q0: NDArray,
+    rho0: float,
+    params: ReplannerParams,
+    preferred_q: NDArray,
+    keep: NDArray | None,
+) -> tuple[NDArray, str, str]:
+    """choose_motion's definition with every step certified on its own (no batched ends)."""
+    evading = keep is not None
+    safe = not evasion.in_danger(arm, scene, q0, DT, rho0, params, evading)
+    if safe and evading:
+        safe = not evasion.losing(arm, scene, q0, preferred_q, DT, rho0, params)
+    if safe:
+        q = sequential_step(arm, scene, q0, preferred_q, rho0, "robust", params)
+        if q is not None:
+            return q, "follow", "robust"
+    cands, kinds, order = evasion.evasion_order(
+        arm, scene, q0, DT, params, preferred_q, "follow", keep
+    )
+    for certificate in ("robust", "predicted"):
+        for i in order:
+            q = sequential_step(arm, scene, q0, cands[i], rho0, certificate, params)
+            if q is not None:
+                return q, "evade" if kinds[i] == "keep" else kinds[i], certificate
+    return q0.copy(), "hold", "none"
+
+
+def test_choose_motion_is_the_sequential_definition() -> None:
+    """With obstacles closing in (evasion, both certificates, forced holds), the batched
+    measurements pick the motion the one-at-a-time definition picks, bit for bit."""
+    rng = np.random.default_rng(8)
+    params = ReplannerParams(max_joint_speed=2.0)
+    modes = set()
+    for case in range(120):
+        q0 = rng.uniform(-np.pi, np.pi, 2)
+        tip = ARM2.end_effector(q0)
+        c = tip + rng.uniform(-3.0, 3.0, 2)
+        v = rng.uniform(-40.0, 40.0, 2)
+        scene = Scene([Circle(c, rng.uniform(0.3, 1.0), v), *random_scene(rng, True).obstacles])
+        rho0 = float(scene.clearance(ARM2, q0))
+        if not rho0 > 0:
+            continue
+        preferred = q0 + rng.uniform(-0.02, 0.02, 2)
+        keep = rng.uniform(-0.02, 0.02, 2) if case % 2 else None
+        got = choose_motion(ARM2, scene, q0, DT, rho0, params, preferred, "follow", keep)
+        want = sequential_choice(ARM2, scene, q0, rho0, params, preferred, keep)
+        assert np.array_equal(got[0], want[0]) and got[1:] == want[1:]
+        modes.add((got[1], got[2]))
+    assert {("evade", "robust"), ("evade", "predicted"), ("follow", "robust")} <= modes

@@ -23,6 +23,8 @@ state (the strip, whether it is evading and its last step).
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import NDArray
 
@@ -74,17 +76,16 @@ def certified_step(
     rho0: float,
     certificate: str,
     params: ReplannerParams,
+    measured: tuple[NDArray, float] | None = None,
 ) -> NDArray | None:
     """``target`` (clipped to the speed limit) or a halved step toward it passing ``certificate``
     ("robust" or "predicted"), halved at most ``max_halvings`` times; else None.
 
-    ``rho0`` is the clearance at ``q0`` (length units; nan fails every motion).
+    ``rho0`` is the clearance at ``q0`` (length units; nan fails every motion). ``measured``:
+    the ends' clearances if known (trusted: ``(H,)`` static for "robust", at ``dt`` for
+    "predicted", of :func:`halved_ends`; and ``q0``'s at time 0), else measured here.
     """
-    limit = params.max_joint_speed * dt
-    steps = [np.clip(target - q0, -limit, limit)]  # dq, halved; the last one zero or the last
-    while len(steps) <= params.max_halvings and np.any(steps[-1]):
-        steps.append(0.5 * steps[-1])
-    qs = q0 + np.array(steps)  # (H, n) the motions' ends, measured in one call each below
+    qs = halved_ends(q0, target, dt, params)
     kern = scene.kernel(arm)
     m = params.margin
     if certificate == "robust":
@@ -94,7 +95,7 @@ def certified_step(
             if float(bubble_bound(arm, q - q0)) + v_max * dt + m < rho0:
                 return q.copy()  # certify_motion's shortcut: no geometry needed
             if static is None:  # every end's clearance in one call
-                static = kern.clearance(qs)
+                static = kern.clearance(qs) if measured is None else measured[0]
             rho_b = float(static[h])
             if not (rho0 > m and rho_b > m + v_max * dt):
                 continue  # certify_motion's end test fails (nan too)
@@ -102,8 +103,10 @@ def certified_step(
                               max_depth=params.motion_depth, rho_b=rho_b):  # fmt: skip
                 return q.copy()
         return None
-    start = float(kern.clearance(q0[None], np.zeros(1))[0])
-    ahead = kern.clearance(qs, np.full(len(qs), dt))
+    if measured is None:
+        ahead, start = kern.clearance(qs, np.full(len(qs), dt)), _start(arm, scene, q0)
+    else:
+        ahead, start = measured
     for h, q in enumerate(qs):
         if not (start - m > 0 and ahead[h] - m > 0):
             continue  # certify_path's row test fails (nan too)
@@ -112,6 +115,43 @@ def certified_step(
                         clearance=rows).ok:  # fmt: skip
             return q.copy()
     return None
+
+
+def halved_ends(q0: NDArray, target: NDArray, dt: float, params: ReplannerParams) -> NDArray:
+    """``(H, n)``: the ends of :func:`certified_step`'s motions, ``q0 + dq`` with ``dq`` the step
+    to ``target`` clipped to the speed limit, then halved (H <= max_halvings + 1; the last one
+    zero or the last)."""
+    limit = params.max_joint_speed * dt
+    steps = [np.clip(target - q0, -limit, limit)]
+    while len(steps) <= params.max_halvings and np.any(steps[-1]):
+        steps.append(0.5 * steps[-1])
+    return q0 + np.array(steps)
+
+
+def _start(arm: PlanarArm, scene: Scene, q0: NDArray) -> float:
+    """The clearance of ``q0`` at time 0 (the predicted certificate's first row)."""
+    return float(scene.kernel(arm).clearance(q0[None], np.zeros(1))[0])
+
+
+def _measure_all(
+    arm: PlanarArm,
+    scene: Scene,
+    q0: NDArray,
+    targets: list[NDArray],
+    dt: float,
+    certificate: str,
+    params: ReplannerParams,
+) -> list[tuple[NDArray, float]]:
+    """:func:`certified_step`'s ``measured`` for each of ``targets``, in one clearance call."""
+    ends = [halved_ends(q0, t, dt, params) for t in targets]
+    rows = np.concatenate(ends)
+    kern = scene.kernel(arm)
+    if certificate == "robust":
+        clear, start = kern.clearance(rows), math.nan
+    else:
+        clear, start = kern.clearance(rows, np.full(len(rows), dt)), _start(arm, scene, q0)
+    cuts = np.cumsum([len(e) for e in ends])[:-1]
+    return [(c, start) for c in np.split(clear, cuts)]
 
 
 def choose_motion(
@@ -150,8 +190,13 @@ def choose_motion(
         arm, scene, q0, dt, params, preferred_q, preferred, keep
     )
     for certificate in CERTIFICATES[:2]:
-        for i in order:
-            q = certified_step(arm, scene, q0, cands[i], dt, rho0, certificate, params)
+        batch: list[tuple[NDArray, float]] = []
+        for k, i in enumerate(order):
+            if k == 1:  # the first refused: the others' ends measured at once
+                batch = _measure_all(arm, scene, q0, [cands[j] for j in order[1:]], dt,
+                                     certificate, params)  # fmt: skip
+            given = batch[k - 1] if k else None
+            q = certified_step(arm, scene, q0, cands[i], dt, rho0, certificate, params, given)
             if q is not None:
                 return q, "evade" if kinds[i] == "keep" else kinds[i], certificate
     return q0.copy(), "hold", "none"
