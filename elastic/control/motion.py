@@ -88,29 +88,35 @@ def certified_step(
     qs = halved_ends(q0, target, dt, params)
     kern = scene.kernel(arm)
     m = params.margin
-    if certificate == "robust":
+    robust = certificate == "robust"
+    when = None if robust else np.full(len(qs), dt)
+    got: list[float] = [] if measured is None else measured[0].tolist()
+
+    def end(h: int) -> float:
+        """End ``h``'s clearance: the first end alone, then all the others in one call."""
+        if h >= len(got):
+            part = slice(len(got), None) if got else slice(0, 1)
+            got.extend(kern.clearance(qs[part], None if when is None else when[part]).tolist())
+        return got[h]
+
+    if robust:
         v_max = scene.max_speed
-        static: NDArray | None = None
         for h, q in enumerate(qs):
             if float(bubble_bound(arm, q - q0)) + v_max * dt + m < rho0:
                 return q.copy()  # certify_motion's shortcut: no geometry needed
-            if static is None:  # every end's clearance in one call
-                static = kern.clearance(qs) if measured is None else measured[0]
-            rho_b = float(static[h])
+            rho_b = end(h)
             if not (rho0 > m and rho_b > m + v_max * dt):
                 continue  # certify_motion's end test fails (nan too)
             if certify_motion(arm, scene, q0, q, dt, margin=m, rho_a=rho0,
                               max_depth=params.motion_depth, rho_b=rho_b):  # fmt: skip
                 return q.copy()
         return None
-    if measured is None:
-        ahead, start = kern.clearance(qs, np.full(len(qs), dt)), _start(arm, scene, q0)
-    else:
-        ahead, start = measured
+    start = _start(arm, scene, q0) if measured is None else measured[1]
     for h, q in enumerate(qs):
-        if not (start - m > 0 and ahead[h] - m > 0):
+        ahead = end(h)
+        if not (start - m > 0 and ahead - m > 0):
             continue  # certify_path's row test fails (nan too)
-        rows = np.array([start, ahead[h]])
+        rows = np.array([start, ahead])
         if certify_path(arm, scene, np.stack((q0, q)), (0.0, dt), margin=m,
                         clearance=rows).ok:  # fmt: skip
             return q.copy()
