@@ -184,6 +184,9 @@ class ClearanceKernel:
         q = np.asarray(q, dtype=float)
         if self.m == 0:
             out = np.full(q.shape[:-1], np.inf)
+        elif self._finite and jit.compiled():  # a non-finite row is made NaN once, below
+            per = clearance_compiled.per_obstacle(self, q, dt, exact_below)
+            out = np.minimum.reduce(per, axis=-1)
         else:
             out = np.minimum.reduce(self.per_obstacle(q, dt, exact_below), axis=-1)
         if self.arm.self_pairs.size:
