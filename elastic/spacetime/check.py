@@ -150,7 +150,7 @@ class ContinuationChecker:
 
     def verdict(self, motion: TimedMotion) -> ContinuationCheck:
         """:meth:`check`'s ``ok`` and ``first_bad_time``, stopping at the first bad row or
-        segment; ``min_margin`` is then the least over the rows measured (every row when ok;
+        segment; ``min_margin`` is then the least over the rows reached (every row when ok;
         compiled; the reference measures every row)."""
         if self._geo is None:
             return self.check(motion)

@@ -155,31 +155,57 @@ def check(times, q, geo, reach, speed, eps, fv, ha, lower, upper, max_depth):
     return True, np.inf, low
 
 
+_FIRST_ROWS = 4  # verdict measures these rows first, then all the others at once
+
+
+@_njit
+def _measure(q, times, a, b, geo, eps, fv, ha, lower, upper, cols):
+    """``cols[a:b]``: the column margins of rows ``a .. b - 1`` (copied into contiguous
+    buffers: :func:`margins` at its one specialisation)."""
+    n, c = q.shape[1], cols.shape[1]
+    qb, tb, mb = np.empty((b - a, n)), np.empty(b - a), np.empty((b - a, c))
+    for r in range(a, b):
+        qb[r - a] = q[r]
+        tb[r - a] = times[r]
+    margins(qb, tb, geo, eps, fv, ha, lower, upper, mb)
+    for r in range(a, b):
+        cols[r] = mb[r - a]
+
+
 @_njit
 def verdict(times, q, geo, reach, speed, eps, fv, ha, lower, upper, max_depth):
-    """:func:`check`'s ``ok`` and ``first_bad_time``, measuring the rows one at a time and
-    stopping at the first bad row or segment (a continuation that fails mostly fails within its
-    first rows); ``min_margin`` then the least over the rows measured (all of them when ok)."""
+    """:func:`check`'s ``ok`` and ``first_bad_time``, stopping at the first bad row or segment
+    (a continuation that fails mostly fails within its first rows): the first
+    ``_FIRST_ROWS`` rows are measured, then the others at once if they pass; ``min_margin`` the
+    least over the rows reached (all of them when ok)."""
     rows, n = q.shape
     c = eps.shape[0]
     cols = np.empty((rows, c))
-    qr, tr, mr = np.empty((1, n)), np.empty(1), np.empty((1, c))
     work = (np.empty((max_depth + 2, 3 + 2 * n + 2 * c)), np.empty((1, n)), np.empty(1),
             np.empty((1, c)))  # fmt: skip
+    measured = min(rows, _FIRST_ROWS)
+    _measure(q, times, 0, measured, geo, eps, fv, ha, lower, upper, cols)
     low = np.inf
     nan = False
     for r in range(rows):
-        qr[0] = q[r]
-        tr[0] = times[r]
-        margins(qr, tr, geo, eps, fv, ha, lower, upper, mr)
-        cols[r] = mr[0]
+        if r == measured:
+            _measure(q, times, measured, rows, geo, eps, fv, ha, lower, upper, cols)
+            for k in range(measured, rows):  # the least over every row, as check
+                for j in range(c):
+                    v = cols[k, j]
+                    if v != v:
+                        nan = True
+                    elif v < low:
+                        low = v
+            measured = rows
         good = True
         for j in range(c):
             v = cols[r, j]
-            if v != v:
-                nan = True
-            elif v < low:
-                low = v
+            if r < _FIRST_ROWS:
+                if v != v:
+                    nan = True
+                elif v < low:
+                    low = v
             good = good and v > 0.0
         least = math.nan if nan else low
         if not good:  # as check: the segments before row r - 1 passed, the one into r is bad
