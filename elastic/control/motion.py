@@ -23,6 +23,8 @@ state (the strip, whether it is evading and its last step).
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import NDArray
 
@@ -30,7 +32,7 @@ from elastic.control import evasion
 from elastic.geometry.arm import PlanarArm
 from elastic.geometry.scene import Scene
 from elastic.params import ReplannerParams
-from elastic.planners.certify import certify_motion, certify_path
+from elastic.planners.certify import bubble_bound, certify_motion, certify_path
 
 CERTIFICATES: tuple[str, ...] = ("robust", "predicted", "none")
 
@@ -74,29 +76,50 @@ def certified_step(
     rho0: float,
     certificate: str,
     params: ReplannerParams,
+    measured: tuple[NDArray, float] | None = None,
 ) -> NDArray | None:
     """``target`` (clipped to the speed limit) or a halved step toward it passing ``certificate``
     ("robust" or "predicted"), halved at most ``max_halvings`` times; else None.
 
-    ``rho0`` is the clearance at ``q0`` (length units; nan fails every motion).
+    ``rho0`` is the clearance at ``q0`` (length units; nan fails every motion). ``measured``:
+    the ends' clearances if known (trusted: ``(H,)`` static for "robust", at ``dt`` for
+    "predicted", of :func:`halved_ends`; and ``q0``'s at time 0), else measured here.
     """
-    limit = params.max_joint_speed * dt
-    dq = np.clip(target - q0, -limit, limit)
-    for _ in range(params.max_halvings + 1):
-        q = q0 + dq
-        if certificate == "robust":
-            ok = certify_motion(
-                arm, scene, q0, q, dt, margin=params.margin, rho_a=rho0,
-                max_depth=params.motion_depth,
-            )  # fmt: skip
-        else:
-            path = np.stack((q0, q))
-            ok = certify_path(arm, scene, path, (0.0, dt), margin=params.margin).ok
-        if ok:
-            return q
-        if not np.any(dq):
-            break
-        dq = 0.5 * dq
+    qs = halved_ends(q0, target, dt, params)
+    kern = scene.kernel(arm)
+    m = params.margin
+    robust = certificate == "robust"
+    when = None if robust else np.full(len(qs), dt)
+    got: list[float] = [] if measured is None else measured[0].tolist()
+
+    def end(h: int) -> float:
+        """End ``h``'s clearance: the first end alone, then all the others in one call."""
+        if h >= len(got):
+            part = slice(len(got), None) if got else slice(0, 1)
+            got.extend(kern.clearance(qs[part], None if when is None else when[part]).tolist())
+        return got[h]
+
+    if robust:
+        v_max = scene.max_speed
+        for h, q in enumerate(qs):
+            if float(bubble_bound(arm, q - q0)) + v_max * dt + m < rho0:
+                return q.copy()  # certify_motion's shortcut: no geometry needed
+            rho_b = end(h)
+            if not (rho0 > m and rho_b > m + v_max * dt):
+                continue  # certify_motion's end test fails (nan too)
+            if certify_motion(arm, scene, q0, q, dt, margin=m, rho_a=rho0,
+                              max_depth=params.motion_depth, rho_b=rho_b):  # fmt: skip
+                return q.copy()
+        return None
+    start = _start(arm, scene, q0) if measured is None else measured[1]
+    for h, q in enumerate(qs):
+        ahead = end(h)
+        if not (start - m > 0 and ahead - m > 0):
+            continue  # certify_path's row test fails (nan too)
+        rows = np.array([start, ahead])
+        if certify_path(arm, scene, np.stack((q0, q)), (0.0, dt), margin=m,
+                        clearance=rows).ok:  # fmt: skip
+            return q.copy()
     return None
 
 
@@ -119,6 +142,43 @@ def certificate_of(
     if certify_path(arm, scene, np.stack((q0, q)), (0.0, dt), margin=params.margin).ok:
         return "predicted"
     return "none"
+
+
+def halved_ends(q0: NDArray, target: NDArray, dt: float, params: ReplannerParams) -> NDArray:
+    """``(H, n)``: the ends of :func:`certified_step`'s motions, ``q0 + dq`` with ``dq`` the step
+    to ``target`` clipped to the speed limit, then halved (H <= max_halvings + 1; the last one
+    zero or the last)."""
+    limit = params.max_joint_speed * dt
+    steps = [np.clip(target - q0, -limit, limit)]
+    while len(steps) <= params.max_halvings and np.any(steps[-1]):
+        steps.append(0.5 * steps[-1])
+    return q0 + np.array(steps)
+
+
+def _start(arm: PlanarArm, scene: Scene, q0: NDArray) -> float:
+    """The clearance of ``q0`` at time 0 (the predicted certificate's first row)."""
+    return float(scene.kernel(arm).clearance(q0[None], np.zeros(1))[0])
+
+
+def _measure_all(
+    arm: PlanarArm,
+    scene: Scene,
+    q0: NDArray,
+    targets: list[NDArray],
+    dt: float,
+    certificate: str,
+    params: ReplannerParams,
+) -> list[tuple[NDArray, float]]:
+    """:func:`certified_step`'s ``measured`` for each of ``targets``, in one clearance call."""
+    ends = [halved_ends(q0, t, dt, params) for t in targets]
+    rows = np.concatenate(ends)
+    kern = scene.kernel(arm)
+    if certificate == "robust":
+        clear, start = kern.clearance(rows), math.nan
+    else:
+        clear, start = kern.clearance(rows, np.full(len(rows), dt)), _start(arm, scene, q0)
+    cuts = np.cumsum([len(e) for e in ends])[:-1]
+    return [(c, start) for c in np.split(clear, cuts)]
 
 
 def choose_motion(
@@ -157,8 +217,13 @@ def choose_motion(
         arm, scene, q0, dt, params, preferred_q, preferred, keep
     )
     for certificate in CERTIFICATES[:2]:
-        for i in order:
-            q = certified_step(arm, scene, q0, cands[i], dt, rho0, certificate, params)
+        batch: list[tuple[NDArray, float]] = []
+        for k, i in enumerate(order):
+            if k == 1:  # the first refused: the others' ends measured at once
+                batch = _measure_all(arm, scene, q0, [cands[j] for j in order[1:]], dt,
+                                     certificate, params)  # fmt: skip
+            given = batch[k - 1] if k else None
+            q = certified_step(arm, scene, q0, cands[i], dt, rho0, certificate, params, given)
             if q is not None:
                 return q, "evade" if kinds[i] == "keep" else kinds[i], certificate
     return q0.copy(), "hold", "none"

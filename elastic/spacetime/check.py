@@ -57,8 +57,7 @@ class ContinuationCheck(NamedTuple):
     min_margin: float
 
 
-def _writable(a: Any, dtype: Any = float) -> NDArray:
-    return np.require(a, dtype=dtype, requirements=("C", "W"))
+_writable = jit.kernel_array
 
 
 def compiled_geometry(arm: PlanarArm, scene: Scene) -> tuple | None:
@@ -127,7 +126,7 @@ class ContinuationChecker:
         self, arm: PlanarArm, scene: Scene, margin: Margin | None = None, max_depth: int = 10
     ) -> None:
         self.arm, self.scene = arm, scene
-        self.margin = _inputs(arm, scene, TimedMotion.hold(np.zeros(arm.n), 0.0, 1.0), margin)
+        self.margin = _context(arm, scene, margin)
         if int(max_depth) != max_depth or max_depth < 0:
             raise InputError(f"max_depth must be a non-negative integer, got {max_depth!r}")
         self.max_depth = int(max_depth)
@@ -149,16 +148,35 @@ class ContinuationChecker:
                               *self._bound)  # fmt: skip
         return ContinuationCheck(bool(ok), float(bad), float(low))
 
+    def verdict(self, motion: TimedMotion) -> ContinuationCheck:
+        """:meth:`check`'s ``ok`` and ``first_bad_time``, stopping at the first bad row or
+        segment; ``min_margin`` is then the least over the rows reached (every row when ok;
+        compiled; the reference measures every row)."""
+        if self._geo is None:
+            return self.check(motion)
+        from elastic.spacetime import check_kernels
+
+        kernel: Any = check_kernels.verdict  # a numba dispatcher
+        ok, bad, low = kernel(_writable(motion.times), _writable(motion.configs), self._geo,
+                              *self._bound)  # fmt: skip
+        return ContinuationCheck(bool(ok), float(bad), float(low))
+
 
 def _inputs(arm: Any, scene: Any, motion: Any, margin: Any) -> Margin:
-    if not isinstance(arm, PlanarArm):
-        raise InputError(f"arm must be a PlanarArm, got {type(arm).__name__}")
-    if not isinstance(scene, Scene):
-        raise InputError(f"scene must be a Scene, got {type(scene).__name__}")
+    margin = _context(arm, scene, margin)
     if not isinstance(motion, TimedMotion):
         raise InputError(f"motion must be a TimedMotion, got {type(motion).__name__}")
     if motion.n != arm.n:
         raise InputError(f"the motion has {motion.n} joints, the arm {arm.n}")
+    return margin
+
+
+def _context(arm: Any, scene: Any, margin: Any) -> Margin:
+    """The margin (default :class:`Margin`) after checking the arm, scene and margin types."""
+    if not isinstance(arm, PlanarArm):
+        raise InputError(f"arm must be a PlanarArm, got {type(arm).__name__}")
+    if not isinstance(scene, Scene):
+        raise InputError(f"scene must be a Scene, got {type(scene).__name__}")
     if margin is None:
         return Margin()
     if not isinstance(margin, Margin):
