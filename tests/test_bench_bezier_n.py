@@ -41,7 +41,7 @@ def test_tiny_run_writes_the_report(tmp_path, capsys) -> None:
 
 
 @pytest.mark.parametrize(
-    "argv", [["--repeats", "0"], ["--arms", "7link"], ["--time-limit", "-1"], ["--queries", "x"]]
+    "argv", [["--repeats", "0"], ["--arms", "9link"], ["--time-limit", "-1"], ["--queries", "x"]]
 )
 def test_bad_usage_exits_2(argv, capsys) -> None:
     with pytest.raises(SystemExit) as exc:

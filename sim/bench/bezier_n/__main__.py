@@ -1,8 +1,8 @@
 """``python -m sim.bench.bezier_n``: the n-link Bezier planner beside OMPL RRT-Connect.
 
 Issue 12's target: the n-link ``BezierPlanner`` at 5 deg with 4 obstacles, median at most 1/10
-of OMPL RRT-Connect with the fair callback on the same queries. Seeded queries per arm (3- and
-5-link, :mod:`sim.bench.bezier_n.measure`), both planners on every query in every repeat, the
+of OMPL RRT-Connect with the fair callback on the same queries. Seeded queries per arm (3-, 5- and
+7-link, :mod:`sim.bench.bezier_n.measure`), both planners on every query in every repeat, the
 median wall time per query and per method side by side. Writes ``<out-dir>/bench-bezier-n.md``
 and ``.json``; exit status 0 after a run (the target is reported, not enforced), 2 for bad usage.
 
@@ -92,7 +92,7 @@ def report(res: dict[str, Any]) -> str:
 def build_parser() -> argparse.ArgumentParser:
     """The command line (``--help`` shows every default)."""
     ap = argparse.ArgumentParser(prog=PROG, description=(__doc__ or "").split("\n\n")[0])
-    ap.add_argument("--arms", type=csv_type(str), default=tuple(ARMS), help="(default 3link,5link)")
+    ap.add_argument("--arms", type=csv_type(str), default=tuple(ARMS), help="(default 3link,5link,7link)")
     ap.add_argument("--repeats", type=int, default=5, help="runs per method and query (default 5)")
     ap.add_argument("--queries", type=int, default=10, help="queries per arm (default 10)")
     ap.add_argument("--seed", type=int, default=0, help="seed of the queries (default 0)")

@@ -1,7 +1,7 @@
 """The n-link Bezier benchmark's measurement: Bezier and OMPL RRT-Connect on the same queries.
 
-Arms (:func:`arm_for`): issue 12's presets ``"3link"`` and ``"5link"`` from
-``elastic.geometry.arm.PRESETS``.
+Arms (:func:`arm_for`): issue 12's presets ``"3link"`` and ``"5link"`` and issue 20's ``"7link"``
+from ``elastic.geometry.arm.PRESETS``.
 
 Queries (:func:`queries`): seeded, per arm; four discs with centres at 0.45 to 0.95 of the reach
 from the base and radii 0.03 to 0.1 of it; a start and a goal uniform in ``(-pi, pi]^n``, both
@@ -37,7 +37,7 @@ from elastic.planners.certify import certify_path
 from elastic.planners.ompl_planner import OmplPlanner
 from sim.bench.report import machine_info
 
-ARMS: tuple[str, ...] = ("3link", "5link")
+ARMS: tuple[str, ...] = ("3link", "5link", "7link")
 """The preset arms measured (``elastic.geometry.arm.PRESETS``)."""
 METHODS: tuple[str, ...] = ("bezier", "ompl")
 OBSTACLES = 4
