@@ -3,8 +3,9 @@
 :func:`track` is :func:`bezier.ik.track` for one curve, the iterations of
 :func:`bezier.ik.iterate` in loops: the same operations, and the obstacle term and clearance
 from the strip's compiled repulsion
-(:func:`elastic.geometry.clearance_witness_kernels.repulsion`, unit gain, one configuration per
-call). Unlike the numpy reference it stops at the curve's first failure.
+(:func:`elastic.geometry.clearance_witness_kernels.repulsion_into`, unit gain, one configuration
+per call, its work arrays made once per :func:`track`). Unlike the numpy reference it stops at
+the curve's first failure.
 
 One difference: a (link, obstacle) pair whose centreline touches the obstacle (a polygon
 overlapping the link, a disc's centre on it) exerts no push here (the compiled repulsion leaves
@@ -20,12 +21,15 @@ import numba
 import numpy as np
 
 from bezier.ik_types import COLLIDED, HOMED, TRACKED, UNHOMED, UNREACHED
-from elastic.geometry.clearance_witness_kernels import repulsion
+from elastic.geometry.clearance_witness_kernels import repulsion_into, repulsion_scratch
 
 _njit = numba.njit(cache=True, nogil=True, error_model="numpy")  # IEEE division
+# The per-row helpers are inlined: a call's reference counting of its array arguments (the scene
+# alone has some thirty) cost several times their arithmetic (5link: 5.9 -> 1.5 us per row).
+_inline = numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
 
 
-@_njit
+@_inline
 def _ee_jac(q, lengths, base, jac, ox, oy):
     """End effector ``(x, y)`` of ``q (n,)``; fills ``jac (2, n)`` (``ox, oy (n,)`` scratch)."""
     n = q.shape[0]
@@ -42,13 +46,13 @@ def _ee_jac(q, lengths, base, jac, ox, oy):
     return x, y
 
 
-@_njit
+@_inline
 def _solve2(p, r, s, bx, by):
     det = p * s - r * r
     return (s * bx - r * by) / det, (p * by - r * bx) / det
 
 
-@_njit
+@_inline
 def _iterate(q, tx, ty, ref, z_obs, k_o, k_p, null, lengths, base, lim, gains, w):
     """One :func:`bezier.ik.iterate` in place on ``q (n,)``; returns ``|e|`` before it.
 
@@ -112,10 +116,19 @@ def _iterate(q, tx, ty, ref, z_obs, k_o, k_p, null, lengths, base, lim, gains, w
 
 
 @_njit
+def _buffers(scene, n):
+    """:func:`_push`'s work arrays, made once per :func:`track` call."""
+    scratch = repulsion_scratch(scene[0], scene[4][0].shape[0])
+    return (np.empty((1, n)), np.zeros(1), np.empty(1), np.empty((1, n)),
+            np.empty(1, dtype=np.bool_), scratch)  # fmt: skip
+
+
+@_inline
 def _push(q, d0, scene, buf, z_obs):
-    """The clearance at ``q (n,)``; ``z_obs`` gets the unit-gain repulsion there."""
+    """The clearance at ``q (n,)``; ``z_obs`` gets the unit-gain repulsion there (``buf``: the
+    one-row arrays and the repulsion's scratch, :func:`_buffers`)."""
     kl, kbase, radii, circles, polygons, sat, rr = scene
-    q1, t1, c1, e1, r1 = buf
+    q1, t1, c1, e1, r1, scratch = buf
     n = q.shape[0]
     if circles[0].shape[0] + polygons[0].shape[0] == 0:
         for k in range(n):
@@ -123,7 +136,8 @@ def _push(q, d0, scene, buf, z_obs):
         return np.inf
     for k in range(n):
         q1[0, k] = q[k]
-    repulsion(q1, t1, kl, kbase, radii, d0, 1.0, circles, polygons, sat, rr, c1, e1, r1)
+    repulsion_into(q1, t1, kl, kbase, radii, d0, 1.0, circles, polygons, sat, rr, c1, e1, r1,
+                   scratch)  # fmt: skip
     for k in range(n):
         z_obs[k] = e1[0, k]
     return c1[0]
@@ -144,8 +158,7 @@ def track(points, start, goal, lengths, base, lim, gains, iterations, home_itera
     k_count = points.shape[0]
     n = start.shape[0]
     w = (np.empty((2, n)), np.empty(n), np.empty(n), np.empty(n), np.empty(n))
-    buf = (np.empty((1, n)), np.zeros(1), np.empty(1), np.empty((1, n)),
-           np.empty(1, dtype=np.bool_))  # fmt: skip
+    buf = _buffers(scene, n)
     ref = np.empty(n)
     z_obs = np.zeros(n)
     q = np.empty(n)

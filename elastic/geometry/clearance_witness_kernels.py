@@ -22,6 +22,7 @@ from elastic.geometry.clearance_kernels import inverse_lengths, link_vectors, pa
 from elastic.geometry.distance_kernels import point_segment, polygon_witness, segment_polygon_sat
 
 _njit = numba.njit(cache=True, nogil=True, error_model="numpy")  # IEEE division
+_inline = numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
 
 
 @_njit
@@ -105,17 +106,32 @@ def repulsion(q, dt, lengths, base, radii, d0, k_r, circles, polygons, sat, rr, 
     centreline within ``d0``); their ``ext`` is not filled. Returns whether some distance is
     below ``d0`` (else the reference's torques are None).
     """
-    n = q.shape[1]
-    ar, ai, er, ei = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
+    scratch = repulsion_scratch(lengths, polygons[0].shape[0])
+    return repulsion_into(q, dt, lengths, base, radii, d0, k_r, circles, polygons, sat, rr, clear,
+                          ext, rare, scratch)  # fmt: skip
+
+
+@_njit
+def repulsion_scratch(lengths, mp):
+    """The work arrays of :func:`repulsion_into` for ``n`` links and ``mp`` polygons: the link
+    vectors, ``(1 / l_k^2, 1 / l_k)``, the torque and force sums ``(n,)`` and ``bound (n, mp)``."""
+    n = lengths.shape[0]
     inv_len2, sqrt_inv = inverse_lengths(lengths)
-    tq = np.empty(n)
-    fr = np.empty(n)
-    fi = np.empty(n)
+    return (np.empty(n), np.empty(n), np.empty(n), np.empty(n), inv_len2, sqrt_inv, np.empty(n),
+            np.empty(n), np.empty(n), np.empty((n, mp)))  # fmt: skip
+
+
+@_inline  # a call passing its thirty-odd arrays costs more in reference counts than one row
+def repulsion_into(q, dt, lengths, base, radii, d0, k_r, circles, polygons, sat, rr, clear, ext,
+                   rare, scratch):  # fmt: skip
+    """:func:`repulsion` with its work arrays ``scratch`` (:func:`repulsion_scratch` of the same
+    ``lengths`` and polygon count) given: for a caller that repeats it many times."""
+    n = q.shape[1]
+    ar, ai, er, ei, inv_len2, sqrt_inv, tq, fr, fi, bound = scratch
     c_idx, c_xy, c_pt, c_po, c_pw = circles[0], circles[1], circles[4], circles[5], circles[6]
     p_idx, p_xy, p_r = polygons[0], polygons[1], polygons[3]
     p_pt, p_po, p_pw = polygons[4], polygons[5], polygons[6]
     mp = p_idx.shape[0]
-    bound = np.empty((n, mp))
     close = False
     for row in range(q.shape[0]):
         link_vectors(q[row], lengths, base, ar, ai, er, ei)
@@ -174,7 +190,7 @@ def repulsion(q, dt, lengths, base, radii, d0, k_r, circles, polygons, sat, rr, 
     return close
 
 
-@_njit
+@_inline  # called per (link, obstacle) pair: a call would cost more than its body
 def _add(k, px, py, fx, fy, tq, fr, fi):
     """Add the force ``(fx, fy)`` at ``(px, py)`` on link k: its moment ``p x F`` and itself."""
     tq[k] += px * fy - py * fx
