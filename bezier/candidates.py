@@ -26,7 +26,7 @@ from elastic.planners.trajectory import Trajectory
 DENSE = 129  # curve parameters per candidate for the reachability / collision pre-check
 _MAX_BISECT = 40  # rounds of halving over-long row intervals
 _MAX_REFINE = 8  # rounds of bisecting a segment certify_path rejects
-_BATCH = 48  # candidates evaluated together
+BATCH = 48  # candidates evaluated together
 
 
 class BezierPlan(NamedTuple):
@@ -223,9 +223,13 @@ class PlanContext:
             reach = np.ones(len(control), bool)
         if self.limits.limited.any():  # a configuration beyond a joint limit is unreachable
             reach &= np.all(within(self.limits, q_dense), axis=-1)
-        # Coarse to fine: every 4th sample first, all samples only for the survivors.
+        # Coarse to fine: every 4th sample first, all samples only for the survivors; curves
+        # already out of reach are not measured (their clearance stays inf, unused).
         clear = np.full(q_dense.shape[:2], np.inf)
-        clear[:, ::4] = self.obs.clearance(q_dense[:, ::4], exact_below=self.exact_below)
+        if reach.any():
+            clear[reach, ::4] = self.obs.clearance(
+                q_dense[reach, ::4], exact_below=self.exact_below
+            )
         fine = reach & (clear.min(axis=-1) > self.margin)
         if fine.any():
             clear[fine] = self.obs.clearance(q_dense[fine], exact_below=self.exact_below)
@@ -295,7 +299,7 @@ class PlanContext:
         return BezierPlan(traj, space, control[got.winner], got.t, idx, k, stage)
 
 
-def batches(items: list, size: int = _BATCH) -> Iterator[list]:
+def batches(items: list, size: int = BATCH) -> Iterator[list]:
     """``items`` in consecutive lists of at most ``size``."""
     for i in range(0, len(items), size):
         yield items[i : i + size]

@@ -60,13 +60,14 @@ vectorised, in batches.
 from __future__ import annotations
 
 import dataclasses
+import functools
 from typing import ClassVar, NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from bezier import paper_compiled, tracked
-from bezier.candidates import DENSE, BezierPlan, PlanContext, batches
+from bezier.candidates import BATCH, DENSE, BezierPlan, PlanContext, batches
 from bezier.ik_types import IKParams
 from bezier.reduction import (
     MAX_PAPER_OBSTACLES,
@@ -347,28 +348,46 @@ class BezierPlanner:
         return ctx.try_candidates(control, meta, "workspace", elbow, stage)
 
     def _joint(self, ctx: PlanContext) -> BezierPlan | None:
-        """Cubic joint-space curves from the start to the goal, bent sideways."""
+        """Cubic joint-space curves from the start to the goal, bent sideways: for each
+        perpendicular ``w`` and bend level, the inner control points ``q0 + dq/3 + x w`` and
+        ``q0 + 2 dq/3 + y w`` for the ``(x, y)`` of :func:`_bend_pairs` (built as arrays)."""
         q0, e = ctx.start, ctx.goal
         dq = e - q0
-        cands = []
+        ws, xy = [], []
         for w in _perpendiculars(dq):
-            for level in _JOINT_LEVELS if w.any() else (0.0,):
-                pairs = {
-                    (x, y)
-                    for x in (-level, 0.0, level)
-                    for y in (-level, 0.0, level)
-                    if max(abs(x), abs(y)) == level
-                }
-                for x, y in sorted(pairs):
-                    ctrl = np.stack((q0, q0 + dq / 3 + x * w, q0 + 2 * dq / 3 + y * w, e))
-                    cands.append((ctrl, np.array([x, y])))
-        for batch in batches(cands):
-            control = np.array([c for c, _ in batch])
-            meta = [((), kk) for _, kk in batch]
-            plan = ctx.try_candidates(control, meta, "joint", "", "joint")
+            pairs = _bend_pairs(_JOINT_LEVELS if w.any() else (0.0,))
+            ws.append(np.broadcast_to(w, (len(pairs), w.size)))
+            xy.append(pairs)
+        w_all, k_all = np.concatenate(ws), np.concatenate(xy)
+        control = np.empty((len(k_all), 4, dq.size))
+        control[:, 0] = q0
+        control[:, 1] = q0 + dq / 3 + k_all[:, :1] * w_all
+        control[:, 2] = q0 + 2 * dq / 3 + k_all[:, 1:] * w_all
+        control[:, 3] = e
+        for i in range(0, len(control), BATCH):
+            meta = [((), kk) for kk in k_all[i : i + BATCH]]
+            plan = ctx.try_candidates(control[i : i + BATCH], meta, "joint", "", "joint")
             if plan is not None:
                 return plan
         return None
+
+
+@functools.lru_cache(maxsize=8)
+def _bend_pairs(levels: tuple[float, ...]) -> NDArray:
+    """``(P, 2)`` the sideways bends ``(x, y)`` of the joint curves, level by level: the pairs
+    from ``{-level, 0, level}^2`` with ``max(|x|, |y|) = level``, sorted (read-only)."""
+    rows = []
+    for level in levels:
+        pairs = {
+            (x, y)
+            for x in (-level, 0.0, level)
+            for y in (-level, 0.0, level)
+            if max(abs(x), abs(y)) == level
+        }
+        rows += sorted(pairs)
+    out = np.array(rows, dtype=float).reshape(-1, 2)
+    out.setflags(write=False)
+    return out
 
 
 def _perpendiculars(dq: NDArray) -> list[NDArray]:
