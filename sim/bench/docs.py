@@ -94,7 +94,7 @@ BENCHMARKS: tuple[Benchmark, ...] = (
         "bench-bezier-n",
         "n-link Bezier beside OMPL",
         "python -m sim.bench.bezier_n --repeats 3 --queries 10",
-        "The n-link Bezier planner against OMPL RRT-Connect on blocked queries for 3 and 5 links.",
+        "The n-link Bezier planner against OMPL RRT-Connect on blocked queries, 3, 5 and 7 links.",
     ),
     Benchmark(
         "bench-global-n",

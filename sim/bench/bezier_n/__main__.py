@@ -92,7 +92,9 @@ def report(res: dict[str, Any]) -> str:
 def build_parser() -> argparse.ArgumentParser:
     """The command line (``--help`` shows every default)."""
     ap = argparse.ArgumentParser(prog=PROG, description=(__doc__ or "").split("\n\n")[0])
-    ap.add_argument("--arms", type=csv_type(str), default=tuple(ARMS), help="(default 3link,5link,7link)")
+    ap.add_argument(
+        "--arms", type=csv_type(str), default=tuple(ARMS), help="(default 3link,5link,7link)"
+    )
     ap.add_argument("--repeats", type=int, default=5, help="runs per method and query (default 5)")
     ap.add_argument("--queries", type=int, default=10, help="queries per arm (default 10)")
     ap.add_argument("--seed", type=int, default=0, help="seed of the queries (default 0)")
