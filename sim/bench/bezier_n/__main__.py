@@ -1,10 +1,11 @@
 """``python -m sim.bench.bezier_n``: the n-link Bezier planner beside OMPL RRT-Connect.
 
 Issue 12's target: the n-link ``BezierPlanner`` at 5 deg with 4 obstacles, median at most 1/10
-of OMPL RRT-Connect with the fair callback on the same queries. Seeded queries per arm (3-, 5- and
-7-link, :mod:`sim.bench.bezier_n.measure`), both planners on every query in every repeat, the
-median wall time per query and per method side by side. Writes ``<out-dir>/bench-bezier-n.md``
-and ``.json``; exit status 0 after a run (the target is reported, not enforced), 2 for bad usage.
+of OMPL RRT-Connect with the fair callback on the same queries; issue 20's: at most 1/3. Seeded
+queries per arm (3-, 5- and 7-link, :mod:`sim.bench.bezier_n.measure`), both planners on every
+query in every repeat, the median wall time per query and per method side by side. Writes
+``<out-dir>/bench-bezier-n.md`` and ``.json``; exit status 0 after a run (the targets are
+reported, not enforced), 2 for bad usage.
 
 Example::
 
@@ -24,7 +25,8 @@ from sim.bench.cli import command_line, csv_type, publish
 from sim.bench.report import format_markdown, machine_line, verdict
 
 PROG = "python -m sim.bench.bezier_n"
-TARGET = 0.1  # Bezier's median over OMPL's, at most
+TARGETS: tuple[tuple[float, str], ...] = ((0.1, "1/10 (issue 12)"), (1 / 3, "1/3 (issue 20)"))
+"""Bezier's median over OMPL's, at most: ``(bound, as the report says it)``."""
 
 
 def _ms(seconds: float) -> str:
@@ -43,11 +45,12 @@ def report(res: dict[str, Any]) -> str:
             _ms(o["median_s"]), f"{s['ratio']:.3f}", f"{b['successes']}/{b['runs']}",
             f"{o['successes']}/{o['runs']}",
         ])  # fmt: skip
-        holds = None if not math.isfinite(s["ratio"]) else s["ratio"] <= TARGET
-        verdicts.append(verdict(
-            holds, f"{name}: Bezier median <= 1/10 of OMPL's",
-            f"{s['ratio']:.3f} (median over the queries of Bezier's median over OMPL's)",
-        ))  # fmt: skip
+        for bound, said in TARGETS:
+            holds = None if not math.isfinite(s["ratio"]) else s["ratio"] <= bound
+            verdicts.append(verdict(
+                holds, f"{name}: Bezier median <= {said} of OMPL's",
+                f"{s['ratio']:.3f} (median over the queries of Bezier's median over OMPL's)",
+            ))  # fmt: skip
         for i in range(arm["queries"]):
             cb, co = arm["cells"]["bezier"][i], arm["cells"]["ompl"][i]
             detail.append([
