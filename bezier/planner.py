@@ -348,17 +348,13 @@ class BezierPlanner:
         return ctx.try_candidates(control, meta, "workspace", elbow, stage)
 
     def _joint(self, ctx: PlanContext) -> BezierPlan | None:
-        """Cubic joint-space curves from the start to the goal, bent sideways: for each
-        perpendicular ``w`` and bend level, the inner control points ``q0 + dq/3 + x w`` and
-        ``q0 + 2 dq/3 + y w`` for the ``(x, y)`` of :func:`_bend_pairs` (built as arrays)."""
+        """Cubic joint-space curves from the start to the goal, bent sideways: inner control
+        points ``q0 + dq/3 + x w``, ``q0 + 2 dq/3 + y w`` per perpendicular ``w`` and bend."""
         q0, e = ctx.start, ctx.goal
         dq = e - q0
-        ws, xy = [], []
-        for w in _perpendiculars(dq):
-            pairs = _bend_pairs(_JOINT_LEVELS if w.any() else (0.0,))
-            ws.append(np.broadcast_to(w, (len(pairs), w.size)))
-            xy.append(pairs)
-        w_all, k_all = np.concatenate(ws), np.concatenate(xy)
+        per = [(w, _bend_pairs(_JOINT_LEVELS if w.any() else (0.0,))) for w in _perpendiculars(dq)]
+        w_all = np.concatenate([np.broadcast_to(w, (len(p), w.size)) for w, p in per])
+        k_all = np.concatenate([p for _, p in per])
         control = np.empty((len(k_all), 4, dq.size))
         control[:, 0] = q0
         control[:, 1] = q0 + dq / 3 + k_all[:, :1] * w_all
@@ -374,17 +370,14 @@ class BezierPlanner:
 
 @functools.lru_cache(maxsize=8)
 def _bend_pairs(levels: tuple[float, ...]) -> NDArray:
-    """``(P, 2)`` the sideways bends ``(x, y)`` of the joint curves, level by level: the pairs
-    from ``{-level, 0, level}^2`` with ``max(|x|, |y|) = level``, sorted (read-only)."""
-    rows = []
-    for level in levels:
-        pairs = {
-            (x, y)
-            for x in (-level, 0.0, level)
-            for y in (-level, 0.0, level)
-            if max(abs(x), abs(y)) == level
-        }
-        rows += sorted(pairs)
+    """``(P, 2)`` the bends ``(x, y)`` level by level: those in ``{-level, 0, level}^2`` with
+    ``max(|x|, |y|) = level``, sorted (read-only)."""
+    rows = [
+        p
+        for lv in levels
+        for p in sorted({(x, y) for x in (-lv, 0.0, lv) for y in (-lv, 0.0, lv)
+                         if max(abs(x), abs(y)) == lv})
+    ]  # fmt: skip
     out = np.array(rows, dtype=float).reshape(-1, 2)
     out.setflags(write=False)
     return out
