@@ -26,11 +26,11 @@ def _spy(monkeypatch: pytest.MonkeyPatch, fail_coarse: bool) -> list[float]:
     calls: list[float] = []
     real = global_planner.GlobalPlanner._grid
 
-    def grid(self, start, goals, scene, res):
+    def grid(self, query, scene, res, check):
         calls.append(res)
         if fail_coarse and res == COARSE_DEG:
             raise PlanningError("no path (test double: the coarse grid made to fail)")
-        return real(self, start, goals, scene, res)
+        return real(self, query, scene, res, check)
 
     monkeypatch.setattr(global_planner.GlobalPlanner, "_grid", grid)
     return calls

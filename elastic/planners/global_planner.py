@@ -21,7 +21,7 @@ from elastic.geometry.scene import Scene
 from elastic.planners import grid_astar
 from elastic.planners.certify import certify_path
 from elastic.planners.cspace_grid import cspace_grid, grid_size
-from elastic.planners.grid_graph import MAX_LINKS, MAX_VERTICES, fits
+from elastic.planners.grid_graph import MAX_LINKS, MAX_VERTICES, Window, query_window
 from elastic.planners.grid_search import grid_search
 from elastic.planners.rrt import RRTConnect
 from elastic.planners.segments import SegmentChecker, shortcut
@@ -169,8 +169,7 @@ class GlobalPlanner:
             PlanningError: no path found by the method.
         """
         q0, qg = self._check(start, goal, scene)
-        self._require_free(q0, scene, "start")
-        self._require_free(qg, scene, "goal")
+        self._require_free(np.vstack((q0, qg)), scene, ("start", "goal"))
         return self._plan(q0, self._images(q0, qg) if self.wrap else [qg], scene)
 
     def _images(self, start: NDArray, goal: NDArray) -> list[NDArray]:
@@ -197,7 +196,7 @@ class GlobalPlanner:
         """
         q0 = self._check(start, None, scene)[0]
         p = as_float_array(xy, "xy", (2,))
-        self._require_free(q0, scene, "start")
+        self._require_free(q0[None], scene, ("start",))
         goals: list[NDArray] = []
         for elbow in ELBOWS:
             q = self.arm.ik(p, elbow)  # type: ignore[arg-type]
@@ -233,13 +232,16 @@ class GlobalPlanner:
                 )
         return q0, qg
 
-    def _require_free(self, q: NDArray, scene: Scene, name: str) -> None:
-        rho = float(scene.clearance(self.arm, q))
-        if not rho > self.margin:  # NaN counts as collision
-            raise InCollisionError(
-                f"{name} configuration {q.tolist()} is in collision: clearance {rho:.6g} "
-                f"<= margin {self.margin}"
-            )
+    def _require_free(self, q: NDArray, scene: Scene, names: tuple[str, ...]) -> None:
+        """Raise InCollisionError for the first of the configurations ``q (len(names), n)`` whose
+        clearance is not above the margin (one batched clearance)."""
+        rho = scene.clearance(self.arm, q)
+        for name, qi, r in zip(names, q, rho, strict=True):
+            if not r > self.margin:  # NaN counts as collision
+                raise InCollisionError(
+                    f"{name} configuration {qi.tolist()} is in collision: clearance "
+                    f"{float(r):.6g} <= margin {self.margin}"
+                )
 
     def _plan(self, start: NDArray, goals: list[NDArray], scene: Scene) -> Trajectory:
         if self.method in ("straight", "paper", "auto"):
@@ -252,12 +254,12 @@ class GlobalPlanner:
                     f"at resolution {self.resolution_deg:g} deg (method {self.method!r} is "
                     "incomplete; try method='grid' or 'sampling')"
                 )
-        n_cells = grid_size(self.resolution_deg)
+        query = _GridQuery(self.arm, start, goals)
         use_grid = self.method == "grid" or (
-            self.method == "auto" and fits(self.arm, start, goals, n_cells)
+            self.method == "auto" and query.window(self.resolution_deg) is not None
         )
         if use_grid:
-            rows = self._coarse_first(start, goals, scene)
+            rows = self._coarse_first(query, scene)
         else:
             rows = self.sampler.plan(start, goals[0], scene)
         return Trajectory(rows).resample(self.step)
@@ -289,32 +291,50 @@ class GlobalPlanner:
                 return rows
         return None
 
-    def _coarse_first(self, start: NDArray, goals: list[NDArray], scene: Scene) -> NDArray:
+    def _coarse_first(self, query: _GridQuery, scene: Scene) -> NDArray:
         """``"auto"``: the grid at :data:`COARSE_DEG` when finer than that was asked and it
-        fits, else (or when it finds no path) at the resolution."""
+        fits, else (or when it finds no path) at the resolution; one segment checker for
+        both."""
         res = self.resolution_deg
         coarse = self.method == "auto" and res < COARSE_DEG
-        if coarse and fits(self.arm, start, goals, grid_size(COARSE_DEG)):
+        check = SegmentChecker(self.arm, scene, self.margin)
+        if coarse and query.window(COARSE_DEG) is not None:
             try:
-                return self._grid(start, goals, scene, COARSE_DEG)
+                return self._grid(query, scene, COARSE_DEG, check)
             except PlanningError:
                 pass
-        return self._grid(start, goals, scene, res)
+        return self._grid(query, scene, res, check)
 
-    def _grid(self, start: NDArray, goals: list[NDArray], scene: Scene, res: float) -> NDArray:
-        n_cells = grid_size(res)
-        if not fits(self.arm, start, goals, n_cells):
+    def _grid(self, query: _GridQuery, scene: Scene, res: float, check: SegmentChecker) -> NDArray:
+        win = query.window(res)
+        if win is None:
             raise InputError(
                 f"the grid at {res:g} deg over this query's window exceeds {MAX_VERTICES} "
-                f"vertices or {n_cells}^{self.arm.n} cells exceed "
+                f"vertices or {grid_size(res)}^{self.arm.n} cells exceed "
                 "elastic.planners.cspace_chain.MAX_CELLS: use a coarser resolution or 'sampling'"
             )
-        check = SegmentChecker(self.arm, scene, self.margin)
-        rows, _ = grid_search(self.arm, scene, start, goals, self.margin, res, check)
+        start, goals = query.start, query.goals
+        rows, _ = grid_search(self.arm, scene, start, goals, self.margin, res, check, win)
         rows = shortcut(check, rows)
         if not _certified(check, rows):  # the edges were certified: a bug, never return it
             raise PlanningError("internal: the grid path failed certification")
         return rows
+
+
+class _GridQuery:
+    """A plan's start and goals and their grid windows (:func:`query_window`), each computed
+    once per resolution."""
+
+    def __init__(self, arm: PlanarArm, start: NDArray, goals: list[NDArray]) -> None:
+        self.arm, self.start, self.goals = arm, start, goals
+        self._windows: dict[int, Window | None] = {}
+
+    def window(self, res: float) -> Window | None:
+        """The window at ``res`` degrees, None where the grid search cannot plan the query."""
+        n_cells = grid_size(res)
+        if n_cells not in self._windows:
+            self._windows[n_cells] = query_window(self.arm, self.start, self.goals, n_cells)
+        return self._windows[n_cells]
 
 
 def _certified(check: SegmentChecker, rows: NDArray) -> bool:

@@ -26,7 +26,7 @@ from elastic.geometry.angles import TWO_PI
 from elastic.geometry.arm import PlanarArm
 from elastic.geometry.scene import Circle, Scene
 from elastic.planners.cspace_grid import grid_size
-from elastic.planners.grid_graph import MAX_LINKS, links, no_path, offsets, window
+from elastic.planners.grid_graph import MAX_LINKS, Window, links, no_path, offsets, window
 from elastic.planners.segments import EDGE_DEPTH, SegmentChecker, kernel_geometry, shortcut
 
 _WARM = threading.Event()  # the paper arm's (2 links), what jit.warm_up compiles
@@ -132,9 +132,11 @@ def astar_search(
     margin: float,
     resolution_deg: float,
     check: SegmentChecker | None = None,
+    win: Window | None = None,
 ) -> tuple[NDArray, int]:
     """A shortest certified grid path from ``start`` to one of ``goals`` (see module); call only
-    when :func:`applies`. ``check`` is the scene's compiled certificate (built when None).
+    when :func:`applies`. ``check`` is the scene's compiled certificate (built when None),
+    ``win`` the query's :func:`elastic.planners.grid_graph.window` (computed when None).
 
     Returns:
         ``(rows (K, n), g)``: from ``start`` exactly through window vertices to ``goals[g]``
@@ -149,7 +151,7 @@ def astar_search(
     geo = check.geo
     assert geo is not None, "astar_search needs the compiled kernels (applies())"
     n, n_cells = arm.n, grid_size(resolution_deg)
-    win = window(arm, start, goals, n_cells)
+    win = win if win is not None else window(arm, start, goals, n_cells)
     u, fwd, slots, bounds, weights, tdelta = _constants(n_cells, tuple(arm.reach.tolist()))
 
     def vertex_rho(ids: NDArray) -> NDArray:

@@ -148,9 +148,18 @@ def window(arm: PlanarArm, start: NDArray, goals: list[NDArray], n_cells: int) -
 def fits(arm: PlanarArm, start: NDArray, goals: list[NDArray], n_cells: int) -> bool:
     """The grid search can plan this query: at most ``MAX_LINKS`` links, ``N^n <=
     MAX_CELLS`` cells and at most ``MAX_VERTICES`` window vertices."""
+    return query_window(arm, start, goals, n_cells) is not None
+
+
+def query_window(
+    arm: PlanarArm, start: NDArray, goals: list[NDArray], n_cells: int
+) -> Window | None:
+    """The :func:`window` of this query where the grid search can plan it (:func:`fits`), else
+    None."""
     if arm.n > MAX_LINKS or n_cells**arm.n > MAX_CELLS:
-        return False
-    return window(arm, start, goals, n_cells).size <= MAX_VERTICES
+        return None
+    win = window(arm, start, goals, n_cells)
+    return win if win.size <= MAX_VERTICES else None
 
 
 def no_path(resolution_deg: float, n_cells: int, n: int, margin: float) -> PlanningError:
@@ -213,21 +222,35 @@ def links(
     free: SegmentsFree,
 ) -> Links:
     """The :class:`Links` of ``start`` and ``goals``; ``ends (1 + G,)`` their clearances less the
-    margin, ``vertex_rho`` and ``free`` as in :func:`connections`."""
-    start_ids, start_len = connections(start, float(ends[0]), win, vertex_rho, free)
-    ids, lens, owner, direct = [], [], [], []
-    for g, goal in enumerate(goals):
-        c_ids, c_len = connections(goal, float(ends[g + 1]), win, vertex_rho, free)
-        ids.append(c_ids)
-        lens.append(c_len)
-        owner.append(np.full(len(c_ids), g, dtype=np.int64))
-        ok = free(start, goal[None], ends[:1], ends[g + 1 : g + 2])[0]
-        direct.append(float(np.linalg.norm(goal - start)) if ok else np.inf)
+    margin, ``vertex_rho`` and ``free`` as in :func:`connections` (``free`` with one row of
+    ``qa`` per segment): every connector and direct line certified in one batch, the verdicts
+    of :func:`connections` and of one ``free`` call per direct line."""
+    pts = np.vstack((start, *goals))
+    blocks = [win.around(q) for q in pts]
+    counts = np.array([len(b) for b in blocks], dtype=np.int64)
+    ids = np.concatenate(blocks).astype(np.int64)
+    owner = np.repeat(np.arange(len(pts)), counts)
+    n_goals = len(goals)
+    qb_grid = win.configs(ids)
+    qa = np.vstack((pts[owner], np.repeat(pts[:1], n_goals, axis=0)))
+    qb = np.vstack((qb_grid, pts[1:]))
+    ra = np.concatenate((ends[owner], np.repeat(ends[:1], n_goals)))
+    rb = np.concatenate((vertex_rho(ids) if ids.size else np.zeros(0), ends[1:]))
+    ok = free(qa, qb, ra, rb)
+    conn, direct_ok = ok[: ids.size], ok[ids.size :]
+    lengths = np.maximum(np.linalg.norm(qb_grid - pts[owner], axis=1), 1e-12)
+    is_start = owner == 0
+    direct = [
+        float(np.linalg.norm(goal - start)) if direct_ok[g] else np.inf
+        for g, goal in enumerate(goals)
+    ]
+    start_ok = conn & is_start
+    goal_ok = conn & ~is_start
     return Links(
-        start_ids.astype(np.int64),
-        start_len.astype(float),
-        np.concatenate(ids).astype(np.int64),
-        np.concatenate(lens).astype(float),
-        np.concatenate(owner),
+        ids[start_ok],
+        lengths[start_ok].astype(float),
+        ids[goal_ok],
+        lengths[goal_ok].astype(float),
+        owner[goal_ok] - 1,
         np.array(direct, dtype=float),
     )

@@ -33,7 +33,15 @@ from elastic.planners import grid_astar
 from elastic.planners.certify import bubble_bound
 from elastic.planners.cspace_chain import chain_clearance, periodic
 from elastic.planners.cspace_grid import grid_size
-from elastic.planners.grid_graph import Links, Window, links, no_path, offsets, window
+from elastic.planners.grid_graph import (
+    MAX_LINKS,
+    Links,
+    Window,
+    links,
+    no_path,
+    offsets,
+    window,
+)
 from elastic.planners.segments import SegmentChecker
 
 _SQRT2_1 = math.sqrt(2.0) - 1.0
@@ -48,6 +56,7 @@ def grid_search(
     margin: float,
     resolution_deg: float,
     check: SegmentChecker | None = None,
+    win: Window | None = None,
 ) -> tuple[NDArray, int]:
     """A shortest certified grid path from ``start`` to one of ``goals`` (module docstring).
 
@@ -55,7 +64,8 @@ def grid_search(
         start: ``(n,)``; goals: ``(n,)`` collision-free configurations within the limits (rad),
             each reached as given (a goal a full turn away is a full turn of motion).
         margin: required clearance (length units); resolution_deg: the grid's spacing.
-        check: the scene's segment certificate (built when None).
+        check: the scene's segment certificate for ``arm`` (built when None).
+        win: the query's :func:`elastic.planners.grid_graph.window` (computed when None).
 
     Returns:
         ``(rows (K, n), g)``: from ``start`` exactly through window vertices to ``goals[g]``
@@ -65,8 +75,9 @@ def grid_search(
         PlanningError: no certified path in the grid graph.
     """
     check = check if check is not None else SegmentChecker(arm, scene, margin)
-    search = grid_astar.astar_search if grid_astar.applies(arm, scene) else reference_search
-    return search(arm, scene, start, goals, margin, resolution_deg, check)
+    compiled = arm.n <= MAX_LINKS and check.geo is not None  # grid_astar.applies
+    search = grid_astar.astar_search if compiled else reference_search
+    return search(arm, scene, start, goals, margin, resolution_deg, check, win)
 
 
 def reference_search(
@@ -77,12 +88,13 @@ def reference_search(
     margin: float,
     resolution_deg: float,
     check: SegmentChecker | None = None,
+    win: Window | None = None,
 ) -> tuple[NDArray, int]:
     """:func:`grid_search` in numpy (module docstring), for any arm of 1 to 3 links whose
     ``N^n`` cells fit :data:`elastic.planners.cspace_chain.MAX_CELLS`."""
     check = check if check is not None else SegmentChecker(arm, scene, margin)
     n_cells = grid_size(resolution_deg)
-    win = window(arm, start, goals, n_cells)
+    win = win if win is not None else window(arm, start, goals, n_cells)
     rho = (chain_clearance(arm, scene, n_cells) - margin).ravel()
     ends = check.rho(np.vstack((start, *goals)))
     link = links(win, start, goals, ends, lambda ids: rho[win.cells(ids)], check.free)

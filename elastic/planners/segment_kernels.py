@@ -123,3 +123,45 @@ def configs_rho(q, geo, margin):
     for j in range(q.shape[0]):
         out[j] = clearance(q[j], lengths, radii, base, centers, cradii, sat) - margin
     return out
+
+
+@_njit
+def shortcut(rows, rho, reach, geo, margin, n_cand, max_depth):
+    """Row indices ``(M,)`` kept by :func:`elastic.planners.segments.shortcut_reference` on
+    ``rows (K, n)`` with clearances less the margin ``rho (K,)``: from row i, the candidates
+    ``rint(linspace(i + 1, K - 1, n_cand))`` above ``i + 1`` (numpy's linspace arithmetic: ``k
+    * step + start``, the last exactly ``K - 1``), the farthest certified one wins (tried from
+    the farthest down), else ``i + 1``."""
+    last = rows.shape[0] - 1
+    out = np.empty(rows.shape[0], dtype=np.int64)
+    out[0] = 0
+    m, i = 1, 0
+    stack = np.empty((STACK, 2 * rows.shape[1] + 3))
+    qm = np.empty(rows.shape[1])
+    div = n_cand - 1
+    while i < last:
+        start, stop = float(i + 1), float(last)
+        delta = stop - start
+        step = delta / div
+        nxt, prev = i + 1, -1
+        for k in range(n_cand - 1, -1, -1):
+            if k == div:
+                y = stop
+            elif step == 0.0:
+                y = k / div * delta + start
+            else:
+                y = k * step + start
+            c = int(np.rint(y))
+            if c <= i + 1:
+                break  # the values fall with k
+            if c == prev:
+                continue
+            prev = c
+            if segment_free(rows[i], rows[c], rho[i], rho[c], reach, geo, margin, max_depth,
+                            stack, qm):  # fmt: skip
+                nxt = c
+                break
+        out[m] = nxt
+        m += 1
+        i = nxt
+    return out[:m]

@@ -103,6 +103,15 @@ def kernel_geometry(arm: PlanarArm, scene: Scene) -> tuple | None:
     )
 
 
+def _kernel_array(a: NDArray) -> NDArray:
+    """:func:`elastic.jit.kernel_array` of a float array, without its cost when ``a`` is already
+    one (C-contiguous, writable float64): the checker's internal calls pass such arrays."""
+    f = a.flags
+    if a.dtype == np.float64 and f.c_contiguous and f.writeable:
+        return a
+    return jit.kernel_array(a)
+
+
 class SegmentChecker:
     """Clearances less the margin and segment certificates of ``arm`` in ``scene``: the compiled
     kernels where :func:`kernel_geometry` applies, else ``Scene.clearance`` and
@@ -127,7 +136,7 @@ class SegmentChecker:
             return self.clearance(q) - self.margin
         from elastic.planners import segment_kernels as k
 
-        return k.configs_rho(jit.kernel_array(q), self.geo, self.margin)
+        return k.configs_rho(_kernel_array(q), self.geo, self.margin)
 
     def free(
         self, qa: NDArray, qb: NDArray, ra: NDArray, rb: NDArray, depth: int = EDGE_DEPTH
@@ -139,7 +148,7 @@ class SegmentChecker:
             return segments_free(self.clearance, self.reach, qa, qb, ra, rb, self.margin, depth)
         from elastic.planners import segment_kernels as k
 
-        qa, qb, ra, rb = (jit.kernel_array(x) for x in (qa, qb, ra, rb))
+        qa, qb, ra, rb = (_kernel_array(x) for x in (qa, qb, ra, rb))
         return k.segments_free(qa, qb, ra, rb, self.reach, self.geo, self.margin, int(depth))
 
 
@@ -148,8 +157,24 @@ def shortcut(check: SegmentChecker, rows: NDArray) -> NDArray:
     whose straight segment ``check`` certifies (depth ``SHORTCUT_DEPTH``).
 
     Candidates are ``SHORTCUT_CANDIDATES`` rows spread over the rest of the path (always
-    including the last); the first and last rows are kept.
+    including the last); the first and last rows are kept. One compiled call
+    (:func:`elastic.planners.segment_kernels.shortcut`) where the checker's kernels apply, else
+    :func:`shortcut_reference`: the same rows.
     """
+    if check.geo is None:
+        return shortcut_reference(check, rows)
+    from elastic.planners import segment_kernels as k
+
+    rows = _kernel_array(rows)
+    rho = check.rho(rows)
+    keep = k.shortcut(rows, rho, check.reach, check.geo, check.margin, SHORTCUT_CANDIDATES,
+                      SHORTCUT_DEPTH)  # fmt: skip
+    return rows[keep]
+
+
+def shortcut_reference(check: SegmentChecker, rows: NDArray) -> NDArray:
+    """:func:`shortcut` in numpy: each row's candidates ``np.unique(np.linspace(i + 1, K - 1,
+    SHORTCUT_CANDIDATES).round())`` above ``i + 1``, certified in one batch by ``check``."""
     rho = check.rho(rows)
     out = [0]
     i, last = 0, len(rows) - 1

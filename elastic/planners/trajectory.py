@@ -46,6 +46,18 @@ class Trajectory:
             t.setflags(write=False)
         object.__setattr__(self, "times", t)
 
+    @classmethod
+    def _trusted(cls, q: NDArray, t: NDArray | None) -> Trajectory:
+        """A trajectory of arrays already valid (finite float64, ``q (N >= 1, n >= 1)``, ``t``
+        ``(N,)`` non-decreasing or None) that nothing else holds: no checks, no copies."""
+        out = object.__new__(cls)
+        q.setflags(write=False)
+        if t is not None:
+            t.setflags(write=False)
+        object.__setattr__(out, "configs", q)
+        object.__setattr__(out, "times", t)
+        return out
+
     def __len__(self) -> int:
         return int(self.configs.shape[0])
 
@@ -100,13 +112,17 @@ class Trajectory:
             )
         parts = parts_f.astype(int)
         seg = np.repeat(np.arange(len(dq)), parts)
-        frac = np.concatenate([np.arange(p) / p for p in parts])
+        first = np.cumsum(parts) - parts  # each segment's first new row
+        frac = (np.arange(seg.size) - first[seg]) / parts[seg]  # k / p, k < p, per segment
         new_q = np.vstack((q[seg] + frac[:, None] * dq[seg], q[-1:]))
         new_t = None
         if self.times is not None:
             dt = np.diff(self.times)
             new_t = np.append(self.times[seg] + frac * dt[seg], self.times[-1])
-        return Trajectory(new_q, new_t)
+        valid = np.isfinite(new_q).all() and (
+            new_t is None or (np.isfinite(new_t).all() and not (np.diff(new_t) < 0).any())
+        )  # else (overflow far out) the checked constructor raises
+        return Trajectory._trusted(new_q, new_t) if valid else Trajectory(new_q, new_t)
 
     def with_times(self, times: ArrayLike) -> Trajectory:
         """The same configurations with new time stamps ``(N,)``."""
