@@ -259,10 +259,9 @@ class GlobalPlanner:
             self.method == "auto" and query.window(self.resolution_deg) is not None
         )
         if use_grid:
-            rows = self._coarse_first(query, scene)
-        else:
-            rows = self.sampler.plan(start, goals[0], scene)
-        return Trajectory(rows).resample(self.step)
+            # certified rows (a non-finite one has NaN clearance), fresh: nothing to check
+            return Trajectory._trusted(self._coarse_first(query, scene), None).resample(self.step)
+        return Trajectory(self.sampler.plan(start, goals[0], scene)).resample(self.step)
 
     def _straight(
         self, start: NDArray, goals: list[NDArray], scene: Scene, *, use_grid: bool
