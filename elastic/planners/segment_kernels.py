@@ -1,5 +1,6 @@
 """Compiled segment certificates for any arm (numba; see :mod:`elastic.jit`): the clearance of a
-configuration and the bisection of :func:`elastic.planners.segments.segments_free`.
+configuration, the bisection of :func:`elastic.planners.segments.segments_free` and the greedy
+shortcut of :func:`elastic.planners.segments.shortcut_reference`.
 
 A configuration's clearance is :meth:`elastic.geometry.clearance.ClearanceKernel.clearance`'s
 arithmetic operation for operation (so the verdicts are the reference's): link k runs from

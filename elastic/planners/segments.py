@@ -11,7 +11,7 @@ segment. :func:`segments_free` is the numpy reference, one verdict per independe
 :class:`SegmentChecker` takes the compiled kernels of :mod:`elastic.planners.segment_kernels`
 where they apply (the same verdicts: their clearance is ``ClearanceKernel``'s arithmetic). The
 grid search certifies its edges and connectors with it, RRT-Connect its motions, and
-:func:`shortcut` its jumps.
+:func:`shortcut` its jumps (one compiled call; :func:`shortcut_reference` in numpy).
 """
 
 from __future__ import annotations
