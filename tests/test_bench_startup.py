@@ -41,3 +41,19 @@ def test_bad_usage_exits_2(argv: list[str]) -> None:
     with pytest.raises(SystemExit) as exc:
         main(argv)
     assert exc.value.code == 2
+
+
+def test_a_slow_first_request_is_reported_as_missed() -> None:
+    """The first round trip is judged against the others' median, not their tail."""
+    from sim.bench.startup.__main__ import report
+
+    trips = {"round_trip_s": [0.006] + [0.002] * 99, "plan_s": [0.001] * 100,
+             "overhead_s": [0.005] + [0.001] * 99}  # fmt: skip
+    from sim.bench.report import machine_info
+
+    res = {"machine": machine_info(), "requests": 100, "probes": {"as is": [], "empty": []},
+           "round_trips": trips}  # fmt: skip
+    text = report(res)
+    assert "[MISSED] the worker's first request as fast as the others" in text
+    trips["round_trip_s"][0] = 0.0025
+    assert "[MET] the worker's first request as fast as the others" in report(res)

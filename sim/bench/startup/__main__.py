@@ -26,6 +26,7 @@ from sim.bench.startup.measure import CACHES, quantiles, run
 PROG = "python -m sim.bench.startup"
 FIRST_MOTION_S = 0.05
 ROUND_TRIP_P99_S = 0.002
+FIRST_OVER_REST = 1.5  # the first round trip over the median of the others, at most
 
 
 def _f(x: float, scale: float = 1.0, digits: int = 2) -> str:
@@ -60,10 +61,13 @@ def report(res: dict[str, Any]) -> str:
     verdicts.append(verdict(q["round_trip_s"]["p99"] <= ROUND_TRIP_P99_S,
                             "the worker's round trip <= 2 ms at p99",
                             f"{_f(q['round_trip_s']['p99'], 1e3)} ms"))  # fmt: skip
-    first, p50 = q["round_trip_s"]["first"], q["round_trip_s"]["p50"]
-    verdicts.append(verdict(first <= q["round_trip_s"]["p99"],
-                            "the worker's first request as fast as the others",
-                            f"first {_f(first, 1e3)} ms, p50 {_f(p50, 1e3)} ms"))  # fmt: skip
+    first = q["round_trip_s"]["first"]
+    rest = quantiles(rt["round_trip_s"][1:] or rt["round_trip_s"])["p50"]
+    verdicts.append(verdict(
+        first <= FIRST_OVER_REST * rest,
+        f"the worker's first request as fast as the others (<= {FIRST_OVER_REST:g}x their median)",
+        f"first {_f(first, 1e3)} ms, the others' median {_f(rest, 1e3)} ms",
+    ))  # fmt: skip
     return "\n".join([
         "# Start-up: the first motion, and the plan worker's round trips", "",
         f"Command: `{res.get('command', PROG)}`", "", machine_line(res["machine"]), "",
